@@ -131,8 +131,8 @@ def cmd_solve(args) -> int:
 def cmd_query(args) -> int:
     from .runner import query_study
     from .study import load_study
-    budgets = {k: v for k, v in (("max_cost_usd", args.max_cost_usd), ("max_energy_wh", args.max_energy_wh),
-                                 ("max_time_s", args.max_time_s)) if v is not None}
+    from .objectives import BUDGETS
+    budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     print(query_study(load_study(args.study), _catalog(args), minimize=args.minimize, budgets=budgets,
                       cache_dir=args.cache, task=args.task, coverage=args.coverage))
     return 0

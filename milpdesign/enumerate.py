@@ -4,7 +4,7 @@ For one design-table row every discrete choice is fixed except the batteries, an
 least-cost design is closed-form (resources.design_robot: C_t = E_t, cheapest mass-feasible
 technology, ties cost -> mass -> catalog order). So the set of candidate points is one point per
 admissible, mass-feasible row within the budgets, and the front is its nondominated subset
-(front.nondominated_mask). Exact ties (identical objective vectors) keep the row of smallest
+(objectives.nondominated_mask). Exact ties (identical objective vectors) keep the row of smallest
 position, the tie rule every solver follows.
 
 Complexity: O(R * types * batteries) for the points, O(R * front) for the filter.
@@ -21,22 +21,10 @@ import time
 import numpy as np
 
 from .errors import NoDesignError
-from .front import Front, FrontPoint, TypeDesign, evaluate_design, nondominated_mask
+from .front import Front, FrontPoint, TypeDesign, evaluate_design
+from .objectives import BUDGETS, check_objectives, nondominated_mask
 from .problem import OBJECTIVES, DesignProblem, explain_infeasibility, row_admissible
 from .resources import InfeasibleRobot, design_robot
-
-BUDGETS = {"cost_usd": "max_cost_usd", "energy_wh": "max_energy_wh", "time_s": "max_time_s"}
-
-
-def check_objectives(objectives) -> tuple[str, ...]:
-    """Validate a front's objective names: 2 or 3 distinct names from problem.OBJECTIVES."""
-    objectives = tuple(objectives)
-    unknown = [o for o in objectives if o not in OBJECTIVES]
-    if unknown or len(set(objectives)) != len(objectives) or len(objectives) not in (2, 3):
-        raise ValueError(f"objectives must be 2 or 3 distinct names from {', '.join(OBJECTIVES)}, "
-                         f"got {objectives}")
-    return objectives
-
 
 def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None = None) -> FrontPoint:
     """The design realised by design-table row position ``row``: C_t = E_t, least-cost battery.

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
-from .problem import OBJECTIVES
+from .objectives import OBJECTIVES
 from .resources import design_robot
 
 
@@ -127,29 +127,6 @@ def evaluate_design(catalog: Catalog, planner: str, types: dict, time_s: float) 
         cost_usd += d.count * r.cost_usd
         energy_wh += d.count * d.capacity_wh
     return FrontPoint(cost_usd, energy_wh, time_s, planner, dict(types))
-
-
-def nondominated_mask(values: np.ndarray) -> np.ndarray:
-    """Mask of the rows of ``values`` (n x k, minimised) that no other row dominates.
-
-    Exact duplicates are all kept (callers dedupe). Sort-and-filter: after a lexicographic sort a
-    point can only be dominated by an earlier one, so each point is compared against the kept set
-    only; O(n * front) instead of O(n^2).
-    """
-    values = np.asarray(values, dtype=float)
-    order = np.lexsort(values.T[::-1])
-    kept: list[int] = []
-    for i in order:
-        v = values[i]
-        if kept:
-            k = values[kept]
-            dominated = np.all(k <= v, axis=1) & np.any(k < v, axis=1)
-            if dominated.any():
-                continue
-        kept.append(i)
-    mask = np.zeros(len(values), dtype=bool)
-    mask[kept] = True
-    return mask
 
 
 def fronts_equal(a: Front, b: Front, rel_tol: float = 1e-6) -> list[str]:

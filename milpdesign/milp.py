@@ -48,7 +48,8 @@ from pyomo.contrib.solver.common.results import TerminationCondition
 
 from .enumerate import row_point
 from .front import FrontPoint
-from .problem import OBJECTIVES, DesignProblem
+from .objectives import BUDGETS, OBJECTIVES, check_objective_names, closed_bound
+from .problem import DesignProblem
 from .resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg
 
 # HiGHS settings. mip_rel_gap = 0 (the default 1e-4 would lose front points) and an absolute
@@ -209,8 +210,8 @@ def build_model(tables: ModelTables, problem: DesignProblem) -> pyo.ConcreteMode
         m.max_total = pyo.Constraint(expr=pyo.quicksum(n_k[k] * y[k] for k in m.K) <= cons.max_total)
     if cons.homogeneous:
         m.homogeneous = pyo.Constraint(expr=pyo.quicksum(y[k] for k in m.K) <= 1)
-    for j, budget in (("cost_usd", cons.max_cost_usd), ("energy_wh", cons.max_energy_wh),
-                      ("time_s", cons.max_time_s)):
+    for j, name in BUDGETS.items():
+        budget = getattr(cons, name)
         if budget is not None:
             m.add_component(f"budget_{j}", pyo.Constraint(expr=m.f[j] <= budget))
     return m
@@ -313,7 +314,7 @@ class DesignMILP:
         RuntimeError when HiGHS ends without a proof either way.
         """
         upper = upper or {}
-        _check_names(list(weights) + list(upper))
+        check_objective_names(list(weights) + list(upper))
         m = self.model
         for j in OBJECTIVES:
             m.weight[j] = float(weights.get(j, 0.0))
@@ -359,7 +360,7 @@ class DesignMILP:
         query re-solved, counted in ``n_retries``. Tolerances therefore never admit a wrong design.
         """
         upper = upper or {}
-        _check_names(list(weights) + list(upper))
+        check_objective_names(list(weights) + list(upper))
         barred = self._uncertain_failures(upper, accept, batteries)
         while True:
             row = self.solve_row(weights, upper, exclude=barred)
@@ -399,7 +400,7 @@ class DesignMILP:
         Budgets and fleet limits of the problem always apply. Among designs with equal
         objectives the answer is whichever HiGHS returns (solve_milp applies the row tie rule).
         """
-        _check_names([objective] + list(bounds or {}))
+        check_objective_names([objective] + list(bounds or {}))
         bounds = {j: float(b) for j, b in (bounds or {}).items()}
         fix = dict(fix or {})
         batteries = {key.split("_", 1)[1]: value for key, value in fix.items() if key.startswith("battery_")}
@@ -411,7 +412,7 @@ class DesignMILP:
             best = first[1]
             # Second stage: at most the optimum (plus float slack the exact check takes back).
             cap = dict(bounds)
-            cap[objective] = _slack(getattr(best, objective))
+            cap[objective] = closed_bound(getattr(best, objective))
             second = self.best_row({j: 1.0 for j in OBJECTIVES if j != objective}, cap,
                                    lambda p: _within(p, bounds) and getattr(p, objective) <= getattr(best, objective),
                                    batteries)
@@ -454,17 +455,6 @@ class DesignMILP:
             v.unfix()
         if variables:
             self._solver_instance().update_variables(variables)
-
-
-def _check_names(objectives) -> None:
-    for j in objectives:
-        if j not in OBJECTIVES:
-            raise ValueError(f"unknown objective {j!r}; expected one of {', '.join(OBJECTIVES)}")
-
-
-def _slack(value: float) -> float:
-    """``value`` plus a float slack far below any objective resolution (1e-9 relative)."""
-    return value + 1e-9 * max(1.0, abs(value))
 
 
 def _within(point: FrontPoint, bounds: dict[str, float]) -> bool:

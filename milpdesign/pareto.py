@@ -54,11 +54,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .enumerate import check_objectives, row_point, within_budgets
+from .enumerate import row_point, within_budgets
 from .errors import NoDesignError
-from .front import Front, FrontPoint, nondominated_mask
+from .front import Front, FrontPoint
 from .milp import DesignMILP
-from .problem import OBJECTIVES, DesignProblem, explain_infeasibility, row_admissible
+from .objectives import OBJECTIVES, check_objectives, closed_bound, nondominated_mask
+from .problem import DesignProblem, explain_infeasibility, row_admissible
 
 
 def objective_resolution(values: dict[str, np.ndarray]) -> dict[str, float]:
@@ -163,7 +164,7 @@ class _Sweep:
 
     def stage2(self, row: int, best: FrontPoint) -> tuple[int, FrontPoint]:
         """Among designs weakly dominating ``best``, the least sum of the bounded objectives."""
-        cap = {j: _slack(getattr(best, j)) for j in self.objectives}
+        cap = {j: closed_bound(getattr(best, j)) for j in self.objectives}
         self.counts["stage2_solves"] += 1
         second = self.milp.best_row({j: 1.0 for j in self.rest}, cap,
                                     lambda p: all(getattr(p, j) <= getattr(best, j) for j in self.objectives))
@@ -186,11 +187,6 @@ class _Sweep:
                 self.counts["tie_swaps"] += 1
                 return int(r), candidate
         return row, point
-
-
-def _slack(value: float) -> float:
-    """A closed bound at ``value`` with float slack (1e-9 relative) the exact check takes back."""
-    return value + 1e-9 * max(1.0, abs(value))
 
 
 def solve_milp(problem: DesignProblem, objectives=OBJECTIVES, milp: DesignMILP | None = None) -> Front:

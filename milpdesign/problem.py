@@ -27,7 +27,7 @@ import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
 
-OBJECTIVES = ("cost_usd", "energy_wh", "time_s")
+from .objectives import BUDGETS, OBJECTIVES  # noqa: E402
 
 
 def design_table_columns(robot_types=ROBOT_TYPES) -> list[str]:
@@ -148,8 +148,7 @@ def explain_infeasibility(problem: DesignProblem) -> str:
                            f"{rho * max(battery_mass_budget_kg(catalog, t, v), 0.0):.1f} Wh"
                            for (t, v), e in sorted(needs.items(), key=lambda kv: kv[1]))
         return f"every battery too heavy: {listed}"
-    budgets = [(name, objective, getattr(cons, name)) for name, objective in
-               (("max_cost_usd", "cost_usd"), ("max_energy_wh", "energy_wh"), ("max_time_s", "time_s"))
+    budgets = [(name, objective, getattr(cons, name)) for objective, name in BUDGETS.items()
                if getattr(cons, name) is not None]
     for name, objective, budget in budgets:
         least = min(p[objective] for p in points)

@@ -9,7 +9,8 @@ import pytest
 
 from milpdesign.catalog import load_catalog
 from milpdesign.cli import main
-from milpdesign.front import nondominated_mask, read_front
+from milpdesign.front import read_front
+from milpdesign.objectives import nondominated_mask
 from milpdesign.runner import run_study
 from milpdesign.study import load_study
 

@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import ROBOT_TYPES, load_catalog
-from milpdesign.enumerate import candidate_points, check_objectives, row_point, solve_enumerate
+from milpdesign.enumerate import candidate_points, row_point, solve_enumerate
+from milpdesign.objectives import check_objectives
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design
 from milpdesign.problem import Constraints, DesignProblem, design_table_columns

@@ -47,7 +47,8 @@ import time
 
 from ..errors import NoDesignError
 from ..front import Front, FrontPoint, TypeDesign, evaluate_design
-from ..problem import OBJECTIVES, DesignProblem, explain_infeasibility, row_admissible
+from ..objectives import OBJECTIVES, check_objectives
+from ..problem import DesignProblem, explain_infeasibility, row_admissible
 from ..resources import MASS_TOLERANCE
 from .antichains import maximize, minimize
 from .dp import (DP, Catalog, Leaf, Limit, Loop, Memo, MonotoneMap, Parallel, Series, SolveStats, Switch,
@@ -170,21 +171,12 @@ def fleet_composer(catalog, robot_types, fleet_poset: Discrete) -> DP:
     return Series(Series(split, loops), MonotoneMap(loops.R, Product(R, R), add), name="fleet_composer")
 
 
-def _check_objectives(objectives) -> tuple[str, ...]:
-    # 2 or 3 names: every such set holds cost_usd or energy_wh, which the PEE pruning relies on.
-    objectives = tuple(objectives)
-    if len(objectives) not in (2, 3) or len(set(objectives)) != len(objectives) or any(
-            o not in OBJECTIVES for o in objectives):
-        raise ValueError(f"objectives must be 2 or 3 distinct names from {', '.join(OBJECTIVES)}, got {objectives}")
-    return objectives
-
-
 def build_graph(problem: DesignProblem, objectives=OBJECTIVES):
     """The co-design graph as one DP task -> objectives, and the PEE's row labels.
 
     Returns (dp, pee): ``dp.h("task")`` is the front antichain; ``pee`` is the PEE catalog.
     """
-    objectives = _check_objectives(objectives)
+    objectives = check_objectives(objectives)
     types = tuple(problem.robot_types)
     c = problem.constraints
     table = problem.table
@@ -253,7 +245,7 @@ def solve_antichain(problem: DesignProblem, objectives=OBJECTIVES) -> Front:
 
         front = solve_antichain(DesignProblem(table, load_catalog()), ("cost_usd", "time_s"))
     """
-    objectives = _check_objectives(objectives)
+    objectives = check_objectives(objectives)
     start = time.perf_counter()
     graph, pee = build_graph(problem, objectives)
     built = time.perf_counter()

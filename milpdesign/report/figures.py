@@ -13,7 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from ..front import Front, FrontPoint, nondominated_mask  # noqa: E402
+from ..front import Front, FrontPoint  # noqa: E402
+from ..objectives import nondominated_mask  # noqa: E402
 
 PLANNER_COLOURS = {"AGD": "tab:blue", "DARP": "tab:orange", "MRTA": "tab:green"}
 FRONT_COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:brown"]

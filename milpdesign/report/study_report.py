@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 
 from ..catalog import Catalog
-from ..front import Front, FrontPoint, nondominated_mask
+from ..front import Front, FrontPoint
+from ..objectives import nondominated_mask
 from ..indicators import indicator_table
 from . import slug
 from .examples import REPRESENTATIVE_FLEET, plot_example_trajectory, plot_planner_comparison

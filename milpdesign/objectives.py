@@ -1,0 +1,58 @@
+"""The objectives every solver minimises, their budgets, and the nondominated filter.
+
+One vocabulary for the whole package: an objective is one of ``OBJECTIVES``; its budget is the
+``Constraints`` field ``BUDGETS[objective]`` (inclusive upper bound); a front is over 2 or 3
+distinct objectives (``check_objectives``).
+
+>>> BUDGETS["time_s"]
+'max_time_s'
+>>> check_objectives(["time_s", "cost_usd"])
+('time_s', 'cost_usd')
+>>> nondominated_mask([[1, 2], [2, 1], [2, 2], [1, 2]]).tolist()
+[True, True, False, True]
+"""
+from __future__ import annotations
+
+import moocore
+import numpy as np
+
+OBJECTIVES = ("cost_usd", "energy_wh", "time_s")
+BUDGETS = {"cost_usd": "max_cost_usd", "energy_wh": "max_energy_wh", "time_s": "max_time_s"}
+UNITS = {"cost_usd": "USD", "energy_wh": "Wh", "time_s": "s"}
+
+
+def check_objectives(objectives) -> tuple[str, ...]:
+    """Validate a front's objective names: 2 or 3 distinct names from ``OBJECTIVES``."""
+    objectives = tuple(objectives)
+    unknown = [o for o in objectives if o not in OBJECTIVES]
+    if unknown or len(set(objectives)) != len(objectives) or len(objectives) not in (2, 3):
+        raise ValueError(f"objectives must be 2 or 3 distinct names from {', '.join(OBJECTIVES)}, "
+                         f"got {objectives}")
+    return objectives
+
+
+def check_objective_names(names) -> None:
+    """Every name is a known objective (any number of them, repeats allowed)."""
+    for name in names:
+        if name not in OBJECTIVES:
+            raise ValueError(f"unknown objective {name!r}; expected one of {', '.join(OBJECTIVES)}")
+
+
+def closed_bound(value: float) -> float:
+    """``value`` plus a float slack (1e-9 relative) far below any objective resolution.
+
+    Solvers bound with it so that a point exactly at ``value`` is not cut off by rounding; the exact
+    check on the recomputed point takes the slack back.
+    """
+    return value + 1e-9 * max(1.0, abs(value))
+
+
+def nondominated_mask(values) -> np.ndarray:
+    """Mask of the rows of ``values`` (n x k, minimised) that no other row dominates.
+
+    Exact duplicates are all kept (callers dedupe). moocore's filter is O(n log n) for k <= 3.
+    """
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return np.zeros(0, dtype=bool)
+    return np.asarray(moocore.is_nondominated(values, keep_weakly=True), dtype=bool)
