@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from milpdesign.catalog import load_catalog  # noqa: E402
 from milpdesign.design_table import build_design_table, study_runs  # noqa: E402
-from milpdesign.study import Requirement, Task, fleet_label, load_study  # noqa: E402
+from milpdesign.study import Requirement, Task, load_study  # noqa: E402
 from simulation.model import MapSpec  # noqa: E402
 from simulation.run import STAGES, RunSpec, simulate  # noqa: E402
 from simulation.store import ResultStore  # noqa: E402
@@ -41,7 +41,7 @@ GOAL_CPU_MIN = 30.0
 
 
 def subset_fleets(fleets: list, n: int) -> list:
-    ordered = sorted(fleets, key=lambda f: (sum(c for *_, c in f), f))
+    ordered = sorted(fleets, key=lambda f: (f.size, f))
     picks = np.unique(np.round(np.linspace(0, len(ordered) - 1, n)).astype(int))
     return [ordered[i] for i in picks]
 
@@ -60,7 +60,7 @@ def run_subset(args) -> None:
     chosen = set(fleets)
     runs = [r for r in all_runs if r[0] in chosen]
     print(f"subset: {len(fleets)} of {len(study.fleets(catalog))} fleets x {len(study.planners)} planners = "
-          f"{len(runs)} of {len(all_runs)} runs; fleet sizes {sorted(sum(c for *_, c in f) for f in fleets)}")
+          f"{len(runs)} of {len(all_runs)} runs; fleet sizes {sorted(f.size for f in fleets)}")
     tic = time.perf_counter()
     warm_up(catalog)
     print(f"warm-up (imports, 3 small runs): {time.perf_counter() - tic:.1f} s, not counted")
@@ -76,7 +76,7 @@ def run_subset(args) -> None:
         for fleet, planner, _, spec in runs:
             r = results[spec.key]
             n = len(spec.robots)
-            print(f"{planner:7} {n:>2} {fleet_label(fleet)[:44]:44} " + " ".join(f"{r.runtimes_s[s]:7.2f}" for s in STAGES)
+            print(f"{planner:7} {n:>2} {fleet.label[:44]:44} " + " ".join(f"{r.runtimes_s[s]:7.2f}" for s in STAGES)
                   + f" {r.total_s:8.2f} {r.cpu_s:6.2f}  {r.status}{(': ' + r.error[:60]) if r.error else ''}")
             for s in STAGES:
                 by_planner[planner][s] += r.runtimes_s[s]

@@ -170,10 +170,6 @@ def cmd_plot_plan(args) -> int:
     return 0
 
 
-def _slug(text: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "

@@ -4,7 +4,7 @@ co-design problem; columns: :func:`milpdesign.problem.design_table_columns`).
 
 Runs. :func:`study_runs` lists one run per fleet (``Study.fleets``: the main design space and every
 comparison) x planner x map used by any task of the study. Robots are in fleet order (types in
-``ROBOT_TYPES`` order, as ``fleet_robot_types``), starts by ``simulation.model.default_starts_xy``,
+``ROBOT_TYPES`` order, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
 cell / time step / path step / seed from the study's ``[simulation]`` table. The tabulation
 (:func:`simulation.tabulation.tabulate`) simulates them once into the store; a table is then a
 pure query, so changing a threshold re-queries in about a second with no new simulation.
@@ -56,7 +56,8 @@ from simulation.run import RunResult, RunSpec
 from .catalog import ROBOT_TYPES, Catalog
 from .errors import MissingResultsError
 from .problem import design_table_columns
-from .study import Fleet, Requirement, Study, Task, fleet_robot_types
+from .fleet import Fleet
+from .study import Requirement, Study, Task
 
 
 def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[tuple[Fleet, str, str, RunSpec]]:
@@ -70,7 +71,7 @@ def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) ->
     for planner in study.planners:
         for fleet in fleets:
             robots = []
-            for t, v in fleet_robot_types(fleet):
+            for t, v in fleet.robots():
                 if (t, v) not in specs:
                     specs[(t, v)] = catalog.robot_spec(t, v)
                 robots.append(specs[(t, v)])
@@ -133,7 +134,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     for planner, fleet in row_order:
         counts = {t: 0 for t in ROBOT_TYPES}
         variants = {t: "" for t in ROBOT_TYPES}
-        for t, v, n in fleet:
+        for t, v, n in fleet.groups:
             counts[t], variants[t] = n, v
         energy = {t: 0.0 for t in ROBOT_TYPES}
         time_s, reasons = 0.0, []

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
+from .fleet import Fleet
 from .objectives import OBJECTIVES
 from .resources import design_robot
 
@@ -41,10 +42,13 @@ class FrontPoint:
         return tuple(getattr(self, n) for n in names)
 
     @property
+    def fleet(self) -> Fleet:
+        return Fleet.from_types(self.types)
+
+    @property
     def fleet_label(self) -> str:
-        """Short human label, e.g. '2 aerial_m V2 + 1 ground V1'."""
-        parts = [f"{d.count} {t} {d.actuation}" for t, d in self.types.items() if d.count > 0]
-        return " + ".join(parts) if parts else "empty fleet"
+        """Short human label, e.g. '1 aerial_m V2 + 1 ground V1' (``Fleet.label``)."""
+        return self.fleet.label
 
 
 @dataclass

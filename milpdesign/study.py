@@ -52,12 +52,10 @@ from simulation.planners import PLANNER_MODULES
 
 from .catalog import ROBOT_TYPES, Catalog
 from .errors import InputError
+from .fleet import Fleet
 from .problem import Constraints
 
 STUDY_DIR = Path(__file__).resolve().parent.parent / "data" / "studies"
-
-# A fleet: ((type, variant, count), ...) in ROBOT_TYPES order, counts > 0. Hashable and canonical.
-Fleet = tuple[tuple[str, str, int], ...]
 
 
 @dataclass(frozen=True)
@@ -141,23 +139,14 @@ def enumerate_fleets(constraints: Constraints, catalog: Catalog) -> list[Fleet]:
         options.append(choices)
     fleets = []
     for combo in itertools.product(*options):
-        fleet = tuple(c for c in combo if c is not None)
-        total = sum(n for _, _, n in fleet)
+        groups = tuple(c for c in combo if c is not None)
+        total = sum(n for _, _, n in groups)
         if total == 0 or (constraints.max_total is not None and total > constraints.max_total):
             continue
-        if constraints.homogeneous and len(fleet) > 1:
+        if constraints.homogeneous and len(groups) > 1:
             continue
-        fleets.append(fleet)
+        fleets.append(Fleet(groups))
     return fleets
-
-
-def fleet_robot_types(fleet: Fleet) -> list[tuple[str, str]]:
-    """The fleet as an ordered list of (type, variant), one entry per robot."""
-    return [(t, v) for t, v, n in fleet for _ in range(n)]
-
-
-def fleet_label(fleet: Fleet) -> str:
-    return " + ".join(f"{n} {t} {v}" for t, v, n in fleet)
 
 
 # --- parsing ---------------------------------------------------------------------------------

@@ -46,7 +46,7 @@ import numpy as np
 
 from simulation.run import RunResult, RunSpec
 
-DEFAULT_CACHE_DIR = Path(__file__).resolve().parent.parent / ".cache" / "milpdesign"
+DEFAULT_CACHE_DIR = Path(".cache") / "milpdesign"  # relative to the working folder (milpdesign adds $MILPDESIGN_CACHE)
 STORE_FILENAME = "results.sqlite"
 SCHEMA_VERSION = "1"
 
@@ -69,7 +69,7 @@ CREATE TABLE IF NOT EXISTS store_info (name TEXT PRIMARY KEY, value TEXT NOT NUL
 
 
 def default_store_path(cache_dir: Path | str | None = None) -> Path:
-    """``<cache_dir>/results.sqlite``; ``cache_dir`` defaults to ``.cache/milpdesign`` at the repo root."""
+    """``<cache_dir>/results.sqlite``; ``cache_dir`` defaults to ``./.cache/milpdesign``."""
     return Path(cache_dir if cache_dir is not None else DEFAULT_CACHE_DIR) / STORE_FILENAME
 
 

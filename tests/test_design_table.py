@@ -12,7 +12,7 @@ from milpdesign.catalog import ROBOT_TYPES, load_catalog
 from milpdesign.errors import MissingResultsError
 from milpdesign.design_table import build_design_table, study_runs
 from milpdesign.problem import Constraints, design_table_columns
-from milpdesign.study import Requirement, SimulationSettings, Study, Task, fleet_robot_types, load_study
+from milpdesign.study import Requirement, SimulationSettings, Study, Task, load_study
 from simulation.model import MapSpec, default_starts_xy
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
@@ -45,7 +45,7 @@ def filled(tmp_path_factory):
 def robots_of(fleet):
     """(type, fake power W) per robot in fleet order."""
     return [(t, CATALOG.robot_spec(t, v).p_idle_w + CATALOG.robot_spec(t, v).p_req_w)
-            for t, v in fleet_robot_types(fleet)]
+            for t, v in fleet.robots()]
 
 
 def expected_energy(fleet, per_requirement):
@@ -72,8 +72,8 @@ def test_study_runs_cover_fleets_planners_maps():
     fleets = study.fleets(CATALOG)
     assert len(fleets) == 10  # aerial_m 0..1 x2 variants, ground 0..2 x2 variants, total <= 2, non-empty
     assert len(runs) == 10 * 2 * 2 and len({s.key for *_, s in runs}) == len(runs)
-    fleet, planner, map_name, spec = next(r for r in runs if len(fleet_robot_types(r[0])) == 2 and r[2] == "M2")
-    assert [(r.robot_type, r.variant) for r in spec.robots] == fleet_robot_types(fleet)
+    fleet, planner, map_name, spec = next(r for r in runs if r[0].size == 2 and r[2] == "M2")
+    assert [(r.robot_type, r.variant) for r in spec.robots] == fleet.robots()
     assert list(spec.starts_xy) == default_starts_xy(M2, 2) and spec.world == M2 and spec.planner == planner
     assert len(study_runs(load_study("cs1"), CATALOG)) == 1026
 
@@ -84,16 +84,16 @@ def test_coverage_table_matches_closed_form(filled):
     assert list(table.columns) == design_table_columns()
     assert len(table) == 3 * 10
     for fleet, row in rows_by_fleet(table, study, "DARP"):
-        n = len(fleet_robot_types(fleet))
+        n = fleet.size
         scale = AREA_M2 / (1000 * n)
         assert row["feasible"] and row["reason"] == ""
         assert row["time_s"] == pytest.approx(0.95 * scale, rel=1e-12)
         for t, e in expected_energy(fleet, [(2.0, 0.95 * scale, scale)]).items():
             assert row[f"energy_wh_{t}"] == pytest.approx(e, rel=1e-9, abs=0 if e else 1e-15)
-        counts = {t: n for t, v, n in fleet}
+        counts = {t: n for t, v, n in fleet.groups}
         for t in ROBOT_TYPES:
             assert row[f"n_{t}"] == counts.get(t, 0)
-            assert row[f"actuation_{t}"] == next((v for tt, v, _ in fleet if tt == t), "")
+            assert row[f"actuation_{t}"] == next((v for tt, v, _ in fleet.groups if tt == t), "")
 
 
 def test_multi_requirement_max_rule(filled):
@@ -104,7 +104,7 @@ def test_multi_requirement_max_rule(filled):
     task = Task("both", (Requirement("M1", coverage=0.95), Requirement("M2", detect_k=1, detect_delta=delta)))
     table = build_design_table(study, task, CATALOG, store)
     for fleet, row in rows_by_fleet(table, study, "AGD"):
-        n = len(fleet_robot_types(fleet))
+        n = fleet.size
         scale = AREA_M2 / (1000 * n)
         tau1 = 0.95 * scale
         tau2 = -math.log(1 - delta) / (0.002 * 5 * n)  # target 4 has the largest exposure rate
@@ -122,7 +122,7 @@ def test_coverage_and_detection_in_one_requirement(filled):
     for coverage in (0.2, 0.5):  # tau = max(t_cov, t_det): detection binds at 0.2, coverage at 0.5
         task = Task("one", (Requirement("M2", coverage=coverage, detect_k=1, detect_delta=0.6),))
         for fleet, row in rows_by_fleet(build_design_table(study, task, CATALOG, store), study, "DARP"):
-            n = len(fleet_robot_types(fleet))
+            n = fleet.size
             expected = max(coverage * AREA_M2 / (1000 * n), -math.log(0.4) / (0.01 * n))
             assert row["time_s"] == pytest.approx(expected, rel=1e-6)
 
@@ -133,7 +133,7 @@ def test_infeasible_reasons_and_full_trajectory_energy(filled):
     table = build_design_table(study, task, CATALOG, store)
     threshold = -math.log(0.05)
     for fleet, row in rows_by_fleet(table, study, "AGD"):
-        n = len(fleet_robot_types(fleet))
+        n = fleet.size
         scale = AREA_M2 / (1000 * n)
         horizon = math.ceil((1 + 0.1 * (n - 1)) * scale)
         found = sum(threshold / (0.002 * (j + 1) * n) <= horizon for j in range(5))

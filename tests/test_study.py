@@ -5,7 +5,8 @@ import pytest
 
 from milpdesign.catalog import load_catalog
 from milpdesign.errors import InputError
-from milpdesign.study import enumerate_fleets, fleet_robot_types, load_study
+from milpdesign.fleet import Fleet
+from milpdesign.study import enumerate_fleets, load_study
 
 CATALOG = load_catalog()
 
@@ -37,7 +38,7 @@ def test_case_studies_parse():
     assert cs2.comparisons[1].constraints.fixed_actuation == {"aerial_l": "V1", "aerial_m": "V2", "ground": "V2"}
     cs3 = load_study("cs3")
     ground_only = enumerate_fleets(cs3.comparisons[0].constraints, CATALOG)
-    assert len(ground_only) == 18 and all(f[0][0] == "ground" for f in ground_only)
+    assert len(ground_only) == 18 and all(f.groups[0][0] == "ground" for f in ground_only)
     assert len(cs3.fleets(CATALOG)) == 342 + 12  # ground 4..9 in two variants are new
     cs4 = load_study("cs4")
     assert len(cs4.maps["M2"].targets_xy) == 5
@@ -56,12 +57,12 @@ def test_fleet_enumeration_respects_limits(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(BASE)
     fleets = enumerate_fleets(load_study(path).constraints, CATALOG)
-    assert all(1 <= sum(n for _, _, n in f) <= 3 for f in fleets)
+    assert all(1 <= f.size <= 3 for f in fleets)
     assert len(set(fleets)) == len(fleets)
     # aerial_m: 0 or 1..2 x 2 variants (5 options); aerial_l and ground: 0 or 1 x 2 (3 options): 45 - 1,
     # minus the fleets of 4 robots (2 aerial_m + 1 + 1: 2 * 2 * 2 variant choices = 8).
     assert len(fleets) == 45 - 1 - 8
-    assert fleet_robot_types((("aerial_m", "V1", 2), ("ground", "V2", 1))) == [
+    assert Fleet.of([("ground", "V2", 1), ("aerial_m", "V1", 2)]).robots() == [
         ("aerial_m", "V1"), ("aerial_m", "V1"), ("ground", "V2")]
 
 

@@ -12,16 +12,17 @@ from simulation.model import default_starts_xy
 from simulation.planners import get_planner
 
 from ..catalog import Catalog
-from ..study import Fleet, Study, fleet_label, fleet_robot_types
+from ..fleet import Fleet
+from ..study import Study
 from .figures import plot_plans, plot_trajectory
 
 # One robot of each type, in the variants of the Case Study II "fixed robots" baseline.
-REPRESENTATIVE_FLEET: Fleet = (("aerial_m", "V2", 1), ("aerial_l", "V1", 1), ("ground", "V2", 1))
+REPRESENTATIVE_FLEET = Fleet.parse("1 aerial_m V2 + 1 aerial_l V1 + 1 ground V2")
 
 
 def _setup(study: Study, catalog: Catalog, fleet: Fleet):
     world = study.maps[study.task_maps()[0]]
-    robots = [catalog.robot_spec(t, v) for t, v in fleet_robot_types(fleet)]
+    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
     return world, robots, default_starts_xy(world, len(robots))
 
 
@@ -29,7 +30,7 @@ def plot_planner_comparison(study: Study, catalog: Catalog, out: Path, fleet: Fl
     world, robots, starts = _setup(study, catalog, fleet)
     plans = [get_planner(p)(robots, world, starts, study.simulation.seed) for p in study.planners]
     return plot_plans(world, robots, plans, out,
-                      title=f"{fleet_label(fleet)} on {world.name} ({world.width_m:g} m x {world.height_m:g} m)")
+                      title=f"{fleet.label} on {world.name} ({world.width_m:g} m x {world.height_m:g} m)")
 
 
 def plot_example_trajectory(study: Study, catalog: Catalog, planner: str, out: Path,
@@ -41,4 +42,4 @@ def plot_example_trajectory(study: Study, catalog: Catalog, planner: str, out: P
     first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], sim.cell_m)
     t_s, fraction = coverage_curve(first_visit)
     return plot_trajectory(world, robots, trajectories, t_s, fraction, out,
-                           title=f"{planner} plan for {fleet_label(fleet)}, executed (Reeds-Shepp, time-optimal)")
+                           title=f"{planner} plan for {fleet.label}, executed (Reeds-Shepp, time-optimal)")

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..catalog import Catalog
+from ..fleet import Fleet
 from ..front import Front, FrontPoint
 from ..objectives import nondominated_mask
 from ..indicators import indicator_table
@@ -52,13 +53,9 @@ def design_frame(points: dict[str, FrontPoint]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _fleet_key(p: FrontPoint) -> tuple:
-    return tuple((t, d.count, d.actuation) for t, d in p.types.items() if d.count)
-
-
 def _design_key(p: FrontPoint) -> tuple:
     """Planner and fleet: the discrete design (batteries follow from it)."""
-    return (p.planner, _fleet_key(p))
+    return (p.planner, p.fleet.key)
 
 
 def _range(front: Front, key: str, unit: str) -> str:
@@ -286,7 +283,7 @@ def _section_tasks(result, out_dir: Path) -> list[str]:
         table = result.tables[t]
         ok = table[table["feasible"]]
         fleet_cols = [c for c in table.columns if c.startswith(("n_", "actuation_"))]
-        best[t] = {tuple(r[fleet_cols]): r["planner"] for _, r in ok.sort_values("time_s").groupby(fleet_cols).head(1).iterrows()}
+        best[t] = {Fleet.from_row(r): r["planner"] for _, r in ok.sort_values("time_s").groupby(fleet_cols).head(1).iterrows()}
     common = set(best[t1]) & set(best[t2])
     switched = [f for f in common if best[t1][f] != best[t2][f]]
     lines += [f"Of {len(common)} fleets that can perform both tasks, {len(switched)} have a different fastest planner "
@@ -294,10 +291,10 @@ def _section_tasks(result, out_dir: Path) -> list[str]:
     on_fronts = {}
     for t in (t1, t2):
         for p in fronts[t].points:
-            on_fronts.setdefault(_fleet_key(p), {})[t] = p.planner
+            on_fronts.setdefault(p.fleet, {})[t] = p.planner
     front_switch = [(k, v) for k, v in on_fronts.items() if len(v) == 2 and v[t1] != v[t2]]
     lines.append(f"On the fronts themselves, {len(front_switch)} fleets appear under both tasks with different planners"
-                 + (": " + "; ".join(f"{' + '.join(f'{n} {t} {a}' for t, n, a in k)} ({v[t1]} -> {v[t2]})"
+                 + (": " + "; ".join(f"{k.label} ({v[t1]} -> {v[t2]})"
                                      for k, v in front_switch[:6]) if front_switch else "") + ".")
     lines += ["", _figure_block([(png.name, "The three task fronts: time vs cost and energy vs time.")])]
     return lines
