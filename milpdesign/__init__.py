@@ -1,0 +1,39 @@
+"""milpdesign: exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets.
+
+The public API (see README, "Python API") is loaded on first use, so ``import milpdesign`` stays
+cheap: it imports neither pandas, Pyomo nor matplotlib.
+
+>>> import milpdesign
+>>> milpdesign.Fleet.parse("2 ground V1").label
+'2 ground V1'
+"""
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("milpdesign")
+except PackageNotFoundError:  # a source tree on sys.path, never installed
+    __version__ = "0+unknown"
+
+# public name -> module that defines it (imported on first attribute access)
+_LAZY = {
+    "load_study": "api", "load_catalog": "api", "simulate": "api", "tables": "api", "solve": "api",
+    "query": "api", "Fleet": "fleet", "Front": "front", "FrontPoint": "front", "Study": "study",
+    "Catalog": "catalog", "StudyResult": "runner", "Design": "runner",
+    "InputError": "errors", "MissingResultsError": "errors", "NoDesignError": "errors",
+}
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'milpdesign' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

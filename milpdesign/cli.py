@@ -1,18 +1,24 @@
-"""The ``milpdesign`` command line.
+"""The ``milpdesign`` command line: a thin layer that parses arguments, calls the API
+(:mod:`milpdesign.api`) and formats the values it returns.
 
 Every subcommand has ``--help``. Bad input prints one line ``error: <file>, row N, field 'x': ...``
-and exits with status 2; a task no design can meet exits with status 1.
+and exits with status 2; a task no design can meet exits with status 1. Results go to stdout;
+progress bars and diagnostics go to stderr (``-q`` silences them, ``-v`` adds debug lines) through
+:mod:`logging`. A new subcommand is one ``cmd_<name>(args) -> int`` function plus one parser block
+in :func:`build_parser` (start it with ``_command``, which adds the shared ``-q``/``-v``).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import shlex
 import sys
 from pathlib import Path
 
 from .errors import InputError, MissingResultsError, NoDesignError
 
-DEFAULT_CACHE = Path(".cache") / "milpdesign"
+log = logging.getLogger("milpdesign")
 
 
 def _objectives(text: str) -> tuple[str, ...]:
@@ -39,8 +45,8 @@ def _add_data(p):
 
 
 def _add_cache(p):
-    p.add_argument("--cache", type=Path, default=DEFAULT_CACHE, metavar="DIR",
-                   help=f"results store folder (default: {DEFAULT_CACHE})")
+    p.add_argument("--cache", type=Path, default=None, metavar="DIR",
+                   help="results store folder (default: $MILPDESIGN_CACHE, else ./.cache/milpdesign)")
 
 
 def _add_query(p):
@@ -61,8 +67,12 @@ def _add_sim(p):
 
 
 def _catalog(args):
-    from .catalog import DEFAULT_CATALOG_DIR, load_catalog
-    return load_catalog(args.data or DEFAULT_CATALOG_DIR)
+    from .api import load_catalog
+    return load_catalog(args.data)
+
+
+def _progress(args) -> bool:
+    return not args.quiet
 
 
 def cmd_catalog(args) -> int:
@@ -95,22 +105,20 @@ def cmd_robot(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .runner import simulate_study
-    from .study import load_study
-    summary = simulate_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
-                             scheduler=args.scheduler, retry_failed=args.retry_failed)
+    from .api import simulate
+    summary = simulate(args.study, _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
+                       retry_failed=args.retry_failed, progress=_progress(args))
     print(summary.report())
     return 0 if summary.failed == 0 else 1
 
 
 def cmd_table(args) -> int:
-    from .runner import study_tables
-    from .study import load_study
-    study = load_study(args.study)
-    tables = study_tables(study, _catalog(args), cache_dir=args.cache, task=args.task, coverage=args.coverage)
-    for name, table in tables.items():
+    from .api import tables
+    from .report import slug
+    found = tables(args.study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    for name, table in found.items():
         if args.out:
-            out = args.out if len(tables) == 1 else args.out.with_name(f"{args.out.stem}_{_slug(name)}.csv")
+            out = args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{slug(name)}.csv")
             table.to_csv(out, index=False)
             print(f"{name}: {len(table)} rows, {int(table['feasible'].sum())} feasible -> {out}")
         else:
@@ -119,68 +127,127 @@ def cmd_table(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from .runner import solve_study
-    from .study import load_study
-    study = load_study(args.study)
-    outcome = solve_study(study, _catalog(args), cache_dir=args.cache, solver=args.solver, objectives=args.objectives,
-                          cross_check=args.cross_check, out_dir=args.out, task=args.task, coverage=args.coverage)
-    print(outcome)
+    from .api import solve
+    from .report import slug
+    catalog = _catalog(args)
+    result = solve(args.study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+                   cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
+    fronts = result.all_fronts
+    if args.out is not None:
+        for label, front in fronts.items():
+            target = args.out if len(fronts) == 1 else args.out / slug(label)
+            front.write(target, catalog)
+            log.info("wrote %s and front.json", target / "front.csv")
+    if args.json:
+        print(json.dumps(result.to_json(catalog), indent=2))
+        return 0
+    other = "antichain" if args.solver != "antichain" else "milp"
+    for label, front in fronts.items():
+        print(f"# {label}: {len(front.points)} nondominated designs ({args.solver}, {result.solve_s[label]:.2f} s)\n"
+              f"{front.to_frame().to_string(index=False)}")
+        if label in result.cross_check:
+            diffs = result.cross_check[label]
+            print(f"cross-check {args.solver} vs {other}: " + ("identical" if not diffs else "\n  ".join(diffs)))
     return 0
 
 
 def cmd_query(args) -> int:
-    from .runner import query_study
-    from .study import load_study
-    from .objectives import BUDGETS
+    from .api import load_study, query
+    from .front import Front
+    from .objectives import BUDGETS, OBJECTIVES
+    study, catalog = load_study(args.study), _catalog(args)
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
-    print(query_study(load_study(args.study), _catalog(args), minimize=args.minimize, budgets=budgets,
-                      cache_dir=args.cache, task=args.task, coverage=args.coverage))
+    tasks = [args.task] if args.task is not None else [t.name for t in study.tasks]
+    designs = [query(study, args.minimize, task=t, catalog=catalog, cache=args.cache, coverage=args.coverage,
+                     **budgets) for t in tasks]
+    if args.json:
+        print(json.dumps({"study": study.name, "designs": [d.to_json(catalog) for d in designs]}, indent=2))
+        return 0
+    for d in designs:
+        print(f"# {d.task}: least {d.minimize} with " + (", ".join(f"{k} <= {v:g}" for k, v in budgets.items())
+                                                         or "no budget") +
+              f"\n{Front(OBJECTIVES, [d.point]).to_frame().to_string(index=False)}")
     return 0
 
 
+def _run_summary(outcome) -> str:
+    sim, result = outcome.simulation, outcome.result
+    main = result.fronts[result.study.tasks[0].name]
+    agree = "agree" if not any(result.cross_check.values()) else "DISAGREE (see report)"
+    return "\n".join([
+        sim.report(),
+        f"{result.study.title}: report {outcome.report}",
+        f"  front: {len(main.points)} nondominated designs" + "".join(
+            f"; {k}: {len(f.points)}" for k, f in result.all_fronts.items() if f is not main),
+        f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
+        f"({sim.wall_s:,.0f} s wall now)",
+        f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and antichain fronts {agree}",
+        f"  total wall: {outcome.wall_s:,.0f} s"])
+
+
 def cmd_run(args) -> int:
+    from .api import load_study
     from .runner import run_study
-    from .study import load_study
-    summary = run_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
-                        scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports)
-    print(summary)
+    outcome = run_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
+                        scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
+                        progress=_progress(args))
+    print(_run_summary(outcome))
     return 0
 
 
 def cmd_report(args) -> int:
     from .runner import report_studies
-    print(report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
-                         workers=args.workers))
+    outcomes, index = report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
+                                     workers=args.workers, progress=_progress(args))
+    print("\n\n".join([_run_summary(o) for o in outcomes] + ([f"index: {index}"] if index else [])))
     return 0
 
 
 def cmd_plot_trajectory(args) -> int:
+    from .api import load_study
     from .report.examples import plot_example_trajectory
-    from .study import load_study
     out = plot_example_trajectory(load_study(args.study), _catalog(args), args.planner, args.out)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_plot_plan(args) -> int:
+    from .api import load_study
     from .report.examples import plot_planner_comparison
-    from .study import load_study
     out = plot_planner_comparison(load_study(args.study), _catalog(args), args.out)
     print(f"wrote {out}")
     return 0
+
+
+def _add_verbosity(p, default):
+    """-q / -v on the main parser and on every subcommand (``default`` SUPPRESS there, so an option
+    given before the subcommand is not reset by the subcommand's default)."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("-q", "--quiet", action="store_true", default=default,
+                       help="no progress bars and no diagnostics on stderr")
+    group.add_argument("-v", "--verbose", action="store_true", default=default, help="debug diagnostics on stderr")
+
+
+def _command(sub, name: str, help: str) -> argparse.ArgumentParser:
+    """A subcommand's parser with the shared options."""
+    p = sub.add_parser(name, help=help, description=help)
+    _add_verbosity(p, argparse.SUPPRESS)
+    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
         "modules, batteries and planner chosen together."))
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    _add_verbosity(parser, False)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("catalog", help="print the battery, actuation and sensing catalogs")
+    p = _command(sub, "catalog", "print the battery, actuation and sensing catalogs")
     _add_data(p)
     p.set_defaults(func=cmd_catalog)
 
-    p = sub.add_parser("robot", help="least-cost battery for one robot carrying a given energy")
+    p = _command(sub, "robot", "least-cost battery for one robot carrying a given energy")
     p.add_argument("type", help="robot type: aerial_m, aerial_l or ground")
     p.add_argument("variant", help="actuation variant, e.g. V1")
     p.add_argument("--energy-wh", type=_non_negative, required=True, help="energy the robot must carry (Wh)")
@@ -188,19 +255,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     p.set_defaults(func=cmd_robot)
 
-    p = sub.add_parser("simulate", help="tabulate every planner x fleet x map of a study into the results store")
+    p = _command(sub, "simulate", "tabulate every planner x fleet x map of a study into the results store")
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("table", help="design table(s) of a study from the results store (no new simulation)")
+    p = _command(sub, "table", "design table(s) of a study from the results store (no new simulation)")
     _add_query(p)
     p.add_argument("--out", type=Path, default=None, metavar="FILE.csv", help="write CSV instead of printing")
     p.set_defaults(func=cmd_table)
 
-    p = sub.add_parser("solve", help="Pareto front(s) of a study from its design tables")
+    p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
     _add_query(p)
     p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp")
     p.add_argument("--objectives", type=_objectives, default="cost_usd,energy_wh,time_s",
@@ -208,17 +275,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cross-check", action="store_true",
                    help="also solve with the antichain solver and report any difference point by point")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write front.csv / front.json here")
+    p.add_argument("--json", action="store_true", help="print every front as one JSON document")
     p.set_defaults(func=cmd_solve)
 
-    p = sub.add_parser("query", help="one design: least cost, energy or time under budgets (MILP)")
+    p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
     p.add_argument("--max-cost-usd", type=_non_negative, default=None)
     p.add_argument("--max-energy-wh", type=_non_negative, default=None)
     p.add_argument("--max-time-s", type=_non_negative, default=None)
+    p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
     p.set_defaults(func=cmd_query)
 
-    p = sub.add_parser("run", help="the main job: simulate, tabulate, solve, cross-check and write the report")
+    p = _command(sub, "run", "the main job: simulate, tabulate, solve, cross-check and write the report")
     p.add_argument("study", nargs="?", default="cs1", help="cs1..cs4 or a study TOML file (default: cs1)")
     p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
     _add_sim(p)
@@ -226,7 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="regenerate reports (runs what is missing from the store)")
+    p = _command(sub, "report", "regenerate reports (runs what is missing from the store)")
     p.add_argument("study", help="'all' or cs1..cs4 or a study TOML file")
     p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
@@ -234,14 +303,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("plot-trajectory", help="one executed trajectory coloured by speed, and coverage(t)")
+    p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--planner", default="DARP")
     p.add_argument("--out", type=Path, default=Path("trajectory.png"))
     _add_data(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
-    p = sub.add_parser("plot-plan", help="waypoints of the three planners for one heterogeneous fleet")
+    p = _command(sub, "plot-plan", "waypoints of the three planners for one heterogeneous fleet")
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--out", type=Path, default=Path("planners.png"))
     _add_data(p)
@@ -249,11 +318,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    from . import __version__
+    return __version__
+
+
+def _simulate_hint(args) -> str:
+    """The simulate command for the user's own study, catalog and store."""
+    words = ["milpdesign", "simulate", str(args.study)]
+    for option in ("data", "cache"):
+        if getattr(args, option, None) is not None:
+            words += [f"--{option}", str(getattr(args, option))]
+    return shlex.join(words)
+
+
+def _configure_logging(args) -> None:
+    level = logging.WARNING if args.quiet else logging.DEBUG if args.verbose else logging.INFO
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s" if args.verbose else "%(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(level)
+    log.propagate = False
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    _configure_logging(args)
     try:
         return args.func(args)
-    except (InputError, MissingResultsError) as exc:
+    except MissingResultsError as exc:
+        print(f"error: {exc}; run `{_simulate_hint(args)}` first", file=sys.stderr)
+        return 2
+    except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except NoDesignError as exc:

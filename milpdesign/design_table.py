@@ -127,7 +127,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     missing = [s for *_, s in runs if s.key not in results]
     if missing:
         raise MissingResultsError(f"{len(missing)} of {len(runs)} runs for task {task.name!r} are not in the store "
-                                  f"{getattr(store, 'path', '')}; run `milpdesign simulate {study.name}` first")
+                                  f"{getattr(store, 'path', '')}")
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
     rows = []
     row_order = list(dict.fromkeys((p, f) for f, p, _, _ in runs))

@@ -86,25 +86,31 @@ class Front:
         out_dir.mkdir(parents=True, exist_ok=True)
         csv_path, json_path = out_dir / "front.csv", out_dir / "front.json"
         self.to_frame().to_csv(csv_path, index=False, float_format="%.6f")
-        payload = {"objectives": list(self.objectives), "solver": self.solver, "stats": self.stats,
-                   "points": [_point_json(p, catalog) for p in self.points]}
-        json_path.write_text(json.dumps(payload, indent=2) + "\n")
+        json_path.write_text(json.dumps(self.to_json(catalog), indent=2) + "\n")
         return csv_path, json_path
 
+    def to_json(self, catalog: Catalog | None = None) -> dict:
+        """A JSON-ready dict (``json.dumps`` it): objectives, solver, stats and every point; with
+        ``catalog`` each robot type also carries its cost and mass breakdown (as in front.json)."""
+        return {"objectives": list(self.objectives), "solver": self.solver, "stats": self.stats,
+                "points": [point_json(p, catalog) for p in self.points]}
 
-def _point_json(point: FrontPoint, catalog: Catalog) -> dict:
+
+def point_json(point: FrontPoint, catalog: Catalog | None = None) -> dict:
+    """One design as a JSON-ready dict; breakdowns per robot need ``catalog``."""
     robots = {}
     for t, d in point.types.items():
         if d.count == 0:
             continue
+        robots[t] = {"count": d.count, "actuation": d.actuation, "battery": d.battery, "capacity_wh": d.capacity_wh}
+        if catalog is None:
+            continue
         r = design_robot(catalog, t, d.actuation, d.capacity_wh, battery=d.battery)
-        robots[t] = {"count": d.count, "actuation": d.actuation, "battery": d.battery,
-                     "capacity_wh": d.capacity_wh, "cost_usd": r.cost_usd, "mass_kg": r.mass_kg,
-                     "m_max_kg": r.m_max_kg,
-                     "cost_breakdown_usd": {"actuation": r.actuation_cost_usd, "sensing": r.sensing_cost_usd,
-                                            "battery": r.battery_cost_usd},
-                     "mass_breakdown_kg": {"actuation": r.actuation_mass_kg, "sensing": r.sensing_mass_kg,
-                                           "battery": r.battery_mass_kg}}
+        robots[t].update({"cost_usd": r.cost_usd, "mass_kg": r.mass_kg, "m_max_kg": r.m_max_kg,
+                          "cost_breakdown_usd": {"actuation": r.actuation_cost_usd, "sensing": r.sensing_cost_usd,
+                                                 "battery": r.battery_cost_usd},
+                          "mass_breakdown_kg": {"actuation": r.actuation_mass_kg, "sensing": r.sensing_mass_kg,
+                                                "battery": r.battery_mass_kg}})
     return {"cost_usd": point.cost_usd, "energy_wh": point.energy_wh, "time_s": point.time_s,
             "planner": point.planner, "fleet": point.fleet_label, "robots": robots}
 

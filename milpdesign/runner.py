@@ -4,6 +4,8 @@ Each stage returns a plain value; the CLI only formats them.
 """
 from __future__ import annotations
 
+import logging
+import os
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -12,16 +14,18 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from simulation.store import ResultStore
+from simulation.store import DEFAULT_CACHE_DIR, ResultStore
 from simulation.tabulation import TabulationSummary, tabulate
 
 from .catalog import Catalog
 from .design_table import build_design_table, study_runs
 from .errors import InputError, NoDesignError
-from .front import Front, fronts_equal
-from .problem import OBJECTIVES, DesignProblem, explain_infeasibility
-from .report import slug
+from .front import FrontPoint, fronts_equal, point_json
+from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
+from .problem import DesignProblem, explain_infeasibility
 from .study import Study, Task, load_study
+
+log = logging.getLogger(__name__)
 
 SOLVERS = ("milp", "antichain", "enumerate")
 ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4")
@@ -40,11 +44,26 @@ def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -
     return fn(problem, objectives=tuple(objectives))
 
 
+def cache_path(cache_dir=None) -> Path:
+    """The results store folder: ``cache_dir`` if given, else ``$MILPDESIGN_CACHE``, else
+    ``./.cache/milpdesign`` relative to the working folder. The one place the default is resolved
+    (CLI and API both come through here)."""
+    if cache_dir is not None:
+        return Path(cache_dir)
+    return Path(os.environ.get("MILPDESIGN_CACHE") or DEFAULT_CACHE_DIR)
+
+
+def open_store(cache_dir=None) -> ResultStore:
+    path = cache_path(cache_dir)
+    log.debug("results store %s", path)
+    return ResultStore.open(path)
+
+
 def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None,
                    retry_failed=False, progress=True) -> TabulationSummary:
     """Every planner x fleet x map the study needs, simulated once into the results store."""
     specs = [spec for *_, spec in study_runs(study, catalog)]
-    with ResultStore.open(cache_dir) as store:
+    with open_store(cache_dir) as store:
         return tabulate(specs, store, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
                         progress=progress)
 
@@ -53,7 +72,7 @@ def _select_tasks(study: Study, task: str | None) -> list[Task]:
     if task is None:
         return list(study.tasks)
     for i, t in enumerate(study.tasks, start=1):
-        if task in (t.name, str(i)):
+        if str(task) in (t.name, str(i)):
             return [t]
     raise InputError(study.path, f"unknown task {task!r}; tasks: " + ", ".join(
         f"{i} ({t.name})" for i, t in enumerate(study.tasks, start=1)), field="tasks")
@@ -70,79 +89,130 @@ def _with_coverage(task: Task, coverage: float | None) -> Task:
 
 def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None) -> dict[str, pd.DataFrame]:
     """Design table per task, read from the store (no simulation)."""
-    with ResultStore.open(cache_dir) as store:
+    with open_store(cache_dir) as store:
         return {t.name: build_design_table(study, t, catalog, store)
                 for t in (_with_coverage(t, coverage) for t in _select_tasks(study, task))}
 
 
-def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp", objectives=OBJECTIVES,
-                cross_check=False, out_dir=None, task=None, coverage=None) -> str:
-    """Every front of the study as text: one per task and, on the first task, one per comparison.
-
-    ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
-    antichain) and lists differences point by point; ``out_dir`` writes front.csv / front.json
-    (in a sub-folder per front when there are several).
-    """
-    tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
-    jobs = [(name, table, study.constraints) for name, table in tables.items()]
-    if _select_tasks(study, task)[0] is study.tasks[0]:  # comparisons are posed on the first task
-        jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
-    lines = []
-    for label, table, constraints in jobs:
-        problem = DesignProblem(table, catalog, constraints)
-        t0 = time.perf_counter()
-        front = solve(problem, solver, objectives)
-        lines.append(f"# {label}: {len(front.points)} nondominated designs ({solver}, "
-                     f"{time.perf_counter() - t0:.2f} s)\n{front.to_frame().to_string(index=False)}")
-        if cross_check:
-            other = "antichain" if solver != "antichain" else "milp"
-            diffs = fronts_equal(front, solve(problem, other, objectives))
-            lines.append(f"cross-check {solver} vs {other}: " + ("identical" if not diffs else "\n  ".join(diffs)))
-        if out_dir is not None:
-            target = Path(out_dir) if len(jobs) == 1 else Path(out_dir) / slug(label)
-            front.write(target, catalog)
-            lines.append(f"wrote {target / 'front.csv'} and front.json")
-    return "\n".join(lines)
-
-
-def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict, cache_dir=None, task=None,
-                coverage=None) -> str:
-    """Single MILP queries, e.g. the cheapest design with time_s <= 300, per task.
-
-    Raises NoDesignError (with the reason) when no design meets a task within the budgets.
-    """
-    from .milp import DesignMILP
-
-    lines = []
-    for name, table in study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage).items():
-        problem = DesignProblem(table, catalog, study.constraints.with_budgets(**budgets))
-        point = DesignMILP(problem).minimize(minimize)
-        if point is None:
-            raise NoDesignError(f"{name}: {explain_infeasibility(problem)}")
-        lines.append(f"# {name}: least {minimize} with " + (", ".join(f"{k} <= {v:g}" for k, v in budgets.items())
-                                                            or "no budget") +
-                     f"\n{Front(OBJECTIVES, [point]).to_frame().to_string(index=False)}")
-    return "\n".join(lines)
-
-
 @dataclass
 class StudyResult:
-    """Everything a report needs, as plain values."""
+    """The fronts of a study and what they were computed from, as plain values.
+
+    ``fronts`` maps task name -> Front, ``comparisons`` comparison name -> Front (posed on the
+    first task). ``population`` and ``sensitivity`` are filled by :func:`run_study` (the report's
+    extras) and empty otherwise.
+    """
 
     study: Study
     tables: dict  # task name -> design table
     fronts: dict  # task name -> co-design Front
     comparisons: dict  # comparison name -> Front (first task, extra constraints)
-    cross_check: dict  # front label -> list of MILP vs antichain differences
-    population: dict  # runs, cpu_s, wall_s, simulated_now, failed
-    query_s: float
+    cross_check: dict  # front label -> list of differences against the cross-check solver (when asked)
+    population: dict = field(default_factory=dict)  # runs, cpu_s, wall_s, simulated_now, failed
+    query_s: float = 0.0  # wall seconds of the main solver over every front
     # coverage threshold -> (feasible rows, Front or None) for the first task, re-queried from the store
     sensitivity: dict = field(default_factory=dict)
+    solver: str = "milp"
+    objectives: tuple = OBJECTIVES
+    solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
+
+    @property
+    def all_fronts(self) -> dict:
+        """Task fronts then comparison fronts, by label."""
+        return {**self.fronts, **self.comparisons}
+
+    def to_json(self, catalog: Catalog | None = None) -> dict:
+        """A JSON-ready dict: every front (``Front.to_json``) with its solve time and cross-check."""
+        def entry(label, front):
+            return {**front.to_json(catalog), "solve_s": self.solve_s.get(label),
+                    "cross_check": self.cross_check.get(label)}
+        return {"study": self.study.name, "title": self.study.title, "solver": self.solver,
+                "objectives": list(self.objectives),
+                "fronts": {k: entry(k, f) for k, f in self.fronts.items()},
+                "comparisons": {k: entry(k, f) for k, f in self.comparisons.items()}}
+
+
+def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp", objectives=OBJECTIVES,
+                cross_check=False, task=None, coverage=None, progress=False) -> StudyResult:
+    """Every front of the study: one per task and, when the first task is among them, one per comparison.
+
+    ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
+    antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
+    """
+    objectives = check_objectives(objectives)
+    tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
+    jobs = [(name, table, study.constraints) for name, table in tables.items()]
+    comparisons_posed = _select_tasks(study, task)[0] is study.tasks[0]
+    if comparisons_posed:
+        jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
+    result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
+    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts", unit="front",
+                                                         disable=not progress, file=sys.stderr, dynamic_ncols=True)):
+        problem = DesignProblem(table, catalog, constraints)
+        t0 = time.perf_counter()
+        front = solve(problem, solver, objectives)
+        result.solve_s[label] = time.perf_counter() - t0
+        log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
+        if cross_check:
+            other = "antichain" if solver != "antichain" else "milp"
+            result.cross_check[label] = fronts_equal(front, solve(problem, other, objectives))
+        (result.fronts if i < len(tables) else result.comparisons)[label] = front
+    result.query_s = sum(result.solve_s.values())
+    return result
+
+
+@dataclass(frozen=True)
+class Design:
+    """One query answer: the least ``minimize`` design for ``task`` within ``budgets``."""
+
+    study: str
+    task: str
+    minimize: str
+    budgets: dict  # budget name (max_cost_usd, ...) -> bound
+    point: FrontPoint
+
+    def to_json(self, catalog: Catalog | None = None) -> dict:
+        """A JSON-ready dict; with ``catalog`` the robots carry cost and mass breakdowns."""
+        return {"study": self.study, "task": self.task, "minimize": self.minimize, "budgets": dict(self.budgets),
+                "design": point_json(self.point, catalog)}
+
+
+def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict, cache_dir=None, task=None,
+                coverage=None) -> dict[str, Design]:
+    """Single MILP queries per task, e.g. the cheapest design with time_s <= 300.
+
+    ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
+    the reason) when no design meets a task within the budgets.
+    """
+    from .milp import DesignMILP
+
+    check_objective_names([minimize])
+    unknown = sorted(set(budgets) - set(BUDGETS.values()))
+    if unknown:
+        raise InputError("budgets", f"unknown budget {unknown[0]!r}; expected one of {', '.join(BUDGETS.values())}")
+    designs = {}
+    for name, table in study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage).items():
+        problem = DesignProblem(table, catalog, study.constraints.with_budgets(**budgets))
+        point = DesignMILP(problem).minimize(minimize)
+        if point is None:
+            raise NoDesignError(f"{name}: {explain_infeasibility(problem)}")
+        designs[name] = Design(study.name, name, minimize, dict(budgets), point)
+    return designs
+
+
+@dataclass
+class RunOutcome:
+    """What the main job did: the simulation summary, the fronts and where the report is."""
+
+    simulation: TabulationSummary
+    result: StudyResult
+    report: Path  # the study's README.md
+    wall_s: float
 
 
 def run_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None, retry_failed=False,
-              reports_dir: Path | str = "reports", progress=True) -> str:
-    """The main job. Returns the final summary text."""
+              reports_dir: Path | str = "reports", progress=True) -> RunOutcome:
+    """The main job: simulate, solve every front (MILP, cross-checked by the antichain solver), write the report."""
     from .report.study_report import write_study_report
 
     wall0 = time.perf_counter()
@@ -150,43 +220,20 @@ def run_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, s
                          retry_failed=retry_failed, progress=progress)
     result = solve_fronts(study, catalog, cache_dir=cache_dir, simulation=sim, progress=progress)
     readme = write_study_report(result, catalog, Path(reports_dir) / study.name)
-    main = result.fronts[study.tasks[0].name]
-    agree = "agree" if not any(result.cross_check.values()) else "DISAGREE (see report)"
-    return "\n".join([
-        sim.report(),
-        f"{study.title}: report {readme}",
-        f"  front: {len(main.points)} nondominated designs" + "".join(
-            f"; {k}: {len(f.points)}" for k, f in {**result.fronts, **result.comparisons}.items()
-            if f is not main),
-        f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
-        f"({sim.wall_s:,.0f} s wall now)",
-        f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and antichain fronts {agree}",
-        f"  total wall: {time.perf_counter() - wall0:,.0f} s"])
+    return RunOutcome(sim, result, Path(readme), time.perf_counter() - wall0)
 
 
 def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: TabulationSummary,
                  progress=True) -> StudyResult:
-    """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain solver."""
-    tables, fronts, comparisons, checks = {}, {}, {}, {}
-    query_s = 0.0
-    with ResultStore.open(cache_dir) as store:
-        for task in study.tasks:
-            tables[task.name] = build_design_table(study, task, catalog, store)
+    """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
+    solver, plus the report's population figures and coverage sensitivity."""
+    result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
+    with open_store(cache_dir) as store:
         cpu_s = store.cpu_seconds(spec.key for *_, spec in study_runs(study, catalog))
-        sensitivity = coverage_sensitivity(study, catalog, store, tables[study.tasks[0].name])
-    jobs = [(t.name, t.name, study.constraints) for t in study.tasks]
-    jobs += [(c.name, study.tasks[0].name, c.constraints) for c in study.comparisons]
-    for label, task_name, constraints in tqdm(jobs, desc="solving fronts", unit="front", disable=not progress,
-                                              file=sys.stderr, dynamic_ncols=True):
-        problem = DesignProblem(tables[task_name], catalog, constraints)
-        t0 = time.perf_counter()
-        front = solve(problem, "milp")
-        query_s += time.perf_counter() - t0
-        checks[label] = fronts_equal(front, solve(problem, "antichain"))
-        (fronts if label == task_name else comparisons)[label] = front
-    population = {"runs": len(study_runs(study, catalog)), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
-                  "simulated_now": simulation.done, "failed": simulation.failed}
-    return StudyResult(study, tables, fronts, comparisons, checks, population, query_s, sensitivity)
+        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[study.tasks[0].name])
+    result.population = {"runs": len(study_runs(study, catalog)), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
+                         "simulated_now": simulation.done, "failed": simulation.failed}
+    return result
 
 
 COVERAGE_SENSITIVITY = (0.90, 0.95, 0.98)
@@ -218,13 +265,14 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
 
 
 def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir: Path | str = "reports",
-                   workers=None) -> str:
-    """Regenerate the reports of one study or of all four, and reports/index.md."""
+                   workers=None, progress=True) -> tuple[list[RunOutcome], Path | None]:
+    """Regenerate the reports of one study or of all four; with "all" also reports/index.md (its path)."""
     names = ALL_STUDIES if which == "all" else (which,)
-    outputs = [run_study(load_study(n), catalog, cache_dir=cache_dir, workers=workers, reports_dir=reports_dir)
-               for n in names]
+    outcomes = [run_study(load_study(n), catalog, cache_dir=cache_dir, workers=workers, reports_dir=reports_dir,
+                          progress=progress) for n in names]
+    index = None
     if which == "all":
         from .report.index import write_index
-        outputs.append(f"index: {write_index(reports_dir)}")
-    return "\n\n".join(outputs)
+        index = Path(write_index(reports_dir))
+    return outcomes, index
 

@@ -36,7 +36,7 @@ def test_report_written_with_figures_and_fronts(report):
     assert len(pd.read_csv(out / "design_table.csv")) == 3 * len(study.fleets(load_catalog()))
     payload = json.loads((out / "front.json").read_text())
     assert payload["points"] and all(p["robots"] for p in payload["points"])
-    assert "MILP and antichain fronts agree" in summary
+    assert summary.result.cross_check and not any(summary.result.cross_check.values())  # MILP == antichain
 
 
 def test_fronts_are_nondominated_and_agree(report):
@@ -62,7 +62,7 @@ def test_rerun_skips_every_simulation(report):
     root, study, _ = report
     summary = run_study(study, load_catalog(), cache_dir=root / "cache", workers=1, reports_dir=root / "again",
                         progress=False)
-    assert "0 simulated now" in summary
+    assert summary.simulation.done == 0 and summary.simulation.skipped == summary.simulation.runs_total
 
 
 def test_cli_table_requery_and_infeasible_exit(report, capsys):

@@ -1,0 +1,89 @@
+"""The Python API: load a study, simulate it into the results store, solve its fronts, query one design.
+
+Re-exported by ``milpdesign`` (``import milpdesign as md; md.solve("cs1")``) and used by the
+command line, so a script and ``milpdesign solve`` compute the same values. Every function takes
+a study as a :class:`~milpdesign.study.Study` or as what :func:`load_study` accepts, and
+``catalog=None`` (the paper's catalogs) and ``cache=None`` (the results store: ``$MILPDESIGN_CACHE``
+or ``./.cache/milpdesign``, see :func:`milpdesign.runner.cache_path`).
+
+>>> import milpdesign as md
+>>> study = md.load_study("cs1")
+>>> study.name, len(study.fleets(md.load_catalog()))
+('cs1', 342)
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .catalog import Catalog
+from .catalog import load_catalog as _read_catalog
+from .objectives import BUDGETS, OBJECTIVES
+from .study import Study
+from .study import load_study as _read_study
+
+
+def load_study(name_or_path, data=None) -> Study:
+    """A validated study: a bundled name (``cs1``..``cs4``) or a TOML path. ``data`` is a folder
+    to look names up in instead of the bundled studies (``<data>/<name>.toml``)."""
+    if isinstance(name_or_path, Study):
+        return name_or_path
+    path = Path(name_or_path)
+    if data is not None and not path.suffix and not path.exists():
+        return _read_study(Path(data) / f"{name_or_path}.toml")
+    return _read_study(name_or_path)
+
+
+def load_catalog(data=None) -> Catalog:
+    """The module catalogs of folder ``data`` (battery.csv, actuation.csv, sensing.csv); default the paper's."""
+    from .catalog import DEFAULT_CATALOG_DIR
+    return _read_catalog(DEFAULT_CATALOG_DIR if data is None else data)
+
+
+def _catalog(catalog) -> Catalog:
+    return catalog if isinstance(catalog, Catalog) else load_catalog(catalog)
+
+
+def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, progress=True, retry_failed=False):
+    """Simulate every run the study needs that the store lacks; returns the
+    :class:`~simulation.tabulation.TabulationSummary`. ``scheduler``: a Dask scheduler address
+    (needs the ``[dask]`` extra); ``workers``: local processes (default: all cores)."""
+    from .runner import simulate_study
+    return simulate_study(load_study(study), _catalog(catalog), cache_dir=cache, workers=workers,
+                          scheduler=scheduler, retry_failed=retry_failed, progress=progress)
+
+
+def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
+    """Design table per task (pandas DataFrames) from the store; ``coverage`` overrides every threshold."""
+    from .runner import study_tables
+    return study_tables(load_study(study), _catalog(catalog), cache_dir=cache, task=task, coverage=coverage)
+
+
+def solve(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
+          cross_check=False, progress=False):
+    """The study's fronts from the store (no simulation): a :class:`~milpdesign.runner.StudyResult`
+    whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
+
+    ``solver``: milp, antichain or enumerate (same fronts); ``objectives``: 2 or 3 of
+    cost_usd, energy_wh, time_s (default all three). Raises MissingResultsError when the store
+    lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
+    """
+    from .runner import solve_study
+    return solve_study(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
+                       objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
+                       task=task, coverage=coverage, progress=progress)
+
+
+def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, max_time_s=None, task=None,
+          catalog=None, cache=None, coverage=None):
+    """The least-``minimize`` design of one task (default: the first) within the budgets, by one
+    MILP solve: a :class:`~milpdesign.runner.Design`. NoDesignError (with the reason) when none exists."""
+    from .runner import query_study
+    study = load_study(study)
+    given = {"max_cost_usd": max_cost_usd, "max_energy_wh": max_energy_wh, "max_time_s": max_time_s}
+    budgets = {b: given[b] for b in BUDGETS.values() if given[b] is not None}
+    designs = query_study(study, _catalog(catalog), minimize=minimize, budgets=budgets, cache_dir=cache,
+                          task=1 if task is None else task, coverage=coverage)
+    return next(iter(designs.values()))
+
+
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query"]
