@@ -18,6 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from simulation.executor import execute, waypoint_poses  # noqa: E402
+from simulation.optional import require  # noqa: E402
 from simulation.reeds_shepp import sample_chain, shortest_paths  # noqa: E402
 from simulation.speed_profile import max_speed_sq_profile, speed_limit_sq, interval_times_s  # noqa: E402
 from tests.fleets import robot as catalog_robot  # noqa: E402
@@ -53,7 +54,7 @@ def main() -> None:
 
     t_rs = best_time_s(lambda: shortest_paths(poses[:-1], poses[1:], robot.r_turn_m))
     t_sample = best_time_s(lambda: sample_chain(poses, robot.r_turn_m, 1.0))
-    import rsplan
+    rsplan = require("rsplan", "crosscheck")
     start = time.perf_counter()
     rsplan_length = sum(rsplan.path(tuple(a), tuple(b), robot.r_turn_m, 0.0, 1.0, length_tolerance=0).total_length
                         for a, b in zip(poses[:-1], poses[1:]))

@@ -14,9 +14,10 @@ from pathlib import Path
 
 from simulation.model import RobotSpec
 
+from .bundled import CATALOG_DIR
 from .errors import InputError
 
-DEFAULT_CATALOG_DIR = Path(__file__).resolve().parent.parent / "data" / "catalogs"
+DEFAULT_CATALOG_DIR = CATALOG_DIR  # the paper's tables, bundled
 ROBOT_TYPES = ("aerial_m", "aerial_l", "ground")
 PATH_TYPES = ("reeds_shepp",)
 

@@ -16,6 +16,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from simulation.optional import MissingBackendError
+
 from .errors import InputError, MissingResultsError, NoDesignError
 
 log = logging.getLogger("milpdesign")
@@ -349,7 +351,7 @@ def main(argv=None) -> int:
     except MissingResultsError as exc:
         print(f"error: {exc}; run `{_simulate_hint(args)}` first", file=sys.stderr)
         return 2
-    except InputError as exc:
+    except (InputError, MissingBackendError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except NoDesignError as exc:

@@ -50,12 +50,11 @@ import numpy as np
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
 
+from .bundled import STUDY_DIR
 from .catalog import ROBOT_TYPES, Catalog
 from .errors import InputError
 from .fleet import Fleet
 from .problem import Constraints
-
-STUDY_DIR = Path(__file__).resolve().parent.parent / "data" / "studies"
 
 
 @dataclass(frozen=True)

@@ -24,11 +24,12 @@ Example
 -------
 >>> import numpy as np
 >>> from simulation.model import MapSpec, Trajectory
->>> from tests.fleets import robot
+>>> from milpdesign.catalog import load_catalog
+>>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
 >>> world = MapSpec("strip", 100.0, 40.0, targets_xy=((50.0, 20.0),))
 >>> x = np.arange(0.0, 101.0)
 >>> traj = Trajectory(x / 10.0, x, np.full_like(x, 20.0), 0 * x, 0 * x + 10.0, 0 * x, 0 * x)
->>> ev = evaluate(world, [robot("aerial_m")], [traj])
+>>> ev = evaluate(world, [robot("aerial_m", "V1")], [traj])
 >>> round(ev.final_coverage, 2), ev.time_to_detect_s(1, 0.5) < 10.0
 (0.6, True)
 """
@@ -369,9 +370,10 @@ def exposure_curves(targets_xy, robots: Sequence[RobotSpec], trajectories: Seque
     total (the robot has finished). Complexity O(n_targets * sum_r n_r + n_targets * n_grid).
 
     >>> from simulation.model import Trajectory
-    >>> from tests.fleets import robot
+    >>> from milpdesign.catalog import load_catalog
+    >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
     >>> t = np.array([0.0, 10.0]); z = np.zeros(2)
-    >>> exposure_curves([(0.0, 0.0)], [robot("ground")], [Trajectory(t, z, z, z, z, z, z)],
+    >>> exposure_curves([(0.0, 0.0)], [robot("ground", "V1")], [Trajectory(t, z, z, z, z, z, z)],
     ...                 np.array([0.0, 5.0, 20.0])).round(3)
     array([[0.  , 4.95, 9.9 ]])
     """

@@ -38,8 +38,9 @@ constant d(v_mps)/dt on the interval from sample i to i+1, and 0 at the last sam
 
 Example:
     >>> import numpy as np
-    >>> from tests.fleets import robot
-    >>> traj = execute(robot("ground"), (0.0, 0.0), np.array([[100.0, 0.0]]))
+    >>> from milpdesign.catalog import load_catalog
+    >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
+    >>> traj = execute(robot("ground", "V1"), (0.0, 0.0), np.array([[100.0, 0.0]]))
     >>> round(traj.duration_s, 6)  # 5 s up to 5 m/s, 75 m cruise (15 s), 5 s down
     25.0
 """

@@ -23,10 +23,11 @@ linear, so the bound holds at every tau: ``RobotRun.energy_at_wh(tau)`` matches
 Example
 -------
 >>> from simulation.model import MapSpec
->>> from tests.fleets import robot
+>>> from milpdesign.catalog import load_catalog
+>>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
 >>> world = MapSpec("M1", 400.0, 800.0)
->>> spec = RunSpec.build(world, "DARP", [robot("ground")], cell_m=2.0, dt_s=1.0, ds_m=1.0, seed=0)
->>> len(spec.key), spec.key == RunSpec.build(world, "DARP", [robot("ground")]).key
+>>> spec = RunSpec.build(world, "DARP", [robot("ground", "V1")], cell_m=2.0, dt_s=1.0, ds_m=1.0, seed=0)
+>>> len(spec.key), spec.key == RunSpec.build(world, "DARP", [robot("ground", "V1")]).key
 (64, True)
 """
 from __future__ import annotations

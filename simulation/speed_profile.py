@@ -43,6 +43,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from simulation.optional import require
+
 BACKENDS = ("forward_backward", "casadi", "cvxpy")
 
 
@@ -68,7 +70,7 @@ def forward_backward(interval_m: np.ndarray, b_max: np.ndarray, a_lon_max_mps2: 
 def casadi_ipopt(interval_m: np.ndarray, b_max: np.ndarray, a_lon_max_mps2: float,
                  tol: float = 1e-9) -> np.ndarray:
     """The same optimum from the convex program solved by IPOPT (reference backend, slow)."""
-    import casadi as ca
+    ca = require("casadi", "crosscheck")
 
     ds = np.asarray(interval_m, dtype=float)
     n = len(b_max)
@@ -98,7 +100,7 @@ def casadi_ipopt(interval_m: np.ndarray, b_max: np.ndarray, a_lon_max_mps2: floa
 
 def cvxpy_clarabel(interval_m: np.ndarray, b_max: np.ndarray, a_lon_max_mps2: float) -> np.ndarray:
     """The same optimum from the DCP form of the convex program (Clarabel; cross-check backend)."""
-    import cvxpy as cp
+    cp = require("cvxpy", "crosscheck")
 
     ds = np.asarray(interval_m, dtype=float)
     n = len(b_max)

@@ -32,6 +32,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
+from simulation.optional import require
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore
 
@@ -201,7 +202,8 @@ def _run_dask(todo: list, scheduler, run_fn, commit) -> None:
 
     A task that kills its worker repeatedly (Dask's KilledWorker) is recorded as a failed run.
     """
-    from distributed import Client, as_completed
+    distributed = require("distributed", "dask")
+    Client, as_completed = distributed.Client, distributed.as_completed
 
     address = getattr(scheduler, "scheduler_address", scheduler)  # an address or a cluster object
     with Client(address) as client:

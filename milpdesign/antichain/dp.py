@@ -21,6 +21,7 @@ flattens them into a dict, which is how a front point's design is read back.
 
 Example (the analytic loop r >= f + a r, least fixed point f / (1 - a))::
 
+    >>> from milpdesign.antichain.posets import Reals
     >>> R = Reals()
     >>> inner = MonotoneMap(Product(R, R), Product(R, R), lambda fp: (fp[0] + 0.5 * fp[1],) * 2)
     >>> Loop(inner).h(2.0).points     # 4.0 to within the loop tolerance (1e-12 relative)

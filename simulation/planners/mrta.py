@@ -53,7 +53,8 @@ Complexity: O(N^2) for the allocation, O(sum_j steps_j K_j^2) for the ergodic ru
 
 Example:
     >>> from simulation.model import MapSpec, default_starts_xy
-    >>> from tests.fleets import robot
+    >>> from milpdesign.catalog import load_catalog
+    >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
     >>> world = MapSpec("demo", 400.0, 800.0)
     >>> fleet = [robot("aerial_l", "V1"), robot("ground", "V1")]
     >>> plan_ = plan(fleet, world, default_starts_xy(world, 2), seed=0)
