@@ -104,6 +104,13 @@ def test_missing_results_hint_repeats_the_users_own_options(tmp_path, small, cap
     assert f"run `milpdesign simulate {path} --data {data} --cache {tmp_path / 'empty'}` first" in err
 
 
+def test_verbose_logs_diagnostics_to_stderr_and_study_names_resolve_in_data(small, capsys):
+    path, cache = small
+    code, out, err = _run(["-v", "solve", str(path), "--cache", str(cache), "--solver", "enumerate"], capsys)
+    assert code == 0 and out.startswith("# cover S: ") and f"results store {cache}" in err
+    assert md.load_study(path.stem, data=path.parent).path == str(path)
+
+
 def test_version_is_the_package_metadata(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--version"])
