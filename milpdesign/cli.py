@@ -41,6 +41,33 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _fleet(text: str):
+    """A fleet option: the label format ``1 aerial_m V1 + 2 ground V2`` (``Fleet.parse``)."""
+    from .fleet import Fleet
+    try:
+        return Fleet.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _add_fleet(p):
+    p.add_argument("--fleet", type=_fleet, default=None, metavar="LABEL",
+                   help="e.g. '1 aerial_m V2 + 1 ground V2' (default: one robot of each type, as in the reports)")
+
+
+def _catalog_fleet(args, catalog):
+    """``--fleet`` (or the reports' representative fleet), every module checked against ``catalog``."""
+    from .report.examples import REPRESENTATIVE_FLEET
+    fleet = args.fleet or REPRESENTATIVE_FLEET
+    for t, v, _ in fleet.groups:
+        try:
+            catalog.actuation_module(t, v)
+        except KeyError:
+            raise InputError(catalog.source, f"fleet {fleet.label!r}: no actuation module {t} {v}",
+                             field="--fleet") from None
+    return fleet
+
+
 def _add_data(p):
     p.add_argument("--data", type=Path, default=None, metavar="DIR",
                    help="catalog folder with battery.csv, actuation.csv, sensing.csv (default: the paper's)")
@@ -208,7 +235,8 @@ def cmd_report(args) -> int:
 def cmd_plot_trajectory(args) -> int:
     from .api import load_study
     from .report.examples import plot_example_trajectory
-    out = plot_example_trajectory(load_study(args.study), _catalog(args), args.planner, args.out)
+    catalog = _catalog(args)
+    out = plot_example_trajectory(load_study(args.study), catalog, args.planner, args.out, _catalog_fleet(args, catalog))
     print(f"wrote {out}")
     return 0
 
@@ -216,7 +244,8 @@ def cmd_plot_trajectory(args) -> int:
 def cmd_plot_plan(args) -> int:
     from .api import load_study
     from .report.examples import plot_planner_comparison
-    out = plot_planner_comparison(load_study(args.study), _catalog(args), args.out)
+    catalog = _catalog(args)
+    out = plot_planner_comparison(load_study(args.study), catalog, args.out, _catalog_fleet(args, catalog))
     print(f"wrote {out}")
     return 0
 
@@ -309,12 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--planner", default="DARP")
     p.add_argument("--out", type=Path, default=Path("trajectory.png"))
+    _add_fleet(p)
     _add_data(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
     p = _command(sub, "plot-plan", "waypoints of the three planners for one heterogeneous fleet")
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--out", type=Path, default=Path("planners.png"))
+    _add_fleet(p)
     _add_data(p)
     p.set_defaults(func=cmd_plot_plan)
     return parser

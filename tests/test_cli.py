@@ -37,6 +37,9 @@ def test_own_catalog_folder_errors_are_one_line(tmp_path, capsys):
     (["solve", "cs1", "--objectives", "cost_usd,foo"], "need 2 or 3 distinct names"),
     (["robot", "ground", "V9", "--energy-wh", "5"], "no actuation module ground V9"),
     (["simulate", "nope.toml"], "study file not found"),
+    (["plot-plan", "--fleet", "2 ground"], "bad fleet '2 ground': each part is 'COUNT TYPE VARIANT'"),
+    (["plot-plan", "--fleet", "1 ground V9"], "field '--fleet': fleet '1 ground V9': no actuation module ground V9"),
+    (["solve", "cs1", "--cache", "/nonexistent/store", "-q", "-v"], "not allowed with argument -q/--quiet"),
 ])
 def test_bad_arguments_exit_2(argv, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
