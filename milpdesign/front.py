@@ -16,6 +16,7 @@ import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
 from .objectives import OBJECTIVES
+from .objectives import BUDGETS, check_objective_names, check_objectives, nondominated_mask
 from .resources import design_robot
 
 
@@ -87,6 +88,62 @@ class Front:
         json_path.write_text(json.dumps(payload, indent=2) + "\n")
         return csv_path, json_path
 
+    # --- decision support: picks from the front as values ------------------------------------
+    def filter(self, **budgets) -> Front:
+        """The points within every given budget (inclusive), e.g. ``filter(max_time_s=600)``.
+
+        Budget names are ``objectives.BUDGETS`` values (``max_cost_usd``, ``max_energy_wh``,
+        ``max_time_s``); ``None`` means no budget. The result is a Front over the same objectives.
+        """
+        limits = _budget_limits(budgets)
+        kept = [p for p in self.points if all(getattr(p, o) <= b for o, b in limits.items())]
+        return Front(self.objectives, kept, solver=self.solver, stats=dict(self.stats))
+
+    def best(self, objective: str, **budgets) -> FrontPoint | None:
+        """The point of least ``objective`` within the budgets (None when none meets them).
+
+        Ties go to the lexicographically smaller (cost, time, energy), as the reports pick them.
+        """
+        check_objective_names([objective])
+        order = (objective, *(o for o in ("cost_usd", "time_s", "energy_wh") if o != objective))
+        return min(self.filter(**budgets).points, key=lambda p: p.objectives(order), default=None)
+
+    def cheapest(self, **budgets) -> FrontPoint | None:
+        """Least cost within the budgets, e.g. ``cheapest(max_time_s=600)``."""
+        return self.best("cost_usd", **budgets)
+
+    def fastest(self, **budgets) -> FrontPoint | None:
+        """Least mission time within the budgets."""
+        return self.best("time_s", **budgets)
+
+    def lowest_energy(self, **budgets) -> FrontPoint | None:
+        """Least total energy within the budgets."""
+        return self.best("energy_wh", **budgets)
+
+    def extremes(self) -> dict[str, FrontPoint]:
+        """Objective name -> the point best in it (every name of ``OBJECTIVES``); empty front -> {}."""
+        if not self.points:
+            return {}
+        return {o: self.best(o) for o in OBJECTIVES}
+
+    def knee(self, objectives=("cost_usd", "time_s")) -> FrontPoint | None:
+        """The knee of the trade-off between ``objectives`` (default time against cost).
+
+        Definition (Das 1999's normal-boundary knee, as the reports use it): normalise each
+        objective to [0, 1] over the front's points, keep the points nondominated in those
+        objectives, and return the one farthest below the line (plane, for three objectives)
+        sum z = 1 through the normalised extremes, i.e. the largest 1 - sum z: where buying more of
+        one objective stops paying in the others. Ties go to the first point in front order.
+        """
+        objectives = check_objectives(objectives)
+        if not self.points:
+            return None
+        values = np.array([p.objectives(objectives) for p in self.points], float)
+        lo, span = values.min(axis=0), np.ptp(values, axis=0)
+        z = (values - lo) / np.where(span > 0, span, 1.0)
+        gain = np.where(nondominated_mask(values), 1.0 - z.sum(axis=1), -np.inf)
+        return self.points[int(np.argmax(gain))]
+
 
 def _point_json(point: FrontPoint, catalog: Catalog) -> dict:
     robots = {}
@@ -146,3 +203,11 @@ def fronts_equal(a: Front, b: Front, rel_tol: float = 1e-6) -> list[str]:
                          f"{pb.planner} {pb.fleet_label}")
     return diffs
 
+
+def _budget_limits(budgets: dict) -> dict[str, float]:
+    """{objective: bound} from budget keywords; unknown names are a ValueError naming them."""
+    by_name = {name: objective for objective, name in BUDGETS.items()}
+    unknown = [k for k in budgets if k not in by_name]
+    if unknown:
+        raise ValueError(f"unknown budget(s) {', '.join(unknown)}; expected {', '.join(by_name)}")
+    return {by_name[k]: float(v) for k, v in budgets.items() if v is not None}
