@@ -133,8 +133,23 @@ def cmd_query(args) -> int:
     from .study import load_study
     from .objectives import BUDGETS
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
+    if args.maximize:
+        return _query_maximize(args, budgets)
     print(query_study(load_study(args.study), _catalog(args), minimize=args.minimize, budgets=budgets,
                       cache_dir=args.cache, task=args.task, coverage=args.coverage))
+    return 0
+
+
+def _query_maximize(args, budgets) -> int:
+    """The dual query (``query --maximize``): most coverage / targets within the budgets."""
+    from .dual_query import NoBudgetDesign, maximize_study
+    from .study import load_study
+    try:
+        print(maximize_study(load_study(args.study), _catalog(args), measure=args.maximize, budgets=budgets,
+                             cache_dir=args.cache, task=args.task))
+    except NoBudgetDesign as exc:
+        print(f"no design meets the budgets: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -220,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-cost-usd", type=_non_negative, default=None)
     p.add_argument("--max-energy-wh", type=_non_negative, default=None)
     p.add_argument("--max-time-s", type=_non_negative, default=None)
+    p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
+                   help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
+                        "--max-time-s (and --max-energy-wh), read from the stored runs")
     p.set_defaults(func=cmd_query)
 
     p = sub.add_parser("run", help="the main job: simulate, tabulate, solve, cross-check and write the report")

@@ -1,0 +1,235 @@
+"""The dual query (the paper's FixResMaxFun): fix the resources, maximise the functionality.
+
+The primal query fixes a task (e.g. 95 % coverage) and minimises cost, energy or time. The dual
+fixes budgets (cost, time, optionally energy) and asks for the design with the most
+functionality reachable within them:
+
+- ``coverage``: the fraction of the map covered by the time budget, read from each run's stored
+  coverage curve (on the 0.001 grid the evaluator stores: the largest i / 1000 whose first-reach
+  time is <= the budget);
+- ``targets``: the number of hidden targets detected with confidence delta (the task's
+  ``detect_delta``) by the time budget.
+
+Each (planner, fleet) of the study's design space (its fleet limits, ``row_admissible``) is one
+candidate. Its mission ends when it has reached its best value within the budget, at tau <= T
+(the same "robots stop when the requirement is met" rule as the design table), so its energy per
+robot is the energy drawn up to tau (max over the type's robots, and over maps for several), each
+robot type gets the least-cost battery holding it (``resources.design_robot``; a mass-infeasible
+battery excludes the candidate), and cost / energy must be within their budgets. Among candidates of
+equal value the least (cost, energy, time) wins. Duality check: the answer's value v is exactly the
+largest threshold whose primal query (least cost with coverage v, same budgets) is feasible; the
+tests verify that against the MILP.
+
+Tasks with several maps: the value is the least over the maps (each map a deployment of the same
+hardware with the same time budget). Cost: one store read per run plus O(designs x maps).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulation.run import RunResult
+
+from .catalog import ROBOT_TYPES, Catalog
+from .design_table import study_runs
+from .errors import InputError, MissingResultsError
+from .front import FrontPoint, TypeDesign
+from .problem import Constraints, row_admissible
+from .resources import InfeasibleRobot, design_robot
+from .study import Fleet, Requirement, Study, Task
+
+MEASURES = ("coverage", "targets")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One (planner, fleet) at one time budget: its value and the design that realises it."""
+
+    value: float  # coverage fraction or targets detected
+    point: FrontPoint  # cost, energy, time (tau <= budget), batteries sized by the resource model
+
+
+@dataclass(frozen=True)
+class DualAnswer:
+    measure: str
+    task: str
+    budgets: dict  # budget name -> bound
+    best: Candidate
+    candidates: int  # how many designs met the budgets
+
+    def __str__(self) -> str:
+        p = self.best.point
+        value = f"{self.best.value:.3f}" if self.measure == "coverage" else f"{self.best.value:g}"
+        batteries = "; ".join(f"{d.count} x {t} {d.actuation}: {d.battery} {d.capacity_wh:,.1f} Wh"
+                              for t, d in p.types.items() if d.count)
+        return (f"# {self.task}: most {self.measure} with " + ", ".join(f"{k} <= {v:g}" for k, v in self.budgets.items())
+                + f" ({self.candidates} designs within the budgets)\n"
+                f"{self.measure}: {value}\nplanner: {p.planner}\nfleet: {p.fleet_label}\nbatteries: {batteries}\n"
+                f"cost_usd: {p.cost_usd:.2f}\nenergy_wh: {p.energy_wh:.2f}\ntime_s: {p.time_s:.1f}")
+
+
+class NoBudgetDesign(Exception):
+    """No design meets the budgets (the message says which budget binds)."""
+
+
+def _value_at(result: RunResult, measure: str, requirement: Requirement, time_s: float) -> float:
+    """The value one run has reached by ``time_s``: coverage on the stored grid, or targets detected."""
+    ev = result.evaluation
+    if measure == "coverage":
+        reached = np.flatnonzero(np.asarray(ev.coverage_times_s) <= time_s)
+        return int(reached[-1]) / (len(ev.coverage_times_s) - 1) if len(reached) else 0.0
+    delta = requirement.detect_delta
+    k = 0
+    while k < len(ev.exposure) and ev.time_to_detect_s(k + 1, delta) <= time_s:
+        k += 1
+    return float(k)
+
+
+def _requirements(study: Study, task: Task, measure: str) -> list[Requirement]:
+    if measure not in MEASURES:
+        raise InputError("--maximize", f"unknown measure {measure!r}; expected one of {', '.join(MEASURES)}")
+    if measure == "coverage":
+        return [r for r in task.requirements if r.coverage is not None] or [
+            Requirement(m) for m in dict.fromkeys(r.map for r in task.requirements)]
+    reqs = [r for r in task.requirements if r.detect_k is not None]
+    if not reqs:
+        raise InputError(study.path, f"task {task.name!r} has no detection requirement, so there are no targets "
+                         "to maximise", field="tasks")
+    return reqs
+
+
+@dataclass
+class DesignRuns:
+    """The stored runs of every admissible (planner, fleet) on the maps a measure reads."""
+
+    measure: str
+    task: str
+    requirements: list
+    designs: list  # (planner, fleet, [RunResult per requirement])
+
+    def candidates(self, catalog: Catalog, time_s: float) -> list[Candidate]:
+        """Every design that can run within ``time_s``, with its value and sized batteries."""
+        out = []
+        for planner, fleet, results in self.designs:
+            if not all(r.ok for r in results):
+                continue
+            value = min(_value_at(r, self.measure, q, time_s) for r, q in zip(results, self.requirements))
+            # each deployment stops once it holds the fleet's value on its map
+            taus = [_time_to(r, self.measure, q, value) for r, q in zip(results, self.requirements)]
+            energy = {t: 0.0 for t, _, _ in fleet}
+            for result, tau_s in zip(results, taus):
+                for robot in result.robots:
+                    energy[robot.robot_type] = max(energy[robot.robot_type], robot.energy_at_wh(tau_s))
+            tau_s = max(taus)
+            types, cost_usd, energy_wh = {t: TypeDesign(0) for t in ROBOT_TYPES}, 0.0, 0.0
+            try:
+                for t, v, n in fleet:
+                    robot = design_robot(catalog, t, v, energy[t])
+                    types[t] = TypeDesign(n, v, robot.battery, energy[t])
+                    cost_usd += n * robot.cost_usd
+                    energy_wh += n * energy[t]
+            except InfeasibleRobot:
+                continue
+            out.append(Candidate(value, FrontPoint(cost_usd, energy_wh, tau_s, planner, types)))
+        return out
+
+
+def _time_to(result: RunResult, measure: str, requirement: Requirement, value: float) -> float:
+    """Earliest time ``result`` reaches ``value`` (0 for a zero value)."""
+    if value <= 0:
+        return 0.0
+    ev = result.evaluation
+    if measure == "coverage":
+        return ev.time_to_coverage_s(value)
+    return ev.time_to_detect_s(int(round(value)), requirement.detect_delta)
+
+
+def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: Task | None = None,
+                     constraints: Constraints | None = None) -> DesignRuns:
+    """The stored runs the dual query reads (no simulation; MissingResultsError when absent)."""
+    task = task or study.tasks[0]
+    constraints = constraints or study.constraints
+    requirements = _requirements(study, task, measure)
+    maps = sorted({q.map for q in requirements})
+    runs = study_runs(study, catalog, maps)
+    results = store.get_many([s.key for *_, s in runs])
+    missing = sum(s.key not in results for *_, s in runs)
+    if missing:
+        raise MissingResultsError(f"{missing} of {len(runs)} runs for task {task.name!r} are not in the store "
+                                  f"{getattr(store, 'path', '')}; run `milpdesign simulate {study.name}` first")
+    by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
+    designs = []
+    for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
+        if row_admissible(_row(planner, fleet), constraints):
+            designs.append((planner, fleet, [by_cell[(fleet, planner, q.map)] for q in requirements]))
+    return DesignRuns(measure, task.name, requirements, designs)
+
+
+def _row(planner: str, fleet: Fleet) -> dict:
+    """A design-table-shaped row for the fleet limits (feasibility is the dual query's own business)."""
+    row = {"planner": planner, "feasible": True, "time_s": 0.0}
+    for t in ROBOT_TYPES:
+        row[f"n_{t}"], row[f"actuation_{t}"] = 0, ""
+    for t, v, n in fleet:
+        row[f"n_{t}"], row[f"actuation_{t}"] = n, v
+    return row
+
+
+def best_design(runs: DesignRuns, catalog: Catalog, *, max_cost_usd: float, max_time_s: float,
+                max_energy_wh: float | None = None) -> DualAnswer:
+    """The design of most ``runs.measure`` within the budgets; NoBudgetDesign when none meets them."""
+    budgets = {"max_cost_usd": max_cost_usd, "max_time_s": max_time_s}
+    if max_energy_wh is not None:
+        budgets["max_energy_wh"] = max_energy_wh
+    every = runs.candidates(catalog, max_time_s)
+    within = [c for c in every if c.point.cost_usd <= max_cost_usd
+              and (max_energy_wh is None or c.point.energy_wh <= max_energy_wh)]
+    if not within:
+        if not every:
+            why = f"no design of the {len(runs.designs)} can run (failed runs or batteries too heavy)"
+        else:
+            cost = min(c.point.cost_usd for c in every)
+            energy = min(c.point.energy_wh for c in every)
+            why = (f"max_cost_usd = {max_cost_usd:g} is below the least cost {cost:.6g} USD"
+                   if cost > max_cost_usd else
+                   f"max_energy_wh = {max_energy_wh:g} is below the least energy {energy:.6g} Wh"
+                   if max_energy_wh is not None and energy > max_energy_wh else
+                   "the cost and energy budgets together exclude every design")
+        raise NoBudgetDesign(f"{runs.task}: {why} (at max_time_s = {max_time_s:g})")
+    best = min(within, key=lambda c: (-c.value, *c.point.objectives()))
+    return DualAnswer(runs.measure, runs.task, budgets, best, len(within))
+
+
+def reachable_curve(runs: DesignRuns, catalog: Catalog, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cost budgets, best value reachable within each) at time budget ``time_s``: an exact step
+    function, one step per cost at which the best value rises. O(designs log designs)."""
+    cands = sorted(runs.candidates(catalog, time_s), key=lambda c: (c.point.cost_usd, -c.value))
+    costs, values, best = [], [], -math.inf
+    for c in cands:
+        if c.value > best:
+            best = c.value
+            costs.append(c.point.cost_usd)
+            values.append(c.value)
+    return np.array(costs), np.array(values)
+
+
+def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dict, cache_dir=None,
+                   task: str | None = None) -> DualAnswer:
+    """The dual query on one task of a study (default the first task), read from the results store.
+
+    ``budgets`` needs ``max_cost_usd`` and ``max_time_s``; ``max_energy_wh`` is optional.
+    """
+    from simulation.store import ResultStore
+
+    from .runner import _select_tasks
+
+    for name in ("max_cost_usd", "max_time_s"):
+        if budgets.get(name) is None:
+            raise InputError("--" + name.replace("_", "-"), f"required with --maximize {measure}")
+    chosen = _select_tasks(study, task)[0]
+    with ResultStore.open(cache_dir) as store:
+        runs = load_design_runs(study, catalog, store, measure, chosen)
+    return best_design(runs, catalog, max_cost_usd=budgets["max_cost_usd"], max_time_s=budgets["max_time_s"],
+                       max_energy_wh=budgets.get("max_energy_wh"))
