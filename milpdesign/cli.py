@@ -185,6 +185,15 @@ def cmd_plot_plan(args) -> int:
     return 0
 
 
+def cmd_explore(args) -> int:
+    from .explore import explore
+    from .study import load_study
+    out = explore(load_study(args.study), _catalog(args), cache_dir=args.cache, task=args.task,
+                  coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
+    print(f"wrote {out}")
+    return 0
+
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
 
@@ -255,6 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("explore", help="interactive offline HTML page of a study's fronts (hover, filters, layers)")
+    _add_query(p)
+    p.add_argument("--out", type=Path, default=Path("explore.html"), metavar="FILE.html")
+    p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
+                   help="write plotly.js here once and reference it (default: inline it in the page)")
+    p.set_defaults(func=cmd_explore)
 
     p = sub.add_parser("plot-trajectory", help="one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")

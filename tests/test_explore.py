@@ -80,3 +80,184 @@ def test_budget_picks_match_brute_force(seed):
                 assert got is None
             else:
                 assert getattr(got, objective) == min(getattr(p, objective) for p in inside)
+
+
+# --- the page's data ----------------------------------------------------------------------------
+import json  # noqa: E402
+import shutil  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from milpdesign.catalog import load_catalog  # noqa: E402
+from milpdesign.explore import explore, explorer_data, script_json  # noqa: E402
+from milpdesign.runner import simulate_study  # noqa: E402
+from milpdesign.study import load_study  # noqa: E402
+
+MINI = "tests/data/mini.toml"
+CATALOG = load_catalog()
+EVIL_TITLE = "<img src=x onerror=alert(1)>"
+
+
+def test_script_json_cannot_leave_its_element():
+    value = {"title": "</script><script>alert(1)</script><!-- & \u2028", "n": [1.5, 2]}
+    text = script_json(value)
+    assert not any(c in text for c in "<>&\u2028") and json.loads(text) == value
+
+
+def test_page_data_per_robot_breakdowns_add_up():
+    from milpdesign.front import evaluate_design
+    designs = [{"aerial_m": TypeDesign(2, "V1", "", 80.0), "ground": TypeDesign(1, "V2", "", 300.0)},
+               {"aerial_l": TypeDesign(1, "V2", "", 150.0)}, {"ground": TypeDesign(3, "V1", "", 40.0)}]
+    points = []
+    for i, types in enumerate(designs):
+        sized = {t: TypeDesign(0) for t in ("aerial_m", "aerial_l", "ground")}
+        for t, d in types.items():  # the least-cost battery of the resource model
+            from milpdesign.resources import design_robot
+            sized[t] = TypeDesign(d.count, d.actuation, design_robot(CATALOG, t, d.actuation, d.capacity_wh).battery,
+                                  d.capacity_wh)
+        points.append(evaluate_design(CATALOG, "DARP", sized, 100.0 * (3 - i)))
+    front = Front(OBJECTIVES, points)
+    data = explorer_data("t", "s", front, CATALOG, {"other": Front(OBJECTIVES, points[:2])})
+    assert len(data["points"]) == 3 and len(data["layers"][0]["points"]) == 2
+    for p, rec in zip(front.points, data["points"]):
+        assert sum(r["count"] * r["cost_usd"] for r in rec["robots"]) == pytest.approx(p.cost_usd, rel=1e-9)
+        assert sum(r["count"] * r["capacity_wh"] for r in rec["robots"]) == pytest.approx(p.energy_wh, rel=1e-9)
+        assert rec["margin_kg"] == min(r["m_max_kg"] - r["mass_kg"] for r in rec["robots"]) and rec["margin_kg"] > 0
+        assert rec["fleet"] == p.fleet_label and rec["types"] == [t for t, d in p.types.items() if d.count]
+    roles = {r: data["points"][k["index"]] for k in data["picks"] for r in [k["role"]]}
+    assert roles["knee"]["cost_usd"] == front.knee().cost_usd
+    assert roles["lowest energy"]["energy_wh"] == front.lowest_energy().energy_wh
+    for steps in data["steps"]:
+        assert nondominated_mask(steps).all() and steps == sorted(steps)
+
+
+# --- the page in a real headless browser ----------------------------------------------------
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory):
+    """The mini study simulated once; its explorer page, and one for a study with a hostile title."""
+    root = tmp_path_factory.mktemp("explore")
+    study = load_study(MINI)
+    simulate_study(study, CATALOG, cache_dir=root / "cache", workers=2, progress=False)
+    page = explore(study, CATALOG, cache_dir=root / "cache", out=root / "mini.html")
+    evil_toml = root / "evil.toml"
+    evil_toml.write_text(Path(MINI).read_text().replace(
+        'title = "Mini study (end-to-end test)"', f'title = "{EVIL_TITLE}"').replace(
+        'name = "ground only"', 'name = "</script><script>window.__pwned = 1</script>"'))
+    evil = explore(load_study(evil_toml), CATALOG, cache_dir=root / "cache", out=root / "evil.html")
+    shared = [explore(study, CATALOG, cache_dir=root / "cache", task=t, out=root / "shared" / f"{t}.html",
+                      plotly_js=root / "plotly.min.js") for t in ("1", "2")]
+    return root, study, page, evil, shared
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.skip("chromium is not installed (apt-get install chromium; .ci/run installs it)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the [test] extra)")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, path):
+    """Load ``path`` offline; return (page, problems) where problems collects console errors, page
+    errors, dialogs (alert) and any request that is not a local file."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1100})
+    problems = []
+    page.on("console", lambda m: m.type == "error" and problems.append(f"console: {m.text}"))
+    page.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
+    page.on("dialog", lambda d: (problems.append(f"dialog: {d.message}"), d.dismiss()))
+    page.on("request", lambda r: r.url.startswith("file://") or r.url.startswith(("data:", "blob:"))
+            or problems.append(f"request: {r.url}"))
+    page.goto(Path(path).resolve().as_uri())
+    page.wait_for_selector("body[data-ready='1']", timeout=30_000)
+    return page, problems
+
+
+@pytest.fixture(scope="module")
+def main_page(pages, browser):
+    """The mini study's page, loaded once (about 5 s on a busy 2-core machine) for the tests below."""
+    page, problems = _open(browser, pages[2])
+    yield page, problems
+    page.close()
+
+
+def _front_of(study, cache, task="1"):
+    from simulation.store import ResultStore
+
+    from milpdesign.design_table import build_design_table
+    from milpdesign.problem import DesignProblem
+    from milpdesign.runner import solve
+    with ResultStore.open(cache) as store:
+        table = build_design_table(study, study.tasks[int(task) - 1], CATALOG, store)
+    return solve(DesignProblem(table, CATALOG, study.constraints), "antichain")
+
+
+MARKERS = "document.querySelectorAll('#plot{j} .scatterlayer .trace')[1].querySelectorAll('path.point').length"
+
+
+def test_page_loads_offline_and_draws_every_design(pages, main_page):
+    root, study, _, _, _ = pages
+    front = _front_of(study, root / "cache")
+    page, problems = main_page
+    n = len(front.points)
+    assert page.evaluate("explorer.points") == n
+    for j in range(3):
+        assert page.evaluate(MARKERS.format(j=j)) == n
+    assert page.evaluate("document.getElementById('plot3d').data[0].x.length") == n
+    assert page.evaluate("document.querySelectorAll('#plot3d canvas').length") >= 1
+    assert page.evaluate("document.querySelectorAll('#table tbody tr').length") == n
+    assert page.evaluate("document.querySelectorAll('#layers input').length") == 2 + 2  # comparisons + other tasks
+    assert problems == []
+
+
+def test_filters_change_the_highlighted_set(pages, main_page):
+    root, study, _, _, _ = pages
+    front = _front_of(study, root / "cache")
+    page, problems = main_page
+    everyone = list(range(len(front.points)))
+    assert page.evaluate("explorer.highlighted()") == everyone
+    time_s = float(np.median([p.time_s for p in front.points]))
+    page.evaluate(f"explorer.setBudget('time_s', {time_s})")
+    inside = [i for i, p in enumerate(front.points) if p.time_s <= time_s]
+    assert 0 < len(inside) < len(everyone) and page.evaluate("explorer.highlighted()") == inside
+    dim = "document.getElementById('plot0').data[1].marker.color.filter(c => c.startsWith('rgba(150')).length"
+    assert page.evaluate(dim) == len(everyone) - len(inside)
+    assert page.evaluate("document.querySelectorAll('#table tbody tr').length") == len(inside)
+    assert page.evaluate("explorer.csv().trim().split('\\n').length") == len(inside) + 1
+    planner = front.points[inside[0]].planner
+    page.click(f"#planner-{list(dict.fromkeys(p.planner for p in front.points)).index(planner)}")
+    assert page.evaluate("explorer.highlighted()") == [i for i in inside if front.points[i].planner != planner]
+    page.click("#reset")
+    assert page.evaluate("explorer.highlighted()") == everyone
+    page.click("th[data-key=time_s]")  # sort the table by time
+    times = page.evaluate("[...document.querySelectorAll('#table tbody tr')].map(r => r.cells[6].textContent)")
+    assert [float(t.replace(",", "")) for t in times] == sorted(round(p.time_s, 1) for p in front.points)
+    assert problems == []
+
+
+def test_hostile_names_are_shown_as_text_and_run_nothing(pages, browser):
+    _, _, _, evil, _ = pages
+    page, problems = _open(browser, evil)
+    assert page.evaluate("document.getElementById('title').textContent") == EVIL_TITLE
+    assert page.evaluate("document.title").startswith(EVIL_TITLE)
+    assert page.evaluate("document.querySelectorAll('img').length") == 0
+    assert page.evaluate("window.__pwned") is None
+    layer = page.evaluate("[...document.querySelectorAll('#layers label')].map(l => l.textContent)")
+    assert any(s.startswith("</script><script>window.__pwned = 1</script>") for s in layer)
+    assert problems == []
+    page.close()
+
+
+def test_pages_can_share_one_plotly_file(pages, browser):
+    root, _, _, _, shared = pages
+    assert (root / "plotly.min.js").stat().st_size > 1_000_000
+    assert all(path.stat().st_size < 200_000 for path in shared)  # the library is not inlined
+    page, problems = _open(browser, shared[1])  # loads ../plotly.min.js through the page's CSP
+    assert page.evaluate("explorer.points") > 0 and problems == []
+    page.close()
