@@ -172,11 +172,25 @@ def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
     if main is study.tasks[0]:
         layers.update({c.name: front_of(tables[main_task.name], c.constraints) for c in study.comparisons})
     layers.update({f"task: {t.name}": front_of(tables[t.name], study.constraints) for t in tasks if t is not main_task})
+    return _write_study_page(study, catalog, main_task.name, front, layers, out, plotly_js, "antichain solver")
+
+
+def write_study_explorer(result, catalog: Catalog, out: Path | str, *, plotly_js: Path | str | None = None) -> Path:
+    """The explorer page from a ``runner.StudyResult`` (its MILP fronts, no re-solve): main front
+    the first task's, layers its comparisons and other tasks. What ``milpdesign report`` writes."""
+    study = result.study
+    first = study.tasks[0].name
+    layers = {**result.comparisons, **{f"task: {t}": f for t, f in result.fronts.items() if t != first}}
+    return _write_study_page(study, catalog, first, result.fronts[first], layers, out, plotly_js, "MILP")
+
+
+def _write_study_page(study, catalog: Catalog, task_name: str, front: Front, layers: dict, out, plotly_js,
+                      solver: str) -> Path:
     maps = ", ".join(f"{m.name} ({m.width_m:g} m x {m.height_m:g} m)" for m in study.maps.values())
-    subtitle = (f"{main_task.name} \u00b7 {len(front.points)} Pareto-optimal designs in (cost, energy, time) "
+    subtitle = (f"{task_name} \u00b7 {len(front.points)} Pareto-optimal designs in (cost, energy, time) "
                 f"\u00b7 maps {maps} \u00b7 planners {', '.join(study.planners)}")
-    footer = (f"Study {study.name}. Fronts solved from the design tables in the results store (antichain "
-              "solver, cross-checked against the MILP in the reports). Batteries sized by the resource model "
+    footer = (f"Study {study.name}. Fronts solved from the design tables in the results store ({solver}; the "
+              "reports cross-check the MILP against the antichain solver). Batteries sized by the resource model "
               "(least-cost technology holding the required energy under m_max).")
     data = explorer_data(study.title, subtitle, front, catalog, layers, footer=footer,
                          csv_name=f"{study.name}_designs.csv")

@@ -187,15 +187,18 @@ def main_page(pages, browser):
     page.close()
 
 
-def _front_of(study, cache, task="1"):
+def _table(study, cache, task="1"):
     from simulation.store import ResultStore
 
     from milpdesign.design_table import build_design_table
+    with ResultStore.open(cache) as store:
+        return build_design_table(study, study.tasks[int(task) - 1], CATALOG, store)
+
+
+def _front_of(study, cache, task="1", constraints=None):
     from milpdesign.problem import DesignProblem
     from milpdesign.runner import solve
-    with ResultStore.open(cache) as store:
-        table = build_design_table(study, study.tasks[int(task) - 1], CATALOG, store)
-    return solve(DesignProblem(table, CATALOG, study.constraints), "antichain")
+    return solve(DesignProblem(_table(study, cache, task), CATALOG, constraints or study.constraints), "antichain")
 
 
 MARKERS = "document.querySelectorAll('#plot{j} .scatterlayer .trace')[1].querySelectorAll('path.point').length"
@@ -261,3 +264,25 @@ def test_pages_can_share_one_plotly_file(pages, browser):
     page, problems = _open(browser, shared[1])  # loads ../plotly.min.js through the page's CSP
     assert page.evaluate("explorer.points") > 0 and problems == []
     page.close()
+
+
+def _page_data(path):
+    text = Path(path).read_text()
+    start = text.index('<script id="explorer-data" type="application/json">') + len(
+        '<script id="explorer-data" type="application/json">')
+    return json.loads(text[start:text.index("</script>", start)])
+
+
+def test_report_page_from_study_result_matches_explore(pages, tmp_path):
+    from types import SimpleNamespace
+
+    from milpdesign.explore import write_study_explorer
+    root, study, path, _, _ = pages
+    fronts = {t.name: _front_of(study, root / "cache", str(i)) for i, t in enumerate(study.tasks, start=1)}
+    comparisons = {c.name: _front_of(study, root / "cache", "1", c.constraints) for c in study.comparisons}
+    result = SimpleNamespace(study=study, fronts=fronts, comparisons=comparisons)
+    mine = _page_data(write_study_explorer(result, CATALOG, tmp_path / "explore.html"))
+    theirs = _page_data(path)
+    for key in ("title", "subtitle", "points", "steps", "picks", "layers"):
+        assert mine[key] == theirs[key], key
+    assert [layer["name"] for layer in mine["layers"]] == [*comparisons, *(f"task: {t.name}" for t in study.tasks[1:])]

@@ -44,6 +44,7 @@ def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, 
     ax.set_ylim(0, 102)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(f"Most coverage within a cost and a time budget ({task.name})", fontsize=9)
+    maps = ", ".join(dict.fromkeys(q.map for q in runs.requirements))
+    ax.set_title(f"Most coverage of {maps} reachable within a cost and a time budget", fontsize=9)
     fig.tight_layout()
     return _save(fig, out)
