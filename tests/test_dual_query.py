@@ -58,8 +58,11 @@ def test_most_coverage_is_the_primal_feasibility_boundary(store):
     runs = load_design_runs(study, CATALOG, s, "coverage", task)
     cmap = task.requirements[0].map
     answered = 0
-    for cost, time_s in _budget_grid(runs):
+    energies = sorted(c.point.energy_wh for c in runs.candidates(CATALOG, math.inf))
+    for i, (cost, time_s) in enumerate(_budget_grid(runs)):
         budgets = {"max_cost_usd": cost, "max_time_s": time_s}
+        if i % 3 == 1:  # every third case also bounds the energy (at the designs' median)
+            budgets["max_energy_wh"] = energies[len(energies) // 2]
         try:
             answer = best_design(runs, CATALOG, **budgets)
         except NoBudgetDesign:
@@ -68,6 +71,7 @@ def test_most_coverage_is_the_primal_feasibility_boundary(store):
         answered += 1
         v = answer.best.value
         assert answer.best.point.cost_usd <= cost and answer.best.point.time_s <= time_s
+        assert answer.best.point.energy_wh <= budgets.get("max_energy_wh", math.inf)
         least = primal_least_cost(study, s, Requirement(cmap, coverage=v), budgets)
         assert least == pytest.approx(answer.best.point.cost_usd, rel=1e-6)
         if v < 1:

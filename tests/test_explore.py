@@ -44,9 +44,12 @@ def test_knee_of_a_hand_made_front():
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_knee_matches_the_report_pick(seed):
+def test_picks_match_the_report_picks(seed):
     front = _random_front(seed)
-    assert front.knee() is notable_points(front)["knee"]
+    report = notable_points(front)
+    assert front.knee() is report["knee"]
+    assert front.cheapest() is report["cheapest"] and front.fastest() is report["fastest"]
+    assert front.cheapest(max_time_s=1.25 * front.fastest().time_s) is report["near-fastest"]
 
 
 def test_budget_picks_on_a_hand_made_front():
