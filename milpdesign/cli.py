@@ -186,6 +186,8 @@ def cmd_query(args) -> int:
     from .objectives import BUDGETS, OBJECTIVES
     study, catalog = load_study(args.study), _catalog(args)
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
+    if args.maximize:
+        return _query_maximize(args, study, catalog, budgets)
     tasks = [args.task] if args.task is not None else [t.name for t in study.tasks]
     designs = [query(study, args.minimize, task=t, catalog=catalog, cache=args.cache, coverage=args.coverage,
                      **budgets) for t in tasks]
@@ -212,6 +214,19 @@ def _run_summary(outcome) -> str:
         f"({sim.wall_s:,.0f} s wall now)",
         f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and antichain fronts {agree}",
         f"  total wall: {outcome.wall_s:,.0f} s"])
+
+
+def _query_maximize(args, study, catalog, budgets) -> int:
+    """The dual query (``query --maximize``): most coverage / targets within the budgets."""
+    from .dual_query import NoBudgetDesign, maximize_study
+    try:
+        answer = maximize_study(study, catalog, measure=args.maximize, budgets=budgets, cache_dir=args.cache,
+                                task=args.task)
+    except NoBudgetDesign as exc:
+        print(f"no design meets the budgets: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps(answer.to_json(catalog), indent=2) if args.json else answer)
+    return 0
 
 
 def cmd_run(args) -> int:
@@ -266,6 +281,15 @@ def _command(sub, name: str, help: str) -> argparse.ArgumentParser:
     return p
 
 
+def cmd_explore(args) -> int:
+    from .explore import explore
+    from .study import load_study
+    out = explore(load_study(args.study), _catalog(args), cache_dir=args.cache, task=args.task,
+                  coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
@@ -316,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-energy-wh", type=_non_negative, default=None)
     p.add_argument("--max-time-s", type=_non_negative, default=None)
     p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
+    p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
+                   help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
+                        "--max-time-s (and --max-energy-wh), read from the stored runs")
     p.set_defaults(func=cmd_query)
 
     p = _command(sub, "run", "the main job: simulate, tabulate, solve, cross-check and write the report")
@@ -333,6 +360,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_report)
+
+    p = _command(sub, "explore", "interactive offline HTML page of a study's fronts (hover, filters, layers)")
+    _add_query(p)
+    p.add_argument("--out", type=Path, default=Path("explore.html"), metavar="FILE.html")
+    p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
+                   help="write plotly.js here once and reference it (default: inline it in the page)")
+    p.set_defaults(func=cmd_explore)
 
     p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
