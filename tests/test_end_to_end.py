@@ -11,6 +11,7 @@ from milpdesign.catalog import load_catalog
 from milpdesign.cli import main
 from milpdesign.front import read_front
 from milpdesign.objectives import nondominated_mask
+from milpdesign.report.text_checks import check_report_text
 from milpdesign.runner import run_study
 from milpdesign.study import load_study
 
@@ -31,6 +32,7 @@ def test_report_written_with_figures_and_fronts(report):
     out = root / "reports" / study.name
     text = (out / "README.md").read_text()
     assert text.startswith(f"# {study.title}")
+    assert check_report_text(text) == []  # the mini report printed "nan-nan" before the checker existed
     for png in ("planners.png", "trajectory.png", "front_projections.png", "front_comparison.png", "task_fronts.png"):
         assert (out / png).stat().st_size > 10_000
     assert len(pd.read_csv(out / "design_table.csv")) == 3 * len(study.fleets(load_catalog()))

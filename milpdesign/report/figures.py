@@ -123,8 +123,10 @@ def plot_plans(world, fleet, plans: list, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction, path: Path, title: str = "") -> Path:
-    """Trajectories coloured by speed (left) and the fleet's coverage over time (right)."""
+def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction, path: Path, title: str = "",
+                    coverage_target: float | None = None) -> Path:
+    """Trajectories coloured by speed (left) and the fleet's coverage over time (right), with the
+    task's coverage threshold as a dashed line when it has one."""
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 6), gridspec_kw={"width_ratios": [1, 1.2]})
     v_max = max(float(np.max(np.abs(t.v_mps))) for t in trajectories) or 1.0
     for traj in trajectories:
@@ -139,7 +141,8 @@ def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction
     ax.set_aspect("equal")
     ax.set_title("executed trajectories, coloured by speed", fontsize=9)
     ax2.plot(coverage_t_s, coverage_fraction, color="tab:blue")
-    ax2.axhline(0.95, color="grey", ls="--", lw=0.8)
+    if coverage_target is not None:
+        ax2.axhline(coverage_target, color="grey", ls="--", lw=0.8)
     ax2.set_xlabel("time (s)")
     ax2.set_ylabel("covered fraction of the map")
     ax2.set_ylim(0, 1.02)
