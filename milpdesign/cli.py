@@ -52,13 +52,14 @@ def _fleet(text: str):
 
 def _add_fleet(p):
     p.add_argument("--fleet", type=_fleet, default=None, metavar="LABEL",
-                   help="e.g. '1 aerial_m V2 + 1 ground V2' (default: one robot of each type, as in the reports)")
+                   help="e.g. '1 aerial_m V2 + 1 ground V2' (default: the study's fleet mixing the most robot "
+                        "types with the fewest robots)")
 
 
-def _catalog_fleet(args, catalog):
-    """``--fleet`` (or the reports' representative fleet), every module checked against ``catalog``."""
-    from .report.examples import REPRESENTATIVE_FLEET
-    fleet = args.fleet or REPRESENTATIVE_FLEET
+def _catalog_fleet(args, study, catalog):
+    """``--fleet`` (or the study's example fleet), every module checked against ``catalog``."""
+    from .report.analysis import example_fleet
+    fleet = args.fleet or example_fleet(study, catalog)
     for t, v, _ in fleet.groups:
         try:
             catalog.actuation_module(t, v)
@@ -250,8 +251,8 @@ def cmd_report(args) -> int:
 def cmd_plot_trajectory(args) -> int:
     from .api import load_study
     from .report.examples import plot_example_trajectory
-    catalog = _catalog(args)
-    out = plot_example_trajectory(load_study(args.study), catalog, args.planner, args.out, _catalog_fleet(args, catalog))
+    study, catalog = load_study(args.study), _catalog(args)
+    out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
 
@@ -259,8 +260,8 @@ def cmd_plot_trajectory(args) -> int:
 def cmd_plot_plan(args) -> int:
     from .api import load_study
     from .report.examples import plot_planner_comparison
-    catalog = _catalog(args)
-    out = plot_planner_comparison(load_study(args.study), catalog, args.out, _catalog_fleet(args, catalog))
+    study, catalog = load_study(args.study), _catalog(args)
+    out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
 

@@ -22,7 +22,6 @@ from simulation.planners import get_planner
 from ..catalog import Catalog
 from ..fleet import Fleet
 from ..study import Study
-from .examples import REPRESENTATIVE_FLEET
 from .figures import _save, plt
 
 
@@ -72,10 +71,13 @@ def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fle
 
 
 def plot_detections(study: Study, catalog: Catalog, out: Path | str, *, planner: str = "DARP",
-                    fleet: Fleet = REPRESENTATIVE_FLEET, map_name: str | None = None) -> Path:
+                    fleet: Fleet | None = None, map_name: str | None = None) -> Path:
     """Left: the map, the fleet's trajectories and its targets labelled with their detection times
     (the robot nearest each target at that moment marked); right: P_hit(t) per target against delta.
     Writes ``out`` (PNG) and returns its path."""
+    from .analysis import example_fleet
+
+    fleet = fleet or example_fleet(study, catalog)
     map_name, delta = detection_map(study, map_name)
     world, robots, trajectories, t_grid, p_hit, detections = simulate_detections(
         study, catalog, planner, fleet, map_name, delta)
