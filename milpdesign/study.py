@@ -35,8 +35,11 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Robots start evenly spaced along the bottom edge (y = 0) of every map, in fleet order (types in
-the order aerial_m, aerial_l, ground): simulation.model.default_starts_xy.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.maps.
+
+Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
+bottom edge (y = 0) of every map, in fleet order (types in the order aerial_m, aerial_l, ground):
+simulation.model.default_starts_xy.
 """
 from __future__ import annotations
 
@@ -52,6 +55,7 @@ from simulation.planners import PLANNER_MODULES
 
 from .catalog import ROBOT_TYPES, Catalog
 from .errors import InputError
+from .maps import is_polygon_map, parse_polygon_map
 from .problem import Constraints
 
 STUDY_DIR = Path(__file__).resolve().parent.parent / "data" / "studies"
@@ -185,6 +189,8 @@ def _number(path, value, where: str, *, positive=False, integer=False, upper=Non
 
 
 def _parse_map(path, raw: dict, where: str) -> MapSpec:
+    if is_polygon_map(raw):  # boundary, holes, no-go zones, depots or GeoJSON: milpdesign.maps
+        return parse_polygon_map(path, raw, where)
     _check_keys(path, raw, {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"}, where)
     if "name" not in raw:
         raise InputError(path, "map needs a name", field=f"{where}.name")

@@ -2,7 +2,8 @@
 Detection Models", ``subsec:coverage_detection_models``).
 
 Coverage ``m_c``: the fraction of the map covered by the union of sensing disks swept along
-all trajectories. We score it for every time at once through a *first-visit-time raster*: for
+all trajectories; on a polygon map, of its free area (boundary minus holes: the raster cells
+whose centres lie there; no-go zones still count, they are area to cover). We score it for every time at once through a *first-visit-time raster*: for
 each cell centre, the earliest time any robot's disk contains it (inf if never). The covered
 fraction at time t is then the share of cells whose first visit is <= t.
 
@@ -41,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from simulation.geometry import cell_centre_mask, free_area
 from simulation.model import MapSpec, RobotSpec, Trajectory
 
 COVERAGE_GRID_STEPS = 1000  # coverage fractions 0.000, 0.001, ..., 1.000
@@ -73,6 +75,19 @@ def raster_shape(world: MapSpec, cell_m: float) -> tuple[int, int, float, float]
     n_cols = max(1, math.ceil(world.width_m / cell_m - 1e-9))
     n_rows = max(1, math.ceil(world.height_m / cell_m - 1e-9))
     return n_rows, n_cols, world.height_m / n_rows, world.width_m / n_cols
+
+
+def free_cell_mask(world: MapSpec, cell_m: float) -> np.ndarray:
+    """Boolean raster (see :func:`raster_shape`): True where the cell centre lies in the map's
+    free area (boundary minus holes). Coverage on a polygon map is the covered share of these
+    cells; on a rectangle every cell is free."""
+    n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
+    if world.is_rectangle:
+        return np.ones((n_rows, n_cols), bool)
+    mask = cell_centre_mask(free_area(world), n_rows, n_cols, ch, cw)
+    if not mask.any():
+        raise ValueError(f"map {world.name!r}: no raster cell centre of {cell_m} m lies in the free area")
+    return mask
 
 
 def _validate_trajectory(traj: Trajectory, index: int) -> None:
@@ -290,7 +305,8 @@ def coverage_curve(first_visit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def exact_coverage_fraction(world: MapSpec, trajectories: Sequence[Trajectory],
                             sensing_radii_m: Sequence[float], quad_segs: int = 32) -> float:
-    """Final coverage from polygons: area(map & union of buffered paths) / area(map).
+    """Final coverage from polygons: area(free & union of buffered paths) / area(free), where
+    free is the map's area to cover (:func:`simulation.geometry.free_area`).
 
     The reference for the raster (final coverage only, no times). Circles are polygons with
     ``4 quad_segs`` sides, which underestimates each disk cap by about
@@ -298,7 +314,7 @@ def exact_coverage_fraction(world: MapSpec, trajectories: Sequence[Trajectory],
     union: 0.1-2x the time of :func:`evaluate` in benchmarks/bench_evaluator.py.
     """
     radii = _validate_radii(trajectories, sensing_radii_m)
-    box = shapely.box(0.0, 0.0, world.width_m, world.height_m)
+    area = free_area(world)  # the rectangle, or the boundary polygon minus its holes
     swaths = []
     for traj, radius_m in zip(trajectories, radii):
         xy = np.column_stack([traj.x_m, traj.y_m]).astype(float)
@@ -310,7 +326,7 @@ def exact_coverage_fraction(world: MapSpec, trajectories: Sequence[Trajectory],
             swaths.append(shapely.buffer(path, radius_m, quad_segs=quad_segs))
     if not swaths:
         return 0.0
-    return float(shapely.intersection(shapely.union_all(swaths), box).area / box.area)
+    return float(shapely.intersection(shapely.union_all(swaths), area).area / area.area)
 
 
 # --------------------------------------------------------------------------------------------
@@ -517,6 +533,8 @@ def evaluate(world: MapSpec, robots: Sequence[RobotSpec], trajectories: Sequence
     if not (dt_s > 0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s must be positive and finite, got {dt_s}")
     first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], cell_m)
+    if not world.is_rectangle:  # score only the cells whose centre lies in the area to cover
+        first_visit = first_visit[free_cell_mask(world, cell_m)]
     sorted_t_s, _ = coverage_curve(first_visit)
     n_cells = first_visit.size
     steps = np.arange(COVERAGE_GRID_STEPS + 1)

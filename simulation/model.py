@@ -41,9 +41,33 @@ class RobotSpec:
         return f"{self.robot_type}:{self.variant}"
 
 
+ROBOT_KINDS = ("aerial", "ground")
+
+
+def robot_kind(robot_type: str) -> str:
+    """The kind (aerial | ground) a robot type belongs to: it decides which no-go zones and holes
+    the robot may cross (aerial robots fly over holes; ground robots may not enter them)."""
+    return "aerial" if robot_type.startswith("aerial") else "ground"
+
+
+@dataclass(frozen=True)
+class NoGoZone:
+    """A polygon that robots of the kinds in ``blocks`` may not enter. It is still area to cover:
+    robots of other kinds may cover it, and sensing reaches into it from outside."""
+
+    polygon_xy: tuple[tuple[float, float], ...]
+    blocks: tuple[str, ...]
+
+
 @dataclass(frozen=True)
 class MapSpec:
-    """A rectangular workspace [0, width_m] x [0, height_m].
+    """A workspace inside the box [0, width_m] x [0, height_m].
+
+    The plain form is the whole rectangle. A polygon map adds ``boundary_xy`` (a simple polygon,
+    its bounding box inside the rectangle, which :mod:`milpdesign.maps` sizes to fit), ``holes_xy``
+    (areas that need no coverage; ground robots may not enter them), ``no_go`` zones and depots
+    ``starts_xy`` (robots start there). Geometry lives in :mod:`simulation.geometry`; a map
+    without any of these is the rectangle and behaves exactly as before they existed.
 
     ``targets_xy`` are hidden target locations: only the evaluator reads them, never a planner.
     """
@@ -52,10 +76,23 @@ class MapSpec:
     width_m: float
     height_m: float
     targets_xy: tuple[tuple[float, float], ...] = ()
+    boundary_xy: tuple[tuple[float, float], ...] = ()
+    holes_xy: tuple[tuple[tuple[float, float], ...], ...] = ()
+    no_go: tuple[NoGoZone, ...] = ()
+    starts_xy: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def is_rectangle(self) -> bool:
+        """True for the plain rectangle: no boundary polygon, holes or no-go zones."""
+        return not (self.boundary_xy or self.holes_xy or self.no_go)
 
     @property
     def area_m2(self) -> float:
-        return self.width_m * self.height_m
+        """Area to cover: the rectangle, or the boundary polygon minus its holes."""
+        if self.is_rectangle:
+            return self.width_m * self.height_m
+        from simulation.geometry import free_area
+        return float(free_area(self).area)
 
 
 @dataclass
@@ -94,8 +131,17 @@ class Trajectory:
 
 
 def default_starts_xy(world: MapSpec, n_robots: int) -> list[tuple[float, float]]:
-    """The default start rule: robots evenly spaced along the bottom edge (y = 0), in fleet order.
+    """Start positions in fleet order.
 
-    Spacing width/n keeps starts in distinct, usually non-adjacent planner cells.
+    With depots, robot i starts at depot ``i mod n_depots`` (fleet order, round robin). Without,
+    robots are evenly spaced along the bottom edge (y = 0): spacing width/n keeps starts in
+    distinct, usually non-adjacent planner cells. On a polygon map without depots each of those
+    points moves to its nearest point of the area every robot may enter.
     """
-    return [((i + 0.5) * world.width_m / n_robots, 0.0) for i in range(n_robots)]
+    if world.starts_xy:
+        return [tuple(world.starts_xy[i % len(world.starts_xy)]) for i in range(n_robots)]
+    starts = [((i + 0.5) * world.width_m / n_robots, 0.0) for i in range(n_robots)]
+    if world.is_rectangle:
+        return starts
+    from simulation.geometry import nearest_points_in, common_area
+    return nearest_points_in(common_area(world), starts)

@@ -59,6 +59,22 @@ def _floats(values) -> list:
     return [float(v) for v in values]
 
 
+def _canonical_map(world: MapSpec) -> dict:
+    """The map's content; polygon fields only when present, so rectangle keys never change."""
+    out = {"name": world.name, "width_m": float(world.width_m), "height_m": float(world.height_m),
+           "targets_xy": [_floats(xy) for xy in world.targets_xy]}
+    if world.boundary_xy:
+        out["boundary_xy"] = [_floats(xy) for xy in world.boundary_xy]
+    if world.holes_xy:
+        out["holes_xy"] = [[_floats(xy) for xy in hole] for hole in world.holes_xy]
+    if world.no_go:
+        out["no_go"] = [{"polygon_xy": [_floats(xy) for xy in z.polygon_xy], "blocks": list(z.blocks)}
+                        for z in world.no_go]
+    if world.starts_xy:
+        out["starts_xy"] = [_floats(xy) for xy in world.starts_xy]
+    return out
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything that determines one simulated run (a plain, hashable, picklable value).
@@ -106,9 +122,7 @@ class RunSpec:
             robots.append({k: (float(v) if isinstance(v, (int, float)) else str(v)) for k, v in values})
         return {
             "simulation_version": SIMULATION_VERSION,
-            "map": {"name": self.world.name, "width_m": float(self.world.width_m),
-                    "height_m": float(self.world.height_m),
-                    "targets_xy": [_floats(xy) for xy in self.world.targets_xy]},
+            "map": _canonical_map(self.world),
             "planner": self.planner,
             "robots": robots,
             "starts_xy": [_floats(xy) for xy in self.starts_xy],
