@@ -10,6 +10,8 @@ a hashable value):
   and for ground robots the holes too (aerial robots fly over holes).
 - ``coverable_area(kind)``: the free area minus the zones that block the kind, the part a
   robot of that kind can visit to cover.
+- ``reachable_area(kind)``: the boundary polygon minus ``blocked_area(kind)``, where a robot of
+  that kind may be (aerial robots over holes too).
 - ``common_area``: the free area minus every zone, where any robot may be (default starts).
 """
 from __future__ import annotations
@@ -60,6 +62,30 @@ def coverable_area(world: MapSpec, kind: str):
     zones = zones_blocking(world, kind)
     area = free_area(world)
     return area.difference(shapely.union_all(zones)) if zones else area
+
+
+@functools.lru_cache(maxsize=128)
+def reachable_area(world: MapSpec, kind: str):
+    blocked = blocked_area(world, kind)
+    outer = boundary_polygon(world)
+    return outer if blocked.is_empty else outer.difference(blocked)
+
+
+def move_inside(area, points_xy: np.ndarray, margin_m: float) -> np.ndarray:
+    """Points of (k, 2) ``points_xy`` outside ``area`` moved to the nearest point of ``area``
+    shrunk by ``margin_m`` (of ``area`` itself where the shrunk area is empty or farther than
+    the margin allows); points inside stay. O(k log V)."""
+    points = np.array(points_xy, dtype=float).reshape(-1, 2)
+    shapely.prepare(area)
+    outside = ~shapely.intersects_xy(area, points[:, 0], points[:, 1])
+    if not outside.any():
+        return points
+    inner = area.buffer(-margin_m, join_style="mitre") if margin_m > 0 else area
+    target = inner if not inner.is_empty else area
+    for k in np.flatnonzero(outside):
+        q = shapely.ops.nearest_points(target, shapely.Point(points[k]))[0]
+        points[k] = (q.x, q.y)
+    return points
 
 
 @functools.lru_cache(maxsize=64)

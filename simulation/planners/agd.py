@@ -193,6 +193,8 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     cell area / piece area) from 2.06 to 1.60 (1.81), while the default starts stay untouched.
     """
     check_plan_inputs("AGD", fleet, world, starts)
+    if not world.is_rectangle:  # never plan a polygon map as its bounding box
+        raise ValueError(f"AGD does not plan polygon maps yet (map {world.name!r}); use DARP")
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
     areas = area_shares(fleet) * world_box.area
     anchors = [tuple(world_box.exterior.interpolate(world_box.exterior.project(shapely.Point(s))).coords[0])

@@ -13,7 +13,8 @@ rounded up (ceil(side / (2 sqrt(2) r_s,min))) and the cells shrunk to fit the ma
 sub-cells are rectangles no larger than the inscribed square. The grid then covers the whole map
 with no cell outside it (no waypoint off the map, every cell of equal area, so equal cell counts
 are equal areas); the price is at most one extra cell row/column per axis, as with overhang.
-The map has no obstacles, so every cell is free and no obstacle mask is carried.
+On a rectangle every cell is free and no obstacle mask is carried; on a polygon map the cells
+outside the area a robot's kind may cover are its obstacle cells (see ``plan``).
 
 DARP iteration (per robot i, on the flattened cell grid):
   E_i <- distance of each cell to robot i's start cell (cell units), A = argmin_i E_i, with each
@@ -64,12 +65,16 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+import shapely
 from shapely import box, union_all
 
-from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.geometry import coverable_area, free_area, move_inside, reachable_area
+from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
 from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
+MIN_CELL_SHARE = 0.01  # a cell is free for a robot when this share of it is area its kind covers
+INSIDE_MARGIN_M = 2.0  # how far inside its reachable area an unreachable waypoint is moved
 
 
 @dataclass(frozen=True)
@@ -138,17 +143,23 @@ def fit_grid(world: MapSpec, min_sensing_radius_m: float, min_cells: int = 1) ->
     return DarpGrid(n_rows, n_cols, world.width_m / n_cols, world.height_m / n_rows)
 
 
-def _distinct_start_cells(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]]) -> list[int]:
-    """Flat start cells, each robot moved to the nearest free cell if an earlier one holds it."""
+def _distinct_start_cells(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]],
+                          allowed: np.ndarray | None = None) -> list[int]:
+    """Flat start cells, each robot moved to the nearest free cell if an earlier one holds it
+    (or, with ``allowed`` (n_robots, n_cells), if the robot may not have its start cell)."""
     n_rows, n_cols = shape
     rows, cols = np.divmod(np.arange(n_rows * n_cols), n_cols)
     taken = np.zeros(n_rows * n_cols, dtype=bool)
     flat = []
-    for row, col in start_cells:
+    for robot, (row, col) in enumerate(start_cells):
         if not (0 <= row < n_rows and 0 <= col < n_cols):
             raise ValueError(f"start cell {(row, col)} is outside the {n_rows} x {n_cols} grid")
         dist = np.hypot(rows - row, cols - col)
         dist[taken] = np.inf
+        if allowed is not None:
+            dist[~allowed[robot]] = np.inf
+            if not np.isfinite(dist).any():
+                raise ValueError(f"robot {robot} has no free grid cell left to start in")
         cell = int(np.argmin(dist))  # first minimum: ties broken by row-major index
         taken[cell] = True
         flat.append(cell)
@@ -168,18 +179,22 @@ def _target_cells(n_cells: int, n_robots: int, target_shares: Sequence[float] | 
     return targets
 
 
-def _snake_partition(shape: tuple[int, int], start_flat: Sequence[int], targets: np.ndarray) -> np.ndarray:
-    """Fallback: consecutive runs of a boustrophedon cell order along the long axis."""
+def _snake_partition(shape: tuple[int, int], start_flat: Sequence[int], targets: np.ndarray,
+                     free: np.ndarray | None = None) -> np.ndarray:
+    """Fallback: consecutive runs of a boustrophedon cell order along the long axis (over the
+    ``free`` cells only when given: runs are then not always connected, and obstacle cells get -1)."""
     n_rows, n_cols = shape
     grid = np.arange(n_rows * n_cols).reshape(n_rows, n_cols)
     lanes = grid.T if n_rows >= n_cols else grid  # one lane per column of a tall map
     lanes = [lane if k % 2 == 0 else lane[::-1] for k, lane in enumerate(lanes)]
     order = np.concatenate(lanes)
+    if free is not None:
+        order = order[free[order]]
     bounds = np.rint(np.concatenate([[0.0], np.cumsum(targets)])).astype(int)
     start_rows, start_cols = np.divmod(np.asarray(start_flat), n_cols)
     across = start_cols if n_rows >= n_cols else start_rows
     robots_in_order = np.lexsort((start_rows + start_cols, across))
-    assignment = np.empty(n_rows * n_cols, dtype=np.int64)
+    assignment = np.full(n_rows * n_cols, -1, dtype=np.int64)
     for k, robot in enumerate(robots_in_order):
         assignment[order[bounds[k]:bounds[k + 1]]] = robot
     return assignment.reshape(shape)
@@ -188,7 +203,8 @@ def _snake_partition(shape: tuple[int, int], start_flat: Sequence[int], targets:
 def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]], rng: np.random.Generator,
                    target_shares: Sequence[float] | None = None, *, max_iter: int = 1500,
                    relax_every: int = 50, max_imbalance_fraction: float = 0.25, balance_gain: float = 0.02,
-                   connectivity_variation: float = 0.01, random_level: float = 1e-4) -> DarpPartition:
+                   connectivity_variation: float = 0.01, random_level: float = 1e-4,
+                   allowed: np.ndarray | None = None) -> DarpPartition:
     """Divide a free grid of ``shape`` (n_rows, n_cols) cells among robots starting at
     ``start_cells`` into connected regions of the target sizes (DARP, see the module docstring).
 
@@ -199,6 +215,16 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     O(n N) for n robots and N cells (argmin, one connected-components pass over all regions, and
     two distance transforms per disconnected region); at most ``max_iter`` iterations.
 
+    Obstacles: ``allowed`` (n_robots, n_rows * n_cols) bool marks the cells each robot may take
+    (its kind's obstacles are False); a cell no robot may take is an obstacle, assigned -1, and
+    only the other cells are divided (as in Kapoutsis et al., whose grid carries obstacle cells;
+    per-robot obstacles extend it to robots of different kinds). A disallowed pair has E = inf.
+    Deviation: cells that some robots may not take (a no-go zone for ground robots) can only go
+    to the others, so a region may have, besides the component holding its start, components
+    holding such restricted cells (the robot transits between them); only components with
+    neither count as disconnected. Without it a zone reachable by one aerial robot would have to
+    join that robot's home component through cells the ground robots compete for.
+
     >>> p = darp_partition((2, 4), [(0, 0), (0, 3)], np.random.default_rng(0))
     >>> p.assignment.tolist(), p.converged
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
@@ -208,10 +234,13 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     n_robots = len(start_cells)
     if n_robots == 0:
         raise ValueError("DARP needs at least one robot")
-    if n_robots > n_cells:
-        raise ValueError(f"{n_robots} robots but only {n_cells} grid cells")
-    targets = _target_cells(n_cells, n_robots, target_shares)
-    start_flat = np.asarray(_distinct_start_cells(shape, start_cells))
+    free = None if allowed is None else allowed.any(axis=0)
+    restricted = None if allowed is None else (free & ~allowed.all(axis=0)).astype(float)
+    n_free = n_cells if free is None else int(free.sum())
+    if n_robots > n_free:
+        raise ValueError(f"{n_robots} robots but only {n_free} free grid cells")
+    targets = _target_cells(n_free, n_robots, target_shares)
+    start_flat = np.asarray(_distinct_start_cells(shape, start_cells, allowed))
     start_cells_used = tuple(tuple(int(v) for v in divmod(int(c), n_cols)) for c in start_flat)
     robot_ids = np.arange(n_robots)
     rows, cols = np.divmod(np.arange(n_cells), n_cols)
@@ -219,10 +248,15 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     distance = np.hypot(rows[None, :] - start_rows[:, None], cols[None, :] - start_cols[:, None])
     # log E_i; the own start cell (distance 0) is forced below, so flooring it is harmless.
     log_eval = np.log(np.maximum(distance, 1e-3))
+    if allowed is not None:
+        log_eval[~allowed] = np.inf
     # 4-neighbour pairs of the grid, for one connected-components pass over all regions at once.
     grid = np.arange(n_cells).reshape(shape)
     pair_u = np.concatenate([grid[:, :-1].ravel(), grid[:-1, :].ravel()])
     pair_v = np.concatenate([grid[:, 1:].ravel(), grid[1:, :].ravel()])
+    if free is not None:  # obstacle cells join no region
+        both = free[pair_u] & free[pair_v]
+        pair_u, pair_v = pair_u[both], pair_v[both]
     threshold = 1.0
     max_threshold = max(2.0, max_imbalance_fraction * float(targets.min()))
     best_imbalance, best_assignment = np.inf, None
@@ -231,13 +265,22 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     for iteration in range(max_iter + 1):
         assignment = np.argmin(log_eval, axis=0)
         assignment[start_flat] = robot_ids
-        counts = np.bincount(assignment, minlength=n_robots)
+        if free is not None:
+            assignment[~free] = -1
+        counts = np.bincount(assignment if free is None else assignment[free], minlength=n_robots)
         same = assignment[pair_u] == assignment[pair_v]
         adjacency = coo_matrix((np.ones(np.count_nonzero(same)), (pair_u[same], pair_v[same])),
                                shape=(n_cells, n_cells))
         _, component = connected_components(adjacency, directed=False)
         _, first_cell = np.unique(component, return_index=True)
-        n_components = np.bincount(assignment[first_cell], minlength=n_robots)
+        owner = assignment[first_cell]
+        if free is None:
+            n_components = np.bincount(owner, minlength=n_robots)
+            anchored = None
+        else:  # components anchored by the start or by restricted cells are acceptable
+            anchored = np.bincount(component, weights=restricted, minlength=len(first_cell)) > 0
+            anchored[component[start_flat]] = True
+            n_components = 1 + np.bincount(owner[(owner >= 0) & ~anchored], minlength=n_robots)
         imbalance = float(np.max(np.abs(counts - targets)))
         if np.all(n_components == 1) and imbalance < best_imbalance:
             best_imbalance, best_assignment = imbalance, assignment.reshape(shape)
@@ -254,20 +297,24 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         previous_error = error
         log_eval += np.log1p(gain * error)[:, None]
         for robot in np.flatnonzero(n_components > 1):
-            home = (component == component[start_flat[robot]]).reshape(shape)
+            if anchored is None:
+                home = (component == component[start_flat[robot]]).reshape(shape)
+            else:
+                home = ((assignment == robot) & anchored[component]).reshape(shape)
             stray = (assignment == robot).reshape(shape) & ~home
             gap = (distance_transform_edt(~home) - distance_transform_edt(~stray)).ravel()
             span = gap.max() - gap.min()
             if span > 0:
                 log_eval[robot] += np.log1p(connectivity_variation * (2.0 * (gap - gap.min()) / span - 1.0))
         log_eval += np.log1p(rng.uniform(-random_level, random_level, size=log_eval.shape))
-        log_eval -= log_eval.max()  # one common factor for every robot: the argmin is unchanged
-    assignment = _snake_partition(shape, start_flat, targets)
+        # one common factor for every robot: the argmin is unchanged
+        log_eval -= log_eval.max() if allowed is None else log_eval[allowed].max()
+    assignment = _snake_partition(shape, start_flat, targets, free)
     return DarpPartition(assignment, start_cells_used, iteration, threshold, False, True, targets)
 
 
 def _region_geometry(grid: DarpGrid, cells_rc: np.ndarray, world: MapSpec):
-    """Union of the region's cells (row runs merged first), clipped to the map."""
+    """Union of the region's cells (row runs merged first), clipped to the map's free area."""
     boxes = []
     for row in np.unique(cells_rc[:, 0]):
         cols = np.sort(cells_rc[cells_rc[:, 0] == row, 1])
@@ -275,7 +322,66 @@ def _region_geometry(grid: DarpGrid, cells_rc: np.ndarray, world: MapSpec):
         for lo, hi in zip(np.r_[cols[0], cols[breaks + 1]], np.r_[cols[breaks], cols[-1]]):
             boxes.append(box(lo * grid.cell_width_m, row * grid.cell_height_m,
                              (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m))
-    return union_all(boxes).intersection(box(0.0, 0.0, world.width_m, world.height_m))
+    if world.is_rectangle:
+        return union_all(boxes).intersection(box(0.0, 0.0, world.width_m, world.height_m))
+    return union_all(boxes).intersection(free_area(world))
+
+
+def cell_boxes(grid: DarpGrid):
+    """Shapely boxes of every DARP cell, flat row-major."""
+    rows, cols = np.divmod(np.arange(grid.n_rows * grid.n_cols), grid.n_cols)
+    return shapely.box(cols * grid.cell_width_m, rows * grid.cell_height_m,
+                       (cols + 1) * grid.cell_width_m, (rows + 1) * grid.cell_height_m)
+
+
+def allowed_cells(grid: DarpGrid, world: MapSpec, fleet: Sequence[RobotSpec]) -> np.ndarray | None:
+    """(n_robots, n_cells) bool: the cells robot i may take, None on a rectangle (all cells).
+
+    A cell is allowed for a robot when at least ``MIN_CELL_SHARE`` of it lies in the area its
+    kind can cover (free area minus the zones blocking the kind); cells that are (nearly) all
+    hole, outside the boundary or blocked for the kind are its obstacle cells.
+    """
+    if world.is_rectangle:
+        return None
+    boxes = cell_boxes(grid)
+    cell_area = grid.cell_width_m * grid.cell_height_m
+    by_kind = {}
+    for kind in {robot_kind(r.robot_type) for r in fleet}:
+        area = coverable_area(world, kind)
+        shapely.prepare(area)
+        by_kind[kind] = shapely.area(shapely.intersection(area, boxes)) >= MIN_CELL_SHARE * cell_area
+    return np.array([by_kind[robot_kind(r.robot_type)] for r in fleet])
+
+
+def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
+    """The 4-connected components of a set of cells (one, unless the fallback split a region)."""
+    index = {tuple(c): k for k, c in enumerate(cells_rc.tolist())}
+    u, v = [], []
+    for k, (r, c) in enumerate(cells_rc.tolist()):
+        for nb in ((r + 1, c), (r, c + 1)):
+            if nb in index:
+                u.append(k)
+                v.append(index[nb])
+    graph = coo_matrix((np.ones(len(u)), (u, v)), shape=(len(cells_rc), len(cells_rc)))
+    n, label = connected_components(graph, directed=False)
+    return [cells_rc[label == k] for k in range(n)]
+
+
+def _stc_waypoints(cells_rc: np.ndarray, grid: DarpGrid, start_xy, rng) -> np.ndarray:
+    """STC loop waypoints of a region; a region split into several components (fallback on a
+    polygon map only) is covered component by component, nearest next."""
+    parts = _components(cells_rc) if len(cells_rc) > 1 else [cells_rc]
+    out, here = [], np.asarray(start_xy, float)
+    while parts:
+        if len(parts) > 1:
+            centres = [stc.subcell_centres_xy(2 * p, grid.subcell_size_m) for p in parts]
+            k = int(np.argmin([np.min(np.hypot(*(c - here).T)) for c in centres]))
+        else:
+            k = 0
+        loop_rc = stc.stc_path(parts.pop(k), grid.subcell_size_m, tuple(here), rng)
+        out.append(stc.subcell_centres_xy(stc.compress_collinear(loop_rc), grid.subcell_size_m))
+        here = out[-1][-1]
+    return np.vstack(out)
 
 
 def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
@@ -286,16 +392,33 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     itself is not a waypoint. Regions are shapely (Multi)Polygons of each robot's cells.
     Measured: 4-20 ms for 1-6 robots, ~150 ms for 9, on 400 m x 800 m with an aerial_m
     (r_s = 12 m: 288 cells, 1152 sub-cells); the DARP iteration dominates.
+
+    Polygon maps: the grid spans the map's box and carries obstacle cells per robot kind
+    (:func:`allowed_cells`); a sub-cell centre a robot may not reach (in a hole for a ground
+    robot, in a zone blocking its kind, outside the boundary) is moved to the nearest point
+    ``INSIDE_MARGIN_M`` inside the area it may reach, so every waypoint is reachable; the
+    executor routes the links between waypoints around what blocks the robot.
     """
     check_plan_inputs("DARP", fleet, world, starts)
+    allowed = None
     grid = fit_grid(world, min(robot.sensing_radius_m for robot in fleet), min_cells=len(fleet))
+    if not world.is_rectangle:
+        allowed = allowed_cells(grid, world, fleet)
+        while allowed.any(axis=0).sum() < len(fleet):  # too few free cells: refine, as fit_grid does
+            grid = DarpGrid(2 * grid.n_rows, 2 * grid.n_cols, grid.cell_width_m / 2, grid.cell_height_m / 2)
+            allowed = allowed_cells(grid, world, fleet)
     rng = np.random.default_rng(seed)
-    partition = darp_partition((grid.n_rows, grid.n_cols), [grid.cell_of(xy) for xy in starts], rng)
+    partition = darp_partition((grid.n_rows, grid.n_cols), [grid.cell_of(xy) for xy in starts], rng,
+                               allowed=allowed)
     waypoints, regions = [], []
     for robot, start_xy in enumerate(starts):
         cells_rc = np.argwhere(partition.assignment == robot)
-        loop_rc = stc.stc_path(cells_rc, grid.subcell_size_m, start_xy, rng)
-        waypoints.append(stc.subcell_centres_xy(stc.compress_collinear(loop_rc), grid.subcell_size_m))
+        if allowed is None:
+            loop_rc = stc.stc_path(cells_rc, grid.subcell_size_m, start_xy, rng)
+            waypoints.append(stc.subcell_centres_xy(stc.compress_collinear(loop_rc), grid.subcell_size_m))
+        else:
+            reach = reachable_area(world, robot_kind(fleet[robot].robot_type))
+            waypoints.append(move_inside(reach, _stc_waypoints(cells_rc, grid, start_xy, rng), INSIDE_MARGIN_M))
         regions.append(_region_geometry(grid, cells_rc, world))
     notes = ""
     if partition.fallback:

@@ -215,6 +215,8 @@ def waypoints_from_path(path_xy: np.ndarray, tolerance_m: float) -> np.ndarray:
 def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
     """MRTA plan: one rectangle per robot (partitioning the map) and its ergodic waypoints."""
     check_plan_inputs("MRTA", fleet, world, starts)
+    if not world.is_rectangle:  # never plan a polygon map as its bounding box
+        raise ValueError(f"MRTA does not plan polygon maps yet (map {world.name!r}); use DARP")
     allocation = allocate(fleet, world, starts)
     waypoints, notes = [], []
     for j, (robot, rect) in enumerate(zip(fleet, allocation.rects_m)):

@@ -1,0 +1,62 @@
+"""Planners on polygon maps: obstacle cells per robot kind, every free cell assigned once."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Polygon
+
+from simulation.geometry import blocked_area, free_area, reachable_area
+from simulation.model import MapSpec, NoGoZone, default_starts_xy
+from simulation.planners import darp, get_planner
+from tests.fleets import robot
+
+HARBOUR = MapSpec("harbour", 600.0, 500.0, (), ((0, 0), (600, 0), (600, 300), (300, 300), (300, 500), (0, 500)),
+                  (((100, 100), (180, 100), (180, 160), (100, 160)),),
+                  (NoGoZone(((400, 50), (500, 50), (500, 150), (400, 150)), ("ground",)),), ((10.0, 10.0),))
+MIXED = [robot("aerial_m"), robot("ground"), robot("ground", "V2")]
+
+
+def test_darp_with_obstacle_cells_assigns_every_free_cell_once():
+    # 4 x 6 grid; column 2 rows 0-2 is a wall nobody may take; cell (3, 5) only robot 0 may take
+    allowed = np.ones((2, 24), bool)
+    wall = [2, 8, 14]
+    allowed[:, wall] = False
+    allowed[1, 23] = False
+    p = darp.darp_partition((4, 6), [(0, 0), (0, 5)], np.random.default_rng(0), allowed=allowed)
+    flat = p.assignment.ravel()
+    assert set(np.flatnonzero(flat == -1)) == set(wall)
+    assert all(allowed[flat[c], c] for c in np.flatnonzero(flat >= 0))
+    assert abs(np.count_nonzero(flat == 0) - np.count_nonzero(flat == 1)) <= 2
+
+
+def test_darp_plan_on_harbour_partitions_the_free_cells():
+    grid = darp.fit_grid(HARBOUR, min(r.sensing_radius_m for r in MIXED), len(MIXED))
+    allowed = darp.allowed_cells(grid, HARBOUR, MIXED)
+    boxes = darp.cell_boxes(grid)
+    # independent check of the obstacle cells: a cell (nearly) inside the hole is free for nobody
+    in_hole = shapely.area(shapely.intersection(Polygon(HARBOUR.holes_xy[0]), boxes)) > 0.99 * shapely.area(boxes)
+    assert in_hole.any() and not allowed[:, in_hole].any()
+    in_zone = shapely.area(shapely.intersection(Polygon(HARBOUR.no_go[0].polygon_xy), boxes)) > 0.99 * shapely.area(boxes)
+    assert in_zone.any() and allowed[0, in_zone].all() and not allowed[1:, in_zone].any()
+    plan = get_planner("DARP")(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
+    assert plan.notes == ""
+    # regions are disjoint, and together they are the free area's share of the usable cells
+    union = shapely.union_all(plan.regions)
+    assert sum(r.area for r in plan.regions) == pytest.approx(union.area)
+    usable = shapely.union_all(boxes[allowed.any(axis=0)]).intersection(free_area(HARBOUR))
+    assert union.symmetric_difference(usable).area < 1e-6 * usable.area
+    # the ground robots' regions hold no cell inside the zone, and their waypoints are reachable
+    zone = Polygon(HARBOUR.no_go[0].polygon_xy)
+    for r, region, wp in zip(MIXED, plan.regions, plan.waypoints):
+        kind = "aerial" if r.robot_type.startswith("aerial") else "ground"
+        assert reachable_area(HARBOUR, kind).buffer(1e-6).covers(shapely.MultiPoint(wp))
+        if kind == "ground":
+            assert region.intersection(shapely.union_all(boxes[in_zone])).area < 1e-6 * zone.area
+            assert not blocked_area(HARBOUR, kind).intersects(shapely.MultiPoint(wp))
+
+
+@pytest.mark.parametrize("planner", ["AGD", "MRTA"])
+def test_planners_without_polygon_support_refuse_instead_of_planning_the_box(planner):
+    with pytest.raises(ValueError, match="polygon maps"):
+        get_planner(planner)(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
