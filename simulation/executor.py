@@ -32,6 +32,10 @@ Pipeline (paper Sec. 6, "Executor Details"; power model eq. (instant_power_calcu
    + c_acc * |v_{i+1} - v_i|, the exact integral of
    P(t) = P_idle + P_req + c_vel v^2 + c_acc |a| when v is linear in t.
 
+5. Blocked areas (polygon maps, ``world=``): links crossing a no-go zone that blocks the robot's
+   kind (or a hole, for ground robots) become shortest paths around it, checked on the samples
+   (see ``execute``).
+
 Trajectory conventions: ``v_mps`` is signed (negative in reverse); ``a_mps2`` at sample i is the
 constant d(v_mps)/dt on the interval from sample i to i+1, and 0 at the last sample (at rest);
 ``heading_rad`` is continuous (unwrapped); samples are at most ``ds_m`` apart along the path.
@@ -47,13 +51,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulation.model import RobotSpec, Trajectory
+from simulation.avoidance import first_blocked_sample, route_waypoints
+from simulation.geometry import blocked_area
+from simulation.model import MapSpec, RobotSpec, Trajectory, robot_kind
 from simulation.reeds_shepp import insert_samples, sample_chain
 from simulation.speed_profile import (BACKENDS, interior_kinks, interval_times_s,
                                       max_speed_sq_profile, speed_limit_sq)
 
 HEADING_RULES = ("bisector", "towards_next")
 MERGE_TOLERANCE_FRACTION = 0.02  # of the sensing radius: the default waypoint-merge tolerance
+CLEARANCE_TURNS = 2.0  # initial detour clearance around blocked areas, in turning radii (+ 1 m)
+CLEARANCE_RETRIES = 3  # clearance doublings before a run that still enters a blocked area fails
 _SAME_POINT_M = 1e-9
 _J_PER_WH = 3600.0
 
@@ -147,10 +155,21 @@ def _check_inputs(robot: RobotSpec, waypoints: np.ndarray, backend: str, ds_m: f
     return waypoints
 
 
+class BlockedZoneError(ValueError):
+    """A trajectory enters an area its robot's kind may not enter (the run is recorded as failed)."""
+
+
 def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarray, *,
             backend: str = "forward_backward", ds_m: float = 1.0,
-            heading_rule: str = "bisector", merge_tolerance_m: float | None = None) -> Trajectory:
+            heading_rule: str = "bisector", merge_tolerance_m: float | None = None,
+            world: MapSpec | None = None) -> Trajectory:
     """Minimum-time Reeds-Shepp trajectory through ``waypoints`` (k, 2) from ``start_xy``.
+
+    With ``world`` (a map with no-go zones, or holes for a ground robot), links that would cross
+    what blocks the robot's kind are first replaced by shortest paths around it
+    (:func:`simulation.avoidance.route_waypoints`, clearance ``CLEARANCE_TURNS`` turning radii
+    plus 1 m), and the samples are checked; if one still lies inside, the clearance doubles, up
+    to ``CLEARANCE_RETRIES`` times, and then BlockedZoneError names the time and place.
 
     Empty waypoints (or all equal to the start) give a one-sample trajectory at the start with
     zero duration and energy. ``backend``: "forward_backward" (default, exact, fastest) or
@@ -160,6 +179,9 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
     (benchmarks/bench_executor.py).
     """
     waypoints = _check_inputs(robot, waypoints, backend, ds_m)
+    if world is not None and not world.is_rectangle and not blocked_area(world, robot_kind(robot.robot_type)).is_empty:
+        return _execute_avoiding(robot, start_xy, waypoints, world, backend=backend, ds_m=ds_m,
+                                 heading_rule=heading_rule, merge_tolerance_m=merge_tolerance_m)
     if merge_tolerance_m is None:
         merge_tolerance_m = MERGE_TOLERANCE_FRACTION * robot.sensing_radius_m
     poses = waypoint_poses(start_xy, merge_collinear(start_xy, waypoints, merge_tolerance_m), heading_rule)
@@ -191,6 +213,20 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
         a_mps2=np.append(np.diff(signed) / dt, 0.0),
         energy_wh=np.concatenate([[0.0], np.cumsum(energy_j)]) / _J_PER_WH,
     )
+
+
+def _execute_avoiding(robot: RobotSpec, start_xy, waypoints: np.ndarray, world: MapSpec, **options) -> Trajectory:
+    kind = robot_kind(robot.robot_type)
+    clearance_m = CLEARANCE_TURNS * robot.r_turn_m + 1.0
+    for _ in range(CLEARANCE_RETRIES + 1):
+        routed = route_waypoints(world, kind, start_xy, waypoints, clearance_m)
+        traj = execute(robot, start_xy, routed, **options)
+        k = first_blocked_sample(world, kind, traj.x_m, traj.y_m)
+        if k is None:
+            return traj
+        clearance_m *= 2.0
+    raise BlockedZoneError(f"robot {robot.label} enters an area blocked for {kind} robots at t = {traj.t_s[k]:.1f} s, "
+                           f"({traj.x_m[k]:.1f}, {traj.y_m[k]:.1f}) m")
 
 
 def _interval_state(traj: Trajectory, tau_s: float) -> tuple[int, float]:

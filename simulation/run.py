@@ -300,7 +300,8 @@ def simulate(spec: RunSpec) -> RunResult:
                              f"for {len(spec.robots)} robots")
         tic = time.perf_counter()
         try:
-            trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m)
+            trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m,
+                                    world=spec.world)
                             for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
         finally:
             runtimes["executor"] = time.perf_counter() - tic

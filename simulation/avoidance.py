@@ -1,0 +1,133 @@
+"""Collision-free links between waypoints: shortest paths around what blocks a robot's kind.
+
+A robot may not enter :func:`simulation.geometry.blocked_area` of its kind (no-go zones that block
+it; holes too for ground robots). The executor joins waypoints by Reeds-Shepp paths; a straight
+link between two waypoints that passes through a blocked area is replaced here by the shortest
+path on the visibility graph (Lozano-Perez & Wesley 1979) of the blocked area grown by a
+clearance, whose vertices become extra waypoints. The Reeds-Shepp joining then stays within a
+few turning radii of that polyline, which the clearance absorbs; the executor checks the samples
+and retries with a larger clearance (:func:`simulation.executor.execute`).
+
+Visibility graph. Nodes are the vertices of the grown obstacles (mitred, so a square zone keeps
+4 vertices); two nodes are joined when the segment between them does not meet the interior of
+the grown obstacles (tested against them shrunk by ``_EPS_M``, so edges along an obstacle side
+count). Vertex-to-vertex visibility is computed once per (map, kind, clearance); each blocked
+link adds its two ends and runs Dijkstra. An end lying inside the grown obstacle (a waypoint
+closer than the clearance to a zone) is first moved to its nearest point on the grown boundary.
+Complexity: O(V^2) segment tests once, then O(V log V + V) per blocked link.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import shapely
+import shapely.ops
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from simulation.geometry import blocked_area
+from simulation.model import MapSpec
+
+_EPS_M = 1e-3
+
+
+class _Obstacles:
+    """Grown obstacles of one (map, kind, clearance), with the visibility among their vertices."""
+
+    def __init__(self, world: MapSpec, kind: str, clearance_m: float):
+        grown = blocked_area(world, kind).buffer(clearance_m, join_style="mitre", mitre_limit=2.0)
+        self.grown = grown
+        self.shrunk = grown.buffer(-_EPS_M, join_style="mitre", mitre_limit=2.0)
+        shapely.prepare(self.grown)
+        shapely.prepare(self.shrunk)
+        rings = []
+        for polygon in getattr(grown, "geoms", [grown]):
+            rings.append(np.asarray(polygon.exterior.coords)[:-1])
+            rings.extend(np.asarray(r.coords)[:-1] for r in polygon.interiors)
+        self.nodes = np.vstack(rings) if rings else np.empty((0, 2))
+        n = len(self.nodes)
+        i, j = np.triu_indices(n, 1)
+        visible = self.visible(self.nodes[i], self.nodes[j])
+        self.pairs = (i[visible], j[visible])
+
+    def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """For each pair of points, whether the segment a-b avoids the grown interior."""
+        if len(a) == 0:
+            return np.zeros(0, bool)
+        lines = shapely.linestrings(np.stack([a, b], axis=1))
+        return ~shapely.intersects(self.shrunk, lines)
+
+    def escape(self, xy: np.ndarray) -> np.ndarray:
+        """A point inside the grown obstacle moved to its nearest point on the grown boundary."""
+        if not self.shrunk.intersects(shapely.Point(xy)):
+            return xy
+        q = shapely.ops.nearest_points(self.grown.boundary, shapely.Point(xy))[0]
+        return np.array([q.x, q.y])
+
+    def shortest_path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """Interior vertices of the shortest obstacle-free polyline a -> b (None if none)."""
+        a_out, b_out = self.escape(a), self.escape(b)
+        n = len(self.nodes)
+        src, dst = n, n + 1
+        points = np.vstack([self.nodes, a_out, b_out])
+        u, v = list(self.pairs[0]), list(self.pairs[1])
+        for end, index in ((a_out, src), (b_out, dst)):
+            seen = np.flatnonzero(self.visible(np.repeat(end[None, :], n, axis=0), self.nodes))
+            u.extend(seen.tolist())
+            v.extend([index] * len(seen))
+        if self.visible(a_out[None, :], b_out[None, :])[0]:
+            u.append(src)
+            v.append(dst)
+        u, v = np.asarray(u, int), np.asarray(v, int)
+        weight = np.hypot(*(points[u] - points[v]).T) + 1e-12  # csgraph drops zero weights
+        graph = csr_matrix((weight, (u, v)), shape=(n + 2, n + 2))
+        dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
+        if not np.isfinite(dist[dst]):
+            return None
+        chain, k = [], pred[dst]
+        while k != src:
+            chain.append(k)
+            k = pred[k]
+        interior = [points[k] for k in reversed(chain)]
+        extra = [a_out] if not np.array_equal(a_out, a) else []
+        extra_end = [b_out] if not np.array_equal(b_out, b) else []
+        return np.array(extra + interior + extra_end).reshape(-1, 2)
+
+
+@functools.lru_cache(maxsize=32)
+def _obstacles(world: MapSpec, kind: str, clearance_m: float) -> _Obstacles:
+    return _Obstacles(world, kind, clearance_m)
+
+
+def route_waypoints(world: MapSpec, kind: str, start_xy, waypoints: np.ndarray, clearance_m: float) -> np.ndarray:
+    """``waypoints`` (k, 2) with detours inserted: every straight link (from the start, then
+    between consecutive waypoints) that meets the blocked area of ``kind`` grown by
+    ``clearance_m`` is replaced by the shortest path around it. Raises ValueError when a link
+    has no path (its end is enclosed by blocked area)."""
+    waypoints = np.asarray(waypoints, float).reshape(-1, 2)
+    if blocked_area(world, kind).is_empty or len(waypoints) == 0:
+        return waypoints
+    obstacles = _obstacles(world, kind, float(clearance_m))
+    points = np.vstack([np.asarray(start_xy, float).reshape(1, 2), waypoints])
+    blocked = ~obstacles.visible(points[:-1], points[1:])
+    out = []
+    for k in range(1, len(points)):
+        if blocked[k - 1]:
+            detour = obstacles.shortest_path(points[k - 1], points[k])
+            if detour is None:
+                raise ValueError(f"no path around the areas blocked for {kind} robots from "
+                                 f"({points[k - 1][0]:.1f}, {points[k - 1][1]:.1f}) to ({points[k][0]:.1f}, {points[k][1]:.1f})")
+            out.extend(detour)
+        out.append(points[k])
+    return np.array(out)
+
+
+def first_blocked_sample(world: MapSpec, kind: str, x_m: np.ndarray, y_m: np.ndarray) -> int | None:
+    """Index of the first sample strictly inside the blocked area of ``kind`` (None if none)."""
+    blocked = blocked_area(world, kind)
+    if blocked.is_empty:
+        return None
+    shapely.prepare(blocked)
+    inside = np.flatnonzero(shapely.contains_xy(blocked, np.asarray(x_m, float), np.asarray(y_m, float)))
+    return int(inside[0]) if len(inside) else None
