@@ -159,3 +159,42 @@ def test_polygon_coverage_matches_shapely(tmp_path):
     # the same paths scored on the bounding rectangle differ: the free-area mask matters
     rect = MapSpec("box", world.width_m, world.height_m)
     assert abs(evaluate(rect, robots, trajectories, cell_m=2.0).final_coverage - exact) > 0.05
+
+
+def test_harbour_geojson_example_is_the_harbour_toml_map(tmp_path):
+    from pathlib import Path
+    studies = Path(__file__).resolve().parent.parent / "data" / "studies"
+    toml_map = load_study(studies / "harbour.toml").maps["harbour"]
+    (tmp_path / "harbour.geojson").write_text((studies / "harbour.geojson").read_text())
+    geo_map = study_with(tmp_path, '[[maps]]\nname = "harbour"\ngeojson = "harbour.geojson"\n').maps["harbour"]
+    assert Polygon(geo_map.boundary_xy).equals(Polygon(toml_map.boundary_xy))
+    assert [Polygon(h).equals(Polygon(t)) for h, t in zip(geo_map.holes_xy, toml_map.holes_xy)] == [True]
+    assert Polygon(geo_map.no_go[0].polygon_xy).equals(Polygon(toml_map.no_go[0].polygon_xy))
+    assert geo_map.no_go[0].blocks == toml_map.no_go[0].blocks and geo_map.starts_xy == toml_map.starts_xy
+
+
+def test_harbour_run_avoids_the_yard_and_covers_the_free_area():
+    """The study's done-when checks on one mixed fleet: ground samples never in the yard or the
+    basin, and the sensing footprint (shapely) covers the task's share of the free area."""
+    import numpy as np
+    from milpdesign.catalog import load_catalog
+    from simulation.evaluator import evaluate, exact_coverage_fraction
+    from simulation.executor import execute
+    from simulation.planners import get_planner
+    study = load_study("harbour")
+    world = study.maps["harbour"]
+    catalog = load_catalog()
+    robots = [catalog.robot_spec("aerial_m", "V2"), catalog.robot_spec("ground", "V1"), catalog.robot_spec("ground", "V2")]
+    starts = default_starts_xy(world, len(robots))
+    plan = get_planner("DARP")(robots, world, starts, study.simulation.seed)
+    trajectories = [execute(r, s, w, world=world) for r, s, w in zip(robots, starts, plan.waypoints)]
+    near_yard = Polygon(world.no_go[0].polygon_xy).buffer(40.0)
+    ground = [t for r, t in zip(robots, trajectories) if r.robot_type == "ground"]
+    for traj in ground:
+        assert not shapely.contains_xy(blocked_area(world, "ground"), traj.x_m, traj.y_m).any()
+    # ... and that means something: some ground robot did work next to the yard
+    assert any(shapely.contains_xy(near_yard, t.x_m, t.y_m).any() for t in ground)
+    exact = exact_coverage_fraction(world, trajectories, [r.sensing_radius_m for r in robots])
+    raster = evaluate(world, robots, trajectories).final_coverage
+    assert exact >= study.tasks[0].requirements[0].coverage
+    assert raster == pytest.approx(exact, rel=0.005)

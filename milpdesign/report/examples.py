@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from simulation.evaluator import coverage_curve, first_visit_times_s
+from simulation.evaluator import coverage_curve, first_visit_times_s, free_cell_mask
 from simulation.executor import execute
 from simulation.model import default_starts_xy
 from simulation.planners import get_planner
@@ -37,8 +37,9 @@ def plot_example_trajectory(study: Study, catalog: Catalog, planner: str, out: P
     world, robots, starts = _setup(study, catalog, fleet)
     sim = study.simulation
     plan = get_planner(planner)(robots, world, starts, sim.seed)
-    trajectories = [execute(r, s, w, ds_m=sim.ds_m) for r, s, w in zip(robots, starts, plan.waypoints)]
+    trajectories = [execute(r, s, w, ds_m=sim.ds_m, world=world) for r, s, w in zip(robots, starts, plan.waypoints)]
     first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], sim.cell_m)
+    first_visit = first_visit[free_cell_mask(world, sim.cell_m)]  # a polygon map's area to cover
     t_s, fraction = coverage_curve(first_visit)
     return plot_trajectory(world, robots, trajectories, t_s, fraction, out,
                            title=f"{planner} plan for {fleet_label(fleet)}, executed (Reeds-Shepp, time-optimal)")

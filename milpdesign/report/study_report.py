@@ -15,6 +15,7 @@ from ..objectives import nondominated_mask
 from ..indicators import indicator_table
 from . import slug
 from .examples import REPRESENTATIVE_FLEET, plot_example_trajectory, plot_planner_comparison
+from .map_figure import plot_study_map
 from .figures import PROJECTIONS, plot_front_projections
 from .tables import markdown_table, robot_capabilities_frame
 
@@ -132,6 +133,10 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     lines += ["", "## Planners and executor on this map", ""]
     plan_png = plot_planner_comparison(study, catalog, out_dir / "planners.png", REPRESENTATIVE_FLEET)
     traj_png = plot_example_trajectory(study, catalog, "DARP", out_dir / "trajectory.png", REPRESENTATIVE_FLEET)
+    if not study.maps[study.task_maps()[0]].is_rectangle:  # polygon map: area, zones, depots, regions
+        map_png = plot_study_map(study, catalog, out_dir / "map.png", REPRESENTATIVE_FLEET)
+        lines.append(_figure_block([(map_png.name, "The map: boundary, holes (grey), no-go zones (hatched), "
+                                                   "depots (stars) and each planner's regions.")]))
     lines.append(_figure_block([
         (plan_png.name, "Waypoints of the planners for one robot of each type (regions shaded per robot)."),
         (traj_png.name, "The DARP plan executed: Reeds-Shepp paths with a time-optimal speed profile, "
