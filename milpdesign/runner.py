@@ -24,7 +24,7 @@ from .report import slug
 from .study import Study, Task, load_study
 
 SOLVERS = ("milp", "antichain", "enumerate")
-ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4")
+ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4", "harbour")
 
 
 def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
@@ -219,7 +219,7 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
 
 def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir: Path | str = "reports",
                    workers=None) -> str:
-    """Regenerate the reports of one study or of all four, and reports/index.md."""
+    """Regenerate the reports of one study or of every bundled study (ALL_STUDIES), and reports/index.md."""
     names = ALL_STUDIES if which == "all" else (which,)
     outputs = [run_study(load_study(n), catalog, cache_dir=cache_dir, workers=workers, reports_dir=reports_dir)
                for n in names]
