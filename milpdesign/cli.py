@@ -170,6 +170,17 @@ def cmd_plot_plan(args) -> int:
     return 0
 
 
+def cmd_trajectory(args) -> int:
+    from .study import load_study
+    from .trajectory import parse_fleet, run_trajectories, write_trajectory_csv
+    catalog = _catalog(args)
+    run = run_trajectories(load_study(args.study), catalog, args.planner, parse_fleet(args.fleet, catalog), args.map)
+    out = write_trajectory_csv(run, args.csv)
+    print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
+          f"(run {run.spec.key[:12]})")
+    return 0
+
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
 
@@ -250,6 +261,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("planners.png"))
     _add_data(p)
     p.set_defaults(func=cmd_plot_plan)
+
+    p = sub.add_parser("trajectory", help="every trajectory sample of one run as CSV")
+    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("--planner", required=True, help="one of the study's planners")
+    p.add_argument("--fleet", required=True, help='e.g. "1 aerial_m V1 + 2 ground V2"')
+    p.add_argument("--map", default=None, help="map name (default: the first task map)")
+    p.add_argument("--csv", type=Path, required=True, metavar="FILE", help="output CSV")
+    _add_data(p)
+    p.set_defaults(func=cmd_trajectory)
     return parser
 
 

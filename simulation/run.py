@@ -45,7 +45,7 @@ import numpy as np
 
 from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
-from simulation.model import MapSpec, RobotSpec, default_starts_xy
+from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -274,6 +274,24 @@ def failed_result(spec: RunSpec, error: str, **partial) -> RunResult:
                      error=error, **partial)
 
 
+def plan_run(spec: RunSpec) -> Plan:
+    """The planner stage of a run: one waypoint array per robot (checked)."""
+    from simulation.planners import get_planner
+    plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
+    if len(plan.waypoints) != len(spec.robots):
+        raise ValueError(f"planner {spec.planner} returned {len(plan.waypoints)} waypoint arrays "
+                         f"for {len(spec.robots)} robots")
+    return plan
+
+
+def execute_plan(spec: RunSpec, plan: Plan) -> list[Trajectory]:
+    """The executor stage of a run: every robot's trajectory, in fleet order (deterministic, so
+    the same spec gives the same trajectories the stored run was scored on)."""
+    from simulation.executor import execute
+    return [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
+            for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
+
+
 def simulate(spec: RunSpec) -> RunResult:
     """Plan, execute every robot's waypoints, evaluate; time each stage. Never raises on a bad
     run: the result is then ``status="failed"`` with the error line and stage times so far.
@@ -282,8 +300,6 @@ def simulate(spec: RunSpec) -> RunResult:
     energy-curve simplification (a few ms per robot).
     """
     from simulation.evaluator import evaluate
-    from simulation.executor import execute
-    from simulation.planners import get_planner
 
     start, cpu_start = time.perf_counter(), time.process_time()
     runtimes = {s: 0.0 for s in STAGES}
@@ -291,18 +307,13 @@ def simulate(spec: RunSpec) -> RunResult:
     try:
         tic = time.perf_counter()
         try:
-            plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
+            plan = plan_run(spec)
         finally:
             runtimes["planner"] = time.perf_counter() - tic
         notes = plan.notes
-        if len(plan.waypoints) != len(spec.robots):
-            raise ValueError(f"planner {spec.planner} returned {len(plan.waypoints)} waypoint arrays "
-                             f"for {len(spec.robots)} robots")
         tic = time.perf_counter()
         try:
-            trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m,
-                                    world=spec.world)
-                            for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
+            trajectories = execute_plan(spec, plan)
         finally:
             runtimes["executor"] = time.perf_counter() - tic
         tic = time.perf_counter()

@@ -1,0 +1,98 @@
+"""Trajectory export: every sample of every robot of one run, as rows or a CSV file.
+
+``milpdesign trajectory STUDY --planner P --fleet "1 aerial_m V1 + 2 ground V2" [--map M] --csv FILE``
+and :func:`run_trajectories` / :func:`write_trajectory_csv`. The run is the study's own (same
+map, starts, settings and seed as the one its design tables use, so the same run key). The
+results store keeps energy curves, not paths, so the trajectories are recomputed: planner and
+executor are deterministic for a spec, which gives the very trajectories the stored run was
+scored on (:func:`simulation.run.execute_plan`).
+
+Columns: ``robot`` (index in fleet order), ``robot_type``, ``t_s``, ``x_m``, ``y_m``,
+``heading_rad`` (unwrapped), ``speed_mps`` (signed: negative while reversing), ``energy_wh``
+(cumulative since t = 0).
+
+The fleet text is parsed here by :func:`parse_fleet` until the API's fleet value exists.
+"""
+from __future__ import annotations
+
+import csv
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from simulation.model import Trajectory
+from simulation.run import RunSpec, execute_plan, plan_run
+
+from .catalog import ROBOT_TYPES, Catalog
+from .errors import InputError
+from .study import Fleet, Study, fleet_robot_types
+
+COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
+_TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
+
+
+def parse_fleet(text: str, catalog: Catalog) -> Fleet:
+    """``"1 aerial_m V1 + 2 ground V2"`` as a Fleet (types in catalog order, counts > 0)."""
+    counts: dict[str, tuple[str, int]] = {}
+    for term in text.split("+"):
+        match = _TERM.match(term)
+        if not match:
+            raise InputError("--fleet", f"a fleet term is 'COUNT TYPE VARIANT', got {term.strip()!r}", field="fleet")
+        n, robot_type, variant = int(match[1]), match[2], match[3]
+        if robot_type not in catalog.robot_types:
+            raise InputError("--fleet", f"unknown robot type {robot_type!r}; known: {', '.join(catalog.robot_types)}",
+                             field="fleet")
+        if variant not in catalog.variants(robot_type):
+            raise InputError("--fleet", f"unknown variant {variant!r} of {robot_type}; known: "
+                             f"{', '.join(catalog.variants(robot_type))}", field="fleet")
+        if robot_type in counts:
+            raise InputError("--fleet", f"robot type {robot_type} appears twice", field="fleet")
+        if n <= 0:
+            raise InputError("--fleet", f"count of {robot_type} must be positive, got {n}", field="fleet")
+        counts[robot_type] = (variant, n)
+    return tuple((t, *counts[t]) for t in ROBOT_TYPES if t in counts)
+
+
+@dataclass
+class RunTrajectories:
+    """One run's spec and its robots' trajectories (fleet order)."""
+
+    spec: RunSpec
+    robot_types: list[str]
+    trajectories: list[Trajectory]
+    notes: str = ""
+
+    def rows(self):
+        """One tuple per sample, columns as :data:`COLUMNS`."""
+        for index, (robot_type, traj) in enumerate(zip(self.robot_types, self.trajectories)):
+            for values in zip(traj.t_s, traj.x_m, traj.y_m, traj.heading_rad, traj.v_mps, traj.energy_wh):
+                yield (index, robot_type, *(float(v) for v in values))
+
+
+def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
+                     map_name: str | None = None) -> RunTrajectories:
+    """Plan and execute the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the
+    first task map). Raises InputError for a planner or map the study does not have; a planner
+    or executor failure (e.g. a robot that cannot avoid a blocked zone) propagates as ValueError."""
+    if planner not in study.planners:
+        raise InputError(study.path, f"planner {planner!r} is not among the study's planners "
+                         f"({', '.join(study.planners)})", field="--planner")
+    map_name = map_name or study.task_maps()[0]
+    if map_name not in study.maps:
+        raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
+    sim = study.simulation
+    robots = [catalog.robot_spec(t, v) for t, v in fleet_robot_types(fleet)]
+    spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
+                         seed=sim.seed)
+    plan = plan_run(spec)
+    return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes)
+
+
+def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(COLUMNS)
+        writer.writerows(run.rows())
+    return path

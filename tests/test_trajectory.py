@@ -1,0 +1,58 @@
+"""Trajectory export: the study's own run, every sample, and the CSV the CLI writes."""
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import shapely
+
+from milpdesign.catalog import load_catalog
+from milpdesign.cli import main
+from milpdesign.design_table import study_runs
+from milpdesign.errors import InputError
+from milpdesign.study import load_study
+from milpdesign.trajectory import COLUMNS, parse_fleet, run_trajectories
+from simulation.geometry import blocked_area
+from simulation.run import simulate
+
+CATALOG = load_catalog()
+
+
+def test_parse_fleet_orders_types_and_refuses_bad_terms():
+    assert parse_fleet("2 ground V2 + 1 aerial_m V1", CATALOG) == (("aerial_m", "V1", 1), ("ground", "V2", 2))
+    for bad, words in (("1 boat V1", "unknown robot type"), ("1 ground V9", "unknown variant"),
+                       ("ground V1", "COUNT TYPE VARIANT"), ("1 ground V1 + 1 ground V2", "twice")):
+        with pytest.raises(InputError, match=words):
+            parse_fleet(bad, CATALOG)
+
+
+def test_export_is_the_study_run_and_matches_its_stored_energy():
+    study = load_study("harbour")
+    fleet = parse_fleet("1 aerial_m V1 + 2 ground V2", CATALOG)
+    run = run_trajectories(study, CATALOG, "DARP", fleet)
+    keys = {f: spec.key for f, planner, _, spec in study_runs(study, CATALOG) if planner == "DARP"}
+    assert run.spec.key == keys[fleet]
+    result = simulate(run.spec)
+    assert [r.final_energy_wh for r in result.robots] == pytest.approx([t.energy_wh[-1] for t in run.trajectories])
+    assert [r.duration_s for r in result.robots] == pytest.approx([t.duration_s for t in run.trajectories])
+
+
+def test_cli_writes_every_sample_and_ground_rows_stay_out_of_the_yard(tmp_path, capsys):
+    out = tmp_path / "traj.csv"
+    assert main(["trajectory", "harbour", "--planner", "DARP", "--fleet", "1 aerial_m V1 + 2 ground V2",
+                 "--csv", str(out)]) == 0
+    with out.open() as handle:
+        rows = list(csv.reader(handle))
+    assert tuple(rows[0]) == COLUMNS
+    data = rows[1:]
+    assert {r[1] for r in data} == {"aerial_m", "ground"} and {r[0] for r in data} == {"0", "1", "2"}
+    world = load_study("harbour").maps["harbour"]
+    ground = np.array([[float(r[3]), float(r[4])] for r in data if r[1] == "ground"])
+    assert not shapely.contains_xy(blocked_area(world, "ground"), ground[:, 0], ground[:, 1]).any()
+    for robot in "012":
+        t = np.array([float(r[2]) for r in data if r[0] == robot])
+        e = np.array([float(r[7]) for r in data if r[0] == robot])
+        assert t[0] == 0.0 and np.all(np.diff(t) >= 0) and np.all(np.diff(e) >= 0)
+    assert main(["trajectory", "harbour", "--planner", "AGD", "--fleet", "1 ground V1", "--csv", str(out)]) == 2
+    assert "not among the study's planners" in capsys.readouterr().err
