@@ -26,6 +26,8 @@ from shapely.geometry import Polygon, box
 
 from simulation.model import ROBOT_KINDS, MapSpec
 
+INSIDE_MARGIN_M = 2.0  # how far inside its reachable area a planner moves an unreachable waypoint
+
 
 @functools.lru_cache(maxsize=64)
 def boundary_polygon(world: MapSpec) -> Polygon:

@@ -9,6 +9,7 @@ from shapely.geometry import Polygon
 from simulation.geometry import blocked_area, free_area, reachable_area
 from simulation.model import MapSpec, NoGoZone, default_starts_xy
 from simulation.planners import darp, get_planner
+from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
 from tests.fleets import robot
 
 HARBOUR = MapSpec("harbour", 600.0, 500.0, (), ((0, 0), (600, 0), (600, 300), (300, 300), (300, 500), (0, 500)),
@@ -56,7 +57,41 @@ def test_darp_plan_on_harbour_partitions_the_free_cells():
             assert not blocked_area(HARBOUR, kind).intersects(shapely.MultiPoint(wp))
 
 
-@pytest.mark.parametrize("planner", ["AGD", "MRTA"])
+@pytest.mark.parametrize("planner", ["MRTA"])
 def test_planners_without_polygon_support_refuse_instead_of_planning_the_box(planner):
     with pytest.raises(ValueError, match="polygon maps"):
         get_planner(planner)(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
+
+
+def test_convex_cells_tile_a_holed_polygon():
+    area = free_area(HARBOUR)
+    cells = convex_cells(area)
+    for c in cells:
+        assert c.convex_hull.area == pytest.approx(c.area, rel=1e-9)
+    assert sum(c.area for c in cells) == pytest.approx(area.area, rel=1e-12)
+    assert shapely.union_all(cells).symmetric_difference(area).area < 1e-9 * area.area
+
+
+@pytest.mark.parametrize("shares", [(0.2, 0.3, 0.1, 0.4), (0.5, 0.5), (0.05,) * 20])
+def test_sequential_partition_gives_every_point_to_exactly_one_robot(shares):
+    area = free_area(HARBOUR)
+    regions = sequential_area_partition(area, (10.0, 10.0), [f * area.area for f in shares])
+    unions = [shapely.union_all(r) for r in regions]
+    assert [u.area for u in unions] == pytest.approx([f * area.area for f in shares], rel=1e-6)
+    assert sum(u.area for u in unions) == pytest.approx(shapely.union_all(unions).area, rel=1e-9)  # disjoint
+    assert shapely.union_all(unions).symmetric_difference(area).area < 1e-6 * area.area
+    assert unions[0].distance(shapely.Point(10.0, 10.0)) < 1e-9  # the walk starts at the depot
+
+
+def test_agd_on_harbour_covers_each_region_with_its_robot():
+    plan = get_planner("AGD")(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
+    area = free_area(HARBOUR)
+    union = shapely.union_all(plan.regions)
+    assert union.symmetric_difference(area).area < 1e-6 * area.area
+    for r, region, wp in zip(MIXED, plan.regions, plan.waypoints):
+        kind = "aerial" if r.robot_type.startswith("aerial") else "ground"
+        assert reachable_area(HARBOUR, kind).buffer(1e-6).covers(shapely.MultiPoint(wp))
+        # every point of the region outside what blocks the robot is within r_s of a waypoint
+        sensed = shapely.MultiPoint(wp).buffer(r.sensing_radius_m)
+        missed = region.difference(blocked_area(HARBOUR, kind).buffer(r.sensing_radius_m)).difference(sensed)
+        assert missed.area < 1e-3 * region.area

@@ -27,6 +27,9 @@ Our adaptations, and why:
   region. Projection onto a convex set never increases the distance to points of the set, so
   coverage is preserved and all waypoints stay in the robot's own region.
 
+Polygon maps (holes, no-go zones): see ``_plan_polygon``; the area partition is then the convex
+decomposition and walk of :mod:`simulation.planners.polygon_partition`.
+
 Complexity of plan(): partition O(n^3 V) for n robots; grid O(k) per region of k cells; tour
 see :mod:`simulation.planners.tour`.
 
@@ -45,9 +48,11 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon, box
 
-from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.geometry import INSIDE_MARGIN_M, free_area, move_inside, reachable_area
+from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
 from simulation.planners import check_plan_inputs
 from simulation.planners.partition import anchored_area_partition, spread_anchors
+from simulation.planners.polygon_partition import sequential_area_partition
 from simulation.planners.tour import order_tour
 
 ANCHOR_GAP_FACTOR = 0.1  # sliver guard: min anchor gap = this x mean sqrt(area) of the two neighbours (see plan)
@@ -193,8 +198,8 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     cell area / piece area) from 2.06 to 1.60 (1.81), while the default starts stay untouched.
     """
     check_plan_inputs("AGD", fleet, world, starts)
-    if not world.is_rectangle:  # never plan a polygon map as its bounding box
-        raise ValueError(f"AGD does not plan polygon maps yet (map {world.name!r}); use DARP")
+    if not world.is_rectangle:
+        return _plan_polygon(fleet, world, starts, seed)
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
     areas = area_shares(fleet) * world_box.area
     anchors = [tuple(world_box.exterior.interpolate(world_box.exterior.project(shapely.Point(s))).coords[0])
@@ -212,3 +217,32 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         order = order_tour(cells.centres_xy, start, seed + k, initial_order=boustrophedon_order(cells, start))
         waypoints.append(cells.centres_xy[order])
     return Plan(planner="AGD", waypoints=waypoints, regions=regions, notes=notes)
+
+
+def _plan_polygon(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+    """AGD on a polygon map: the free area (boundary minus holes) is divided into regions of the
+    robots' area shares by :func:`~simulation.planners.polygon_partition.sequential_area_partition`
+    (convex pieces walked from the first robot's start, robots in fleet order), each convex piece
+    of a region is tiled by :func:`agd_cells`, the pieces' boustrophedon orders are chained and
+    improved by :func:`~simulation.planners.tour.order_tour`. Cell centres a robot may not reach
+    (in a zone blocking its kind) move just inside the area it may reach; the zone's cells stay in
+    its region, so a ground robot covers a ground zone only by sensing from outside."""
+    area = free_area(world)
+    pieces_by_robot = sequential_area_partition(area, starts[0], area_shares(fleet) * area.area)
+    waypoints, regions = [], []
+    for k, (robot, pieces, start) in enumerate(zip(fleet, pieces_by_robot, starts)):
+        centres, initial, here = [], [], np.asarray(start, float)
+        for piece in pieces:
+            if piece.area <= 1e-9 * area.area:
+                continue
+            cells = agd_cells(piece, robot.sensing_radius_m)
+            offset = sum(len(c) for c in centres)
+            order = boustrophedon_order(cells, here)
+            initial.append(offset + order)
+            centres.append(cells.centres_xy)
+            here = cells.centres_xy[order[-1]]
+        xy = move_inside(reachable_area(world, robot_kind(robot.robot_type)), np.vstack(centres), INSIDE_MARGIN_M)
+        order = order_tour(xy, start, seed + k, initial_order=np.concatenate(initial))
+        waypoints.append(xy[order])
+        regions.append(shapely.union_all(pieces))
+    return Plan(planner="AGD", waypoints=waypoints, regions=regions)

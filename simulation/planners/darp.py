@@ -68,13 +68,12 @@ from scipy.sparse.csgraph import connected_components
 import shapely
 from shapely import box, union_all
 
-from simulation.geometry import coverable_area, free_area, move_inside, reachable_area
+from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
 from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
 from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
 MIN_CELL_SHARE = 0.01  # a cell is free for a robot when this share of it is area its kind covers
-INSIDE_MARGIN_M = 2.0  # how far inside its reachable area an unreachable waypoint is moved
 
 
 @dataclass(frozen=True)
