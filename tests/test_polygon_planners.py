@@ -57,10 +57,19 @@ def test_darp_plan_on_harbour_partitions_the_free_cells():
             assert not blocked_area(HARBOUR, kind).intersects(shapely.MultiPoint(wp))
 
 
-@pytest.mark.parametrize("planner", ["MRTA"])
-def test_planners_without_polygon_support_refuse_instead_of_planning_the_box(planner):
-    with pytest.raises(ValueError, match="polygon maps"):
-        get_planner(planner)(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
+def test_mrta_on_harbour_partitions_the_free_area_by_free_area():
+    from simulation.planners.mrta import allocate
+    plan = get_planner("MRTA")(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
+    area = free_area(HARBOUR)
+    union = shapely.union_all(plan.regions)
+    assert sum(r.area for r in plan.regions) == pytest.approx(union.area, rel=1e-9)
+    assert union.symmetric_difference(area).area < 1e-6 * area.area
+    # the predicted finish times are equal: the cuts balanced free area, not rectangle area
+    finish = allocate(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3)).predicted_finish_s
+    assert np.ptp(finish) < 0.02 * finish.max()
+    for r, wp in zip(MIXED, plan.waypoints):
+        kind = "aerial" if r.robot_type.startswith("aerial") else "ground"
+        assert reachable_area(HARBOUR, kind).buffer(1e-6).covers(shapely.MultiPoint(wp))
 
 
 def test_convex_cells_tile_a_holed_polygon():

@@ -54,5 +54,5 @@ def test_cli_writes_every_sample_and_ground_rows_stay_out_of_the_yard(tmp_path, 
         t = np.array([float(r[2]) for r in data if r[0] == robot])
         e = np.array([float(r[7]) for r in data if r[0] == robot])
         assert t[0] == 0.0 and np.all(np.diff(t) >= 0) and np.all(np.diff(e) >= 0)
-    assert main(["trajectory", "harbour", "--planner", "AGD", "--fleet", "1 ground V1", "--csv", str(out)]) == 2
+    assert main(["trajectory", "harbour", "--planner", "STC", "--fleet", "1 ground V1", "--csv", str(out)]) == 2
     assert "not among the study's planners" in capsys.readouterr().err

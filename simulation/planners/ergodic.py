@@ -5,7 +5,10 @@ multi-agent systems", Physica D 240 (2011) 432-442. On the domain [0, L1] x [0, 
 
 * basis   f_k(x) = prod_j cos(k_j pi x_j / L_j) / h_k,  h_k = sqrt(L1 L2 e_k1 e_k2), e_0 = 1,
   e_k = 1/2 otherwise (so that ||f_k|| = 1);
-* target  mu uniform, mu_k = <mu, f_k> = 1 / h_0 for k = 0 and 0 otherwise;
+* target  mu uniform, mu_k = <mu, f_k> = 1 / h_0 for k = 0 and 0 otherwise; with a ``region``
+  (the part of the rectangle to cover on a polygon map) mu is uniform on it, and mu_k is the mean
+  of f_k over the coverage raster's cell centres inside it (a midpoint rule; SMC takes any target
+  density, Mathew & Mezic Sec. 2);
 * statistics of a team of N agents  c_k(t) = 1/(N t) sum_j int_0^t f_k(x_j(tau)) dtau;
 * metric  phi(t) = sum_k Lambda_k |c_k(t) - mu_k|^2,  Lambda_k = (1 + |k|^2)^(-3/2)  (n = 2);
 * feedback  u_j = -u_max,j B_j / |B_j|,  B_j = sum_k Lambda_k S_k grad f_k(x_j),
@@ -50,6 +53,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import shapely
 
 K_MIN = 4
 K_MAX = 48
@@ -112,12 +116,17 @@ class _CoverageRaster:
     swept capsule (it misses thin lenses near the capsule's edge: half-width >= 0.968 r_s).
     """
 
-    def __init__(self, bounds_m: tuple[float, float, float, float], radii_m: np.ndarray):
+    def __init__(self, bounds_m: tuple[float, float, float, float], radii_m: np.ndarray, region=None):
         x0, y0, x1, y1 = bounds_m
         self.cell_m = float(radii_m.min()) / 4.0
         self.origin = np.array([x0, y0])
         self.shape = (max(1, int(np.ceil((x1 - x0) / self.cell_m))), max(1, int(np.ceil((y1 - y0) / self.cell_m))))
         self.covered = np.zeros(self.shape, dtype=bool)
+        self.mask = None  # cells to cover (all when None)
+        if region is not None:
+            self.mask = shapely.contains_xy(region, *self.centres_xy().T).reshape(self.shape)
+            if not self.mask.any():
+                raise ValueError("the region to cover holds no raster cell centre")
         self.radii_m = radii_m
         self.stencils = []
         for radius in radii_m:
@@ -135,8 +144,15 @@ class _CoverageRaster:
         inside &= (ii >= 0) & (ii < self.shape[0]) & (jj >= 0) & (jj < self.shape[1])
         self.covered[ii[inside], jj[inside]] = True
 
+    def centres_xy(self) -> np.ndarray:
+        """(n, 2) world coordinates of the cell centres, row-major over ``shape``."""
+        i, j = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
+        return self.origin + (np.column_stack([i.ravel(), j.ravel()]) + 0.5) * self.cell_m
+
     def fraction(self) -> float:
-        return float(self.covered.mean())
+        if self.mask is None:
+            return float(self.covered.mean())
+        return float(self.covered[self.mask].mean())
 
 
 def _reflect(pos: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -160,8 +176,12 @@ def smc_coverage(
     inset_fraction: float = 0.5,
     check_every_steps: int | None = None,
     n_basis: tuple[int, int] | None = None,
+    region=None,
 ) -> ErgodicRun:
     """Run first-order SMC for a team on the rectangle ``bounds_m = (x0, y0, x1, y1)``.
+
+    ``region`` (a shapely geometry inside the rectangle, optional): cover only that part; the
+    target density is uniform on it and the stop test scores its cells (see the module docstring).
 
     Agents start at ``starts_xy`` projected into the (inset) domain and move at their constant
     ``speeds_mps`` until the stop criterion of the module docstring holds. Deterministic for a
@@ -191,14 +211,18 @@ def smc_coverage(
     weights = sobolev_weights(n_x, n_y)
     inv_norms = 1.0 / basis_norms(n_x, n_y, lengths[0], lengths[1])
     lam_over_h = weights * inv_norms  # B uses Lambda_k S_k grad f_k = (Lambda_k / h_k) S_k grad prod cos
+    raster = _CoverageRaster((x0, y0, x1, y1), radii, region)
     mu_k = np.zeros((n_x, n_y))
     mu_k[0, 0] = inv_norms[0, 0]  # <1/(L1 L2), f_0> = 1 / h_0: the uniform target's only nonzero coefficient
+    if region is not None:
+        inside = raster.centres_xy()[raster.mask.ravel()] - lo
+        mu_k = np.cos(inside[:, 0:1] * k_x).T @ np.cos(inside[:, 1:2] * k_y) / len(inside) * inv_norms
 
     # Steps also stay below 1/8 of the domain's short side, or the feedback cannot steer in slivers.
     step_cap_m = max(lengths.min(), 1e-9) / 8.0
     dt_s = float(np.min(np.minimum(step_fraction * radii, step_cap_m) / speeds))
     step_m = speeds * dt_s
-    lawnmower_m = (x1 - x0) * (y1 - y0) / (2.0 * radii.mean())
+    lawnmower_m = ((x1 - x0) * (y1 - y0) if region is None else region.area) / (2.0 * radii.mean())
     max_steps = int(np.ceil(max_path_factor * lawnmower_m / step_m.sum()))
     if check_every_steps is None:  # about 1/40 of the expected run (~3 lawnmower lengths)
         check_every_steps = int(np.clip(round(3.0 * lawnmower_m / step_m.sum() / 40.0), 2, 200))
@@ -213,7 +237,6 @@ def smc_coverage(
     margin = np.minimum(0.5 * step_m.min(), 0.25 * lengths)
     pos = np.clip(starts - lo, margin, lengths - margin)
     s_k = np.zeros((n_x, n_y))
-    raster = _CoverageRaster((x0, y0, x1, y1), radii)
     paths = np.empty((max_steps + 1, n_agents, 2))
     paths[0] = pos
     metric_t, metric_v = [], []

@@ -68,7 +68,8 @@ from typing import Sequence
 import numpy as np
 from shapely.geometry import LineString, box
 
-from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
+from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
 from simulation.planners import check_plan_inputs
 from simulation.planners.ergodic import smc_coverage
 
@@ -76,6 +77,7 @@ ERGODIC_OVERHEAD = 2.2
 MIN_AREA_FRACTION = 0.05
 WAYPOINT_TOLERANCE_FRACTION = 0.2
 COVERAGE_TARGET = 0.97
+_CUT_BISECTIONS = 40  # bisection steps placing a cut by free area (polygon maps): 2^-40 of the side
 
 
 Rect = tuple[float, float, float, float]  # (x0, y0, x1, y1) in metres
@@ -98,9 +100,19 @@ def sweep_rate_m2ps(robot: RobotSpec) -> float:
     return 2.0 * robot.sensing_radius_m * robot.v_max_mps
 
 
-def _cut(rect: Rect, fraction: float, across_y: bool) -> tuple[Rect, Rect]:
-    """Split ``rect`` into (low, high) parts, the low part holding ``fraction`` of the area."""
+def _cut(rect: Rect, fraction: float, across_y: bool, area=None) -> tuple[Rect, Rect]:
+    """Split ``rect`` into (low, high) parts, the low part holding ``fraction`` of the area (of
+    the rectangle, or with ``area`` of the part of ``area`` inside it: found by bisection)."""
     x0, y0, x1, y1 = rect
+    if area is not None:
+        inside = area.intersection(box(*rect)).area
+        lo, hi = (y0, y1) if across_y else (x0, x1)
+        for _ in range(_CUT_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            part = box(x0, y0, x1, mid) if across_y else box(x0, y0, mid, y1)
+            lo, hi = (mid, hi) if area.intersection(part).area < fraction * inside else (lo, mid)
+        cut = 0.5 * (lo + hi)
+        return ((x0, y0, x1, cut), (x0, cut, x1, y1)) if across_y else ((x0, y0, cut, y1), (cut, y0, x1, y1))
     if across_y:
         y = y0 + fraction * (y1 - y0)
         return (x0, y0, x1, y), (x0, y, x1, y1)
@@ -108,7 +120,8 @@ def _cut(rect: Rect, fraction: float, across_y: bool) -> tuple[Rect, Rect]:
     return (x0, y0, x, y1), (x, y0, x1, y1)
 
 
-def _build_tree(members: list[int], rect: Rect, areas: np.ndarray, starts_xy: np.ndarray, speed: np.ndarray):
+def _build_tree(members: list[int], rect: Rect, areas: np.ndarray, starts_xy: np.ndarray, speed: np.ndarray,
+                area=None):
     """Guillotine tree: a leaf is a robot index, a node is (across_y, low subtree, high subtree).
 
     Each rectangle is cut across its longer side, at the prefix of the ordered members whose area
@@ -123,24 +136,25 @@ def _build_tree(members: list[int], rect: Rect, areas: np.ndarray, starts_xy: np
     order = sorted(members, key=lambda j: (starts_xy[j, axis], speed[j], j))
     shares = np.cumsum(areas[order])[:-1] / areas[order].sum()
     k = int(np.argmin(np.abs(shares - 0.5))) + 1
-    low, high = _cut(rect, float(shares[k - 1]), across_y)
-    return (across_y, _build_tree(order[:k], low, areas, starts_xy, speed), _build_tree(order[k:], high, areas, starts_xy, speed))
+    low, high = _cut(rect, float(shares[k - 1]), across_y, area)
+    return (across_y, _build_tree(order[:k], low, areas, starts_xy, speed, area),
+            _build_tree(order[k:], high, areas, starts_xy, speed, area))
 
 
 def _tree_members(tree) -> list[int]:
     return [tree] if isinstance(tree, int) else _tree_members(tree[1]) + _tree_members(tree[2])
 
 
-def _layout(tree, rect: Rect, areas: np.ndarray, rects: list) -> None:
+def _layout(tree, rect: Rect, areas: np.ndarray, rects: list, area=None) -> None:
     """Fill ``rects[j]`` for every leaf j of ``tree``, cutting ``rect`` in proportion to ``areas``."""
     if isinstance(tree, int):
         rects[tree] = rect
         return
     across_y, low_tree, high_tree = tree
     fraction = areas[_tree_members(low_tree)].sum() / areas[_tree_members(tree)].sum()
-    low, high = _cut(rect, float(fraction), across_y)
-    _layout(low_tree, low, areas, rects)
-    _layout(high_tree, high, areas, rects)
+    low, high = _cut(rect, float(fraction), across_y, area)
+    _layout(low_tree, low, areas, rects, area)
+    _layout(high_tree, high, areas, rects, area)
 
 
 def _travel_s(starts_xy: np.ndarray, rects: list, speed: np.ndarray) -> np.ndarray:
@@ -188,19 +202,23 @@ def allocate(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[
     speed = np.array([r.v_max_mps for r in fleet])
     world_rect = (0.0, 0.0, float(world.width_m), float(world.height_m))
     area_m2 = world.area_m2
+    free = None if world.is_rectangle else free_area(world)  # polygon map: cuts balance free area
     min_area = MIN_AREA_FRACTION * area_m2 / n
     areas = area_m2 * rate / rate.sum()
-    tree = _build_tree(list(range(n)), world_rect, areas, starts_xy, speed)
+    tree = _build_tree(list(range(n)), world_rect, areas, starts_xy, speed, free)
     rects: list = [None] * n
     for _ in range(30):
-        _layout(tree, world_rect, areas, rects)
+        _layout(tree, world_rect, areas, rects, free)
         target = equal_finish_areas(rate, _travel_s(starts_xy, rects, speed), area_m2, min_area)
         change = np.max(np.abs(target - areas)) / area_m2
         areas = 0.5 * (areas + target)  # damped: travel moves with the layout
         if change < 1e-4:
             break
-    _layout(tree, world_rect, areas, rects)
-    rect_area = np.array([(r[2] - r[0]) * (r[3] - r[1]) for r in rects])
+    _layout(tree, world_rect, areas, rects, free)
+    if free is None:
+        rect_area = np.array([(r[2] - r[0]) * (r[3] - r[1]) for r in rects])
+    else:
+        rect_area = np.array([free.intersection(box(*r)).area for r in rects])
     finish_s = _travel_s(starts_xy, rects, speed) + ERGODIC_OVERHEAD * rect_area / rate
     return Allocation(rects_m=list(rects), predicted_finish_s=finish_s)
 
@@ -212,18 +230,34 @@ def waypoints_from_path(path_xy: np.ndarray, tolerance_m: float) -> np.ndarray:
     return np.asarray(LineString(path_xy).simplify(tolerance_m, preserve_topology=False).coords)
 
 
+def _smc_region(world: MapSpec, robot: RobotSpec, rect: Rect):
+    """What a robot's ergodic coverage targets on a polygon map: its rectangle's part of the area
+    its kind can cover (of the free area, if a zone blocking it fills the rectangle)."""
+    mine = coverable_area(world, robot_kind(robot.robot_type)).intersection(box(*rect))
+    return mine if mine.area > 0 else free_area(world).intersection(box(*rect))
+
+
 def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
-    """MRTA plan: one rectangle per robot (partitioning the map) and its ergodic waypoints."""
+    """MRTA plan: one rectangle per robot (partitioning the map) and its ergodic waypoints.
+
+    Polygon maps: the guillotine cuts balance the free area (boundary minus holes) instead of
+    the rectangle's, each robot's ergodic target is uniform on its rectangle's part of the area
+    its kind can cover (:func:`_smc_region`), waypoints inside a zone blocking the robot move just
+    outside it, and the regions are the rectangles clipped to the free area."""
     check_plan_inputs("MRTA", fleet, world, starts)
-    if not world.is_rectangle:  # never plan a polygon map as its bounding box
-        raise ValueError(f"MRTA does not plan polygon maps yet (map {world.name!r}); use DARP")
     allocation = allocate(fleet, world, starts)
     waypoints, notes = [], []
     for j, (robot, rect) in enumerate(zip(fleet, allocation.rects_m)):
         robot_seed = int(np.random.SeedSequence([seed, j]).generate_state(1)[0])
-        run = smc_coverage(rect, [starts[j]], [robot.v_max_mps], [robot.sensing_radius_m], robot_seed, coverage_target=COVERAGE_TARGET)
+        target = None if world.is_rectangle else _smc_region(world, robot, rect)
+        run = smc_coverage(rect, [starts[j]], [robot.v_max_mps], [robot.sensing_radius_m], robot_seed,
+                           coverage_target=COVERAGE_TARGET, region=target)
         if not run.reached_target:
             notes.append(f"robot {j} ({robot.label}) stopped at the horizon cap with {run.coverage_fraction:.1%} of its region")
-        waypoints.append(waypoints_from_path(run.paths_xy[0], WAYPOINT_TOLERANCE_FRACTION * robot.sensing_radius_m))
-    regions = [box(*rect) for rect in allocation.rects_m]
+        wp = waypoints_from_path(run.paths_xy[0], WAYPOINT_TOLERANCE_FRACTION * robot.sensing_radius_m)
+        if not world.is_rectangle:  # SMC may steer across a zone blocking the robot: step out of it
+            wp = move_inside(reachable_area(world, robot_kind(robot.robot_type)), wp, INSIDE_MARGIN_M)
+        waypoints.append(wp)
+    regions = [box(*rect) if world.is_rectangle else free_area(world).intersection(box(*rect))
+               for rect in allocation.rects_m]
     return Plan(planner="MRTA", waypoints=waypoints, regions=regions, notes="; ".join(notes))
