@@ -1,10 +1,12 @@
-"""Planner runtimes for fleets of 1, 3, 6 and 9 robots on 400 m x 800 m.
+"""Planner runtimes for fleets of 1, 3, 6 and 9 robots on 400 m x 800 m and on a holed polygon.
 
     python benchmarks/bench_planners.py [--repeat 3]
 
 Prints, per planner and fleet size, the best-of-N wall time, the total number of waypoints and
-the ratio to the issue's per-call budget (AGD and DARP 2 s, MRTA 5 s). Fleets cycle through the
-robot types and both variants so that they are heterogeneous.
+the ratio to the issue's per-call budget (AGD and DARP 2 s, MRTA 5 s), then side by side the
+best time on a holed L-shaped polygon of the same free area (320 000 m^2: a 200 m x 200 m hole and
+a 100 m x 100 m zone blocking ground robots) and its ratio to the rectangle (goal: within 2x).
+Fleets cycle through the robot types and both variants so that they are heterogeneous.
 """
 from __future__ import annotations
 
@@ -12,13 +14,29 @@ import argparse
 import time
 
 from milpdesign.catalog import load_catalog
-from simulation.model import MapSpec, default_starts_xy
+from simulation.model import MapSpec, NoGoZone, default_starts_xy
 from simulation.planners import PLANNER_MODULES, get_planner
 
 BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0}
 # Robot i of a fleet is KINDS[i % 6]: every type appears by the third robot, both variants by the sixth.
 KINDS = [("aerial_m", "V1"), ("aerial_l", "V2"), ("ground", "V1"), ("aerial_m", "V2"), ("aerial_l", "V1"),
          ("ground", "V2")]
+
+
+# L-shape 600 x 400 + 300 x 400 = 360 000 m^2 minus a 200 m x 200 m hole: the rectangle's area.
+HOLED = MapSpec("L-holed", 600.0, 800.0, (), ((0, 0), (600, 0), (600, 400), (300, 400), (300, 800), (0, 800)),
+                (((50, 450), (250, 450), (250, 650), (50, 650)),),
+                (NoGoZone(((400, 100), (500, 100), (500, 200), (400, 200)), ("ground",)),))
+
+
+def best_time_s(plan, fleet, world, repeat: int):
+    starts = default_starts_xy(world, len(fleet))
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = plan(fleet, world, starts, 0)
+        best = min(best, time.perf_counter() - t0)
+    return best, result
 
 
 def mixed_fleet(catalog, n: int):
@@ -31,20 +49,16 @@ def main() -> None:
     args = parser.parse_args()
     catalog = load_catalog()
     world = MapSpec("M1", 400.0, 800.0)
-    print(f"{'planner':8} {'robots':>6} {'best s':>8} {'waypoints':>9} {'/budget':>8}")
+    assert abs(HOLED.area_m2 - world.area_m2) < 1e-6 * world.area_m2
+    print(f"{'planner':8} {'robots':>6} {'best s':>8} {'waypoints':>9} {'/budget':>8} {'holed s':>8} {'holed/rect':>10}")
     for name in PLANNER_MODULES:
         plan = get_planner(name)
         for n in (1, 3, 6, 9):
             fleet = mixed_fleet(catalog, n)
-            starts = default_starts_xy(world, n)
-            best = float("inf")
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                result = plan(fleet, world, starts, 0)
-                best = min(best, time.perf_counter() - t0)
+            best, result = best_time_s(plan, fleet, world, args.repeat)
+            holed, _ = best_time_s(plan, fleet, HOLED, args.repeat)
             n_wp = sum(len(w) for w in result.waypoints)
-            print(f"{name:8} {n:6d} {best:8.3f} {n_wp:9d} {best / BUDGET_S[name]:8.2f}")
-
+            print(f"{name:8} {n:6d} {best:8.3f} {n_wp:9d} {best / BUDGET_S[name]:8.2f} {holed:8.3f} {holed / best:10.2f}")
 
 if __name__ == "__main__":
     main()
