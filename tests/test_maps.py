@@ -198,3 +198,14 @@ def test_harbour_run_avoids_the_yard_and_covers_the_free_area():
     raster = evaluate(world, robots, trajectories).final_coverage
     assert exact >= study.tasks[0].requirements[0].coverage
     assert raster == pytest.approx(exact, rel=0.005)
+
+
+def test_cli_refuses_a_self_intersecting_boundary_with_one_line(tmp_path, capsys):
+    from milpdesign.cli import main
+    path = tmp_path / "bowtie.toml"
+    path.write_text('name = "t"\nplanners = ["DARP"]\n[[maps]]\nname = "harbour"\n'
+                    'boundary = [[0, 0], [100, 100], [100, 0], [0, 100]]\n' + REST)
+    assert main(["simulate", str(path), "--cache", str(tmp_path / "cache")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "map 'harbour'" in err and "maps[0].boundary" in err
+    assert "intersects itself" in err
