@@ -104,3 +104,19 @@ def test_agd_on_harbour_covers_each_region_with_its_robot():
         sensed = shapely.MultiPoint(wp).buffer(r.sensing_radius_m)
         missed = region.difference(blocked_area(HARBOUR, kind).buffer(r.sensing_radius_m)).difference(sensed)
         assert missed.area < 1e-3 * region.area
+
+
+def test_darp_fallback_on_a_polygon_respects_the_kinds():
+    # max_iter=0 forces the snake fallback, whose first strip (rows 0-4, holding the zone) goes to
+    # the robot starting leftmost: a ground robot here; the zone cells must still go to the aerial one
+    grid = darp.fit_grid(HARBOUR, 12.0, 3)
+    allowed = darp.allowed_cells(grid, HARBOUR, MIXED[1:] + MIXED[:1])
+    starts = [grid.cell_of(xy) for xy in [(100.0, 0.0), (300.0, 0.0), (500.0, 0.0)]]
+    p = darp.darp_partition((grid.n_rows, grid.n_cols), starts, np.random.default_rng(0), allowed=allowed, max_iter=0)
+    assert p.fallback
+    flat = p.assignment.ravel()
+    assert set(np.flatnonzero(flat < 0)) == set(np.flatnonzero(~allowed.any(axis=0)))
+    assert all(allowed[flat[c], c] for c in np.flatnonzero(flat >= 0))
+    strips = darp._snake_partition(p.assignment.shape, [grid.n_cols * r + c for r, c in p.start_cells],
+                                   p.target_cells, allowed.any(axis=0)).ravel()
+    assert not all(allowed[strips[c], c] for c in np.flatnonzero(strips >= 0))  # the strips alone do not

@@ -49,7 +49,8 @@ Departures and guards:
     10 x 5 grid of a ground/aerial_l fleet) can leave no balanced connected partition in which
     every robot holds its start cell (a de-duplicated robot walls a neighbour into one cell);
     DARP would end there with 1 cell against 15. Then, or after ``max_iter`` iterations, a
-    deterministic fallback partition is used: cells
+    deterministic fallback partition is used (on a polygon map, over the free cells, each cell
+    a strip's robot may not take then going to the allowed robot with the nearest cell): cells
     in boustrophedon (snake) order along the map's long axis, cut into consecutive runs of the
     target sizes (each run is 4-connected), assigned to robots in order of their start along
     the short axis. The fallback is reported in ``Plan.notes``.
@@ -309,7 +310,28 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         # one common factor for every robot: the argmin is unchanged
         log_eval -= log_eval.max() if allowed is None else log_eval[allowed].max()
     assignment = _snake_partition(shape, start_flat, targets, free)
+    if allowed is not None:
+        assignment = _respect_allowed(assignment, allowed, n_cols)
     return DarpPartition(assignment, start_cells_used, iteration, threshold, False, True, targets)
+
+
+def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -> np.ndarray:
+    """The fallback strips ignore which robot may take a cell: give each cell its robot may not
+    take to the allowed robot holding the nearest cell (grid distance). O(bad cells x cells)."""
+    flat = assignment.ravel().copy()
+    rows, cols = np.divmod(np.arange(len(flat)), n_cols)
+    for cell in np.flatnonzero(flat >= 0):
+        if allowed[flat[cell], cell]:
+            continue
+        d = np.hypot(rows - rows[cell], cols - cols[cell])
+        owners = flat >= 0
+        owners &= allowed[np.maximum(flat, 0), cell]  # cells whose robot may take this cell
+        owners[cell] = False
+        if owners.any():
+            flat[cell] = flat[np.flatnonzero(owners)[np.argmin(d[owners])]]
+        else:  # no robot of an allowed kind holds any cell yet: the first allowed robot takes it
+            flat[cell] = int(np.flatnonzero(allowed[:, cell])[0])
+    return flat.reshape(assignment.shape)
 
 
 def _region_geometry(grid: DarpGrid, cells_rc: np.ndarray, world: MapSpec):
