@@ -95,3 +95,14 @@ def test_ground_samples_never_enter_blocked_areas(world, seed, variant):
     assert not shapely.contains_xy(blocked, traj.x_m, traj.y_m).any()
     assert np.allclose((traj.x_m[-1], traj.y_m[-1]), points[-1], atol=1e-6)
 
+
+
+@settings(max_examples=8, deadline=None)
+@given(world=polygon_maps(), planner=st.sampled_from(["AGD", "DARP", "MRTA"]))
+def test_planned_ground_runs_stay_out_of_blocked_areas(world, planner):
+    """Planner and executor together, as a run: a ground robot and an aerial one on a random map."""
+    from simulation.run import execute_plan, plan_run
+    spec = RunSpec.build(world, planner, [robot("ground", "V2"), robot("aerial_l")])
+    trajectories = execute_plan(spec, plan_run(spec))
+    ground = trajectories[0]
+    assert not shapely.contains_xy(blocked_area(world, "ground"), ground.x_m, ground.y_m).any()
