@@ -91,7 +91,7 @@ class MapSpec:
         """Area to cover: the rectangle, or the boundary polygon minus its holes."""
         if self.is_rectangle:
             return self.width_m * self.height_m
-        from simulation.geometry import free_area
+        from simulation.geometry import free_area  # geometry imports this module: import on use
         return float(free_area(self).area)
 
 
@@ -143,5 +143,5 @@ def default_starts_xy(world: MapSpec, n_robots: int) -> list[tuple[float, float]
     starts = [((i + 0.5) * world.width_m / n_robots, 0.0) for i in range(n_robots)]
     if world.is_rectangle:
         return starts
-    from simulation.geometry import nearest_points_in, common_area
+    from simulation.geometry import common_area, nearest_points_in  # geometry imports this module
     return nearest_points_in(common_area(world), starts)
