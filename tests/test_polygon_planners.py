@@ -97,6 +97,9 @@ def test_agd_on_harbour_covers_each_region_with_its_robot():
     area = free_area(HARBOUR)
     union = shapely.union_all(plan.regions)
     assert union.symmetric_difference(area).area < 1e-6 * area.area
+    assert sum(r.area for r in plan.regions) == pytest.approx(union.area, rel=1e-9)  # disjoint
+    zone = Polygon(HARBOUR.no_go[0].polygon_xy)
+    assert plan.regions[0].intersection(zone).area == pytest.approx(zone.area)  # the aerial robot has the yard
     for r, region, wp in zip(MIXED, plan.regions, plan.waypoints):
         kind = "aerial" if r.robot_type.startswith("aerial") else "ground"
         assert reachable_area(HARBOUR, kind).buffer(1e-6).covers(shapely.MultiPoint(wp))

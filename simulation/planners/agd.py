@@ -52,7 +52,7 @@ from simulation.geometry import INSIDE_MARGIN_M, free_area, move_inside, reachab
 from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
 from simulation.planners import check_plan_inputs
 from simulation.planners.partition import anchored_area_partition, spread_anchors
-from simulation.planners.polygon_partition import sequential_area_partition
+from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
 from simulation.planners.tour import order_tour
 
 ANCHOR_GAP_FACTOR = 0.1  # sliver guard: min anchor gap = this x mean sqrt(area) of the two neighbours (see plan)
@@ -219,21 +219,46 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     return Plan(planner="AGD", waypoints=waypoints, regions=regions, notes=notes)
 
 
+def _assign_zones(fleet: Sequence[RobotSpec], world: MapSpec, area, shares_m2: np.ndarray):
+    """No-go zones given whole to a robot that may enter them: (area left to divide, shares left
+    to divide, convex zone pieces per robot). A zone goes to the robot with the largest remaining
+    share among those whose kind it does not block; zones no robot of the fleet may enter stay in
+    the area to divide (covered by sensing from outside)."""
+    kinds = [robot_kind(r.robot_type) for r in fleet]
+    shares = np.array(shares_m2, float)
+    zone_pieces: list[list] = [[] for _ in fleet]
+    for zone in world.no_go:
+        allowed = [k for k, kind in enumerate(kinds) if kind not in zone.blocks]
+        if not allowed or len(allowed) == len(fleet):
+            continue
+        part = area.intersection(shapely.Polygon(zone.polygon_xy))
+        owner = max(allowed, key=lambda k: (shares[k], -k))
+        if part.area <= 0 or part.area >= shares[owner]:
+            continue  # a zone larger than its robot's share stays shared: the division keeps areas exact
+        area = area.difference(part)
+        shares[owner] -= part.area
+        zone_pieces[owner] += convex_cells(part)
+    return area, shares, zone_pieces
+
+
 def _plan_polygon(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
-    """AGD on a polygon map: the free area (boundary minus holes) is divided into regions of the
-    robots' area shares by :func:`~simulation.planners.polygon_partition.sequential_area_partition`
-    (convex pieces walked from the first robot's start, robots in fleet order), each convex piece
-    of a region is tiled by :func:`agd_cells`, the pieces' boustrophedon orders are chained and
-    improved by :func:`~simulation.planners.tour.order_tour`. Cell centres a robot may not reach
-    (in a zone blocking its kind) move just inside the area it may reach; the zone's cells stay in
-    its region, so a ground robot covers a ground zone only by sensing from outside."""
-    area = free_area(world)
-    pieces_by_robot = sequential_area_partition(area, starts[0], area_shares(fleet) * area.area)
+    """AGD on a polygon map. No-go zones first go whole to a robot that may enter them
+    (:func:`_assign_zones`); the rest of the free area (boundary minus holes) is divided into
+    regions of the robots' remaining area shares by
+    :func:`~simulation.planners.polygon_partition.sequential_area_partition` (convex pieces walked
+    from the first robot's start, robots in fleet order); each convex piece of a region is tiled by
+    :func:`agd_cells`, the pieces' boustrophedon orders are chained and improved by
+    :func:`~simulation.planners.tour.order_tour`. Cell centres a robot may not reach (in a zone
+    no robot of the fleet may enter) move just inside the area it may reach."""
+    free = free_area(world)
+    area, shares, zone_pieces = _assign_zones(fleet, world, free, area_shares(fleet) * free.area)
+    pieces_by_robot = sequential_area_partition(area, starts[0], shares)
     waypoints, regions = [], []
     for k, (robot, pieces, start) in enumerate(zip(fleet, pieces_by_robot, starts)):
+        pieces = pieces + zone_pieces[k]
         centres, initial, here = [], [], np.asarray(start, float)
         for piece in pieces:
-            if piece.area <= 1e-9 * area.area:
+            if piece.area <= 1e-9 * free.area:
                 continue
             cells = agd_cells(piece, robot.sensing_radius_m)
             offset = sum(len(c) for c in centres)
