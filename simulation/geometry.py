@@ -26,6 +26,9 @@ from shapely.geometry import Polygon, box
 
 from simulation.model import ROBOT_KINDS, MapSpec
 
+# Folded into the run key of polygon maps only (simulation.run): bump it when a change alters
+# results on polygon maps alone, so rectangle keys (the paper's studies) stay put.
+GEOMETRY_VERSION = "1"
 INSIDE_MARGIN_M = 2.0  # how far inside its reachable area a planner moves an unreachable waypoint
 
 

@@ -60,9 +60,13 @@ def _floats(values) -> list:
 
 
 def _canonical_map(world: MapSpec) -> dict:
-    """The map's content; polygon fields only when present, so rectangle keys never change."""
+    """The map's content; polygon fields (and simulation.geometry.GEOMETRY_VERSION) only when
+    present, so rectangle keys never change."""
     out = {"name": world.name, "width_m": float(world.width_m), "height_m": float(world.height_m),
            "targets_xy": [_floats(xy) for xy in world.targets_xy]}
+    if not world.is_rectangle:
+        from simulation.geometry import GEOMETRY_VERSION
+        out["geometry_version"] = GEOMETRY_VERSION
     if world.boundary_xy:
         out["boundary_xy"] = [_floats(xy) for xy in world.boundary_xy]
     if world.holes_xy:
