@@ -45,6 +45,7 @@ import numpy as np
 
 from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
+from simulation.geometry import GEOMETRY_VERSION
 from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
@@ -65,7 +66,6 @@ def _canonical_map(world: MapSpec) -> dict:
     out = {"name": world.name, "width_m": float(world.width_m), "height_m": float(world.height_m),
            "targets_xy": [_floats(xy) for xy in world.targets_xy]}
     if not world.is_rectangle:
-        from simulation.geometry import GEOMETRY_VERSION
         out["geometry_version"] = GEOMETRY_VERSION
     if world.boundary_xy:
         out["boundary_xy"] = [_floats(xy) for xy in world.boundary_xy]
