@@ -44,6 +44,7 @@ from .errors import InputError
 POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "geojson"}
 MAP_KEYS = {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"} | POLYGON_KEYS
 _GEOGRAPHIC_CRS = ("4326", "CRS84", "4258", "4269")
+_MIN_EXTENT_M = 1.0  # a GeoJSON area narrower than this, with coordinates within +-180, is in degrees
 
 
 def is_polygon_map(raw: dict) -> bool:
@@ -161,7 +162,10 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
     if len(areas) != 1:
         raise w.error("geojson", f"{file}: need exactly one area polygon (a feature without no_go), got {len(areas)}")
     area = areas[0]
-    x0, y0 = area.bounds[:2]
+    x0, y0, x1, y1 = area.bounds
+    if max(x1 - x0, y1 - y0) < _MIN_EXTENT_M and max(map(abs, area.bounds)) <= 180:
+        raise w.error("geojson", f"{file}: coordinates look like degrees (extent {max(x1 - x0, y1 - y0):.3g}); "
+                      "GeoJSON must be in metres (a projected CRS)")
 
     def shift(coords):
         return [[x - x0, y - y0] for x, y in list(coords)[:-1]]

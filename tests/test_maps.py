@@ -116,6 +116,7 @@ BAD_MAPS = [
     ('geojson = "missing.geojson"', "maps[0].geojson", "cannot read"),
     ('geojson = "bad.geojson"', "maps[0].geojson", "not valid JSON"),
     ('geojson = "degrees.geojson"', "maps[0].geojson", "metres"),
+    ('geojson = "lonlat.geojson"', "maps[0].geojson", "look like degrees"),
 ]
 
 
@@ -124,6 +125,8 @@ def test_bad_geometry_is_one_line_naming_map_and_field(tmp_path, body, field, wo
     (tmp_path / "bad.geojson").write_text("{not json")
     degrees = dict(GEOJSON, crs={"type": "name", "properties": {"name": "urn:ogc:def:crs:OGC:1.3:CRS84"}})
     (tmp_path / "degrees.geojson").write_text(json.dumps(degrees))
+    lonlat = {"type": "Polygon", "coordinates": [[[10.0, 53.5], [10.01, 53.5], [10.01, 53.51], [10.0, 53.5]]]}
+    (tmp_path / "lonlat.geojson").write_text(json.dumps(lonlat))
     with pytest.raises(InputError) as info:
         study_with(tmp_path, f'[[maps]]\nname = "harbour"\n{body}\n')
     message = str(info.value)
