@@ -291,6 +291,17 @@ def cmd_explore(args) -> int:
     return 0
 
 
+def cmd_trajectory(args) -> int:
+    from .study import load_study
+    from .trajectory import run_trajectories, write_trajectory_csv
+    study, catalog = load_study(args.study), _catalog(args)
+    run = run_trajectories(study, catalog, args.planner, _catalog_fleet(args, study, catalog), args.map)
+    out = write_trajectory_csv(run, args.csv)
+    print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
+          f"(run {run.spec.key[:12]})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
@@ -383,6 +394,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fleet(p)
     _add_data(p)
     p.set_defaults(func=cmd_plot_plan)
+
+    p = _command(sub, "trajectory", "every trajectory sample of one run as CSV")
+    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("--planner", required=True, help="one of the study's planners")
+    _add_fleet(p)
+    p.add_argument("--map", default=None, help="map name (default: the first task map)")
+    p.add_argument("--csv", type=Path, required=True, metavar="FILE", help="output CSV")
+    _add_data(p)
+    p.set_defaults(func=cmd_trajectory)
     return parser
 
 

@@ -28,7 +28,7 @@ from .study import Study, Task, load_study
 log = logging.getLogger(__name__)
 
 SOLVERS = ("milp", "antichain", "enumerate")
-ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4")
+ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4", "harbour")
 
 
 def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
@@ -266,7 +266,8 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
 
 def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir: Path | str = "reports",
                    workers=None, progress=True) -> tuple[list[RunOutcome], Path | None]:
-    """Regenerate the reports of one study or of all four; with "all" also reports/index.md (its path)."""
+    """Regenerate the reports of one study or of every bundled study (ALL_STUDIES); with "all" also
+    reports/index.md (its path)."""
     names = ALL_STUDIES if which == "all" else (which,)
     outcomes = [run_study(load_study(n), catalog, cache_dir=cache_dir, workers=workers, reports_dir=reports_dir,
                           progress=progress) for n in names]

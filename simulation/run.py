@@ -46,7 +46,8 @@ import numpy as np
 
 from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
-from simulation.model import MapSpec, RobotSpec, default_starts_xy
+from simulation.geometry import GEOMETRY_VERSION
+from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -58,6 +59,25 @@ STAGES = ("planner", "executor", "evaluator")
 # --------------------------------------------------------------------------------------------
 def _floats(values) -> list:
     return [float(v) for v in values]
+
+
+def _canonical_map(world: MapSpec) -> dict:
+    """The map's content; polygon fields (and simulation.geometry.GEOMETRY_VERSION) only when
+    present, so rectangle keys never change."""
+    out = {"name": world.name, "width_m": float(world.width_m), "height_m": float(world.height_m),
+           "targets_xy": [_floats(xy) for xy in world.targets_xy]}
+    if not world.is_rectangle:
+        out["geometry_version"] = GEOMETRY_VERSION
+    if world.boundary_xy:
+        out["boundary_xy"] = [_floats(xy) for xy in world.boundary_xy]
+    if world.holes_xy:
+        out["holes_xy"] = [[_floats(xy) for xy in hole] for hole in world.holes_xy]
+    if world.no_go:
+        out["no_go"] = [{"polygon_xy": [_floats(xy) for xy in z.polygon_xy], "blocks": list(z.blocks)}
+                        for z in world.no_go]
+    if world.starts_xy:
+        out["starts_xy"] = [_floats(xy) for xy in world.starts_xy]
+    return out
 
 
 @dataclass(frozen=True)
@@ -107,9 +127,7 @@ class RunSpec:
             robots.append({k: (float(v) if isinstance(v, (int, float)) else str(v)) for k, v in values})
         return {
             "simulation_version": SIMULATION_VERSION,
-            "map": {"name": self.world.name, "width_m": float(self.world.width_m),
-                    "height_m": float(self.world.height_m),
-                    "targets_xy": [_floats(xy) for xy in self.world.targets_xy]},
+            "map": _canonical_map(self.world),
             "planner": self.planner,
             "robots": robots,
             "starts_xy": [_floats(xy) for xy in self.starts_xy],
@@ -261,6 +279,24 @@ def failed_result(spec: RunSpec, error: str, **partial) -> RunResult:
                      error=error, **partial)
 
 
+def plan_run(spec: RunSpec) -> Plan:
+    """The planner stage of a run: one waypoint array per robot (checked)."""
+    from simulation.planners import get_planner
+    plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
+    if len(plan.waypoints) != len(spec.robots):
+        raise ValueError(f"planner {spec.planner} returned {len(plan.waypoints)} waypoint arrays "
+                         f"for {len(spec.robots)} robots")
+    return plan
+
+
+def execute_plan(spec: RunSpec, plan: Plan) -> list[Trajectory]:
+    """The executor stage of a run: every robot's trajectory, in fleet order (deterministic, so
+    the same spec gives the same trajectories the stored run was scored on)."""
+    from simulation.executor import execute
+    return [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
+            for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
+
+
 def simulate(spec: RunSpec) -> RunResult:
     """Plan, execute every robot's waypoints, evaluate; time each stage. Never raises on a bad
     run: the result is then ``status="failed"`` with the error line and stage times so far.
@@ -269,8 +305,6 @@ def simulate(spec: RunSpec) -> RunResult:
     energy-curve simplification (a few ms per robot).
     """
     from simulation.evaluator import evaluate
-    from simulation.executor import execute
-    from simulation.planners import get_planner
 
     start, cpu_start = time.perf_counter(), time.process_time()
     runtimes = {s: 0.0 for s in STAGES}
@@ -278,17 +312,13 @@ def simulate(spec: RunSpec) -> RunResult:
     try:
         tic = time.perf_counter()
         try:
-            plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
+            plan = plan_run(spec)
         finally:
             runtimes["planner"] = time.perf_counter() - tic
         notes = plan.notes
-        if len(plan.waypoints) != len(spec.robots):
-            raise ValueError(f"planner {spec.planner} returned {len(plan.waypoints)} waypoint arrays "
-                             f"for {len(spec.robots)} robots")
         tic = time.perf_counter()
         try:
-            trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m)
-                            for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
+            trajectories = execute_plan(spec, plan)
         finally:
             runtimes["executor"] = time.perf_counter() - tic
         tic = time.perf_counter()

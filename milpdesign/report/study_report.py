@@ -16,6 +16,7 @@ from ..indicators import indicator_table
 from . import analysis as an
 from . import slug
 from .examples import plot_example_trajectory, plot_planner_comparison
+from .map_figure import plot_study_map
 from .figures import PROJECTIONS, plot_front_projections
 from .tables import markdown_table, robot_capabilities_frame
 
@@ -324,7 +325,12 @@ def _section_example(result, catalog: Catalog, out_dir: Path) -> list[str]:
     plan_png = plot_planner_comparison(study, catalog, out_dir / "planners.png", fleet)
     traj_png = plot_example_trajectory(study, catalog, design.planner, out_dir / "trajectory.png", fleet)
     kinds, target = len(fleet.groups), an.example_coverage_target(study)
-    return [f"## Planners and executor on map {world.name}", "",
+    lines = [f"## Planners and executor on map {world.name}", ""]
+    if not world.is_rectangle:  # polygon map: area, zones, depots, regions
+        map_png = plot_study_map(study, catalog, out_dir / "map.png", fleet)
+        lines += [_figure_block([(map_png.name, "The map: boundary, holes (grey), no-go zones (hatched), depots "
+                                                "(stars) and each planner's regions.")]), ""]
+    return lines + [
             f"The example is {fleet.label} with {design.planner}: of the co-design front's designs mixing the "
             f"most robot types ({kinds}), the one with the fewest robots.", "",
             _figure_block([
