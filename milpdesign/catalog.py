@@ -1,20 +1,52 @@
 """The module catalogs (paper Tables: battery, actuation, sensing) loaded from CSV and validated.
 
-A catalog folder holds ``battery.csv``, ``actuation.csv`` and ``sensing.csv`` with the
-columns below (units in the names). Rows are numbered as in the file: the header is row 1.
-Every problem is reported as an :class:`~milpdesign.errors.InputError` naming file, row and
-column.
+A catalog folder holds ``battery.csv``, ``actuation.csv`` and ``sensing.csv`` with exactly the
+columns below (units in the names), UTF-8 (a byte-order mark is accepted), one header row.
+Rows are numbered as lines of the file: the header is row 1. Every problem is reported as an
+:class:`~milpdesign.errors.InputError` naming file, row and column (the rules of
+:mod:`milpdesign.validation`). Numbers must lie in these physically plausible ranges (the paper's
+values sit well inside; the bounds catch typos and overflow such as 1e308 long before a solver
+would):
+
+    battery.csv     technology            text, unique
+                    rho_wh_per_kg         (0, 1000]      specific energy (Li-ion cells today: < 300)
+                    alpha_wh_per_usd      (0, 100]       energy per dollar (paper: 0.5 .. 10.5)
+    actuation.csv   robot_type            aerial_m | aerial_l | ground
+                    variant               text, unique per robot_type
+                    v_max_mps             (0, 100]
+                    a_lat_max_mps2        (0, 100]       (about 10 g)
+                    a_lon_max_mps2        (0, 100]
+                    r_turn_m              (0, 1000]
+                    turn_rate_max_radps   (0, 100]
+                    c_vel_ws2_per_m2      [0, 1000]
+                    c_acc_ws2_per_m       [0, 1000]
+                    m_max_kg              (0, 10000]     above mass_kg + the type's sensing mass_kg
+                    p_idle_w              [0, 100000]
+                    cost_usd              [0, 10000000]
+                    mass_kg               [0, 10000]
+                    path_type             reeds_shepp
+    sensing.csv     robot_type            aerial_m | aerial_l | ground, one row per type
+                    module                text
+                    sensing_radius_m      (0, 10000]
+                    lambda_base_per_s     [0, 100]       detection rate at distance 0
+                    sigma_d_m             (0, 10000]
+                    beta_v_s_per_m        [0, 100]
+                    p_req_w               [0, 100000]
+                    cost_usd              [0, 10000000]
+                    mass_kg               [0, 10000]
+
+Every robot type with an actuation module needs a sensing module and vice versa; a platform
+whose module masses already reach ``m_max_kg`` could carry no battery and is refused.
 """
 from __future__ import annotations
 
-import csv
-import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 from simulation.model import RobotSpec
 
 from .errors import InputError
+from .validation import Range, csv_number, read_csv, show
 
 DEFAULT_CATALOG_DIR = Path(__file__).resolve().parent.parent / "data" / "catalogs"
 ROBOT_TYPES = ("aerial_m", "aerial_l", "ground")
@@ -59,9 +91,21 @@ class SensingModule:
     mass_kg: float
 
 
-# Columns that must be strictly positive (zero would make the model degenerate).
-_POSITIVE = {"rho_wh_per_kg", "alpha_wh_per_usd", "v_max_mps", "a_lat_max_mps2", "a_lon_max_mps2",
-             "r_turn_m", "turn_rate_max_radps", "m_max_kg", "sensing_radius_m", "sigma_d_m"}
+def _positive(high: float, unit: str) -> Range:
+    return Range(0, high, unit, low_open=True)
+
+
+# The ranges of the module docstring, per numeric column (cost_usd and mass_kg alike in both files).
+RANGES = {
+    "rho_wh_per_kg": _positive(1000, "Wh/kg"), "alpha_wh_per_usd": _positive(100, "Wh/USD"),
+    "v_max_mps": _positive(100, "m/s"), "a_lat_max_mps2": _positive(100, "m/s^2"),
+    "a_lon_max_mps2": _positive(100, "m/s^2"), "r_turn_m": _positive(1000, "m"),
+    "turn_rate_max_radps": _positive(100, "rad/s"), "c_vel_ws2_per_m2": Range(0, 1000, "W s^2/m^2"),
+    "c_acc_ws2_per_m": Range(0, 1000, "W s^2/m"), "m_max_kg": _positive(10_000, "kg"),
+    "p_idle_w": Range(0, 100_000, "W"), "cost_usd": Range(0, 10_000_000, "USD"), "mass_kg": Range(0, 10_000, "kg"),
+    "sensing_radius_m": _positive(10_000, "m"), "lambda_base_per_s": Range(0, 100, "1/s"),
+    "sigma_d_m": _positive(10_000, "m"), "beta_v_s_per_m": Range(0, 100, "s/m"), "p_req_w": Range(0, 100_000, "W"),
+}
 _CHOICES = {"robot_type": ROBOT_TYPES, "path_type": PATH_TYPES}
 
 
@@ -109,54 +153,31 @@ class Catalog:
 
 def _read_rows(path: Path, cls) -> list:
     """Parse one CSV into ``cls`` instances, checking columns and every value."""
-    if not path.is_file():
-        raise InputError(path, "catalog file not found")
-    columns = [f.name for f in fields(cls)]
-    with path.open(newline="") as handle:
-        reader = csv.DictReader(handle)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        missing = [c for c in columns if c not in header]
-        if missing:
-            raise InputError(path, f"missing column(s): {', '.join(missing)}", row=1, field=missing[0])
-        unknown = [h for h in header if h not in columns]
-        if unknown:
-            raise InputError(path, f"unknown column(s): {', '.join(unknown)}; expected {', '.join(columns)}",
-                             row=1, field=unknown[0])
-        rows = []
-        for row_number, raw in enumerate(reader, start=2):
-            values = {}
-            for f in fields(cls):
-                text = (raw.get(f.name) or "").strip()
-                if f.type == "str":
-                    if not text:
-                        raise InputError(path, "empty value", row=row_number, field=f.name)
-                    if f.name in _CHOICES and text not in _CHOICES[f.name]:
-                        raise InputError(path, f"unknown value {text!r}; expected one of "
-                                         f"{', '.join(_CHOICES[f.name])}", row=row_number, field=f.name)
-                    values[f.name] = text
-                    continue
-                try:
-                    number = float(text)
-                except ValueError:
-                    raise InputError(path, f"not a number: {text!r}", row=row_number, field=f.name) from None
-                if not math.isfinite(number) or number < 0:
-                    raise InputError(path, f"must be a finite non-negative number, got {text}",
-                                     row=row_number, field=f.name)
-                if number == 0 and f.name in _POSITIVE:
-                    raise InputError(path, "must be positive, got 0", row=row_number, field=f.name)
-                values[f.name] = number
-            rows.append((row_number, cls(**values)))
-    if not rows:
-        raise InputError(path, "no data rows")
+    rows = []
+    for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file"):
+        values = {}
+        for f in fields(cls):
+            text = raw[f.name]
+            if f.type != "str":
+                values[f.name] = csv_number(path, row_number, f.name, text, RANGES[f.name])
+            elif not text:
+                raise InputError(path, "empty value", row=row_number, field=f.name)
+            elif f.name in _CHOICES and text not in _CHOICES[f.name]:
+                raise InputError(path, f"unknown value {show(text)}; expected one of "
+                                 f"{', '.join(_CHOICES[f.name])}", row=row_number, field=f.name)
+            else:
+                values[f.name] = text
+        rows.append((row_number, cls(**values)))
     return rows
 
 
-def _reject_duplicates(path: Path, rows: list, key) -> None:
+def _reject_duplicates(path: Path, rows: list, key, field: str) -> None:
     seen = {}
     for row_number, item in rows:
         k = key(item)
         if k in seen:
-            raise InputError(path, f"duplicate entry {' '.join(k)} (first at row {seen[k]})", row=row_number)
+            raise InputError(path, f"duplicate entry {' '.join(k)} (first at row {seen[k]})", row=row_number,
+                             field=field)
         seen[k] = row_number
 
 
@@ -164,15 +185,16 @@ def load_catalog(directory: Path | str = DEFAULT_CATALOG_DIR) -> Catalog:
     """Load and validate the three catalog CSVs of ``directory``."""
     directory = Path(directory)
     if not directory.is_dir():
-        raise InputError(directory, "catalog folder not found")
+        raise InputError(directory, "is a file, expected a catalog folder" if directory.exists()
+                         else "catalog folder not found")
     battery_path, actuation_path, sensing_path = (directory / n for n in
                                                   ("battery.csv", "actuation.csv", "sensing.csv"))
     batteries = _read_rows(battery_path, BatteryTech)
     actuation = _read_rows(actuation_path, ActuationModule)
     sensing = _read_rows(sensing_path, SensingModule)
-    _reject_duplicates(battery_path, batteries, lambda b: (b.technology,))
-    _reject_duplicates(actuation_path, actuation, lambda a: (a.robot_type, a.variant))
-    _reject_duplicates(sensing_path, sensing, lambda s: (s.robot_type,))
+    _reject_duplicates(battery_path, batteries, lambda b: (b.technology,), "technology")
+    _reject_duplicates(actuation_path, actuation, lambda a: (a.robot_type, a.variant), "variant")
+    _reject_duplicates(sensing_path, sensing, lambda s: (s.robot_type,), "robot_type")
     actuated = {a.robot_type for _, a in actuation}
     sensed = {s.robot_type for _, s in sensing}
     for row_number, a in actuation:
@@ -183,5 +205,11 @@ def load_catalog(directory: Path | str = DEFAULT_CATALOG_DIR) -> Catalog:
         if s.robot_type not in actuated:
             raise InputError(actuation_path, f"robot type {s.robot_type} has a sensing module "
                              f"({sensing_path.name} row {row_number}) but no actuation module", field="robot_type")
+    sensing_kg = {s.robot_type: s.mass_kg for _, s in sensing}
+    for row_number, a in actuation:
+        if a.mass_kg + sensing_kg[a.robot_type] >= a.m_max_kg:
+            raise InputError(actuation_path, f"{a.m_max_kg:g} kg leaves no mass for a battery: the modules already "
+                             f"weigh {a.mass_kg:g} kg + {sensing_kg[a.robot_type]:g} kg ({a.robot_type} sensing)",
+                             row=row_number, field="m_max_kg")
     return Catalog(batteries=tuple(b for _, b in batteries), actuation=tuple(a for _, a in actuation),
                    sensing=tuple(s for _, s in sensing), source=str(directory))

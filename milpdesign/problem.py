@@ -98,6 +98,12 @@ def row_admissible(row, constraints: Constraints, robot_types=ROBOT_TYPES) -> bo
     return True
 
 
+def _apart(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` with one decimal, or as many more as it takes to tell them apart."""
+    digits = next((d for d in range(1, 16) if f"{a:.{d}f}" != f"{b:.{d}f}"), 16)
+    return f"{a:.{digits}f}", f"{b:.{digits}f}"
+
+
 def explain_infeasibility(problem: DesignProblem) -> str:
     """Why no design meets the task under ``problem.constraints``: one line for NoDesignError.
 
@@ -144,8 +150,8 @@ def explain_infeasibility(problem: DesignProblem) -> str:
     if not points:
         rho = max(b.rho_wh_per_kg for b in catalog.batteries)
         lightest = next(b.technology for b in catalog.batteries if b.rho_wh_per_kg == rho)
-        listed = "; ".join(f"{t} {v} needs {e:.1f} Wh, the lightest battery ({lightest}) allows "
-                           f"{rho * max(battery_mass_budget_kg(catalog, t, v), 0.0):.1f} Wh"
+        listed = "; ".join("{} {} needs {} Wh, the lightest battery ({}) allows {} Wh".format(
+                           t, v, *_apart(e, rho * max(battery_mass_budget_kg(catalog, t, v), 0.0)))
                            for (t, v), e in sorted(needs.items(), key=lambda kv: kv[1]))
         return f"every battery too heavy: {listed}"
     budgets = [(name, objective, getattr(cons, name)) for objective, name in BUDGETS.items()

@@ -41,9 +41,9 @@ def _edit(path: Path, old: str, new: str) -> None:
     ("sensing.csv", "mass_kg", "mass_kg,colour", "sensing.csv, row 1, field 'colour': unknown column"),
     ("actuation.csv", "aerial_m,V1,10.0", "aerial_m,V1,fast", "actuation.csv, row 2, field 'v_max_mps': not a number"),
     ("actuation.csv", "ground,V2,7.0,1.5,1.0,1.0,1.0,3,5,100,200,1750", "ground,V2,7.0,1.5,1.0,1.0,1.0,3,5,100,200,-1",
-     "actuation.csv, row 7, field 'cost_usd': must be a finite non-negative number"),
-    ("actuation.csv", "ground,V2", "ground,V1", "actuation.csv, row 7: duplicate entry ground V1 (first at row 6)"),
-    ("battery.csv", "LFP,90", "LFP,0", "battery.csv, row 7, field 'rho_wh_per_kg': must be positive"),
+     "actuation.csv, row 7, field 'cost_usd': must be a number in [0, 10000000] USD, got -1"),
+    ("actuation.csv", "ground,V2", "ground,V1", "actuation.csv, row 7, field 'variant': duplicate entry ground V1 (first at row 6)"),
+    ("battery.csv", "LFP,90", "LFP,0", "battery.csv, row 7, field 'rho_wh_per_kg': must be a number in (0, 1000] Wh/kg, got 0"),
     ("actuation.csv", "aerial_l,V2", "aerial_x,V2", "actuation.csv, row 5, field 'robot_type': unknown value"),
 ])
 def test_validation_errors_name_file_row_field(catalog_copy, file, old, new, expected):

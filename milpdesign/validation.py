@@ -1,0 +1,244 @@
+"""One validator for the files a user writes: catalogs (CSV) and study files (TOML).
+
+Every check raises :class:`~milpdesign.errors.InputError`, one line naming the file, the row (CSV)
+or the key (TOML) and the field::
+
+    actuation.csv, row 3, field 'v_max_mps': must be in (0, 100] m/s, got 1e+308
+    cs1.toml, key 'fleet.max_per_type', field 'ground': must be an integer, got '3'
+
+- Text (:func:`read_text`): read as bytes and decoded as UTF-8; a leading byte-order mark is
+  dropped (editors on Windows write one); any other encoding is refused with the byte offset,
+  line and column of the first undecodable byte.
+- CSV (:func:`read_csv`): the header must name every expected column once and nothing else;
+  every data row must have exactly as many fields as the header (an extra trailing field is an
+  error, not silently dropped); blank lines are skipped; rows are numbered as lines of the file
+  (the header is row 1).
+- TOML (:class:`Table`): every value is type-checked before use: a table where a table is
+  expected, an array where an array is expected (a string is never iterated as characters),
+  booleans as booleans (``"false"`` is refused, and ``true`` is not the number 1), numbers
+  within a stated :class:`Range`.
+
+A schema library (pydantic) was considered: its messages would still need rewriting into this
+one-line form, and it covers neither the CSV layer nor the byte-level decoding, so the one
+validator here stays hand-written.
+"""
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NoReturn, Sequence
+
+from .errors import InputError
+
+_BOM = b"\xef\xbb\xbf"
+_SHOWN_CHARS = 60  # longest value quoted in a message
+
+
+def show(value) -> str:
+    """A value as quoted in a message: its repr, cut to a readable length."""
+    text = repr(value)
+    return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
+
+
+def _plain(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed physical range ``[low, high]`` (``(low, high]`` when ``low_open``), with its unit."""
+
+    low: float
+    high: float
+    unit: str = ""
+    low_open: bool = False
+    integer: bool = False
+
+    def __str__(self) -> str:
+        text = f"{'(' if self.low_open else '['}{_plain(self.low)}, {_plain(self.high)}]"
+        return f"{text} {self.unit}" if self.unit else text
+
+    def problem(self, value: float, text: str | None = None) -> str | None:
+        """Why ``value`` (written as ``text``) is out of range, None when it is fine. NaN and
+        infinities are out."""
+        shown = show(value) if text is None else text
+        above_low = self.low < value if self.low_open else self.low <= value
+        if not (above_low and value <= self.high):
+            kind = "an integer" if self.integer else "a number"
+            return f"must be {kind} in {self}, got {shown}"
+        if self.integer and value != int(value):
+            return f"must be an integer, got {shown}"
+        return None
+
+
+def read_text(path: Path | str, what: str) -> str:
+    """The UTF-8 text of ``path`` (BOM dropped); ``what`` names the file in messages."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(path, f"is a folder, expected {what}")
+    if not path.is_file():
+        raise InputError(path, f"{what} not found")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot read {what}: {exc.strerror or exc}") from None
+    skip = len(_BOM) if data.startswith(_BOM) else 0
+    try:
+        return data[skip:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        at = exc.start + skip
+        line = data.count(b"\n", 0, at) + 1
+        column = at - (data.rfind(b"\n", 0, at) + 1) + 1
+        raise InputError(path, f"not UTF-8 text: byte 0x{data[at]:02x} at byte offset {at} (line {line}, "
+                         f"column {column}) is not valid UTF-8; save the file as UTF-8") from None
+
+
+def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[int, dict[str, str]]]:
+    """(row number, {column: stripped text}) for every data row of a CSV with exactly ``columns``."""
+    path = Path(path)
+    reader = csv.reader(io.StringIO(read_text(path, what), newline=""))
+    try:
+        header = next((r for r in reader if any(c.strip() for c in r)), None)
+        if header is None:
+            raise InputError(path, f"empty file: expected a header with {', '.join(columns)}", row=1)
+        header_row = reader.line_num
+        header = [h.strip() for h in header]
+        for i, name in enumerate(header):
+            if name in header[:i]:
+                raise InputError(path, f"duplicate column {name!r} (columns {header.index(name) + 1} and {i + 1})",
+                                 row=header_row, field=name)
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise InputError(path, f"missing column(s): {', '.join(missing)}", row=header_row, field=missing[0])
+        unknown = [h for h in header if h not in columns]
+        if unknown:
+            raise InputError(path, f"unknown column(s): {', '.join(map(repr, unknown))}; expected "
+                             f"{', '.join(columns)}", row=header_row, field=unknown[0])
+        rows = []
+        for record in reader:
+            if not any(c.strip() for c in record):
+                continue
+            row = reader.line_num
+            if len(record) > len(header):
+                raise InputError(path, f"{len(record)} fields but the header has {len(header)}: extra "
+                                 f"{show(','.join(record[len(header):]))} after the last column", row=row,
+                                 field=header[-1])
+            if len(record) < len(header):
+                raise InputError(path, f"{len(record)} fields but the header has {len(header)}", row=row,
+                                 field=header[len(record)])
+            rows.append((row, {h: c.strip() for h, c in zip(header, record)}))
+    except csv.Error as exc:
+        raise InputError(path, f"not valid CSV: {exc}", row=reader.line_num) from None
+    if not rows:
+        raise InputError(path, "no data rows")
+    return rows
+
+
+def csv_number(path: Path, row: int, field: str, text: str, rng: Range) -> float:
+    """One CSV cell as a number within ``rng``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(path, f"not a number: {show(text)}", row=row, field=field) from None
+    problem = rng.problem(value, text)
+    if problem:
+        raise InputError(path, problem, row=row, field=field)
+    return int(value) if rng.integer else value
+
+
+_MISSING = object()
+
+
+@dataclass(frozen=True)
+class Table:
+    """A TOML table at ``key`` (dotted, ``None`` for the file's top level) of file ``path``.
+
+    Getters check the type of a field before it is used and fail naming file, key and field.
+    """
+
+    path: Path
+    key: str | None
+    data: dict
+
+    def fail(self, field: str | None, message: str) -> NoReturn:
+        raise InputError(self.path, message, key=self.key, field=field)
+
+    def _sub(self, field: str) -> str:
+        return f"{self.key}.{field}" if self.key else field
+
+    def __contains__(self, field: str) -> bool:
+        return field in self.data
+
+    def check_keys(self, allowed) -> None:
+        for name in self.data:
+            if name not in allowed:
+                self.fail(name, f"unknown key {name!r}; expected one of {', '.join(sorted(allowed))}")
+
+    def _get(self, field: str, default, kind: str):
+        if field in self.data:
+            return self.data[field]
+        if default is _MISSING:
+            self.fail(field, f"missing: {kind} is required here")
+        return default
+
+    def number(self, field: str, rng: Range, default=_MISSING, value=_MISSING):
+        """A number within ``rng`` (``value`` checks an element of an array under this field name)."""
+        value = self._get(field, default, "a number") if value is _MISSING else value
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(field, f"must be a number, got {show(value)}")
+        problem = rng.problem(value)
+        if problem:
+            self.fail(field, problem)
+        return int(value) if rng.integer else float(value)
+
+    def string(self, field: str, default=_MISSING, choices: Sequence[str] | None = None, value=_MISSING) -> str:
+        value = self._get(field, default, "a string") if value is _MISSING else value
+        if not isinstance(value, str):
+            self.fail(field, f"must be a string, got {show(value)}")
+        if choices is not None and value not in choices:
+            self.fail(field, f"unknown value {value!r}; expected one of {', '.join(choices)}")
+        return value
+
+    def boolean(self, field: str, default=_MISSING) -> bool:
+        value = self._get(field, default, "true or false")
+        if not isinstance(value, bool):
+            self.fail(field, f"must be true or false (unquoted), got {show(value)}")
+        return value
+
+    def array(self, field: str, default=_MISSING) -> list:
+        value = self._get(field, default, "an array")
+        if not isinstance(value, list):
+            self.fail(field, f"must be an array [...], got {show(value)}")
+        return value
+
+    def strings(self, field: str, default=_MISSING, choices: Sequence[str] | None = None) -> list[str]:
+        """An array of distinct strings (each from ``choices`` when given)."""
+        values = self.array(field, default)
+        for i, value in enumerate(values):
+            self.string(f"{field}[{i}]", choices=choices, value=value)
+            if value in values[:i]:
+                self.fail(f"{field}[{i}]", f"{value!r} is listed twice")
+        return values
+
+    def table(self, field: str, default=_MISSING) -> Table:
+        value = self._get(field, default, f"a table [{self._sub(field)}]")
+        if not isinstance(value, dict):
+            self.fail(field, f"must be a table (e.g. {field} = {{ key = value }} or [{self._sub(field)}]), "
+                      f"got {show(value)}")
+        return Table(self.path, self._sub(field), value)
+
+    def tables(self, field: str) -> list[Table]:
+        """An array of tables (``[[field]]`` or ``field = [{...}, ...]``); absent means empty."""
+        value = self.data.get(field, [])
+        if not isinstance(value, list):
+            self.fail(field, f"must be an array of tables ([[{self._sub(field)}]]), got {show(value)}")
+        out = []
+        for i, item in enumerate(value):
+            if not isinstance(item, dict):
+                self.fail(f"{field}[{i}]", f"must be a table {{ ... }}, got {show(item)}")
+            out.append(Table(self.path, f"{self._sub(field)}[{i}]", item))
+        return out
