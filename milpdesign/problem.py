@@ -150,9 +150,10 @@ def explain_infeasibility(problem: DesignProblem) -> str:
     if not points:
         rho = max(b.rho_wh_per_kg for b in catalog.batteries)
         lightest = next(b.technology for b in catalog.batteries if b.rho_wh_per_kg == rho)
-        listed = "; ".join("{} {} needs {} Wh, the lightest battery ({}) allows {} Wh".format(
-                           t, v, *_apart(e, rho * max(battery_mass_budget_kg(catalog, t, v), 0.0)))
-                           for (t, v), e in sorted(needs.items(), key=lambda kv: kv[1]))
+        apart = {(t, v): _apart(e, rho * max(battery_mass_budget_kg(catalog, t, v), 0.0))
+                 for (t, v), e in needs.items()}
+        listed = "; ".join(f"{t} {v} needs {apart[t, v][0]} Wh, the lightest battery ({lightest}) allows "
+                           f"{apart[t, v][1]} Wh" for (t, v), e in sorted(needs.items(), key=lambda kv: kv[1]))
         return f"every battery too heavy: {listed}"
     budgets = [(name, objective, getattr(cons, name)) for objective, name in BUDGETS.items()
                if getattr(cons, name) is not None]
