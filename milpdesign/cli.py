@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from . import cli_args
 from .errors import InputError, MissingResultsError, NoDesignError
 
 DEFAULT_CACHE = Path(".cache") / "milpdesign"
@@ -23,18 +24,8 @@ def _objectives(text: str) -> tuple[str, ...]:
     return names
 
 
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
-
-
 def _add_data(p):
-    p.add_argument("--data", type=Path, default=None, metavar="DIR",
+    p.add_argument("--data", type=cli_args.input_dir, default=None, metavar="DIR",
                    help="catalog folder with battery.csv, actuation.csv, sensing.csv (default: the paper's)")
 
 
@@ -47,22 +38,38 @@ def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: every task)")
-    p.add_argument("--coverage", type=float, default=None,
+    p.add_argument("--coverage", type=cli_args.fraction, default=None,
                    help="override every coverage threshold (e.g. 0.90) and re-query the store")
     _add_cache(p)
     _add_data(p)
+    _add_force(p)
+
+
+def _add_force(p):
+    p.add_argument("--force", action="store_true",
+                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells)")
 
 
 def _add_sim(p):
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=cli_args.workers, default=None,
+                   help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="send runs to an existing Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--retry-failed", action="store_true", help="re-run runs recorded as failed")
+    _add_force(p)
 
 
 def _catalog(args):
     from .catalog import DEFAULT_CATALOG_DIR, load_catalog
     return load_catalog(args.data or DEFAULT_CATALOG_DIR)
+
+
+def _study(args, name=None):
+    """The study checked against the catalog and, unless --force, the size limits."""
+    from .study import load_study
+    study = load_study(name or args.study)
+    study.check_size(_catalog(args), force=args.force)
+    return study
 
 
 def cmd_catalog(args) -> int:
@@ -96,8 +103,7 @@ def cmd_robot(args) -> int:
 
 def cmd_simulate(args) -> int:
     from .runner import simulate_study
-    from .study import load_study
-    summary = simulate_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
+    summary = simulate_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
                              scheduler=args.scheduler, retry_failed=args.retry_failed)
     print(summary.report())
     return 0 if summary.failed == 0 else 1
@@ -105,8 +111,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_table(args) -> int:
     from .runner import study_tables
-    from .study import load_study
-    study = load_study(args.study)
+    study = _study(args)
     tables = study_tables(study, _catalog(args), cache_dir=args.cache, task=args.task, coverage=args.coverage)
     for name, table in tables.items():
         if args.out:
@@ -120,8 +125,7 @@ def cmd_table(args) -> int:
 
 def cmd_solve(args) -> int:
     from .runner import solve_study
-    from .study import load_study
-    study = load_study(args.study)
+    study = _study(args)
     outcome = solve_study(study, _catalog(args), cache_dir=args.cache, solver=args.solver, objectives=args.objectives,
                           cross_check=args.cross_check, out_dir=args.out, task=args.task, coverage=args.coverage)
     print(outcome)
@@ -130,25 +134,25 @@ def cmd_solve(args) -> int:
 
 def cmd_query(args) -> int:
     from .runner import query_study
-    from .study import load_study
     from .objectives import BUDGETS
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
-    print(query_study(load_study(args.study), _catalog(args), minimize=args.minimize, budgets=budgets,
+    print(query_study(_study(args), _catalog(args), minimize=args.minimize, budgets=budgets,
                       cache_dir=args.cache, task=args.task, coverage=args.coverage))
     return 0
 
 
 def cmd_run(args) -> int:
     from .runner import run_study
-    from .study import load_study
-    summary = run_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
+    summary = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports)
     print(summary)
     return 0
 
 
 def cmd_report(args) -> int:
-    from .runner import report_studies
+    from .runner import ALL_STUDIES, report_studies
+    for name in ALL_STUDIES if args.study == "all" else (args.study,):
+        _study(args, name)
     print(report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
                          workers=args.workers))
     return 0
@@ -156,16 +160,14 @@ def cmd_report(args) -> int:
 
 def cmd_plot_trajectory(args) -> int:
     from .report.examples import plot_example_trajectory
-    from .study import load_study
-    out = plot_example_trajectory(load_study(args.study), _catalog(args), args.planner, args.out)
+    out = plot_example_trajectory(_study(args), _catalog(args), args.planner, args.out)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_plot_plan(args) -> int:
     from .report.examples import plot_planner_comparison
-    from .study import load_study
-    out = plot_planner_comparison(load_study(args.study), _catalog(args), args.out)
+    out = plot_planner_comparison(_study(args), _catalog(args), args.out)
     print(f"wrote {out}")
     return 0
 
@@ -175,7 +177,7 @@ def _slug(text: str) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="milpdesign", description=(
+    parser = cli_args.OneLineParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
         "modules, batteries and planner chosen together."))
     sub = parser.add_subparsers(dest="command", required=True)
@@ -187,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robot", help="least-cost battery for one robot carrying a given energy")
     p.add_argument("type", help="robot type: aerial_m, aerial_l or ground")
     p.add_argument("variant", help="actuation variant, e.g. V1")
-    p.add_argument("--energy-wh", type=_non_negative, required=True, help="energy the robot must carry (Wh)")
+    p.add_argument("--energy-wh", type=cli_args.finite_non_negative, required=True,
+                   help="energy the robot must carry (Wh)")
     p.add_argument("--json", action="store_true", help="print JSON")
     _add_data(p)
     p.set_defaults(func=cmd_robot)
@@ -201,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("table", help="design table(s) of a study from the results store (no new simulation)")
     _add_query(p)
-    p.add_argument("--out", type=Path, default=None, metavar="FILE.csv", help="write CSV instead of printing")
+    p.add_argument("--out", type=cli_args.output_file, default=None, metavar="FILE.csv",
+                   help="write CSV instead of printing")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("solve", help="Pareto front(s) of a study from its design tables")
@@ -211,20 +215,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
                    help="also solve with the antichain solver and report any difference point by point")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write front.csv / front.json here")
+    p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
+                   help="write front.csv / front.json here")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("query", help="one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
-    p.add_argument("--max-cost-usd", type=_non_negative, default=None)
-    p.add_argument("--max-energy-wh", type=_non_negative, default=None)
-    p.add_argument("--max-time-s", type=_non_negative, default=None)
+    p.add_argument("--max-cost-usd", type=cli_args.finite_non_negative, default=None)
+    p.add_argument("--max-energy-wh", type=cli_args.finite_non_negative, default=None)
+    p.add_argument("--max-time-s", type=cli_args.finite_non_negative, default=None)
     p.set_defaults(func=cmd_query)
 
     p = sub.add_parser("run", help="the main job: simulate, tabulate, solve, cross-check and write the report")
     p.add_argument("study", nargs="?", default="cs1", help="cs1..cs4 or a study TOML file (default: cs1)")
-    p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
+    p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -232,23 +237,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="regenerate reports (runs what is missing from the store)")
     p.add_argument("study", help="'all' or cs1..cs4 or a study TOML file")
-    p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
+    p.add_argument("--workers", type=cli_args.workers, default=None,
+                   help="local worker processes (default: all cores)")
     _add_cache(p)
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("plot-trajectory", help="one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--planner", default="DARP")
-    p.add_argument("--out", type=Path, default=Path("trajectory.png"))
+    p.add_argument("--planner", type=cli_args.planner, default="DARP")
+    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png")
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
     p = sub.add_parser("plot-plan", help="waypoints of the three planners for one heterogeneous fleet")
     p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--out", type=Path, default=Path("planners.png"))
+    p.add_argument("--out", type=cli_args.figure_file, default="planners.png")
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_plot_plan)
     return parser
 

@@ -37,21 +37,43 @@ Example (see data/studies/cs1.toml..cs4.toml)::
 
 Robots start evenly spaced along the bottom edge (y = 0) of every map, in fleet order (types in
 the order aerial_m, aerial_l, ground): simulation.model.default_starts_xy.
+
+Validation (one-line errors naming file, key and field; the rules of milpdesign.validation):
+UTF-8 (a byte-order mark is accepted); every key known; every value of its TOML type (arrays are
+arrays, tables are tables, ``homogeneous`` a real boolean); names unique (maps, tasks,
+comparisons; a study name is a folder name); ``[fleet]`` required; planners from the planner
+registry; numbers in these ranges:
+
+    width_m, height_m          (0, 100000] m          targets [x, y] inside the map
+    n_targets                  integer [0, 1000]      target_seed, simulation.seed: integer >= 0
+    max_per_type.<type>        integer [0, 1000]      max_total: integer [1, 1000]
+    coverage                   (0, 1]                 detect_delta (0, 1), detect_k 1..targets of the map
+    simulation.cell_m, ds_m    (0, 100] m             simulation.dt_s (0, 3600] s
+
+An empty design space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
+catalog (Study.check): every robot type the fleet limits name must be in the catalog, and every
+``fixed_actuation`` variant among its type's variants. Before any work (Study.check_size, the
+CLI's ``--force`` lifts it): at most MAX_RUNS runs (planner x fleet x task map), MAX_ROBOTS_PER_FLEET
+robots in any fleet and MAX_RASTER_CELLS coverage-raster cells per map (values and the
+measurements behind them below).
 """
 from __future__ import annotations
 
 import itertools
+import re
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
 
 from .catalog import ROBOT_TYPES, Catalog
 from .errors import InputError
+from .validation import Range, Table, read_text, show
 from .problem import Constraints
 
 STUDY_DIR = Path(__file__).resolve().parent.parent / "data" / "studies"
@@ -92,6 +114,25 @@ class SimulationSettings:
     seed: int = 0
 
 
+# Size limits, checked before any work starts (Study.check_size; the CLI's --force lifts them).
+# Measured on a 2-core machine (benchmarks/bench_size_limits.py prints the figures):
+MAX_RUNS = 20_000  # Case Study I: 1026 runs in 53 s wall; 20 000 such runs take about 17 min
+MAX_ROBOTS_PER_FLEET = 100  # a run costs ~linear in robots: 100 robots 0.6-1.9 s per run on 400 m x 800 m
+RASTER_BYTES_PER_CELL = 140  # peak memory of one run per coverage-raster cell (1.3 M - 20 M cells)
+MAX_RASTER_CELLS = 10_000_000  # ~1.3 GiB per run and worker (Case Study I: 80 000 cells)
+
+
+@dataclass(frozen=True)
+class StudySize:
+    """What a study costs, known before any simulation (:meth:`Study.size`)."""
+
+    runs: int  # planner x fleet x task map (a lower bound when not ``exact``)
+    fleets: int
+    robots_per_fleet: int  # the largest fleet any front may use
+    raster_cells: dict  # task map name -> coverage raster cells
+    exact: bool = True
+
+
 @dataclass(frozen=True)
 class Study:
     name: str
@@ -104,8 +145,86 @@ class Study:
     comparisons: tuple[Comparison, ...] = ()
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
 
+    def design_spaces(self) -> list[tuple[str, Constraints]]:
+        """(study-file key, constraints) of the main design space and of every comparison."""
+        return [("fleet", self.constraints), *((f"comparisons[{i}]", c.constraints)
+                                               for i, c in enumerate(self.comparisons))]
+
+    def check(self, catalog: Catalog) -> None:
+        """Refuse fleet limits naming robot types or variants ``catalog`` lacks, and empty design
+        spaces (InputError naming the study file, key and field). Cheap; :meth:`fleets` calls it.
+
+        A comparison inherits the main space's values, which are checked first, so an error at a
+        comparison's key comes from that comparison's own entries.
+        """
+        known = catalog.robot_types
+        for key, c in self.design_spaces():
+            def fail(where, field, message):
+                raise InputError(self.path, message, key=where, field=field)
+            missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
+            for i, t in enumerate(c.allowed_types or ()):
+                if t not in known:
+                    fail(key, f"types[{i}]", f"robot type {t!r} {missing}")
+            for t, n in c.max_per_type.items():
+                if n > 0 and t not in known:
+                    fail(f"{key}.max_per_type", t, f"robot type {t!r} {missing}")
+            for t, v in c.fixed_actuation.items():
+                if t not in known:
+                    fail(f"{key}.fixed_actuation", t, f"robot type {t!r} {missing}")
+                if v not in catalog.variants(t):
+                    fail(f"{key}.fixed_actuation", t, f"{t} has no actuation variant {v!r} in the catalog "
+                         f"{catalog.source} (it has {', '.join(catalog.variants(t))})")
+            if count_fleets(c, catalog) == 0:
+                fail(key, "max_per_type", f"the design space is empty with the catalog {catalog.source}: no "
+                     f"robot type it has ({', '.join(known)}) may have a robot")
+
+    def size(self, catalog: Catalog) -> StudySize:
+        """How big the study is, computed before any simulation (see the size limits above).
+
+        ``runs`` is exact up to the run limit; above it, a lower bound (the largest design space
+        alone), so that a runaway design space is never enumerated.
+        """
+        self.check(catalog)
+        per_fleet = len(self.planners) * len(self.task_maps())
+        largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
+        exact = largest * per_fleet <= MAX_RUNS
+        fleets = len(self.fleets(catalog)) if exact else largest
+        robots = max(max_fleet_robots(c, catalog) for _, c in self.design_spaces())
+        cells = {}
+        for name in self.task_maps():
+            n_rows, n_cols, _, _ = raster_shape(self.maps[name], self.simulation.cell_m)
+            cells[name] = n_rows * n_cols
+        return StudySize(fleets * per_fleet, fleets, robots, cells, exact)
+
+    def check_size(self, catalog: Catalog, force: bool = False) -> StudySize:
+        """:meth:`size`, refusing (InputError with the numbers) a study beyond the size limits
+        unless ``force``."""
+        size = self.size(catalog)
+        if force:
+            return size
+        if size.robots_per_fleet > MAX_ROBOTS_PER_FLEET:
+            key = next(k for k, c in self.design_spaces() if max_fleet_robots(c, catalog) == size.robots_per_fleet)
+            raise InputError(self.path, f"fleets of up to {size.robots_per_fleet} robots exceed the limit of "
+                             f"{MAX_ROBOTS_PER_FLEET} robots per fleet; lower max_per_type / max_total, or pass "
+                             "--force", key=key, field="max_per_type")
+        for name, cells in size.raster_cells.items():
+            if cells > MAX_RASTER_CELLS:
+                world = self.maps[name]
+                raise InputError(self.path, f"map {name} ({world.width_m:g} m x {world.height_m:g} m) at cell_m "
+                                 f"{self.simulation.cell_m:g} needs a raster of {cells:,} cells, above the limit "
+                                 f"of {MAX_RASTER_CELLS:,} (~{RASTER_BYTES_PER_CELL * cells / 2**30:,.1f} GiB "
+                                 "per run); raise simulation.cell_m, shrink the map, or pass --force",
+                                 key=f"maps[{list(self.maps).index(name)}]", field="width_m")
+        if size.runs > MAX_RUNS:
+            raise InputError(self.path, f"{'' if size.exact else 'at least '}"
+                             f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
+                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow [fleet] "
+                             "and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
+        return size
+
     def fleets(self, catalog: Catalog) -> list[Fleet]:
         """Every fleet any front of the study may use (main design space and comparisons)."""
+        self.check(catalog)
         seen = {}
         for c in (self.constraints, *(c.constraints for c in self.comparisons)):
             for fleet in enumerate_fleets(c, catalog):
@@ -126,19 +245,8 @@ class Study:
 def enumerate_fleets(constraints: Constraints, catalog: Catalog) -> list[Fleet]:
     """Per type: count 0..max with one actuation variant when used; total within the limit;
     the empty fleet excluded. Case Study I: 7^3 - 1 = 342 fleets."""
-    options = []
-    for t in ROBOT_TYPES:
-        allowed = t in catalog.robot_types and (constraints.allowed_types is None or t in constraints.allowed_types)
-        choices = [None]
-        if allowed:
-            variants = catalog.variants(t)
-            if t in constraints.fixed_actuation:
-                variants = (constraints.fixed_actuation[t],)
-            max_n = constraints.max_per_type.get(t, constraints.max_total)
-            if max_n is None:
-                raise ValueError(f"no count limit for robot type {t}: set max_per_type or max_total")
-            choices += [(t, v, n) for n in range(1, max_n + 1) for v in variants]
-        options.append(choices)
+    options = [[None, *((t, v, n) for n in range(1, max_n + 1) for v in variants)]
+               for t, (variants, max_n) in _type_options(constraints, catalog).items()]
     fleets = []
     for combo in itertools.product(*options):
         fleet = tuple(c for c in combo if c is not None)
@@ -149,6 +257,50 @@ def enumerate_fleets(constraints: Constraints, catalog: Catalog) -> list[Fleet]:
             continue
         fleets.append(fleet)
     return fleets
+
+
+def _type_options(constraints: Constraints, catalog: Catalog) -> dict[str, tuple[tuple[str, ...], int]]:
+    """(actuation variants, max count) per robot type of ``catalog`` the constraints allow, in
+    ROBOT_TYPES order. The count is capped by ``max_total``: a larger one could never be used."""
+    out = {}
+    for t in catalog.robot_types:
+        if constraints.allowed_types is not None and t not in constraints.allowed_types:
+            continue
+        variants = catalog.variants(t)
+        if t in constraints.fixed_actuation:
+            variants = (constraints.fixed_actuation[t],)
+        max_n = constraints.max_per_type.get(t, constraints.max_total)
+        if max_n is None:
+            raise ValueError(f"no count limit for robot type {t}: set max_per_type or max_total")
+        out[t] = (variants, max_n if constraints.max_total is None else min(max_n, constraints.max_total))
+    return out
+
+
+def count_fleets(constraints: Constraints, catalog: Catalog) -> int:
+    """``len(enumerate_fleets(constraints, catalog))`` in closed form, without enumerating: the
+    coefficients of prod_t (1 + V_t x + ... + V_t x^N_t) up to degree max_total, minus the empty
+    fleet (homogeneous: sum_t V_t N_t). O(types x robots), exact Python integers."""
+    options = [(len(variants), n) for variants, n in _type_options(constraints, catalog).values()]
+    if constraints.homogeneous:
+        return sum(v * n for v, n in options)
+    ways = [1]  # ways[k]: fleets of k robots over the types so far
+    for v, n in options:
+        prefix = [0]
+        for w in ways:
+            prefix.append(prefix[-1] + w)
+        size = len(ways) + n if constraints.max_total is None else min(len(ways) + n, constraints.max_total + 1)
+        # k robots: k of this type's earlier total plus j = 1..n of this type, V_t variants each
+        ways = [(ways[k] if k < len(ways) else 0)
+                + v * (prefix[min(k, len(ways))] - prefix[max(k - n, 0)]) for k in range(size)]
+    return sum(ways) - 1
+
+
+def max_fleet_robots(constraints: Constraints, catalog: Catalog) -> int:
+    """Robots in the largest fleet ``constraints`` admit with ``catalog``."""
+    counts = [n for _, n in _type_options(constraints, catalog).values()]
+    if constraints.homogeneous:
+        return max(counts, default=0)
+    return min(sum(counts), constraints.max_total if constraints.max_total is not None else sum(counts))
 
 
 def fleet_robot_types(fleet: Fleet) -> list[tuple[str, str]]:
@@ -163,163 +315,179 @@ def fleet_label(fleet: Fleet) -> str:
 # --- parsing ---------------------------------------------------------------------------------
 
 _FLEET_KEYS = {"types", "max_per_type", "max_total", "fixed_actuation", "fixed_planner", "homogeneous"}
+# The ranges of the module docstring.
+MAP_SIDE = Range(0, 100_000, "m", low_open=True)
+MAX_TARGETS = 1000
+TARGET_COUNT = Range(0, MAX_TARGETS, integer=True)
+SEED = Range(0, 2**63 - 1, integer=True)
+ROBOT_COUNT = Range(0, 1000, integer=True)
+FRACTION = Range(0, 1, low_open=True)
+SIMULATION_RANGES = {"cell_m": Range(0, 100, "m", low_open=True), "dt_s": Range(0, 3600, "s", low_open=True),
+                     "ds_m": Range(0, 100, "m", low_open=True), "seed": SEED}
+_STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # it names the study's folder under reports/
 
 
-def _check_keys(path, table: dict, allowed: set, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise InputError(path, f"unknown key {key!r} in {where}; expected one of {', '.join(sorted(allowed))}",
-                             field=f"{where}.{key}" if where else key)
+def _name(table: Table, field: str, default: str) -> str:
+    name = table.string(field, default)
+    if not name.strip():
+        table.fail(field, "must not be empty")
+    return name
 
 
-def _number(path, value, where: str, *, positive=False, integer=False, upper=None):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(path, f"must be a number, got {value!r}", field=where)
-    if integer and int(value) != value:
-        raise InputError(path, f"must be an integer, got {value!r}", field=where)
-    if value < 0 or (positive and value == 0):
-        raise InputError(path, f"must be {'positive' if positive else 'non-negative'}, got {value!r}", field=where)
-    if upper is not None and value > upper:
-        raise InputError(path, f"must be at most {upper}, got {value!r}", field=where)
-    return int(value) if integer else float(value)
-
-
-def _parse_map(path, raw: dict, where: str) -> MapSpec:
-    _check_keys(path, raw, {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"}, where)
-    if "name" not in raw:
-        raise InputError(path, "map needs a name", field=f"{where}.name")
-    width = _number(path, raw.get("width_m"), f"{where}.width_m", positive=True)
-    height = _number(path, raw.get("height_m"), f"{where}.height_m", positive=True)
-    if "targets" in raw and "n_targets" in raw:
-        raise InputError(path, "give either targets or n_targets, not both", field=f"{where}.targets")
+def _parse_map(t: Table) -> MapSpec:
+    t.check_keys({"name", "width_m", "height_m", "targets", "n_targets", "target_seed"})
+    name = _name(t, "name", None) if "name" in t else t.fail("name", "map needs a name")
+    width = t.number("width_m", MAP_SIDE)
+    height = t.number("height_m", MAP_SIDE)
+    if "targets" in t and "n_targets" in t:
+        t.fail("targets", "give either targets or n_targets, not both")
+    if "target_seed" in t and "n_targets" not in t:
+        t.fail("target_seed", "target_seed draws the n_targets random targets: give n_targets too")
     targets = []
-    for i, xy in enumerate(raw.get("targets", [])):
+    for i, xy in enumerate(t.array("targets", [])):
         if not (isinstance(xy, list) and len(xy) == 2):
-            raise InputError(path, f"a target is [x, y], got {xy!r}", field=f"{where}.targets[{i}]")
-        x = _number(path, xy[0], f"{where}.targets[{i}]", upper=width)
-        y = _number(path, xy[1], f"{where}.targets[{i}]", upper=height)
-        targets.append((x, y))
-    if "n_targets" in raw:
-        n = _number(path, raw["n_targets"], f"{where}.n_targets", integer=True)
-        seed = _number(path, raw.get("target_seed", 0), f"{where}.target_seed", integer=True)
-        rng = np.random.default_rng(seed)
+            t.fail(f"targets[{i}]", f"a target is [x_m, y_m], got {show(xy)}")
+        targets.append((t.number(f"targets[{i}]", Range(0, width, "m (x within the map)"), value=xy[0]),
+                        t.number(f"targets[{i}]", Range(0, height, "m (y within the map)"), value=xy[1])))
+    if len(targets) > MAX_TARGETS:
+        t.fail("targets", f"{len(targets)} targets, more than the limit of {MAX_TARGETS}")
+    if "n_targets" in t:
+        n = t.number("n_targets", TARGET_COUNT)
+        rng = np.random.default_rng(t.number("target_seed", SEED, default=0))
         targets = [(float(x), float(y)) for x, y in rng.uniform((0, 0), (width, height), size=(n, 2))]
-    return MapSpec(str(raw["name"]), width, height, tuple(targets))
+    return MapSpec(name, width, height, tuple(targets))
 
 
-def _parse_constraints(path, raw: dict, where: str, base: Constraints | None, planners) -> Constraints:
+def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constraints:
     kw = {}
-    if "types" in raw:
-        bad = [t for t in raw["types"] if t not in ROBOT_TYPES]
-        if bad:
-            raise InputError(path, f"unknown robot type {bad[0]!r}; expected one of {', '.join(ROBOT_TYPES)}",
-                             field=f"{where}.types")
-        kw["allowed_types"] = tuple(raw["types"])
-    if "max_per_type" in raw:
-        mpt = {}
-        for t, n in raw["max_per_type"].items():
-            if t not in ROBOT_TYPES:
-                raise InputError(path, f"unknown robot type {t!r}", field=f"{where}.max_per_type.{t}")
-            mpt[t] = _number(path, n, f"{where}.max_per_type.{t}", integer=True)
-        kw["max_per_type"] = mpt
-    if "max_total" in raw:
-        kw["max_total"] = _number(path, raw["max_total"], f"{where}.max_total", integer=True, positive=True)
-    if "fixed_actuation" in raw:
-        fa = {}
-        for t, v in raw["fixed_actuation"].items():
-            if t not in ROBOT_TYPES:
-                raise InputError(path, f"unknown robot type {t!r}", field=f"{where}.fixed_actuation.{t}")
-            fa[t] = str(v)
-        kw["fixed_actuation"] = fa
-    if "fixed_planner" in raw:
-        if raw["fixed_planner"] not in planners:
-            raise InputError(path, f"fixed planner {raw['fixed_planner']!r} is not among the study's planners "
-                             f"({', '.join(planners)})", field=f"{where}.fixed_planner")
-        kw["fixed_planner"] = raw["fixed_planner"]
-    if "homogeneous" in raw:
-        kw["homogeneous"] = bool(raw["homogeneous"])
-    if base is None:
-        return Constraints(planners=tuple(planners), **kw)
-    return replace(base, **kw)
+    if "types" in t:
+        types = t.strings("types", choices=ROBOT_TYPES)
+        if not types:
+            t.fail("types", "empty: the design space needs at least one robot type")
+        kw["allowed_types"] = tuple(types)
+    if "max_per_type" in t:
+        table = t.table("max_per_type")
+        for rt in table.data:
+            if rt not in ROBOT_TYPES:
+                table.fail(rt, f"unknown robot type {rt!r}; expected one of {', '.join(ROBOT_TYPES)}")
+        kw["max_per_type"] = {rt: table.number(rt, ROBOT_COUNT) for rt in table.data}
+    if "max_total" in t:
+        kw["max_total"] = t.number("max_total", Range(1, ROBOT_COUNT.high, integer=True))
+    if "fixed_actuation" in t:
+        table = t.table("fixed_actuation")
+        for rt in table.data:
+            if rt not in ROBOT_TYPES:
+                table.fail(rt, f"unknown robot type {rt!r}; expected one of {', '.join(ROBOT_TYPES)}")
+        kw["fixed_actuation"] = {rt: _name(table, rt, None) for rt in table.data}
+    if "fixed_planner" in t:
+        planner = t.string("fixed_planner")
+        if planner not in planners:
+            t.fail("fixed_planner", f"fixed planner {planner!r} is not among the study's planners "
+                   f"({', '.join(planners)})")
+        kw["fixed_planner"] = planner
+    if "homogeneous" in t:
+        kw["homogeneous"] = t.boolean("homogeneous")
+    c = Constraints(planners=tuple(planners), **kw) if base is None else replace(base, **kw)
+    # Emptiness that needs no catalog; Study.check repeats the count with the catalog's types.
+    limits = {rt: c.max_per_type.get(rt, c.max_total) for rt in (c.allowed_types or ROBOT_TYPES)}
+    for rt, n in limits.items():
+        if n is None:
+            t.fail("max_per_type", f"no count limit for robot type {rt}: set max_per_type.{rt} or max_total "
+                   "(or leave the type out of types)")
+    if not any(limits.values()):
+        t.fail("max_per_type", "every allowed robot type has a maximum of 0 robots: the design space is empty")
+    return c
 
 
-def _parse_requirement(path, raw: dict, where: str, maps: dict) -> Requirement:
-    _check_keys(path, raw, {"map", "coverage", "detect_k", "detect_delta"}, where)
-    if raw.get("map") not in maps:
-        raise InputError(path, f"unknown map {raw.get('map')!r}; defined maps: {', '.join(maps)}",
-                         field=f"{where}.map")
-    coverage = None
-    if "coverage" in raw:
-        coverage = _number(path, raw["coverage"], f"{where}.coverage", positive=True, upper=1.0)
+def _parse_requirement(t: Table, maps: dict) -> Requirement:
+    t.check_keys({"map", "coverage", "detect_k", "detect_delta"})
+    map_name = t.string("map")
+    if map_name not in maps:
+        t.fail("map", f"unknown map {map_name!r}; defined maps: {', '.join(maps)}")
+    coverage = t.number("coverage", FRACTION, default=None)
     k = delta = None
-    if ("detect_k" in raw) != ("detect_delta" in raw):
-        raise InputError(path, "detection needs both detect_k and detect_delta", field=f"{where}.detect_k")
-    if "detect_k" in raw:
-        k = _number(path, raw["detect_k"], f"{where}.detect_k", integer=True, positive=True)
-        n_targets = len(maps[raw["map"]].targets_xy)
+    if ("detect_k" in t) != ("detect_delta" in t):
+        t.fail("detect_k" if "detect_k" not in t else "detect_delta",
+               "detection needs both detect_k and detect_delta")
+    if "detect_k" in t:
+        k = t.number("detect_k", Range(1, MAX_TARGETS, integer=True))
+        n_targets = len(maps[map_name].targets_xy)
         if k > n_targets:
-            raise InputError(path, f"detect_k = {k} but map {raw['map']} has {n_targets} targets",
-                             field=f"{where}.detect_k")
-        delta = _number(path, raw["detect_delta"], f"{where}.detect_delta", positive=True)
+            t.fail("detect_k", f"detect_k = {k} but map {map_name} has {n_targets} targets")
+        delta = t.number("detect_delta", FRACTION)
         if delta >= 1:
-            raise InputError(path, f"detect_delta must be below 1, got {delta}", field=f"{where}.detect_delta")
+            t.fail("detect_delta", f"detect_delta must be below 1 (certainty is never reached), got {delta}")
     if coverage is None and k is None:
-        raise InputError(path, "a requirement needs coverage and/or detect_k + detect_delta", field=where)
-    return Requirement(raw["map"], coverage, k, delta)
+        t.fail(None, "a requirement needs coverage and/or detect_k + detect_delta")
+    return Requirement(map_name, coverage, k, delta)
 
 
 def load_study(path_or_name: Path | str) -> Study:
-    """Parse and validate a study file; ``cs1``..``cs4`` name the bundled studies."""
+    """Parse and validate a study file; ``cs1``..``cs4`` name the bundled studies.
+
+    Catalog-dependent checks (robot types and variants the catalog has, the size limits) need
+    the catalog: :meth:`Study.check` and :meth:`Study.check_size`.
+    """
     path = Path(path_or_name)
     if not path.suffix and not path.exists():
         path = STUDY_DIR / f"{path_or_name}.toml"
-    if not path.is_file():
+    if not path.exists():
         raise InputError(path, "study file not found (give a path or one of: "
                          f"{', '.join(p.stem for p in sorted(STUDY_DIR.glob('*.toml')))})")
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(read_text(path, "a study file (TOML)"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"not valid TOML: {exc}") from None
-    _check_keys(path, raw, {"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation"}, "")
-    planners = tuple(raw.get("planners", PLANNER_MODULES))
+    top = Table(path, None, raw)
+    top.check_keys({"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation"})
+    name = top.string("name", path.stem)
+    if not _STUDY_NAME.fullmatch(name):
+        top.fail("name", f"{name!r} names the report folder: use letters, digits, '_', '-' and '.' only")
+    title = top.string("title", path.stem)
+    planners = top.array("planners", list(PLANNER_MODULES))
     for i, p in enumerate(planners):
-        if p not in PLANNER_MODULES:
-            raise InputError(path, f"unknown planner {p!r}; known: {', '.join(PLANNER_MODULES)}",
-                             field=f"planners[{i}]")
+        if top.string(f"planners[{i}]", value=p) not in PLANNER_MODULES:
+            top.fail(f"planners[{i}]", f"unknown planner {p!r}; known: {', '.join(PLANNER_MODULES)}")
+    top.strings("planners")  # distinct
+    if not planners:
+        top.fail("planners", f"empty: give at least one planner ({', '.join(PLANNER_MODULES)})")
     maps = {}
-    for i, m in enumerate(raw.get("maps", [])):
-        spec = _parse_map(path, m, f"maps[{i}]")
+    for m in top.tables("maps"):
+        spec = _parse_map(m)
         if spec.name in maps:
-            raise InputError(path, f"duplicate map name {spec.name!r}", field=f"maps[{i}].name")
+            m.fail("name", f"duplicate map name {spec.name!r}")
         maps[spec.name] = spec
     if not maps:
-        raise InputError(path, "no [[maps]] defined", field="maps")
-    fleet_raw = raw.get("fleet", {})
-    _check_keys(path, fleet_raw, _FLEET_KEYS, "fleet")
-    constraints = _parse_constraints(path, fleet_raw, "fleet", None, planners)
+        top.fail("maps", "no [[maps]] defined")
+    if "fleet" not in top:
+        top.fail("fleet", "no [fleet] table: the design space needs limits, e.g. [fleet] with max_per_type = "
+                 "{ aerial_m = 3, aerial_l = 3, ground = 3 } and/or max_total = 9")
+    fleet = top.table("fleet")
+    fleet.check_keys(_FLEET_KEYS)
+    constraints = _parse_constraints(fleet, None, planners)
     tasks = []
-    for i, t in enumerate(raw.get("tasks", [])):
-        _check_keys(path, t, {"name", "requirements"}, f"tasks[{i}]")
-        reqs = tuple(_parse_requirement(path, r, f"tasks[{i}].requirements[{j}]", maps)
-                     for j, r in enumerate(t.get("requirements", [])))
+    for i, t in enumerate(top.tables("tasks")):
+        t.check_keys({"name", "requirements"})
+        task_name = _name(t, "name", f"task{i + 1}")
+        if task_name in (x.name for x in tasks):
+            t.fail("name", f"duplicate task name {task_name!r}")
+        reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
-            raise InputError(path, "a task needs at least one requirement", field=f"tasks[{i}].requirements")
-        tasks.append(Task(str(t.get("name", f"task{i + 1}")), reqs))
+            t.fail("requirements", "a task needs at least one requirement")
+        tasks.append(Task(task_name, reqs))
     if not tasks:
-        raise InputError(path, "no [[tasks]] defined", field="tasks")
+        top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
-    for i, c in enumerate(raw.get("comparisons", [])):
-        _check_keys(path, c, _FLEET_KEYS | {"name"}, f"comparisons[{i}]")
-        body = {k: v for k, v in c.items() if k != "name"}
-        comparisons.append(Comparison(str(c.get("name", f"comparison{i + 1}")),
-                                      _parse_constraints(path, body, f"comparisons[{i}]", constraints, planners)))
-    sim_raw = raw.get("simulation", {})
-    _check_keys(path, sim_raw, {f.name for f in fields(SimulationSettings)}, "simulation")
-    sim = SimulationSettings(
-        cell_m=_number(path, sim_raw.get("cell_m", 2.0), "simulation.cell_m", positive=True),
-        dt_s=_number(path, sim_raw.get("dt_s", 1.0), "simulation.dt_s", positive=True),
-        ds_m=_number(path, sim_raw.get("ds_m", 1.0), "simulation.ds_m", positive=True),
-        seed=_number(path, sim_raw.get("seed", 0), "simulation.seed", integer=True))
-    return Study(name=str(raw.get("name", path.stem)), title=str(raw.get("title", path.stem)), path=str(path),
-                 maps=maps, planners=planners, constraints=constraints, tasks=tuple(tasks),
-                 comparisons=tuple(comparisons), simulation=sim)
+    for i, c in enumerate(top.tables("comparisons")):
+        c.check_keys(_FLEET_KEYS | {"name"})
+        label = _name(c, "name", f"comparison{i + 1}")
+        if label in (x.name for x in (*tasks, *comparisons)):
+            c.fail("name", f"{label!r} is already the name of a task or comparison")
+        body = Table(c.path, c.key, {k: v for k, v in c.data.items() if k != "name"})
+        comparisons.append(Comparison(label, _parse_constraints(body, constraints, planners)))
+    sim = top.table("simulation", {})
+    sim.check_keys(set(SIMULATION_RANGES))
+    defaults = SimulationSettings()
+    settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
+    return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
+                 constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings)

@@ -235,7 +235,8 @@ class Table:
         """An array of tables (``[[field]]`` or ``field = [{...}, ...]``); absent means empty."""
         value = self.data.get(field, [])
         if not isinstance(value, list):
-            self.fail(field, f"must be an array of tables ([[{self._sub(field)}]]), got {show(value)}")
+            self.fail(field, f"must be an array of tables ({field} = [{{ ... }}, ...] or [[...]] sections), "
+                      f"got {show(value)}")
         out = []
         for i, item in enumerate(value):
             if not isinstance(item, dict):

@@ -33,7 +33,7 @@ def test_own_catalog_folder_errors_are_one_line(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["robot", "ground", "V1", "--energy-wh", "-5"], "must be >= 0"),
+    (["robot", "ground", "V1", "--energy-wh", "-5"], "must be a finite number >= 0"),
     (["solve", "cs1", "--objectives", "cost_usd,foo"], "need 2 or 3 distinct names"),
     (["robot", "ground", "V9", "--energy-wh", "5"], "no actuation module ground V9"),
     (["simulate", "nope.toml"], "study file not found"),

@@ -66,13 +66,13 @@ def test_fleet_enumeration_respects_limits(tmp_path):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("coverage = 0.9", "coverage = 1.5", "field 'tasks[0].requirements[0].coverage': must be at most 1.0"),
-    ("width_m = 100", "width_m = -100", "field 'maps[0].width_m': must be positive"),
+    ("coverage = 0.9", "coverage = 1.5", "key 'tasks[0].requirements[0]', field 'coverage': must be a number in (0, 1], got 1.5"),
+    ("width_m = 100", "width_m = -100", "key 'maps[0]', field 'width_m': must be a number in (0, 100000] m, got -100"),
     ('["AGD", "DARP"]', '["AGD", "RRT"]', "field 'planners[1]': unknown planner 'RRT'"),
-    ("aerial_l = 1", "aerial_x = 1", "field 'fleet.max_per_type.aerial_x': unknown robot type"),
+    ("aerial_l = 1", "aerial_x = 1", "key 'fleet.max_per_type', field 'aerial_x': unknown robot type"),
     ('map = "M"', 'map = "Q"', "unknown map 'Q'"),
     ("detect_k = 2", "detect_k = 4", "detect_k = 4 but map M has 3 targets"),
-    ("max_total = 3", "max_totl = 3", "unknown key 'max_totl' in fleet"),
+    ("max_total = 3", "max_totl = 3", "key 'fleet', field 'max_totl': unknown key 'max_totl'"),
 ])
 def test_bad_study_is_one_line_error(tmp_path, old, new, message):
     path = tmp_path / "bad.toml"

@@ -1,0 +1,126 @@
+"""Command-line argument checks: argparse ``type=`` checkers and path checks, each failing on one line.
+
+argparse calls a ``type=`` checker while parsing, so a bad path or number is refused before any
+work starts; :class:`OneLineParser` prints the refusal as one line (``error: milpdesign simulate:
+argument --workers: ...``) and exits with status 2, like every other input error.
+
+Paths are checked for what the command will do with them: an input folder must exist and be a
+folder; an output folder may not exist yet (it is created with its parents) but must not be a
+file, nor lie under one, and its nearest existing folder must be writable; an output file must not
+be a folder and its folder must already exist and be writable.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+MAX_WORKERS = 256  # far above any core count we can use; catches a typo such as --workers 80000
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (no usage block), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def workers(text: str) -> int:
+    """--workers: an integer in 1..MAX_WORKERS."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of processes, got {text!r}") from None
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"must be between 1 and {MAX_WORKERS}, got {value}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """A fraction in (0, 1], e.g. --coverage 0.9."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text}")
+    return value
+
+
+def planner(text: str) -> str:
+    """A planner of the registry (simulation.planners)."""
+    from simulation.planners import PLANNER_MODULES
+    if text not in PLANNER_MODULES:
+        raise argparse.ArgumentTypeError(f"unknown planner {text!r}; known: {', '.join(PLANNER_MODULES)}")
+    return text
+
+
+def input_dir(text: str) -> Path:
+    """An existing folder to read from (e.g. --data)."""
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a file, expected a folder")
+    return path
+
+
+def _existing_ancestor(path: Path) -> Path:
+    for parent in path.absolute().parents:
+        if parent.exists():
+            return parent
+    return Path(path.absolute().anchor)
+
+
+def output_dir(text: str) -> Path:
+    """A folder to write into, created with its parents if missing (e.g. --reports, solve --out)."""
+    path = Path(text)
+    if path.exists():
+        if not path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text}: is a file, expected a folder to write into")
+        target = path
+    else:
+        target = _existing_ancestor(path)
+        if not target.is_dir():
+            raise argparse.ArgumentTypeError(f"{text}: cannot create the folder: {target} is a file")
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text}: folder {target} is not writable")
+    return path
+
+
+def output_file(text: str) -> Path:
+    """A file to write, in an existing writable folder (e.g. table --out FILE.csv)."""
+    path = Path(text)
+    if path.is_dir() or text.endswith(("/", os.sep)):
+        raise argparse.ArgumentTypeError(f"{text}: is a folder, expected a file name")
+    folder = path.parent
+    if not folder.exists():
+        raise argparse.ArgumentTypeError(f"{text}: folder {folder} does not exist")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: {folder} is a file, not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise argparse.ArgumentTypeError(f"{text}: not writable")
+    return path
+
+
+def figure_file(text: str) -> Path:
+    """An image file to write; its extension names a format matplotlib can save."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    path = output_file(text)
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix.lstrip(".").lower() not in formats:
+        raise argparse.ArgumentTypeError(f"{text}: unknown image format {path.suffix or '(none)'!r}; "
+                                         f"use one of {', '.join('.' + f for f in sorted(formats))}")
+    return path
+
+
+def finite_non_negative(text: str) -> float:
+    """A finite number >= 0 (energies, budgets)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
