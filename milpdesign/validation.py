@@ -98,7 +98,7 @@ def read_text(path: Path | str, what: str) -> str:
 def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[int, dict[str, str]]]:
     """(row number, {column: stripped text}) for every data row of a CSV with exactly ``columns``."""
     path = Path(path)
-    reader = csv.reader(io.StringIO(read_text(path, what), newline=""))
+    reader = csv.reader(io.StringIO(read_text(path, what), newline=""), strict=True)
     try:
         header = next((r for r in reader if any(c.strip() for c in r)), None)
         if header is None:

@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from milpdesign.catalog import load_catalog
+from milpdesign.catalog import ROBOT_TYPES, load_catalog
 from milpdesign.errors import InputError
-from milpdesign.study import enumerate_fleets, fleet_robot_types, load_study
+from milpdesign.problem import Constraints
+from milpdesign.study import count_fleets, enumerate_fleets, fleet_robot_types, load_study, max_fleet_robots
 
 CATALOG = load_catalog()
 
@@ -87,3 +90,19 @@ def test_bad_study_is_one_line_error(tmp_path, old, new, message):
 def test_unknown_study_name():
     with pytest.raises(InputError, match="study file not found"):
         load_study("cs9")
+
+
+@given(st.dictionaries(st.sampled_from(ROBOT_TYPES), st.integers(0, 4)), st.one_of(st.none(), st.integers(1, 8)),
+       st.one_of(st.none(), st.lists(st.sampled_from(ROBOT_TYPES), min_size=1, max_size=3, unique=True)),
+       st.dictionaries(st.sampled_from(ROBOT_TYPES), st.sampled_from(("V1", "V2"))), st.booleans())
+@settings(max_examples=150)
+def test_count_fleets_matches_the_enumeration(max_per_type, max_total, types, fixed, homogeneous):
+    """The closed-form count the size guard uses is the number of fleets enumerated, and the
+    largest fleet is the largest enumerated."""
+    if max_total is None and set(types or ROBOT_TYPES) - set(max_per_type):
+        return  # no count limit for some type: refused at load
+    c = Constraints(max_per_type=max_per_type, max_total=max_total, allowed_types=tuple(types) if types else None,
+                    fixed_actuation=fixed, homogeneous=homogeneous)
+    fleets = enumerate_fleets(c, CATALOG)
+    assert count_fleets(c, CATALOG) == len(fleets)
+    assert max_fleet_robots(c, CATALOG) == max((sum(g[2] for g in f) for f in fleets), default=0)
