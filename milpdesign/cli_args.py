@@ -56,9 +56,15 @@ def planner(text: str) -> str:
     return text
 
 
+def _path(text: str) -> Path:
+    if not text.strip():  # Path("") is the working folder: never what an empty argument meant
+        raise argparse.ArgumentTypeError("empty path")
+    return Path(text)
+
+
 def input_dir(text: str) -> Path:
     """An existing folder to read from (e.g. --data)."""
-    path = Path(text)
+    path = _path(text)
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{text}: no such folder")
     if not path.is_dir():
@@ -75,7 +81,7 @@ def _existing_ancestor(path: Path) -> Path:
 
 def output_dir(text: str) -> Path:
     """A folder to write into, created with its parents if missing (e.g. --reports, solve --out)."""
-    path = Path(text)
+    path = _path(text)
     if path.exists():
         if not path.is_dir():
             raise argparse.ArgumentTypeError(f"{text}: is a file, expected a folder to write into")
@@ -91,7 +97,7 @@ def output_dir(text: str) -> Path:
 
 def output_file(text: str) -> Path:
     """A file to write, in an existing writable folder (e.g. table --out FILE.csv)."""
-    path = Path(text)
+    path = _path(text)
     if path.is_dir() or text.endswith(("/", os.sep)):
         raise argparse.ArgumentTypeError(f"{text}: is a folder, expected a file name")
     folder = path.parent

@@ -360,6 +360,7 @@ CLI_CASES = [
     (lambda d: ["run", "cs1", "--reports", _file(d)], ["argument --reports", "is a file"]),
     (lambda d: ["report", "all", "--reports", _file(d)], ["argument --reports", "is a file"]),
     (lambda d: ["catalog", "--data", d / "nope"], ["argument --data", "no such folder"]),
+    (lambda d: ["run", "cs1", "--reports", ""], ["argument --reports", "empty path"]),  # not the working folder
     (lambda d: ["simulate", "cs1", "--data", _file(d)], ["argument --data", "is a file"]),
     (lambda d: ["table", "cs1", "--coverage", "0"], ["argument --coverage", "(0, 1]"]),
     (lambda d: ["solve", "cs1", "--coverage", "nan"], ["argument --coverage"]),
