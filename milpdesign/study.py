@@ -157,11 +157,12 @@ class Study:
         A comparison inherits the main space's values, which are checked first, so an error at a
         comparison's key comes from that comparison's own entries.
         """
+        def fail(where, field, message):
+            raise InputError(self.path, message, key=where, field=field)
+
         known = catalog.robot_types
+        missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
         for key, c in self.design_spaces():
-            def fail(where, field, message):
-                raise InputError(self.path, message, key=where, field=field)
-            missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
             for i, t in enumerate(c.allowed_types or ()):
                 if t not in known:
                     fail(key, f"types[{i}]", f"robot type {t!r} {missing}")
@@ -218,8 +219,8 @@ class Study:
         if size.runs > MAX_RUNS:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
-                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow [fleet] "
-                             "and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
+                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow "
+                             "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
 
     def fleets(self, catalog: Catalog) -> list[Fleet]:
