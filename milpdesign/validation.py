@@ -78,8 +78,10 @@ def read_text(path: Path | str, what: str) -> str:
     path = Path(path)
     if path.is_dir():
         raise InputError(path, f"is a folder, expected {what}")
-    if not path.is_file():
+    if not path.exists():
         raise InputError(path, f"{what} not found")
+    if not path.is_file():
+        raise InputError(path, f"is not a regular file, expected {what}")
     try:
         data = path.read_bytes()
     except OSError as exc:
