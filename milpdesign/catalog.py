@@ -127,16 +127,19 @@ class Catalog:
         return tuple(a.variant for a in self.actuation if a.robot_type == robot_type)
 
     def actuation_module(self, robot_type: str, variant: str) -> ActuationModule:
+        """The module, or InputError naming the catalog's actuation file and what it has."""
         for a in self.actuation:
             if a.robot_type == robot_type and a.variant == variant:
                 return a
-        raise KeyError(f"no actuation module {robot_type} {variant} in {self.source}")
+        raise InputError(Path(self.source) / "actuation.csv", f"no actuation module {robot_type} {variant}; known: "
+                         + ", ".join(f"{a.robot_type} {a.variant}" for a in self.actuation), field="variant")
 
     def sensing_module(self, robot_type: str) -> SensingModule:
         for s in self.sensing:
             if s.robot_type == robot_type:
                 return s
-        raise KeyError(f"no sensing module for {robot_type} in {self.source}")
+        raise InputError(Path(self.source) / "sensing.csv", f"no sensing module for {robot_type}; known: "
+                         + ", ".join(s.robot_type for s in self.sensing), field="robot_type")
 
     def robot_spec(self, robot_type: str, variant: str) -> RobotSpec:
         """The capabilities the simulation sees for one (type, actuation variant)."""

@@ -81,11 +81,7 @@ def cmd_catalog(args) -> int:
 def cmd_robot(args) -> int:
     from .resources import InfeasibleRobot, design_robot
     catalog = _catalog(args)
-    try:
-        catalog.actuation_module(args.type, args.variant)
-    except KeyError:
-        raise InputError(catalog.source, f"no actuation module {args.type} {args.variant}; known: " + ", ".join(
-            f"{a.robot_type} {a.variant}" for a in catalog.actuation)) from None
+    catalog.actuation_module(args.type, args.variant)  # InputError naming what the catalog has
     try:
         r = design_robot(catalog, args.type, args.variant, args.energy_wh)
     except InfeasibleRobot as exc:

@@ -303,6 +303,14 @@ def test_study_type_missing_from_the_catalog(tmp_path, catalog_copy, capsys):
 _AT = STUDY.index('"cover"') + 4  # the byte replaced by 0xff below (the study is ASCII)
 
 
+def test_plot_with_a_catalog_lacking_the_example_fleet(tmp_path, catalog_copy, capsys):
+    path = catalog_copy / "actuation.csv"
+    path.write_text("".join(line for line in path.read_text().splitlines(True) if ",V2," not in line))
+    code, err = run_cli(["plot-plan", "--data", catalog_copy, "--out", tmp_path / "p.png"], capsys)
+    assert_one_line_error(code, err, str(path), "field 'variant'", "no actuation module aerial_m V2")
+    assert not (tmp_path / "p.png").exists()
+
+
 @pytest.mark.parametrize("damage, expected", [
     (lambda p: p.write_bytes(STUDY.encode().replace(b'"cover"', b'"cov\xffr"')),
      f"byte 0xff at byte offset {_AT} (line {STUDY.count(chr(10), 0, _AT) + 1}, "
