@@ -5,19 +5,19 @@ columns below (units in the names), UTF-8 (a byte-order mark is accepted), one h
 Rows are numbered as lines of the file: the header is row 1. Every problem is reported as an
 :class:`~milpdesign.errors.InputError` naming file, row and column (the rules of
 :mod:`milpdesign.validation`). Numbers must lie in these physically plausible ranges (the paper's
-values sit well inside; the bounds catch typos and overflow such as 1e308 long before a solver
-would):
+values sit well inside; the bounds catch typos, overflow such as 1e308 and near-zero values that
+would make a run take forever, long before a simulation or a solver would):
 
     battery.csv     technology            text, unique
-                    rho_wh_per_kg         (0, 1000]      specific energy (Li-ion cells today: < 300)
-                    alpha_wh_per_usd      (0, 100]       energy per dollar (paper: 0.5 .. 10.5)
+                    rho_wh_per_kg         [1, 1000]      specific energy (Li-ion cells today: < 300)
+                    alpha_wh_per_usd      [0.01, 100]    energy per dollar (paper: 0.5 .. 10.5)
     actuation.csv   robot_type            aerial_m | aerial_l | ground
                     variant               text, unique per robot_type
-                    v_max_mps             (0, 100]
-                    a_lat_max_mps2        (0, 100]       (about 10 g)
-                    a_lon_max_mps2        (0, 100]
-                    r_turn_m              (0, 1000]
-                    turn_rate_max_radps   (0, 100]
+                    v_max_mps             [0.1, 100]     (a slower robot's missions last days)
+                    a_lat_max_mps2        [0.01, 100]    (100: about 10 g)
+                    a_lon_max_mps2        [0.01, 100]
+                    r_turn_m              [0.01, 1000]
+                    turn_rate_max_radps   [0.01, 100]
                     c_vel_ws2_per_m2      [0, 1000]
                     c_acc_ws2_per_m       [0, 1000]
                     m_max_kg              (0, 10000]     above mass_kg + the type's sensing mass_kg
@@ -27,9 +27,9 @@ would):
                     path_type             reeds_shepp
     sensing.csv     robot_type            aerial_m | aerial_l | ground, one row per type
                     module                text
-                    sensing_radius_m      (0, 10000]
+                    sensing_radius_m      [1, 10000]     (the planners' grids have ~area / r^2 cells)
                     lambda_base_per_s     [0, 100]       detection rate at distance 0
-                    sigma_d_m             (0, 10000]
+                    sigma_d_m             [0.01, 10000]
                     beta_v_s_per_m        [0, 100]
                     p_req_w               [0, 100000]
                     cost_usd              [0, 10000000]
@@ -91,20 +91,16 @@ class SensingModule:
     mass_kg: float
 
 
-def _positive(high: float, unit: str) -> Range:
-    return Range(0, high, unit, low_open=True)
-
-
 # The ranges of the module docstring, per numeric column (cost_usd and mass_kg alike in both files).
 RANGES = {
-    "rho_wh_per_kg": _positive(1000, "Wh/kg"), "alpha_wh_per_usd": _positive(100, "Wh/USD"),
-    "v_max_mps": _positive(100, "m/s"), "a_lat_max_mps2": _positive(100, "m/s^2"),
-    "a_lon_max_mps2": _positive(100, "m/s^2"), "r_turn_m": _positive(1000, "m"),
-    "turn_rate_max_radps": _positive(100, "rad/s"), "c_vel_ws2_per_m2": Range(0, 1000, "W s^2/m^2"),
-    "c_acc_ws2_per_m": Range(0, 1000, "W s^2/m"), "m_max_kg": _positive(10_000, "kg"),
+    "rho_wh_per_kg": Range(1, 1000, "Wh/kg"), "alpha_wh_per_usd": Range(0.01, 100, "Wh/USD"),
+    "v_max_mps": Range(0.1, 100, "m/s"), "a_lat_max_mps2": Range(0.01, 100, "m/s^2"),
+    "a_lon_max_mps2": Range(0.01, 100, "m/s^2"), "r_turn_m": Range(0.01, 1000, "m"),
+    "turn_rate_max_radps": Range(0.01, 100, "rad/s"), "c_vel_ws2_per_m2": Range(0, 1000, "W s^2/m^2"),
+    "c_acc_ws2_per_m": Range(0, 1000, "W s^2/m"), "m_max_kg": Range(0, 10_000, "kg", low_open=True),
     "p_idle_w": Range(0, 100_000, "W"), "cost_usd": Range(0, 10_000_000, "USD"), "mass_kg": Range(0, 10_000, "kg"),
-    "sensing_radius_m": _positive(10_000, "m"), "lambda_base_per_s": Range(0, 100, "1/s"),
-    "sigma_d_m": _positive(10_000, "m"), "beta_v_s_per_m": Range(0, 100, "s/m"), "p_req_w": Range(0, 100_000, "W"),
+    "sensing_radius_m": Range(1, 10_000, "m"), "lambda_base_per_s": Range(0, 100, "1/s"),
+    "sigma_d_m": Range(0.01, 10_000, "m"), "beta_v_s_per_m": Range(0, 100, "s/m"), "p_req_w": Range(0, 100_000, "W"),
 }
 _CHOICES = {"robot_type": ROBOT_TYPES, "path_type": PATH_TYPES}
 

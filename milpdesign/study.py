@@ -44,11 +44,12 @@ arrays, tables are tables, ``homogeneous`` a real boolean); names unique (maps, 
 comparisons; a study name is a folder name); ``[fleet]`` required; planners from the planner
 registry; numbers in these ranges:
 
-    width_m, height_m          (0, 100000] m          targets [x, y] inside the map
+    width_m, height_m          [1, 100000] m          targets [x, y] inside the map
     n_targets                  integer [0, 1000]      target_seed, simulation.seed: integer >= 0
     max_per_type.<type>        integer [0, 1000]      max_total: integer [1, 1000]
     coverage                   (0, 1]                 detect_delta (0, 1), detect_k 1..targets of the map
-    simulation.cell_m, ds_m    (0, 100] m             simulation.dt_s (0, 3600] s
+    simulation.cell_m          (0, 100] m (and the raster limit below)
+    simulation.ds_m            [0.1, 100] m           simulation.dt_s [0.1, 3600] s
 
 An empty design space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
 catalog (Study.check): every robot type the fleet limits name must be in the catalog, and every
@@ -317,14 +318,15 @@ def fleet_label(fleet: Fleet) -> str:
 
 _FLEET_KEYS = {"types", "max_per_type", "max_total", "fixed_actuation", "fixed_planner", "homogeneous"}
 # The ranges of the module docstring.
-MAP_SIDE = Range(0, 100_000, "m", low_open=True)
+MAP_SIDE = Range(1, 100_000, "m")
 MAX_TARGETS = 1000
 TARGET_COUNT = Range(0, MAX_TARGETS, integer=True)
 SEED = Range(0, 2**63 - 1, integer=True)
 ROBOT_COUNT = Range(0, 1000, integer=True)
 FRACTION = Range(0, 1, low_open=True)
-SIMULATION_RANGES = {"cell_m": Range(0, 100, "m", low_open=True), "dt_s": Range(0, 3600, "s", low_open=True),
-                     "ds_m": Range(0, 100, "m", low_open=True), "seed": SEED}
+# A finer path step or time grid multiplies samples per run (a Case Study I robot: ~13 km of path).
+SIMULATION_RANGES = {"cell_m": Range(0, 100, "m", low_open=True), "dt_s": Range(0.1, 3600, "s"),
+                     "ds_m": Range(0.1, 100, "m"), "seed": SEED}
 _STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # it names the study's folder under reports/
 
 

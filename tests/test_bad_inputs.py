@@ -105,7 +105,7 @@ def s_row(**values) -> str:
 
 # (file, old, new, expected fragments: row / field / message)
 CATALOG_CASES = [
-    ("actuation.csv", A_V1, a_row(v_max_mps="1e308"), ["row 2", "field 'v_max_mps'", "(0, 100] m/s"]),
+    ("actuation.csv", A_V1, a_row(v_max_mps="1e308"), ["row 2", "field 'v_max_mps'", "[0.1, 100] m/s"]),
     ("actuation.csv", A_V1, a_row(v_max_mps="nan"), ["row 2", "field 'v_max_mps'", "got nan"]),
     ("actuation.csv", A_V1, a_row(v_max_mps="inf"), ["row 2", "field 'v_max_mps'", "got inf"]),
     ("actuation.csv", A_V1, a_row(cost_usd="1e308"), ["row 2", "field 'cost_usd'", "[0, 10000000] USD"]),
@@ -123,13 +123,13 @@ CATALOG_CASES = [
     ("actuation.csv", "mass_kg,path_type", "cost_usd,path_type", ["row 1", "field 'cost_usd'", "duplicate column"]),
     ("actuation.csv", ",path_type", ",path_type,colour", ["row 1", "field 'colour'", "unknown column"]),
     ("actuation.csv", ",r_turn_m,", ",r_turn,", ["row 1", "field 'r_turn_m'", "missing column"]),
-    ("sensing.csv", S_GROUND, s_row(sensing_radius_m="1e308"), ["row 4", "field 'sensing_radius_m'", "(0, 10000] m"]),
+    ("sensing.csv", S_GROUND, s_row(sensing_radius_m="1e308"), ["row 4", "field 'sensing_radius_m'", "[1, 10000] m"]),
     ("sensing.csv", S_GROUND, s_row(sigma_d_m="0"), ["row 4", "field 'sigma_d_m'"]),
     ("sensing.csv", S_GROUND, s_row(lambda_base_per_s="-0.5"), ["row 4", "field 'lambda_base_per_s'"]),
     ("sensing.csv", S_GROUND, s_row(cost_usd="1e12"), ["row 4", "field 'cost_usd'"]),
     ("sensing.csv", S_GROUND, s_row(robot_type="aerial_l"), ["row 4", "field 'robot_type'", "duplicate entry"]),
     ("battery.csv", "LiPo,250,2.50", "LiPo,250,2.50,", ["row 2", "4 fields but the header has 3"]),
-    ("battery.csv", "LFP,90", "LFP,0", ["row 7", "field 'rho_wh_per_kg'", "(0, 1000] Wh/kg"]),
+    ("battery.csv", "LFP,90", "LFP,0", ["row 7", "field 'rho_wh_per_kg'", "[1, 1000] Wh/kg"]),
     ("battery.csv", "LFP,90,1.50", "LFP,90,1e9", ["row 7", "field 'alpha_wh_per_usd'"]),
     ("battery.csv", "NiCad", "LiPo", ["row 8", "field 'technology'", "duplicate entry LiPo"]),
     ("battery.csv", "technology,rho", "technology,technology,rho", ["row 1", "field 'technology'", "duplicate column"]),
@@ -237,7 +237,7 @@ STUDY_CASES = [
      ["key 'fleet', field 'max_per_type'", "up to 3000 robots", f"limit of {MAX_ROBOTS_PER_FLEET}", "--force"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 30, aerial_l = 30, ground = 30", "max_total = 3", ""),
      ["key 'fleet', field 'max_per_type'", "at least 453,960 runs", f"{MAX_RUNS:,}", "--force"]),
-    (("width_m = 100", "width_m = 1e9"), ["key 'maps[0]', field 'width_m'", "(0, 100000] m"]),
+    (("width_m = 100", "width_m = 1e9"), ["key 'maps[0]', field 'width_m'", "[1, 100000] m"]),
     (("width_m = 100", "width_m = 90000", "height_m = 200", "height_m = 2000"),
      ["key 'maps[0]', field 'width_m'", "45,000,000 cells", f"{MAX_RASTER_CELLS:,}", "--force"]),
     (("width_m = 100", 'width_m = "100"'), ["key 'maps[0]', field 'width_m'", "must be a number"]),

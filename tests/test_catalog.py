@@ -43,7 +43,7 @@ def _edit(path: Path, old: str, new: str) -> None:
     ("actuation.csv", "ground,V2,7.0,1.5,1.0,1.0,1.0,3,5,100,200,1750", "ground,V2,7.0,1.5,1.0,1.0,1.0,3,5,100,200,-1",
      "actuation.csv, row 7, field 'cost_usd': must be a number in [0, 10000000] USD, got -1"),
     ("actuation.csv", "ground,V2", "ground,V1", "actuation.csv, row 7, field 'variant': duplicate entry ground V1 (first at row 6)"),
-    ("battery.csv", "LFP,90", "LFP,0", "battery.csv, row 7, field 'rho_wh_per_kg': must be a number in (0, 1000] Wh/kg, got 0"),
+    ("battery.csv", "LFP,90", "LFP,0", "battery.csv, row 7, field 'rho_wh_per_kg': must be a number in [1, 1000] Wh/kg, got 0"),
     ("actuation.csv", "aerial_l,V2", "aerial_x,V2", "actuation.csv, row 5, field 'robot_type': unknown value"),
 ])
 def test_validation_errors_name_file_row_field(catalog_copy, file, old, new, expected):
