@@ -129,4 +129,4 @@ def finite_non_negative(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return value
+    return value + 0.0  # -0 -> 0

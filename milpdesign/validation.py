@@ -113,7 +113,9 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[
                                  row=header_row, field=name)
         missing = [c for c in columns if c not in header]
         if missing:
-            raise InputError(path, f"missing column(s): {', '.join(missing)}", row=header_row, field=missing[0])
+            other = next((sep for sep in (";", "\t", "|") if len(header) == 1 and sep in header[0]), None)
+            hint = f" (the header is one column holding {other!r}: the file must be comma-separated)" if other else ""
+            raise InputError(path, f"missing column(s): {', '.join(missing)}{hint}", row=header_row, field=missing[0])
         unknown = [h for h in header if h not in columns]
         if unknown:
             raise InputError(path, f"unknown column(s): {', '.join(map(repr, unknown))}; expected "

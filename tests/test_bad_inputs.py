@@ -133,6 +133,8 @@ CATALOG_CASES = [
     ("battery.csv", "LFP,90,1.50", "LFP,90,1e9", ["row 7", "field 'alpha_wh_per_usd'"]),
     ("battery.csv", "NiCad", "LiPo", ["row 8", "field 'technology'", "duplicate entry LiPo"]),
     ("battery.csv", "technology,rho", "technology,technology,rho", ["row 1", "field 'technology'", "duplicate column"]),
+    ("battery.csv", "technology,rho_wh_per_kg,alpha_wh_per_usd", "technology;rho_wh_per_kg;alpha_wh_per_usd",
+     ["row 1", "field 'technology'", "missing column", "must be comma-separated"]),
     ("battery.csv", "LMO,150,2.84", "LMO,150,\x00", ["row 4", "field 'alpha_wh_per_usd'", "not a number"]),
     ("battery.csv", "LMO,150,2.84", 'LMO,150,"2.84', ["not valid CSV"]),
 ]
