@@ -18,6 +18,7 @@ from pathlib import Path
 
 from simulation.optional import MissingBackendError
 
+from . import cli_args
 from .errors import InputError, MissingResultsError, NoDesignError
 
 log = logging.getLogger("milpdesign")
@@ -29,16 +30,6 @@ def _objectives(text: str) -> tuple[str, ...]:
     if len(set(names)) != len(names) or not 2 <= len(names) <= 3 or any(n not in OBJECTIVES for n in names):
         raise argparse.ArgumentTypeError(f"need 2 or 3 distinct names from {','.join(OBJECTIVES)}, got {text!r}")
     return names
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def _fleet(text: str):
@@ -61,16 +52,14 @@ def _catalog_fleet(args, study, catalog):
     from .report.analysis import example_fleet
     fleet = args.fleet or example_fleet(study, catalog)
     for t, v, _ in fleet.groups:
-        try:
-            catalog.actuation_module(t, v)
-        except KeyError:
-            raise InputError(catalog.source, f"fleet {fleet.label!r}: no actuation module {t} {v}",
-                             field="--fleet") from None
+        if t not in catalog.robot_types or v not in catalog.variants(t):
+            raise InputError("--fleet", f"{fleet.label!r}: the catalog {catalog.source} has no actuation module "
+                             f"{t} {v}")
     return fleet
 
 
 def _add_data(p):
-    p.add_argument("--data", type=Path, default=None, metavar="DIR",
+    p.add_argument("--data", type=cli_args.input_dir, default=None, metavar="DIR",
                    help="catalog folder with battery.csv, actuation.csv, sensing.csv (default: the paper's)")
 
 
@@ -83,17 +72,19 @@ def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: every task)")
-    p.add_argument("--coverage", type=float, default=None,
+    p.add_argument("--coverage", type=cli_args.fraction, default=None,
                    help="override every coverage threshold (e.g. 0.90) and re-query the store")
     _add_cache(p)
     _add_data(p)
+    _add_force(p)
 
 
 def _add_sim(p):
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="send runs to an existing Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--retry-failed", action="store_true", help="re-run runs recorded as failed")
+    _add_force(p)
 
 
 def _catalog(args):
@@ -105,6 +96,19 @@ def _progress(args) -> bool:
     return not args.quiet
 
 
+def _add_force(p):
+    p.add_argument("--force", action="store_true",
+                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells)")
+
+
+def _study(args, name=None):
+    """The study checked against the catalog and, unless --force, the size limits."""
+    from .study import load_study
+    study = load_study(name or args.study)
+    study.check_size(_catalog(args), force=args.force)
+    return study
+
+
 def cmd_catalog(args) -> int:
     from .report.tables import catalog_tables
     print(catalog_tables(_catalog(args)))
@@ -114,11 +118,7 @@ def cmd_catalog(args) -> int:
 def cmd_robot(args) -> int:
     from .resources import InfeasibleRobot, design_robot
     catalog = _catalog(args)
-    try:
-        catalog.actuation_module(args.type, args.variant)
-    except KeyError:
-        raise InputError(catalog.source, f"no actuation module {args.type} {args.variant}; known: " + ", ".join(
-            f"{a.robot_type} {a.variant}" for a in catalog.actuation)) from None
+    catalog.actuation_module(args.type, args.variant)  # InputError naming what the catalog has
     try:
         r = design_robot(catalog, args.type, args.variant, args.energy_wh)
     except InfeasibleRobot as exc:
@@ -136,7 +136,7 @@ def cmd_robot(args) -> int:
 
 def cmd_simulate(args) -> int:
     from .api import simulate
-    summary = simulate(args.study, _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
+    summary = simulate(_study(args), _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
                        retry_failed=args.retry_failed, progress=_progress(args))
     print(summary.report())
     return 0 if summary.failed == 0 else 1
@@ -145,7 +145,7 @@ def cmd_simulate(args) -> int:
 def cmd_table(args) -> int:
     from .api import tables
     from .report import slug
-    found = tables(args.study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    found = tables(_study(args), _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
     for name, table in found.items():
         if args.out:
             out = args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{slug(name)}.csv")
@@ -160,7 +160,7 @@ def cmd_solve(args) -> int:
     from .api import solve
     from .report import slug
     catalog = _catalog(args)
-    result = solve(args.study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+    result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
                    cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
     fronts = result.all_fronts
     if args.out is not None:
@@ -182,10 +182,10 @@ def cmd_solve(args) -> int:
 
 
 def cmd_query(args) -> int:
-    from .api import load_study, query
+    from .api import query
     from .front import Front
     from .objectives import BUDGETS, OBJECTIVES
-    study, catalog = load_study(args.study), _catalog(args)
+    study, catalog = _study(args), _catalog(args)
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     if args.maximize:
         return _query_maximize(args, study, catalog, budgets)
@@ -231,9 +231,8 @@ def _query_maximize(args, study, catalog, budgets) -> int:
 
 
 def cmd_run(args) -> int:
-    from .api import load_study
     from .runner import run_study
-    outcome = run_study(load_study(args.study), _catalog(args), cache_dir=args.cache, workers=args.workers,
+    outcome = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
                         progress=_progress(args))
     print(_run_summary(outcome))
@@ -241,7 +240,9 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .runner import report_studies
+    from .runner import ALL_STUDIES, report_studies
+    for name in ALL_STUDIES if args.study == "all" else (args.study,):
+        _study(args, name)
     outcomes, index = report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
                                      workers=args.workers, progress=_progress(args))
     print("\n\n".join([_run_summary(o) for o in outcomes] + ([f"index: {index}"] if index else [])))
@@ -249,18 +250,16 @@ def cmd_report(args) -> int:
 
 
 def cmd_plot_trajectory(args) -> int:
-    from .api import load_study
     from .report.examples import plot_example_trajectory
-    study, catalog = load_study(args.study), _catalog(args)
+    study, catalog = _study(args), _catalog(args)
     out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
 
 
 def cmd_plot_plan(args) -> int:
-    from .api import load_study
     from .report.examples import plot_planner_comparison
-    study, catalog = load_study(args.study), _catalog(args)
+    study, catalog = _study(args), _catalog(args)
     out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
@@ -284,17 +283,15 @@ def _command(sub, name: str, help: str) -> argparse.ArgumentParser:
 
 def cmd_explore(args) -> int:
     from .explore import explore
-    from .study import load_study
-    out = explore(load_study(args.study), _catalog(args), cache_dir=args.cache, task=args.task,
+    out = explore(_study(args), _catalog(args), cache_dir=args.cache, task=args.task,
                   coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_trajectory(args) -> int:
-    from .study import load_study
     from .trajectory import run_trajectories, write_trajectory_csv
-    study, catalog = load_study(args.study), _catalog(args)
+    study, catalog = _study(args), _catalog(args)
     run = run_trajectories(study, catalog, args.planner, _catalog_fleet(args, study, catalog), args.map)
     out = write_trajectory_csv(run, args.csv)
     print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
@@ -303,7 +300,7 @@ def cmd_trajectory(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="milpdesign", description=(
+    parser = cli_args.OneLineParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
         "modules, batteries and planner chosen together."))
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
@@ -317,7 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "robot", "least-cost battery for one robot carrying a given energy")
     p.add_argument("type", help="robot type: aerial_m, aerial_l or ground")
     p.add_argument("variant", help="actuation variant, e.g. V1")
-    p.add_argument("--energy-wh", type=_non_negative, required=True, help="energy the robot must carry (Wh)")
+    p.add_argument("--energy-wh", type=cli_args.finite_non_negative, required=True,
+                   help="energy the robot must carry (Wh)")
     p.add_argument("--json", action="store_true", help="print JSON")
     _add_data(p)
     p.set_defaults(func=cmd_robot)
@@ -331,7 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "table", "design table(s) of a study from the results store (no new simulation)")
     _add_query(p)
-    p.add_argument("--out", type=Path, default=None, metavar="FILE.csv", help="write CSV instead of printing")
+    p.add_argument("--out", type=cli_args.output_file, default=None, metavar="FILE.csv",
+                   help="write CSV instead of printing")
     p.set_defaults(func=cmd_table)
 
     p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
@@ -341,16 +340,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
                    help="also solve with the antichain solver and report any difference point by point")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write front.csv / front.json here")
+    p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
+                   help="write front.csv / front.json here")
     p.add_argument("--json", action="store_true", help="print every front as one JSON document")
     p.set_defaults(func=cmd_solve)
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
-    p.add_argument("--max-cost-usd", type=_non_negative, default=None)
-    p.add_argument("--max-energy-wh", type=_non_negative, default=None)
-    p.add_argument("--max-time-s", type=_non_negative, default=None)
+    p.add_argument("--max-cost-usd", type=cli_args.finite_non_negative, default=None)
+    p.add_argument("--max-energy-wh", type=cli_args.finite_non_negative, default=None)
+    p.add_argument("--max-time-s", type=cli_args.finite_non_negative, default=None)
     p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "run", "the main job: simulate, tabulate, solve, cross-check and write the report")
     p.add_argument("study", nargs="?", default="cs1", help="cs1..cs4 or a study TOML file (default: cs1)")
-    p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
+    p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -367,41 +367,45 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "report", "regenerate reports (runs what is missing from the store)")
     p.add_argument("study", help="'all' or cs1..cs4 or a study TOML file")
-    p.add_argument("--reports", type=Path, default=Path("reports"), metavar="DIR", help="reports folder")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
+    p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
     _add_cache(p)
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_report)
 
     p = _command(sub, "explore", "interactive offline HTML page of a study's fronts (hover, filters, layers)")
     _add_query(p)
-    p.add_argument("--out", type=Path, default=Path("explore.html"), metavar="FILE.html")
+    p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html")
     p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
                    help="write plotly.js here once and reference it (default: inline it in the page)")
     p.set_defaults(func=cmd_explore)
 
     p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--planner", default="DARP")
-    p.add_argument("--out", type=Path, default=Path("trajectory.png"))
+    p.add_argument("--planner", type=cli_args.planner, default="DARP")
+    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png")
     _add_fleet(p)
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
     p = _command(sub, "plot-plan", "waypoints of the three planners for one heterogeneous fleet")
     p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--out", type=Path, default=Path("planners.png"))
+    p.add_argument("--out", type=cli_args.figure_file, default="planners.png")
     _add_fleet(p)
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_plot_plan)
 
     p = _command(sub, "trajectory", "every trajectory sample of one run as CSV")
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
-    p.add_argument("--planner", required=True, help="one of the study's planners")
+    p.add_argument("--planner", type=cli_args.planner, required=True, help="one of the study's planners")
     _add_fleet(p)
     p.add_argument("--map", default=None, help="map name (default: the first task map)")
-    p.add_argument("--csv", type=Path, required=True, metavar="FILE", help="output CSV")
+    p.add_argument("--csv", type=cli_args.output_file, required=True, metavar="FILE", help="output CSV")
     _add_data(p)
+    _add_force(p)
     p.set_defaults(func=cmd_trajectory)
     return parser
 

@@ -59,7 +59,7 @@ class _Where:
         self.path, self.where, self.name = path, where, name
 
     def error(self, field: str, message: str) -> InputError:
-        return InputError(self.path, f"map {self.name!r}: {message}", field=f"{self.where}.{field}" if field else self.where)
+        return InputError(self.path, f"map {self.name!r}: {message}", key=self.where, field=field)
 
 
 def _point(w: _Where, value, field: str) -> tuple[float, float]:

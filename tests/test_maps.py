@@ -30,6 +30,9 @@ REST = """
 [[tasks]]
 name = "cover"
 requirements = [{ map = "harbour", coverage = 0.9 }]
+
+[fleet]
+max_per_type = { aerial_m = 1, aerial_l = 1, ground = 1 }
 """
 
 
@@ -130,7 +133,8 @@ def test_bad_geometry_is_one_line_naming_map_and_field(tmp_path, body, field, wo
     with pytest.raises(InputError) as info:
         study_with(tmp_path, f'[[maps]]\nname = "harbour"\n{body}\n')
     message = str(info.value)
-    assert "\n" not in message and f"field '{field}'" in message and "map 'harbour'" in message
+    key, _, sub = field.partition(".")
+    assert "\n" not in message and f"key '{key}', field '{sub}'" in message and "map 'harbour'" in message
     assert words in message
 
 
@@ -210,5 +214,5 @@ def test_cli_refuses_a_self_intersecting_boundary_with_one_line(tmp_path, capsys
                     'boundary = [[0, 0], [100, 100], [100, 0], [0, 100]]\n' + REST)
     assert main(["simulate", str(path), "--cache", str(tmp_path / "cache")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "map 'harbour'" in err and "maps[0].boundary" in err
+    assert len(err.splitlines()) == 1 and "map 'harbour'" in err and "key 'maps[0]', field 'boundary'" in err
     assert "intersects itself" in err
