@@ -170,6 +170,22 @@ def cmd_plot_plan(args) -> int:
     return 0
 
 
+def cmd_phase(args) -> int:
+    from .phase import Axis, describe, phase
+    from .runner import select_task
+    from .study import load_study
+    study = load_study(args.study)
+    budgets = {b: getattr(args, b) for b in ("max_cost_usd", "max_energy_wh", "max_time_s")
+               if getattr(args, b) is not None}
+    diagram = phase(study, _catalog(args), axes=[Axis.parse(v) for v in args.vary],
+                    task=select_task(study, args.task), minimize=args.minimize, budgets=budgets,
+                    classify=args.classify, cache_dir=args.cache, workers=args.workers, scheduler=args.scheduler)
+    paths = diagram.write(args.out)
+    print(describe(diagram))
+    print(f"wrote {paths['csv']}, {paths['figure']} and {paths['summary']}")
+    return 0
+
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
 
@@ -237,6 +253,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("phase", help="phase diagram: the optimal design's class over a grid of task parameters")
+    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("--vary", action="append", required=True, metavar="PARAM=START:STOP:N",
+                   help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
+                        "max_time_s, max_cost_usd, max_energy_wh")
+    p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
+    p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
+    p.add_argument("--max-cost-usd", type=_non_negative, default=None)
+    p.add_argument("--max-energy-wh", type=_non_negative, default=None)
+    p.add_argument("--max-time-s", type=_non_negative, default=None)
+    p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix")
+    p.add_argument("--out", type=Path, default=Path("phase"), metavar="DIR",
+                   help="folder for phase.csv, phase.png and README.md (default: ./phase)")
+    _add_sim(p)
+    _add_cache(p)
+    _add_data(p)
+    p.set_defaults(func=cmd_phase)
 
     p = sub.add_parser("plot-trajectory", help="one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")

@@ -49,6 +49,11 @@ def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=No
                         progress=progress)
 
 
+def select_task(study: Study, task: str | None) -> Task:
+    """The named (or 1-based index) task of ``study``; its first task when ``task`` is None."""
+    return _select_tasks(study, task)[0]
+
+
 def _select_tasks(study: Study, task: str | None) -> list[Task]:
     if task is None:
         return list(study.tasks)
