@@ -230,6 +230,8 @@ def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir:
                for n in names]
     if which == "all":
         from .report.index import write_index
+        from .report.phase_report import write_phase_report
+        outputs.append(f"phase diagrams: {write_phase_report(catalog, reports_dir, cache_dir=cache_dir, workers=workers)}")
         outputs.append(f"index: {write_index(reports_dir)}")
     return "\n\n".join(outputs)
 

@@ -1,0 +1,62 @@
+"""``reports/phase/README.md``: robotics phase diagrams on the case-study settings.
+
+Three diagrams, each one :func:`milpdesign.phase.phase` call (the figures and ``phase.csv`` go in
+a sub-folder per diagram):
+
+1. Case Study I: area x required coverage at a 900 s time budget, least cost;
+2. Case Study I: area x time budget at the task's 95 % coverage, least cost (same maps: no new runs);
+3. Case Study IV, Task 2 on map M2: targets required x detection confidence, least cost at 900 s.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..catalog import Catalog
+from ..phase import Axis, describe, phase
+from ..runner import select_task
+from ..study import load_study
+
+# (folder, title, study, task, axes, fixed budgets)
+DIAGRAMS = (
+    ("area_coverage", "Case Study I: area x required coverage (time budget 900 s)", "cs1", None,
+     ("area_km2=0.05:1.0:6", "coverage=0.85:0.99:8"), {"max_time_s": 900.0}),
+    ("area_time", "Case Study I: area x time budget (coverage 95 %)", "cs1", None,
+     ("area_km2=0.05:1.0:6", "max_time_s=200:1200:6"), {}),
+    ("detection", "Case Study IV, Task 2 on M2: targets required x detection confidence (time budget 900 s)",
+     "cs4", "2", ("targets_required=1:5:5", "delta=0.5:0.99:8"), {"max_time_s": 900.0}),
+)
+
+
+def write_phase_report(catalog: Catalog, reports_dir: Path | str, *, cache_dir=None, workers=None,
+                       progress=True) -> Path:
+    """Compute the diagrams (simulating what the store lacks) and write the report; returns its path."""
+    out = Path(reports_dir) / "phase"
+    sections = []
+    for folder, title, study_name, task_name, specs, budgets in DIAGRAMS:
+        study = load_study(study_name)
+        diagram = phase(study, catalog, axes=[Axis.parse(s) for s in specs], task=select_task(study, task_name),
+                        budgets=budgets, cache_dir=cache_dir, workers=workers, progress=progress)
+        diagram.write(out / folder)
+        command = (f"milpdesign phase {study_name}" + (f" --task {task_name}" if task_name else "")
+                   + "".join(f" --vary {s}" for s in specs)
+                   + "".join(f" --{k.replace('_', '-')} {v:g}" for k, v in budgets.items()))
+        sections += [f"## {title}", "", f"![{title}]({folder}/phase.png)", "", describe(diagram), "",
+                     f"Reproduce: `{command} --out {folder}`; cells in [`{folder}/phase.csv`]({folder}/phase.csv).",
+                     ""]
+    text = "\n".join([
+        "# Robotics phase diagrams",
+        "",
+        "Which kind of fleet is optimal, as the mission changes: each cell of a grid over task parameters is "
+        "one co-design query (the least-cost design meeting the task within the budgets, answered by the "
+        "MILP on the design table of that cell), coloured by the fleet mix of its answer. Black lines are "
+        "class boundaries, hatched cells have no feasible design, numbers are the optimal cost in USD. "
+        "Area varies by scaling the study's map with its aspect ratio kept; every other parameter "
+        "re-queries the stored simulations. The idea is the closing outlook of the paper \"Task-Driven "
+        "Co-Design of Heterogeneous Multi-Robot Systems\".",
+        "",
+        *sections,
+    ])
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "README.md"
+    path.write_text(text.rstrip() + "\n")
+    return path
