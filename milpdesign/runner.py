@@ -68,6 +68,11 @@ def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=No
                         progress=progress)
 
 
+def select_task(study: Study, task: str | None) -> Task:
+    """The named (or 1-based index) task of ``study``; its first task when ``task`` is None."""
+    return _select_tasks(study, task)[0]
+
+
 def _select_tasks(study: Study, task: str | None) -> list[Task]:
     if task is None:
         return list(study.tasks)
@@ -274,6 +279,9 @@ def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir:
     index = None
     if which == "all":
         from .report.index import write_index
+        from .report.phase_report import write_phase_report
+        log.info("phase diagrams: %s", write_phase_report(catalog, reports_dir, cache_dir=cache_dir, workers=workers,
+                                                          progress=progress))
         index = Path(write_index(reports_dir))
     return outcomes, index
 

@@ -94,6 +94,14 @@ class MapSpec:
         from simulation.geometry import free_area  # geometry imports this module: import on use
         return float(free_area(self).area)
 
+    def scaled(self, factor: float, name: str) -> MapSpec:
+        """This map with every coordinate multiplied by ``factor`` (area by factor^2), renamed."""
+        def pts(points):
+            return tuple((x * factor, y * factor) for x, y in points)
+        return MapSpec(name, self.width_m * factor, self.height_m * factor, pts(self.targets_xy),
+                       pts(self.boundary_xy), tuple(pts(h) for h in self.holes_xy),
+                       tuple(NoGoZone(pts(z.polygon_xy), z.blocks) for z in self.no_go), pts(self.starts_xy))
+
 
 @dataclass
 class Plan:
