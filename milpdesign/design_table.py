@@ -5,7 +5,9 @@ co-design problem; columns: :func:`milpdesign.problem.design_table_columns`).
 Runs. :func:`study_runs` lists one run per fleet (``Study.fleets``: the main design space and every
 comparison) x planner x map used by any task of the study. Robots are in fleet order (types in
 ``ROBOT_TYPES`` order, as ``fleet_robot_types``), starts by ``simulation.model.default_starts_xy``,
-cell / time step / path step / seed from the study's ``[simulation]`` table. The tabulation
+cell / time step / path step / seed from the study's ``[simulation]`` table; a planner that stops at
+a coverage target (MRTA) gets the largest coverage the study's tasks require on that map plus a
+margin (``simulation.planners.coverage_target``). The tabulation
 (:func:`simulation.tabulation.tabulate`) simulates them once into the store; a table is then a
 pure query, so changing a threshold re-queries in about a second with no new simulation.
 
@@ -51,6 +53,7 @@ import math
 
 import pandas as pd
 
+from simulation.planners import coverage_target
 from simulation.run import RunResult, RunSpec
 
 from .catalog import ROBOT_TYPES, Catalog
@@ -64,6 +67,9 @@ def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) ->
     order; ``maps`` defaults to the maps of the study's tasks. O(fleets x planners x maps)."""
     sim = study.simulation
     maps = study.task_maps() if maps is None else maps
+    required = {}  # map -> the largest coverage any task requires there (sets MRTA's stop target)
+    for requirement in (r for t in study.tasks for r in t.requirements if r.coverage is not None):
+        required[requirement.map] = max(required.get(requirement.map, 0.0), requirement.coverage)
     specs = {}
     fleets = study.fleets(catalog)
     out = []
@@ -76,7 +82,8 @@ def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) ->
                 robots.append(specs[(t, v)])
             for map_name in maps:
                 spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s,
-                                     ds_m=sim.ds_m, seed=sim.seed)
+                                     ds_m=sim.ds_m, seed=sim.seed,
+                                     coverage_target=coverage_target(planner, required.get(map_name)))
                 out.append((fleet, planner, map_name, spec))
     return out
 

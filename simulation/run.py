@@ -64,7 +64,9 @@ class RunSpec:
     """Everything that determines one simulated run (a plain, hashable, picklable value).
 
     ``robots`` and ``starts_xy`` are in fleet order (one start per robot). ``world`` is the map
-    including its hidden targets (only the evaluator reads them).
+    including its hidden targets (only the evaluator reads them). ``coverage_target`` is set only
+    for planners that stop at a coverage target (``simulation.planners.coverage_target``); it
+    enters the key only when set, so other planners' keys do not depend on it.
     """
 
     world: MapSpec
@@ -75,6 +77,7 @@ class RunSpec:
     dt_s: float = 1.0
     ds_m: float = 1.0
     seed: int = 0
+    coverage_target: float | None = None
 
     def __post_init__(self):
         if not self.robots:
@@ -87,16 +90,20 @@ class RunSpec:
                 raise ValueError(f"{name} must be positive and finite, got {value!r}")
         if int(self.seed) != self.seed:
             raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        if self.coverage_target is not None and not 0.0 < self.coverage_target <= 1.0:
+            raise ValueError(f"coverage_target must be in (0, 1], got {self.coverage_target!r}")
 
     @classmethod
     def build(cls, world: MapSpec, planner: str, robots: Sequence[RobotSpec], starts_xy=None, *,
-              cell_m: float = 2.0, dt_s: float = 1.0, ds_m: float = 1.0, seed: int = 0) -> RunSpec:
+              cell_m: float = 2.0, dt_s: float = 1.0, ds_m: float = 1.0, seed: int = 0,
+              coverage_target: float | None = None) -> RunSpec:
         """A spec from lists; ``starts_xy`` defaults to :func:`simulation.model.default_starts_xy`."""
         robots = tuple(robots)
         if starts_xy is None:
             starts_xy = default_starts_xy(world, len(robots))
         starts = tuple((float(x), float(y)) for x, y in starts_xy)
-        return cls(world, planner, robots, starts, float(cell_m), float(dt_s), float(ds_m), int(seed))
+        target = None if coverage_target is None else float(coverage_target)
+        return cls(world, planner, robots, starts, float(cell_m), float(dt_s), float(ds_m), int(seed), target)
 
     def canonical(self) -> dict:
         """The JSON-ready content the key hashes: numbers as floats, robots as field dicts."""
@@ -104,7 +111,7 @@ class RunSpec:
         for r in self.robots:
             values = ((f.name, getattr(r, f.name)) for f in dataclasses.fields(r))
             robots.append({k: (float(v) if isinstance(v, (int, float)) else str(v)) for k, v in values})
-        return {
+        content = {
             "simulation_version": SIMULATION_VERSION,
             "map": {"name": self.world.name, "width_m": float(self.world.width_m),
                     "height_m": float(self.world.height_m),
@@ -115,6 +122,9 @@ class RunSpec:
             "cell_m": float(self.cell_m), "dt_s": float(self.dt_s), "ds_m": float(self.ds_m),
             "seed": int(self.seed),
         }
+        if self.coverage_target is not None:
+            content["coverage_target"] = float(self.coverage_target)
+        return content
 
     def canonical_json(self) -> str:
         """Sorted keys, no whitespace, shortest round-trip float repr: byte-stable across runs."""
@@ -277,7 +287,8 @@ def simulate(spec: RunSpec) -> RunResult:
     try:
         tic = time.perf_counter()
         try:
-            plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
+            options = {} if spec.coverage_target is None else {"coverage_target": spec.coverage_target}
+            plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed, **options)
         finally:
             runtimes["planner"] = time.perf_counter() - tic
         notes = plan.notes

@@ -1,5 +1,10 @@
 """Planner registry: a planner is a module exposing ``plan(fleet, world, starts, seed) -> Plan``.
 
+A planner that stops at a coverage target instead of covering everything (listed in
+``TARGETED_PLANNERS``) also takes ``coverage_target=``: the largest coverage any task of the study
+requires on that map plus ``COVERAGE_MARGIN`` (:func:`coverage_target`); the run spec carries it,
+so it is part of that planner's run keys only.
+
 Adding a planner is adding one module and one line below. Modules are imported on first use
 so that a planner's heavy dependencies are only paid for when it runs.
 """
@@ -12,7 +17,28 @@ PLANNER_MODULES = {
     "AGD": "simulation.planners.agd",
     "DARP": "simulation.planners.darp",
     "MRTA": "simulation.planners.mrta",
+    "AGD-W": "simulation.planners.agd_weighted",
+    "DARP-W": "simulation.planners.darp_weighted",
 }
+
+TARGETED_PLANNERS = frozenset({"MRTA"})
+# MRTA's subregion raster is conservative: at a 0.97 target the evaluator measured 0.971-0.996 final
+# coverage on all 696 Case Study I-IV runs, so 0.01 already suffices; 0.02 keeps the paper's 0.97 for
+# the case studies' 95 % tasks (identical trajectories).
+COVERAGE_MARGIN = 0.02
+
+
+def coverage_target(planner: str, required_coverage: float | None) -> float | None:
+    """The coverage target a run of ``planner`` stops at, for a map whose tasks require at most
+    ``required_coverage`` (None: no coverage requirement there, the planner keeps its default);
+    None for planners that always cover the whole map.
+
+    >>> coverage_target("MRTA", 0.95), coverage_target("MRTA", 0.99), coverage_target("AGD", 0.95)
+    (0.97, 1.0, None)
+    """
+    if planner not in TARGETED_PLANNERS or required_coverage is None:
+        return None
+    return min(1.0, round(required_coverage + COVERAGE_MARGIN, 9))
 
 
 def get_planner(name: str) -> Callable:

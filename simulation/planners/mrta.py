@@ -33,7 +33,9 @@ What this module does:
    projected into the rectangle, until 97 % of the rectangle is covered (coarse raster) or the
    horizon cap; its path is reduced to waypoints by Douglas-Peucker with tolerance
    WAYPOINT_TOLERANCE_FRACTION * r_s (straight segments between waypoints keep the sweep within
-   that tolerance). The first waypoint lies in the robot's rectangle; the executor supplies the
+   that tolerance). The 97 % is the default; a run for a task passes the task's required coverage
+   plus :data:`simulation.planners.COVERAGE_MARGIN` (``coverage_target``), so a task asking for
+   more than 97 % is not infeasible by construction. The first waypoint lies in the robot's rectangle; the executor supplies the
    transit from the start.
 
 Departures from Hu et al.:
@@ -212,14 +214,16 @@ def waypoints_from_path(path_xy: np.ndarray, tolerance_m: float) -> np.ndarray:
     return np.asarray(LineString(path_xy).simplify(tolerance_m, preserve_topology=False).coords)
 
 
-def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
-    """MRTA plan: one rectangle per robot (partitioning the map) and its ergodic waypoints."""
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int, *,
+         coverage_target: float = COVERAGE_TARGET) -> Plan:
+    """MRTA plan: one rectangle per robot (partitioning the map) and its ergodic waypoints; each
+    robot stops when ``coverage_target`` of its rectangle is covered (or at the horizon cap)."""
     check_plan_inputs("MRTA", fleet, world, starts)
     allocation = allocate(fleet, world, starts)
     waypoints, notes = [], []
     for j, (robot, rect) in enumerate(zip(fleet, allocation.rects_m)):
         robot_seed = int(np.random.SeedSequence([seed, j]).generate_state(1)[0])
-        run = smc_coverage(rect, [starts[j]], [robot.v_max_mps], [robot.sensing_radius_m], robot_seed, coverage_target=COVERAGE_TARGET)
+        run = smc_coverage(rect, [starts[j]], [robot.v_max_mps], [robot.sensing_radius_m], robot_seed, coverage_target=coverage_target)
         if not run.reached_target:
             notes.append(f"robot {j} ({robot.label}) stopped at the horizon cap with {run.coverage_fraction:.1%} of its region")
         waypoints.append(waypoints_from_path(run.paths_xy[0], WAYPOINT_TOLERANCE_FRACTION * robot.sensing_radius_m))

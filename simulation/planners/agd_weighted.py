@@ -1,0 +1,63 @@
+"""AGD-W: the Hert-Lumelsky anchored split with measured weights, own-footprint lanes, free disposal.
+
+The paper's AGD (:mod:`.agd`) gives robot i an area share proportional to v_max,i r_s,i and
+tiles every piece with cells inscribed in the sensing disk. AGD-W keeps the anchored area
+decomposition (:func:`simulation.planners.partition.anchored_area_partition`, anchors = starts
+projected to the map boundary, clustered anchors spread by the same sliver guard as AGD) and
+changes what the shares and the sweeps are:
+
+* shares are the robots' *effective* coverage rates, measured with the executor and then iterated
+  until the executed finish times balance (:func:`simulation.planners.weighted.balance`);
+* each piece is swept by lanes spaced by that robot's own swath (:mod:`.lanes`), not by cells of
+  side sqrt(2) r_s ordered by a tour: on the aerial_l V1 (r_s = 40 m) that is 76 m between lanes
+  instead of 57 m, with straight lanes (few turns) instead of a Christofides tour;
+* free disposal (:func:`simulation.planners.weighted.plan_with_free_disposal`): robots that
+  would make the mission slower stay at their depot, named in the plan's notes.
+
+Complexity: the partition is O(n^3 V) per balancing round (about 10 ms for 9 robots); one
+executor call per active robot per round.
+
+Example:
+    >>> from simulation.model import MapSpec, default_starts_xy
+    >>> from tests.fleets import robot
+    >>> world = MapSpec("demo", 200.0, 400.0)
+    >>> fleet = [robot("aerial_l", "V1"), robot("ground", "V1")]
+    >>> result = plan(fleet, world, default_starts_xy(world, 2), seed=0)
+    >>> result.planner, len(result.waypoints)
+    ('AGD-W', 2)
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import box
+
+from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.planners import check_plan_inputs
+from simulation.planners.agd import ANCHOR_GAP_FACTOR
+from simulation.planners.partition import anchored_area_partition, spread_anchors
+from simulation.planners.weighted import plan_with_free_disposal
+
+PLANNER_NAME = "AGD-W"
+
+
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+    """AGD-W plan: per robot a convex piece (empty when idle) and its lane waypoints. The plan
+    is deterministic and does not use ``seed`` (no random choice is made)."""
+    check_plan_inputs(PLANNER_NAME, fleet, world, starts)
+    world_box = box(0.0, 0.0, world.width_m, world.height_m)
+    boundary = world_box.exterior
+    anchors_all = [tuple(boundary.interpolate(boundary.project(shapely.Point(s))).coords[0]) for s in starts]
+
+    def partition(active: Sequence[int], weights: np.ndarray):
+        areas = weights / weights.sum() * world_box.area
+        anchors = [anchors_all[j] for j in active]
+        spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
+        moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))
+        notes = f"sliver guard: {moved} clustered anchors spread along the boundary" if moved else ""
+        return anchored_area_partition(world_box, spread if moved else anchors, areas), notes
+
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partition, world_box.bounds)

@@ -1,0 +1,159 @@
+"""Shared core of the heterogeneity-aware planners (DARP-W, AGD-W): measured coverage rates,
+finish-time balancing and free disposal.
+
+A planner built on this module supplies one function, ``partition(active, weights) ->
+(regions, notes)``: a region (shapely geometry) per active robot with area shares proportional
+to ``weights``. Everything else is common:
+
+1. **Effective rate** (:func:`effective_rate_m2ps`). A robot's coverage rate is measured, not
+   assumed: its own lanes (:mod:`.lanes`) over a ``REFERENCE_STRIP_M`` rectangle, flown by the
+   real executor (Reeds-Shepp turns, speed profile), give area / duration. Cached per robot
+   spec (one executor call, ~5 ms). The paper's v_max x r_s ignores turns and acceleration:
+   measured on the catalog, aerial_l V1 achieves 0.60 of 2 r_s v_max on the strip, ground V1 0.88.
+2. **Balancing** (:func:`balance`). Shares start at the effective rates; each round partitions,
+   plans every region's lanes, executes them (the executor's duration includes the transit
+   from the start) and sets each robot's next weight to its measured rate on its own region,
+   area / finish time, the fixed point of which is equal finish times. ``BALANCE_ROUNDS`` rounds
+   at most, stopping once the finish times are within ``BALANCE_TOLERANCE``; the round with the
+   shortest makespan is kept.
+3. **Free disposal** (:func:`plan_with_free_disposal`). Giving a robot a region can make the
+   mission slower (a slow robot far from its region, a share too small for a lane). Greedy
+   backward elimination: from the whole fleet, try removing one robot of each (type, variant)
+   group (the one with the lowest measured rate) or the whole group, and keep the best removal
+   while it shortens the balanced makespan by more than ``DISPOSAL_GAIN``. A candidate is
+   balanced for ``CANDIDATE_ROUNDS`` rounds from the rates measured on the current plan. Idle robots stay at their depot (no
+   waypoints, no energy; they still count in the fleet's cost) and are named in the notes.
+   Cost: at most groups x robots balancings, in practice 1 + groups (no removal pays).
+
+The planning objective is the makespan of full coverage (the planners do not know the task's
+coverage level); the design table's time is the time to the task's coverage, which with
+balanced finish times is close to a fixed fraction of the makespan.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from shapely.geometry import Polygon, box
+
+from simulation.executor import execute
+from simulation.model import Plan, RobotSpec
+from simulation.planners.lanes import lane_waypoints
+
+REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
+BALANCE_ROUNDS = 4
+CANDIDATE_ROUNDS = 2  # balancing rounds for a free-disposal candidate (warm-started)
+BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is below this
+DISPOSAL_GAIN = 0.002  # a removal is kept only if it shortens the makespan by more than this fraction
+
+Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
+
+
+@functools.lru_cache(maxsize=None)
+def effective_rate_m2ps(robot: RobotSpec) -> float:
+    """Area per second the robot achieves sweeping its own lanes over the reference strip."""
+    width_m, length_m = REFERENCE_STRIP_M
+    start = (0.5 * width_m, 0.0)
+    waypoints = lane_waypoints(box(0.0, 0.0, width_m, length_m), robot.sensing_radius_m, start)
+    return width_m * length_m / execute(robot, start, waypoints).duration_s
+
+
+@dataclass
+class Trial:
+    """One candidate plan: the active robots (fleet indices) and, per fleet robot, its region
+    (empty when idle), waypoints and executed finish time (0 when idle)."""
+
+    active: tuple[int, ...]
+    regions: list
+    waypoints: list[np.ndarray]
+    finish_s: np.ndarray
+    notes: str
+
+    @property
+    def makespan_s(self) -> float:
+        return float(self.finish_s.max())
+
+    def measured_rates(self) -> np.ndarray:
+        """Area / finish time per active robot (m^2/s), in ``active`` order."""
+        return np.array([self.regions[j].area / max(self.finish_s[j], 1e-9) for j in self.active])
+
+
+def _trial(fleet, starts, active, weights, partition: Partition, bounds) -> Trial:
+    regions, notes = partition(active, weights)
+    all_regions: list = [Polygon() for _ in fleet]
+    waypoints = [np.empty((0, 2)) for _ in fleet]
+    finish = np.zeros(len(fleet))
+    for j, region in zip(active, regions):
+        robot = fleet[j]
+        all_regions[j] = region
+        waypoints[j] = lane_waypoints(region, robot.sensing_radius_m, starts[j], bounds)
+        finish[j] = execute(robot, starts[j], waypoints[j]).duration_s
+    return Trial(tuple(active), all_regions, waypoints, finish, notes)
+
+
+def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, bounds,
+            weights: np.ndarray | None = None, rounds: int = BALANCE_ROUNDS) -> Trial:
+    """Partition among ``active`` robots with shares iterated to equal executed finish times;
+    lane waypoints are clipped to ``bounds`` (the map's x0, y0, x1, y1). ``weights`` (in
+    ``active`` order) default to the effective rates."""
+    if weights is None:
+        weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
+    best = None
+    for _ in range(rounds):
+        trial = _trial(fleet, starts, active, weights, partition, bounds)
+        if best is None or trial.makespan_s < best.makespan_s:
+            best = trial
+        finish = trial.finish_s[list(active)]
+        if (finish.max() - finish.min()) <= BALANCE_TOLERANCE * finish.max():
+            break
+        weights = trial.measured_rates()
+    return best
+
+
+def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, partition: Partition,
+                            bounds) -> Plan:
+    """The balanced plan of the best robot subset found by greedy elimination (module doc, 3)."""
+    current = balance(fleet, starts, list(range(len(fleet))), partition, bounds)
+    while len(current.active) > 1:
+        rates = dict(zip(current.active, current.measured_rates()))
+        groups: dict = {}
+        for j in current.active:  # per (type, variant): the member with the lowest measured rate
+            key = (fleet[j].robot_type, fleet[j].variant)
+            if key not in groups or rates[j] < rates[groups[key]]:
+                groups[key] = j
+        removals = [{j} for j in groups.values()]  # one robot of a group, or the whole group
+        removals += [g for g in ({k for k in current.active if (fleet[k].robot_type, fleet[k].variant) == key}
+                                 for key in groups) if 1 < len(g) < len(current.active)]
+        # Candidates start from the rates measured on the current plan (already close to balanced).
+        candidates = []
+        for gone in removals:
+            kept = [k for k in current.active if k not in gone]
+            candidates.append(balance(fleet, starts, kept, partition, bounds,
+                                      np.array([rates[k] for k in kept]), CANDIDATE_ROUNDS))
+        best = min(candidates, key=lambda t: t.makespan_s)
+        if not best.makespan_s < (1.0 - DISPOSAL_GAIN) * current.makespan_s:
+            break
+        current = best
+    idle = [j for j in range(len(fleet)) if j not in current.active]
+    notes = [current.notes] if current.notes else []
+    if idle:
+        notes.append("idle at depot (free disposal): " + ", ".join(f"robot {j} ({fleet[j].label})" for j in idle))
+    return Plan(planner=planner, waypoints=current.waypoints, regions=current.regions, notes="; ".join(notes))
+
+
+def idle_robots(notes: str) -> list[int]:
+    """Fleet indices of the robots a plan's (or run's) notes report idle; [] when none."""
+    marker = "idle at depot (free disposal): "
+    if marker not in notes:
+        return []
+    listed = notes.split(marker, 1)[1].split(";")[0]
+    return [int(part.split()[1]) for part in listed.split(", ")]
+
+
+def shares_error(regions: Sequence, weights: Sequence[float]) -> float:
+    """Largest relative deviation of the regions' area shares from the weights' shares."""
+    areas = np.array([r.area for r in regions])
+    target = np.asarray(weights, float) / np.sum(weights)
+    return float(np.max(np.abs(areas / areas.sum() - target) / target))
