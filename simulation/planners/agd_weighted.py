@@ -4,10 +4,15 @@ The paper's AGD (:mod:`.agd`) gives robot i an area share proportional to v_max,
 tiles every piece with cells inscribed in the sensing disk. AGD-W keeps the anchored area
 decomposition (:func:`simulation.planners.partition.anchored_area_partition`, anchors = starts
 projected to the map boundary, clustered anchors spread by the same sliver guard as AGD) and
-changes what the shares and the sweeps are:
+changes what the shares, the anchors and the sweeps are:
 
 * shares are the robots' *effective* coverage rates, measured with the executor and then iterated
   until the executed finish times balance (:func:`simulation.planners.weighted.balance`);
+* anchors: in the starts' order along the boundary, spaced in proportion to the shares over the
+  edges the fleet's starts lie on (:func:`simulation.planners.weighted.share_anchor_params`); robots
+  transit from their start to their piece. With anchors at the starts (AGD), the large shares of
+  robots starting side by side become long slanted wedges; measured on 3 aerial_m V1 + 3 aerial_l
+  V1 (Case Study I map): 89 s to 95 % coverage instead of 99 s;
 * each piece is swept by lanes spaced by that robot's own swath (:mod:`.lanes`), not by cells of
   side sqrt(2) r_s ordered by a tour: on the aerial_l V1 (r_s = 40 m) that is 76 m between lanes
   instead of 57 m, with straight lanes (few turns) instead of a Christofides tour;
@@ -39,25 +44,34 @@ from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.agd import ANCHOR_GAP_FACTOR
 from simulation.planners.partition import anchored_area_partition, spread_anchors
-from simulation.planners.weighted import plan_with_free_disposal
+from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
 
 PLANNER_NAME = "AGD-W"
+
+
+def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]]):
+    """The partition function (active robots, weights) -> (convex pieces, notes) for a map and
+    the fleet's starts: anchored areas proportional to the weights, anchors by share."""
+    world_box = box(0.0, 0.0, world.width_m, world.height_m)
+    boundary = world_box.exterior
+    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
+    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
+
+    def partition(active: Sequence[int], weights: np.ndarray):
+        areas = weights / weights.sum() * world_box.area
+        params = share_anchor_params(start_params, active, areas / areas.sum(), vertex_params, boundary.length)
+        anchors = [tuple(boundary.interpolate(p).coords[0]) for p in params]
+        spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
+        moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))
+        notes = f"sliver guard: {moved} clustered anchors spread along the boundary" if moved else ""
+        return anchored_area_partition(world_box, spread if moved else anchors, areas), notes
+
+    return partition
 
 
 def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
     """AGD-W plan: per robot a convex piece (empty when idle) and its lane waypoints. The plan
     is deterministic and does not use ``seed`` (no random choice is made)."""
     check_plan_inputs(PLANNER_NAME, fleet, world, starts)
-    world_box = box(0.0, 0.0, world.width_m, world.height_m)
-    boundary = world_box.exterior
-    anchors_all = [tuple(boundary.interpolate(boundary.project(shapely.Point(s))).coords[0]) for s in starts]
-
-    def partition(active: Sequence[int], weights: np.ndarray):
-        areas = weights / weights.sum() * world_box.area
-        anchors = [anchors_all[j] for j in active]
-        spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
-        moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))
-        notes = f"sliver guard: {moved} clustered anchors spread along the boundary" if moved else ""
-        return anchored_area_partition(world_box, spread if moved else anchors, areas), notes
-
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partition, world_box.bounds)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts),
+                                   (0.0, 0.0, world.width_m, world.height_m))

@@ -9,10 +9,16 @@ original DARP formulation does) and changes:
 * Target shares: each robot's *effective* coverage rate, measured with the executor on a
   reference strip and then iterated until the executed finish times balance
   (:func:`simulation.planners.weighted.balance`).
-* Grid: a partition grid only (not a coverage grid), with cells no larger than the paper's DARP
-  cell (2 sqrt(2) r_s,min) and fine enough that the smallest target holds
-  ``MIN_CELLS_PER_TARGET`` cells (DARP balances to within a few cells, so coarse grids cannot
-  express small shares); cells are shrunk to tile the map exactly (:func:`.darp.fit_grid`).
+* Grid: a partition grid only (not a coverage grid) of about ``PARTITION_CELLS`` cells, fixed
+  per map and independent of the fleet, so that a subset of a fleet (free disposal) is
+  partitioned exactly as the sub-fleet would be; fine enough that small shares (an aerial_m next
+  to aerial_l's: ~5 %, 40 cells) balance to within a few percent. Cells tile the map exactly
+  (:func:`.darp.fit_grid`).
+* Seeds: DARP grows each region from its robot's start cell; DARP-W grows it from a seed cell on
+  the boundary, the robots kept in their starts' order and the seeds spaced in proportion to the
+  shares along the edges the starts lie on (:func:`simulation.planners.weighted.share_anchor_params`),
+  so large shares are not squeezed between neighbours that start close by. Robots transit from
+  their start to their region.
 * Coverage: each robot sweeps its own region (a connected union of cells; DARP guarantees the
   connectivity, the snake fallback too) with lanes spaced by its own swath (:mod:`.lanes`),
   which covers every point of the region, whatever its shape.
@@ -35,29 +41,33 @@ import math
 from typing import Sequence
 
 import numpy as np
+import shapely
+from shapely.geometry import box
 
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.darp import _region_geometry, darp_partition, fit_grid
-from simulation.planners.weighted import effective_rate_m2ps, plan_with_free_disposal
+from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
 
 PLANNER_NAME = "DARP-W"
-MIN_CELLS_PER_TARGET = 12
-MAX_CELLS = 600  # bounds the DARP iteration's cost (O(robots x cells) per iteration)
+PARTITION_CELLS = 800  # about this many grid cells on any map (20 m x 20 m on 400 m x 800 m)
 
 
-def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
-    """DARP-W plan: per robot a connected union of grid cells (empty when idle) and its lanes."""
-    check_plan_inputs(PLANNER_NAME, fleet, world, starts)
-    rates = np.array([effective_rate_m2ps(r) for r in fleet])
-    min_cells = min(MAX_CELLS, math.ceil(MIN_CELLS_PER_TARGET * rates.sum() / rates.min()))
-    grid = fit_grid(world, min(r.sensing_radius_m for r in fleet), min_cells=max(min_cells, len(fleet)))
-    start_cells = [grid.cell_of(xy) for xy in starts]
+def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int):
+    """The partition function (active robots, weights) -> (regions, notes) for a map and the
+    fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid."""
+    cell_m = math.sqrt(world.area_m2 / PARTITION_CELLS)
+    grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
+    boundary = box(0.0, 0.0, world.width_m, world.height_m).exterior
+    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
+    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
 
     def partition(active: Sequence[int], weights: np.ndarray):
         rng = np.random.default_rng(seed)
         shares = np.maximum(weights / weights.sum(), 1.0 / (grid.n_rows * grid.n_cols))
-        result = darp_partition((grid.n_rows, grid.n_cols), [start_cells[j] for j in active], rng, shares)
+        seeds = share_anchor_params(start_params, active, shares / shares.sum(), vertex_params, boundary.length)
+        seed_cells = [grid.cell_of(boundary.interpolate(p).coords[0]) for p in seeds]
+        result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares)
         regions = [_region_geometry(grid, np.argwhere(result.assignment == k), world) for k in range(len(active))]
         notes = ""
         if result.fallback:
@@ -65,4 +75,11 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
                      f"targets in {result.iterations} iterations; used the snake-order strip fallback")
         return regions, notes
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partition, (0.0, 0.0, world.width_m, world.height_m))
+    return partition
+
+
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+    """DARP-W plan: per robot a connected union of grid cells (empty when idle) and its lanes."""
+    check_plan_inputs(PLANNER_NAME, fleet, world, starts)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed),
+                                   (0.0, 0.0, world.width_m, world.height_m))

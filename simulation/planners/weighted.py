@@ -19,9 +19,15 @@ to ``weights``. Everything else is common:
 3. **Free disposal** (:func:`plan_with_free_disposal`). Giving a robot a region can make the
    mission slower (a slow robot far from its region, a share too small for a lane). Greedy
    backward elimination: from the whole fleet, try removing one robot of each (type, variant)
-   group (the one with the lowest measured rate) or the whole group, and keep the best removal
-   while it shortens the balanced makespan by more than ``DISPOSAL_GAIN``. A candidate is
-   balanced for ``CANDIDATE_ROUNDS`` rounds from the rates measured on the current plan. Idle robots stay at their depot (no
+   group (its last in fleet order) or the whole group, and move to the best of these subsets;
+   descend while that subset's balanced makespan is within ``DISPOSAL_LOOKAHEAD`` of the best
+   plan seen (a removal that does not pay can still open one that does: dropping a second slow
+   robot can free a better partition), and return the best plan seen (a subset replaces it only
+   when faster by more than ``DISPOSAL_GAIN``). Each candidate is balanced
+   from scratch exactly as that robot subset alone would be (memoised per subset), so when the
+   subset is a smaller fleet's robots at their starts, the candidate *is* that fleet's balanced
+   plan: appending a robot to a fleet cannot lose more than ``DISPOSAL_GAIN`` against the
+   smaller fleet's first balancing. Idle robots stay at their depot (no
    waypoints, no energy; they still count in the fleet's cost) and are named in the notes.
    Cost: at most groups x robots balancings, in practice 1 + groups (no removal pays).
 
@@ -44,9 +50,9 @@ from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
 BALANCE_ROUNDS = 4
-CANDIDATE_ROUNDS = 2  # balancing rounds for a free-disposal candidate (warm-started)
 BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is below this
-DISPOSAL_GAIN = 0.002  # a removal is kept only if it shortens the makespan by more than this fraction
+DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by more than this fraction
+DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
 
 Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
 
@@ -93,15 +99,12 @@ def _trial(fleet, starts, active, weights, partition: Partition, bounds) -> Tria
     return Trial(tuple(active), all_regions, waypoints, finish, notes)
 
 
-def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, bounds,
-            weights: np.ndarray | None = None, rounds: int = BALANCE_ROUNDS) -> Trial:
+def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, bounds) -> Trial:
     """Partition among ``active`` robots with shares iterated to equal executed finish times;
-    lane waypoints are clipped to ``bounds`` (the map's x0, y0, x1, y1). ``weights`` (in
-    ``active`` order) default to the effective rates."""
-    if weights is None:
-        weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
+    lane waypoints are clipped to ``bounds`` (the map's x0, y0, x1, y1)."""
+    weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
     best = None
-    for _ in range(rounds):
+    for _ in range(BALANCE_ROUNDS):
         trial = _trial(fleet, starts, active, weights, partition, bounds)
         if best is None or trial.makespan_s < best.makespan_s:
             best = trial
@@ -115,32 +118,70 @@ def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition
 def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, partition: Partition,
                             bounds) -> Plan:
     """The balanced plan of the best robot subset found by greedy elimination (module doc, 3)."""
-    current = balance(fleet, starts, list(range(len(fleet))), partition, bounds)
+    memo: dict = {}
+
+    def balanced(active: tuple[int, ...]) -> Trial:
+        if active not in memo:
+            memo[active] = balance(fleet, starts, active, partition, bounds)
+        return memo[active]
+
+    current = best_seen = balanced(tuple(range(len(fleet))))
     while len(current.active) > 1:
-        rates = dict(zip(current.active, current.measured_rates()))
-        groups: dict = {}
-        for j in current.active:  # per (type, variant): the member with the lowest measured rate
-            key = (fleet[j].robot_type, fleet[j].variant)
-            if key not in groups or rates[j] < rates[groups[key]]:
-                groups[key] = j
-        removals = [{j} for j in groups.values()]  # one robot of a group, or the whole group
-        removals += [g for g in ({k for k in current.active if (fleet[k].robot_type, fleet[k].variant) == key}
-                                 for key in groups) if 1 < len(g) < len(current.active)]
-        # Candidates start from the rates measured on the current plan (already close to balanced).
-        candidates = []
-        for gone in removals:
-            kept = [k for k in current.active if k not in gone]
-            candidates.append(balance(fleet, starts, kept, partition, bounds,
-                                      np.array([rates[k] for k in kept]), CANDIDATE_ROUNDS))
-        best = min(candidates, key=lambda t: t.makespan_s)
-        if not best.makespan_s < (1.0 - DISPOSAL_GAIN) * current.makespan_s:
+        groups: dict = {}  # (type, variant) -> active members, in fleet order
+        for j in current.active:
+            groups.setdefault((fleet[j].robot_type, fleet[j].variant), []).append(j)
+        # One robot of a group (its last in fleet order, as in a sub-fleet with one robot fewer), or all.
+        removals = [{members[-1]} for members in groups.values()]
+        removals += [set(members) for members in groups.values() if 1 < len(members) < len(current.active)]
+        candidates = [balanced(tuple(k for k in current.active if k not in gone)) for gone in removals]
+        current = min(candidates, key=lambda t: t.makespan_s)
+        if current.makespan_s < (1.0 - DISPOSAL_GAIN) * best_seen.makespan_s:
+            best_seen = current
+        elif current.makespan_s > (1.0 + DISPOSAL_LOOKAHEAD) * best_seen.makespan_s:
             break
-        current = best
+    current = best_seen
     idle = [j for j in range(len(fleet)) if j not in current.active]
     notes = [current.notes] if current.notes else []
     if idle:
         notes.append("idle at depot (free disposal): " + ", ".join(f"robot {j} ({fleet[j].label})" for j in idle))
     return Plan(planner=planner, waypoints=current.waypoints, regions=current.regions, notes="; ".join(notes))
+
+
+def share_anchor_params(start_params: np.ndarray, active: Sequence[int], shares: np.ndarray,
+                        vertex_params: np.ndarray, perimeter_m: float) -> np.ndarray:
+    """Boundary parameters (arc length) of the ``active`` robots' anchors, in ``active`` order.
+
+    The arc is the run of whole boundary edges holding the fleet's starts (``start_params``, one
+    per fleet robot; ``vertex_params`` are the boundary's vertices, the cycle is opened at the
+    largest gap between starts): the bottom edge for the default starts. The active robots, kept
+    in the order of their starts, divide it in proportion to ``shares`` (in ``active`` order),
+    each anchor in the middle of its part. The arc depends on neither which robots are active nor
+    how many start on it, so a subset plans the same pieces as a sub-fleet starting on the same
+    edge, and appending a robot moves the others' anchors only by the change of shares.
+
+    >>> vertices = np.array([0.0, 800.0, 1200.0, 2000.0])   # box(0, 0, 400, 800): bottom edge 2000-2400
+    >>> share_anchor_params(np.array([2050.0, 2150.0, 2250.0, 2350.0]), [0, 1, 2, 3],
+    ...                     np.array([0.1, 0.1, 0.4, 0.4]), vertices, 2400.0).round(6).tolist()
+    [2020.0, 2060.0, 2160.0, 2320.0]
+    """
+    n = len(start_params)
+    params = start_params % perimeter_m
+    order = np.argsort(params, kind="stable")
+    gaps = np.diff(np.append(params[order], params[order][0] + perimeter_m))
+    origin = params[order][(int(np.argmax(gaps)) + 1) % n]  # the first start after the largest gap
+    unwrapped = (params - origin) % perimeter_m
+    vertices = np.sort((np.asarray(vertex_params, float) - origin) % perimeter_m)
+    vertices = np.concatenate([vertices - perimeter_m, vertices, vertices + perimeter_m])
+    lo = vertices[np.searchsorted(vertices, 0.0, side="right") - 1]  # the edge start at or before the first start
+    hi = vertices[np.searchsorted(vertices, unwrapped.max(), side="left")]  # edge end at or after the last
+    if hi - lo <= 1e-9 * perimeter_m:  # every start on one vertex: the edge after it
+        hi = vertices[np.searchsorted(vertices, lo, side="right")]
+    active = np.asarray(active)
+    rank = np.argsort(unwrapped[active], kind="stable")
+    ordered = np.asarray(shares, float)[rank]
+    out = np.empty(len(active))
+    out[rank] = (origin + lo + (hi - lo) * (np.cumsum(ordered) - 0.5 * ordered)) % perimeter_m
+    return out
 
 
 def idle_robots(notes: str) -> list[int]:
