@@ -21,9 +21,11 @@ Construction, in coordinates (u along the lanes, v across) for the sweep axis ch
 
 Sweep direction: among the map axes and the sides of the region's minimum-area bounding
 rectangle, the one needing the fewest bands plus lane segments (fewest turns). A lane endpoint
-is within r of the region, so on a tilted sweep it can lie just outside the map: ``bounds``
-clips the waypoints into the map (the clipped path still passes within r of the region's points
-in practice; the planner tests check complete coverage with the evaluator).
+is within r of the region, so on a tilted sweep it can lie just outside the map; directions
+whose waypoints leave ``bounds`` (the map's box) are used only when no direction stays inside,
+and then the waypoints are clipped into it. On an axis-aligned rectangular map the axis sweeps
+always stay inside (every endpoint has u within the region's u-range, v within its v-range), so
+the coverage guarantee above holds for every region of such a map.
 
 Complexity: O(m) shapely intersections per candidate direction for m bands (~20 us each).
 
@@ -121,8 +123,11 @@ def lane_waypoints(region, sensing_radius_m: float, start_xy, bounds=None) -> np
         local = shapely.transform(region, lambda xy, a=angle: _rotate(xy, -a))
         bands = _band_segments(local, reach_m)
         n_segments = sum(len(b) for b in bands)
-        layouts.append((len(bands) + n_segments, len(bands), angle, bands))
-    _, _, angle, bands = min(layouts, key=lambda x: x[:2])
+        pts = _rotate(np.asarray(_chain(bands, False, True), dtype=float), angle)
+        leaves = bounds is not None and bool(np.any(pts < np.asarray(bounds[:2]) - 1e-9)
+                                             or np.any(pts > np.asarray(bounds[2:]) + 1e-9))
+        layouts.append((leaves, len(bands) + n_segments, len(bands), angle, bands))
+    _, _, _, angle, bands = min(layouts, key=lambda x: x[:3])
     start = np.asarray(start_xy, dtype=float)
     best, best_len = None, math.inf
     for reverse_bands in (False, True):

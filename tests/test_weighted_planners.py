@@ -1,0 +1,138 @@
+"""DARP-W and AGD-W: own-footprint lanes, weighted shares, free disposal, monotonicity, completeness."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point, Polygon, box
+from shapely.ops import unary_union
+
+from simulation.executor import execute
+from simulation.model import MapSpec, default_starts_xy
+from simulation.planners import PLANNER_MODULES, get_planner
+from simulation.planners import agd_weighted, darp_weighted
+from simulation.planners.lanes import LANE_FILL, lane_waypoints
+from simulation.planners.weighted import effective_rate_m2ps, idle_robots, shares_error
+from simulation.run import RunSpec, simulate
+from tests.fleets import robot
+from tests.planner_checks import assert_regions_partition
+
+NEW_PLANNERS = ("DARP-W", "AGD-W")
+SMALL = MapSpec("small", 160.0, 320.0)
+
+
+def makespan_s(fleet, starts, plan) -> float:
+    return max(execute(r, s, w).duration_s for r, s, w in zip(fleet, starts, plan.waypoints))
+
+
+def swath(waypoints: np.ndarray, radius_m: float):
+    geom = Point(waypoints[0]) if len(waypoints) == 1 else LineString(waypoints)
+    return geom.buffer(radius_m, quad_segs=32)
+
+
+@pytest.mark.parametrize("region", [
+    box(0, 0, 100, 400),
+    box(0, 0, 100, 100).difference(box(30, 30, 70, 100)),  # U shape: two lane pieces per band
+    Polygon([(0, 0), (200, 0), (60, 300)]),  # slanted triangle: a tilted sweep
+    box(0, 0, 200, 200).difference(box(80, 80, 120, 120)),  # a hole
+])
+def test_lanes_cover_any_region_within_the_sensing_radius(region):
+    r_s = 12.0
+    wps = lane_waypoints(region, r_s, (0.0, 0.0), bounds=(0.0, 0.0, 200.0, 400.0))
+    missed = region.difference(swath(wps, r_s)).area
+    assert missed <= 1e-6 * region.area
+    # lanes are spaced by the robot's own swath: about area / (2 LANE_FILL r_s) of path, not more
+    # than one extra lane per piece (a cell grid of side sqrt(2) r_s needs ~1.41x this).
+    length = LineString(wps).length if len(wps) > 1 else 0.0
+    assert length <= 1.25 * region.area / (2 * LANE_FILL * r_s) + 2 * 200.0
+
+
+def test_lanes_of_a_big_sensor_are_wider_than_the_paper_darp_grid():
+    # aerial_l V1 (r_s = 40 m) on a 228 m wide strip: 2 lanes 76 m apart (the paper's DARP on a
+    # fleet with an aerial_m sweeps this at ~24 m sub-cells: 10 lanes).
+    wps = lane_waypoints(box(0, 0, 152, 800), 40.0, (0.0, 0.0))
+    assert sorted(set(np.round(wps[:, 0], 6))) == [38.0, 114.0]
+
+
+def test_effective_rate_is_below_the_ideal_swath_rate():
+    for kind in [("aerial_m", "V1"), ("aerial_l", "V1"), ("ground", "V2")]:
+        r = robot(*kind)
+        rate = effective_rate_m2ps(r)
+        assert 0.3 * 2 * r.sensing_radius_m * r.v_max_mps < rate < 2 * r.sensing_radius_m * r.v_max_mps
+
+
+@pytest.mark.parametrize("weights", [np.array([1.0, 2.0, 4.0]), np.array([0.08, 0.46, 0.46])])
+def test_darp_w_shares_within_5_percent_of_targets(weights):
+    starts = default_starts_xy(SMALL, 3)
+    regions, _ = darp_weighted.partitioner(SMALL, starts, seed=0)([0, 1, 2], weights)
+    assert shares_error(regions, weights) <= 0.05
+    assert_regions_partition(SMALL, regions)
+    assert all(r.geom_type == "Polygon" for r in regions)  # connected
+
+
+def test_agd_w_shares_match_targets_and_partition_the_map():
+    starts = default_starts_xy(SMALL, 4)
+    weights = np.array([1.0, 5.0, 5.0, 2.0])
+    regions, _ = agd_weighted.partitioner(SMALL, starts)([0, 1, 2, 3], weights)
+    assert shares_error(regions, weights) <= 1e-6
+    assert_regions_partition(SMALL, regions)
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_adding_a_robot_never_slows_the_mission_by_more_than_1_percent(planner):
+    # Robots keep their starts when one is appended; the new robot starts further along the edge.
+    kinds = [("aerial_l", "V1"), ("ground", "V1"), ("aerial_m", "V1"), ("aerial_l", "V2")]
+    starts = [(20.0 + 24.0 * k, 0.0) for k in range(len(kinds))]
+    plan = get_planner(planner)
+    previous = None
+    for n in range(1, len(kinds) + 1):
+        fleet = [robot(*k) for k in kinds[:n]]
+        time_s = makespan_s(fleet, starts[:n], plan(fleet, SMALL, starts[:n], 0))
+        if previous is not None:
+            assert time_s <= 1.01 * previous, (n, time_s, previous)
+        previous = time_s
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_idle_robots_are_reported_and_draw_no_energy(planner):
+    # Two aerial_m beside an aerial_l and a ground robot on a small map: giving the aerial_m any
+    # region (with its transit) would make the mission slower, so at least one stays at its depot.
+    fleet = [robot("aerial_m"), robot("aerial_m"), robot("aerial_l"), robot("ground")]
+    result = simulate(RunSpec.build(SMALL, planner, fleet))
+    assert result.ok, result.error
+    idle = idle_robots(result.notes)
+    assert idle and set(idle) <= {0, 1, 3}
+    for j in idle:
+        assert result.robots[j].n_waypoints == 0 and result.robots[j].final_energy_wh == 0.0
+        assert f"robot {j} ({fleet[j].label})" in result.notes
+    assert result.evaluation.final_coverage == 1.0
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_every_cell_assigned_once_and_covered(planner):
+    fleet = [robot("aerial_m", "V2"), robot("aerial_l", "V1"), robot("ground", "V2")]
+    starts = default_starts_xy(SMALL, 3)
+    plan = get_planner(planner)(fleet, SMALL, starts, 0)
+    active = [r for r in plan.regions if not r.is_empty]
+    assert_regions_partition(SMALL, active)
+    for k, a in enumerate(active):
+        for b in active[k + 1:]:
+            assert a.intersection(b).area <= 1e-6 * SMALL.area_m2
+    swaths = [swath(w, r.sensing_radius_m) for r, w in zip(fleet, plan.waypoints) if len(w)]
+    assert box(0, 0, SMALL.width_m, SMALL.height_m).difference(unary_union(swaths)).area <= 1e-6 * SMALL.area_m2
+    wps = np.vstack([w for w in plan.waypoints if len(w)])
+    assert wps.min() >= 0.0 and np.all(wps.max(axis=0) <= [SMALL.width_m, SMALL.height_m])
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_new_planners_are_registered_and_deterministic(planner):
+    assert planner in PLANNER_MODULES
+    fleet = [robot("aerial_l", "V2"), robot("ground")]
+    starts = default_starts_xy(SMALL, 2)
+    a, b = (get_planner(planner)(fleet, SMALL, starts, 3) for _ in range(2))
+    assert a.notes == b.notes and all(np.array_equal(x, y) for x, y in zip(a.waypoints, b.waypoints))
+
+
+def test_idle_robots_parses_notes():
+    notes = "sliver guard: 1 clustered anchors spread; idle at depot (free disposal): robot 0 (aerial_m:V1), robot 3 (ground:V2)"
+    assert idle_robots(notes) == [0, 3]
+    assert idle_robots("") == []
