@@ -3,7 +3,7 @@
     python benchmarks/bench_planners.py [--repeat 3]
 
 Prints, per planner and fleet size, the best-of-N wall time, the total number of waypoints and
-the ratio to the issue's per-call budget (AGD and DARP 2 s, MRTA 5 s). Fleets cycle through the
+the ratio to the issue's per-call budget (AGD, DARP and the weighted AGD-W, DARP-W 2 s, MRTA 5 s). Fleets cycle through the
 robot types and both variants so that they are heterogeneous.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from milpdesign.catalog import load_catalog
 from simulation.model import MapSpec, default_starts_xy
 from simulation.planners import PLANNER_MODULES, get_planner
 
-BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0}
+BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0, "AGD-W": 2.0, "DARP-W": 2.0}
 # Robot i of a fleet is KINDS[i % 6]: every type appears by the third robot, both variants by the sixth.
 KINDS = [("aerial_m", "V1"), ("aerial_l", "V2"), ("ground", "V1"), ("aerial_m", "V2"), ("aerial_l", "V1"),
          ("ground", "V2")]
