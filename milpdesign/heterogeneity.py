@@ -14,7 +14,9 @@ Pure functions of a design table (``milpdesign.design_table``) and its fronts:
 * :func:`fastest`, :func:`cheapest` - the extreme designs of a front.
 * :func:`budget_table` - for each cost budget, the fastest homogeneous design (one robot type)
   against the fastest heterogeneous one (two or more types) among all admissible designs.
-* :func:`compare` - all of the above for one table, as one :class:`HeterogeneityComparison`.
+* :func:`compare` - all of the above for one table, as one :class:`HeterogeneityComparison`;
+  :func:`study_comparison` builds the table of a study's first task from the store and compares
+  the paper's planners (``simulation.planners.PAPER_PLANNERS``) with the study's other planners.
 
 Fronts are solved by exact enumeration (``milpdesign.enumerate``): identical to the MILP's
 (cross-validated in the test suite) and ~100x faster on these tables.
@@ -27,11 +29,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
+from simulation.planners import PAPER_PLANNERS
+
 from .catalog import ROBOT_TYPES, Catalog
+from .design_table import build_design_table
 from .enumerate import candidate_points, solve_enumerate
 from .front import Front, FrontPoint
 from .indicators import indicator_table
 from .problem import OBJECTIVES, Constraints, DesignProblem
+from .study import Study
 
 SLOWER_TOLERANCE = 0.01  # a row counts as slower than a sub-fleet beyond this relative margin
 
@@ -166,3 +172,9 @@ def compare(table: pd.DataFrame, catalog: Catalog, constraints: Constraints, new
         indicators=front_indicators(fronts, "all planners"),
         slower=slower_summary(subfleet_ratios(table)),
         budgets=budget_table(points, cost_budgets(fronts["all planners"])))
+
+
+def study_comparison(study: Study, catalog: Catalog, store) -> HeterogeneityComparison:
+    """:func:`compare` on the design table of the study's first task (runs read from ``store``)."""
+    table = build_design_table(study, study.tasks[0], catalog, store)
+    return compare(table, catalog, study.constraints, [p for p in study.planners if p not in PAPER_PLANNERS])

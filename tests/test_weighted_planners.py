@@ -10,6 +10,7 @@ from simulation.executor import execute
 from simulation.model import MapSpec, default_starts_xy
 from simulation.planners import PLANNER_MODULES, get_planner
 from simulation.planners import agd_weighted, darp_weighted
+from simulation.planners.darp import _region_geometry
 from simulation.planners.lanes import LANE_FILL, lane_waypoints
 from simulation.planners.weighted import effective_rate_m2ps, idle_robots, shares_error
 from simulation.run import RunSpec, simulate
@@ -63,8 +64,9 @@ def test_effective_rate_is_below_the_ideal_swath_rate():
 @pytest.mark.parametrize("weights", [np.array([1.0, 2.0, 4.0]), np.array([0.08, 0.46, 0.46])])
 def test_darp_w_shares_within_5_percent_of_targets(weights):
     starts = default_starts_xy(SMALL, 3)
-    regions, _ = darp_weighted.partitioner(SMALL, starts, seed=0)([0, 1, 2], weights)
-    assert shares_error(regions, weights) <= 0.05
+    cells, _ = darp_weighted.partitioner(SMALL, starts, seed=0)([0, 1, 2], weights)
+    assert shares_error(cells, weights) <= 0.05
+    regions = [_region_geometry(c.grid, np.argwhere(c.mask), SMALL) for c in cells]
     assert_regions_partition(SMALL, regions)
     assert all(r.geom_type == "Polygon" for r in regions)  # connected
 

@@ -20,7 +20,7 @@ PLANNER_MODULES = {
     "AGD-W": "simulation.planners.agd_weighted",
     "DARP-W": "simulation.planners.darp_weighted",
 }
-
+PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
 TARGETED_PLANNERS = frozenset({"MRTA"})
 # MRTA's subregion raster is conservative: at a 0.97 target the evaluator measured 0.971-0.996 final
 # coverage on all 696 Case Study I-IV runs, so 0.01 already suffices; 0.02 keeps the paper's 0.97 for

@@ -43,6 +43,7 @@ from shapely.geometry import box
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.agd import ANCHOR_GAP_FACTOR
+from simulation.planners.lanes import lane_waypoints
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
 
@@ -73,5 +74,9 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     """AGD-W plan: per robot a convex piece (empty when idle) and its lane waypoints. The plan
     is deterministic and does not use ``seed`` (no random choice is made)."""
     check_plan_inputs(PLANNER_NAME, fleet, world, starts)
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts),
-                                   (0.0, 0.0, world.width_m, world.height_m))
+    bounds = (0.0, 0.0, world.width_m, world.height_m)
+
+    def cover(region, robot: RobotSpec, start):
+        return lane_waypoints(region, robot.sensing_radius_m, start, bounds)
+
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts), cover)

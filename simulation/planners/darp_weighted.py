@@ -12,7 +12,7 @@ original DARP formulation does) and changes:
 * Grid: a partition grid only (not a coverage grid) of about ``PARTITION_CELLS`` cells, fixed
   per map and independent of the fleet, so that a subset of a fleet (free disposal) is
   partitioned exactly as the sub-fleet would be; fine enough that small shares (an aerial_m next
-  to aerial_l's: ~5 %, 40 cells) balance to within a few percent. Cells tile the map exactly
+  to aerial_l's: ~5 %, 22 cells) balance to within a few percent. Cells tile the map exactly
   (:func:`.darp.fit_grid`).
 * Seeds: DARP grows each region from its robot's start cell; DARP-W grows it from a seed cell on
   the boundary, the robots kept in their starts' order and the seeds spaced in proportion to the
@@ -20,8 +20,9 @@ original DARP formulation does) and changes:
   so large shares are not squeezed between neighbours that start close by. Robots transit from
   their start to their region.
 * Coverage: each robot sweeps its own region (a connected union of cells; DARP guarantees the
-  connectivity, the snake fallback too) with lanes spaced by its own swath (:mod:`.lanes`),
-  which covers every point of the region, whatever its shape.
+  connectivity, the snake fallback too) with lanes spaced by its own swath, along x or y
+  (:func:`simulation.planners.lanes.grid_lane_waypoints`, straight from the cell mask), which
+  covers every point of the region, whatever its shape.
 * Free disposal (:func:`simulation.planners.weighted.plan_with_free_disposal`).
 
 Deterministic for a given seed (the seed drives DARP's random factors).
@@ -38,6 +39,7 @@ Example:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -46,11 +48,24 @@ from shapely.geometry import box
 
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
-from simulation.planners.darp import _region_geometry, darp_partition, fit_grid
+from simulation.planners.darp import DarpGrid, _region_geometry, darp_partition, fit_grid
+from simulation.planners.lanes import grid_lane_waypoints
 from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
 
 PLANNER_NAME = "DARP-W"
-PARTITION_CELLS = 800  # about this many grid cells on any map (20 m x 20 m on 400 m x 800 m)
+PARTITION_CELLS = 450  # about this many grid cells on any map (26.7 m x 26.7 m on 400 m x 800 m)
+
+
+@dataclass(frozen=True)
+class CellRegion:
+    """One robot's DARP region: a boolean mask over the grid's cells."""
+
+    mask: np.ndarray
+    grid: DarpGrid
+
+    @property
+    def area(self) -> float:
+        return float(self.mask.sum()) * self.grid.cell_width_m * self.grid.cell_height_m
 
 
 def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int):
@@ -68,7 +83,7 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
         seeds = share_anchor_params(start_params, active, shares / shares.sum(), vertex_params, boundary.length)
         seed_cells = [grid.cell_of(boundary.interpolate(p).coords[0]) for p in seeds]
         result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares)
-        regions = [_region_geometry(grid, np.argwhere(result.assignment == k), world) for k in range(len(active))]
+        regions = [CellRegion(result.assignment == k, grid) for k in range(len(active))]
         notes = ""
         if result.fallback:
             notes = (f"DARP found no connected partition within {result.threshold_cells:.0f} cells of the "
@@ -81,5 +96,12 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
 def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
     """DARP-W plan: per robot a connected union of grid cells (empty when idle) and its lanes."""
     check_plan_inputs(PLANNER_NAME, fleet, world, starts)
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed),
-                                   (0.0, 0.0, world.width_m, world.height_m))
+
+    def cover(region: CellRegion, robot: RobotSpec, start):
+        grid = region.grid
+        return grid_lane_waypoints(region.mask, (grid.cell_width_m, grid.cell_height_m), robot.sensing_radius_m, start)
+
+    def geometry(region: CellRegion):
+        return _region_geometry(region.grid, np.argwhere(region.mask), world)
+
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed), cover, geometry)

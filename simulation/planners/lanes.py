@@ -128,11 +128,17 @@ def lane_waypoints(region, sensing_radius_m: float, start_xy, bounds=None) -> np
                                              or np.any(pts > np.asarray(bounds[2:]) + 1e-9))
         layouts.append((leaves, len(bands) + n_segments, len(bands), angle, bands))
     _, _, _, angle, bands = min(layouts, key=lambda x: x[:3])
+    return _shortest_snake(bands, lambda pts: _rotate(pts, angle), start_xy, bounds)
+
+
+def _shortest_snake(bands, to_xy, start_xy, bounds=None) -> np.ndarray:
+    """Of the four snakes through ``bands``, the one with the shortest polyline from the start;
+    ``to_xy`` maps (u, v) points to map coordinates."""
     start = np.asarray(start_xy, dtype=float)
     best, best_len = None, math.inf
     for reverse_bands in (False, True):
         for first_forward in (True, False):
-            pts = _rotate(np.asarray(_chain(bands, reverse_bands, first_forward), dtype=float), angle)
+            pts = to_xy(np.asarray(_chain(bands, reverse_bands, first_forward), dtype=float).reshape(-1, 2))
             if bounds is not None:
                 pts = np.clip(pts, bounds[:2], bounds[2:])
             seq = np.vstack([start[None, :], pts])
@@ -140,3 +146,52 @@ def lane_waypoints(region, sensing_radius_m: float, start_xy, bounds=None) -> np
             if length < best_len:
                 best, best_len = pts, length
     return best
+
+
+def _runs(occupied: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of True values."""
+    padded = np.concatenate([[False], occupied, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return list(zip(edges[0::2], edges[1::2] - 1))
+
+
+def _mask_bands(mask: np.ndarray, cell_u_m: float, cell_v_m: float, reach_m: float):
+    """Bands across v of a cell mask whose rows run along u (mask[v_index, u_index])."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    v0, v1 = rows[0] * cell_v_m, (rows[-1] + 1) * cell_v_m
+    n_bands = max(1, math.ceil((v1 - v0) / (2.0 * reach_m) - 1e-9))
+    height = (v1 - v0) / n_bands
+    inset = math.sqrt(max(reach_m * reach_m - 0.25 * height * height, 0.0))
+    bands = []
+    for k in range(n_bands):
+        lo_v = v0 + k * height
+        first = int(math.floor(lo_v / cell_v_m + 1e-9))
+        last = int(math.ceil((lo_v + height) / cell_v_m - 1e-9)) - 1
+        occupied = mask[first:last + 1].any(axis=0)
+        segs = []
+        for a, b in _runs(occupied):
+            lo, hi = a * cell_u_m, (b + 1) * cell_u_m
+            d = min(inset, 0.5 * (hi - lo))
+            segs.append((lo_v + 0.5 * height, lo + d, hi - d))
+        bands.append(segs)
+    return bands
+
+
+def grid_lane_waypoints(mask: np.ndarray, cell_size_m: tuple[float, float], sensing_radius_m: float,
+                        start_xy) -> np.ndarray:
+    """:func:`lane_waypoints` for a region given as a boolean cell mask (rows along y, columns
+    along x, cells of ``cell_size_m`` = (width, height) from the origin), swept along x or y
+    (the axis with fewer bands plus segments). Same lanes as on the mask's polygon with axis
+    sweeps, without building the polygon: O(cells) instead of a shapely union per region."""
+    if not sensing_radius_m > 0.0:
+        raise ValueError(f"sensing_radius_m must be positive, got {sensing_radius_m}")
+    if not mask.any():
+        return np.empty((0, 2))
+    reach_m = LANE_FILL * sensing_radius_m
+    cell_w, cell_h = cell_size_m
+    along_x = _mask_bands(mask, cell_w, cell_h, reach_m)  # bands across y, lanes along x
+    along_y = _mask_bands(mask.T, cell_h, cell_w, reach_m)  # bands across x, lanes along y
+    cost = [len(b) + sum(len(s) for s in b) for b in (along_x, along_y)]
+    if cost[1] <= cost[0]:  # ties: lanes along y
+        return _shortest_snake(along_y, lambda pts: pts[:, ::-1], start_xy)
+    return _shortest_snake(along_x, lambda pts: pts, start_xy)

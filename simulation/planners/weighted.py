@@ -1,9 +1,11 @@
 """Shared core of the heterogeneity-aware planners (DARP-W, AGD-W): measured coverage rates,
 finish-time balancing and free disposal.
 
-A planner built on this module supplies one function, ``partition(active, weights) ->
-(regions, notes)``: a region (shapely geometry) per active robot with area shares proportional
-to ``weights``. Everything else is common:
+A planner built on this module supplies ``partition(active, weights) -> (regions, notes)``: a
+region per active robot (any value with an ``area`` in m^2) with area shares proportional to
+``weights``; ``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
+``geometry(region)``, the shapely geometry reported in the plan (built for the final plan only).
+Everything else is common:
 
 1. **Effective rate** (:func:`effective_rate_m2ps`). A robot's coverage rate is measured, not
    assumed: its own lanes (:mod:`.lanes`) over a ``REFERENCE_STRIP_M`` rectangle, flown by the
@@ -49,7 +51,7 @@ from simulation.model import Plan, RobotSpec
 from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
-BALANCE_ROUNDS = 4
+BALANCE_ROUNDS = 3
 BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is below this
 DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by more than this fraction
 DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
@@ -86,7 +88,7 @@ class Trial:
         return np.array([self.regions[j].area / max(self.finish_s[j], 1e-9) for j in self.active])
 
 
-def _trial(fleet, starts, active, weights, partition: Partition, bounds) -> Trial:
+def _trial(fleet, starts, active, weights, partition: Partition, cover) -> Trial:
     regions, notes = partition(active, weights)
     all_regions: list = [Polygon() for _ in fleet]
     waypoints = [np.empty((0, 2)) for _ in fleet]
@@ -94,18 +96,17 @@ def _trial(fleet, starts, active, weights, partition: Partition, bounds) -> Tria
     for j, region in zip(active, regions):
         robot = fleet[j]
         all_regions[j] = region
-        waypoints[j] = lane_waypoints(region, robot.sensing_radius_m, starts[j], bounds)
+        waypoints[j] = cover(region, robot, starts[j])
         finish[j] = execute(robot, starts[j], waypoints[j]).duration_s
     return Trial(tuple(active), all_regions, waypoints, finish, notes)
 
 
-def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, bounds) -> Trial:
-    """Partition among ``active`` robots with shares iterated to equal executed finish times;
-    lane waypoints are clipped to ``bounds`` (the map's x0, y0, x1, y1)."""
+def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, cover) -> Trial:
+    """Partition among ``active`` robots with shares iterated to equal executed finish times."""
     weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
     best = None
     for _ in range(BALANCE_ROUNDS):
-        trial = _trial(fleet, starts, active, weights, partition, bounds)
+        trial = _trial(fleet, starts, active, weights, partition, cover)
         if best is None or trial.makespan_s < best.makespan_s:
             best = trial
         finish = trial.finish_s[list(active)]
@@ -116,13 +117,13 @@ def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition
 
 
 def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, partition: Partition,
-                            bounds) -> Plan:
+                            cover, geometry=lambda region: region) -> Plan:
     """The balanced plan of the best robot subset found by greedy elimination (module doc, 3)."""
     memo: dict = {}
 
     def balanced(active: tuple[int, ...]) -> Trial:
         if active not in memo:
-            memo[active] = balance(fleet, starts, active, partition, bounds)
+            memo[active] = balance(fleet, starts, active, partition, cover)
         return memo[active]
 
     current = best_seen = balanced(tuple(range(len(fleet))))
@@ -144,7 +145,8 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, pa
     notes = [current.notes] if current.notes else []
     if idle:
         notes.append("idle at depot (free disposal): " + ", ".join(f"robot {j} ({fleet[j].label})" for j in idle))
-    return Plan(planner=planner, waypoints=current.waypoints, regions=current.regions, notes="; ".join(notes))
+    regions = [geometry(r) if j in current.active else r for j, r in enumerate(current.regions)]
+    return Plan(planner=planner, waypoints=current.waypoints, regions=regions, notes="; ".join(notes))
 
 
 def share_anchor_params(start_params: np.ndarray, active: Sequence[int], shares: np.ndarray,
