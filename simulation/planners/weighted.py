@@ -11,7 +11,8 @@ Everything else is common:
    assumed: its own lanes (:mod:`.lanes`) over a ``REFERENCE_STRIP_M`` rectangle, flown by the
    real executor (Reeds-Shepp turns, speed profile), give area / duration. Cached per robot
    spec (one executor call, ~5 ms). The paper's v_max x r_s ignores turns and acceleration:
-   measured on the catalog, aerial_l V1 achieves 0.60 of 2 r_s v_max on the strip, ground V1 0.88.
+   measured on the catalog's robots, the strip rate is 0.58 (aerial_l V1) to 0.71 (ground V1)
+   of 2 r_s v_max, so weights by v_max r_s overload the fast aerial_l.
 2. **Balancing** (:func:`balance`). Shares start at the effective rates; each round partitions,
    plans every region's lanes, executes them (the executor's duration includes the transit
    from the start) and sets each robot's next weight to its measured rate on its own region,
