@@ -3,8 +3,8 @@
     python benchmarks/bench_planners.py [--repeat 3]
 
 Prints, per planner and fleet size, the best-of-N wall time, the total number of waypoints and
-the ratio to the issue's per-call budget (AGD, DARP and the weighted AGD-W, DARP-W 2 s, MRTA 5 s). Fleets cycle through the
-robot types and both variants so that they are heterogeneous.
+the ratio to the issue's per-call budget (AGD, DARP, AGD-W and DARP-W 2 s, MRTA 5 s). Fleets
+cycle through the robot types and both variants so that they are heterogeneous.
 """
 from __future__ import annotations
 
