@@ -3,7 +3,7 @@
     python benchmarks/bench_planners.py [--repeat 3]
 
 Prints, per planner and fleet size, the best-of-N wall time, the total number of waypoints and
-the ratio to the issue's per-call budget (AGD and DARP 2 s, MRTA 5 s), then side by side the
+the ratio to the issue's per-call budget (AGD, DARP, AGD-W and DARP-W 2 s, MRTA 5 s), then side by side the
 best time on a holed L-shaped polygon of the same free area (320 000 m^2: a 200 m x 200 m hole and
 a 100 m x 100 m zone blocking ground robots) and its ratio to the rectangle (goal: within 2x).
 Fleets cycle through the robot types and both variants so that they are heterogeneous.
@@ -17,7 +17,7 @@ from milpdesign.catalog import load_catalog
 from simulation.model import MapSpec, NoGoZone, default_starts_xy
 from simulation.planners import PLANNER_MODULES, get_planner
 
-BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0}
+BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0, "AGD-W": 2.0, "DARP-W": 2.0}
 # Robot i of a fleet is KINDS[i % 6]: every type appears by the third robot, both variants by the sixth.
 KINDS = [("aerial_m", "V1"), ("aerial_l", "V2"), ("ground", "V1"), ("aerial_m", "V2"), ("aerial_l", "V1"),
          ("ground", "V2")]

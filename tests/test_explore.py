@@ -10,7 +10,6 @@ import pytest
 
 from milpdesign.front import Front, FrontPoint, TypeDesign
 from milpdesign.objectives import OBJECTIVES, nondominated_mask
-from milpdesign.report.study_report import notable_points
 
 
 def _point(cost, energy, time, planner="AGD", n_ground=1):
@@ -41,15 +40,6 @@ def test_knee_of_a_hand_made_front():
     assert front.knee().objectives() == (1, 60, 3)
     # in (cost, energy, time), z sums over cost/10, (e-30)/60, time/10: (2, 30, 3.5) scores 1 - 0.55 = 0.45 best
     assert front.knee(("cost_usd", "energy_wh", "time_s")).objectives() == (2, 30, 3.5)
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_picks_match_the_report_picks(seed):
-    front = _random_front(seed)
-    report = notable_points(front)
-    assert front.knee() is report["knee"]
-    assert front.cheapest() is report["cheapest"] and front.fastest() is report["fastest"]
-    assert front.cheapest(max_time_s=1.25 * front.fastest().time_s) is report["near-fastest"]
 
 
 def test_budget_picks_on_a_hand_made_front():

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..catalog import ROBOT_TYPES, Catalog
+from ..catalog import Catalog
 from ..front import Front, FrontPoint
 from ..objectives import nondominated_mask
 from ..fleet import Fleet
@@ -56,26 +56,13 @@ class Picks:
 
 
 def picks(front: Front) -> Picks:
-    """Cheapest, fastest, the knee of the time-cost trade-off and the cheapest near-fastest design.
-
-    The knee is the point of the 2-D (cost, time) front farthest below the chord from the cheapest
-    to the fastest design, both axes normalised to [0, 1] (Das 1999's normal-boundary knee): where
-    buying more speed stops paying. Ties are broken by cost, then time, then energy.
-    """
-    pts = front.points
-    if not pts:
+    """Cheapest, fastest, the knee of the time-cost trade-off (``Front.knee``) and the cheapest
+    design within 25 % of the fastest time: the front's own picks."""
+    if not front.points:
         raise ValueError("an empty front has no picks")
-    cheapest = min(pts, key=lambda p: (p.cost_usd, p.time_s, p.energy_wh))
-    fastest = min(pts, key=lambda p: (p.time_s, p.cost_usd, p.energy_wh))
-    ct = np.array([[p.cost_usd, p.time_s] for p in pts])
-    lo, width = ct.min(axis=0), np.ptp(ct, axis=0)
-    z = (ct - lo) / np.where(width > 0, width, 1.0)
-    # Distance below the chord from (0, 1) (cheapest) to (1, 0) (fastest); dominated-in-2-D points excluded.
-    gain = np.where(nondominated_mask(ct), 1.0 - z[:, 0] - z[:, 1], -np.inf)
-    knee = pts[int(np.argmax(gain))]
-    near = min((p for p in pts if p.time_s <= (1 + NEAR_FASTEST_SLACK) * fastest.time_s),
-               key=lambda p: (p.cost_usd, p.time_s, p.energy_wh))
-    return Picks(cheapest, fastest, knee, near)
+    fastest = front.fastest()
+    return Picks(front.cheapest(), fastest, front.knee(),
+                 front.cheapest(max_time_s=(1 + NEAR_FASTEST_SLACK) * fastest.time_s))
 
 
 def design_space_mask(table: pd.DataFrame, study: Study, catalog: Catalog) -> pd.Series:

@@ -1,0 +1,107 @@
+"""DARP-W: DARP with unequal target shares, own-footprint lanes per region, free disposal.
+
+The paper's DARP (:mod:`.darp`) divides a grid sized by the fleet's smallest sensor into equal
+shares and every robot runs STC on that grid, so an aerial_l V1 (r_s = 40 m) sweeps sub-cells of
+about 24 m as if it had the aerial_m's 12 m radius. DARP-W keeps DARP's balancing iteration
+(:func:`simulation.planners.darp.darp_partition`, which supports per-robot target shares as the
+original DARP formulation does) and changes:
+
+* Target shares: each robot's *effective* coverage rate, measured with the executor on a
+  reference strip and then iterated until the executed finish times balance
+  (:func:`simulation.planners.weighted.balance`).
+* Grid: a partition grid only (not a coverage grid) of about ``PARTITION_CELLS`` cells, fixed
+  per map and independent of the fleet, so that a subset of a fleet (free disposal) is
+  partitioned exactly as the sub-fleet would be; fine enough that small shares (an aerial_m next
+  to aerial_l's: ~5 %, 22 cells) balance to within a few percent. Cells tile the map exactly
+  (:func:`.darp.fit_grid`).
+* Seeds: DARP grows each region from its robot's start cell; DARP-W grows it from a seed cell on
+  the boundary, the robots kept in their starts' order and the seeds spaced in proportion to the
+  shares along the edges the starts lie on (:func:`simulation.planners.weighted.share_anchor_params`),
+  so large shares are not squeezed between neighbours that start close by. Robots transit from
+  their start to their region.
+* Coverage: each robot sweeps its own region (a connected union of cells; DARP guarantees the
+  connectivity, the snake fallback too) with lanes spaced by its own swath, along x or y
+  (:func:`simulation.planners.lanes.grid_lane_waypoints`, straight from the cell mask), which
+  covers every point of the region, whatever its shape.
+* Free disposal (:func:`simulation.planners.weighted.plan_with_free_disposal`).
+
+Deterministic for a given seed (the seed drives DARP's random factors).
+
+Example:
+    >>> from simulation.model import MapSpec, default_starts_xy
+    >>> from tests.fleets import robot
+    >>> world = MapSpec("demo", 200.0, 400.0)
+    >>> fleet = [robot("aerial_l", "V1"), robot("ground", "V1")]
+    >>> result = plan(fleet, world, default_starts_xy(world, 2), seed=0)
+    >>> result.planner, len(result.waypoints)
+    ('DARP-W', 2)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import box
+
+from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.planners import check_plan_inputs
+from simulation.planners.darp import DarpGrid, _region_geometry, darp_partition, fit_grid
+from simulation.planners.lanes import grid_lane_waypoints
+from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
+
+PLANNER_NAME = "DARP-W"
+PARTITION_CELLS = 450  # about this many grid cells on any map (26.7 m x 26.7 m on 400 m x 800 m)
+
+
+@dataclass(frozen=True)
+class CellRegion:
+    """One robot's DARP region: a boolean mask over the grid's cells."""
+
+    mask: np.ndarray
+    grid: DarpGrid
+
+    @property
+    def area(self) -> float:
+        return float(self.mask.sum()) * self.grid.cell_width_m * self.grid.cell_height_m
+
+
+def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int):
+    """The partition function (active robots, weights) -> (regions, notes) for a map and the
+    fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid."""
+    cell_m = math.sqrt(world.area_m2 / PARTITION_CELLS)
+    grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
+    boundary = box(0.0, 0.0, world.width_m, world.height_m).exterior
+    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
+    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
+
+    def partition(active: Sequence[int], weights: np.ndarray):
+        rng = np.random.default_rng(seed)
+        shares = np.maximum(weights / weights.sum(), 1.0 / (grid.n_rows * grid.n_cols))
+        seeds = share_anchor_params(start_params, active, shares / shares.sum(), vertex_params, boundary.length)
+        seed_cells = [grid.cell_of(boundary.interpolate(p).coords[0]) for p in seeds]
+        result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares)
+        regions = [CellRegion(result.assignment == k, grid) for k in range(len(active))]
+        notes = ""
+        if result.fallback:
+            notes = (f"DARP found no connected partition within {result.threshold_cells:.0f} cells of the "
+                     f"targets in {result.iterations} iterations; used the snake-order strip fallback")
+        return regions, notes
+
+    return partition
+
+
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+    """DARP-W plan: per robot a connected union of grid cells (empty when idle) and its lanes."""
+    check_plan_inputs(PLANNER_NAME, fleet, world, starts)
+
+    def cover(region: CellRegion, robot: RobotSpec, start):
+        grid = region.grid
+        return grid_lane_waypoints(region.mask, (grid.cell_width_m, grid.cell_height_m), robot.sensing_radius_m, start)
+
+    def geometry(region: CellRegion):
+        return _region_geometry(region.grid, np.argwhere(region.mask), world)
+
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed), cover, geometry)
