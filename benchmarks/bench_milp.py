@@ -20,10 +20,10 @@ import time
 import numpy as np
 
 from milpdesign.catalog import load_catalog
-from milpdesign.enumerate import solve_enumerate
+from milpdesign.solvers.enumeration import solve_enumerate
 from milpdesign.front import fronts_equal
-from milpdesign.milp import DesignMILP
-from milpdesign.pareto import solve_milp
+from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.solvers.epsilon_sweep import solve_milp
 from milpdesign.problem import Constraints, DesignProblem
 from tests.synthetic import synthetic_design_table
 

@@ -21,23 +21,10 @@ from .errors import InputError, NoDesignError
 from .front import Front, fronts_equal
 from .problem import OBJECTIVES, DesignProblem, explain_infeasibility
 from .report import slug
+from .solvers import solve
 from .study import Study, Task, load_study
 
-SOLVERS = ("milp", "antichain", "enumerate")
 ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4")
-
-
-def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
-    """The front of ``problem`` by the named solver (imported on demand: each is heavy)."""
-    if solver == "milp":
-        from .pareto import solve_milp as fn
-    elif solver == "antichain":
-        from .antichain import solve_antichain as fn
-    elif solver == "enumerate":
-        from .enumerate import solve_enumerate as fn
-    else:
-        raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
-    return fn(problem, objectives=tuple(objectives))
 
 
 def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None,
@@ -111,7 +98,7 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
 
     Raises NoDesignError (with the reason) when no design meets a task within the budgets.
     """
-    from .milp import DesignMILP
+    from .solvers.milp_model import DesignMILP
 
     lines = []
     for name, table in study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage).items():

@@ -8,12 +8,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from milpdesign.antichain.antichains import maximize, minimize
-from milpdesign.antichain.codesign import BatteryDP, capacity_loop, fleet_composer, robot_dp, slot_dp
-from milpdesign.antichain.posets import Discrete
-from milpdesign.antichain.dp import (Catalog, KleeneDivergence, Limit, Loop, MonotoneMap, Parallel, Series,
+from milpdesign.solvers.antichain.antichains import maximize, minimize
+from milpdesign.solvers.antichain.codesign import BatteryDP, capacity_loop, fleet_composer, robot_dp, slot_dp
+from milpdesign.solvers.antichain.posets import Discrete
+from milpdesign.solvers.antichain.dp import (Catalog, KleeneDivergence, Limit, Loop, MonotoneMap, Parallel, Series,
                                      SolveStats, Switch, identity, leaves)
-from milpdesign.antichain.posets import Product, Reals
+from milpdesign.solvers.antichain.posets import Product, Reals
 from milpdesign.catalog import load_catalog
 from milpdesign.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
 

@@ -1,4 +1,4 @@
-"""Posets and the Pareto-min operator of milpdesign.antichain, against brute force."""
+"""Posets and the Pareto-min operator of milpdesign.solvers.antichain, against brute force."""
 from __future__ import annotations
 
 import itertools
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from milpdesign.antichain.antichains import Antichain, maximize, minimize, pareto_min_indices
-from milpdesign.antichain.posets import (Discrete, FinitePoset, Naturals, Opposite, Product, Reals,
+from milpdesign.solvers.antichain.antichains import Antichain, maximize, minimize, pareto_min_indices
+from milpdesign.solvers.antichain.posets import (Discrete, FinitePoset, Naturals, Opposite, Product, Reals,
                                          numeric_embedding, power)
 
 

@@ -6,7 +6,7 @@ import math
 import pandas as pd
 import pytest
 
-from milpdesign.antichain import build_graph, solve_antichain
+from milpdesign.solvers.antichain import build_graph, solve_antichain
 from milpdesign.catalog import load_catalog
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design

@@ -2,8 +2,8 @@
 
 The brute force here is independent of both solvers: every admissible row, design_robot per type
 (C = E, least-cost battery), evaluate_design, the budgets, then an O(n^2) Pareto filter with the
-tie rule (equal objective vectors keep the smallest row position). milpdesign.enumerate and
-milpdesign.pareto (solve_enumerate, solve_milp) are compared against it and each other.
+tie rule (equal objective vectors keep the smallest row position). milpdesign.solvers.enumeration and
+milpdesign.solvers.epsilon_sweep (solve_enumerate, solve_milp) are compared against it and each other.
 """
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from milpdesign.antichain import solve_antichain
+from milpdesign.solvers.antichain import solve_antichain
 from milpdesign.catalog import load_catalog
-from milpdesign.enumerate import solve_enumerate
+from milpdesign.solvers.enumeration import solve_enumerate
 from milpdesign.errors import NoDesignError
 from milpdesign.front import Front, TypeDesign, evaluate_design, fronts_equal
-from milpdesign.pareto import solve_milp
+from milpdesign.solvers.epsilon_sweep import solve_milp
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem, row_admissible
 from milpdesign.resources import InfeasibleRobot, design_robot
 from tests.synthetic import synthetic_design_table

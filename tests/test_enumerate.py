@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import ROBOT_TYPES, load_catalog
-from milpdesign.enumerate import candidate_points, row_point, solve_enumerate
+from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
+from milpdesign.solvers.row_design import row_point
 from milpdesign.objectives import check_objectives
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from milpdesign.catalog import load_catalog
-from milpdesign.enumerate import candidate_points
+from milpdesign.solvers.enumeration import candidate_points
 from milpdesign.front import evaluate_design
-from milpdesign.milp import DesignMILP, model_tables
+from milpdesign.solvers.milp_model import DesignMILP, model_tables
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table

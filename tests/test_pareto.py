@@ -9,11 +9,12 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import load_catalog
-from milpdesign.enumerate import row_point, solve_enumerate
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.row_design import row_point
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design, fronts_equal
-from milpdesign.milp import DesignMILP, row_objectives
-from milpdesign.pareto import _update_upper_bounds, objective_resolution, solve_milp
+from milpdesign.solvers.milp_model import DesignMILP, row_objectives
+from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, objective_resolution, solve_milp
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
 from milpdesign.resources import InfeasibleRobot
 from tests.synthetic import synthetic_design_table

@@ -46,14 +46,14 @@ import pyomo.environ as pyo
 from pyomo.contrib.solver.common.factory import SolverFactory
 from pyomo.contrib.solver.common.results import TerminationCondition
 
-from .enumerate import row_point
-from .front import FrontPoint
-from .objectives import BUDGETS, OBJECTIVES, check_objective_names, closed_bound
-from .problem import DesignProblem
-from .resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg
+from ..front import FrontPoint
+from ..objectives import BUDGETS, OBJECTIVES, check_objective_names, closed_bound
+from ..problem import DesignProblem
+from ..resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg
+from .row_design import row_point
 
 # HiGHS settings. mip_rel_gap = 0 (the default 1e-4 would lose front points) and an absolute
-# gap far below the objective resolutions we accept (pareto.objective_resolution). The primal
+# gap far below the objective resolutions we accept (epsilon_sweep.objective_resolution). The primal
 # feasibility tolerance is tightened from 1e-7 (free); tightening mip_feasibility_tolerance too
 # made solves 10x slower, and bounds are verified exactly on extraction instead (best_row).
 # Presolve is off: on this structure it spent > 1 s per solve (1026 rows) and removed nothing
@@ -220,7 +220,7 @@ def build_model(tables: ModelTables, problem: DesignProblem) -> pyo.ConcreteMode
 def row_objectives(problem: DesignProblem) -> dict[str, np.ndarray]:
     """Per row: cost_usd (least-cost batteries), energy_wh, time_s; NaN where no design exists.
 
-    Vectorised closed form of enumerate.row_point (float results may differ in the last bits
+    Vectorised closed form of row_design.row_point (float results may differ in the last bits
     from it: use for screening, not as the reference). Fleet limits and budgets are not applied.
     O(R * types * batteries).
     """
@@ -350,7 +350,7 @@ class DesignMILP:
 
     def best_row(self, weights: dict[str, float], upper: dict[str, float] | None = None,
                  accept=None, batteries: dict[str, str] | None = None) -> tuple[int, FrontPoint] | None:
-        """solve_row with exact bounds: the chosen row and its exact point (enumerate.row_point).
+        """solve_row with exact bounds: the chosen row and its exact point (row_design.row_point).
 
         ``accept(point) -> bool`` is the exact (float) form of the bounds. HiGHS may let a design
         through that misses a bound by its tolerances (integrality 1e-6 lets T_r z_r exceed a

@@ -45,11 +45,11 @@ from __future__ import annotations
 import math
 import time
 
-from ..errors import NoDesignError
-from ..front import Front, FrontPoint, TypeDesign, evaluate_design
-from ..objectives import OBJECTIVES, check_objectives
-from ..problem import DesignProblem, explain_infeasibility, row_admissible
-from ..resources import MASS_TOLERANCE
+from ...errors import NoDesignError
+from ...front import Front, FrontPoint, TypeDesign, evaluate_design
+from ...objectives import OBJECTIVES, check_objectives
+from ...problem import DesignProblem, explain_infeasibility, row_admissible
+from ...resources import MASS_TOLERANCE
 from .antichains import maximize, minimize
 from .dp import (DP, Catalog, Leaf, Limit, Loop, Memo, MonotoneMap, Parallel, Series, SolveStats, Switch,
                  identity, leaves)

@@ -27,7 +27,7 @@ E_t per row (C = E at any nondominated design), cost_usd the least-cost battery 
 tolerance of 1e-6, which lets a row exceed a bound by ~1e-6 of its value). So bounds do not rely
 on solver tolerances: rows whose value lies within 1e-5 (relative) of a bound are checked
 exactly beforehand and barred when on the wrong side, and every answer is recomputed exactly
-(enumerate.row_point) and checked in float arithmetic, a violator being barred and the query
+(row_design.row_point) and checked in float arithmetic, a violator being barred and the query
 re-solved (DesignMILP.best_row; ``stats["retries"]``). What remains tolerance-dependent is the
 optimality of the minimised objective, to MIP_ABS_GAP = 1e-7 plus feasibility effects: two
 designs whose minimised objective differs by less than ~1e-6 relative may be confused; a final
@@ -54,12 +54,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .enumerate import row_point, within_budgets
-from .errors import NoDesignError
-from .front import Front, FrontPoint
-from .milp import DesignMILP
-from .objectives import OBJECTIVES, check_objectives, closed_bound, nondominated_mask
-from .problem import DesignProblem, explain_infeasibility, row_admissible
+from ..errors import NoDesignError
+from ..front import Front, FrontPoint
+from ..objectives import OBJECTIVES, check_objectives, closed_bound, nondominated_mask
+from ..problem import DesignProblem, explain_infeasibility, row_admissible
+from .row_design import row_point, within_budgets
+from .milp_model import DesignMILP
 
 
 def objective_resolution(values: dict[str, np.ndarray]) -> dict[str, float]:
