@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
 import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
@@ -96,6 +97,43 @@ def row_admissible(row, constraints: Constraints, robot_types=ROBOT_TYPES) -> bo
         if t in constraints.fixed_actuation and row[f"actuation_{t}"] != constraints.fixed_actuation[t]:
             return False
     return True
+
+
+def limit_exclusions(problem: DesignProblem) -> dict[str, np.ndarray]:
+    """Per fleet limit of ``problem.constraints``, the mask of design-table rows it excludes.
+
+    The vectorised form of row_admissible's fleet limits (simulated feasibility and budgets are
+    not limits): a row is admissible iff it is feasible and no mask holds it. Names: planner_limit,
+    max_total, homogeneous, allowed_types, max_per_type_<t>, fixed_actuation_<t>; only limits
+    that are set appear. O(R * types).
+    """
+    table, cons = problem.table, problem.constraints
+    counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in problem.robot_types}
+    present = {t: n > 0 for t, n in counts.items()}
+    out = {}
+    allowed = None
+    if cons.fixed_planner is not None:
+        allowed = {cons.fixed_planner}
+    if cons.planners is not None:
+        allowed = set(cons.planners) & (allowed if allowed is not None else set(cons.planners))
+    if allowed is not None:
+        out["planner_limit"] = ~table["planner"].isin(allowed).to_numpy()
+    if cons.max_total is not None:
+        out["max_total"] = sum(counts.values()) > cons.max_total
+    if cons.homogeneous:
+        out["homogeneous"] = sum(p.astype(int) for p in present.values()) > 1
+    if cons.allowed_types is not None:
+        out["allowed_types"] = np.zeros(len(table), dtype=bool)
+        for t in problem.robot_types:
+            if t not in cons.allowed_types:
+                out["allowed_types"] |= present[t]
+    for t, n_max in cons.max_per_type.items():
+        if t in counts:
+            out[f"max_per_type_{t}"] = counts[t] > n_max
+    for t, variant in cons.fixed_actuation.items():
+        if t in counts:
+            out[f"fixed_actuation_{t}"] = present[t] & (table[f"actuation_{t}"].astype(str).to_numpy() != variant)
+    return out
 
 
 def explain_infeasibility(problem: DesignProblem) -> str:

@@ -9,7 +9,9 @@ import pytest
 
 from milpdesign.catalog import ROBOT_TYPES, load_catalog
 from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
-from milpdesign.solvers.row_design import row_point
+from milpdesign.solvers.row_design import row_objectives, row_point
+from milpdesign.problem import limit_exclusions, row_admissible
+from milpdesign.resources import InfeasibleRobot
 from milpdesign.objectives import check_objectives
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design
@@ -124,3 +126,36 @@ def test_objective_names_are_checked():
     for bad in [("cost_usd",), ("cost_usd", "cost_usd"), ("cost_usd", "mass_kg"), ()]:
         with pytest.raises(ValueError):
             check_objectives(bad)
+
+
+@pytest.mark.parametrize("batteries", [None, {"aerial_m": "LiPo"}, {"ground": "NiMH", "aerial_l": "LCO"}])
+def test_row_objectives_are_row_point_bit_for_bit(batteries):
+    problem = DesignProblem(synthetic_design_table(CATALOG, seed=2, n_rows=400, infeasible_fraction=0.2), CATALOG)
+    rows = row_objectives(problem, batteries)
+    designed = 0
+    for r in range(len(problem.table)):
+        try:
+            point = row_point(problem, r, batteries)
+        except InfeasibleRobot:
+            point = None
+        if point is None or not problem.table.iloc[r]["feasible"]:
+            assert not rows.designed[r] and all(np.isnan(rows.values[j][r]) for j in rows.values)
+            continue
+        designed += 1
+        assert rows.designed[r] and tuple(rows.values[j][r] for j in ("cost_usd", "energy_wh", "time_s")) == (
+            point.objectives())  # exact equality: the solvers compare these values with ==
+    assert 50 < designed < len(problem.table)
+
+
+@pytest.mark.parametrize("constraints", [
+    Constraints(fixed_planner="AGD", planners=("AGD", "MRTA")), Constraints(max_total=3, homogeneous=True),
+    Constraints(allowed_types=("ground", "aerial_m"), max_per_type={"aerial_m": 1}),
+    Constraints(fixed_actuation={"ground": "V2", "aerial_l": "V1"}, planners=("DARP",))])
+def test_limit_exclusions_are_row_admissible_vectorised(constraints):
+    problem = DesignProblem(synthetic_design_table(CATALOG, seed=3, n_rows=300, infeasible_fraction=0.0), CATALOG,
+                            constraints)
+    excluded = np.zeros(len(problem.table), dtype=bool)
+    for mask in limit_exclusions(problem).values():
+        excluded |= mask
+    expected = [not row_admissible(r, constraints) for r in problem.table.to_dict("records")]
+    assert excluded.tolist() == expected and 0 < sum(expected) < len(expected)

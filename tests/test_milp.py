@@ -2,14 +2,20 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from milpdesign.catalog import load_catalog
-from milpdesign.solvers.enumeration import candidate_points
+from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
+from milpdesign.solvers.epsilon_sweep import solve_milp
+from milpdesign.errors import InputError, NoDesignError
+from milpdesign.solvers.antichain import solve_antichain
 from milpdesign.front import evaluate_design
-from milpdesign.solvers.milp_model import DesignMILP, model_tables
+from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.solvers.row_design import row_point
+from milpdesign.resources import InfeasibleRobot
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table
@@ -37,16 +43,26 @@ def best_of(candidates, objective, bounds):
     return min(getattr(p, objective) for p in ok) if ok else None
 
 
-def test_model_tables_one_option_per_group_and_battery():
-    table = synthetic_design_table(CATALOG, seed=0, max_per_type=2)
-    tables = model_tables(DesignProblem(table, CATALOG))
-    assert len(tables.rows) == len(table)
-    assert len(tables.groups) == 3 * 2 * 2  # types x counts x variants
-    assert len(tables.options) == len(tables.groups) * len(CATALOG.batteries)
-    # aerial_m V1 battery budget 3.6 kg: LiPo (250 Wh/kg) holds at most 900 Wh.
-    lipo = tables.options[(tables.options.robot_type == "aerial_m") & (tables.options.variant == "V1")
-                          & (tables.options.battery == "LiPo")]
-    assert lipo.max_capacity_wh.to_numpy() == pytest.approx(900.0, rel=1e-8)
+def test_model_is_one_binary_per_row_with_exact_objective_coefficients():
+    table = synthetic_design_table(CATALOG, seed=0, max_per_type=2, infeasible_fraction=0.2)
+    milp = DesignMILP(DesignProblem(table, CATALOG))
+    h, n = milp.highs, len(table)
+    assert h.getNumCol() == n + 3 and sorted(milp.row_index) == ["def_cost_usd", "def_energy_wh", "def_time_s",
+                                                                  "one_row"]
+    lp = h.getLp()
+    assert all(int(x) == 1 for x in lp.integrality_[:n])  # z binary (kInteger on [0, 1])
+    for r in range(0, n, 7):  # the coefficient of z_r in def_<j> is -(row r's exact value of j)
+        _, rows, values = h.getColEntries(r)
+        entries = dict(zip(rows.tolist(), values.tolist()))
+        try:
+            point = row_point(milp.problem, r)
+        except InfeasibleRobot:
+            point = None
+        if point is None or not table.iloc[r]["feasible"]:
+            assert lp.col_upper_[r] == 0.0  # no design: z_r is fixed at 0 in the model itself
+            continue
+        for j in OBJECTIVES:
+            assert -entries[milp.row_index[f"def_{j}"]] == getattr(point, j)  # bit for bit
 
 
 def test_single_queries_equal_the_filtered_enumeration(problem, milp, candidates):
@@ -82,11 +98,11 @@ def test_query_without_a_design_returns_none(milp):
 
 
 def test_re_solves_reuse_the_model_and_are_order_independent(milp):
-    model, solves = milp.model, milp.n_solves
+    model, solves = milp.highs, milp.n_solves
     first = milp.minimize("cost_usd", {"time_s": 900.0})
     milp.minimize("energy_wh", {"cost_usd": 8000.0})
     again = milp.minimize("cost_usd", {"time_s": 900.0})
-    assert again == first and milp.model is model
+    assert again == first and milp.highs is model
     assert milp.n_solves == solves + 6  # two stages per query
 
 
@@ -126,23 +142,69 @@ def test_fleet_limits_are_model_constraints_not_a_row_filter():
                               fixed_actuation={"ground": "V2"}, max_time_s=3000.0)
     problem = DesignProblem(table, CATALOG, constraints)
     milp = DesignMILP(problem)
-    assert len(milp.model.z) == len(table)  # every row is in the model
-    for name in ("planner_limit", "allowed_types", "fixed_actuation_ground", "max_total", "budget_time_s"):
-        assert hasattr(milp.model, name)
+    assert milp.highs.getNumCol() == len(table) + 3  # every row is in the model
+    for name in ("limit_planner_limit", "limit_allowed_types", "limit_fixed_actuation_ground", "limit_max_total",
+                 "budget_time_s"):
+        assert name in milp.row_index
     candidates = candidate_points(problem)[1]
     for objective in OBJECTIVES:
         assert getattr(milp.minimize(objective), objective) == pytest.approx(
             best_of(candidates, objective, {}), rel=1e-9)
 
 
-def test_rejected_answers_are_barred_and_re_solved(problem, milp, candidates):
-    cheapest = min(candidates, key=lambda p: p.cost_usd)
-    retries = milp.n_retries
-    row, point = milp.best_row({"cost_usd": 1.0}, accept=lambda p: p.planner != cheapest.planner)
-    assert point.planner != cheapest.planner and milp.n_retries > retries
-    assert point.cost_usd == pytest.approx(
-        min(p.cost_usd for p in candidates if p.planner != cheapest.planner), rel=1e-9)
-    assert milp.minimize("cost_usd").planner == cheapest.planner  # barred rows are released
+def test_a_suboptimal_solver_answer_is_caught_by_the_exact_certificate(problem, candidates, monkeypatch):
+    milp = DesignMILP(problem)
+    honest = milp._run
+    calls = []
+
+    def worst_first(free, f_upper, w, start):  # first answer: the worst row left, as a broken solver might
+        calls.append(1)
+        if len(calls) == 1:
+            return int(np.flatnonzero(free)[np.argmax(milp.values[free] @ w)])
+        return honest(free, f_upper, w, start)
+
+    monkeypatch.setattr(milp, "_run", worst_first)
+    row = milp.solve_row({"cost_usd": 1.0})
+    assert milp.n_retries == 1 and len(calls) == 2
+    assert milp.values[row, 0] == min(p.cost_usd for p in candidates)
+
+
+def test_strict_bounds_are_exact_to_the_last_bit():
+    # Row 1 is one ulp faster than row 0 and dearer: min cost with time < t(row 0) must pick row 1,
+    # and min cost with time < t(row 1) must find nothing. No epsilon can be used here.
+    t = 500.0
+    table = make_table(aerial_m(1, 100.0, time_s=t), aerial_m(1, 120.0, time_s=float(np.nextafter(t, 0))))
+    milp = DesignMILP(DesignProblem(table, CATALOG))
+    assert milp.solve_row({"cost_usd": 1.0}, strict={"time_s": t}) == 1
+    assert milp.solve_row({"cost_usd": 1.0}, strict={"time_s": float(np.nextafter(t, 0))}) is None
+    assert milp.solve_row({"cost_usd": 1.0}, upper={"time_s": t}) == 0
+    front = solve_milp(DesignProblem(table, CATALOG), ("cost_usd", "time_s"))
+    assert len(front.points) == 2
+
+
+def test_empty_design_table_answers_like_the_other_solvers():
+    problem = DesignProblem(make_table(), CATALOG)
+    for solver in (solve_milp, solve_enumerate, solve_antichain):
+        with pytest.raises(NoDesignError, match="the design table is empty"):
+            solver(problem)
+    assert DesignMILP(problem).minimize("cost_usd") is None
+
+
+def test_a_catalog_value_too_large_for_the_model_is_named():
+    actuation = tuple(replace(a, cost_usd=1e308) if (a.robot_type, a.variant) == ("aerial_m", "V1") else a
+                      for a in CATALOG.actuation)
+    catalog = replace(CATALOG, actuation=actuation)
+    problem = DesignProblem(make_table(aerial_m(1, 100.0), aerial_m(1, 100.0, variant="V2")), catalog)
+    with pytest.raises(InputError) as error:
+        solve_milp(problem)
+    message = str(error.value)
+    assert "catalog value too large: aerial_m V1 cost_usd = 1e+308" in message and "actuation.csv" in message
+    assert "\n" not in message
+    # Within the model's range nothing is refused: 1e12 USD is a (silly but) representable cost.
+    actuation = tuple(replace(a, cost_usd=1e12) if (a.robot_type, a.variant) == ("aerial_m", "V1") else a
+                      for a in CATALOG.actuation)
+    front = solve_milp(DesignProblem(problem.table, replace(CATALOG, actuation=actuation)))
+    assert [p.types["aerial_m"].actuation for p in front.points] == ["V2"]
 
 
 def test_bad_input_is_rejected():

@@ -10,13 +10,11 @@ import pytest
 
 from milpdesign.catalog import load_catalog
 from milpdesign.solvers.enumeration import solve_enumerate
-from milpdesign.solvers.row_design import row_point
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design, fronts_equal
-from milpdesign.solvers.milp_model import DesignMILP, row_objectives
-from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, objective_resolution, solve_milp
+from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, solve_milp
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
-from milpdesign.resources import InfeasibleRobot
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table
 
@@ -57,27 +55,6 @@ def test_upper_bounds_describe_the_search_region_in_3d():
         assert not all(x <= y for x, y in zip(a, b))
 
 
-def test_objective_resolution_is_the_least_gap_between_distinct_values():
-    values = {"time_s": np.array([3.0, 1.0, 1.0, 3.5, np.nan, 3.0 + 1e-15]), "cost_usd": np.array([2.0, 2.0])}
-    resolution = objective_resolution(values)  # 3.0 and 3.0 + 1e-15 are one value, not a gap
-    assert resolution["time_s"] == pytest.approx(0.5, rel=1e-12) and resolution["cost_usd"] == math.inf
-
-
-def test_row_objectives_match_the_closed_form_points():
-    problem = DesignProblem(synthetic_design_table(CATALOG, seed=2, n_rows=80), CATALOG)
-    screen = row_objectives(problem)
-    for r in range(len(problem.table)):
-        try:
-            p = row_point(problem, r)
-        except InfeasibleRobot:
-            assert np.isnan(screen["cost_usd"][r])
-            continue
-        if not problem.table.iloc[r]["feasible"]:
-            assert np.isnan(screen["time_s"][r])
-            continue
-        assert [screen[j][r] for j in OBJECTIVES] == pytest.approx(list(p.objectives()), rel=1e-12)
-
-
 @pytest.mark.parametrize("seed, n_rows, max_per_type, ties, infeasible", [
     (0, 60, 2, False, 0.1), (1, 150, 3, True, 0.1), (2, None, 2, False, 0.3), (3, 300, 3, True, 0.2)])
 def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ties, infeasible):
@@ -87,10 +64,12 @@ def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ti
     front = assert_equal_fronts(problem)
     stats = front.stats
     assert front.solver == "milp" and stats["front_size"] == len(front.points) > 3
-    # Every box is either answered by a solve or from the cache, and is emptied or yields a point.
-    assert stats["stage1_solves"] + stats["cache_hits"] == len(front.points) + stats["boxes_emptied"]
-    assert stats["stage2_solves"] == len(front.points) and stats["dominated_dropped"] == 0
-    assert stats["milp_solves"] == stats["stage1_solves"] + stats["stage2_solves"] + stats["retries"]
+    # Every box is emptied or yields a point; an empty box costs no solve, every other query one
+    # (plus certificate re-solves), and the relaxation was integral every time.
+    assert stats["stage1_queries"] == len(front.points) + stats["boxes_emptied"]
+    assert stats["stage2_queries"] == len(front.points) and stats["dominated_dropped"] == 0
+    assert stats["empty_queries"] == stats["boxes_emptied"] and stats["branch_and_bound"] == 0
+    assert stats["milp_solves"] == len(front.points) * 2 + stats["retries"]
     assert stats["solves_per_point"] == stats["milp_solves"] / len(front.points)
     for p in front.points:
         assert evaluate_design(CATALOG, p.planner, p.types, p.time_s) == p

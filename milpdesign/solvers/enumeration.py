@@ -1,13 +1,17 @@
-"""Brute-force reference front: every admissible row, batteries sized in closed form.
+"""Reference front by enumeration: every row's design in closed form, then the nondominated filter.
 
 For one design-table row every discrete choice is fixed except the batteries, and for those the
-least-cost design is closed-form (resources.design_robot: C_t = E_t, cheapest mass-feasible
-technology, ties cost -> mass -> catalog order). So the set of candidate points is one point per
-admissible, mass-feasible row within the budgets, and the front is its nondominated subset
-(objectives.nondominated_mask). Exact ties (identical objective vectors) keep the row of smallest
-position, the tie rule every solver follows.
+least-cost design is closed-form (resources.design_robot). So the candidate points are one per
+admissible, mass-feasible row within the budgets, and the front is their nondominated subset.
 
-Complexity: O(R * types * batteries) for the points, O(R * front) for the filter.
+Algorithm: the objectives of every row as numpy arrays (row_design.row_objectives, vectorised
+per (type, variant) and bit-identical to row_design.row_point), the admissible rows by mask
+(row_design.candidate_mask), the nondominated vectors by objectives.nondominated_mask (moocore,
+O(n log n) for 2-3 objectives), and the exact FrontPoint (row_point) built only for the
+survivors. Exact ties (identical objective vectors) keep the row of smallest position, the tie
+rule every solver follows.
+
+Complexity: O(R * types * batteries) numpy work, O(R log R) for the filter, O(front) Python.
 
 Example::
 
@@ -23,42 +27,29 @@ import numpy as np
 from ..errors import NoDesignError
 from ..front import Front, FrontPoint
 from ..objectives import check_objectives, nondominated_mask
-from ..problem import OBJECTIVES, DesignProblem, explain_infeasibility, row_admissible
-from ..resources import InfeasibleRobot
-from .row_design import row_point, within_budgets
+from ..problem import OBJECTIVES, DesignProblem, explain_infeasibility
+from .row_design import candidate_mask, row_objectives, row_point
 
 
 def candidate_points(problem: DesignProblem) -> tuple[list[int], list[FrontPoint]]:
     """Row positions and points of every admissible, mass-feasible row within the budgets."""
-    rows, points = [], []
-    for position, record in enumerate(problem.table.to_dict("records")):
-        if not row_admissible(record, problem.constraints, problem.robot_types):
-            continue
-        try:
-            point = row_point(problem, position)
-        except InfeasibleRobot:
-            continue
-        if within_budgets(point, problem.constraints):
-            rows.append(position)
-            points.append(point)
-    return rows, points
+    rows = np.flatnonzero(candidate_mask(problem, row_objectives(problem)))
+    return [int(r) for r in rows], [row_point(problem, int(r)) for r in rows]
 
 
 def solve_enumerate(problem: DesignProblem, objectives=OBJECTIVES) -> Front:
     """The exact front by enumeration (solver="enumerate"). Raises NoDesignError when empty."""
     objectives = check_objectives(objectives)
     tick = time.perf_counter()
-    rows, points = candidate_points(problem)
-    if not points:
+    rows = row_objectives(problem)
+    candidates = np.flatnonzero(candidate_mask(problem, rows))
+    if not len(candidates):
         raise NoDesignError(explain_infeasibility(problem))
-    values = np.array([p.objectives(objectives) for p in points], dtype=float)
-    kept = {}
+    values = rows.matrix(objectives)[candidates]
+    kept: dict[tuple, int] = {}  # objective vector -> smallest row position (candidates ascend)
     for i in np.flatnonzero(nondominated_mask(values)):
-        key = tuple(values[i])
-        if key not in kept or rows[i] < rows[kept[key]]:
-            kept[key] = i
-    front = Front(objectives, [points[i] for i in kept.values()], solver="enumerate")
-    front.stats = {"rows": len(problem.table), "candidates": len(points), "front_size": len(front.points),
-                   "rows_of_points": [rows[i] for i in sorted(kept.values(), key=lambda i: tuple(values[i]))],
-                   "wall_time_s": time.perf_counter() - tick}
+        kept.setdefault(tuple(values[i]), int(candidates[i]))
+    front = Front(objectives, [row_point(problem, r) for r in kept.values()], solver="enumerate")
+    front.stats = {"rows": len(problem.table), "candidates": len(candidates), "front_size": len(front.points),
+                   "rows_of_points": [kept[k] for k in sorted(kept)], "wall_time_s": time.perf_counter() - tick}
     return front

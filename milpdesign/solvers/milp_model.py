@@ -1,259 +1,82 @@
-"""The co-design MILP: one design-table row, per robot type a battery and a continuous capacity.
+"""The co-design MILP over design-table rows, built once in HiGHS and re-solved with new bounds.
 
-Math (rows r of the design table, robot types t; a *group* g = (t, n, v) is "n robots of type t
-with actuation variant v"; an *option* k = (g, b) adds the battery technology b):
+Math (rows r of the design table; v_{r,j} the exact value of objective j at row r's design):
 
-    z_r in {0,1}      row r (planner + fleet) is chosen          sum_r z_r = 1
-    y_k in {0,1}      type t is built as option k                sum_{k in g} y_k = sum_{r in g} z_r
-    c_k >= 0          per-robot capacity of option k (Wh)        c_k <= Cmax_k y_k
-                      Cmax_k = rho_b (m_max - m_act - m_sens)    (the mass limit, exact)
-    energy need       sum_{k in g} c_k >= sum_{r in g} E_{r,t} z_r
-    cost_usd   = sum_k n_k (u_k y_k + c_k / alpha_b)             u_k = actuation + sensing cost
-    energy_wh  = sum_k n_k c_k
-    time_s     = sum_r T_r z_r
+    z_r in {0,1}     row r (planner + fleet, batteries in closed form) is chosen
+    one_row          sum_r z_r = 1
+    def_<j>          f_j = sum_r v_{r,j} z_r              j in cost_usd, energy_wh, time_s
+    limit_<name>     sum_{r excluded by the limit} z_r = 0  one per fleet limit set (problem.limit_exclusions)
+    budget_<j>       f_j <= B_j                            the problem's budgets
+    epsilon bounds   f_j <= eps_j                          column bounds of f, set per query
+    minimise         sum_j w_j f_j                         weights set per query
 
-The count x capacity product n_t C_t is linearised exactly by the one-hot (count, variant,
-technology) binaries with disaggregated capacities: n is data inside each option, so every
-product is linear, and the disaggregation is the convex hull of each type's choice (no capacity
-grid). The row choice links to the per-type one-hot by one equality per group, so the model has
-R + K binaries, K capacities and three objective variables, about 2K + 60 rows and
-R * (types + 2) nonzeros. (Per-row valid inequalities T_r z_r <= f_time etc. let propagation drop
-rows over a bound, but made each solve ~3x slower at 10k rows; they are not used.)
+v_{r,j} are data (row_design.row_objectives, bit-identical to row_design.row_point): for a fixed
+row every discrete choice is fixed except the batteries, and C_t = E_t with the least-cost
+mass-feasible technology (resources.design_robot) is optimal for every objective at once (cost
+grows with C, energy is n C, time does not depend on it). R binaries, 3 continuous variables,
+4 + (limits) + (budgets) rows, about 3R nonzeros.
 
-Fleet limits (problem.Constraints) and budgets are model constraints built from the same tidy
-tables: a constraint set such as a Case Study II/III baseline is a different model, not a
-different code path. Objectives are the variables ``f[cost_usd|energy_wh|time_s]`` with mutable
-upper bounds ``f_ub`` (epsilon-constraint bounds) and mutable objective weights ``weight``, so a
-Pareto sweep re-solves the persistent HiGHS model (pyomo.contrib.solver 'highs') with changed
-Params; nothing is rebuilt. Rows flagged infeasible stay in the model with ``z_r`` forced to 0
-(their time is inf; its coefficient is 0 and irrelevant).
+Where this deviates from the design card's formulation (per type a one-hot over count x
+variant x technology with a continuous capacity and the count x capacity products linearised):
+those R + 2K binaries and K capacities are eliminated by the closed form above, which keeps the
+model exact. With them, the LP relaxation mixed batteries fractionally and HiGHS branched for
+~60 ms per solve on 1026 rows (Case Study I: 216 solves, 14 s per front).
 
-Extraction is exact and independent of solver floats: the chosen row r (the z_r at 1) fixes the
-planner, counts, variants and per-type energy E_t; each type gets C_t = E_t and the least-cost
-battery of resources.design_robot (tie rule cost -> mass -> catalog order), and the objectives
-are recomputed by front.evaluate_design. The solver's own battery choice is not used: for a
-fixed row the least-cost battery is optimal for every objective (it only changes cost).
+Each query (minimise sum w_j f_j subject to f_j <= b_j inclusive and f_j < u_j strict) is
+presolved exactly before HiGHS sees it ("fixing out"): a row whose exact values break a bound,
+or that no design, fleet limit or budget admits, gets column upper bound 0 (highspy
+changeColsBounds on the columns whose bound moved; nothing is rebuilt). A strict bound becomes
+the closed bound eps_j = the largest value of f_j below u_j among the rows left, so the epsilon
+of the epsilon-constraint is exact per query (no design lost to a too-large epsilon, none let in
+by a solver tolerance). A query that leaves no row is infeasible without a solve.
+
+Solving. Every bound is then implied for every row left, so the feasible set of the relaxation
+is the simplex over those rows and each of its vertices is one row: the relaxation is integral.
+HiGHS therefore solves it first (option solve_relaxation, dual simplex hot-started from the
+previous query's basis: the incumbent basis warm-starts the next solve) and the vertex it
+returns is the MILP optimum; only if that answer were not integral would HiGHS's branch and
+bound run, warm-started from the query's incumbent row (``start``, setSolution; counted in
+``n_branch_and_bound``, 0 on every table tried). Skipping the MIP machinery matters: HiGHS's MIP
+setup alone costs ~10-50 ms per run at 30-1000 columns even when the root LP is integral.
+The answer is finally certified in exact float arithmetic against every row left (O(R) numpy):
+if some row has a strictly smaller weighted objective (possible only within solver tolerances),
+the query is re-solved over those rows (counted in ``n_retries``). Bounds and optimality are
+therefore exact; HiGHS chooses the row.
+
+Fixing a battery technology for one query (``minimize(fix={"battery_<t>": ...})``) swaps in the
+per-row costs with that technology imposed (changeCoeff on def_cost) and restores them after.
+
+Model magnitudes: HiGHS treats |coefficients| >= 1e15 as infinite, so a catalog value that
+makes a design's cost reach that (e.g. cost_usd = 1e308) is refused as an InputError naming it.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
+import highspy
 import numpy as np
-import pandas as pd
-import pyomo.environ as pyo
-from pyomo.contrib.solver.common.factory import SolverFactory
-from pyomo.contrib.solver.common.results import TerminationCondition
 
+from ..catalog import Catalog
+from ..errors import InputError
 from ..front import FrontPoint
-from ..objectives import BUDGETS, OBJECTIVES, check_objective_names, closed_bound
-from ..problem import DesignProblem
-from ..resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg
-from .row_design import row_point
+from ..objectives import BUDGETS, OBJECTIVES, check_objective_names
+from ..problem import DesignProblem, limit_exclusions
+from .row_design import RowObjectives, candidate_mask, row_objectives, row_point
 
-# HiGHS settings. mip_rel_gap = 0 (the default 1e-4 would lose front points) and an absolute
-# gap far below the objective resolutions we accept (epsilon_sweep.objective_resolution). The primal
-# feasibility tolerance is tightened from 1e-7 (free); tightening mip_feasibility_tolerance too
-# made solves 10x slower, and bounds are verified exactly on extraction instead (best_row).
-# Presolve is off: on this structure it spent > 1 s per solve (1026 rows) and removed nothing
-# that mattered; without it a solve takes ~0.05 s.
-MIP_ABS_GAP = 1e-7
-HIGHS_OPTIONS = {"presolve": "off", "primal_feasibility_tolerance": 1e-9, "random_seed": 0}
-# Relative width of the band around a bound inside which the solver's tolerances cannot be
-# trusted to put a row on the right side (10x the integrality tolerance).
-BOUND_BAND = 1e-5
-
-
-@dataclass(frozen=True)
-class ModelTables:
-    """The tidy tables the model is built from.
-
-    rows:    one row per design-table row (index = row position): planner, admissible_data
-             (feasible and finite time), time_s (0 where infeasible), and per type n_<t>,
-             energy_wh_<t>, group_<t> (group id, -1 when the type is absent).
-    groups:  one row per (robot_type, count, variant) present in the table.
-    options: one row per (group, battery): robot_type, count, variant, battery, unit_cost_usd
-             (actuation + sensing per robot), usd_per_wh (1/alpha), max_capacity_wh (mass limit;
-             negative when the modules alone exceed m_max).
-    """
-
-    rows: pd.DataFrame
-    groups: pd.DataFrame
-    options: pd.DataFrame
-
-
-def model_tables(problem: DesignProblem) -> ModelTables:
-    """Tidy the design table and catalog into the row, group and option tables. O(R * types)."""
-    table, catalog = problem.table, problem.catalog
-    rows = pd.DataFrame({"planner": table["planner"].astype(str).to_numpy()})
-    time_s = pd.to_numeric(table["time_s"], errors="coerce").to_numpy(dtype=float)
-    feasible = table["feasible"].to_numpy(dtype=bool) & np.isfinite(time_s)
-    rows["admissible_data"] = feasible
-    rows["time_s"] = np.where(feasible, time_s, 0.0)
-    group_keys: list[tuple[str, int, str]] = []
-    group_id: dict[tuple[str, int, str], int] = {}
-    for t in problem.robot_types:
-        counts = pd.to_numeric(table[f"n_{t}"], errors="coerce").to_numpy(dtype=float)
-        if np.any(~np.isfinite(counts)) or np.any(counts < 0) or np.any(counts != np.round(counts)):
-            raise ValueError(f"design table column n_{t} must hold non-negative integers")
-        counts = counts.astype(int)
-        energy = pd.to_numeric(table[f"energy_wh_{t}"], errors="coerce").to_numpy(dtype=float)
-        bad = feasible & (counts > 0) & ~(np.isfinite(energy) & (energy >= 0))
-        if bad.any():
-            raise ValueError(f"design table row {int(np.flatnonzero(bad)[0])}: energy_wh_{t} must be a "
-                             f"finite non-negative number on a feasible row")
-        variants = table[f"actuation_{t}"].astype(str).to_numpy()
-        known = set(catalog.variants(t))
-        groups = np.full(len(table), -1, dtype=int)
-        for i in np.flatnonzero(counts > 0):
-            key = (t, int(counts[i]), variants[i])
-            if key not in group_id:
-                if variants[i] not in known:
-                    raise ValueError(f"design table row {i}: actuation_{t} = {variants[i]!r} is not a "
-                                     f"catalog variant of {t} ({', '.join(sorted(known))})")
-                group_id[key] = len(group_keys)
-                group_keys.append(key)
-            groups[i] = group_id[key]
-        rows[f"n_{t}"] = counts
-        rows[f"energy_wh_{t}"] = np.where(feasible & (counts > 0), energy, 0.0)
-        rows[f"group_{t}"] = groups
-    groups = pd.DataFrame(group_keys, columns=["robot_type", "count", "variant"])
-    options = []
-    for g, (t, n, v) in enumerate(group_keys):
-        a = catalog.actuation_module(t, v)
-        unit_cost_usd = a.cost_usd + catalog.sensing_module(t).cost_usd
-        budget_kg = battery_mass_budget_kg(catalog, t, v) + MASS_TOLERANCE * a.m_max_kg
-        for b in catalog.batteries:
-            options.append({"group": g, "robot_type": t, "count": n, "variant": v, "battery": b.technology,
-                            "unit_cost_usd": unit_cost_usd, "usd_per_wh": 1.0 / b.alpha_wh_per_usd,
-                            "max_capacity_wh": b.rho_wh_per_kg * budget_kg})
-    options = pd.DataFrame(options, columns=["group", "robot_type", "count", "variant", "battery",
-                                             "unit_cost_usd", "usd_per_wh", "max_capacity_wh"])
-    return ModelTables(rows=rows, groups=groups, options=options)
-
-
-def build_model(tables: ModelTables, problem: DesignProblem) -> pyo.ConcreteModel:
-    """The Pyomo model of the design problem (module docstring), fleet limits and budgets included."""
-    rows, groups, options = tables.rows, tables.groups, tables.options
-    cons = problem.constraints
-    m = pyo.ConcreteModel(name="fleet_codesign")
-    m.R = pyo.RangeSet(0, len(rows) - 1)
-    m.K = pyo.RangeSet(0, len(options) - 1) if len(options) else pyo.Set(initialize=[])
-    m.z = pyo.Var(m.R, domain=pyo.Binary)
-    m.y = pyo.Var(m.K, domain=pyo.Binary)
-    m.c = pyo.Var(m.K, domain=pyo.NonNegativeReals)
-    m.f_ub = pyo.Param(OBJECTIVES, initialize=math.inf, mutable=True, within=pyo.Any)
-    m.weight = pyo.Param(OBJECTIVES, initialize=0.0, mutable=True)
-    m.f = pyo.Var(OBJECTIVES, bounds=lambda m, j: (None, m.f_ub[j]))
-
-    z, y, c = m.z, m.y, m.c
-    rows_of_group = {g: [] for g in range(len(groups))}
-    need_of_group = {g: [] for g in range(len(groups))}  # (row, E) pairs
-    for t in problem.robot_types:
-        for r, g, e in zip(rows.index, rows[f"group_{t}"], rows[f"energy_wh_{t}"]):
-            if g >= 0:
-                rows_of_group[g].append(r)
-                need_of_group[g].append((r, e))
-    options_of_group = options.groupby("group").groups
-    n_k, u_k = options["count"].to_numpy(), options["unit_cost_usd"].to_numpy()
-    p_k, cmax_k = options["usd_per_wh"].to_numpy(), options["max_capacity_wh"].to_numpy()
-
-    # The choice: one row, and per group exactly as many type options as rows of that group chosen.
-    m.one_row = pyo.Constraint(expr=pyo.quicksum(z[r] for r in m.R) == 1)
-    infeasible = rows.index[~rows["admissible_data"]].tolist()
-    if infeasible:
-        m.infeasible_rows = pyo.Constraint(expr=pyo.quicksum(z[r] for r in infeasible) == 0)
-    m.link = pyo.Constraint(range(len(groups)), rule=lambda m, g: pyo.quicksum(
-        y[k] for k in options_of_group[g]) == pyo.quicksum(z[r] for r in rows_of_group[g]))
-    # Battery: capacity only on the chosen option, under the mass limit; enough for the chosen row.
-    m.mass_limit = pyo.Constraint(m.K, rule=lambda m, k: c[k] <= max(cmax_k[k], 0.0) * y[k])
-    unusable = [k for k in m.K if cmax_k[k] < 0]  # modules alone exceed m_max
-    if unusable:
-        m.modules_too_heavy = pyo.Constraint(expr=pyo.quicksum(y[k] for k in unusable) == 0)
-    m.energy_need = pyo.Constraint(range(len(groups)), rule=lambda m, g: pyo.quicksum(
-        c[k] for k in options_of_group[g]) >= pyo.quicksum(e * z[r] for r, e in need_of_group[g]))
-    # Objectives.
-    m.cost_def = pyo.Constraint(expr=m.f["cost_usd"] == pyo.quicksum(
-        n_k[k] * u_k[k] * y[k] + n_k[k] * p_k[k] * c[k] for k in m.K))
-    m.energy_def = pyo.Constraint(expr=m.f["energy_wh"] == pyo.quicksum(n_k[k] * c[k] for k in m.K))
-    time_s = rows["time_s"].to_numpy()
-    m.time_def = pyo.Constraint(expr=m.f["time_s"] == pyo.quicksum(
-        time_s[r] * z[r] for r in m.R if time_s[r] != 0.0))
-    m.objective = pyo.Objective(expr=pyo.quicksum(m.weight[j] * m.f[j] for j in OBJECTIVES),
-                                sense=pyo.minimize)
-
-    # Fleet limits (the linear form of problem.row_admissible) and budgets.
-    def options_where(mask) -> list[int]:
-        return options.index[mask].tolist()
-
-    def forbid(name: str, ks: list[int]) -> None:
-        if ks:
-            m.add_component(name, pyo.Constraint(expr=pyo.quicksum(y[k] for k in ks) == 0))
-
-    allowed_planners = None
-    if cons.fixed_planner is not None:
-        allowed_planners = {cons.fixed_planner}
-    if cons.planners is not None:
-        allowed_planners = set(cons.planners) & (allowed_planners or set(cons.planners))
-    if allowed_planners is not None:
-        excluded = rows.index[~rows["planner"].isin(allowed_planners)].tolist()
-        if excluded:
-            m.planner_limit = pyo.Constraint(expr=pyo.quicksum(z[r] for r in excluded) == 0)
-    for t, n_max in cons.max_per_type.items():
-        forbid(f"max_per_type_{t}", options_where((options["robot_type"] == t) & (options["count"] > n_max)))
-    if cons.allowed_types is not None:
-        forbid("allowed_types", options_where(~options["robot_type"].isin(cons.allowed_types)))
-    for t, variant in cons.fixed_actuation.items():
-        forbid(f"fixed_actuation_{t}", options_where((options["robot_type"] == t) & (options["variant"] != variant)))
-    if cons.max_total is not None:
-        m.max_total = pyo.Constraint(expr=pyo.quicksum(n_k[k] * y[k] for k in m.K) <= cons.max_total)
-    if cons.homogeneous:
-        m.homogeneous = pyo.Constraint(expr=pyo.quicksum(y[k] for k in m.K) <= 1)
-    for j, name in BUDGETS.items():
-        budget = getattr(cons, name)
-        if budget is not None:
-            m.add_component(f"budget_{j}", pyo.Constraint(expr=m.f[j] <= budget))
-    return m
-
-
-def row_objectives(problem: DesignProblem) -> dict[str, np.ndarray]:
-    """Per row: cost_usd (least-cost batteries), energy_wh, time_s; NaN where no design exists.
-
-    Vectorised closed form of row_design.row_point (float results may differ in the last bits
-    from it: use for screening, not as the reference). Fleet limits and budgets are not applied.
-    O(R * types * batteries).
-    """
-    table, catalog = problem.table, problem.catalog
-    time_s = np.asarray(table["time_s"], dtype=float)
-    ok = np.asarray(table["feasible"], dtype=bool) & np.isfinite(time_s)
-    cost, energy = np.zeros(len(table)), np.zeros(len(table))
-    for t in problem.robot_types:
-        n = np.asarray(table[f"n_{t}"], dtype=float)
-        e = np.where(n > 0, np.asarray(table[f"energy_wh_{t}"], dtype=float), 0.0)
-        variants = np.asarray(table[f"actuation_{t}"]).astype(str)
-        unit = np.full(len(table), np.nan)
-        for v in catalog.variants(t):
-            rows = (n > 0) & (variants == v)
-            if not rows.any():
-                continue
-            a = catalog.actuation_module(t, v)
-            limit_kg = battery_mass_budget_kg(catalog, t, v) + MASS_TOLERANCE * a.m_max_kg
-            battery = np.full(rows.sum(), np.inf)
-            for b in catalog.batteries:
-                fits = e[rows] / b.rho_wh_per_kg <= limit_kg
-                battery = np.where(fits, np.minimum(battery, e[rows] / b.alpha_wh_per_usd), battery)
-            unit[rows] = a.cost_usd + catalog.sensing_module(t).cost_usd + battery
-        present = n > 0
-        ok &= ~present | np.isfinite(unit)
-        cost += np.where(present, n * np.nan_to_num(unit, posinf=0.0), 0.0)
-        energy += n * e
-    nan = np.where(ok, 0.0, np.nan)
-    return {"cost_usd": cost + nan, "energy_wh": energy + nan, "time_s": np.where(ok, time_s, np.nan)}
+# Simplex (a vertex, hence one row, is what makes the relaxation's answer integral); presolve off
+# (each query is presolved exactly by fixing columns out); mip_rel_gap = 0 for the branch and
+# bound fallback (the default 1e-4 would lose front points; its answer is certified anyway).
+HIGHS_OPTIONS = {"solver": "simplex", "presolve": "off", "mip_rel_gap": 0.0, "mip_abs_gap": 1e-7,
+                 "random_seed": 0, "output_flag": False}
+# A relaxation's answer counts as integral when every z is this close to 0 or 1.
+INTEGRALITY_TOLERANCE = 1e-9
+# HiGHS's large_matrix_value: coefficients at or above it are read as infinite.
+MAX_COEFFICIENT = 1e15
 
 
 class DesignMILP:
-    """The MILP of one DesignProblem, built once and re-solved with changed Params.
+    """The MILP of one DesignProblem (module docstring), built once and re-solved per query.
 
     Example::
 
@@ -261,133 +84,99 @@ class DesignMILP:
         p = milp.minimize("cost_usd", bounds={"time_s": 300.0})   # cheapest design with time <= 300 s
         p.fleet_label, p.cost_usd                                  # None when no design qualifies
 
-    Complexity: building is O(R * types); a solve is one HiGHS branch and bound on R + 2K binaries
-    (K = 8 batteries x (type, count, variant) groups, 144 for Case Study I).
+    Complexity: building is O(R * types * batteries); a query is O(R) numpy work plus one HiGHS
+    solve whose relaxation is integral (root LP over the rows left).
     """
 
     def __init__(self, problem: DesignProblem, threads: int = 1):
         tick = time.perf_counter()
         self.problem = problem
-        self.tables = model_tables(problem)
-        self.screen = row_objectives(problem)
-        self.model = build_model(self.tables, problem)
+        self.rows = row_objectives(problem)
+        self.admitted = candidate_mask(problem, self.rows)
+        self._check_magnitudes()
+        self.highs, self.row_index = build_model(problem, self.rows, threads)
+        self._n_rows = len(problem.table)
+        self._z = np.arange(self._n_rows, dtype=np.int32)
+        self._f = np.arange(self._n_rows, self._n_rows + len(OBJECTIVES), dtype=np.int32)
+        self.values = self.rows.matrix()  # R x OBJECTIVES, exact (row_design.row_objectives)
+        self._z_upper = self.rows.designed.astype(float)  # the z column upper bounds HiGHS holds
         self.build_time_s = time.perf_counter() - tick
-        self.n_solves = 0
-        self.n_retries = 0
+        self.n_solves = self.n_retries = self.n_empty = self.n_branch_and_bound = 0
         self.solve_time_s = 0.0
-        self._threads = threads
-        self._solver = None
-        # Rows by their per-type group pattern: a solution's y identifies the pattern, so only the
-        # z of those rows are read back (not all R).
-        patterns = self.tables.rows[[f"group_{t}" for t in problem.robot_types]].to_numpy()
-        self._rows_of_pattern: dict[tuple, np.ndarray] = {}
-        for key, idx in pd.Series(range(len(patterns))).groupby([patterns[:, i] for i in range(patterns.shape[1])]):
-            self._rows_of_pattern[tuple(int(x) for x in np.atleast_1d(key))] = idx.to_numpy()
-        self._group_of_option = self.tables.options["group"].to_numpy()
-        self._type_of_group = self.tables.groups["robot_type"].tolist()
 
-    # -- solving ---------------------------------------------------------------------------------
-    def _solver_instance(self):
-        if self._solver is None:
-            solver = SolverFactory("highs")
-            updates = solver.config.auto_updates
-            # The structure never changes between solves: only Params (bounds, weights) and the
-            # occasional fixed binary (pushed explicitly with update_variables).
-            updates.check_for_new_or_removed_constraints = False
-            updates.check_for_new_or_removed_vars = False
-            updates.check_for_new_or_removed_params = False
-            updates.check_for_new_objective = False
-            updates.update_constraints = False
-            updates.update_vars = False
-            updates.update_named_expressions = False
-            updates.update_objective = False
-            solver.set_instance(self.model)  # so binaries can be fixed before the first solve
-            self._solver = solver
-        return self._solver
-
+    # -- queries ---------------------------------------------------------------------------------
     def solve_row(self, weights: dict[str, float], upper: dict[str, float] | None = None,
-                  exclude: list[int] = ()) -> int | None:
-        """Minimise sum weights[j] f_j subject to f_j <= upper[j]; the chosen row position or None.
+                  strict: dict[str, float] | None = None, exclude=None, start: int | None = None) -> int | None:
+        """Minimise sum weights[j] f_j s.t. f_j <= upper[j] and f_j < strict[j]; the row or None.
 
-        ``upper`` bounds are inclusive up to HiGHS tolerances (use best_row for exact bounds);
-        missing objectives are unbounded; ``exclude`` rows are barred for this solve. Raises
-        RuntimeError when HiGHS ends without a proof either way.
+        Exact (module docstring). ``exclude`` (bool mask or row positions) bars rows for this
+        query; ``start`` is an incumbent row to warm-start from (ignored if it is not feasible).
+        Raises RuntimeError when HiGHS ends without a proof either way.
         """
-        upper = upper or {}
-        check_objective_names(list(weights) + list(upper))
-        m = self.model
-        for j in OBJECTIVES:
-            m.weight[j] = float(weights.get(j, 0.0))
-            m.f_ub[j] = float(upper.get(j, math.inf))
-        solver = self._solver_instance()
-        barred = self._bar([m.z[int(r)] for r in exclude])
-        tick = time.perf_counter()
-        try:
-            results = solver.solve(m, load_solutions=False, raise_exception_on_nonoptimal_result=False,
-                                   rel_gap=0.0, abs_gap=MIP_ABS_GAP, threads=self._threads,
-                                   solver_options=HIGHS_OPTIONS)
-            self.n_solves += 1
-            status = results.termination_condition
-            if status in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
-                return None
-            if status != TerminationCondition.convergenceCriteriaSatisfied:
-                raise RuntimeError(f"HiGHS ended with {status} (solve {self.n_solves})")
-            return self._chosen_row(results.solution_loader)  # before unbarring: that drops the solution
-        finally:
-            self.solve_time_s += time.perf_counter() - tick
-            self._unbar(barred)
-
-    def _chosen_row(self, loader) -> int:
-        y_values = loader.get_vars(list(self.model.y.values()))
-        pattern = {t: -1 for t in self.problem.robot_types}
-        for k, v in enumerate(self.model.y.values()):
-            if y_values[v] > 0.5:
-                pattern[self._type_of_group[self._group_of_option[k]]] = int(self._group_of_option[k])
-        candidates = self._rows_of_pattern[tuple(pattern[t] for t in self.problem.robot_types)]
-        z_vars = [self.model.z[int(r)] for r in candidates]
-        z_values = loader.get_vars(z_vars)
-        return int(candidates[int(np.argmax([z_values[v] for v in z_vars]))])
-
-    def best_row(self, weights: dict[str, float], upper: dict[str, float] | None = None,
-                 accept=None, batteries: dict[str, str] | None = None) -> tuple[int, FrontPoint] | None:
-        """solve_row with exact bounds: the chosen row and its exact point (row_design.row_point).
-
-        ``accept(point) -> bool`` is the exact (float) form of the bounds. HiGHS may let a design
-        through that misses a bound by its tolerances (integrality 1e-6 lets T_r z_r exceed a
-        bound by ~1e-6 T_r), so (a) rows whose values lie within that band of a bound are checked
-        exactly beforehand and barred if they fail ``accept``, and (b) an answer that still fails
-        ``accept`` (or whose battery is over the mass limit by a tolerance) is barred and the
-        query re-solved, counted in ``n_retries``. Tolerances therefore never admit a wrong design.
-        """
-        upper = upper or {}
-        check_objective_names(list(weights) + list(upper))
-        barred = self._uncertain_failures(upper, accept, batteries)
+        upper, strict = upper or {}, strict or {}
+        check_objective_names(list(weights) + list(upper) + list(strict))
+        free = self.admitted.copy()
+        if exclude is not None:
+            free[exclude] = False
+        column = {j: i for i, j in enumerate(OBJECTIVES)}
+        for j, b in upper.items():
+            free &= self.values[:, column[j]] <= b
+        for j, u in strict.items():
+            free &= self.values[:, column[j]] < u
+        w = np.array([float(weights.get(j, 0.0)) for j in OBJECTIVES])
         while True:
-            row = self.solve_row(weights, upper, exclude=barred)
-            if row is None:
+            if not free.any():
+                self.n_empty += 1
                 return None
-            point = self._exact_point(row, accept, batteries)
-            if point is not None:
-                return row, point
-            barred.append(row)
+            f_upper = np.full(len(OBJECTIVES), math.inf)
+            for j, b in upper.items():
+                f_upper[column[j]] = b
+            for j in strict:  # the exact epsilon: the largest value left below the strict bound
+                f_upper[column[j]] = min(f_upper[column[j]], float(self.values[free, column[j]].max()))
+            row = self._run(free, f_upper, w, start)
+            # Certificate: no row left is strictly better than the answer, in exact arithmetic.
+            objective = self.values[free] @ w
+            better = objective < self.values[row] @ w
+            if not better.any():
+                return row
             self.n_retries += 1
+            free[np.flatnonzero(free)[~better]] = False
 
-    def _exact_point(self, row: int, accept, batteries) -> FrontPoint | None:
-        """The exact point of ``row`` if it exists and passes ``accept``, else None."""
-        try:
-            point = row_point(self.problem, row, batteries)
-        except InfeasibleRobot:
-            return None
-        return point if accept is None or accept(point) else None
+    def _run(self, free: np.ndarray, f_upper: np.ndarray, w: np.ndarray, start: int | None) -> int:
+        """One HiGHS solve over the ``free`` rows: the relaxation, then branch and bound if needed."""
+        h = self.highs
+        tick = time.perf_counter()
+        upper = free.astype(float)
+        changed = np.flatnonzero(upper != self._z_upper).astype(np.int32)
+        if len(changed):  # only the columns whose bound moved: the simplex basis stays valid
+            h.changeColsBounds(len(changed), changed, np.zeros(len(changed)), upper[changed])
+            self._z_upper = upper
+        h.changeColsBounds(len(self._f), self._f, np.full(len(self._f), -math.inf), f_upper)
+        h.changeColsCost(len(self._f), self._f, w)
+        z = self._solve(relaxation=True)
+        if not np.all(np.abs(z - np.round(z)) <= INTEGRALITY_TOLERANCE):
+            self.n_branch_and_bound += 1
+            if start is not None and free[start]:
+                solution = np.zeros(self._n_rows + len(self._f))
+                solution[start] = 1.0
+                solution[self._n_rows:] = self.values[start]
+                h.setSolution(len(solution), np.arange(len(solution), dtype=np.int32), solution)
+            z = self._solve(relaxation=False)
+        self.solve_time_s += time.perf_counter() - tick
+        return int(np.argmax(np.where(free, z, -1.0)))
 
-    def _uncertain_failures(self, upper: dict[str, float], accept, batteries) -> list[int]:
-        """Rows within the solver's tolerance band (1e-5 relative) of a bound that fail it exactly."""
-        near = np.zeros(len(self.tables.rows), dtype=bool)
-        for j, bound in upper.items():
-            if math.isfinite(bound):
-                values = self.screen[j]
-                near |= np.abs(values - bound) <= BOUND_BAND * max(1.0, abs(bound))
-        return [int(r) for r in np.flatnonzero(near) if self._exact_point(int(r), accept, batteries) is None]
+    def _solve(self, relaxation: bool) -> np.ndarray:
+        h = self.highs
+        h.setOptionValue("solve_relaxation", relaxation)
+        h.run()
+        self.n_solves += 1
+        status = h.getModelStatus()
+        if status != highspy.HighsModelStatus.kOptimal:
+            # Every row left meets the bounds, so the query is feasible: any other status is a failure.
+            raise RuntimeError(f"HiGHS ended with {h.modelStatusToString(status)} (solve {self.n_solves})")
+        return np.asarray(h.getSolution().col_value[:self._n_rows])
+
+    _batteries: dict | None = None  # technologies imposed by the running minimize(fix=...)
 
     def minimize(self, objective: str, bounds: dict[str, float] | None = None,
                  fix: dict | None = None) -> FrontPoint | None:
@@ -403,59 +192,134 @@ class DesignMILP:
         check_objective_names([objective] + list(bounds or {}))
         bounds = {j: float(b) for j, b in (bounds or {}).items()}
         fix = dict(fix or {})
+        excluded = self._incompatible(fix)
         batteries = {key.split("_", 1)[1]: value for key, value in fix.items() if key.startswith("battery_")}
-        barred = self._bar(self._incompatible(fix))
+        restore = self._impose_batteries(batteries) if batteries else None
         try:
-            first = self.best_row({objective: 1.0}, bounds, lambda p: _within(p, bounds), batteries)
-            if first is None:
+            row = self.solve_row({objective: 1.0}, bounds, exclude=excluded)
+            if row is None:
                 return None
-            best = first[1]
-            # Second stage: at most the optimum (plus float slack the exact check takes back).
-            cap = dict(bounds)
-            cap[objective] = closed_bound(getattr(best, objective))
-            second = self.best_row({j: 1.0 for j in OBJECTIVES if j != objective}, cap,
-                                   lambda p: _within(p, bounds) and getattr(p, objective) <= getattr(best, objective),
-                                   batteries)
-            return best if second is None else second[1]
+            cap = {**bounds, objective: float(self.values[row, OBJECTIVES.index(objective)])}
+            row = self.solve_row({j: 1.0 for j in OBJECTIVES if j != objective}, cap, exclude=excluded, start=row)
+            return row_point(self.problem, row, self._batteries)  # the first row meets cap: row is not None
         finally:
-            self._unbar(barred)
+            if restore is not None:
+                restore()
 
-    # -- barring rows and options ----------------------------------------------------------------
-    def _incompatible(self, fix: dict) -> list:
-        """The binaries a ``fix`` (see minimize) sets to 0."""
-        rows, options = self.tables.rows, self.tables.options
-        zero_rows = np.zeros(len(rows), dtype=bool)
-        zero_options = np.zeros(len(options), dtype=bool)
+    # -- fixing design fields ---------------------------------------------------------------------
+    def _incompatible(self, fix: dict) -> np.ndarray:
+        """The rows a ``fix`` (see minimize) excludes (battery fixes are imposed, not excluded)."""
+        table = self.problem.table
+        out = np.zeros(len(table), dtype=bool)
         for key, value in fix.items():
             field, _, t = key.partition("_")
             if key == "planner":
-                zero_rows |= rows["planner"].to_numpy() != value
+                out |= table["planner"].astype(str).to_numpy() != value
             elif field == "n" and t in self.problem.robot_types:
-                zero_rows |= rows[f"n_{t}"].to_numpy() != int(value)
-            elif field in ("actuation", "battery") and t in self.problem.robot_types:
-                column = "variant" if field == "actuation" else "battery"
-                zero_options |= (options["robot_type"].to_numpy() == t) & (options[column].to_numpy() != value)
+                out |= np.asarray(table[f"n_{t}"], dtype=float) != int(value)
+            elif field == "actuation" and t in self.problem.robot_types:
+                out |= (np.asarray(table[f"n_{t}"], dtype=float) > 0) & (
+                    table[f"actuation_{t}"].astype(str).to_numpy() != value)
+            elif field == "battery" and t in self.problem.robot_types:
+                if value not in [b.technology for b in self.problem.catalog.batteries]:
+                    raise ValueError(f"cannot fix {key!r} to {value!r}: not a catalog battery technology")
             else:
                 raise ValueError(f"cannot fix {key!r}; expected planner, n_<type>, actuation_<type> or "
                                  f"battery_<type> with <type> in {', '.join(self.problem.robot_types)}")
-        return ([self.model.z[int(r)] for r in np.flatnonzero(zero_rows)]
-                + [self.model.y[int(k)] for k in np.flatnonzero(zero_options)])
+        return out
 
-    def _bar(self, variables: list) -> list:
-        """Fix binaries to 0 in the persistent model (those already fixed are left alone)."""
-        variables = [v for v in variables if not v.fixed]
-        for v in variables:
-            v.fix(0)
-        if variables:
-            self._solver_instance().update_variables(variables)
-        return variables
+    def _impose_batteries(self, batteries: dict[str, str]):
+        """Per-row values with ``batteries`` imposed, swapped into the model; returns the undo."""
+        saved = (self.rows, self.admitted, self.values, self._batteries)
+        imposed = row_objectives(self.problem, batteries)
+        self._set_cost_coefficients(imposed)
+        self.rows, self.admitted = imposed, candidate_mask(self.problem, imposed)
+        self.values, self._batteries = imposed.matrix(), batteries
 
-    def _unbar(self, variables: list) -> None:
-        for v in variables:
-            v.unfix()
-        if variables:
-            self._solver_instance().update_variables(variables)
+        def restore():
+            self._set_cost_coefficients(saved[0])
+            self.rows, self.admitted, self.values, self._batteries = saved
+
+        return restore
+
+    def _set_cost_coefficients(self, rows: RowObjectives) -> None:
+        cost = np.nan_to_num(rows.values["cost_usd"], nan=0.0)
+        changed = np.flatnonzero(cost != np.nan_to_num(self.rows.values["cost_usd"], nan=0.0))
+        for r in changed:
+            self.highs.changeCoeff(self.row_index["def_cost_usd"], int(r), -float(cost[r]))
+
+    def _check_magnitudes(self) -> None:
+        """Refuse values HiGHS would read as infinite, naming the catalog value responsible."""
+        for j, values in self.rows.values.items():
+            big = self.admitted & ~(np.abs(values) < MAX_COEFFICIENT)
+            if big.any():
+                r = int(np.flatnonzero(big)[0])
+                raise too_large_error(self.problem, j, r, float(values[r]))
 
 
-def _within(point: FrontPoint, bounds: dict[str, float]) -> bool:
-    return all(getattr(point, j) <= b for j, b in bounds.items())
+def too_large_error(problem: DesignProblem, objective: str, row: int, value: float) -> InputError:
+    """InputError naming the catalog value that makes row ``row``'s ``objective`` too large."""
+    catalog: Catalog = problem.catalog
+    record = problem.table.iloc[row]
+    suspects = []  # (USD it contributes per unit, file, label, field, value)
+    if objective == "cost_usd":
+        for t in problem.robot_types:
+            if int(record[f"n_{t}"]) > 0:
+                v = str(record[f"actuation_{t}"])
+                cost = catalog.actuation_module(t, v).cost_usd
+                suspects.append((cost, "actuation.csv", f"{t} {v}", "cost_usd", cost))
+                cost = catalog.sensing_module(t).cost_usd
+                suspects.append((cost, "sensing.csv", t, "cost_usd", cost))
+                suspects += [(1.0 / b.alpha_wh_per_usd, "battery.csv", b.technology, "alpha_wh_per_usd",
+                              b.alpha_wh_per_usd) for b in catalog.batteries]
+    if not suspects:
+        return InputError("design table", f"value too large: {objective} = {value:g}, beyond what the MILP "
+                                          f"can represent ({MAX_COEFFICIENT:g})", row=row, field=objective)
+    _, name, label, field, shown = max(suspects, key=lambda s: abs(s[0]))
+    return InputError(f"{catalog.source}/{name}" if catalog.source else name,
+                      f"catalog value too large: {label} {field} = {shown:g} makes design-table row {row} cost "
+                      f"{value:g} USD, beyond what the MILP can represent ({MAX_COEFFICIENT:g})", field=field)
+
+
+def build_model(problem: DesignProblem, rows: RowObjectives, threads: int = 1) -> tuple[highspy.Highs, dict]:
+    """The HiGHS model of the module docstring; returns it and {row name: row index}.
+
+    Columns 0..R-1 are z (binary; upper bound 0 where the row realises no design), then f in
+    OBJECTIVES order. Built from numpy arrays in CSR form: O(R) and no per-row Python objects.
+    """
+    n_rows = len(problem.table)
+    h = highspy.Highs()
+    for key, value in {**HIGHS_OPTIONS, "threads": threads}.items():
+        h.setOptionValue(key, value)
+    n_cols = n_rows + len(OBJECTIVES)
+    h.addVars(n_cols, np.r_[np.zeros(n_rows), np.full(len(OBJECTIVES), -math.inf)],
+              np.r_[rows.designed.astype(float), np.full(len(OBJECTIVES), math.inf)])
+    if n_rows:
+        h.changeColsIntegrality(n_rows, np.arange(n_rows, dtype=np.int32),
+                                np.full(n_rows, int(highspy.HighsVarType.kInteger), dtype=np.uint8))
+    names, lower, upper, entries = [], [], [], []  # entries: (column indices, coefficients) per row
+
+    def add(name, lo, hi, cols, coefs):
+        names.append(name)
+        lower.append(lo)
+        upper.append(hi)
+        entries.append((np.asarray(cols, dtype=np.int32), np.asarray(coefs, dtype=float)))
+
+    designed = np.flatnonzero(rows.designed)
+    add("one_row", 1.0, 1.0, np.arange(n_rows), np.ones(n_rows))
+    for i, j in enumerate(OBJECTIVES):
+        add(f"def_{j}", 0.0, 0.0, np.r_[designed, n_rows + i], np.r_[-rows.values[j][designed], 1.0])
+    for name, excluded in limit_exclusions(problem).items():
+        if excluded.any():
+            cols = np.flatnonzero(excluded)
+            add(f"limit_{name}", 0.0, 0.0, cols, np.ones(len(cols)))
+    for i, j in enumerate(OBJECTIVES):
+        budget = getattr(problem.constraints, BUDGETS[j])
+        if budget is not None:
+            add(f"budget_{j}", -math.inf, float(budget), [n_rows + i], [1.0])
+    starts = np.cumsum([0] + [len(c) for c, _ in entries])[:-1].astype(np.int32)
+    h.addRows(len(names), np.array(lower), np.array(upper), int(sum(len(c) for c, _ in entries)), starts,
+              np.concatenate([c for c, _ in entries]), np.concatenate([v for _, v in entries]))
+    for i, name in enumerate(names):
+        h.passRowName(i, name)
+    return h, {name: i for i, name in enumerate(names)}

@@ -1,15 +1,23 @@
-"""The design a design-table row realises, in closed form, and its objectives.
+"""The design a design-table row realises, in closed form, and its objectives for every row at once.
 
 For one row every discrete choice is fixed except the batteries, and for those the least-cost
 design is closed-form (resources.design_robot: C_t = E_t, cheapest mass-feasible technology, ties
-cost -> mass -> catalog order).
+cost -> mass -> catalog order). ``row_point`` builds that design for one row; ``row_objectives``
+computes the objectives of every row with numpy, in the same floating-point operations in the
+same order as row_point (so the values are bit-identical and can be compared exactly with the
+points the solvers return); ``candidate_mask`` says which rows are designs the problem admits.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
 from ..front import FrontPoint, TypeDesign, evaluate_design
-from ..objectives import BUDGETS
-from ..problem import DesignProblem
-from ..resources import design_robot
+from ..objectives import BUDGETS, OBJECTIVES
+from ..problem import DesignProblem, limit_exclusions
+from ..resources import MASS_TOLERANCE, battery_mass_budget_kg, design_robot
 
 
 def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None = None) -> FrontPoint:
@@ -38,3 +46,101 @@ def within_budgets(point: FrontPoint, constraints) -> bool:
         if budget is not None and getattr(point, objective) > budget:
             return False
     return True
+
+
+@dataclass(frozen=True)
+class RowObjectives:
+    """Per design-table row: whether it realises a design, and that design's objectives.
+
+    designed: feasible in simulation, finite time, and every type's energy fits a battery
+              (the given one where ``batteries`` imposes it) under the mass limit.
+    values:   objective name -> array; equal to row_point(row).<objective> bit for bit where
+              ``designed``, NaN elsewhere.
+    """
+
+    designed: np.ndarray
+    values: dict
+
+    def matrix(self, objectives=OBJECTIVES) -> np.ndarray:
+        return np.column_stack([self.values[j] for j in objectives]) if len(self.designed) else np.zeros(
+            (0, len(objectives)))
+
+
+def row_objectives(problem: DesignProblem, batteries: dict[str, str] | None = None) -> RowObjectives:
+    """row_point's objectives for every row, vectorised per (type, variant). O(R * types * batteries).
+
+    Replicates design_robot's choice (the least battery cost E / alpha among the technologies
+    with E / rho <= budget + tolerance, then least mass, then catalog order: strict comparisons
+    in catalog order) and evaluate_design's sums (types in order, n * ((actuation + sensing) +
+    battery)), so no value differs from row_point in the last bit.
+    """
+    table, catalog = problem.table, problem.catalog
+    n_rows = len(table)
+    time_s = np.asarray(table["time_s"], dtype=float)
+    designed = np.asarray(table["feasible"], dtype=bool) & np.isfinite(time_s)
+    feasible = designed.copy()
+    cost, energy = np.zeros(n_rows), np.zeros(n_rows)
+    for t in problem.robot_types:
+        n, e, variants = _type_columns(problem, t, feasible)
+        present = n > 0
+        if not present.any():
+            continue
+        unit = np.full(n_rows, np.nan)
+        for v in catalog.variants(t):
+            rows = present & (variants == v)
+            if not rows.any():
+                continue
+            a, s = catalog.actuation_module(t, v), catalog.sensing_module(t)
+            limit_kg = battery_mass_budget_kg(catalog, t, v) + MASS_TOLERANCE * a.m_max_kg
+            ev = e[rows]
+            best_cost, best_mass = np.full(ev.shape, np.inf), np.full(ev.shape, np.inf)
+            found = np.zeros(ev.shape, dtype=bool)
+            for b in catalog.batteries:
+                if batteries and t in batteries and b.technology != batteries[t]:
+                    continue
+                c, mass = ev / b.alpha_wh_per_usd, ev / b.rho_wh_per_kg
+                better = (mass <= limit_kg) & (~found | (c < best_cost) | ((c == best_cost) & (mass < best_mass)))
+                best_cost, best_mass = np.where(better, c, best_cost), np.where(better, mass, best_mass)
+                found |= better
+            unit[rows] = np.where(found, (a.cost_usd + s.cost_usd) + best_cost, np.nan)
+        designed &= ~present | ~np.isnan(unit)
+        cost = cost + np.where(present, n * unit, 0.0)
+        energy = energy + np.where(present, n * e, 0.0)
+    nan = np.where(designed, 0.0, np.nan)
+    return RowObjectives(designed, {"cost_usd": np.where(designed, cost, np.nan), "energy_wh": energy + nan,
+                                    "time_s": time_s + nan})
+
+
+def _type_columns(problem: DesignProblem, t: str, feasible: np.ndarray):
+    """Counts, energies and variants of type ``t``, checked: ValueError naming row and column."""
+    table = problem.table
+    n = np.asarray(pd.to_numeric(table[f"n_{t}"], errors="coerce"), dtype=float)
+    bad = ~np.isfinite(n) | (n < 0) | (n != np.round(n))
+    if bad.any():
+        raise ValueError(f"design table row {int(np.flatnonzero(bad)[0])}: n_{t} must be a non-negative integer")
+    e = np.asarray(pd.to_numeric(table[f"energy_wh_{t}"], errors="coerce"), dtype=float)
+    bad = feasible & (n > 0) & ~(np.isfinite(e) & (e >= 0))
+    if bad.any():
+        raise ValueError(f"design table row {int(np.flatnonzero(bad)[0])}: energy_wh_{t} must be a finite "
+                         f"non-negative number on a feasible row")
+    variants = table[f"actuation_{t}"].astype(str).to_numpy()
+    known = problem.catalog.variants(t)
+    bad = (n > 0) & ~np.isin(variants, np.array(known, dtype=str))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"design table row {i}: actuation_{t} = {variants[i]!r} is not a catalog variant of "
+                         f"{t} ({', '.join(sorted(known))})")
+    return n, e, variants
+
+
+def candidate_mask(problem: DesignProblem, rows: RowObjectives) -> np.ndarray:
+    """Rows that realise a design the problem admits: designed, within every fleet limit
+    (problem.limit_exclusions) and every budget (inclusive)."""
+    ok = rows.designed.copy()
+    for excluded in limit_exclusions(problem).values():
+        ok &= ~excluded
+    for objective, name in BUDGETS.items():
+        budget = getattr(problem.constraints, name)
+        if budget is not None:
+            ok &= rows.values[objective] <= budget
+    return ok
