@@ -98,12 +98,12 @@ def test_query_without_a_design_returns_none(milp):
 
 
 def test_re_solves_reuse_the_model_and_are_order_independent(milp):
-    model, solves = milp.highs, milp.n_solves
+    model, queries = milp.highs, milp.n_solves + milp.n_singletons
     first = milp.minimize("cost_usd", {"time_s": 900.0})
     milp.minimize("energy_wh", {"cost_usd": 8000.0})
     again = milp.minimize("cost_usd", {"time_s": 900.0})
     assert again == first and milp.highs is model
-    assert milp.n_solves == solves + 6  # two stages per query
+    assert milp.n_solves + milp.n_singletons == queries + 6  # two stages per query, none empty
 
 
 def test_fix_pins_design_fields(problem, milp, candidates):

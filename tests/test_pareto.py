@@ -33,16 +33,16 @@ def assert_equal_fronts(problem, objectives=OBJECTIVES, milp=None):
 
 
 def test_upper_bounds_of_a_2d_staircase():
-    bounds = [(math.inf, math.inf)]
+    bounds = np.full((1, 2), math.inf)
     for z in [(2.0, 2.0), (1.0, 3.0), (3.0, 1.0)]:
         bounds = _update_upper_bounds(bounds, z)
-    assert sorted(bounds) == [(1.0, math.inf), (2.0, 3.0), (3.0, 2.0), (math.inf, 1.0)]
+    assert sorted(map(tuple, bounds.tolist())) == [(1.0, math.inf), (2.0, 3.0), (3.0, 2.0), (math.inf, 1.0)]
 
 
 def test_upper_bounds_describe_the_search_region_in_3d():
     """z is weakly dominated by no found point <=> z lies in an open box {z < u}; no box redundant."""
     rng = np.random.default_rng(3)
-    found, bounds = [], [(math.inf,) * 3]
+    found, bounds = [], np.full((1, 3), math.inf)
     for z in map(tuple, rng.integers(0, 6, size=(60, 3)).astype(float)):
         if not any(all(n <= c for n, c in zip(f, z)) for f in found):
             found.append(z)
@@ -51,7 +51,7 @@ def test_upper_bounds_describe_the_search_region_in_3d():
     for z in itertools.product(np.arange(-0.5, 7, 0.5), repeat=3):
         free = not any(all(n <= c for n, c in zip(f, z)) for f in found)
         assert free == any(all(c < u for c, u in zip(z, b)) for b in bounds), z
-    for a, b in itertools.permutations(bounds, 2):
+    for a, b in itertools.permutations(bounds.tolist(), 2):
         assert not all(x <= y for x, y in zip(a, b))
 
 
@@ -64,12 +64,13 @@ def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ti
     front = assert_equal_fronts(problem)
     stats = front.stats
     assert front.solver == "milp" and stats["front_size"] == len(front.points) > 3
-    # Every box is emptied or yields a point; an empty box costs no solve, every other query one
-    # (plus certificate re-solves), and the relaxation was integral every time.
+    # Every box is emptied or yields a point; a query leaving no row or one row costs no solve,
+    # every other query one (plus certificate re-solves), and the relaxation was integral every time.
     assert stats["stage1_queries"] == len(front.points) + stats["boxes_emptied"]
     assert stats["stage2_queries"] == len(front.points) and stats["dominated_dropped"] == 0
     assert stats["empty_queries"] == stats["boxes_emptied"] and stats["branch_and_bound"] == 0
-    assert stats["milp_solves"] == len(front.points) * 2 + stats["retries"]
+    assert stats["milp_solves"] + stats["singleton_queries"] == len(front.points) * 2 + stats["retries"]
+    assert stats["milp_solves"] > 0
     assert stats["solves_per_point"] == stats["milp_solves"] / len(front.points)
     for p in front.points:
         assert evaluate_design(CATALOG, p.planner, p.types, p.time_s) == p

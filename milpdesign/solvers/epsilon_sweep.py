@@ -57,15 +57,24 @@ from .milp_model import DesignMILP
 from .row_design import row_point
 
 
-def _update_upper_bounds(bounds: list[tuple], z: tuple) -> list[tuple]:
-    """U(N + {z}) from U(N): split every box containing z, drop redundant local upper bounds."""
-    split = [u for u in bounds if all(zj < uj for zj, uj in zip(z, u))]
-    kept = [u for u in bounds if not all(zj < uj for zj, uj in zip(z, u))]
-    candidates = {u[:j] + (z[j],) + u[j + 1:] for u in split for j in range(len(z))}
-    pool = kept + sorted(candidates)
-    fresh = [c for c in sorted(candidates)
-             if not any(o != c and all(ci <= oi for ci, oi in zip(c, o)) for o in pool)]
-    return kept + fresh
+def _update_upper_bounds(bounds: np.ndarray, z) -> np.ndarray:
+    """U(N + {z}) from U(N) (rows of ``bounds``): split every box containing z, drop redundant ones.
+
+    A split box u gives the candidates (z_j, u_-j); a candidate is redundant when another local
+    upper bound (kept or candidate) is componentwise >= it. O(|U| * splits * k) numpy.
+    """
+    z = np.asarray(z, dtype=float)
+    inside = np.all(z < bounds, axis=1)
+    kept, split = bounds[~inside], bounds[inside]
+    k = len(z)
+    candidates = np.repeat(split, k, axis=0)
+    j = np.tile(np.arange(k), len(split))
+    candidates[np.arange(len(candidates)), j] = z[j]
+    candidates = np.unique(candidates, axis=0)  # sorted and deduplicated
+    pool = np.vstack([kept, candidates])
+    below = np.all(candidates[:, None, :] <= pool[None, :, :], axis=2)
+    equal = np.all(candidates[:, None, :] == pool[None, :, :], axis=2)
+    return np.vstack([kept, candidates[~np.any(below & ~equal, axis=1)]])
 
 
 class _Sweep:
@@ -83,21 +92,21 @@ class _Sweep:
     def run(self) -> list[int]:
         """The rows carrying the front's points, in the order found."""
         rows: list[int] = []
-        upper = [(math.inf,) * len(self.objectives)]
-        while upper:
-            u = upper.pop()
+        upper = np.full((1, len(self.objectives)), math.inf)
+        while len(upper):
+            u, upper = upper[-1], upper[:-1]
             first = self.stage1(u)
             if first is None:
                 self.counts["boxes_emptied"] += 1
                 continue
             rows.append(self.stage2(first))
-            upper = _update_upper_bounds(upper + [u], self.vector(rows[-1]))
+            upper = _update_upper_bounds(np.vstack([upper, u]), self.vector(rows[-1]))
         return rows
 
-    def stage1(self, u: tuple) -> int | None:
+    def stage1(self, u: np.ndarray) -> int | None:
         """min f1 s.t. f_j < u_j for every j (exact: see milp_model); None when the box is empty."""
         self.counts["stage1_queries"] += 1
-        strict = {j: b for j, b in zip(self.objectives, u) if math.isfinite(b)}
+        strict = {j: float(b) for j, b in zip(self.objectives, u) if math.isfinite(b)}
         return self.milp.solve_row({self.f1: 1.0}, strict=strict)
 
     def stage2(self, row: int) -> int:
@@ -129,7 +138,7 @@ def solve_milp(problem: DesignProblem, objectives=OBJECTIVES, milp: DesignMILP |
     milp = milp or DesignMILP(problem)
     if milp.problem is not problem:
         raise ValueError("milp was built for a different DesignProblem")
-    before = (milp.n_solves, milp.n_retries, milp.n_empty, milp.n_branch_and_bound)
+    before = (milp.n_solves, milp.n_retries, milp.n_empty, milp.n_singletons, milp.n_branch_and_bound)
     sweep = _Sweep(milp, objectives)
     rows = sweep.run()
     if not rows:
@@ -138,9 +147,10 @@ def solve_milp(problem: DesignProblem, objectives=OBJECTIVES, milp: DesignMILP |
     keep = nondominated_mask(np.array([sweep.vector(r) for r in rows]))
     sweep.counts["dominated_dropped"] = int((~keep).sum())
     points = [row_point(problem, r) for r, k in zip(rows, keep) if k]
-    n_solves, retries, empty, branched = (now - then for now, then in zip(
-        (milp.n_solves, milp.n_retries, milp.n_empty, milp.n_branch_and_bound), before))
+    n_solves, retries, empty, singletons, branched = (now - then for now, then in zip(
+        (milp.n_solves, milp.n_retries, milp.n_empty, milp.n_singletons, milp.n_branch_and_bound), before))
     stats = {"milp_solves": n_solves, "solves_per_point": n_solves / len(points), "front_size": len(points),
-             "rows": len(problem.table), "retries": retries, "empty_queries": empty, "branch_and_bound": branched,
+             "rows": len(problem.table), "retries": retries, "empty_queries": empty, "singleton_queries": singletons,
+             "branch_and_bound": branched,
              **sweep.counts, "build_time_s": milp.build_time_s, "wall_time_s": time.perf_counter() - tick}
     return Front(objectives, points, solver="milp", stats=stats)

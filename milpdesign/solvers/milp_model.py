@@ -28,7 +28,9 @@ or that no design, fleet limit or budget admits, gets column upper bound 0 (high
 changeColsBounds on the columns whose bound moved; nothing is rebuilt). A strict bound becomes
 the closed bound eps_j = the largest value of f_j below u_j among the rows left, so the epsilon
 of the epsilon-constraint is exact per query (no design lost to a too-large epsilon, none let in
-by a solver tolerance). A query that leaves no row is infeasible without a solve.
+by a solver tolerance). A query that leaves no row is infeasible, and one that leaves a single
+row is solved by it (one_row fixes its z to 1), without a HiGHS run (``n_empty``,
+``n_singletons``): most stage-2 queries of a sweep are of that kind.
 
 Solving. Every bound is then implied for every row left, so the feasible set of the relaxation
 is the simplex over those rows and each of its vertices is one row: the relaxation is integral.
@@ -99,9 +101,10 @@ class DesignMILP:
         self._z = np.arange(self._n_rows, dtype=np.int32)
         self._f = np.arange(self._n_rows, self._n_rows + len(OBJECTIVES), dtype=np.int32)
         self.values = self.rows.matrix()  # R x OBJECTIVES, exact (row_design.row_objectives)
+        self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
         self._z_upper = self.rows.designed.astype(float)  # the z column upper bounds HiGHS holds
         self.build_time_s = time.perf_counter() - tick
-        self.n_solves = self.n_retries = self.n_empty = self.n_branch_and_bound = 0
+        self.n_solves = self.n_retries = self.n_empty = self.n_singletons = self.n_branch_and_bound = 0
         self.solve_time_s = 0.0
 
     # -- queries ---------------------------------------------------------------------------------
@@ -120,27 +123,31 @@ class DesignMILP:
             free[exclude] = False
         column = {j: i for i, j in enumerate(OBJECTIVES)}
         for j, b in upper.items():
-            free &= self.values[:, column[j]] <= b
+            free &= self._by_objective[j] <= b
         for j, u in strict.items():
-            free &= self.values[:, column[j]] < u
+            free &= self._by_objective[j] < u
         w = np.array([float(weights.get(j, 0.0)) for j in OBJECTIVES])
         while True:
-            if not free.any():
+            left = np.flatnonzero(free)
+            if len(left) == 0:
                 self.n_empty += 1
                 return None
+            if len(left) == 1:  # one_row then fixes z = 1 for the only row left: decided by presolve
+                self.n_singletons += 1
+                return int(left[0])
             f_upper = np.full(len(OBJECTIVES), math.inf)
             for j, b in upper.items():
                 f_upper[column[j]] = b
             for j in strict:  # the exact epsilon: the largest value left below the strict bound
-                f_upper[column[j]] = min(f_upper[column[j]], float(self.values[free, column[j]].max()))
+                f_upper[column[j]] = min(f_upper[column[j]], float(self._by_objective[j][left].max()))
             row = self._run(free, f_upper, w, start)
             # Certificate: no row left is strictly better than the answer, in exact arithmetic.
-            objective = self.values[free] @ w
+            objective = self.values[left] @ w
             better = objective < self.values[row] @ w
             if not better.any():
                 return row
             self.n_retries += 1
-            free[np.flatnonzero(free)[~better]] = False
+            free[left[~better]] = False
 
     def _run(self, free: np.ndarray, f_upper: np.ndarray, w: np.ndarray, start: int | None) -> int:
         """One HiGHS solve over the ``free`` rows: the relaxation, then branch and bound if needed."""
@@ -235,10 +242,12 @@ class DesignMILP:
         self._set_cost_coefficients(imposed)
         self.rows, self.admitted = imposed, candidate_mask(self.problem, imposed)
         self.values, self._batteries = imposed.matrix(), batteries
+        self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
 
         def restore():
             self._set_cost_coefficients(saved[0])
             self.rows, self.admitted, self.values, self._batteries = saved
+            self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
 
         return restore
 
