@@ -11,29 +11,21 @@ Usage (from the repo root):
 
     PYTHONPATH=. /work/venv/bin/python benchmarks/bench_antichain.py             # 1x, 10x, 100x
     PYTHONPATH=. /work/venv/bin/python benchmarks/bench_antichain.py --scales 1 10 --objectives cost_usd time_s
-
-A missing solver (milpdesign.solvers.epsilon_sweep.solve_milp not written yet) prints "n/a".
 """
 from __future__ import annotations
 
 import argparse
-import importlib
 import time
 
-from milpdesign.solvers.antichain import solve_antichain
 from milpdesign.catalog import load_catalog
 from milpdesign.front import fronts_equal
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
+from milpdesign.solvers.antichain import solve_antichain
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.epsilon_sweep import solve_milp
 from tests.synthetic import synthetic_design_table
 
 BASE_ROWS = 1026
-
-
-def _peer(module: str, name: str):
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError):
-        return None
 
 
 def _timed(solver, problem, objectives):
@@ -62,8 +54,6 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     objectives = tuple(args.objectives)
     catalog = load_catalog()
-    solve_milp = _peer("milpdesign.solvers.epsilon_sweep", "solve_milp")
-    solve_enumerate = _peer("milpdesign.solvers.enumeration", "solve_enumerate")
     print(f"objectives {objectives}, seed {args.seed}, ties {args.ties}; times in wall seconds")
     header = (f"{'rows':>7} {'antichain':>9} {'milp':>8} {'enum':>8} {'ac/milp':>7} {'ac/enum':>7} "
               f"{'front':>5} {'w_pee':>6} {'w_down':>6} {'loops':>6} {'kleene':>7} {'k_max':>5}  agree")

@@ -157,11 +157,11 @@ def test_a_suboptimal_solver_answer_is_caught_by_the_exact_certificate(problem, 
     honest = milp._run
     calls = []
 
-    def worst_first(free, f_upper, w, start):  # first answer: the worst row left, as a broken solver might
+    def worst_first(left, f_upper, w, start):  # first answer: the worst row left, as a broken solver might
         calls.append(1)
         if len(calls) == 1:
-            return int(np.flatnonzero(free)[np.argmax(milp.values[free] @ w)])
-        return honest(free, f_upper, w, start)
+            return int(left[np.argmax(milp.values[left] @ w)])
+        return honest(left, f_upper, w, start)
 
     monkeypatch.setattr(milp, "_run", worst_first)
     row = milp.solve_row({"cost_usd": 1.0})

@@ -66,10 +66,13 @@ def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ti
     assert front.solver == "milp" and stats["front_size"] == len(front.points) > 3
     # Every box is emptied or yields a point; a query leaving no row or one row costs no solve,
     # every other query one (plus certificate re-solves), and the relaxation was integral every time.
-    assert stats["stage1_queries"] == len(front.points) + stats["boxes_emptied"]
-    assert stats["stage2_queries"] == len(front.points) and stats["dominated_dropped"] == 0
-    assert stats["empty_queries"] == stats["boxes_emptied"] and stats["branch_and_bound"] == 0
-    assert stats["milp_solves"] + stats["singleton_queries"] == len(front.points) * 2 + stats["retries"]
+    seeded = len(front.points) - stats["stage2_queries"]  # points found by the weighted-sum seeds
+    assert 1 <= seeded <= stats["seed_queries"] <= 4 and stats["dominated_dropped"] == 0
+    assert stats["stage1_queries"] == stats["stage2_queries"] + stats["boxes_emptied"]
+    assert stats["empty_queries"] == stats["boxes_emptied"] + stats["seed_queries"] - seeded
+    assert stats["branch_and_bound"] == 0
+    assert stats["milp_solves"] + stats["singleton_queries"] + stats["empty_queries"] == (
+        stats["seed_queries"] + stats["stage1_queries"] + stats["stage2_queries"] + stats["retries"])
     assert stats["milp_solves"] > 0
     assert stats["solves_per_point"] == stats["milp_solves"] / len(front.points)
     for p in front.points:

@@ -93,67 +93,101 @@ class DesignMILP:
     def __init__(self, problem: DesignProblem, threads: int = 1):
         tick = time.perf_counter()
         self.problem = problem
-        self.rows = row_objectives(problem)
-        self.admitted = candidate_mask(problem, self.rows)
+        self._threads = threads
+        self._exclusions = limit_exclusions(problem)
+        self._use_rows(row_objectives(problem), None)
         self._check_magnitudes()
-        self.highs, self.row_index = build_model(problem, self.rows, threads)
-        self._n_rows = len(problem.table)
-        self._z = np.arange(self._n_rows, dtype=np.int32)
-        self._f = np.arange(self._n_rows, self._n_rows + len(OBJECTIVES), dtype=np.int32)
-        self.values = self.rows.matrix()  # R x OBJECTIVES, exact (row_design.row_objectives)
-        self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
-        self._z_upper = self.rows.designed.astype(float)  # the z column upper bounds HiGHS holds
+        self._load(np.arange(len(problem.table)))
         self.build_time_s = time.perf_counter() - tick
         self.n_solves = self.n_retries = self.n_empty = self.n_singletons = self.n_branch_and_bound = 0
+        self.n_loads = 1
         self.solve_time_s = 0.0
+
+    def _use_rows(self, rows: RowObjectives, batteries: dict | None) -> None:
+        """Take ``rows`` (row_objectives, ``batteries`` imposed or None) as the queries' data."""
+        self.rows, self._batteries = rows, batteries
+        self.admitted = candidate_mask(self.problem, rows)
+        self._admitted_rows = np.flatnonzero(self.admitted)
+        self.values = rows.matrix()  # R x OBJECTIVES, exact (row_design.row_objectives)
+        self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
+
+    def _load(self, columns: np.ndarray) -> None:
+        """(Re)build the HiGHS model with z columns for the rows ``columns`` (ascending)."""
+        self.highs, self.row_index = build_model(self.problem, self.rows, self._exclusions, columns, self._threads)
+        self._col_row = columns  # z column -> design-table row
+        self._in_model = np.zeros(len(self.problem.table), dtype=bool)
+        self._in_model[columns] = True
+        self._z_upper = self.rows.designed[columns].astype(float)  # the z column bounds HiGHS holds
+        self._f = np.arange(len(columns), len(columns) + len(OBJECTIVES), dtype=np.int32)
+
+    def focus(self, rows: np.ndarray) -> None:
+        """Keep only the columns of ``rows`` (ascending positions): the caller knows no query needs
+        the others for a while (epsilon_sweep: rows outside the search region). A query that
+        needs a dropped row reloads the full model first, so answers never change."""
+        self._load(rows[self._in_model[rows]])
+        self.n_loads += 1
+
+    @property
+    def n_columns(self) -> int:
+        """z columns in the HiGHS model now (R, or fewer after focus)."""
+        return len(self._col_row)
 
     # -- queries ---------------------------------------------------------------------------------
     def solve_row(self, weights: dict[str, float], upper: dict[str, float] | None = None,
-                  strict: dict[str, float] | None = None, exclude=None, start: int | None = None) -> int | None:
+                  strict: dict[str, float] | None = None, exclude=None, start: int | None = None,
+                  among: np.ndarray | None = None) -> int | None:
         """Minimise sum weights[j] f_j s.t. f_j <= upper[j] and f_j < strict[j]; the row or None.
 
-        Exact (module docstring). ``exclude`` (bool mask or row positions) bars rows for this
-        query; ``start`` is an incumbent row to warm-start from (ignored if it is not feasible).
-        Raises RuntimeError when HiGHS ends without a proof either way.
+        Exact (module docstring). ``exclude`` (bool mask over rows) bars rows for this query;
+        ``start`` is an incumbent row to warm-start from (ignored if it is not feasible);
+        ``among`` (ascending admitted row positions) promises that no other row can meet the
+        bounds, so the presolve only looks at those (epsilon_sweep: the search region). Raises
+        RuntimeError when HiGHS ends without a proof either way.
         """
         upper, strict = upper or {}, strict or {}
         check_objective_names(list(weights) + list(upper) + list(strict))
-        free = self.admitted.copy()
-        if exclude is not None:
-            free[exclude] = False
-        column = {j: i for i, j in enumerate(OBJECTIVES)}
+        rows = self._admitted_rows if among is None else among
+        keep = np.ones(len(rows), dtype=bool) if exclude is None else ~exclude[rows]
         for j, b in upper.items():
-            free &= self._by_objective[j] <= b
+            keep &= self._by_objective[j][rows] <= b
         for j, u in strict.items():
-            free &= self._by_objective[j] < u
+            keep &= self._by_objective[j][rows] < u
+        left = rows[keep]
+        column = {j: i for i, j in enumerate(OBJECTIVES)}
         w = np.array([float(weights.get(j, 0.0)) for j in OBJECTIVES])
         while True:
-            left = np.flatnonzero(free)
             if len(left) == 0:
                 self.n_empty += 1
                 return None
             if len(left) == 1:  # one_row then fixes z = 1 for the only row left: decided by presolve
                 self.n_singletons += 1
                 return int(left[0])
+            if not self._in_model[left].all():
+                self._load(np.arange(len(self.problem.table)))
+                self.n_loads += 1
             f_upper = np.full(len(OBJECTIVES), math.inf)
             for j, b in upper.items():
                 f_upper[column[j]] = b
             for j in strict:  # the exact epsilon: the largest value left below the strict bound
                 f_upper[column[j]] = min(f_upper[column[j]], float(self._by_objective[j][left].max()))
-            row = self._run(free, f_upper, w, start)
-            # Certificate: no row left is strictly better than the answer, in exact arithmetic.
+            row = self._run(left, f_upper, w, start)
+            # Certificate: no row left is strictly better than the answer, in exact arithmetic
+            # (one vector of sums, so the answer is compared with its own sum bit for bit; each
+            # retry drops at least the answer, so the loop ends).
             objective = self.values[left] @ w
-            better = objective < self.values[row] @ w
+            better = objective < objective[np.searchsorted(left, row)]
             if not better.any():
                 return row
             self.n_retries += 1
-            free[left[~better]] = False
+            left = left[better]
 
-    def _run(self, free: np.ndarray, f_upper: np.ndarray, w: np.ndarray, start: int | None) -> int:
-        """One HiGHS solve over the ``free`` rows: the relaxation, then branch and bound if needed."""
+    def _run(self, left: np.ndarray, f_upper: np.ndarray, w: np.ndarray, start: int | None) -> int:
+        """One HiGHS solve over the rows ``left``: the relaxation, then branch and bound if needed."""
         h = self.highs
         tick = time.perf_counter()
-        upper = free.astype(float)
+        columns = np.searchsorted(self._col_row, left)
+        upper = np.zeros(len(self._col_row))
+        upper[columns] = 1.0
         changed = np.flatnonzero(upper != self._z_upper).astype(np.int32)
         if len(changed):  # only the columns whose bound moved: the simplex basis stays valid
             h.changeColsBounds(len(changed), changed, np.zeros(len(changed)), upper[changed])
@@ -163,14 +197,14 @@ class DesignMILP:
         z = self._solve(relaxation=True)
         if not np.all(np.abs(z - np.round(z)) <= INTEGRALITY_TOLERANCE):
             self.n_branch_and_bound += 1
-            if start is not None and free[start]:
-                solution = np.zeros(self._n_rows + len(self._f))
-                solution[start] = 1.0
-                solution[self._n_rows:] = self.values[start]
+            if start is not None and start in left:
+                solution = np.zeros(len(self._col_row) + len(self._f))
+                solution[np.searchsorted(self._col_row, start)] = 1.0
+                solution[len(self._col_row):] = self.values[start]
                 h.setSolution(len(solution), np.arange(len(solution), dtype=np.int32), solution)
             z = self._solve(relaxation=False)
         self.solve_time_s += time.perf_counter() - tick
-        return int(np.argmax(np.where(free, z, -1.0)))
+        return int(left[np.argmax(z[columns])])
 
     def _solve(self, relaxation: bool) -> np.ndarray:
         h = self.highs
@@ -181,9 +215,7 @@ class DesignMILP:
         if status != highspy.HighsModelStatus.kOptimal:
             # Every row left meets the bounds, so the query is feasible: any other status is a failure.
             raise RuntimeError(f"HiGHS ended with {h.modelStatusToString(status)} (solve {self.n_solves})")
-        return np.asarray(h.getSolution().col_value[:self._n_rows])
-
-    _batteries: dict | None = None  # technologies imposed by the running minimize(fix=...)
+        return np.asarray(h.getSolution().col_value[:len(self._col_row)])
 
     def minimize(self, objective: str, bounds: dict[str, float] | None = None,
                  fix: dict | None = None) -> FrontPoint | None:
@@ -236,26 +268,16 @@ class DesignMILP:
         return out
 
     def _impose_batteries(self, batteries: dict[str, str]):
-        """Per-row values with ``batteries`` imposed, swapped into the model; returns the undo."""
-        saved = (self.rows, self.admitted, self.values, self._batteries)
-        imposed = row_objectives(self.problem, batteries)
-        self._set_cost_coefficients(imposed)
-        self.rows, self.admitted = imposed, candidate_mask(self.problem, imposed)
-        self.values, self._batteries = imposed.matrix(), batteries
-        self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
+        """Per-row values with ``batteries`` imposed, loaded into the model; returns the undo."""
+        saved, columns = (self.rows, self._batteries), self._col_row
+        self._use_rows(row_objectives(self.problem, batteries), batteries)
+        self._load(columns)
 
         def restore():
-            self._set_cost_coefficients(saved[0])
-            self.rows, self.admitted, self.values, self._batteries = saved
-            self._by_objective = {j: np.ascontiguousarray(self.values[:, i]) for i, j in enumerate(OBJECTIVES)}
+            self._use_rows(*saved)
+            self._load(columns)
 
         return restore
-
-    def _set_cost_coefficients(self, rows: RowObjectives) -> None:
-        cost = np.nan_to_num(rows.values["cost_usd"], nan=0.0)
-        changed = np.flatnonzero(cost != np.nan_to_num(self.rows.values["cost_usd"], nan=0.0))
-        for r in changed:
-            self.highs.changeCoeff(self.row_index["def_cost_usd"], int(r), -float(cost[r]))
 
     def _check_magnitudes(self) -> None:
         """Refuse values HiGHS would read as infinite, naming the catalog value responsible."""
@@ -290,22 +312,24 @@ def too_large_error(problem: DesignProblem, objective: str, row: int, value: flo
                       f"{value:g} USD, beyond what the MILP can represent ({MAX_COEFFICIENT:g})", field=field)
 
 
-def build_model(problem: DesignProblem, rows: RowObjectives, threads: int = 1) -> tuple[highspy.Highs, dict]:
-    """The HiGHS model of the module docstring; returns it and {row name: row index}.
+def build_model(problem: DesignProblem, rows: RowObjectives, exclusions: dict, columns: np.ndarray,
+                threads: int = 1) -> tuple[highspy.Highs, dict]:
+    """The HiGHS model of the module docstring over the rows ``columns``; returns it and {row name: index}.
 
-    Columns 0..R-1 are z (binary; upper bound 0 where the row realises no design), then f in
-    OBJECTIVES order. Built from numpy arrays in CSR form: O(R) and no per-row Python objects.
+    Column i < len(columns) is z of row columns[i] (binary; upper bound 0 where the row realises
+    no design), then f in OBJECTIVES order. ``exclusions`` is problem.limit_exclusions. Built from
+    numpy arrays in CSR form: O(R) and no per-row Python objects.
     """
-    n_rows = len(problem.table)
+    n_z = len(columns)
     h = highspy.Highs()
     for key, value in {**HIGHS_OPTIONS, "threads": threads}.items():
         h.setOptionValue(key, value)
-    n_cols = n_rows + len(OBJECTIVES)
-    h.addVars(n_cols, np.r_[np.zeros(n_rows), np.full(len(OBJECTIVES), -math.inf)],
-              np.r_[rows.designed.astype(float), np.full(len(OBJECTIVES), math.inf)])
-    if n_rows:
-        h.changeColsIntegrality(n_rows, np.arange(n_rows, dtype=np.int32),
-                                np.full(n_rows, int(highspy.HighsVarType.kInteger), dtype=np.uint8))
+    designed = rows.designed[columns]
+    h.addVars(n_z + len(OBJECTIVES), np.r_[np.zeros(n_z), np.full(len(OBJECTIVES), -math.inf)],
+              np.r_[designed.astype(float), np.full(len(OBJECTIVES), math.inf)])
+    if n_z:
+        h.changeColsIntegrality(n_z, np.arange(n_z, dtype=np.int32),
+                                np.full(n_z, int(highspy.HighsVarType.kInteger), dtype=np.uint8))
     names, lower, upper, entries = [], [], [], []  # entries: (column indices, coefficients) per row
 
     def add(name, lo, hi, cols, coefs):
@@ -314,18 +338,18 @@ def build_model(problem: DesignProblem, rows: RowObjectives, threads: int = 1) -
         upper.append(hi)
         entries.append((np.asarray(cols, dtype=np.int32), np.asarray(coefs, dtype=float)))
 
-    designed = np.flatnonzero(rows.designed)
-    add("one_row", 1.0, 1.0, np.arange(n_rows), np.ones(n_rows))
+    live = np.flatnonzero(designed)
+    add("one_row", 1.0, 1.0, np.arange(n_z), np.ones(n_z))
     for i, j in enumerate(OBJECTIVES):
-        add(f"def_{j}", 0.0, 0.0, np.r_[designed, n_rows + i], np.r_[-rows.values[j][designed], 1.0])
-    for name, excluded in limit_exclusions(problem).items():
-        if excluded.any():
-            cols = np.flatnonzero(excluded)
+        add(f"def_{j}", 0.0, 0.0, np.r_[live, n_z + i], np.r_[-rows.values[j][columns[live]], 1.0])
+    for name, excluded in exclusions.items():
+        cols = np.flatnonzero(excluded[columns])
+        if len(cols):
             add(f"limit_{name}", 0.0, 0.0, cols, np.ones(len(cols)))
     for i, j in enumerate(OBJECTIVES):
         budget = getattr(problem.constraints, BUDGETS[j])
         if budget is not None:
-            add(f"budget_{j}", -math.inf, float(budget), [n_rows + i], [1.0])
+            add(f"budget_{j}", -math.inf, float(budget), [n_z + i], [1.0])
     starts = np.cumsum([0] + [len(c) for c, _ in entries])[:-1].astype(np.int32)
     h.addRows(len(names), np.array(lower), np.array(upper), int(sum(len(c) for c, _ in entries)), starts,
               np.concatenate([c for c, _ in entries]), np.concatenate([v for _, v in entries]))
