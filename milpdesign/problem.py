@@ -74,7 +74,8 @@ class DesignProblem:
 def row_admissible(row, constraints: Constraints, robot_types=ROBOT_TYPES) -> bool:
     """Fleet limits of ``constraints`` on one design-table row (budgets excluded).
 
-    The reference semantics: the MILP encodes the same conditions as linear constraints.
+    The reference semantics; limit_exclusions is its vectorised form (used by the enumeration and
+    for the MILP's limit constraints), checked against it by the tests.
     """
     if not row["feasible"] or not math.isfinite(row["time_s"]):
         return False

@@ -15,9 +15,9 @@ an empty box needs no HiGHS run); otherwise D (nondominated: anything dominating
 would weakly dominate B and have a smaller stage-2 sum) lies in the box, joins N and U is updated
 (every u with D < u is split into (D_j, u_-j), redundant ones removed by pairwise comparison). Each
 box is either emptied or yields a new point, so the loop ends after |N| + (boxes emptied) stage-1
-queries, at most about 3|N| for three objectives; a query whose answer a previous one already
-proves (looser bounds, answer inside the tighter ones) is not re-solved. Complete: every
-nondominated point lies in some box until it is found.
+queries, at most about 3|N| for three objectives. Complete: every nondominated point lies in
+some box until it is found. (The previous version cached stage-1 answers across boxes; with f1
+bounded too and empty boxes free, no cached answer was ever reused, so the cache is gone.)
 
 Seeding (not in the reference): before the box loop, N starts with the supported points of up
 to four weighted-sum queries (``_Sweep.seed``, each nondominated by construction). Any set of
@@ -32,14 +32,18 @@ certified optimal in exact float arithmetic (milp_model.DesignMILP.solve_row). S
 not depend on solver tolerances: every front point is exactly nondominated and none is missed.
 A final nondominated filter is kept as a check (``stats["dominated_dropped"]``, always 0).
 
-Cost. Every query costs O(R) numpy work to fix rows out; one the bounds leave empty or with a
+Cost. Every query costs O(region) numpy work to fix rows out (only rows of the search region
+are looked at: the rows no found point weakly dominates, which hold every box); one the bounds
+leave empty or with a
 single row needs no HiGHS run (``stats["empty_queries"]``, ``stats["singleton_queries"]``: nearly
 every stage 2, as the stage-1 answer is usually nondominated already); the others cost one
 HiGHS run of an integral relaxation, itself O(columns). Rows a found point weakly dominates lie
 in no later box (the search region only shrinks), so once the HiGHS model holds twice as many
 columns as the region has rows it is rebuilt over the region (``DesignMILP.focus``, amortised
 O(R); ``stats["model_loads"]``). So a front of |N| points costs at most 2|N| runs over a
-shrinking model, O(|N| R) numpy work and the numpy bound updates.
+shrinking model, O(|N| R) numpy work at most and the numpy bound updates. Measured
+(benchmarks/bench_milp.py): 5-6x the vectorised enumeration's CPU time from 1k to 100k rows;
+Case Study I (1026 rows, 64 points) ~0.03 s, against 14 s before these changes.
 
 Tie rule (shared with every solver): designs with exactly the same objective vector are one front
 point, carried by the design of smallest table row position: after stage 2, the admitted rows

@@ -45,8 +45,15 @@ if some row has a strictly smaller weighted objective (possible only within solv
 the query is re-solved over those rows (counted in ``n_retries``). Bounds and optimality are
 therefore exact; HiGHS chooses the row.
 
+Model size. The model starts with a column per design-table row; ``focus(rows)`` rebuilds it
+over fewer rows when the caller knows the others cannot meet any coming query (the sweep: rows
+outside the search region), because a HiGHS run costs O(columns) even when columns are fixed at
+0 (~0.4 us per column per run measured at 10k-100k columns). A query that needs a dropped row
+reloads the full model first, so focusing never changes an answer.
+
 Fixing a battery technology for one query (``minimize(fix={"battery_<t>": ...})``) swaps in the
-per-row costs with that technology imposed (changeCoeff on def_cost) and restores them after.
+per-row values with that technology imposed (the model is reloaded with them) and restores them
+after.
 
 Model magnitudes: HiGHS treats |coefficients| >= 1e15 as infinite, so a catalog value that
 makes a design's cost reach that (e.g. cost_usd = 1e308) is refused as an InputError naming it.
@@ -86,8 +93,8 @@ class DesignMILP:
         p = milp.minimize("cost_usd", bounds={"time_s": 300.0})   # cheapest design with time <= 300 s
         p.fleet_label, p.cost_usd                                  # None when no design qualifies
 
-    Complexity: building is O(R * types * batteries); a query is O(R) numpy work plus one HiGHS
-    solve whose relaxation is integral (root LP over the rows left).
+    Complexity: building is O(R * types * batteries); a query is O(R) numpy work (O(len(among))
+    with ``among``) plus at most one HiGHS run of an integral relaxation, O(columns).
     """
 
     def __init__(self, problem: DesignProblem, threads: int = 1):
