@@ -61,6 +61,8 @@ makes a design's cost reach that (e.g. cost_usd = 1e308) is refused as an InputE
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 
 import highspy
@@ -319,6 +321,21 @@ def too_large_error(problem: DesignProblem, objective: str, row: int, value: flo
                       f"{value:g} USD, beyond what the MILP can represent ({MAX_COEFFICIENT:g})", field=field)
 
 
+def _new_highs() -> highspy.Highs:
+    """A Highs instance without HiGHS's banner: its C++ core prints one on standard output at the
+    first construction in a process, which options cannot silence, so file descriptor 1 points
+    at /dev/null while it is made."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            return highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def build_model(problem: DesignProblem, rows: RowObjectives, exclusions: dict, columns: np.ndarray,
                 threads: int = 1) -> tuple[highspy.Highs, dict]:
     """The HiGHS model of the module docstring over the rows ``columns``; returns it and {row name: index}.
@@ -328,7 +345,7 @@ def build_model(problem: DesignProblem, rows: RowObjectives, exclusions: dict, c
     numpy arrays in CSR form: O(R) and no per-row Python objects.
     """
     n_z = len(columns)
-    h = highspy.Highs()
+    h = _new_highs()
     for key, value in {**HIGHS_OPTIONS, "threads": threads}.items():
         h.setOptionValue(key, value)
     designed = rows.designed[columns]
