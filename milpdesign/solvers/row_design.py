@@ -104,8 +104,9 @@ def row_objectives(problem: DesignProblem, batteries: dict[str, str] | None = No
                 found |= better
             unit[rows] = np.where(found, (a.cost_usd + s.cost_usd) + best_cost, np.nan)
         designed &= ~present | ~np.isnan(unit)
-        cost = cost + np.where(present, n * unit, 0.0)
-        energy = energy + np.where(present, n * e, 0.0)
+        with np.errstate(over="ignore"):  # inf, as row_point's float arithmetic gives (the MILP refuses it)
+            cost = cost + np.where(present, n * unit, 0.0)
+            energy = energy + np.where(present, n * e, 0.0)
     nan = np.where(designed, 0.0, np.nan)
     return RowObjectives(designed, {"cost_usd": np.where(designed, cost, np.nan), "energy_wh": energy + nan,
                                     "time_s": time_s + nan})
