@@ -8,14 +8,13 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import ROBOT_TYPES, load_catalog
-from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
-from milpdesign.solvers.row_design import row_objectives, row_point
-from milpdesign.problem import limit_exclusions, row_admissible
-from milpdesign.resources import InfeasibleRobot
-from milpdesign.objectives import check_objectives
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design
-from milpdesign.problem import Constraints, DesignProblem, design_table_columns
+from milpdesign.objectives import check_objectives
+from milpdesign.problem import Constraints, DesignProblem, design_table_columns, limit_exclusions, row_admissible
+from milpdesign.resources import InfeasibleRobot
+from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
+from milpdesign.solvers.row_design import row_objectives, row_point
 from tests.synthetic import synthetic_design_table
 
 CATALOG = load_catalog()

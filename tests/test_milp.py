@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from milpdesign.catalog import load_catalog
+from milpdesign.errors import InputError, NoDesignError
+from milpdesign.front import evaluate_design
+from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
+from milpdesign.resources import InfeasibleRobot
+from milpdesign.solvers.antichain import solve_antichain
 from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
 from milpdesign.solvers.epsilon_sweep import solve_milp
-from milpdesign.errors import InputError, NoDesignError
-from milpdesign.solvers.antichain import solve_antichain
-from milpdesign.front import evaluate_design
 from milpdesign.solvers.milp_model import DesignMILP
 from milpdesign.solvers.row_design import row_point
-from milpdesign.resources import InfeasibleRobot
-from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table
 

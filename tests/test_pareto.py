@@ -9,12 +9,12 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import load_catalog
-from milpdesign.solvers.enumeration import solve_enumerate
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design, fronts_equal
-from milpdesign.solvers.milp_model import DesignMILP
-from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, solve_milp
 from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, solve_milp
+from milpdesign.solvers.milp_model import DesignMILP
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table
 

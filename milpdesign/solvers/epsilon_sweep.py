@@ -70,7 +70,6 @@ from ..problem import DesignProblem, explain_infeasibility
 from .milp_model import DesignMILP
 from .row_design import row_point
 
-
 # Below this many columns a HiGHS run is cheap enough that rebuilding the model would not pay.
 FOCUS_MIN_COLUMNS = 256
 
