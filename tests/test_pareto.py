@@ -161,3 +161,19 @@ def test_case_study_sized_table_equals_enumeration(ties):
     assert_equal_fronts(problem, milp=milp)
     for pair in PAIRS:
         assert_equal_fronts(problem, pair, milp=milp)
+
+
+def test_a_focused_model_reloads_for_queries_outside_the_region():
+    # The sweep narrows the HiGHS model to its search region; later queries on the same model
+    # (another front, single queries) need dropped rows back and must answer as a fresh model.
+    problem = DesignProblem(synthetic_design_table(CATALOG, seed=13, n_rows=1500), CATALOG)
+    milp = DesignMILP(problem)
+    front = assert_equal_fronts(problem, milp=milp)
+    assert front.stats["model_loads"] >= 1 and milp.n_columns < len(problem.table)
+    loads = milp.n_loads
+    assert_equal_fronts(problem, ("time_s", "cost_usd"), milp=milp)
+    assert milp.n_loads > loads
+    fresh = DesignMILP(problem)
+    for bound in (800.0, 1500.0):
+        assert milp.minimize("cost_usd", {"time_s": bound}).objectives() == fresh.minimize(
+            "cost_usd", {"time_s": bound}).objectives()
