@@ -25,7 +25,7 @@ log = logging.getLogger("milpdesign")
 
 
 def _objectives(text: str) -> tuple[str, ...]:
-    from .problem import OBJECTIVES
+    from .objectives import OBJECTIVES
     names = tuple(n.strip() for n in text.split(","))
     if len(set(names)) != len(names) or not 2 <= len(names) <= 3 or any(n not in OBJECTIVES for n in names):
         raise argparse.ArgumentTypeError(f"need 2 or 3 distinct names from {','.join(OBJECTIVES)}, got {text!r}")

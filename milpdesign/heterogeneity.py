@@ -18,7 +18,7 @@ Pure functions of a design table (``milpdesign.design_table``) and its fronts:
   :func:`study_comparison` builds the table of a study's first task from the store and compares
   the paper's planners (``simulation.planners.PAPER_PLANNERS``) with the study's other planners.
 
-Fronts are solved by exact enumeration (``milpdesign.enumerate``): identical to the MILP's
+Fronts are solved by exact enumeration (``milpdesign.solvers.enumeration``): identical to the MILP's
 (cross-validated in the test suite) and ~100x faster on these tables.
 """
 from __future__ import annotations
@@ -33,10 +33,11 @@ from simulation.planners import PAPER_PLANNERS
 
 from .catalog import ROBOT_TYPES, Catalog
 from .design_table import build_design_table
-from .enumerate import candidate_points, solve_enumerate
+from .solvers.enumeration import candidate_points, solve_enumerate
 from .front import Front, FrontPoint
 from .indicators import indicator_table
-from .problem import OBJECTIVES, Constraints, DesignProblem
+from .objectives import OBJECTIVES
+from .problem import Constraints, DesignProblem
 from .study import Study
 
 SLOWER_TOLERANCE = 0.01  # a row counts as slower than a sub-fleet beyond this relative margin

@@ -274,7 +274,7 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     from simulation.store import ResultStore
 
     from .design_table import build_design_table, study_runs
-    from .milp import DesignMILP
+    from .solvers.milp_model import DesignMILP
     from .runner import simulate_study
 
     axes = tuple(axes)

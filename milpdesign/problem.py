@@ -23,11 +23,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
 import pandas as pd
 
 from .catalog import ROBOT_TYPES, Catalog
-
-from .objectives import BUDGETS, OBJECTIVES  # noqa: E402
+from .objectives import BUDGETS
 
 
 def design_table_columns(robot_types=ROBOT_TYPES) -> list[str]:
@@ -73,7 +73,8 @@ class DesignProblem:
 def row_admissible(row, constraints: Constraints, robot_types=ROBOT_TYPES) -> bool:
     """Fleet limits of ``constraints`` on one design-table row (budgets excluded).
 
-    The reference semantics: the MILP encodes the same conditions as linear constraints.
+    The reference semantics; limit_exclusions is its vectorised form (used by the enumeration and
+    for the MILP's limit constraints), checked against it by the tests.
     """
     if not row["feasible"] or not math.isfinite(row["time_s"]):
         return False
@@ -102,6 +103,43 @@ def _apart(a: float, b: float) -> tuple[str, str]:
     """``a`` and ``b`` with one decimal, or as many more as it takes to tell them apart."""
     digits = next((d for d in range(1, 16) if f"{a:.{d}f}" != f"{b:.{d}f}"), 16)
     return f"{a:.{digits}f}", f"{b:.{digits}f}"
+
+
+def limit_exclusions(problem: DesignProblem) -> dict[str, np.ndarray]:
+    """Per fleet limit of ``problem.constraints``, the mask of design-table rows it excludes.
+
+    The vectorised form of row_admissible's fleet limits (simulated feasibility and budgets are
+    not limits): a row is admissible iff it is feasible and no mask holds it. Names: planner_limit,
+    max_total, homogeneous, allowed_types, max_per_type_<t>, fixed_actuation_<t>; only limits
+    that are set appear. O(R * types).
+    """
+    table, cons = problem.table, problem.constraints
+    counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in problem.robot_types}
+    present = {t: n > 0 for t, n in counts.items()}
+    out = {}
+    allowed = None
+    if cons.fixed_planner is not None:
+        allowed = {cons.fixed_planner}
+    if cons.planners is not None:
+        allowed = set(cons.planners) & (allowed if allowed is not None else set(cons.planners))
+    if allowed is not None:
+        out["planner_limit"] = ~table["planner"].isin(allowed).to_numpy()
+    if cons.max_total is not None:
+        out["max_total"] = sum(counts.values()) > cons.max_total
+    if cons.homogeneous:
+        out["homogeneous"] = sum(p.astype(int) for p in present.values()) > 1
+    if cons.allowed_types is not None:
+        out["allowed_types"] = np.zeros(len(table), dtype=bool)
+        for t in problem.robot_types:
+            if t not in cons.allowed_types:
+                out["allowed_types"] |= present[t]
+    for t, n_max in cons.max_per_type.items():
+        if t in counts:
+            out[f"max_per_type_{t}"] = counts[t] > n_max
+    for t, variant in cons.fixed_actuation.items():
+        if t in counts:
+            out[f"fixed_actuation_{t}"] = present[t] & (table[f"actuation_{t}"].astype(str).to_numpy() != variant)
+    return out
 
 
 def explain_infeasibility(problem: DesignProblem) -> str:

@@ -23,25 +23,12 @@ from .errors import InputError, NoDesignError
 from .front import FrontPoint, fronts_equal, point_json
 from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from .problem import DesignProblem, explain_infeasibility
+from .solvers import SOLVERS, solve  # noqa: F401 (SOLVERS re-exported for the CLI)
 from .study import Study, Task, load_study
 
 log = logging.getLogger(__name__)
 
-SOLVERS = ("milp", "antichain", "enumerate")
 ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4", "harbour")
-
-
-def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
-    """The front of ``problem`` by the named solver (imported on demand: each is heavy)."""
-    if solver == "milp":
-        from .pareto import solve_milp as fn
-    elif solver == "antichain":
-        from .antichain import solve_antichain as fn
-    elif solver == "enumerate":
-        from .enumerate import solve_enumerate as fn
-    else:
-        raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
-    return fn(problem, objectives=tuple(objectives))
 
 
 def cache_path(cache_dir=None) -> Path:
@@ -189,7 +176,7 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
     the reason) when no design meets a task within the budgets.
     """
-    from .milp import DesignMILP
+    from .solvers.milp_model import DesignMILP
 
     check_objective_names([minimize])
     unknown = sorted(set(budgets) - set(BUDGETS.values()))

@@ -22,7 +22,7 @@ from pathlib import Path
 from simulation.model import Trajectory
 from simulation.run import RunSpec, execute_plan, plan_run
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .errors import InputError
 from .fleet import Fleet
 from .study import Study

@@ -17,7 +17,7 @@ from milpdesign.catalog import load_catalog
 from milpdesign.cli import main
 from milpdesign.design_table import build_design_table
 from milpdesign.dual_query import NoBudgetDesign, best_design, load_design_runs, reachable_curve
-from milpdesign.milp import DesignMILP
+from milpdesign.solvers.milp_model import DesignMILP
 from milpdesign.problem import DesignProblem
 from milpdesign.runner import simulate_study
 from milpdesign.study import Requirement, Task, load_study

@@ -183,7 +183,6 @@ def test_harbour_geojson_example_is_the_harbour_toml_map(tmp_path):
 def test_harbour_run_avoids_the_yard_and_covers_the_free_area():
     """The study's done-when checks on one mixed fleet: ground samples never in the yard or the
     basin, and the sensing footprint (shapely) covers the task's share of the free area."""
-    import numpy as np
     from milpdesign.catalog import load_catalog
     from simulation.evaluator import evaluate, exact_coverage_fraction
     from simulation.executor import execute

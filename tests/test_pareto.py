@@ -9,13 +9,13 @@ import pandas as pd
 import pytest
 
 from milpdesign.catalog import load_catalog
-from milpdesign.enumerate import row_point, solve_enumerate
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design, fronts_equal
-from milpdesign.milp import DesignMILP, row_objectives
-from milpdesign.pareto import _update_upper_bounds, objective_resolution, solve_milp
-from milpdesign.problem import OBJECTIVES, Constraints, DesignProblem
-from milpdesign.resources import InfeasibleRobot
+from milpdesign.objectives import OBJECTIVES
+from milpdesign.problem import Constraints, DesignProblem
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, solve_milp
+from milpdesign.solvers.milp_model import DesignMILP
 from tests.synthetic import synthetic_design_table
 from tests.test_enumerate import aerial_m, make_table
 
@@ -34,16 +34,16 @@ def assert_equal_fronts(problem, objectives=OBJECTIVES, milp=None):
 
 
 def test_upper_bounds_of_a_2d_staircase():
-    bounds = [(math.inf, math.inf)]
+    bounds = np.full((1, 2), math.inf)
     for z in [(2.0, 2.0), (1.0, 3.0), (3.0, 1.0)]:
         bounds = _update_upper_bounds(bounds, z)
-    assert sorted(bounds) == [(1.0, math.inf), (2.0, 3.0), (3.0, 2.0), (math.inf, 1.0)]
+    assert sorted(map(tuple, bounds.tolist())) == [(1.0, math.inf), (2.0, 3.0), (3.0, 2.0), (math.inf, 1.0)]
 
 
 def test_upper_bounds_describe_the_search_region_in_3d():
     """z is weakly dominated by no found point <=> z lies in an open box {z < u}; no box redundant."""
     rng = np.random.default_rng(3)
-    found, bounds = [], [(math.inf,) * 3]
+    found, bounds = [], np.full((1, 3), math.inf)
     for z in map(tuple, rng.integers(0, 6, size=(60, 3)).astype(float)):
         if not any(all(n <= c for n, c in zip(f, z)) for f in found):
             found.append(z)
@@ -52,29 +52,8 @@ def test_upper_bounds_describe_the_search_region_in_3d():
     for z in itertools.product(np.arange(-0.5, 7, 0.5), repeat=3):
         free = not any(all(n <= c for n, c in zip(f, z)) for f in found)
         assert free == any(all(c < u for c, u in zip(z, b)) for b in bounds), z
-    for a, b in itertools.permutations(bounds, 2):
+    for a, b in itertools.permutations(bounds.tolist(), 2):
         assert not all(x <= y for x, y in zip(a, b))
-
-
-def test_objective_resolution_is_the_least_gap_between_distinct_values():
-    values = {"time_s": np.array([3.0, 1.0, 1.0, 3.5, np.nan, 3.0 + 1e-15]), "cost_usd": np.array([2.0, 2.0])}
-    resolution = objective_resolution(values)  # 3.0 and 3.0 + 1e-15 are one value, not a gap
-    assert resolution["time_s"] == pytest.approx(0.5, rel=1e-12) and resolution["cost_usd"] == math.inf
-
-
-def test_row_objectives_match_the_closed_form_points():
-    problem = DesignProblem(synthetic_design_table(CATALOG, seed=2, n_rows=80), CATALOG)
-    screen = row_objectives(problem)
-    for r in range(len(problem.table)):
-        try:
-            p = row_point(problem, r)
-        except InfeasibleRobot:
-            assert np.isnan(screen["cost_usd"][r])
-            continue
-        if not problem.table.iloc[r]["feasible"]:
-            assert np.isnan(screen["time_s"][r])
-            continue
-        assert [screen[j][r] for j in OBJECTIVES] == pytest.approx(list(p.objectives()), rel=1e-12)
 
 
 @pytest.mark.parametrize("seed, n_rows, max_per_type, ties, infeasible", [
@@ -86,10 +65,16 @@ def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ti
     front = assert_equal_fronts(problem)
     stats = front.stats
     assert front.solver == "milp" and stats["front_size"] == len(front.points) > 3
-    # Every box is either answered by a solve or from the cache, and is emptied or yields a point.
-    assert stats["stage1_solves"] + stats["cache_hits"] == len(front.points) + stats["boxes_emptied"]
-    assert stats["stage2_solves"] == len(front.points) and stats["dominated_dropped"] == 0
-    assert stats["milp_solves"] == stats["stage1_solves"] + stats["stage2_solves"] + stats["retries"]
+    # Every box is emptied or yields a point; a query leaving no row or one row costs no solve,
+    # every other query one (plus certificate re-solves), and the relaxation was integral every time.
+    seeded = len(front.points) - stats["stage2_queries"]  # points found by the weighted-sum seeds
+    assert 1 <= seeded <= stats["seed_queries"] <= 4 and stats["dominated_dropped"] == 0
+    assert stats["stage1_queries"] == stats["stage2_queries"] + stats["boxes_emptied"]
+    assert stats["empty_queries"] == stats["boxes_emptied"] + stats["seed_queries"] - seeded
+    assert stats["branch_and_bound"] == 0
+    assert stats["milp_solves"] + stats["singleton_queries"] + stats["empty_queries"] == (
+        stats["seed_queries"] + stats["stage1_queries"] + stats["stage2_queries"] + stats["retries"])
+    assert stats["milp_solves"] > 0
     assert stats["solves_per_point"] == stats["milp_solves"] / len(front.points)
     for p in front.points:
         assert evaluate_design(CATALOG, p.planner, p.types, p.time_s) == p
@@ -177,3 +162,19 @@ def test_case_study_sized_table_equals_enumeration(ties):
     assert_equal_fronts(problem, milp=milp)
     for pair in PAIRS:
         assert_equal_fronts(problem, pair, milp=milp)
+
+
+def test_a_focused_model_reloads_for_queries_outside_the_region():
+    # The sweep narrows the HiGHS model to its search region; later queries on the same model
+    # (another front, single queries) need dropped rows back and must answer as a fresh model.
+    problem = DesignProblem(synthetic_design_table(CATALOG, seed=13, n_rows=1500), CATALOG)
+    milp = DesignMILP(problem)
+    front = assert_equal_fronts(problem, milp=milp)
+    assert front.stats["model_loads"] >= 1 and milp.n_columns < len(problem.table)
+    loads = milp.n_loads
+    assert_equal_fronts(problem, ("time_s", "cost_usd"), milp=milp)
+    assert milp.n_loads > loads
+    fresh = DesignMILP(problem)
+    for bound in (800.0, 1500.0):
+        assert milp.minimize("cost_usd", {"time_s": bound}).objectives() == fresh.minimize(
+            "cost_usd", {"time_s": bound}).objectives()

@@ -9,7 +9,7 @@ import pytest
 from milpdesign.catalog import load_catalog
 from milpdesign.cli import main
 from milpdesign.design_table import build_design_table
-from milpdesign.enumerate import candidate_points
+from milpdesign.solvers.enumeration import candidate_points
 from milpdesign.errors import InputError
 from milpdesign.phase import INFEASIBLE, Axis, _with_requirements, phase, summary_lines
 from milpdesign.problem import DesignProblem

@@ -123,7 +123,7 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
               + (f" for {first_task}" if len(study.tasks) > 1 else "")
               + " (one row per nondominated design; the JSON adds per-robot cost and mass breakdowns)."]
     outside = summary.table_rows - summary.space_rows
-    lines.append(f"- `design_table.csv`: every simulated planner x fleet of the study for "
+    lines.append("- `design_table.csv`: every simulated planner x fleet of the study for "
                  + ("that task" if len(study.tasks) > 1 else "the task")
                  + f", {count(summary.table_rows, 'row')} (mission time, energy per robot type, feasibility). "
                  + (f"The co-design front reads the {summary.space_rows:,} inside the co-design limits; the other "
