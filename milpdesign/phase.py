@@ -335,6 +335,11 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
 # ------------------------------------------------------------------------------------------------
 # Words: the regions and their boundaries
 # ------------------------------------------------------------------------------------------------
+def budget_text(name: str, value: float) -> str:
+    """'time budget 900 s' for a budget name and value."""
+    return f"{PARAMETERS[name].title} of {value:,.6g} {PARAMETERS[name].unit}"
+
+
 def _span(axis: Axis, indices: list[int]) -> str:
     lo, hi = axis.values[min(indices)], axis.values[max(indices)]
     return axis.format(lo) if lo == hi else f"{axis.format(lo)} to {axis.format(hi)}"
@@ -382,7 +387,7 @@ def summary_lines(diagram: PhaseDiagram) -> list[str]:
             idx = sorted({int(i) for i in np.argwhere(grid == label)[:, a]})
             where.append(f"{axis.title} {_span(axis, idx)}")
         noun = "cell" if n == 1 else "cells"
-        lines.append(f"- {count} of {n} {noun}: {label}, within {' and '.join(where)}.")
+        lines.append(f"- {count} of {n} {noun}: {label} ({'; '.join(where)}).")
     first = diagram.axes[0]
     if len(diagram.axes) == 1:
         lines.append(f"- Along {first.title}: {_describe_line(first, list(grid))}.")
@@ -398,7 +403,7 @@ def describe(diagram: PhaseDiagram) -> str:
     """A short Markdown summary of the diagram (the query, the regions, the cost of computing it)."""
     query = f"least {diagram.minimize.split('_')[0]} ({UNITS[diagram.minimize]})"
     if diagram.budgets:
-        query += " with " + ", ".join(f"{k} = {v:g}" for k, v in diagram.budgets.items())
+        query += " within a " + " and a ".join(budget_text(k, v) for k, v in diagram.budgets.items())
     t = diagram.timings_s
     grid = " x ".join(f"{len(a.values)} {a.name}" for a in diagram.axes)
     return "\n".join([

@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from ..objectives import UNITS  # noqa: E402
-from ..phase import INFEASIBLE, PhaseDiagram  # noqa: E402
+from ..phase import INFEASIBLE, PhaseDiagram, budget_text  # noqa: E402
 
 _PALETTE = plt.get_cmap("tab20").colors[::2] + plt.get_cmap("tab20").colors[1::2]
 _INFEASIBLE_FACE = "#e6e6e6"
@@ -80,7 +80,7 @@ def plot_phase(diagram: PhaseDiagram, path: Path | str) -> Path:
         handles.append(Patch(facecolor=_INFEASIBLE_FACE, hatch="///", label=INFEASIBLE))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
               title=diagram.classify, title_fontsize=8)
-    budgets = ", ".join(f"{k} = {v:g}" for k, v in diagram.budgets.items())
+    budgets = ", ".join(budget_text(k, v) for k, v in diagram.budgets.items())
     varied = " and ".join(a.title for a in diagram.axes)
     ax.set_title(f"{diagram.study}: least {diagram.minimize.split('_')[0]} ({UNITS[diagram.minimize]}) per cell"
                  + (f", {budgets}" if budgets else "") + f"\ntask \"{diagram.task}\" with {varied} varied",
