@@ -105,13 +105,25 @@ def requirement_time_s(result: RunResult, requirement: Requirement) -> tuple[flo
     return tau_s, "; ".join(reasons)
 
 
+def _energy_by_type(result: RunResult, tau_s: float) -> dict:
+    """Per robot type, the largest energy one of its robots draws up to ``tau_s``."""
+    energy = {}
+    for robot in result.robots:
+        energy[robot.robot_type] = max(energy.get(robot.robot_type, 0.0), robot.energy_at_wh(tau_s))
+    return energy
+
+
 def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
                        fleets: list[Fleet] | None = None) -> pd.DataFrame:
     """The design table of ``task`` from the runs in ``store`` (see the module docstring).
 
     ``fleets`` restricts the rows to those fleets (default: all of ``Study.fleets``). Raises
-    ValueError when a needed run is not in the store. Cost: one store read per run
-    (~0.3 ms each: ~1 s for Case Study I's 1026 runs) plus O(rows x requirements).
+    ValueError when a needed run is not in the store. Reads the runs' lean summaries
+    (:meth:`simulation.store.ResultStore.summaries`: coverage and exposure curves, per-type energies
+    at every coverage level) and decodes energy curves only for runs whose mission time is not a
+    coverage level's time (a detection requirement that finishes last); a store without summaries
+    (any object with ``get_many``) is read in full. Cost: ~0.1 ms per run plus O(rows x
+    requirements).
     """
     maps = {r.map for r in task.requirements}
     unknown = sorted(maps - set(study.maps))
@@ -122,15 +134,28 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
             if wanted is None or f in wanted]
     if wanted is not None and len({f for f, *_ in runs}) < len(wanted):
         raise ValueError(f"{len(wanted) - len({f for f, *_ in runs})} requested fleet(s) are not in study {study.name}")
-    results = store.get_many([s.key for *_, s in runs])
+    keys = [s.key for *_, s in runs]
+    lean = hasattr(store, "summaries")
+    detection = any(r.detect_k is not None for r in task.requirements)
+    results = store.summaries(keys, exposure=detection) if lean else store.get_many(keys)
     missing = [s for *_, s in runs if s.key not in results]
     if missing:
         raise MissingResultsError(f"{len(missing)} of {len(runs)} runs for task {task.name!r} are not in the store "
                                   f"{getattr(store, 'path', '')}; run `milpdesign simulate {study.name}` first")
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
+    taus, lean_energy = {}, {}
+    for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
+        for requirement in task.requirements:
+            result = by_cell[(fleet, planner, requirement.map)]
+            cell = (planner, fleet, requirement)
+            taus[cell] = requirement_time_s(result, requirement)
+            if lean and result.ok:
+                lean_energy[cell] = result.energy_by_type_at(taus[cell][0])
+    # energies at times the summaries do not hold (a detection time): read those runs' curves
+    need = sorted({by_cell[(f, p, r.map)].key for (p, f, r), e in lean_energy.items() if e is None})
+    curves = store.get_many(need) if need else {}
     rows = []
-    row_order = list(dict.fromkeys((p, f) for f, p, _, _ in runs))
-    for planner, fleet in row_order:
+    for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
         counts = {t: 0 for t in ROBOT_TYPES}
         variants = {t: "" for t in ROBOT_TYPES}
         for t, v, n in fleet:
@@ -139,7 +164,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
         time_s, reasons = 0.0, []
         for requirement in task.requirements:
             result = by_cell[(fleet, planner, requirement.map)]
-            tau_s, reason = requirement_time_s(result, requirement)
+            tau_s, reason = taus[(planner, fleet, requirement)]
             if reason:
                 reasons.append(reason)
             time_s = max(time_s, tau_s)
@@ -148,8 +173,11 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
                     if counts[t]:
                         energy[t] = math.nan
                 continue
-            for robot in result.robots:
-                energy[robot.robot_type] = max(energy[robot.robot_type], robot.energy_at_wh(tau_s))
+            by_type = lean_energy.get((planner, fleet, requirement))
+            if by_type is None:
+                by_type = _energy_by_type(curves.get(result.key, result), tau_s)
+            for t, e in by_type.items():
+                energy[t] = max(energy[t], e)
         row = {"planner": planner}
         for t in ROBOT_TYPES:
             row[f"n_{t}"] = counts[t]

@@ -1,27 +1,49 @@
 """The results store: one SQLite file, one record per simulated run, keyed by the run's hash.
 
 Durability. The database runs in WAL mode with ``synchronous=FULL``; each finished run is written
-by one ``INSERT OR REPLACE`` in its own transaction, so a run is either entirely in the store or
-absent. Killing the writer (even SIGKILL) mid-batch loses only runs that had not committed yet,
-never a committed one, and cannot leave a half-written record or a duplicate (the key is the
-primary key). Only one process writes (the tabulation's main process); readers may open the same
-file concurrently.
+in its own transaction, so a run is either entirely in the store or absent. Killing a writer
+(even SIGKILL) mid-batch loses only runs that had not committed yet, never a committed one, and
+cannot leave a half-written record or a duplicate (the key is the primary key).
 
-Record format (table ``runs``)::
+Several writers. Two ``simulate`` on one store share the work through the ``claims`` table: a
+process claims a few keys at a time with a lease it renews while alive (see
+:func:`simulation.tabulation.tabulate`); a key claimed by a live owner is left to it, a key whose
+lease expired (its owner crashed) is taken over. Committing a run drops its claim.
 
-    key         TEXT PRIMARY KEY   RunSpec.key (sha256 hex)
-    status      TEXT               "ok" | "failed"
-    error       TEXT               last traceback line of a failed run, "" otherwise
-    planner     TEXT, map_name TEXT, n_robots INTEGER     for inspection with the sqlite3 shell
-    spec        TEXT               RunSpec.canonical_json() (what was simulated)
-    meta        TEXT               JSON: RunResult.to_record()[0] (scalars, runtimes, notes)
-    arrays      BLOB               the float64 arrays of RunResult.to_record()[1], packed below
-    total_s     REAL               run seconds
-    written_at  REAL               unix time of the commit
+Integrity. Opening checks the file (``PRAGMA quick_check`` and the schema version) and a damaged
+or foreign store raises :class:`~simulation.errors.StoreError` with one line telling how to
+recover (:func:`salvage` copies every readable record into a new store). A store in a folder that
+is not writable opens read-only (SQLite ``mode=ro``, else ``immutable=1``); a missing store reads
+as empty and is created only by the first write, so read-only commands never create one.
 
-``arrays`` packing: 4-byte little-endian header length, a JSON header ``[[name, shape], ...]``,
-then zlib (level 6) of the concatenated arrays after a byte shuffle (byte k of every float64
-together), which compresses smooth curves ~2-4x better than raw bytes.
+Schema 2 (tables)::
+
+    runs     key TEXT PRIMARY KEY (RunSpec.key), status "ok" | "failed", error, planner, map_name,
+             n_robots, final_coverage, cpu_s, total_s, written_at (unix time of the commit),
+             meta TEXT (JSON: RunResult.to_record()[0]), summary BLOB and exposure BLOB (below)
+    curves   key, spec BLOB (zlib of RunSpec.canonical_json()), energy BLOB (per-robot curves)
+    claims   key, owner, expires_at (unix time)
+    store_info  name -> value ('schema_version' = '2')
+
+Lean summary. What a design table reads, so that building one touches no energy curve: the
+coverage curve (``coverage_times_s``, float64, its finite prefix) and per robot type the largest
+energy of its robots at every reached coverage level (``level_energy_wh``, float32) and at the end of
+the trajectories (``final_energy_wh``), stored raw (no decompression: numpy views of the bytes,
+~20 KB per run of 3 types); in a column of its own, read only for detection
+requirements, the exposure grid and curves (float64). The energy curves
+(knots of :class:`~simulation.run.RobotRun`) are stored as float32, which adds at most 2^-24
+relative rounding to times and energies, below 3 % of ``simulation.run.ENERGY_RTOL``; the level
+energies are computed from those rounded knots and stored as float32 too, so the lean lookup
+and interpolating the decoded curves agree to float32 rounding (~1e-7 relative).
+
+Array packing: 4-byte little-endian header length, a JSON header ``[[name, shape, dtype], ...]``,
+then zlib of the concatenated arrays. Each array is stored as the differences of consecutive bit
+patterns along its last axis (modulo 2^bits: exact) and byte-shuffled by its item size (byte k of
+every value together). Positive floats order like their bit patterns, so a smooth increasing
+curve becomes small integers, which zlib packs ~1.5x tighter than shuffled floats.
+
+Schema 1 stores (every array float64 in one blob per run, ~100 KB per Case Study I run) are
+migrated in place by the first writable open; read-only, they are refused with one line.
 
 Example
 -------
@@ -34,36 +56,49 @@ Example
 """
 from __future__ import annotations
 
+import functools
 import json
+import math
+import os
 import sqlite3
 import struct
+import sys
 import time
+import urllib.parse
 import zlib
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from simulation.run import RunResult, RunSpec
+from simulation.errors import StoreError
+from simulation.evaluator import Evaluation
+from simulation.run import RobotRun, RunResult, RunSpec
 
 DEFAULT_CACHE_DIR = Path(__file__).resolve().parent.parent / ".cache" / "milpdesign"
 STORE_FILENAME = "results.sqlite"
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
+_SQLITE_MAGIC = b"SQLite format 3\x00"
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
-    key        TEXT PRIMARY KEY,
-    status     TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
-    error      TEXT NOT NULL DEFAULT '',
-    planner    TEXT NOT NULL,
-    map_name   TEXT NOT NULL,
-    n_robots   INTEGER NOT NULL,
-    spec       TEXT NOT NULL,
-    meta       TEXT NOT NULL,
-    arrays     BLOB NOT NULL,
-    total_s    REAL NOT NULL,
-    written_at REAL NOT NULL
+    key            TEXT PRIMARY KEY,
+    status         TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
+    error          TEXT NOT NULL DEFAULT '',
+    planner        TEXT NOT NULL,
+    map_name       TEXT NOT NULL,
+    n_robots       INTEGER NOT NULL,
+    final_coverage REAL,
+    cpu_s          REAL NOT NULL,
+    total_s        REAL NOT NULL,
+    written_at     REAL NOT NULL,
+    meta           TEXT NOT NULL,
+    summary        BLOB NOT NULL,
+    exposure       BLOB NOT NULL
 );
+CREATE TABLE IF NOT EXISTS curves (key TEXT PRIMARY KEY, spec BLOB NOT NULL, energy BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS claims (key TEXT PRIMARY KEY, owner TEXT NOT NULL, expires_at REAL NOT NULL);
 CREATE TABLE IF NOT EXISTS store_info (name TEXT PRIMARY KEY, value TEXT NOT NULL);
 """
 
@@ -73,66 +108,358 @@ def default_store_path(cache_dir: Path | str | None = None) -> Path:
     return Path(cache_dir if cache_dir is not None else DEFAULT_CACHE_DIR) / STORE_FILENAME
 
 
+def recovery_hint(path: Path) -> str:
+    return (f"run `milpdesign store salvage --cache {path.parent}` to copy every readable run into a new "
+            f"store, or delete {path} and re-simulate")
+
+
 # --------------------------------------------------------------------------------------------
 # Array packing
 # --------------------------------------------------------------------------------------------
-def pack_arrays(arrays: dict) -> bytes:
-    """Named float64 arrays -> bytes (see the module docstring). O(total size)."""
+def pack_arrays(arrays: dict, level: int = 6) -> bytes:
+    """Named numeric arrays -> bytes (see the module docstring). Float arrays keep their dtype
+    (float32 or float64), anything else becomes float64. O(total size)."""
     header, parts = [], []
     for name, a in arrays.items():
-        a = np.ascontiguousarray(a, dtype="<f8")
-        header.append([name, list(a.shape)])
-        parts.append(a.reshape(-1))
-    flat = np.concatenate(parts) if parts else np.zeros(0, "<f8")
-    shuffled = flat.view(np.uint8).reshape(-1, 8).T.tobytes()
+        a = np.asarray(a)
+        dtype = "<f4" if a.dtype == np.float32 else "<f8"
+        a = np.ascontiguousarray(a, dtype=dtype)
+        header.append([name, list(a.shape), dtype])
+        bits = a.view(f"<u{a.dtype.itemsize}").copy()
+        if bits.ndim and bits.shape[-1] > 1:  # modular differences of the bit patterns: exact, and
+            bits[..., 1:] -= a.view(bits.dtype)[..., :-1]  # small for smooth monotone curves
+        parts.append(bits.reshape(-1).view(np.uint8).reshape(-1, a.dtype.itemsize).T.tobytes())
     head = json.dumps(header, separators=(",", ":")).encode()
-    return struct.pack("<I", len(head)) + head + zlib.compress(shuffled, 6)
+    return struct.pack("<I", len(head)) + head + zlib.compress(b"".join(parts), level)
 
 
 def unpack_arrays(blob: bytes) -> dict:
-    """Inverse of :func:`pack_arrays`; arrays come back bit-identical."""
+    """Inverse of :func:`pack_arrays` (and of schema 1's all-float64 packing); bit-identical."""
     (n_head,) = struct.unpack_from("<I", blob, 0)
     header = json.loads(blob[4:4 + n_head])
-    raw = np.frombuffer(zlib.decompress(blob[4 + n_head:]), np.uint8)
-    flat = raw.reshape(8, -1).T.copy().view("<f8").reshape(-1)
+    raw = zlib.decompress(blob[4 + n_head:])
     arrays, offset = {}, 0
-    for name, shape in header:
-        size = int(np.prod(shape)) if shape else 1
-        arrays[name] = flat[offset:offset + size].reshape(shape)  # views of one fresh buffer
-        offset += size
+    if header and len(header[0]) == 2:  # schema 1: one float64 shuffle over all arrays together
+        flat = np.frombuffer(raw, np.uint8).reshape(8, -1).T.copy().view("<f8").reshape(-1)
+        for name, shape in header:
+            size = math.prod(shape)
+            arrays[name] = flat[offset:offset + size].reshape(shape)
+            offset += size
+        return arrays
+    for name, shape, dtype in header:
+        width = np.dtype(dtype).itemsize
+        size = math.prod(shape)
+        chunk = np.frombuffer(raw, np.uint8, size * width, offset).reshape(width, size)
+        bits = chunk.T.copy().view(f"<u{width}").reshape(shape)
+        if bits.ndim and bits.shape[-1] > 1:
+            bits = np.cumsum(bits, axis=-1, dtype=bits.dtype)  # wraps modulo 2^bits, undoing the differences
+        arrays[name] = bits.view(dtype)
+        offset += size * width
+    if offset != len(raw):
+        raise ValueError(f"array payload has {len(raw)} bytes, header describes {offset}")
     return arrays
+
+
+# --------------------------------------------------------------------------------------------
+# Record encoding
+# --------------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class RunSummary:
+    """The lean view of one stored run: what a design table needs, no energy curve.
+
+    ``evaluation`` is the run's full :class:`~simulation.evaluator.Evaluation` (None for a
+    failed run); ``level_energy_wh[t][j]`` is the largest energy any robot of type ``t`` has drawn
+    by ``evaluation.coverage_times_s[j]`` (reached levels only), ``final_energy_wh[t]`` the largest
+    over whole trajectories.
+    """
+
+    key: str
+    status: str
+    error: str
+    evaluation: Evaluation | None
+    level_energy_wh: dict
+    final_energy_wh: dict
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def energy_by_type_at(self, tau_s: float) -> dict | None:
+        """Per robot type, the largest energy drawn up to ``tau_s``, when the summary holds it
+        (``tau_s`` infinite or equal to a reached coverage level's time); None otherwise."""
+        if math.isinf(tau_s):
+            return dict(self.final_energy_wh)
+        times = self.evaluation.coverage_times_s
+        j = int(np.searchsorted(times, tau_s, side="left"))
+        if j >= len(times) or times[j] != tau_s:
+            return None
+        return {t: float(levels[j]) for t, levels in self.level_energy_wh.items()}
+
+
+def _level_energies(robots, times_s: np.ndarray) -> tuple[dict, dict]:
+    level, final = {}, {}
+    for r in robots:
+        clipped = np.clip(times_s, 0.0, r.duration_s)  # unreached levels (inf) take the final energy
+        on_curve = np.interp(clipped, r.energy_t_s, r.energy_wh) if len(r.energy_t_s) else np.zeros(len(times_s))
+        e = np.where(times_s >= r.duration_s, r.final_energy_wh, on_curve)
+        level[r.robot_type] = np.maximum(level[r.robot_type], e) if r.robot_type in level else e
+        final[r.robot_type] = max(final.get(r.robot_type, 0.0), r.final_energy_wh)
+    return {t: v.astype(np.float32) for t, v in level.items()}, final
+
+
+def encode_result(result: RunResult) -> tuple[dict, bytes, bytes, bytes]:
+    """(meta, summary blob, exposure blob, energy blob) of a result. The energy curves are
+    rounded to float32 first and the summary's level energies are computed from the rounded
+    curves. The summary is raw little-endian arrays after a JSON header (read without copying)."""
+    meta, _ = result.to_record()
+    robots = [RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s,
+                       np.asarray(r.energy_t_s, np.float32), np.asarray(r.energy_wh, np.float32))
+              for r in result.robots]
+    energy = {}
+    for i, r in enumerate(robots):
+        energy[f"energy_t_s.{i}"], energy[f"energy_wh.{i}"] = r.energy_t_s, r.energy_wh
+    raw, exposure, info = [], {}, {}
+    ev = result.evaluation
+    if ev is not None:
+        fractions = np.asarray(ev.coverage_fractions, float)
+        times = np.asarray(ev.coverage_times_s, float)
+        level, final = _level_energies(robots, times)
+        info.update(final_coverage=float(ev.final_coverage), types=list(level),
+                    final_energy_wh=[final[t] for t in level], regular=bool(np.array_equal(
+                        fractions, _regular_fractions(len(fractions)))))
+        raw.append(np.ascontiguousarray(times, "<f8"))
+        if not info["regular"]:
+            raw.append(np.ascontiguousarray(fractions, "<f8"))
+        raw.extend(np.ascontiguousarray(level[t], "<f4") for t in level)
+        info["n_fractions"] = len(fractions)
+        exposure["exposure_t_s"] = np.asarray(ev.exposure_t_s, float)
+        exposure["exposure"] = np.asarray(ev.exposure, float).reshape(-1, len(ev.exposure_t_s))
+    head = json.dumps(info, separators=(",", ":"), allow_nan=False).encode()
+    summary = struct.pack("<I", len(head)) + head + b"".join(a.tobytes() for a in raw)
+    return meta, summary, pack_arrays(exposure, 9), pack_arrays(energy, 9)
+
+
+@functools.lru_cache(maxsize=8)
+def _regular_fractions(n: int) -> np.ndarray:
+    fractions = np.arange(n) / max(n - 1, 1)
+    fractions.flags.writeable = False
+    return fractions
+
+
+_NO_EXPOSURE = {"exposure_t_s": np.zeros(0), "exposure": np.zeros((0, 0))}
+
+
+def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
+    """A :class:`RunSummary` (its arrays are read-only views of ``blob``); without
+    ``exposure_blob`` its evaluation has no targets. O(header) plus the exposure's inflate."""
+    (n_info,) = struct.unpack_from("<I", blob, 0)
+    info = json.loads(blob[4:4 + n_info])
+    evaluation, level, final = None, {}, {}
+    if "n_fractions" in info:
+        n, offset = info["n_fractions"], 4 + n_info
+        times = np.frombuffer(blob, "<f8", n, offset)
+        offset += 8 * n
+        if info["regular"]:
+            fractions = _regular_fractions(n)
+        else:
+            fractions = np.frombuffer(blob, "<f8", n, offset)
+            offset += 8 * n
+        for t, e in zip(info["types"], info["final_energy_wh"]):
+            level[t] = np.frombuffer(blob, "<f4", n, offset)
+            final[t] = e
+            offset += 4 * n
+        if offset != len(blob):
+            raise ValueError(f"summary of run {key[:12]} has {len(blob)} bytes, its header describes {offset}")
+        exposure = _NO_EXPOSURE if exposure_blob is None else unpack_arrays(exposure_blob)
+        evaluation = Evaluation(fractions, times, info["final_coverage"], exposure["exposure_t_s"],
+                                exposure["exposure"])
+    return RunSummary(key, status, error, evaluation, level, final)
+
+
+def decode_result(meta: dict, summary: RunSummary, energy_blob: bytes) -> RunResult:
+    arrays = unpack_arrays(energy_blob)
+    ev = summary.evaluation
+    if ev is not None:
+        arrays.update(coverage_fractions=ev.coverage_fractions, coverage_times_s=ev.coverage_times_s,
+                      exposure_t_s=ev.exposure_t_s, exposure=ev.exposure)
+    return RunResult.from_record(meta, arrays)
 
 
 # --------------------------------------------------------------------------------------------
 # Store
 # --------------------------------------------------------------------------------------------
-class ResultStore:
-    """A run-result store on one SQLite file (created with its folders when missing).
+def _guarded(method):
+    """SQLite and decoding errors on a damaged file become one-line StoreErrors."""
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except StoreError:
+            raise
+        except sqlite3.OperationalError as exc:
+            if "locked" in str(exc) or "busy" in str(exc):
+                raise StoreError(f"{self.path}: {exc} (another process holds it too long); try again") from None
+            raise StoreError(f"{self.path}: {exc}; {recovery_hint(self.path)}") from None
+        except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, IndexError) as exc:
+            raise StoreError(f"{self.path}: damaged store ({type(exc).__name__}: {exc}); "
+                             f"{recovery_hint(self.path)}") from None
+    wrapper.__name__, wrapper.__doc__ = method.__name__, method.__doc__
+    return wrapper
 
-    Use as a context manager or call :meth:`close`. All methods are O(records touched).
+
+class ResultStore:
+    """A run-result store on one SQLite file (see the module docstring).
+
+    ``readonly=True`` never writes; otherwise the store opens read-only by itself when its
+    file or folder is not writable, and a missing file is created by the first write. ``check``
+    runs ``PRAGMA quick_check`` on open (O(file size), ~0.05 s per 10 MB). Use as a context
+    manager or call :meth:`close`. Methods are O(records touched).
     """
 
-    def __init__(self, path: Path | str | None = None, *, timeout_s: float = 60.0):
+    def __init__(self, path: Path | str | None = None, *, timeout_s: float = 60.0, readonly: bool = False,
+                 check: bool = True):
         self.path = Path(path) if path is not None else default_store_path()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per run.
-        self._db = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=FULL")
-        self._db.executescript(_SCHEMA)
-        version = self._db.execute("SELECT value FROM store_info WHERE name = 'schema_version'").fetchone()
-        if version is None:
-            self._db.execute("INSERT OR IGNORE INTO store_info VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
-        elif version[0] != SCHEMA_VERSION:
-            raise ValueError(f"{self.path}: store schema {version[0]}, this code reads {SCHEMA_VERSION}")
+        self.timeout_s = timeout_s
+        self.readonly = readonly
+        self._db: sqlite3.Connection | None = None
+        self._writable = False
+        for parent in self.path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise StoreError(f"{parent}: is a regular file, not a folder; pass a folder as --cache")
+                break
+        if self.path.is_dir():
+            raise StoreError(f"{self.path}: is a folder, expected the store file")
+        if self.path.exists():
+            self._connect(check)
 
     @classmethod
-    def open(cls, cache_dir: Path | str | None = None) -> ResultStore:
+    def open(cls, cache_dir: Path | str | None = None, *, readonly: bool = False) -> ResultStore:
         """The store under ``cache_dir`` (the CLI's --cache), default ``.cache/milpdesign``."""
-        return cls(default_store_path(cache_dir))
+        return cls(default_store_path(cache_dir), readonly=readonly)
+
+    # --- opening ---
+    def _uri(self, **params) -> str:
+        return f"file:{urllib.parse.quote(str(self.path.resolve()))}?{urllib.parse.urlencode(params)}"
+
+    def _connect(self, check: bool) -> None:
+        path = self.path
+        try:
+            with open(path, "rb") as f:
+                magic = f.read(len(_SQLITE_MAGIC))
+        except OSError as exc:
+            raise StoreError(f"{path}: cannot read the store ({exc.strerror})") from None
+        if magic and magic != _SQLITE_MAGIC:
+            raise StoreError(f"{path}: not a results store (no SQLite header); {recovery_hint(path)}")
+        self._writable = (not self.readonly and os.access(path, os.W_OK) and os.access(path.parent, os.W_OK))
+        try:
+            if self._writable:
+                # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per run.
+                self._db = sqlite3.connect(self._uri(mode="rw"), uri=True, timeout=self.timeout_s,
+                                           isolation_level=None)
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA synchronous=FULL")
+            else:
+                self._db = self._connect_readonly()
+            if check:
+                problem = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
+                if problem != "ok":
+                    raise StoreError(f"{path}: damaged store ({problem}); {recovery_hint(path)}")
+            tables = {name for (name,) in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            version = None
+            if "store_info" in tables:
+                row = self._db.execute("SELECT value FROM store_info WHERE name = 'schema_version'").fetchone()
+                version = row[0] if row else None
+        except sqlite3.DatabaseError as exc:
+            self.close()
+            raise StoreError(f"{path}: damaged store ({exc}); {recovery_hint(path)}") from None
+        if version is None and not tables - {"store_info"}:
+            if self._writable:  # an empty file (or one whose creation was interrupted)
+                self._create_schema()
+            return
+        if version == SCHEMA_VERSION:
+            return
+        if version == "1":
+            if not self._writable:
+                self.close()
+                raise StoreError(f"{path}: store schema 1 (older); open it once from a writable folder (e.g. "
+                                 f"`milpdesign simulate STUDY --cache {path.parent}`) to migrate it in place")
+            self._migrate_v1()
+            return
+        self.close()
+        raise StoreError(f"{path}: unsupported store schema {version!r} (this code reads {SCHEMA_VERSION}); "
+                         f"use another --cache folder, or delete {path} and re-simulate")
+
+    def _connect_readonly(self) -> sqlite3.Connection:
+        """``mode=ro`` when SQLite can share the file (it needs the -shm file or a writable folder
+        for WAL), else ``immutable=1`` (no locking: the file must not change while we read it)."""
+        for params in ({"mode": "ro"}, {"mode": "ro", "immutable": "1"}):
+            db = sqlite3.connect(self._uri(**params), uri=True, timeout=self.timeout_s, isolation_level=None)
+            try:
+                db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+                return db
+            except sqlite3.OperationalError:
+                db.close()
+        raise sqlite3.OperationalError("unable to open the store read-only")
+
+    def _create_schema(self) -> None:
+        self._db.executescript(_SCHEMA)
+        self._db.execute("INSERT OR IGNORE INTO store_info VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
+
+    def _writer(self) -> sqlite3.Connection:
+        """The connection for writing, creating the store (and its folders) on first use."""
+        if self._db is not None and self._writable:
+            return self._db
+        if self.readonly or self._db is not None:
+            raise StoreError(f"{self.path}: the store is read-only here (file or folder not writable); "
+                             f"pass a writable --cache folder")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise StoreError(f"{self.path.parent}: is a regular file, not a folder; pass a folder as --cache") from None
+        except OSError as exc:
+            raise StoreError(f"{self.path.parent}: cannot create the store folder ({exc.strerror})") from None
+        if not os.access(self.path.parent, os.W_OK):
+            raise StoreError(f"{self.path.parent}: folder not writable; pass a writable --cache folder")
+        self._db = sqlite3.connect(self._uri(mode="rwc"), uri=True, timeout=self.timeout_s, isolation_level=None)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=FULL")
+        self._writable = True
+        self._create_schema()
+        return self._db
+
+    def _migrate_v1(self) -> None:
+        """Schema 1 -> 2 in place, in one transaction (an interruption leaves schema 1), then
+        VACUUM to return the freed pages."""
+        db = self._db
+        n = 0
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            db.execute("ALTER TABLE runs RENAME TO runs_v1")
+            for statement in _SCHEMA.split(";"):
+                if statement.strip():
+                    db.execute(statement)
+            for key, meta, blob, spec, written_at in db.execute(
+                    "SELECT key, meta, arrays, spec, written_at FROM runs_v1").fetchall():
+                try:
+                    result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
+                except (zlib.error, struct.error, ValueError, KeyError) as exc:
+                    raise StoreError(f"{self.path}: run {key[:12]} is damaged ({exc}); "
+                                     f"{recovery_hint(self.path)}") from None
+                self._insert(result, spec, written_at)
+                n += 1
+            db.execute("DROP TABLE runs_v1")
+            db.execute("INSERT OR REPLACE INTO store_info VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+        db.execute("COMMIT")
+        db.execute("VACUUM")
+        print(f"{self.path}: migrated {n} runs from store schema 1 to {SCHEMA_VERSION}", file=sys.stderr)
 
     def close(self) -> None:
-        self._db.close()
+        if self._db is not None:
+            self._db.close()
+            self._db = None
 
     def __enter__(self):
         return self
@@ -140,70 +467,147 @@ class ResultStore:
     def __exit__(self, *exc):
         self.close()
 
-    # --- writing (single writer) ---
+    def _rows(self, sql: str, keys: Iterable[str] | None = None, params: tuple = ()):
+        """Rows of ``sql`` (which ends in ``IN ({marks})`` when ``keys`` is given), chunked."""
+        if self._db is None:
+            return
+        if keys is None:
+            yield from self._db.execute(sql, params)
+            return
+        for chunk in _chunks(list(keys)):
+            yield from self._db.execute(sql.format(marks=",".join("?" * len(chunk))), (*params, *chunk))
+
+    # --- writing ---
+    def _insert(self, result: RunResult, spec_json: str, written_at: float) -> None:
+        meta, summary, exposure, energy = encode_result(result)
+        final = None if result.evaluation is None else float(result.evaluation.final_coverage)
+        self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                         (result.key, result.status, result.error, result.planner, result.map_name,
+                          len(result.robots), final, float(result.cpu_s), float(result.total_s), written_at,
+                          json.dumps(meta, allow_nan=False), summary, exposure))
+        self._db.execute("INSERT OR REPLACE INTO curves VALUES (?, ?, ?)",
+                         (result.key, zlib.compress(spec_json.encode(), 9), energy))
+        self._db.execute("DELETE FROM claims WHERE key = ?", (result.key,))
+
+    @_guarded
     def put(self, result: RunResult, spec: RunSpec | None = None) -> None:
-        """Commit one run, replacing any earlier record with the same key (a retried failure)."""
-        meta, arrays = result.to_record()
-        row = (result.key, result.status, result.error, result.planner, result.map_name, len(result.robots),
-               spec.canonical_json() if spec is not None else "", json.dumps(meta, allow_nan=False),
-               pack_arrays(arrays), float(result.total_s), time.time())
-        self._db.execute("BEGIN IMMEDIATE")
+        """Commit one run, replacing any earlier record with the same key (a retried failure),
+        and drop its claim."""
+        db = self._writer()
+        db.execute("BEGIN IMMEDIATE")
         try:
-            self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row)
+            self._insert(result, spec.canonical_json() if spec is not None else "", time.time())
         except BaseException:
-            self._db.execute("ROLLBACK")
+            db.execute("ROLLBACK")
             raise
-        self._db.execute("COMMIT")
+        db.execute("COMMIT")
+
+    # --- claims (several writers) ---
+    @_guarded
+    def claim(self, keys: Iterable[str], owner: str, *, lease_s: float, limit: int,
+              retry_before: float | None = None) -> list[str]:
+        """Claim up to ``limit`` of ``keys`` for ``owner`` (in the given order) and return them.
+
+        A key is claimable when it has no record (or, with ``retry_before``, a failed record
+        written before that time) and no live claim of another owner. One transaction.
+        """
+        db = self._writer()
+        now = time.time()
+        taken = []
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            for chunk in _chunks(list(keys)):
+                marks = ",".join("?" * len(chunk))
+                done = {k for k, status, written in db.execute(
+                    f"SELECT key, status, written_at FROM runs WHERE key IN ({marks})", chunk)
+                    if not (retry_before is not None and status == "failed" and written < retry_before)}
+                held = {k for (k,) in db.execute(f"SELECT key FROM claims WHERE key IN ({marks}) AND owner != ? "
+                                                 f"AND expires_at > ?", (*chunk, owner, now))}
+                for k in chunk:
+                    if k not in done and k not in held:
+                        taken.append(k)
+                        if len(taken) == limit:
+                            break
+                if len(taken) == limit:
+                    break
+            db.executemany("INSERT OR REPLACE INTO claims VALUES (?, ?, ?)",
+                           [(k, owner, now + lease_s) for k in taken])
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+        db.execute("COMMIT")
+        return taken
+
+    @_guarded
+    def renew_claims(self, owner: str, lease_s: float) -> None:
+        self._writer().execute("UPDATE claims SET expires_at = ? WHERE owner = ?", (time.time() + lease_s, owner))
+
+    @_guarded
+    def release_claims(self, owner: str) -> None:
+        if self._db is not None and self._writable:
+            self._db.execute("DELETE FROM claims WHERE owner = ?", (owner,))
+
+    @_guarded
+    def live_claims(self, keys: Iterable[str], owner: str) -> set:
+        """The keys claimed by another owner whose lease has not expired."""
+        return {k for (k,) in self._rows("SELECT key FROM claims WHERE owner != ? AND expires_at > ? "
+                                         "AND key IN ({marks})", keys, (owner, time.time()))}
 
     # --- reading ---
+    @_guarded
     def __len__(self) -> int:
-        return self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        return next(self._rows("SELECT COUNT(*) FROM runs"), (0,))[0]
 
+    @_guarded
     def __contains__(self, key: str) -> bool:
-        return self._db.execute("SELECT 1 FROM runs WHERE key = ?", (key,)).fetchone() is not None
+        return any(True for _ in self._rows("SELECT 1 FROM runs WHERE key IN ({marks})", [key]))
 
+    @_guarded
     def statuses(self, keys: Iterable[str] | None = None) -> dict:
         """key -> status for the given keys that are stored (all records when ``keys`` is None)."""
         if keys is None:
-            return dict(self._db.execute("SELECT key, status FROM runs"))
-        out = {}
-        for chunk in _chunks(list(keys)):
-            marks = ",".join("?" * len(chunk))
-            out.update(self._db.execute(f"SELECT key, status FROM runs WHERE key IN ({marks})", chunk))
-        return out
+            return dict(self._rows("SELECT key, status FROM runs"))
+        return dict(self._rows("SELECT key, status FROM runs WHERE key IN ({marks})", keys))
 
     def get(self, key: str) -> RunResult | None:
         return self.get_many([key]).get(key)
 
+    @_guarded
+    def summaries(self, keys: Iterable[str], *, exposure: bool = True) -> dict:
+        """key -> :class:`RunSummary` for the given keys that are stored (no energy curve read;
+        ``exposure=False``: no detection data either, for coverage-only queries)."""
+        column = "exposure" if exposure else "NULL"
+        return {key: decode_summary(key, status, error, blob, exposure_blob)
+                for key, status, error, blob, exposure_blob in self._rows(
+                    f"SELECT key, status, error, summary, {column} FROM runs WHERE key IN ({{marks}})", keys)}
+
+    @_guarded
     def get_many(self, keys: Iterable[str]) -> dict:
-        """key -> RunResult for the given keys that are stored. ~0.1-1 ms per record."""
+        """key -> full RunResult (energy curves included) for the given keys that are stored."""
         out = {}
-        for chunk in _chunks(list(keys)):
-            marks = ",".join("?" * len(chunk))
-            for key, meta, blob in self._db.execute(
-                    f"SELECT key, meta, arrays FROM runs WHERE key IN ({marks})", chunk):
-                out[key] = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
+        for key, status, error, meta, summary, exposure, energy in self._rows(
+                "SELECT r.key, r.status, r.error, r.meta, r.summary, r.exposure, c.energy FROM runs r "
+                "JOIN curves c ON c.key = r.key WHERE r.key IN ({marks})", keys):
+            out[key] = decode_result(json.loads(meta), decode_summary(key, status, error, summary, exposure), energy)
         return out
 
+    @_guarded
     def cpu_seconds(self, keys: Iterable[str]) -> float:
-        """Process CPU seconds of the given stored runs, read from their metadata only (no arrays)."""
-        total = 0.0
-        for chunk in _chunks(list(keys)):
-            marks = ",".join("?" * len(chunk))
-            for (meta,) in self._db.execute(f"SELECT meta FROM runs WHERE key IN ({marks})", chunk):
-                total += json.loads(meta).get("cpu_s", 0.0)
-        return total
+        """Process CPU seconds of the given stored runs (a column: no record decoded)."""
+        return float(sum(cpu for (cpu,) in self._rows("SELECT cpu_s FROM runs WHERE key IN ({marks})", keys)))
 
+    @_guarded
     def spec_json(self, key: str) -> str | None:
-        row = self._db.execute("SELECT spec FROM runs WHERE key = ?", (key,)).fetchone()
-        return None if row is None else row[0]
+        row = next(self._rows("SELECT spec FROM curves WHERE key IN ({marks})", [key]), None)
+        return None if row is None else zlib.decompress(row[0]).decode()
 
+    @_guarded
     def failures(self) -> dict:
         """key -> error of every failed record."""
-        return dict(self._db.execute("SELECT key, error FROM runs WHERE status = 'failed'"))
+        return dict(self._rows("SELECT key, error FROM runs WHERE status = 'failed'"))
 
     def integrity_ok(self) -> bool:
-        return self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        return self._db is None or self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
 
 def _chunks(items: list, size: int = 500):

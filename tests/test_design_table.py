@@ -89,7 +89,7 @@ def test_coverage_table_matches_closed_form(filled):
         assert row["feasible"] and row["reason"] == ""
         assert row["time_s"] == pytest.approx(0.95 * scale, rel=1e-12)
         for t, e in expected_energy(fleet, [(2.0, 0.95 * scale, scale)]).items():
-            assert row[f"energy_wh_{t}"] == pytest.approx(e, rel=1e-9, abs=0 if e else 1e-15)
+            assert row[f"energy_wh_{t}"] == pytest.approx(e, rel=2 ** -23, abs=0 if e else 1e-15)  # float32 store
         counts = {t: n for t, v, n in fleet}
         for t in ROBOT_TYPES:
             assert row[f"n_{t}"] == counts.get(t, 0)
@@ -184,3 +184,45 @@ def test_fleet_subset(filled):
     some = study.fleets(CATALOG)[:3]
     table = build_design_table(study, Task("c", (Requirement("M1", coverage=0.9),)), CATALOG, store, fleets=some)
     assert len(table) == 3 * 3
+
+
+class FullDecode:
+    """The store seen without lean summaries: build_design_table decodes every run in full."""
+
+    def __init__(self, store):
+        self.path, self.get_many = store.path, store.get_many
+
+
+def assert_same_table(lean, full):
+    energy = [c for c in lean.columns if c.startswith("energy_wh_")]
+    assert lean.drop(columns=energy).equals(full.drop(columns=energy))  # times, feasibility, reasons exact
+    # the lean energies are float32 roundings of interpolating the stored float32 curves
+    np.testing.assert_allclose(lean[energy], full[energy], rtol=2 ** -23, atol=0)
+
+
+LEAN_TASKS = [Task(f"c{c}", (Requirement("M1", coverage=c),)) for c in (0.5, 0.9, 0.95, 0.98, 0.99, 1.0)] + [
+    Task("det", (Requirement("M2", detect_k=2, detect_delta=0.9),)),
+    Task("both", (Requirement("M1", coverage=0.9), Requirement("M2", detect_k=1, detect_delta=0.5)))]
+
+
+def test_lean_summaries_give_the_full_decode_table(filled):
+    study, store = filled
+    for task in LEAN_TASKS:
+        assert_same_table(build_design_table(study, task, CATALOG, store),
+                          build_design_table(study, task, CATALOG, FullDecode(store)))
+
+
+def test_lean_summaries_on_real_runs(tmp_path):
+    """Real simulations (curved energy, plateaus in coverage): the lean table equals decoding
+    every curve for many coverage thresholds, infeasible ones included, and detection tasks."""
+    import dataclasses
+    from simulation.run import simulate
+    small = {"M1": MapSpec("M1", 200.0, 160.0),  # small maps keep the 20 real runs ~2 s
+             "M2": MapSpec("M2", 120.0, 240.0, ((30.0, 40.0), (90.0, 120.0), (60.0, 200.0)))}
+    study = dataclasses.replace(make_study(planners=("DARP",), tasks=tuple(LEAN_TASKS)), maps=small)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        tabulate([s for *_, s in study_runs(study, CATALOG)], store, workers=1, progress=False, run_fn=simulate)
+        for task in LEAN_TASKS:
+            lean = build_design_table(study, task, CATALOG, store)
+            assert_same_table(lean, build_design_table(study, task, CATALOG, FullDecode(store)))
+        assert not lean.time_s.isna().any()

@@ -81,10 +81,11 @@ def slow_fake_run(spec: RunSpec) -> RunResult:
 
 
 def comparable(result: RunResult):
-    """Everything of a result except wall-clock run times (which differ between executions)."""
+    """Everything of a result except wall-clock run times (which differ between executions); the
+    store keeps energy curves as float32, so curves compare after that rounding."""
     meta, arrays = result.to_record()
     meta = {k: v for k, v in meta.items() if k not in ("runtimes_s", "total_s", "cpu_s")}
-    return meta, {k: v.tolist() for k, v in arrays.items()}
+    return meta, {k: (v.astype(np.float32) if k.startswith("energy") else v).tolist() for k, v in arrays.items()}
 
 
 def tiny_specs(n: int, planner: str = "AGD") -> list[RunSpec]:
@@ -115,6 +116,12 @@ def test_key_is_stable_and_canonical(monkeypatch):
     pinned = RunSpec.build(MapSpec("M1", 400.0, 800.0), "AGD", [fixed], seed=0)
     assert pinned.canonical()["simulation_version"] == "1"
     assert pinned.key == PINNED_KEY
+
+
+def test_canonical_json_is_the_sorted_dump_of_canonical():
+    import json
+    for spec in (base_spec(), *tiny_specs(3)):
+        assert spec.canonical_json() == json.dumps(spec.canonical(), sort_keys=True, separators=(",", ":"))
 
 
 def test_key_changes_with_every_field():
@@ -203,7 +210,7 @@ def test_store_roundtrip(tmp_path):
         assert comparable(back) == comparable(result)
         assert back.runtimes_s == result.runtimes_s and (back.total_s, back.cpu_s) == (0.06, 0.05)
         assert back.evaluation.time_to_coverage_s(0.95) == pytest.approx(0.95 * fake_time_scale_s(spec))
-        assert back.robots[0].energy_at_wh(10.0) == result.robots[0].energy_at_wh(10.0)
+        assert back.robots[0].energy_at_wh(10.0) == pytest.approx(result.robots[0].energy_at_wh(10.0), rel=2 ** -23)
         assert store.spec_json(spec.key) == spec.canonical_json()
         assert store.statuses() == {spec.key: "ok"}
         assert store.get("missing") is None
@@ -283,3 +290,48 @@ def test_cpu_seconds_sums_stored_metadata(tmp_path):
         for i, cpu in enumerate((0.5, 1.25, 2.0)):
             store.put(RunResult(key=f"k{i}", status="ok", planner="AGD", map_name="M1", cpu_s=cpu))
         assert store.cpu_seconds(["k0", "k2", "missing"]) == pytest.approx(2.5)
+
+
+# --- schema 1 stores migrate ----------------------------------------------------------------------
+_V1_SCHEMA = """
+CREATE TABLE runs (key TEXT PRIMARY KEY, status TEXT NOT NULL, error TEXT NOT NULL DEFAULT '',
+    planner TEXT NOT NULL, map_name TEXT NOT NULL, n_robots INTEGER NOT NULL, spec TEXT NOT NULL,
+    meta TEXT NOT NULL, arrays BLOB NOT NULL, total_s REAL NOT NULL, written_at REAL NOT NULL);
+CREATE TABLE store_info (name TEXT PRIMARY KEY, value TEXT NOT NULL);
+INSERT INTO store_info VALUES ('schema_version', '1');
+"""
+
+
+def write_v1_store(path: Path, results_specs) -> None:
+    """A store as schema 1 wrote it: every array float64, one shuffled zlib blob per run."""
+    import json
+    import struct
+    import zlib
+    db = sqlite3.connect(path)
+    db.executescript(_V1_SCHEMA)
+    for result, spec in results_specs:
+        meta, arrays = result.to_record()
+        header = json.dumps([[k, list(np.shape(v))] for k, v in arrays.items()]).encode()
+        flat = np.concatenate([np.asarray(v, "<f8").reshape(-1) for v in arrays.values()] or [np.zeros(0)])
+        blob = struct.pack("<I", len(header)) + header + zlib.compress(flat.view(np.uint8).reshape(-1, 8).T.tobytes())
+        db.execute("INSERT INTO runs VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                   (result.key, result.status, result.error, result.planner, result.map_name, len(result.robots),
+                    spec.canonical_json(), json.dumps(meta), blob, result.total_s, 1.0))
+    db.commit()
+    db.close()
+
+
+def test_schema_1_store_migrates_in_place(tmp_path, capsys):
+    specs = tiny_specs(6)
+    results = [fake_run(s) for s in specs[:5]] + [RunResult(specs[5].key, "failed", "AGD", "W", error="boom")]
+    write_v1_store(tmp_path / "r.sqlite", zip(results, specs))
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        assert "migrated 6 runs from store schema 1 to 2" in capsys.readouterr().err
+        back = store.get_many([s.key for s in specs])
+        assert [comparable(back[r.key]) for r in results] == [comparable(r) for r in results]
+        assert store.spec_json(specs[0].key) == specs[0].canonical_json()
+        assert store.failures() == {specs[5].key: "boom"}
+        summary = store.summaries([specs[0].key])[specs[0].key]
+        assert summary.evaluation.time_to_coverage_s(0.95) == results[0].evaluation.time_to_coverage_s(0.95)
+    with ResultStore(tmp_path / "r.sqlite") as store:  # migrated once
+        assert len(store) == 6 and capsys.readouterr().err == ""
