@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from simulation.errors import SetupError
+
 from .errors import InputError, MissingResultsError, NoDesignError
 
 DEFAULT_CACHE = Path(".cache") / "milpdesign"
@@ -170,6 +172,23 @@ def cmd_plot_plan(args) -> int:
     return 0
 
 
+def cmd_store(args) -> int:
+    from simulation.store import check_store, default_store_path, salvage
+    path = default_store_path(args.cache)
+    if args.action == "check":
+        print(check_store(path))
+        return 0
+    out = args.out if args.out is not None else args.cache.with_name(args.cache.name + "-salvaged")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(out, "--out must be a new or empty folder")
+    if not path.exists():
+        raise InputError(path, "no results store to salvage")
+    copied, lost = salvage(path, default_store_path(out))
+    print(f"salvaged {copied} runs into {out} ({lost} unreadable records lost); `milpdesign simulate STUDY "
+          f"--cache {out}` re-runs only what is missing")
+    return 0 if lost == 0 else 1
+
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
 
@@ -238,6 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("store", help="check the results store, or salvage its readable runs into a new one")
+    p.add_argument("action", choices=("check", "salvage"),
+                   help="check: full integrity check and decode of every record (read-only); "
+                        "salvage: copy every readable run into a new store (--out)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="salvage: new store folder (default: the --cache folder's name + '-salvaged')")
+    _add_cache(p)
+    p.set_defaults(func=cmd_store)
+
     p = sub.add_parser("plot-trajectory", help="one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--planner", default="DARP")
@@ -257,7 +285,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (InputError, MissingResultsError) as exc:
+    except (InputError, MissingResultsError, SetupError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except NoDesignError as exc:

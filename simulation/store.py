@@ -29,7 +29,7 @@ Lean summary. What a design table reads, so that building one touches no energy 
 coverage curve (``coverage_times_s``, float64, its finite prefix) and per robot type the largest
 energy of its robots at every reached coverage level (``level_energy_wh``, float32) and at the end of
 the trajectories (``final_energy_wh``), stored raw (no decompression: numpy views of the bytes,
-~20 KB per run of 3 types); in a column of its own, read only for detection
+~20 KB per run of 3 types) behind a CRC-32; in a column of its own, read only for detection
 requirements, the exposure grid and curves (float64). The energy curves
 (knots of :class:`~simulation.run.RobotRun`) are stored as float32, which adds at most 2^-24
 relative rounding to times and energies, below 3 % of ``simulation.run.ENERGY_RTOL``; the level
@@ -60,9 +60,11 @@ import functools
 import json
 import math
 import os
+import shutil
 import sqlite3
 import struct
 import sys
+import tempfile
 import time
 import urllib.parse
 import zlib
@@ -106,6 +108,11 @@ CREATE TABLE IF NOT EXISTS store_info (name TEXT PRIMARY KEY, value TEXT NOT NUL
 def default_store_path(cache_dir: Path | str | None = None) -> Path:
     """``<cache_dir>/results.sqlite``; ``cache_dir`` defaults to ``.cache/milpdesign`` at the repo root."""
     return Path(cache_dir if cache_dir is not None else DEFAULT_CACHE_DIR) / STORE_FILENAME
+
+
+def _one_line(problem) -> str:
+    """SQLite's integrity reports span lines (``*** in database main ***`` then details)."""
+    return " ".join(str(problem).replace("*** in database main ***", "").split())
 
 
 def recovery_hint(path: Path) -> str:
@@ -235,7 +242,8 @@ def encode_result(result: RunResult) -> tuple[dict, bytes, bytes, bytes]:
         exposure["exposure_t_s"] = np.asarray(ev.exposure_t_s, float)
         exposure["exposure"] = np.asarray(ev.exposure, float).reshape(-1, len(ev.exposure_t_s))
     head = json.dumps(info, separators=(",", ":"), allow_nan=False).encode()
-    summary = struct.pack("<I", len(head)) + head + b"".join(a.tobytes() for a in raw)
+    body = struct.pack("<I", len(head)) + head + b"".join(a.tobytes() for a in raw)
+    summary = struct.pack("<I", zlib.crc32(body)) + body  # raw bytes carry no zlib checksum of their own
     return meta, summary, pack_arrays(exposure, 9), pack_arrays(energy, 9)
 
 
@@ -251,12 +259,15 @@ _NO_EXPOSURE = {"exposure_t_s": np.zeros(0), "exposure": np.zeros((0, 0))}
 
 def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
     """A :class:`RunSummary` (its arrays are read-only views of ``blob``); without
-    ``exposure_blob`` its evaluation has no targets. O(header) plus the exposure's inflate."""
-    (n_info,) = struct.unpack_from("<I", blob, 0)
-    info = json.loads(blob[4:4 + n_info])
+    ``exposure_blob`` its evaluation has no targets. O(size) for the CRC-32 check (~1 GB/s)
+    plus the exposure's inflate."""
+    crc, n_info = struct.unpack_from("<II", blob, 0)
+    if zlib.crc32(memoryview(blob)[4:]) != crc:
+        raise ValueError(f"summary of run {key[:12]} fails its CRC-32 check")
+    info = json.loads(blob[8:8 + n_info])
     evaluation, level, final = None, {}, {}
     if "n_fractions" in info:
-        n, offset = info["n_fractions"], 4 + n_info
+        n, offset = info["n_fractions"], 8 + n_info
         times = np.frombuffer(blob, "<f8", n, offset)
         offset += 8 * n
         if info["regular"]:
@@ -298,9 +309,9 @@ def _guarded(method):
         except sqlite3.OperationalError as exc:
             if "locked" in str(exc) or "busy" in str(exc):
                 raise StoreError(f"{self.path}: {exc} (another process holds it too long); try again") from None
-            raise StoreError(f"{self.path}: {exc}; {recovery_hint(self.path)}") from None
+            raise StoreError(f"{self.path}: {_one_line(exc)}; {recovery_hint(self.path)}") from None
         except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, IndexError) as exc:
-            raise StoreError(f"{self.path}: damaged store ({type(exc).__name__}: {exc}); "
+            raise StoreError(f"{self.path}: damaged store ({type(exc).__name__}: {_one_line(exc)}); "
                              f"{recovery_hint(self.path)}") from None
     wrapper.__name__, wrapper.__doc__ = method.__name__, method.__doc__
     return wrapper
@@ -363,7 +374,7 @@ class ResultStore:
             if check:
                 problem = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
                 if problem != "ok":
-                    raise StoreError(f"{path}: damaged store ({problem}); {recovery_hint(path)}")
+                    raise StoreError(f"{path}: damaged store ({_one_line(problem)}); {recovery_hint(path)}")
             tables = {name for (name,) in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             version = None
             if "store_info" in tables:
@@ -371,7 +382,7 @@ class ResultStore:
                 version = row[0] if row else None
         except sqlite3.DatabaseError as exc:
             self.close()
-            raise StoreError(f"{path}: damaged store ({exc}); {recovery_hint(path)}") from None
+            raise StoreError(f"{path}: damaged store ({_one_line(exc)}); {recovery_hint(path)}") from None
         if version is None and not tables - {"store_info"}:
             if self._writable:  # an empty file (or one whose creation was interrupted)
                 self._create_schema()
@@ -390,16 +401,7 @@ class ResultStore:
                          f"use another --cache folder, or delete {path} and re-simulate")
 
     def _connect_readonly(self) -> sqlite3.Connection:
-        """``mode=ro`` when SQLite can share the file (it needs the -shm file or a writable folder
-        for WAL), else ``immutable=1`` (no locking: the file must not change while we read it)."""
-        for params in ({"mode": "ro"}, {"mode": "ro", "immutable": "1"}):
-            db = sqlite3.connect(self._uri(**params), uri=True, timeout=self.timeout_s, isolation_level=None)
-            try:
-                db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-                return db
-            except sqlite3.OperationalError:
-                db.close()
-        raise sqlite3.OperationalError("unable to open the store read-only")
+        return _open_readonly(self.path, self.timeout_s)
 
     def _create_schema(self) -> None:
         self._db.executescript(_SCHEMA)
@@ -610,7 +612,157 @@ class ResultStore:
         return self._db is None or self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
 
+def _open_readonly(path: Path, timeout_s: float) -> sqlite3.Connection:
+    """``mode=ro`` when SQLite can share the file (WAL needs the -shm file or a writable folder),
+    else ``immutable=1`` (no locking, WAL not read: the file must not change while we read it)."""
+    uri = f"file:{urllib.parse.quote(str(path.resolve()))}?mode=ro"
+    for suffix in ("", "&immutable=1"):
+        db = sqlite3.connect(uri + suffix, uri=True, timeout=timeout_s, isolation_level=None)
+        try:
+            db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+            return db
+        except sqlite3.OperationalError:
+            db.close()
+    raise sqlite3.OperationalError("unable to open the store read-only")
+
+
 def _chunks(items: list, size: int = 500):
     """SQLite bounds the number of ``?`` parameters per statement."""
     for i in range(0, len(items), size):
         yield items[i:i + size]
+
+
+# --------------------------------------------------------------------------------------------
+# Check and salvage
+# --------------------------------------------------------------------------------------------
+def check_store(path: Path | str) -> str:
+    """A one-line report on the store at ``path`` after a full ``PRAGMA integrity_check`` and a
+    decode of every record; raises StoreError (one line, with the recovery command) otherwise.
+    Read-only. O(file size)."""
+    path = Path(path)
+    with ResultStore(path, readonly=True) as store:
+        if store._db is None:
+            raise StoreError(f"{path}: no results store here; run `milpdesign simulate STUDY` first")
+        problem = store._db.execute("PRAGMA integrity_check(1)").fetchone()[0]
+        if problem != "ok":
+            raise StoreError(f"{path}: damaged store ({_one_line(problem)}); {recovery_hint(path)}")
+        statuses = store.statuses()
+        keys = list(statuses)
+        for chunk in _chunks(keys, 200):
+            decoded = store.get_many(chunk)
+            if len(decoded) != len(chunk):
+                lost = next(k for k in chunk if k not in decoded)
+                raise StoreError(f"{path}: run {lost[:12]} has no energy curves; {recovery_hint(path)}")
+        n_failed = sum(1 for s in statuses.values() if s == "failed")
+    size = sum(f.stat().st_size for f in path.parent.glob(path.name + "*"))
+    return (f"{path}: ok: schema {SCHEMA_VERSION}, {len(keys)} runs ({len(keys) - n_failed} ok, {n_failed} failed), "
+            f"{size / 1e6:.1f} MB ({size / max(len(keys), 1) / 1e3:.1f} KB per run); every record decodes")
+
+
+def _read_rows(db: sqlite3.Connection, sql: str, upper: int, batch: int = 64):
+    """(rowid, row) of ``sql`` (which selects ``rowid, ...`` with ``rowid BETWEEN ? AND ?``) for rowids
+    1..upper, skipping what SQLite cannot read; the count of rowids that raised comes last."""
+    unreadable = 0
+    for low in range(1, upper + 1, batch):
+        try:
+            rows = db.execute(sql, (low, low + batch - 1)).fetchall()
+        except sqlite3.DatabaseError:
+            rows = []
+            for rowid in range(low, low + batch):
+                try:
+                    rows.extend(db.execute(sql, (rowid, rowid)).fetchall())
+                except sqlite3.DatabaseError:
+                    unreadable += 1
+        yield from rows
+    yield unreadable
+
+
+def salvage(src: Path | str, out: Path | str) -> tuple[int, int]:
+    """Copy every readable run of the (possibly damaged, schema 1 or 2) store file ``src`` into
+    a new store file ``out``; returns (copied, lost). A record is lost when SQLite cannot read it
+    or it does not decode (a damaged blob). ``src`` is only read. O(file size)."""
+    src, out = Path(src), Path(out)
+    if out.exists():
+        raise StoreError(f"{out}: already exists; salvage writes a new store, pass an empty --out folder")
+    with tempfile.TemporaryDirectory(prefix="salvage-") as scratch:
+        copy = Path(scratch) / src.name
+        _padded_copy(src, copy)
+        try:
+            db = _open_readonly(copy, timeout_s=5.0)
+            columns = {row[1] for row in db.execute("PRAGMA table_info(runs)")}
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{src}: nothing to salvage ({_one_line(exc)}); delete it and re-simulate") from None
+        try:
+            return _salvage_rows(db, columns, src, out)
+        finally:
+            db.close()
+
+
+def _padded_copy(src: Path, copy: Path) -> None:
+    """Copy the store file (and its WAL) so SQLite may read it freely; a file shorter than its
+    header's page count (truncated) is padded with zero pages, so that the schema and every
+    intact page stay readable (SQLite refuses the whole file otherwise)."""
+    shutil.copyfile(src, copy)
+    wal = src.with_name(src.name + "-wal")
+    if wal.exists():
+        shutil.copyfile(wal, copy.with_name(copy.name + "-wal"))
+    with open(copy, "rb") as f:
+        head = f.read(100)
+    if len(head) == 100 and head.startswith(_SQLITE_MAGIC):
+        (page_size,), (n_pages,) = struct.unpack(">H", head[16:18]), struct.unpack(">I", head[28:32])
+        expected = (65536 if page_size == 1 else page_size) * n_pages
+        if copy.stat().st_size < expected:
+            with open(copy, "r+b") as f:
+                f.truncate(expected)
+
+
+def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) -> tuple[int, int]:
+    if not columns:
+        raise StoreError(f"{src}: nothing to salvage (no runs table left); delete it and re-simulate")
+    try:
+        upper = db.execute("SELECT max(rowid) FROM runs").fetchone()[0] or 0
+    except sqlite3.DatabaseError:
+        upper = max(1, src.stat().st_size // 512)  # a record takes well over 512 bytes
+    v1 = "arrays" in columns
+    if v1:
+        sql = "SELECT rowid, key, meta, arrays, spec, written_at FROM runs WHERE rowid BETWEEN ? AND ?"
+    else:
+        sql = ("SELECT rowid, key, status, error, meta, summary, exposure, written_at FROM runs "
+               "WHERE rowid BETWEEN ? AND ?")
+    curves = {}
+    if not v1:  # by rowid too: the key index may be what the damage hit
+        try:
+            n_curves = db.execute("SELECT max(rowid) FROM curves").fetchone()[0] or 0
+        except sqlite3.DatabaseError:
+            n_curves = upper
+        for item in _read_rows(db, "SELECT rowid, key, spec, energy FROM curves WHERE rowid BETWEEN ? AND ?",
+                               n_curves):
+            if not isinstance(item, int):
+                curves[item[1]] = item[2:]
+    copied = lost = 0
+    with ResultStore(out) as dest:
+        db_out = dest._writer()
+        db_out.execute("BEGIN IMMEDIATE")
+        for item in _read_rows(db, sql, upper):
+            if isinstance(item, int):
+                lost += item
+                continue
+            try:
+                if v1:
+                    _, key, meta, blob, spec_json, written_at = item
+                    result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
+                else:
+                    _, key, status, error, meta, summary, exposure, written_at = item
+                    spec_blob, energy = curves[key]
+                    result = decode_result(json.loads(meta), decode_summary(key, status, error, summary, exposure),
+                                           energy)
+                    spec_json = zlib.decompress(spec_blob).decode()
+                if result.key != key:
+                    raise ValueError("key mismatch")
+            except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, TypeError, IndexError):
+                lost += 1
+                continue
+            dest._insert(result, spec_json, written_at)
+            copied += 1
+        db_out.execute("COMMIT")
+    return copied, lost
