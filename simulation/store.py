@@ -61,12 +61,14 @@ import json
 import math
 import os
 import shutil
+import socket
 import sqlite3
 import struct
 import sys
 import tempfile
 import time
 import urllib.parse
+import uuid
 import zlib
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -505,13 +507,26 @@ class ResultStore:
         db.execute("COMMIT")
 
     # --- claims (several writers) ---
+    def _finished(self, db: sqlite3.Connection, chunk: list, retry_before: float | None) -> set:
+        return {k for k, status, written in db.execute(
+                f"SELECT key, status, written_at FROM runs WHERE key IN ({','.join('?' * len(chunk))})", chunk)
+                if not (retry_before is not None and status == "failed" and written < retry_before)}
+
+    @_guarded
+    def finished(self, keys: Iterable[str], *, retry_before: float | None = None) -> set:
+        """The keys with a record, not counting failures written before ``retry_before``."""
+        if self._db is None:
+            return set()
+        return set().union(*(self._finished(self._db, chunk, retry_before) for chunk in _chunks(list(keys))))
+
     @_guarded
     def claim(self, keys: Iterable[str], owner: str, *, lease_s: float, limit: int,
               retry_before: float | None = None) -> list[str]:
         """Claim up to ``limit`` of ``keys`` for ``owner`` (in the given order) and return them.
 
-        A key is claimable when it has no record (or, with ``retry_before``, a failed record
-        written before that time) and no live claim of another owner. One transaction.
+        A key is claimable when it is not :meth:`finished` and has no live claim of another
+        owner (lease not expired, and for an owner on this host, its process alive). One
+        transaction.
         """
         db = self._writer()
         now = time.time()
@@ -519,19 +534,14 @@ class ResultStore:
         db.execute("BEGIN IMMEDIATE")
         try:
             for chunk in _chunks(list(keys)):
-                marks = ",".join("?" * len(chunk))
-                done = {k for k, status, written in db.execute(
-                    f"SELECT key, status, written_at FROM runs WHERE key IN ({marks})", chunk)
-                    if not (retry_before is not None and status == "failed" and written < retry_before)}
-                held = {k for (k,) in db.execute(f"SELECT key FROM claims WHERE key IN ({marks}) AND owner != ? "
-                                                 f"AND expires_at > ?", (*chunk, owner, now))}
-                for k in chunk:
-                    if k not in done and k not in held:
-                        taken.append(k)
-                        if len(taken) == limit:
-                            break
-                if len(taken) == limit:
+                done = self._finished(db, chunk, retry_before)
+                held = {k for k, holder in db.execute(
+                    f"SELECT key, owner FROM claims WHERE key IN ({','.join('?' * len(chunk))}) AND owner != ? "
+                    f"AND expires_at > ?", (*chunk, owner, now)) if owner_alive(holder)}
+                taken.extend(k for k in chunk if k not in done and k not in held)
+                if len(taken) >= limit:
                     break
+            taken = taken[:limit]
             db.executemany("INSERT OR REPLACE INTO claims VALUES (?, ?, ?)",
                            [(k, owner, now + lease_s) for k in taken])
         except BaseException:
@@ -610,6 +620,27 @@ class ResultStore:
 
     def integrity_ok(self) -> bool:
         return self._db is None or self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def new_owner() -> str:
+    """A claim owner id: ``host:pid:random``."""
+    return f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
+
+
+def owner_alive(owner: str) -> bool:
+    """False when ``owner`` is a process of this host that no longer exists (its claims need not
+    wait for their lease to expire); True otherwise, including owners on other hosts."""
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
 
 
 def _open_readonly(path: Path, timeout_s: float) -> sqlite3.Connection:

@@ -2,11 +2,14 @@
 
 :func:`tabulate` deduplicates the specs by key, skips every run already finished in the store
 (failed ones too, unless ``retry_failed``), sends the rest out and commits each result in the
-calling process (the single writer) as soon as it comes back, one transaction per run. Hence:
+calling process (the writer) as soon as it comes back, one transaction per run. Hence:
 
 - re-running a batch only simulates what is missing; the same spec is never simulated twice;
 - Ctrl-C, a crash or SIGKILL of the caller lose at most the runs in flight: the store stays
-  consistent and the next call resumes;
+  consistent and the next call resumes; pool workers end with the caller (SIGKILL included);
+- two processes tabulating into one store share the work through leased claims (a run claimed
+  by a live process is not simulated by the other; a crashed claimer's runs are taken over
+  once its lease expires);
 - results do not depend on where a run executed: a run is a pure function of its spec, and
   every backend calls the same ``run_fn`` on the same pickled spec.
 
@@ -26,14 +29,21 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
+from simulation.errors import SetupError, StoreError
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
-from simulation.store import ResultStore
+from simulation.store import ResultStore, new_owner
+
+LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
+PARENT_POLL_S = 1.0  # pool workers check this often that their parent is alive
+SCHEDULER_TIMEOUT_S = 4.0  # connecting to a Dask scheduler (the CLI answers within 10 s)
 
 
 @dataclass
@@ -46,6 +56,7 @@ class TabulationSummary:
     done: int = 0  # simulated now (ok or failed)
     skipped: int = 0  # already finished in the store
     skipped_failed: int = 0  # of the skipped, how many are stored failures (retry_failed re-runs them)
+    by_others: int = 0  # stored meanwhile by another process tabulating into the same store
     failed: int = 0  # of the done, how many failed
     errors: dict = field(default_factory=dict)  # error line -> keys of the runs that failed with it
     cpu_s: float = 0.0
@@ -68,7 +79,8 @@ class TabulationSummary:
         """A one-screen, human-readable summary."""
         lines = [f"tabulation ({self.backend}): {self.runs_total} runs: {self.done} simulated now "
                  f"({self.failed} failed), {self.skipped} already in the store"
-                 + (f" ({self.skipped_failed} stored failures, not retried)" if self.skipped_failed else "")]
+                 + (f" ({self.skipped_failed} stored failures, not retried)" if self.skipped_failed else "")
+                 + (f", {self.by_others} simulated by another process" if self.by_others else "")]
         if self.done:
             per_run = self.cpu_s / self.done
             lines.append(f"time: {self.cpu_s:.1f} CPU-s ({per_run:.2f} CPU-s/run; {self.run_s:.1f} s elapsed in runs), "
@@ -116,20 +128,24 @@ def pending_specs(specs: Iterable[RunSpec], store: ResultStore, *, retry_failed:
 
 def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | None = None,
              scheduler: str | None = None, retry_failed: bool = False, progress: bool = True,
-             run_fn: Callable[[RunSpec], RunResult] = simulate) -> TabulationSummary:
+             run_fn: Callable[[RunSpec], RunResult] = simulate, lease_s: float = LEASE_S) -> TabulationSummary:
     """Simulate every spec not yet finished in ``store`` and commit each result as it arrives.
 
     ``workers``: local processes (None = all cores, 1 = in this process); ignored when
     ``scheduler`` (a Dask scheduler address) is given. ``progress`` draws a tqdm bar (rate, ETA)
-    on stderr. Returns a :class:`TabulationSummary`; re-raises KeyboardInterrupt after stopping
-    the backend (the store keeps every committed run). Complexity: one run_fn call per pending
-    spec, one SQLite transaction per result.
+    on stderr. Other processes may tabulate into the same store at the same time: runs are
+    claimed a few at a time with a lease of ``lease_s`` seconds that a heartbeat thread renews,
+    runs claimed by a live process are left to it (and counted in ``by_others`` once it stores
+    them), runs whose lease expired are taken over. Returns a :class:`TabulationSummary`;
+    re-raises KeyboardInterrupt after stopping the backend (the store keeps every committed run).
+    Complexity: one run_fn call per pending spec, one SQLite transaction per result and per claim
+    batch.
     """
     from tqdm.auto import tqdm
 
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    wall_start = time.perf_counter()
+    wall_start, started_at = time.perf_counter(), time.time()
     unique, todo, skipped, skipped_failed = pending_specs(specs, store, retry_failed=retry_failed)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if scheduler is not None:
@@ -140,12 +156,13 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
         backend = f"{min(n_workers, len(todo))} local processes"
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
                                 backend=backend)
-    specs_by_key = {s.key: s for s in todo}
+    client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
     bar = tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr, dynamic_ncols=True,
                desc="simulating")
+    claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
 
     def commit(result: RunResult) -> None:
-        store.put(result, specs_by_key.get(result.key))
+        store.put(result, claims.finish(result.key))
         summary.add(result)
         bar.update(1)
         if summary.failed:
@@ -154,36 +171,121 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     try:
         if not todo:
             pass
-        elif scheduler is not None:
-            _run_dask(todo, scheduler, run_fn, commit)
+        elif client is not None:
+            _run_dask(claims, client, run_fn, commit)
         elif backend == "in-process":
-            for spec in todo:
-                commit(run_guarded(run_fn, spec))
+            while (batch := claims.take(2)) or claims.wait_for_others():
+                for spec in batch:
+                    commit(run_guarded(run_fn, spec))
         else:
-            _run_pool(todo, min(n_workers, len(todo)), run_fn, commit)
+            _run_pool(claims, min(n_workers, len(todo)), run_fn, commit)
     finally:
+        if client is not None:
+            client.close()
+        claims.close()
+        summary.by_others = claims.by_others
+        bar.update(claims.by_others)
         bar.close()
         summary.wall_s = time.perf_counter() - wall_start
     return summary
 
 
-def _run_pool(todo: list, n_workers: int, run_fn, commit) -> None:
+class _Claims:
+    """This process's share of a batch: claims pending runs in the store a few at a time, renews
+    their lease from a heartbeat thread (its own SQLite connection), and watches the runs other
+    live processes hold until they are stored (or their lease expires and they become ours)."""
+
+    def __init__(self, store: ResultStore, todo: list, lease_s: float, retry_before: float | None):
+        self.store, self.lease_s, self.retry_before = store, lease_s, retry_before
+        self.pending = {s.key: s for s in todo}  # not yet stored (as far as we know)
+        self.mine: set = set()
+        self.by_others = 0
+        self.owner = new_owner()
+        self._stop = threading.Event()
+        self._heartbeat: threading.Thread | None = None
+
+    def take(self, n: int) -> list:
+        """Up to ``n`` more specs claimed for this process (fewer or none when others hold the rest)."""
+        free = [k for k in self.pending if k not in self.mine]
+        if not free or n <= 0:
+            return []
+        keys = self.store.claim(free, self.owner, lease_s=self.lease_s, limit=n, retry_before=self.retry_before)
+        self.mine.update(keys)
+        if keys and self._heartbeat is None:
+            self._heartbeat = threading.Thread(target=self._renew, name="claims-heartbeat", daemon=True)
+            self._heartbeat.start()
+        return [self.pending[k] for k in keys]
+
+    def finish(self, key: str) -> RunSpec | None:
+        self.mine.discard(key)
+        return self.pending.pop(key, None)
+
+    def wait_for_others(self) -> bool:
+        """With nothing left to claim: True (after a short sleep) while other processes still hold
+        runs of this batch, False once every run is stored. Runs they stored are dropped here."""
+        others = [k for k in self.pending if k not in self.mine]
+        if not others:
+            return False
+        done = self.store.finished(others, retry_before=self.retry_before)
+        for key in done:
+            self.pending.pop(key)
+        self.by_others += len(done)
+        if len(done) == len(others):
+            return False
+        time.sleep(min(1.0, self.lease_s / 4))
+        return True
+
+    def _renew(self) -> None:
+        with ResultStore(self.store.path, check=False) as own:
+            while not self._stop.wait(self.lease_s / 3):
+                try:
+                    own.renew_claims(self.owner, self.lease_s)
+                except StoreError:
+                    pass  # a busy store: the next beat retries well within the lease
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._heartbeat is not None:
+            self._heartbeat.join()
+            self.store.release_claims(self.owner)
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Pool workers end with their parent, even when it is SIGKILLed: on Linux the kernel sends
+    SIGKILL (``prctl(PR_SET_PDEATHSIG)``); everywhere a daemon thread polls the parent pid."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def _run_pool(claims: _Claims, n_workers: int, run_fn, commit) -> None:
     """Process pool; keeps at most 2 x workers runs queued so Ctrl-C stops promptly."""
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=context)
-    queue = iter(todo)
+    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=context, initializer=_worker_init,
+                               initargs=(os.getpid(),))
     in_flight = {}
     try:
-        def refill():
-            while len(in_flight) < 2 * n_workers:
-                spec = next(queue, None)
-                if spec is None:
-                    return
-                in_flight[pool.submit(run_guarded, run_fn, spec)] = spec
-
-        refill()
-        while in_flight:
-            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+        while True:
+            if len(in_flight) <= n_workers:  # claim in batches: one store transaction per batch
+                for spec in claims.take(2 * n_workers - len(in_flight)):
+                    in_flight[pool.submit(run_guarded, run_fn, spec)] = spec
+            if not in_flight:
+                if claims.wait_for_others():
+                    continue
+                return
+            finished, _ = wait(in_flight, timeout=claims.lease_s / 4, return_when=FIRST_COMPLETED)
             for future in finished:
                 spec = in_flight.pop(future)
                 exc = future.exception()
@@ -191,20 +293,33 @@ def _run_pool(todo: list, n_workers: int, run_fn, commit) -> None:
                     raise RuntimeError(f"a worker process died while running {spec.key[:12]} "
                                        f"({error_line(exc)}); finished runs are stored, re-run to resume") from exc
                 commit(future.result())
-            refill()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(todo: list, scheduler, run_fn, commit) -> None:
+def _dask_client(scheduler):
+    """A Dask client of ``scheduler`` (an address or a cluster object); an unreachable scheduler
+    is a one-line SetupError after ``SCHEDULER_TIMEOUT_S``."""
+    from distributed import Client
+
+    address = getattr(scheduler, "scheduler_address", scheduler)
+    try:
+        return Client(address, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise SetupError(f"--scheduler {address}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s "
+                         f"({type(exc).__name__}); start one (`dask scheduler`) or drop --scheduler") from None
+
+
+def _run_dask(claims: _Claims, client, run_fn, commit) -> None:
     """Ship runs to a Dask cluster; results stream back to this (the writer) process.
 
-    A task that kills its worker repeatedly (Dask's KilledWorker) is recorded as a failed run.
+    Claims everything free at once (the cluster schedules it), then waits for runs other
+    processes hold. A task that kills its worker repeatedly (Dask's KilledWorker) is recorded as
+    a failed run.
     """
-    from distributed import Client, as_completed
+    from distributed import as_completed
 
-    address = getattr(scheduler, "scheduler_address", scheduler)  # an address or a cluster object
-    with Client(address) as client:
+    while (todo := claims.take(len(claims.pending))) or claims.wait_for_others():
         futures = client.map(run_guarded, [run_fn] * len(todo), todo, key=[f"run-{s.key}" for s in todo],
                              pure=False)
         spec_of = {f.key: s for f, s in zip(futures, todo)}

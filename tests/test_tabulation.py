@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 
@@ -178,3 +179,93 @@ def test_summary_report_fits_one_screen():
 def test_bad_workers():
     with pytest.raises(ValueError, match="workers"):
         tabulate([], None, workers=0)
+
+
+# --- several writers, orphans, unreachable scheduler ------------------------------------------------
+_SHARE_SCRIPT = textwrap.dedent("""
+    import sys
+    from simulation.store import ResultStore
+    from simulation.tabulation import tabulate
+    from tests.test_store import slow_fake_run, tiny_specs
+    with ResultStore(sys.argv[1]) as store:
+        s = tabulate(tiny_specs(int(sys.argv[2])), store, workers=int(sys.argv[3]), progress=False,
+                     run_fn=slow_fake_run)
+    print(s.done, s.skipped, s.by_others)
+""")
+
+
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_two_writers_share_the_work(tmp_path, workers):
+    """Two processes on one store: every run simulated exactly once, both did some of it."""
+    path, n = tmp_path / "r.sqlite", 40
+    ResultStore(path).claim([], "nobody", lease_s=1.0, limit=0)  # create the store before both start
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    procs = [subprocess.Popen([sys.executable, "-c", _SHARE_SCRIPT, str(path), str(n), str(workers)], cwd=REPO,
+                              env=env, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    counts = [tuple(map(int, p.communicate(timeout=120)[0].split())) for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    done = [c[0] for c in counts]
+    assert sum(done) == n and min(done) > 0, counts  # no run twice, and the work was shared
+    assert all(d + skipped + others == n for d, skipped, others in counts)
+    with ResultStore(path) as store:
+        assert len(store) == n and store._db.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
+
+
+def test_claims_of_live_processes_are_left_to_them_and_expired_ones_taken_over(tmp_path):
+    import threading
+    specs = tiny_specs(6)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid no longer exists
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        host = __import__("socket").gethostname()
+        store.claim([specs[0].key], "elsewhere:1:a", lease_s=0.6, limit=1)  # another host; lease runs out
+        store.claim([specs[1].key], f"{host}:{dead.pid}:b", lease_s=3600, limit=1)  # this host, dead process
+        store.claim([specs[2].key], "elsewhere:2:c", lease_s=3600, limit=1)  # alive elsewhere: it delivers
+        finisher = threading.Timer(1.5, lambda: ResultStore(tmp_path / "r.sqlite").put(fake_run(specs[2]), specs[2]))
+        finisher.start()
+        summary = tabulate(specs, store, workers=1, progress=False, run_fn=fake_run, lease_s=2.0)
+        finisher.join()
+        assert (summary.done, summary.by_others, summary.skipped) == (5, 1, 0)
+        assert "1 simulated by another process" in summary.report()
+        assert set(store.statuses()) == {s.key for s in specs}
+
+
+_ORPHAN_SCRIPT = textwrap.dedent("""
+    import sys
+    from simulation.store import ResultStore
+    from simulation.tabulation import tabulate
+    from tests.test_store import slow_fake_run, tiny_specs
+    tabulate(tiny_specs(400), ResultStore(sys.argv[1]), workers=2, progress=False, run_fn=slow_fake_run)
+""")
+
+
+def test_sigkill_of_the_parent_leaves_no_worker_alive(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    path = tmp_path / "r.sqlite"
+    proc = subprocess.Popen([sys.executable, "-c", _ORPHAN_SCRIPT, str(path)], cwd=REPO,
+                            env={**os.environ, "PYTHONPATH": str(REPO)}, start_new_session=True)
+    try:
+        assert wait_for_committed(path, 4) >= 4
+        children = psutil.Process(proc.pid).children(recursive=True)
+        assert len(children) >= 3  # two pool workers and multiprocessing's resource tracker
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        gone, alive = psutil.wait_procs(children, timeout=10)
+        alive = [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+        assert not alive, [p.cmdline() for p in alive]
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def test_unreachable_scheduler_is_one_line_within_10_s(tmp_path, capsys):
+    from milpdesign.cli import main
+    mini = str(REPO / "tests" / "data" / "mini.toml")
+    start = time.perf_counter()
+    code = main(["simulate", mini, "--scheduler", "tcp://127.0.0.1:9", "--cache", str(tmp_path / "c")])
+    err = capsys.readouterr().err
+    assert time.perf_counter() - start < 10
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "tcp://127.0.0.1:9" in err and "no Dask scheduler answered" in err
