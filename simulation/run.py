@@ -18,7 +18,8 @@ Energy curves. A trajectory samples its cumulative energy about every ``ds_m`` m
 and speed changes do (measured: 7-30 % of the samples remain). Between samples both curves are
 linear, so the bound holds at every tau: ``RobotRun.energy_at_wh(tau)`` matches
 ``simulation.executor.energy_at_wh(traj, tau)`` to 1e-5 relative (energy drawn up to
-``min(tau, duration)``). Stored as float64: ~100 KiB per Case Study I run.
+``min(tau, duration)``). The store keeps the knots as float32 (``simulation.store``), which adds
+at most ~2.5e-7 relative: 1e-5 + 2.5e-7 overall for a curve read back from the store.
 
 Example
 -------

@@ -609,6 +609,12 @@ class ResultStore:
         return float(sum(cpu for (cpu,) in self._rows("SELECT cpu_s FROM runs WHERE key IN ({marks})", keys)))
 
     @_guarded
+    def run_stats(self, keys: Iterable[str]) -> dict:
+        """key -> (process CPU seconds, elapsed seconds per stage) of the given stored runs."""
+        return {key: (cpu, json.loads(meta)["runtimes_s"]) for key, cpu, meta in self._rows(
+            "SELECT key, cpu_s, meta FROM runs WHERE key IN ({marks})", keys)}
+
+    @_guarded
     def spec_json(self, key: str) -> str | None:
         row = next(self._rows("SELECT spec FROM curves WHERE key IN ({marks})", [key]), None)
         return None if row is None else zlib.decompress(row[0]).decode()

@@ -28,8 +28,9 @@ def real_tiny_specs() -> list[RunSpec]:
     return [RunSpec.build(world, p, fleet, seed=1) for p in ("AGD", "DARP", "MRTA")]
 
 
-def test_real_run_energy_curve_matches_executor():
-    """The stored knots reproduce executor.energy_at_wh on the real trajectory to 1e-5."""
+def test_real_run_energy_curve_matches_executor(tmp_path):
+    """The knots reproduce executor.energy_at_wh on the real trajectory to 1e-5, and to 1e-5 +
+    2.5e-7 once stored (float32 rounding of times and energies)."""
     from simulation.executor import energy_at_wh, execute
     from simulation.planners import get_planner
     spec = real_tiny_specs()[0]
@@ -38,12 +39,17 @@ def test_real_run_energy_curve_matches_executor():
     assert set(result.runtimes_s) == {"planner", "executor", "evaluator"}
     assert result.total_s >= sum(result.runtimes_s.values()) and result.cpu_s > 0
     plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed)
-    for robot_spec, start, wp, stored in zip(spec.robots, spec.starts_xy, plan.waypoints, result.robots):
+    with ResultStore(tmp_path / "r.sqlite") as store:  # and read back from the store (float32 knots)
+        store.put(result, spec)
+        back = store.get(spec.key)
+    for robot_spec, start, wp, kept, stored in zip(spec.robots, spec.starts_xy, plan.waypoints, result.robots,
+                                                   back.robots):
         traj = execute(robot_spec, start, wp, ds_m=spec.ds_m)
-        assert stored.duration_s == traj.duration_s and stored.n_waypoints == len(wp)
+        assert kept.duration_s == stored.duration_s == traj.duration_s and stored.n_waypoints == len(wp)
         for tau in np.linspace(0.0, traj.duration_s * 1.1, 301)[1:]:
             exact = energy_at_wh(traj, tau)
-            assert abs(stored.energy_at_wh(tau) - exact) <= 1e-5 * exact + 2e-6
+            assert abs(kept.energy_at_wh(tau) - exact) <= 1e-5 * exact + 2e-6
+            assert abs(stored.energy_at_wh(tau) - exact) <= (1e-5 + 2.5e-7) * exact + 2e-6
 
 
 def store_contents(store: ResultStore) -> dict:

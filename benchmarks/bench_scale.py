@@ -1,0 +1,106 @@
+"""Scaling benchmark: Case Study I with 3, 4, 5 (up to ``--max-per-type``) robots per type.
+
+For each size k the study is Case Study I with ``max_per_type = k`` for every type and
+``max_total = 3 k`` (k = 3 is Case Study I itself). Its runs are simulated into the store
+(``--cache``; resumable: runs already stored, e.g. the k - 1 fleets, are not simulated again),
+then one table row shows: runs, stored CPU-s per run and the per-stage elapsed seconds per run
+(planner / executor / evaluator, as recorded by each run), the store's size on disk, the design
+table build time (lean store read), and the time and front size of the three solvers called
+through the public entry ``milpdesign.runner.solve`` (MILP epsilon-constraint sweep, antichain,
+exact enumeration), which must give equal fronts.
+
+Simulating k = 4 (2184 runs) and k = 5 (3990 runs) costs minutes of CPU; interrupted, the script
+resumes where it stopped. ``--no-simulate`` only reports sizes whose runs are all stored.
+
+    PYTHONPATH=. python benchmarks/bench_scale.py --cache DIR                  # k = 3, 4, 5
+    PYTHONPATH=. python benchmarks/bench_scale.py --cache DIR --max-per-type 4 --workers 2
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from milpdesign.catalog import ROBOT_TYPES, load_catalog  # noqa: E402
+from milpdesign.design_table import build_design_table, study_runs  # noqa: E402
+from milpdesign.front import fronts_equal  # noqa: E402
+from milpdesign.problem import DesignProblem  # noqa: E402
+from milpdesign.runner import solve  # noqa: E402
+from milpdesign.study import load_study  # noqa: E402
+from simulation.run import STAGES  # noqa: E402
+from simulation.store import ResultStore  # noqa: E402
+from simulation.tabulation import tabulate  # noqa: E402
+
+SOLVERS = ("milp", "antichain", "enumerate")
+
+
+def scaled_study(k: int):
+    base = load_study("cs1")
+    constraints = dataclasses.replace(base.constraints, max_per_type={t: k for t in ROBOT_TYPES}, max_total=3 * k)
+    return dataclasses.replace(base, name=f"cs1-{k}per-type", constraints=constraints)
+
+
+def store_bytes(cache: Path) -> int:
+    return sum(f.stat().st_size for f in cache.glob("results.sqlite*"))
+
+
+def measure(k: int, catalog, cache: Path, args) -> dict | None:
+    study = scaled_study(k)
+    specs = [s for *_, s in study_runs(study, catalog)]
+    with ResultStore.open(cache) as store:
+        if args.no_simulate:
+            if len(store.statuses(s.key for s in specs)) < len(set(s.key for s in specs)):
+                return None
+        else:
+            done = tabulate(specs, store, workers=args.workers, progress=not args.quiet)
+            print(f"k={k}: {done.report().splitlines()[0]}", file=sys.stderr)
+        keys = [s.key for s in specs]
+        stats = store.run_stats(keys)
+        cpu_s = sum(c for c, _ in stats.values())
+        stage_s = {st: sum(r.get(st, 0.0) for _, r in stats.values()) for st in STAGES}
+        task = study.tasks[0]
+        tic = time.perf_counter()
+        table = build_design_table(study, task, catalog, store)
+        table_s = time.perf_counter() - tic
+    problem = DesignProblem(table, catalog, study.constraints)
+    fronts, solve_s = {}, {}
+    for solver in SOLVERS:
+        tic = time.perf_counter()
+        fronts[solver] = solve(problem, solver)
+        solve_s[solver] = time.perf_counter() - tic
+    agree = all(not fronts_equal(fronts["milp"], fronts[s]) for s in SOLVERS[1:])
+    n = len(set(keys))
+    return {"k": k, "runs": n, "rows": len(table), "cpu_per_run": cpu_s / n,
+            **{f"{st}_per_run": stage_s[st] / n for st in STAGES},
+            "store_mb": store_bytes(cache) / 1e6, "table_s": table_s, **{f"{s}_s": solve_s[s] for s in SOLVERS},
+            "front": len(fronts["milp"].points), "agree": agree}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cache", required=True, type=Path, help="results store folder (resumable)")
+    p.add_argument("--max-per-type", type=int, default=5)
+    p.add_argument("--workers", type=int, default=None, help="simulation processes (default: all cores)")
+    p.add_argument("--no-simulate", action="store_true", help="report only sizes already fully stored")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = p.parse_args()
+    catalog = load_catalog()
+    rows = [r for k in range(3, args.max_per_type + 1) if (r := measure(k, catalog, args.cache, args))]
+    print(f"store {args.cache} ({os.cpu_count()} cores); stage seconds are elapsed per run, CPU-s per run is "
+          f"process CPU; store MB is the whole store after that size")
+    head = (f"{'k':>2s} {'runs':>5s} {'rows':>5s} {'CPU-s/run':>9s} {'planner':>7s} {'exec':>6s} {'eval':>6s} "
+            f"{'store MB':>8s} {'table s':>7s} {'MILP s':>7s} {'antich s':>8s} {'enum s':>7s} {'front':>5s} agree")
+    print(head)
+    for r in rows:
+        print(f"{r['k']:2d} {r['runs']:5d} {r['rows']:5d} {r['cpu_per_run']:9.3f} {r['planner_per_run']:7.3f} "
+              f"{r['executor_per_run']:6.3f} {r['evaluator_per_run']:6.3f} {r['store_mb']:8.1f} {r['table_s']:7.3f} "
+              f"{r['milp_s']:7.2f} {r['antichain_s']:8.2f} {r['enumerate_s']:7.3f} {r['front']:5d} {r['agree']}")
+
+
+if __name__ == "__main__":
+    main()
