@@ -49,16 +49,20 @@ def store_bytes(cache: Path) -> int:
     return sum(f.stat().st_size for f in cache.glob("results.sqlite*"))
 
 
-def measure(k: int, catalog, cache: Path, args) -> dict | None:
+def simulate_up_to(k: int, catalog, cache: Path, args) -> None:
+    """Every size's runs at once: the k fleets include those of every smaller size."""
+    specs = [s for *_, s in study_runs(scaled_study(k), catalog)]
+    with ResultStore.open(cache) as store:
+        done = tabulate(specs, store, workers=args.workers, progress=not args.quiet)
+    print(done.report(), file=sys.stderr)
+
+
+def measure(k: int, catalog, cache: Path) -> dict | None:
     study = scaled_study(k)
     specs = [s for *_, s in study_runs(study, catalog)]
-    with ResultStore.open(cache) as store:
-        if args.no_simulate:
-            if len(store.statuses(s.key for s in specs)) < len(set(s.key for s in specs)):
-                return None
-        else:
-            done = tabulate(specs, store, workers=args.workers, progress=not args.quiet)
-            print(f"k={k}: {done.report().splitlines()[0]}", file=sys.stderr)
+    with ResultStore.open(cache, readonly=True) as store:
+        if len(store.statuses(s.key for s in specs)) < len(set(s.key for s in specs)):
+            return None  # not (yet) simulated
         keys = [s.key for s in specs]
         stats = store.run_stats(keys)
         cpu_s = sum(c for c, _ in stats.values())
@@ -90,7 +94,9 @@ def main() -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     args = p.parse_args()
     catalog = load_catalog()
-    rows = [r for k in range(3, args.max_per_type + 1) if (r := measure(k, catalog, args.cache, args))]
+    if not args.no_simulate:
+        simulate_up_to(args.max_per_type, catalog, args.cache, args)
+    rows = [r for k in range(3, args.max_per_type + 1) if (r := measure(k, catalog, args.cache))]
     print(f"store {args.cache} ({os.cpu_count()} cores); stage seconds are elapsed per run, CPU-s per run is "
           f"process CPU; store MB is the whole store after that size")
     head = (f"{'k':>2s} {'runs':>5s} {'rows':>5s} {'CPU-s/run':>9s} {'planner':>7s} {'exec':>6s} {'eval':>6s} "
