@@ -3,8 +3,9 @@
 For each size k the study is Case Study I with ``max_per_type = k`` for every type and
 ``max_total = 3 k`` (k = 3 is Case Study I itself). Its runs are simulated into the store
 (``--cache``; resumable: runs already stored, e.g. the k - 1 fleets, are not simulated again),
-then one table row shows: runs, stored CPU-s per run and the per-stage elapsed seconds per run
-(planner / executor / evaluator, as recorded by each run), the store's size on disk, the design
+then one table row shows: runs, stored CPU-s per run split by stage (planner / executor /
+evaluator, each run's CPU in its stages' elapsed shares), the store's bytes per run and what the
+size's runs take (bytes per run x runs), the design
 table build time (lean store read), and the time and front size of the three solvers called
 through the public entry ``milpdesign.runner.solve`` (MILP epsilon-constraint sweep, antichain,
 exact enumeration), which must give equal fronts.
@@ -65,8 +66,12 @@ def measure(k: int, catalog, cache: Path) -> dict | None:
             return None  # not (yet) simulated
         keys = [s.key for s in specs]
         stats = store.run_stats(keys)
+        n_stored = len(store)
         cpu_s = sum(c for c, _ in stats.values())
-        stage_s = {st: sum(r.get(st, 0.0) for _, r in stats.values()) for st in STAGES}
+        # runs record elapsed seconds per stage and process CPU for the whole run: each run's CPU is
+        # split by its stages' elapsed shares (elapsed alone inflates under load)
+        stage_s = {st: sum(c * r.get(st, 0.0) / max(sum(r.values()), 1e-12) for c, r in stats.values())
+                   for st in STAGES}
         task = study.tasks[0]
         tic = time.perf_counter()
         table = build_design_table(study, task, catalog, store)
@@ -81,7 +86,7 @@ def measure(k: int, catalog, cache: Path) -> dict | None:
     n = len(set(keys))
     return {"k": k, "runs": n, "rows": len(table), "cpu_per_run": cpu_s / n,
             **{f"{st}_per_run": stage_s[st] / n for st in STAGES},
-            "store_mb": store_bytes(cache) / 1e6, "table_s": table_s, **{f"{s}_s": solve_s[s] for s in SOLVERS},
+            "store_kb_per_run": store_bytes(cache) / 1e3 / n_stored, "table_s": table_s, **{f"{s}_s": solve_s[s] for s in SOLVERS},
             "front": len(fronts["milp"].points), "agree": agree}
 
 
@@ -97,14 +102,17 @@ def main() -> None:
     if not args.no_simulate:
         simulate_up_to(args.max_per_type, catalog, args.cache, args)
     rows = [r for k in range(3, args.max_per_type + 1) if (r := measure(k, catalog, args.cache))]
-    print(f"store {args.cache} ({os.cpu_count()} cores); stage seconds are elapsed per run, CPU-s per run is "
-          f"process CPU; store MB is the whole store after that size")
+    size = store_bytes(args.cache)
+    print(f"store {args.cache}: {size / 1e6:.1f} MB on disk ({os.cpu_count()} cores); CPU-s per run by stage "
+          f"(planner / executor / evaluator); store KB per run = file size / stored runs")
     head = (f"{'k':>2s} {'runs':>5s} {'rows':>5s} {'CPU-s/run':>9s} {'planner':>7s} {'exec':>6s} {'eval':>6s} "
-            f"{'store MB':>8s} {'table s':>7s} {'MILP s':>7s} {'antich s':>8s} {'enum s':>7s} {'front':>5s} agree")
+            f"{'KB/run':>6s} {'store MB':>8s} {'table s':>7s} {'MILP s':>7s} {'antich s':>8s} {'enum s':>7s} "
+            f"{'front':>5s} agree")
     print(head)
     for r in rows:
         print(f"{r['k']:2d} {r['runs']:5d} {r['rows']:5d} {r['cpu_per_run']:9.3f} {r['planner_per_run']:7.3f} "
-              f"{r['executor_per_run']:6.3f} {r['evaluator_per_run']:6.3f} {r['store_mb']:8.1f} {r['table_s']:7.3f} "
+              f"{r['executor_per_run']:6.3f} {r['evaluator_per_run']:6.3f} {r['store_kb_per_run']:6.1f} "
+              f"{r['store_kb_per_run'] * r['runs'] / 1e3:8.1f} {r['table_s']:7.3f} "
               f"{r['milp_s']:7.2f} {r['antichain_s']:8.2f} {r['enumerate_s']:7.3f} {r['front']:5d} {r['agree']}")
 
 

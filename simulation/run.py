@@ -64,14 +64,15 @@ _dumps = json.JSONEncoder(sort_keys=True, separators=(",", ":"), allow_nan=False
 
 
 @functools.lru_cache(maxsize=64)
-def _map_canonical(world: MapSpec) -> dict:
+def _canonical_map(world: MapSpec) -> dict:
+    """The map's content (cached: a study builds thousands of specs on a few maps)."""
     return {"name": world.name, "width_m": float(world.width_m), "height_m": float(world.height_m),
             "targets_xy": [_floats(xy) for xy in world.targets_xy]}
 
 
 @functools.lru_cache(maxsize=64)
 def _map_json(world: MapSpec) -> str:
-    return _dumps(_map_canonical(world))
+    return _dumps(_canonical_map(world))
 
 
 @functools.lru_cache(maxsize=4096)
@@ -128,7 +129,7 @@ class RunSpec:
         """The JSON-ready content the key hashes: numbers as floats, robots as field dicts."""
         return {
             "simulation_version": SIMULATION_VERSION,
-            "map": dict(_map_canonical(self.world)),
+            "map": dict(_canonical_map(self.world)),
             "planner": self.planner,
             "robots": [dict(_robot_canonical(r)) for r in self.robots],
             "starts_xy": [_floats(xy) for xy in self.starts_xy],

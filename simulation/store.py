@@ -80,7 +80,7 @@ from simulation.errors import StoreError
 from simulation.evaluator import Evaluation
 from simulation.run import RobotRun, RunResult, RunSpec
 
-DEFAULT_CACHE_DIR = Path(__file__).resolve().parent.parent / ".cache" / "milpdesign"
+DEFAULT_CACHE_DIR = Path(".cache") / "milpdesign"  # relative to the working folder (milpdesign adds $MILPDESIGN_CACHE)
 STORE_FILENAME = "results.sqlite"
 SCHEMA_VERSION = "2"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -108,7 +108,7 @@ CREATE TABLE IF NOT EXISTS store_info (name TEXT PRIMARY KEY, value TEXT NOT NUL
 
 
 def default_store_path(cache_dir: Path | str | None = None) -> Path:
-    """``<cache_dir>/results.sqlite``; ``cache_dir`` defaults to ``.cache/milpdesign`` at the repo root."""
+    """``<cache_dir>/results.sqlite``; ``cache_dir`` defaults to ``./.cache/milpdesign``."""
     return Path(cache_dir if cache_dir is not None else DEFAULT_CACHE_DIR) / STORE_FILENAME
 
 
@@ -406,8 +406,9 @@ class ResultStore:
         return _open_readonly(self.path, self.timeout_s)
 
     def _create_schema(self) -> None:
-        self._db.executescript(_SCHEMA)
-        self._db.execute("INSERT OR IGNORE INTO store_info VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
+        """Tables and version in one transaction: a concurrent opener sees all or nothing."""
+        self._db.executescript(f"BEGIN IMMEDIATE; {_SCHEMA} INSERT OR IGNORE INTO store_info "
+                               f"VALUES ('schema_version', '{SCHEMA_VERSION}'); COMMIT;")
 
     def _writer(self) -> sqlite3.Connection:
         """The connection for writing, creating the store (and its folders) on first use."""

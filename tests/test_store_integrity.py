@@ -131,7 +131,7 @@ def test_salvage_of_a_good_store_loses_nothing(good_store, tmp_path):
 def test_read_only_commands_never_create_a_store(tmp_path, capsys, command):
     folder = tmp_path / "nowhere" / "cache"
     code, err = run_cli([*command, "--cache", str(folder)], capsys)
-    assert code == 2 and "Traceback" not in err and "milpdesign simulate" in err
+    assert code == 2 and "Traceback" not in err and "not in the store" in err
     assert not (tmp_path / "nowhere").exists()
 
 
