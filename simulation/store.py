@@ -301,8 +301,15 @@ def decode_result(meta: dict, summary: RunSummary, energy_blob: bytes) -> RunRes
 # --------------------------------------------------------------------------------------------
 # Store
 # --------------------------------------------------------------------------------------------
-def _guarded(method):
-    """SQLite and decoding errors on a damaged file become one-line StoreErrors."""
+def _guarded(method=None, *, decoding: bool = False):
+    """SQLite errors (and, for methods that decode records, decoding errors of a damaged blob)
+    become one-line StoreErrors; other errors (a bad value to store) pass through."""
+    if method is None:
+        return functools.partial(_guarded, decoding=decoding)
+    damage = (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, IndexError) if decoding \
+        else (sqlite3.DatabaseError,)
+
+    @functools.wraps(method)
     def wrapper(self, *args, **kwargs):
         try:
             return method(self, *args, **kwargs)
@@ -312,10 +319,9 @@ def _guarded(method):
             if "locked" in str(exc) or "busy" in str(exc):
                 raise StoreError(f"{self.path}: {exc} (another process holds it too long); try again") from None
             raise StoreError(f"{self.path}: {_one_line(exc)}; {recovery_hint(self.path)}") from None
-        except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, IndexError) as exc:
+        except damage as exc:
             raise StoreError(f"{self.path}: damaged store ({type(exc).__name__}: {_one_line(exc)}); "
                              f"{recovery_hint(self.path)}") from None
-    wrapper.__name__, wrapper.__doc__ = method.__name__, method.__doc__
     return wrapper
 
 
@@ -585,7 +591,7 @@ class ResultStore:
     def get(self, key: str) -> RunResult | None:
         return self.get_many([key]).get(key)
 
-    @_guarded
+    @_guarded(decoding=True)
     def summaries(self, keys: Iterable[str], *, exposure: bool = True) -> dict:
         """key -> :class:`RunSummary` for the given keys that are stored (no energy curve read;
         ``exposure=False``: no detection data either, for coverage-only queries)."""
@@ -594,7 +600,7 @@ class ResultStore:
                 for key, status, error, blob, exposure_blob in self._rows(
                     f"SELECT key, status, error, summary, {column} FROM runs WHERE key IN ({{marks}})", keys)}
 
-    @_guarded
+    @_guarded(decoding=True)
     def get_many(self, keys: Iterable[str]) -> dict:
         """key -> full RunResult (energy curves included) for the given keys that are stored."""
         out = {}
@@ -609,13 +615,13 @@ class ResultStore:
         """Process CPU seconds of the given stored runs (a column: no record decoded)."""
         return float(sum(cpu for (cpu,) in self._rows("SELECT cpu_s FROM runs WHERE key IN ({marks})", keys)))
 
-    @_guarded
+    @_guarded(decoding=True)
     def run_stats(self, keys: Iterable[str]) -> dict:
         """key -> (process CPU seconds, elapsed seconds per stage) of the given stored runs."""
         return {key: (cpu, json.loads(meta)["runtimes_s"]) for key, cpu, meta in self._rows(
             "SELECT key, cpu_s, meta FROM runs WHERE key IN ({marks})", keys)}
 
-    @_guarded
+    @_guarded(decoding=True)
     def spec_json(self, key: str) -> str | None:
         row = next(self._rows("SELECT spec FROM curves WHERE key IN ({marks})", [key]), None)
         return None if row is None else zlib.decompress(row[0]).decode()
