@@ -103,8 +103,8 @@ def run_subset(args) -> None:
               f"(goal {GOAL_CPU_MIN:.0f}; baseline budget {BUDGET_CPU_S_PER_RUN} s/run = "
               f"{BUDGET_CPU_S_PER_RUN * len(all_runs) / 60:.1f} CPU-min; ratio {cpu_per_run / BUDGET_CPU_S_PER_RUN:.2f}), "
               f"~{full_cpu_min / 2:.1f} min wall on 2 idle cores")
-        print(f"store: {db_bytes / len(runs) / 1024:.0f} KiB per run -> ~{db_bytes / len(runs) * len(all_runs) / 2**20:.0f} MiB "
-              f"for Case Study I")
+        print(f"store: {db_bytes / len(runs) / 1024:.0f} KiB per run (a few runs: SQLite's fixed pages weigh in) "
+              f"-> at most ~{db_bytes / len(runs) * len(all_runs) / 2**20:.0f} MiB for Case Study I")
 
         timings = []
         for coverage in (0.95, 0.90, 0.99):
@@ -114,8 +114,8 @@ def run_subset(args) -> None:
             timings.append(time.perf_counter() - tic)
             print(f"design table, coverage {coverage}: {len(table)} rows, {int(table.feasible.sum())} feasible, "
                   f"{timings[-1] * 1000:.0f} ms")
-        print(f"threshold re-query extrapolated to {len(all_runs)} runs: "
-              f"~{np.mean(timings[1:]) / len(runs) * len(all_runs):.2f} s, no new simulation")
+        print("threshold re-queries need no new simulation; the subset's time is mostly the study's run keys "
+              "(a fixed cost): benchmarks/bench_store.py times whole tables on a full store")
 
 
 def run_full(args) -> None:
