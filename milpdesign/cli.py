@@ -16,6 +16,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from simulation.errors import SetupError
 from simulation.optional import MissingBackendError
 
 from . import cli_args
@@ -281,6 +282,26 @@ def _command(sub, name: str, help: str) -> argparse.ArgumentParser:
     return p
 
 
+def cmd_store(args) -> int:
+    from simulation.store import check_store, default_store_path, salvage
+
+    from .runner import cache_path
+    cache = cache_path(args.cache)
+    path = default_store_path(cache)
+    if args.action == "check":
+        print(check_store(path))
+        return 0
+    out = args.out if args.out is not None else cache.with_name(cache.name + "-salvaged")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(out, "--out must be a new or empty folder")
+    if not path.exists():
+        raise InputError(path, "no results store to salvage")
+    copied, lost = salvage(path, default_store_path(out))
+    print(f"salvaged {copied} runs into {out} ({lost} unreadable records lost); `milpdesign simulate STUDY "
+          f"--cache {out}` re-runs only what is missing")
+    return 0 if lost == 0 else 1
+
+
 def cmd_explore(args) -> int:
     from .explore import explore
     out = explore(_study(args), _catalog(args), cache_dir=args.cache, task=args.task,
@@ -415,6 +436,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     p.set_defaults(func=cmd_phase)
 
+    p = _command(sub, "store", "check the results store, or salvage its readable runs into a new one")
+    p.add_argument("action", choices=("check", "salvage"),
+                   help="check: full integrity check and decode of every record (read-only); "
+                        "salvage: copy every readable run into a new store (--out)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="salvage: new store folder (default: the cache folder's name + '-salvaged')")
+    _add_cache(p)
+    p.set_defaults(func=cmd_store)
+
     p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
     p.add_argument("study", nargs="?", default="cs1")
     p.add_argument("--planner", type=cli_args.planner, default="DARP")
@@ -475,7 +505,7 @@ def main(argv=None) -> int:
     except MissingResultsError as exc:
         print(f"error: {exc}; run `{_simulate_hint(args)}` first", file=sys.stderr)
         return 2
-    except (InputError, MissingBackendError) as exc:
+    except (InputError, MissingBackendError, SetupError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except NoDesignError as exc:
