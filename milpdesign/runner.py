@@ -20,7 +20,7 @@ from simulation.tabulation import TabulationSummary, tabulate
 from .catalog import Catalog
 from .design_table import build_design_table, study_runs
 from .errors import InputError, NoDesignError
-from .front import FrontPoint, fronts_equal, point_json
+from .front import Front, FrontPoint, fronts_equal, point_json
 from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from .problem import DesignProblem, explain_infeasibility
 from .study import Study, Task, load_study
@@ -28,7 +28,7 @@ from .study import Study, Task, load_study
 log = logging.getLogger(__name__)
 
 SOLVERS = ("milp", "antichain", "enumerate")
-ALL_STUDIES = ("cs1", "cs2", "cs3", "cs4", "harbour")
+ALL_STUDIES = ("cs1", "cs1-hetero", "cs2", "cs3", "cs4", "harbour")
 
 
 def solve(problem: DesignProblem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
@@ -104,8 +104,9 @@ class StudyResult:
     """The fronts of a study and what they were computed from, as plain values.
 
     ``fronts`` maps task name -> Front, ``comparisons`` comparison name -> Front (posed on the
-    first task). ``population`` and ``sensitivity`` are filled by :func:`run_study` (the report's
-    extras) and empty otherwise.
+    first task). ``population``, ``sensitivity``, ``coverage_stops``, ``reachable`` and
+    ``heterogeneity`` are filled by :func:`solve_fronts` (the report's extras, read from the store)
+    and empty otherwise.
     """
 
     study: Study
@@ -115,8 +116,12 @@ class StudyResult:
     cross_check: dict  # front label -> list of differences against the cross-check solver (when asked)
     population: dict = field(default_factory=dict)  # runs, cpu_s, wall_s, simulated_now, failed
     query_s: float = 0.0  # wall seconds of the main solver over every front
-    # coverage threshold -> (feasible rows, Front or None) for the first task, re-queried from the store
+    # coverage threshold -> CoverageRequery for the first task, re-queried from the store
     sensitivity: dict = field(default_factory=dict)
+    # planner -> {map: coverage its runs stop at} for planners that stop at a target (MRTA)
+    coverage_stops: dict = field(default_factory=dict)
+    reachable: object = None  # report.dual_figure.ReachableCoverage of the first task (coverage tasks)
+    heterogeneity: object = None  # heterogeneity.HeterogeneityComparison when the study has non-paper planners
     solver: str = "milp"
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
@@ -231,17 +236,51 @@ def run_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, s
 def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: TabulationSummary,
                  progress=True) -> StudyResult:
     """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
-    solver, plus the report's population figures and coverage sensitivity."""
+    solver, plus the report's extras: population figures, coverage sensitivity and the planners'
+    coverage stops, the dual query's reachable coverage (first task with a coverage requirement) and
+    the heterogeneity comparison (studies with planners beyond the paper's)."""
+    from .report.dual_figure import reachable_coverage
+
     result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
+    first = study.tasks[0]
+    runs = study_runs(study, catalog)
+    for _, planner, map_name, spec in runs:
+        if spec.coverage_target is not None:
+            result.coverage_stops.setdefault(planner, {})[map_name] = spec.coverage_target
     with open_store(cache_dir) as store:
-        cpu_s = store.cpu_seconds(spec.key for *_, spec in study_runs(study, catalog))
-        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[study.tasks[0].name])
-    result.population = {"runs": len(study_runs(study, catalog)), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
+        cpu_s = store.cpu_seconds(spec.key for *_, spec in runs)
+        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name])
+        if any(r.coverage is not None for r in first.requirements):
+            result.reachable = reachable_coverage(study, catalog, store, task=first)
+    result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
+    result.population = {"runs": len(runs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result
 
 
+def heterogeneity_comparison(study: Study, catalog: Catalog, first_table: pd.DataFrame):
+    """``heterogeneity.compare`` of the paper's planners against the study's others on the first
+    task's design table (the table ``study_comparison`` would build); None when the study has only
+    the paper's planners."""
+    from simulation.planners import PAPER_PLANNERS
+
+    from .heterogeneity import compare
+
+    new_planners = [p for p in study.planners if p not in PAPER_PLANNERS]
+    return compare(first_table, catalog, study.constraints, new_planners) if new_planners else None
+
+
 COVERAGE_SENSITIVITY = (0.90, 0.95, 0.98)
+
+
+@dataclass(frozen=True)
+class CoverageRequery:
+    """The first task's design table re-queried at another coverage threshold."""
+
+    feasible_rows: int
+    front: Front | None  # None when no design meets the threshold
+    rows_by_planner: dict  # planner -> rows of the table
+    feasible_by_planner: dict  # planner -> feasible rows
 
 
 def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, task_table: pd.DataFrame) -> dict:
@@ -265,7 +304,10 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
             front = solve(DesignProblem(table, catalog, study.constraints), "antichain")
         except NoDesignError:
             front = None
-        out[coverage] = (int(table["feasible"].sum()), front)
+        by_planner = table.groupby("planner", sort=False)["feasible"]
+        out[coverage] = CoverageRequery(int(table["feasible"].sum()), front,
+                                        {p: int(n) for p, n in by_planner.size().items()},
+                                        {p: int(n) for p, n in by_planner.sum().items()})
     return out
 
 

@@ -87,3 +87,60 @@ def test_cli_query_answers_budgets_and_explains_infeasibility(report, capsys):
     assert f"{cheapest_cost:.2f}"[:-1] in out  # the cheapest front design is the answer
     assert main(["query", STUDY, "--task", "1", "--max-time-s", "1", "--cache", cache]) == 1
     assert "no design meets the task" in capsys.readouterr().err
+
+
+def test_report_links_the_explorer_and_shows_the_new_figures(report):
+    root, study, _ = report
+    out = root / "reports" / study.name
+    text = (out / "README.md").read_text()
+    assert "Interactive explorer: [explore.html](explore.html)" in text
+    page = (out / "explore.html").read_text()
+    assert '<script src="../plotly.min.js">' in page and (root / "reports" / "plotly.min.js").stat().st_size > 1e6
+    for png in ("coverage_vs_budget.png", "detections_t.png"):
+        assert f"]({png})" in text and (out / png).stat().st_size > 10_000
+    assert "Heterogeneity-aware planners" not in text  # the mini study has only the paper's planners
+
+
+def test_mrta_stop_sentence_counts_the_requeried_table(report):
+    """The sentence on MRTA's coverage stop states the rows a 0.98 re-query of the table finds feasible."""
+    from milpdesign.runner import study_tables
+
+    root, study, summary = report
+    assert summary.result.coverage_stops == {"MRTA": {"S": 0.97}}  # 0.95 required on S, plus 0.02
+    table = study_tables(study, load_catalog(), cache_dir=root / "cache", task="1", coverage=0.98)
+    mrta = next(iter(table.values())).query("planner == 'MRTA'")
+    text = (root / "reports" / study.name / "README.md").read_text()
+    assert "MRTA runs are planned to stop at 97% coverage on S" in text
+    assert f"at 0.98, {int(mrta['feasible'].sum())} of {len(mrta)} rows." in text
+
+
+def test_reachable_coverage_sentence_matches_the_dual_query(report):
+    """The least cost budget the report states for the task's coverage within 600 s is where the dual
+    query (an independent scan of the stored runs) first reaches that coverage."""
+    from milpdesign.dual_query import NoBudgetDesign, maximize_study
+
+    root, study, summary = report
+    reach = summary.result.reachable
+    least = reach.least_cost_usd(600.0, reach.required)
+    text = (root / "reports" / study.name / "README.md").read_text()
+    assert f"{least:,.0f} USD within 600 s" in text
+    catalog, cache = load_catalog(), root / "cache"
+    at = maximize_study(study, catalog, measure="coverage", budgets={"max_cost_usd": least, "max_time_s": 600},
+                        cache_dir=cache)
+    assert at.best.value >= reach.required and at.best.point.cost_usd <= least
+    try:
+        below = maximize_study(study, catalog, measure="coverage", cache_dir=cache,
+                               budgets={"max_cost_usd": least - 0.01, "max_time_s": 600}).best.value
+    except NoBudgetDesign:
+        below = 0.0
+    assert below < reach.required
+
+
+def test_detection_sentence_agrees_with_the_front(report):
+    """The detection figure flies the detection task's knee; its k-th detection is that design's time."""
+    root, study, summary = report
+    task = study.tasks[1]
+    knee = summary.result.fronts[task.name].knee()
+    text = (root / "reports" / study.name / "README.md").read_text()
+    assert f"The figure flies the knee of the front of {task.name} ({knee.fleet_label}, {knee.planner}," in text
+    assert "is the design's mission time on the front." in text

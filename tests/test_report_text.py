@@ -13,9 +13,9 @@ from milpdesign.front import Front
 from milpdesign.objectives import OBJECTIVES
 from milpdesign.problem import DesignProblem
 from milpdesign.report import analysis as an
-from milpdesign.report.study_report import LIST_LIMIT, _section_tasks, write_study_report
+from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
 from milpdesign.report.text_checks import check_report_text
-from milpdesign.runner import StudyResult, solve
+from milpdesign.runner import CoverageRequery, StudyResult, heterogeneity_comparison, solve
 from milpdesign.study import load_study
 from tests.synthetic import synthetic_design_table
 from tests.test_report_analysis import pt
@@ -80,29 +80,75 @@ def test_checker_accepts(good):
 
 def _synthetic_result(study, catalog, sensitivity=False):
     """A StudyResult from synthetic design tables (no simulation): the report renders real fronts."""
-    tables = {t.name: synthetic_design_table(catalog, seed=i, max_per_type=1) for i, t in enumerate(study.tasks)}
+    tables = {t.name: synthetic_design_table(catalog, seed=i, max_per_type=1, planners=study.planners)
+              for i, t in enumerate(study.tasks)}
     fronts = {t: solve(DesignProblem(tab, catalog, study.constraints), "antichain") for t, tab in tables.items()}
     first = study.tasks[0].name
     comparisons = {c.name: solve(DesignProblem(tables[first], catalog, c.constraints), "antichain")
                    for c in study.comparisons}
+    requery = CoverageRequery(int(tables[first]["feasible"].sum()), fronts[first],
+                              tables[first].groupby("planner").size().to_dict(),
+                              tables[first].groupby("planner")["feasible"].sum().to_dict())
     return StudyResult(study, tables, fronts, comparisons, {k: [] for k in [*fronts, *comparisons]},
                        {"runs": 1, "cpu_s": 1.0, "wall_s": 1.0, "simulated_now": 1, "failed": 0}, 0.5,
-                       {0.95: (int(tables[first]["feasible"].sum()), fronts[first])} if sensitivity else {})
+                       {0.95: requery} if sensitivity else {},
+                       heterogeneity=heterogeneity_comparison(study, catalog, tables[first]))
 
 
 def test_regenerated_report_satisfies_the_invariants(tmp_path):
     catalog = load_catalog()
     study = load_study("tests/data/mini.toml")
     result = _synthetic_result(study, catalog, sensitivity=True)
-    text = write_study_report(result, catalog, tmp_path).read_text()
+    out = tmp_path / study.name
+    text = write_study_report(result, catalog, out).read_text()
     assert check_report_text(text) == []
+    assert result.heterogeneity is None and "Heterogeneity-aware planners" not in text  # paper planners only
+    assert "MRTA runs are planned to stop" not in text  # no re-queried threshold above MRTA's stop
     first = study.tasks[0].name
     s = an.tradeoff_summary(result.fronts[first], result.tables[first], study, catalog)
     assert s.space_rows < s.table_rows  # the synthetic table holds 3-robot fleets outside the limits
     assert f"Of {s.space_rows} planner x fleet combinations in the co-design space, {s.feasible_rows} reach" in text
     assert f"{s.table_rows} rows" in text and f"reads the {s.space_rows} inside the co-design limits" in text
     example = an.example_design(result.fronts[first])
-    assert f"The {example.planner} plan executed" in text and (tmp_path / "trajectory.png").stat().st_size > 10_000
+    assert f"The {example.planner} plan executed" in text and (out / "trajectory.png").stat().st_size > 10_000
+    assert "Interactive explorer: [explore.html](explore.html)" in text and SCREENSHOT not in text
+    assert '<script src="../plotly.min.js">' in (out / "explore.html").read_text()
+    assert (tmp_path / "plotly.min.js").stat().st_size > 1_000_000  # written once, beside the study folders
+    assert "## Detections on map T" in text and (out / "detections_t.png").stat().st_size > 10_000
+
+
+def test_report_keeps_the_explorer_screenshot_and_shows_it(tmp_path):
+    """The PNG cleanup removes the report's old figures, not the committed screenshot, which the README shows."""
+    catalog = load_catalog()
+    study = load_study("tests/data/mini.toml")
+    out = tmp_path / study.name
+    out.mkdir()
+    shot, stale = out / SCREENSHOT, out / "old_figure.png"
+    shot.write_bytes(b"\x89PNG screenshot")
+    stale.write_bytes(b"\x89PNG stale")
+    text = write_study_report(_synthetic_result(study, catalog), catalog, out).read_text()
+    assert shot.read_bytes() == b"\x89PNG screenshot" and not stale.exists()
+    assert f"]({SCREENSHOT})" in text and check_report_text(text) == []
+
+
+def test_heterogeneity_section_only_with_new_planners(tmp_path):
+    """A study with a planner beyond the paper's three gets the heterogeneity section, with its counts."""
+    catalog = load_catalog()
+    source = (ROOT / "tests" / "data" / "mini.toml").read_text()
+    assert 'planners = ["AGD", "DARP", "MRTA"]' in source
+    (tmp_path / "mini.toml").write_text(source.replace('planners = ["AGD", "DARP", "MRTA"]',
+                                                       'planners = ["AGD", "DARP", "MRTA", "DARP-W"]'))
+    study = load_study(tmp_path / "mini.toml")
+    result = _synthetic_result(study, catalog)
+    assert result.heterogeneity.new_planners == ("DARP-W",)
+    text = write_study_report(result, catalog, tmp_path / "reports" / study.name).read_text()
+    assert "## Heterogeneity-aware planners (DARP-W) against the paper's (AGD, DARP, MRTA)" in text
+    assert check_report_text(text) == []
+    table = result.tables[study.tasks[0].name]
+    robots = table[[c for c in table.columns if c.startswith("n_")]].sum(axis=1)
+    darp_w = next(s for s in result.heterogeneity.slower if s["planner"] == "DARP-W")
+    assert darp_w["rows"] == int(((table["planner"] == "DARP-W") & (robots >= 2)).sum())  # rows with a sub-fleet
+    assert f"| DARP-W | {darp_w['slower']} / {darp_w['rows']} |" in text
 
 
 def test_cut_lists_say_how_many_they_list(tmp_path):

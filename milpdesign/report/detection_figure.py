@@ -79,8 +79,14 @@ def plot_detections(study: Study, catalog: Catalog, out: Path | str, *, planner:
 
     fleet = fleet or example_fleet(study, catalog)
     map_name, delta = detection_map(study, map_name)
-    world, robots, trajectories, t_grid, p_hit, detections = simulate_detections(
-        study, catalog, planner, fleet, map_name, delta)
+    simulated = simulate_detections(study, catalog, planner, fleet, map_name, delta)
+    return plot_simulated_detections(simulated, planner, fleet, delta, out)
+
+
+def plot_simulated_detections(simulated: tuple, planner: str, fleet: Fleet, delta: float, out: Path | str) -> Path:
+    """:func:`plot_detections` from the value of :func:`simulate_detections` (what the report uses, so
+    its sentence and the figure read one simulation)."""
+    world, robots, trajectories, t_grid, p_hit, detections = simulated
     cmap = plt.get_cmap("tab10")
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1, 1.15]})
     for i, (robot, traj) in enumerate(zip(robots, trajectories)):

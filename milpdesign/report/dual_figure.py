@@ -2,49 +2,79 @@
 
 Each curve is the exact step function of :func:`milpdesign.dual_query.reachable_curve` (one step
 per cost at which some design covers more within the time budget), read from the results store.
+:func:`reachable_coverage` is the value (what the report's sentence reads), :func:`plot_reachable`
+draws it.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from ..catalog import Catalog
 from ..dual_query import load_design_runs, reachable_curve
-from ..study import Study
+from ..study import Study, Task
 from .figures import FRONT_COLOURS, _save, plt
 
 TIME_BUDGETS_S = (300.0, 600.0, 1200.0)
 
 
-def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, time_budgets_s=TIME_BUDGETS_S,
-                            cache_dir=None, task=None) -> Path:
-    """Coverage reachable vs cost budget on ``task`` (default the study's first), one curve per time
-    budget; writes ``out`` (PNG) and returns its path."""
-    task = task or study.tasks[0]
-    from ..runner import open_store
+@dataclass(frozen=True)
+class ReachableCoverage:
+    """Per time budget, the best coverage reachable as a step function of the cost budget."""
 
-    with open_store(cache_dir) as store:
-        runs = load_design_runs(study, catalog, store, "coverage", task)
+    task: str
+    maps: tuple[str, ...]
+    required: float  # the task's (largest) required coverage, drawn dashed
+    curves: dict  # time budget (s) -> (cost budgets USD, best coverage fraction), both ascending
+
+    def least_cost_usd(self, time_s: float, coverage: float) -> float | None:
+        """The least cost budget at which ``coverage`` is reachable within ``time_s`` (None: never)."""
+        costs, values = self.curves[time_s]
+        reached = np.flatnonzero(values >= coverage - 1e-9)
+        return float(costs[reached[0]]) if len(reached) else None
+
+
+def reachable_coverage(study: Study, catalog: Catalog, store, *, time_budgets_s=TIME_BUDGETS_S,
+                       task: Task | None = None) -> ReachableCoverage:
+    """The curves of :func:`plot_reachable` for ``task`` (default the study's first), from ``store``."""
+    task = task or study.tasks[0]
+    runs = load_design_runs(study, catalog, store, "coverage", task)
+    required = max(r.coverage for r in task.requirements if r.coverage is not None)
+    return ReachableCoverage(task.name, tuple(dict.fromkeys(q.map for q in runs.requirements)), required,
+                             {float(t): reachable_curve(runs, catalog, t) for t in time_budgets_s})
+
+
+def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
+    """Coverage reachable vs cost budget, one curve per time budget; writes ``out`` (PNG)."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    right = 0.0
-    curves = []
-    for time_s in time_budgets_s:
-        costs, values = reachable_curve(runs, catalog, time_s)
-        curves.append((time_s, costs, values))
-        if len(costs):
-            right = max(right, float(costs[-1]))
-    for i, (time_s, costs, values) in enumerate(curves):
+    right = max((float(costs[-1]) for costs, _ in reach.curves.values() if len(costs)), default=0.0)
+    for i, (time_s, (costs, values)) in enumerate(reach.curves.items()):
         if not len(costs):
             continue
         # extend the last step to the right edge: more money buys no more coverage in this time
         xs, ys = [*costs, right * 1.08], [*values, values[-1]]
         ax.step(xs, [100 * y for y in ys], where="post", color=FRONT_COLOURS[i % len(FRONT_COLOURS)], lw=1.6,
                 label=f"time budget {time_s:,.0f} s")
+    ax.axhline(100 * reach.required, color="grey", ls="--", lw=0.8)
+    ax.text(0.01, 100 * reach.required, f"required {reach.required:.0%}", va="bottom", ha="left", fontsize=8,
+            color="grey", transform=ax.get_yaxis_transform())
     ax.set_xlabel("cost budget (USD)")
     ax.set_ylabel("best coverage reachable (%)")
     ax.set_ylim(0, 102)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
-    maps = ", ".join(dict.fromkeys(q.map for q in runs.requirements))
-    ax.set_title(f"Most coverage of {maps} reachable within a cost and a time budget", fontsize=9)
+    ax.set_title(f"Most coverage of {', '.join(reach.maps)} reachable within a cost and a time budget", fontsize=9)
     fig.tight_layout()
     return _save(fig, out)
+
+
+def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, time_budgets_s=TIME_BUDGETS_S,
+                            cache_dir=None, task=None) -> Path:
+    """:func:`reachable_coverage` from the store at ``cache_dir``, drawn to ``out``; returns its path."""
+    from ..runner import open_store
+
+    with open_store(cache_dir) as store:
+        reach = reachable_coverage(study, catalog, store, time_budgets_s=time_budgets_s, task=task)
+    return plot_reachable(reach, out)

@@ -6,22 +6,34 @@ the invariants the text must satisfy.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pandas as pd
 
+from simulation.planners import COVERAGE_MARGIN
+
 from ..catalog import Catalog
+from ..explore import write_study_explorer
 from ..front import FrontPoint
 from ..indicators import indicator_table
 from . import analysis as an
 from . import slug
+from .detection_figure import plot_simulated_detections, simulate_detections
+from .dual_figure import plot_reachable
 from .examples import plot_example_trajectory, plot_planner_comparison
+from .heterogeneity import render_heterogeneity_section
 from .map_figure import plot_study_map
 from .figures import PROJECTIONS, plot_front_projections
 from .tables import markdown_table, robot_capabilities_frame
 
 LIST_LIMIT = 10  # designs or fleets listed after a count; longer lists say "the first 10 of N"
 PLANE_NAMES = {"cost_usd": "cost", "time_s": "time", "energy_wh": "energy"}
+EXPLORER = "explore.html"
+# A screenshot of the explorer page, committed beside the report (taking it needs a browser, and a
+# WebGL rendering is not bit-reproducible), so the PNG cleanup keeps it and the README shows it.
+SCREENSHOT = "explore_screenshot.png"
+PLOTLY_JS = "plotly.min.js"  # written once in the reports folder, shared by every study's page
 
 
 # --- wording -----------------------------------------------------------------------------------
@@ -90,11 +102,13 @@ def _summary_lines(result) -> list[str]:
 
 
 def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
-    """Write README.md, figures and front files for one study; return the README path."""
+    """Write README.md, figures, front files and the explorer page (``explore.html``, loading
+    ``plotly.min.js`` from ``out_dir``'s parent) for one study; return the README path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for old in out_dir.glob("*.png"):
-        old.unlink()
+        if old.name != SCREENSHOT:
+            old.unlink()
     study = result.study
     first_task = study.tasks[0].name
     main = result.fronts[first_task]
@@ -112,12 +126,18 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
                  f"{m.name} ({m.width_m:g} m x {m.height_m:g} m" + (f", {len(m.targets_xy)} hidden targets)"
                                                                    if m.targets_xy else ")")
                  for m in study.maps.values()) + ". Planners: " + ", ".join(study.planners) + ".",
-             "", *_summary_lines(result), ""]
+             "", *_summary_lines(result), "", *_explorer_lines(result, catalog, out_dir), ""]
     lines += _section_tradeoffs(result, summary, catalog, out_dir)
+    if result.reachable is not None:
+        lines += ["", *_section_reachable(result, out_dir)]
     if result.comparisons:
         lines += ["", *_section_comparisons(result, catalog, out_dir)]
+    if result.heterogeneity is not None:
+        lines += ["", *render_heterogeneity_section(result.heterogeneity).rstrip("\n").splitlines()]
     if len(study.tasks) > 1:
         lines += ["", *_section_tasks(result, out_dir)]
+    if _detection_task(study) is not None:
+        lines += ["", *_section_detections(result, catalog, out_dir)]
     lines += ["", *_section_example(result, catalog, out_dir)]
     lines += ["", "## Files", "", "- `front.csv`, `front.json`: the co-design front"
               + (f" for {first_task}" if len(study.tasks) > 1 else "")
@@ -138,6 +158,18 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     readme = out_dir / "README.md"
     readme.write_text("\n".join(lines) + "\n")
     return readme
+
+
+def _explorer_lines(result, catalog: Catalog, out_dir: Path) -> list[str]:
+    """Write the explorer page; the README lines linking it (and its screenshot, when committed)."""
+    write_study_explorer(result, catalog, out_dir / EXPLORER, plotly_js=out_dir.parent / PLOTLY_JS)
+    lines = [f"Interactive explorer: [{EXPLORER}]({EXPLORER}) (the front in 3-D and in its three projections, a "
+             "hover card per design, budget sliders and planner / robot-type toggles with a sortable table, the "
+             f"comparisons and other tasks as layers; offline, it loads `../{PLOTLY_JS}`)."]
+    if (out_dir / SCREENSHOT).exists():
+        lines += ["", _figure_block([(SCREENSHOT, "The explorer page (a screenshot committed with the report, "
+                                                  "not regenerated with it).")])]
+    return lines
 
 
 def _section_tradeoffs(result, s: an.TradeoffSummary, catalog: Catalog, out_dir: Path) -> list[str]:
@@ -181,16 +213,122 @@ def _sensitivity_lines(result) -> list[str]:
     if not result.sensitivity:
         return []
     rows = []
-    for coverage, (feasible, front) in result.sensitivity.items():
-        if front is None or not front.points:
-            rows.append({"coverage": f"{coverage:g}", "feasible rows": feasible, "front points": 0})
+    for coverage, q in result.sensitivity.items():
+        if q.front is None or not q.front.points:
+            rows.append({"coverage": f"{coverage:g}", "feasible rows": q.feasible_rows, "front points": 0})
             continue
-        p = an.picks(front)
-        rows.append({"coverage": f"{coverage:g}", "feasible rows": feasible, "front points": len(front.points),
+        p = an.picks(q.front)
+        rows.append({"coverage": f"{coverage:g}", "feasible rows": q.feasible_rows, "front points": len(q.front.points),
                      "cheapest (USD / s)": f"{p.cheapest.cost_usd:,.0f} / {p.cheapest.time_s:,.0f}",
                      "fastest (s / USD)": f"{p.fastest.time_s:,.0f} / {p.fastest.cost_usd:,.0f}"})
     return ["How the front moves with the coverage threshold (the same simulations, re-queried from the store; "
-            "fronts by the antichain solver):", "", markdown_table(pd.DataFrame(rows).fillna("-"))]
+            "fronts by the antichain solver):", "", markdown_table(pd.DataFrame(rows).fillna("-")),
+            *(line for sentence in _coverage_stop_sentences(result) for line in ("", sentence))]
+
+
+def _coverage_stop_sentences(result) -> list[str]:
+    """Per planner that stops at a coverage target (MRTA) below a re-queried threshold: the limit and
+    how many of its rows still meet the threshold (runs that overshot their stop)."""
+    maps = {r.map for r in result.study.tasks[0].requirements if r.coverage is not None}
+    out = []
+    for planner, stops in result.coverage_stops.items():
+        for map_name in sorted(maps & set(stops)):
+            stop = stops[map_name]
+            above = [(c, q) for c, q in result.sensitivity.items() if c > stop + 1e-9 and planner in q.rows_by_planner]
+            if not above:
+                continue
+            counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
+                               for c, q in above)
+            out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on {map_name} (the study's "
+                       f"largest required coverage there plus {COVERAGE_MARGIN:g}), so at a re-queried threshold above "
+                       f"that, {planner}'s rows meet it only where their runs overshot the stop; the other planners "
+                       f"plan to cover the whole map. {planner} rows feasible above the stop: {counts}.")
+    return out
+
+
+def _section_reachable(result, out_dir: Path) -> list[str]:
+    """The dual query (fix the budgets, maximise coverage) as a figure and the least cost per time budget."""
+    reach = result.reachable
+    png = plot_reachable(reach, out_dir / "coverage_vs_budget.png")
+    parts, never = [], []
+    for time_s, (costs, values) in reach.curves.items():
+        least = reach.least_cost_usd(time_s, reach.required)
+        if least is not None:
+            parts.append(f"{least:,.0f} USD within {time_s:,.0f} s")
+        elif len(costs):
+            never.append(f"within {time_s:,.0f} s no design reaches it (at most {values[-1]:.1%}, from "
+                         f"{costs[-1]:,.0f} USD)")
+        else:
+            never.append(f"within {time_s:,.0f} s no design meets the catalog's limits")
+    times = names([f"{t:,.0f} s" for t in reach.curves])
+    lines = ["## Most coverage within a budget", "",
+             f"The paper's other query fixes the resources and maximises the functionality: the best coverage of "
+             f"{names(list(reach.maps))} any admissible design reaches within a cost budget and a mission time of "
+             f"{times} (read from the stored coverage curves, batteries sized for the energy used up to then)."]
+    if parts:
+        lines[-1] += (f" On these curves the task's {reach.required:.0%} becomes reachable from {names(parts)}"
+                      + ("; " + "; ".join(never) if never else "") + ".")
+    else:
+        lines[-1] += f" For the task's {reach.required:.0%}: " + "; ".join(never) + "."
+    front = result.fronts[reach.task]
+    primal = [(t, front.cheapest(max_time_s=t)) for t in reach.curves]
+    primal = [f"{p.cost_usd:,.0f} USD within {t:,.0f} s" for t, p in primal if p is not None]
+    if primal:
+        lines[-1] += (f" The cheapest front designs within the same times, which stop at {reach.required:.0%}, cost "
+                      f"{names(primal)}: the dual query flies each design to the most coverage it reaches within the "
+                      "time budget, with the battery that takes.")
+    study = result.study.name
+    lines += ["", f"`milpdesign query {study} --maximize coverage --max-cost-usd C --max-time-s T` answers one "
+              "pair of budgets with its design.", "",
+              _figure_block([(png.name, "Best coverage reachable against the cost budget, one step curve per time "
+                                        "budget; dashed: the task's required coverage.")])]
+    return lines
+
+
+def _detection_task(study):
+    """(task, requirement) asking for detections on the study's first map with targets, or None."""
+    maps = [m.name for m in study.maps.values() if m.targets_xy]
+    for task in study.tasks:
+        for r in task.requirements:
+            if maps and r.map == maps[0] and r.detect_k is not None:
+                return task, r
+    return None
+
+
+def _section_detections(result, catalog: Catalog, out_dir: Path) -> list[str]:
+    """One design of the first detection task's front flown on its map: when each target is detected."""
+    task, req = _detection_task(result.study)
+    front = result.fronts[task.name]
+    design = front.knee()
+    if design is None:
+        return [f"## Detections on map {req.map}", "", f"No design meets {task.name}, so no detection is shown."]
+    map_name = req.map
+    simulated = simulate_detections(result.study, catalog, design.planner, design.fleet, map_name, req.detect_delta)
+    png = plot_simulated_detections(simulated, design.planner, design.fleet, req.detect_delta,
+                                    out_dir / f"detections_{slug(map_name)}.png")
+    detections = simulated[-1]
+    times = sorted(d.time_s for d in detections if math.isfinite(d.time_s))
+    n, k = len(times), req.detect_k
+    items = "; ".join(f"T{j + 1} " + (f"at {d.time_s:,.0f} s" if math.isfinite(d.time_s) else "never")
+                      for j, d in enumerate(detections))
+    lines = [f"## Detections on map {map_name}", "",
+             f"The figure flies the knee of the front of {task.name} ({design.fleet_label}, {design.planner}, "
+             f"{design.cost_usd:,.0f} USD) on map {map_name}; it detects {n} of {count(len(detections), 'target')} "
+             f"with confidence {req.detect_delta:g} during its run. Detection times, target by target: {items}."]
+    if n >= k:
+        kth = times[k - 1]
+        agree = abs(kth - design.time_s) <= result.study.simulation.dt_s
+        lines[-1] += (f" The task asks for {k}; the {_ordinal(k)} detection, at {kth:,.0f} s, is "
+                      + ("the design's mission time on the front." if agree else
+                         f"not the design's mission time on the front ({design.time_s:,.0f} s)."))
+    lines += ["", _figure_block([(png.name, f"{design.planner} plan for {design.fleet_label} on {map_name}: "
+                                            "trajectories, targets with their detection times, and each target's "
+                                            f"detection confidence over time against delta {req.detect_delta:g}.")])]
+    return lines
+
+
+def _ordinal(n: int) -> str:
+    return f"{n}{'th' if 10 <= n % 100 <= 20 else {1: 'st', 2: 'nd', 3: 'rd'}.get(n % 10, 'th')}"
 
 
 def _section_comparisons(result, catalog: Catalog, out_dir: Path) -> list[str]:
