@@ -312,9 +312,9 @@ def _section_detections(result, catalog: Catalog, out_dir: Path) -> list[str]:
     items = "; ".join(f"T{j + 1} " + (f"at {d.time_s:,.0f} s" if math.isfinite(d.time_s) else "never")
                       for j, d in enumerate(detections))
     lines = [f"## Detections on map {map_name}", "",
-             f"The figure flies the knee of the front of {task.name} ({design.fleet_label}, {design.planner}, "
-             f"{design.cost_usd:,.0f} USD) on map {map_name}; it detects {n} of {count(len(detections), 'target')} "
-             f"with confidence {req.detect_delta:g} during its run. Detection times, target by target: {items}."]
+             f"The figure flies {design.fleet_label} with {design.planner} ({design.cost_usd:,.0f} USD), the knee of "
+             f"the front of {task.name}. It detects {n} of {count(len(detections), 'target')} with confidence "
+             f"{req.detect_delta:g} during its run. Detection times, target by target: {items}."]
     if n >= k:
         kth = times[k - 1]
         agree = abs(kth - design.time_s) <= result.study.simulation.dt_s
