@@ -110,7 +110,7 @@ def test_mrta_stop_sentence_counts_the_requeried_table(report):
     table = study_tables(study, load_catalog(), cache_dir=root / "cache", task="1", coverage=0.98)
     mrta = next(iter(table.values())).query("planner == 'MRTA'")
     text = (root / "reports" / study.name / "README.md").read_text()
-    assert "MRTA runs are planned to stop at 97% coverage on S" in text
+    assert "MRTA runs are planned to stop at 97% coverage on map S" in text
     assert f"at 0.98, {int(mrta['feasible'].sum())} of {len(mrta)} rows." in text
 
 

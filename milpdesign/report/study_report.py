@@ -239,7 +239,7 @@ def _coverage_stop_sentences(result) -> list[str]:
                 continue
             counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
                                for c, q in above)
-            out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on {map_name} (the study's "
+            out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on map {map_name} (the study's "
                        f"largest required coverage there plus {COVERAGE_MARGIN:g}), so at a re-queried threshold above "
                        f"that, {planner}'s rows meet it only where their runs overshot the stop; the other planners "
                        f"plan to cover the whole map. {planner} rows feasible above the stop: {counts}.")
@@ -263,8 +263,8 @@ def _section_reachable(result, out_dir: Path) -> list[str]:
     times = names([f"{t:,.0f} s" for t in reach.curves])
     lines = ["## Most coverage within a budget", "",
              f"The paper's other query fixes the resources and maximises the functionality: the best coverage of "
-             f"{names(list(reach.maps))} any admissible design reaches within a cost budget and a mission time of "
-             f"{times} (read from the stored coverage curves, batteries sized for the energy used up to then)."]
+             f"{verb(len(reach.maps), 'map', 'maps')} {names(list(reach.maps))} any admissible design reaches "
+             f"within a cost budget and a mission time of {times} (read from the stored coverage curves, batteries sized for the energy used up to then)."]
     if parts:
         lines[-1] += (f" On these curves the task's {reach.required:.0%} becomes reachable from {names(parts)}"
                       + ("; " + "; ".join(never) if never else "") + ".")
