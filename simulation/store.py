@@ -85,6 +85,15 @@ STORE_FILENAME = "results.sqlite"
 SCHEMA_VERSION = "2"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 
+def _use_wal(db: sqlite3.Connection) -> None:
+    """WAL journal (readers never block the writer), full sync. Switching the mode needs an
+    exclusive lock, so it is only asked for when the file is not in WAL mode yet: a store another
+    process is writing is opened without waiting for that lock."""
+    if db.execute("PRAGMA journal_mode").fetchone()[0] != "wal":
+        db.execute("PRAGMA journal_mode=WAL")
+    db.execute("PRAGMA synchronous=FULL")
+
+
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     key            TEXT PRIMARY KEY,
@@ -375,8 +384,7 @@ class ResultStore:
                 # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per run.
                 self._db = sqlite3.connect(self._uri(mode="rw"), uri=True, timeout=self.timeout_s,
                                            isolation_level=None)
-                self._db.execute("PRAGMA journal_mode=WAL")
-                self._db.execute("PRAGMA synchronous=FULL")
+                _use_wal(self._db)
             else:
                 self._db = self._connect_readonly()
             if check:
@@ -388,6 +396,11 @@ class ResultStore:
             if "store_info" in tables:
                 row = self._db.execute("SELECT value FROM store_info WHERE name = 'schema_version'").fetchone()
                 version = row[0] if row else None
+        except sqlite3.OperationalError as exc:
+            self.close()
+            if "locked" in str(exc) or "busy" in str(exc):  # another process's transaction, not damage
+                raise StoreError(f"{path}: busy ({_one_line(exc)}): another process holds the store; retry") from None
+            raise StoreError(f"{path}: damaged store ({_one_line(exc)}); {recovery_hint(path)}") from None
         except sqlite3.DatabaseError as exc:
             self.close()
             raise StoreError(f"{path}: damaged store ({_one_line(exc)}); {recovery_hint(path)}") from None
@@ -432,8 +445,7 @@ class ResultStore:
         if not os.access(self.path.parent, os.W_OK):
             raise StoreError(f"{self.path.parent}: folder not writable; pass a writable --cache folder")
         self._db = sqlite3.connect(self._uri(mode="rwc"), uri=True, timeout=self.timeout_s, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=FULL")
+        _use_wal(self._db)
         self._writable = True
         self._create_schema()
         return self._db

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from simulation.errors import StoreError
 from simulation.evaluator import Evaluation
 from simulation.model import MapSpec, RobotSpec
 from simulation.run import RobotRun, RunResult, RunSpec, simplify_energy_curve
@@ -247,7 +248,7 @@ def wait_for_committed(path: Path, n: int, timeout_s: float = 30.0) -> int:
             try:
                 with ResultStore(path) as peek:
                     committed = len(peek)
-            except sqlite3.OperationalError:
+            except (sqlite3.OperationalError, StoreError):
                 pass  # the schema is being created
     return committed
 

@@ -169,3 +169,21 @@ def test_read_only_folder(good_store, tmp_path, capsys):
                 store.put(fake_run(mini_specs()[0]))
     finally:
         os.chmod(folder, 0o755)
+
+
+def test_opening_a_store_another_process_is_writing_is_not_damage(tmp_path):
+    """A writer's open transaction (another simulate) must not make the store read as damaged."""
+    import sqlite3
+
+    from simulation.store import ResultStore
+    path = tmp_path / "r.sqlite"
+    with ResultStore(path) as store:
+        store._writer()  # create the schema (WAL mode)
+    writer = sqlite3.connect(path, isolation_level=None)
+    writer.execute("BEGIN IMMEDIATE")
+    try:
+        with ResultStore(path, timeout_s=0.5) as peek:  # no exclusive lock needed to open
+            assert len(peek) == 0 and peek.integrity_ok()
+    finally:
+        writer.execute("ROLLBACK")
+        writer.close()
