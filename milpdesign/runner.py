@@ -274,7 +274,7 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
     """The first task's front at other coverage thresholds: a store re-query, no simulation.
 
     ``task_table`` is the first task's own design table, reused for the threshold it already has.
-    Fronts by the antichain solver (cross-validated against the MILP, and ~25x faster here).
+    Fronts by the MILP sweep (the main front is the one cross-checked against the antichain solver).
     Empty when the task has no coverage requirement.
     """
     task = study.tasks[0]
@@ -288,7 +288,7 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
         else:
             table = build_design_table(study, _with_coverage(task, coverage), catalog, store)
         try:
-            front = solve(DesignProblem(table, catalog, study.constraints), "antichain")
+            front = solve(DesignProblem(table, catalog, study.constraints), "milp")
         except NoDesignError:
             front = None
         by_planner = table.groupby("planner", sort=False)["feasible"]

@@ -27,6 +27,7 @@ from .map_figure import plot_study_map
 from .figures import PROJECTIONS, plot_front_projections
 from .tables import markdown_table, robot_capabilities_frame
 
+SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
 LIST_LIMIT = 10  # designs or fleets listed after a count; longer lists say "the first 10 of N"
 PLANE_NAMES = {"cost_usd": "cost", "time_s": "time", "energy_wh": "energy"}
 EXPLORER = "explore.html"
@@ -221,8 +222,10 @@ def _sensitivity_lines(result) -> list[str]:
         rows.append({"coverage": f"{coverage:g}", "feasible rows": q.feasible_rows, "front points": len(q.front.points),
                      "cheapest (USD / s)": f"{p.cheapest.cost_usd:,.0f} / {p.cheapest.time_s:,.0f}",
                      "fastest (s / USD)": f"{p.fastest.time_s:,.0f} / {p.fastest.cost_usd:,.0f}"})
-    return ["How the front moves with the coverage threshold (the same simulations, re-queried from the store; "
-            "fronts by the antichain solver):", "", markdown_table(pd.DataFrame(rows).fillna("-")),
+    solvers = sorted({q.front.solver for q in result.sensitivity.values() if q.front is not None and q.front.solver})
+    by = f"; fronts by the {' and '.join(SOLVER_NAMES.get(s, s) for s in solvers)}" if solvers else ""
+    return ["How the front moves with the coverage threshold (the same simulations, re-queried from the store"
+            f"{by}):", "", markdown_table(pd.DataFrame(rows).fillna("-")),
             *(line for sentence in _coverage_stop_sentences(result) for line in ("", sentence))]
 
 
