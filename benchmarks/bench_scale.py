@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from milpdesign.catalog import ROBOT_TYPES, load_catalog  # noqa: E402
+from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog  # noqa: E402
 from milpdesign.design_table import build_design_table, study_runs  # noqa: E402
 from milpdesign.front import fronts_equal  # noqa: E402
 from milpdesign.problem import DesignProblem  # noqa: E402
@@ -42,7 +42,7 @@ SOLVERS = ("milp", "antichain", "enumerate")
 
 def scaled_study(k: int):
     base = load_study("cs1")
-    constraints = dataclasses.replace(base.constraints, max_per_type={t: k for t in ROBOT_TYPES}, max_total=3 * k)
+    constraints = dataclasses.replace(base.constraints, max_per_type={t: k for t in PAPER_ROBOT_TYPES}, max_total=3 * k)
     return dataclasses.replace(base, name=f"cs1-{k}per-type", constraints=constraints)
 
 

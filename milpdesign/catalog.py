@@ -11,7 +11,9 @@ would make a run take forever, long before a simulation or a solver would):
     battery.csv     technology            text, unique
                     rho_wh_per_kg         [1, 1000]      specific energy (Li-ion cells today: < 300)
                     alpha_wh_per_usd      [0.01, 100]    energy per dollar (paper: 0.5 .. 10.5)
-    actuation.csv   robot_type            aerial_m | aerial_l | ground
+    actuation.csv   robot_type            text (a name: letters, digits, '_'); the catalog's robot
+                                          types, in the order of their first row, are the design
+                                          space (the paper's: aerial_m, aerial_l, ground)
                     variant               text, unique per robot_type
                     v_max_mps             [0.1, 100]     (a slower robot's missions last days)
                     a_lat_max_mps2        [0.01, 100]    (100: about 10 g)
@@ -25,7 +27,13 @@ would make a run take forever, long before a simulation or a solver would):
                     cost_usd              [0, 10000000]
                     mass_kg               [0, 10000]
                     path_type             reeds_shepp
-    sensing.csv     robot_type            aerial_m | aerial_l | ground, one row per type
+                    kind                  aerial | ground, the same on every row of a type:
+                                          aerial robots fly over holes and ground no-go zones,
+                                          ground robots may not enter them. Optional column, and
+                                          an empty value is allowed: then the kind follows the name
+                                          (aerial for a name starting with 'aerial', ground
+                                          otherwise), as catalogs without the column always did
+    sensing.csv     robot_type            a robot type of actuation.csv, one row per type
                     module                text
                     sensing_radius_m      [1, 10000]     (the planners' grids have ~area / r^2 cells)
                     lambda_base_per_s     [0, 100]       detection rate at distance 0
@@ -40,18 +48,22 @@ whose module masses already reach ``m_max_kg`` could carry no battery and is ref
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from simulation.model import RobotSpec
+from simulation.model import ROBOT_KINDS, RobotSpec, robot_kind
 
 from .bundled import CATALOG_DIR
 from .errors import InputError
 from .validation import Range, csv_number, read_csv, show
 
 DEFAULT_CATALOG_DIR = CATALOG_DIR  # the paper's tables, bundled
-ROBOT_TYPES = ("aerial_m", "aerial_l", "ground")
+# The paper's robot types, in the paper's order: the bundled catalog's types, and the order of
+# fleet groups (milpdesign.fleet) for these names, which run keys depend on.
+PAPER_ROBOT_TYPES = ("aerial_m", "aerial_l", "ground")
 PATH_TYPES = ("reeds_shepp",)
+OPTIONAL_COLUMNS = ("kind",)
 
 
 @dataclass(frozen=True)
@@ -77,6 +89,7 @@ class ActuationModule:
     cost_usd: float
     mass_kg: float
     path_type: str
+    kind: str  # aerial | ground (filled from the name when the catalog leaves it empty)
 
 
 @dataclass(frozen=True)
@@ -103,7 +116,7 @@ RANGES = {
     "sensing_radius_m": Range(1, 10_000, "m"), "lambda_base_per_s": Range(0, 100, "1/s"),
     "sigma_d_m": Range(0.01, 10_000, "m"), "beta_v_s_per_m": Range(0, 100, "s/m"), "p_req_w": Range(0, 100_000, "W"),
 }
-_CHOICES = {"robot_type": ROBOT_TYPES, "path_type": PATH_TYPES}
+_CHOICES = {"path_type": PATH_TYPES, "kind": ROBOT_KINDS}
 
 
 @dataclass(frozen=True)
@@ -117,8 +130,12 @@ class Catalog:
 
     @property
     def robot_types(self) -> tuple[str, ...]:
-        present = {a.robot_type for a in self.actuation}
-        return tuple(t for t in ROBOT_TYPES if t in present)
+        """The design space's robot types, in the order of their first actuation row."""
+        return tuple(dict.fromkeys(a.robot_type for a in self.actuation))
+
+    def kind(self, robot_type: str) -> str:
+        """aerial | ground (the same on every actuation row of a type: checked at load)."""
+        return next(a.kind for a in self.actuation if a.robot_type == robot_type)
 
     def variants(self, robot_type: str) -> tuple[str, ...]:
         return tuple(a.variant for a in self.actuation if a.robot_type == robot_type)
@@ -148,18 +165,23 @@ class Catalog:
                          c_vel_ws2_per_m2=a.c_vel_ws2_per_m2, c_acc_ws2_per_m=a.c_acc_ws2_per_m,
                          p_idle_w=a.p_idle_w, p_req_w=s.p_req_w, sensing_radius_m=s.sensing_radius_m,
                          lambda_base_per_s=s.lambda_base_per_s, sigma_d_m=s.sigma_d_m,
-                         beta_v_s_per_m=s.beta_v_s_per_m, path_type=a.path_type)
+                         beta_v_s_per_m=s.beta_v_s_per_m, path_type=a.path_type, kind=a.kind)
 
 
 def _read_rows(path: Path, cls) -> list:
     """Parse one CSV into ``cls`` instances, checking columns and every value."""
     rows = []
-    for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file"):
+    for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file", OPTIONAL_COLUMNS):
         values = {}
         for f in fields(cls):
             text = raw[f.name]
             if f.type != "str":
                 values[f.name] = csv_number(path, row_number, f.name, text, RANGES[f.name])
+            elif f.name == "kind" and not text:
+                values[f.name] = robot_kind(values["robot_type"])
+            elif f.name == "robot_type" and not _TYPE_NAME.fullmatch(text):
+                raise InputError(path, f"bad robot type name {show(text)}: letters, digits and '_', starting with a "
+                                 "letter", row=row_number, field=f.name)
             elif not text:
                 raise InputError(path, "empty value", row=row_number, field=f.name)
             elif f.name in _CHOICES and text not in _CHOICES[f.name]:
@@ -169,6 +191,9 @@ def _read_rows(path: Path, cls) -> list:
                 values[f.name] = text
         rows.append((row_number, cls(**values)))
     return rows
+
+
+_TYPE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 
 
 def _reject_duplicates(path: Path, rows: list, key, field: str) -> None:
@@ -195,6 +220,12 @@ def load_catalog(directory: Path | str = DEFAULT_CATALOG_DIR) -> Catalog:
     _reject_duplicates(battery_path, batteries, lambda b: (b.technology,), "technology")
     _reject_duplicates(actuation_path, actuation, lambda a: (a.robot_type, a.variant), "variant")
     _reject_duplicates(sensing_path, sensing, lambda s: (s.robot_type,), "robot_type")
+    kinds = {}
+    for row_number, a in actuation:
+        first = kinds.setdefault(a.robot_type, (row_number, a.kind))
+        if first[1] != a.kind:
+            raise InputError(actuation_path, f"robot type {a.robot_type} is {a.kind} here but {first[1]} at row "
+                             f"{first[0]}: a type has one kind", row=row_number, field="kind")
     actuated = {a.robot_type for _, a in actuation}
     sensed = {s.robot_type for _, s in sensing}
     for row_number, a in actuation:

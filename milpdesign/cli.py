@@ -349,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_catalog)
 
     p = _command(sub, "robot", "least-cost battery for one robot carrying a given energy")
-    p.add_argument("type", help="robot type: aerial_m, aerial_l or ground")
+    p.add_argument("type", help="a robot type of the catalog, e.g. aerial_m")
     p.add_argument("variant", help="actuation variant, e.g. V1")
     p.add_argument("--energy-wh", type=cli_args.finite_non_negative, required=True,
                    help="energy the robot must carry (Wh)")

@@ -4,7 +4,7 @@ co-design problem; columns: :func:`milpdesign.problem.design_table_columns`).
 
 Runs. :func:`study_runs` lists one run per fleet (``Study.fleets``: the main design space and every
 comparison) x planner x map used by any task of the study. Robots are in fleet order (types in
-``ROBOT_TYPES`` order, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
+``milpdesign.fleet.type_order``, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
 cell / time step / path step / seed from the study's ``[simulation]`` table; a planner that stops at
 a coverage target (MRTA) gets the largest coverage the study's tasks require on that map plus a
 margin (``simulation.planners.coverage_target``). The tabulation
@@ -56,7 +56,7 @@ import pandas as pd
 from simulation.planners import coverage_target
 from simulation.run import RunResult, RunSpec
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .errors import MissingResultsError
 from .problem import design_table_columns
 from .fleet import Fleet
@@ -163,12 +163,13 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     need = sorted({by_cell[(f, p, r.map)].key for (p, f, r), e in lean_energy.items() if e is None})
     curves = store.get_many(need) if need else {}
     rows = []
+    types = catalog.robot_types
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
-        counts = {t: 0 for t in ROBOT_TYPES}
-        variants = {t: "" for t in ROBOT_TYPES}
+        counts = {t: 0 for t in types}
+        variants = {t: "" for t in types}
         for t, v, n in fleet.groups:
             counts[t], variants[t] = n, v
-        energy = {t: 0.0 for t in ROBOT_TYPES}
+        energy = {t: 0.0 for t in types}
         time_s, reasons = 0.0, []
         for requirement in task.requirements:
             result = by_cell[(fleet, planner, requirement.map)]
@@ -187,15 +188,15 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
             for t, e in by_type.items():
                 energy[t] = max(energy[t], e)
         row = {"planner": planner}
-        for t in ROBOT_TYPES:
+        for t in types:
             row[f"n_{t}"] = counts[t]
             row[f"actuation_{t}"] = variants[t]
         row["feasible"] = not reasons
         row["time_s"] = time_s if not reasons else math.inf
-        for t in ROBOT_TYPES:
+        for t in types:
             row[f"energy_wh_{t}"] = energy[t]
         row["reason"] = "; ".join(reasons)
         rows.append(row)
-    table = pd.DataFrame(rows, columns=design_table_columns())
-    return table.astype({"feasible": bool, "time_s": float, **{f"n_{t}": int for t in ROBOT_TYPES},
-                         **{f"energy_wh_{t}": float for t in ROBOT_TYPES}})
+    table = pd.DataFrame(rows, columns=design_table_columns(types))
+    return table.astype({"feasible": bool, "time_s": float, **{f"n_{t}": int for t in types},
+                         **{f"energy_wh_{t}": float for t in types}})

@@ -32,7 +32,7 @@ import numpy as np
 
 from simulation.run import RunResult
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .design_table import study_runs
 from .errors import InputError, MissingResultsError
 from .front import FrontPoint, TypeDesign
@@ -124,7 +124,7 @@ class DesignRuns:
                 for robot in result.robots:
                     energy[robot.robot_type] = max(energy[robot.robot_type], robot.energy_at_wh(tau_s))
             tau_s = max(taus)
-            types, cost_usd, energy_wh = {t: TypeDesign(0) for t in ROBOT_TYPES}, 0.0, 0.0
+            types, cost_usd, energy_wh = {t: TypeDesign(0) for t in catalog.robot_types}, 0.0, 0.0
             try:
                 for t, v, n in fleet.groups:
                     robot = design_robot(catalog, t, v, energy[t])
@@ -171,8 +171,6 @@ def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: 
 def _row(planner: str, fleet: Fleet) -> dict:
     """A design-table-shaped row for the fleet limits (feasibility is the dual query's own business)."""
     row = {"planner": planner, "feasible": True, "time_s": 0.0}
-    for t in ROBOT_TYPES:
-        row[f"n_{t}"], row[f"actuation_{t}"] = 0, ""
     for t, v, n in fleet.groups:
         row[f"n_{t}"], row[f"actuation_{t}"] = n, v
     return row

@@ -25,13 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
+from .fleet import type_order
 from .front import Front, FrontPoint, point_json
 from .objectives import OBJECTIVES, UNITS, nondominated_mask
 
 TEMPLATE = Path(__file__).resolve().parent / "assets" / "explore.html"
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
-# Fleet mixes in a fixed order, so a mix keeps its marker across pages.
+# The paper's fleet mixes in a fixed order, so a mix keeps its marker across pages (mixes with a
+# catalog's other types follow, by name).
 MIX_ORDER = tuple(" + ".join(m) for m in (("aerial_m",), ("aerial_l",), ("ground",), ("aerial_m", "aerial_l"),
                                           ("aerial_m", "ground"), ("aerial_l", "ground"),
                                           ("aerial_m", "aerial_l", "ground")))
@@ -45,7 +47,7 @@ def script_json(value) -> str:
 
 
 def _mix(point: FrontPoint) -> list[str]:
-    return [t for t in ROBOT_TYPES if point.types.get(t) is not None and point.types[t].count > 0]
+    return sorted((t for t, d in point.types.items() if d.count > 0), key=type_order)
 
 
 def _point_record(point: FrontPoint, catalog: Catalog, index: int, roles: list[str]) -> dict:
@@ -94,8 +96,8 @@ def explorer_data(title: str, subtitle: str, front: Front, catalog: Catalog, lay
     layer_data = [{"name": name, "points": [_point_record(p, catalog, i, []) for i, p in enumerate(f.points)],
                    "steps": _steps(f)} for name, f in (layers or {}).items()]
     return {"title": title, "subtitle": subtitle, "footer": footer, "csv_name": csv_name,
-            "objectives": list(OBJECTIVES), "units": dict(UNITS), "robot_types": list(ROBOT_TYPES),
-            "mix_order": list(MIX_ORDER), "projections": [list(p) for p in PROJECTIONS],
+            "objectives": list(OBJECTIVES), "units": dict(UNITS), "robot_types": list(catalog.robot_types),
+            "mix_order": list(MIX_ORDER) + sorted({p["mix"] for p in points} - set(MIX_ORDER)), "projections": [list(p) for p in PROJECTIONS],
             "points": points, "steps": _steps(front), "picks": picks, "layers": layer_data}
 
 

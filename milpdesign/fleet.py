@@ -5,7 +5,7 @@ fronts convert to it (``Fleet.from_row``, ``FrontPoint.fleet``), reports and the
 ``label`` and read it back with ``Fleet.parse``.
 
 >>> fleet = Fleet.parse("2 ground V2 + 1 aerial_m V1")
->>> fleet.label                                   # canonical: robot types in catalog order
+>>> fleet.label                                   # canonical: robot types in type_order
 '1 aerial_m V1 + 2 ground V2'
 >>> fleet.key, fleet.size
 ((('aerial_m', 'V1', 1), ('ground', 'V2', 2)), 3)
@@ -20,14 +20,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .catalog import ROBOT_TYPES
+from .catalog import PAPER_ROBOT_TYPES
 
 _EXAMPLE = "'1 aerial_m V1 + 2 ground V2'"
 
 
+def type_order(robot_type: str) -> tuple[int, str]:
+    """The canonical position of a robot type in a fleet: the paper's types in the paper's order
+    (aerial_m, aerial_l, ground), then any other type by name.
+
+    A fixed order of names, not the catalog's row order, keeps a fleet a plain value (parsed and
+    compared without a catalog) and keeps its robots' order, and so its run keys, the same
+    whatever order a user's catalog lists its types in."""
+    if robot_type in PAPER_ROBOT_TYPES:
+        return PAPER_ROBOT_TYPES.index(robot_type), ""
+    return len(PAPER_ROBOT_TYPES), robot_type
+
+
 @dataclass(frozen=True, order=True)
 class Fleet:
-    """``groups``: (type, variant, count) per robot type used, in ``ROBOT_TYPES`` order, counts > 0.
+    """``groups``: (type, variant, count) per robot type used, in :func:`type_order`, counts > 0.
 
     Build with :meth:`of` (which canonicalises) or :meth:`parse`; the constructor checks the
     canonical form so two equal fleets always compare and hash equal.
@@ -40,20 +52,19 @@ class Fleet:
             raise ValueError("a fleet needs at least one robot")
         types = [t for t, _, _ in self.groups]
         for t, v, n in self.groups:
-            if t not in ROBOT_TYPES:
-                raise ValueError(f"unknown robot type {t!r}; expected one of {', '.join(ROBOT_TYPES)}")
             if not (isinstance(n, int) and n > 0) or not v:
                 raise ValueError(f"bad fleet group {(t, v, n)!r}: need a variant and a positive integer count")
         if len(set(types)) != len(types):
             raise ValueError(f"robot type listed twice in a fleet: {types}")
-        if types != sorted(types, key=ROBOT_TYPES.index):
-            raise ValueError(f"fleet groups not in {', '.join(ROBOT_TYPES)} order: use Fleet.of")
+        if types != sorted(types, key=type_order):
+            raise ValueError(f"fleet groups not in canonical type order ({', '.join(sorted(types, key=type_order))})"
+                             ": use Fleet.of")
 
     @classmethod
     def of(cls, groups) -> Fleet:
         """From (type, variant, count) triples in any order; zero counts are dropped."""
         kept = [(str(t), str(v), int(n)) for t, v, n in groups if int(n) != 0]
-        return cls(tuple(sorted(kept, key=lambda g: ROBOT_TYPES.index(g[0]) if g[0] in ROBOT_TYPES else -1)))
+        return cls(tuple(sorted(kept, key=lambda g: type_order(g[0]))))
 
     @classmethod
     def from_types(cls, types: dict) -> Fleet:
@@ -63,7 +74,8 @@ class Fleet:
     @classmethod
     def from_row(cls, row) -> Fleet:
         """From a design-table row (``n_<type>``, ``actuation_<type>`` for every robot type)."""
-        return cls.of((t, row[f"actuation_{t}"], row[f"n_{t}"]) for t in ROBOT_TYPES if row[f"n_{t}"])
+        types = [c[2:] for c in row.keys() if c.startswith("n_")]
+        return cls.of((t, row[f"actuation_{t}"], row[f"n_{t}"]) for t in types if row[f"n_{t}"])
 
     @classmethod
     def parse(cls, label: str) -> Fleet:

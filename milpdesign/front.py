@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .fleet import Fleet
 from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives, nondominated_mask
 from .resources import design_robot
@@ -67,7 +67,11 @@ class Front:
         return np.array([p.objectives(self.objectives) for p in self.points], dtype=float).reshape(
             -1, len(self.objectives))
 
-    def to_frame(self, robot_types=ROBOT_TYPES) -> pd.DataFrame:
+    def to_frame(self, robot_types=None) -> pd.DataFrame:
+        """One row per point; columns per robot type of ``robot_types`` (default: the types the
+        points carry, in their order)."""
+        if robot_types is None:
+            robot_types = tuple(dict.fromkeys(t for p in self.points for t in p.types))
         rows = []
         for p in self.points:
             row = {"cost_usd": p.cost_usd, "energy_wh": p.energy_wh, "time_s": p.time_s, "planner": p.planner}
@@ -85,7 +89,7 @@ class Front:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         csv_path, json_path = out_dir / "front.csv", out_dir / "front.json"
-        self.to_frame().to_csv(csv_path, index=False, float_format="%.6f")
+        self.to_frame(catalog.robot_types).to_csv(csv_path, index=False, float_format="%.6f")
         json_path.write_text(json.dumps(self.to_json(catalog), indent=2) + "\n")
         return csv_path, json_path
 
@@ -172,8 +176,10 @@ def point_json(point: FrontPoint, catalog: Catalog | None = None) -> dict:
             "planner": point.planner, "fleet": point.fleet_label, "robots": robots}
 
 
-def read_front(csv_path: Path | str, objectives=OBJECTIVES, robot_types=ROBOT_TYPES) -> Front:
+def read_front(csv_path: Path | str, objectives=OBJECTIVES) -> Front:
+    """The inverse of :meth:`Front.write`'s CSV; the robot types are those with an ``n_<type>`` column."""
     frame = pd.read_csv(csv_path, keep_default_na=False)
+    robot_types = [c[2:] for c in frame.columns if c.startswith("n_")]
     points = []
     for _, row in frame.iterrows():
         types = {t: TypeDesign(int(row[f"n_{t}"]), str(row[f"actuation_{t}"]), str(row[f"battery_{t}"]),

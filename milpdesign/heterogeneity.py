@@ -31,7 +31,7 @@ import pandas as pd
 
 from simulation.planners import PAPER_PLANNERS
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .design_table import build_design_table
 from .solvers.enumeration import candidate_points, solve_enumerate
 from .front import Front, FrontPoint
@@ -43,19 +43,24 @@ from .study import Study
 SLOWER_TOLERANCE = 0.01  # a row counts as slower than a sub-fleet beyond this relative margin
 
 
-def fleet_label_of_row(row, robot_types=ROBOT_TYPES) -> str:
-    """'2 aerial_m V1 + 1 ground V2' for a design-table row (types with n = 0 omitted)."""
+def fleet_label_of_row(row, robot_types=None) -> str:
+    """'2 aerial_m V1 + 1 ground V2' for a design-table row (types with n = 0 omitted);
+    ``robot_types`` default: the row's (every ``n_<type>`` column)."""
+    if robot_types is None:
+        robot_types = [c[2:] for c in row.keys() if c.startswith("n_")]
     return " + ".join(f"{int(row[f'n_{t}'])} {t} {row[f'actuation_{t}']}" for t in robot_types
                       if int(row[f"n_{t}"]) > 0)
 
 
-def subfleet_ratios(table: pd.DataFrame, robot_types=ROBOT_TYPES) -> pd.DataFrame:
+def subfleet_ratios(table: pd.DataFrame, robot_types=None) -> pd.DataFrame:
     """Per row with at least one sub-fleet row (same planner): the fastest sub-fleet and the ratio.
 
     Columns: planner, fleet, time_s, subfleet, subfleet_time_s, ratio (time_s / subfleet_time_s;
     inf when the row is infeasible and a sub-fleet is not; NaN when no sub-fleet is feasible).
-    O(rows^2 x types) per planner, vectorised.
+    O(rows^2 x types) per planner, vectorised. ``robot_types`` default: the table's.
     """
+    if robot_types is None:
+        robot_types = [c[2:] for c in table.columns if c.startswith("n_")]
     out = []
     for planner, group in table.groupby("planner", sort=False):
         counts = group[[f"n_{t}" for t in robot_types]].to_numpy(int)

@@ -11,7 +11,8 @@ Design table (a pandas DataFrame, one row per (planner, fleet) simulated for a t
                              over the maps of the task; 0 when n_<type> = 0)
     reason                   why a row is infeasible ("" when feasible)
 
-for <type> in aerial_m, aerial_l, ground. The MILP, the antichain solver and the enumeration all
+for <type> in the catalog's robot types (``Catalog.robot_types``; the paper's: aerial_m, aerial_l,
+ground). The MILP, the antichain solver and the enumeration all
 read exactly this table; the tabulation (milpdesign.design_table) writes it.
 
 Constraints are the study's fleet limits plus optional budgets. Solvers impose them as
@@ -26,11 +27,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import PAPER_ROBOT_TYPES, Catalog
 from .objectives import BUDGETS
 
 
-def design_table_columns(robot_types=ROBOT_TYPES) -> list[str]:
+def design_table_columns(robot_types=PAPER_ROBOT_TYPES) -> list[str]:
+    """The columns of a design table over ``robot_types`` (a catalog's ``robot_types``; the
+    default is the bundled catalog's)."""
     cols = ["planner"]
     for t in robot_types:
         cols += [f"n_{t}", f"actuation_{t}"]
@@ -62,22 +65,27 @@ class DesignProblem:
     table: pd.DataFrame
     catalog: Catalog
     constraints: Constraints = Constraints()
-    robot_types: tuple[str, ...] = ROBOT_TYPES
+    robot_types: tuple[str, ...] | None = None  # default: the catalog's
 
     def __post_init__(self):
+        if self.robot_types is None:
+            object.__setattr__(self, "robot_types", self.catalog.robot_types)
         missing = [c for c in design_table_columns(self.robot_types) if c not in self.table.columns]
         if missing:
             raise ValueError(f"design table lacks column(s) {', '.join(missing)}")
 
 
-def row_admissible(row, constraints: Constraints, robot_types=ROBOT_TYPES) -> bool:
+def row_admissible(row, constraints: Constraints, robot_types=None) -> bool:
     """Fleet limits of ``constraints`` on one design-table row (budgets excluded).
 
     The reference semantics; limit_exclusions is its vectorised form (used by the enumeration and
-    for the MILP's limit constraints), checked against it by the tests.
+    for the MILP's limit constraints), checked against it by the tests. ``robot_types`` default: the
+    row's (every ``n_<type>`` column).
     """
     if not row["feasible"] or not math.isfinite(row["time_s"]):
         return False
+    if robot_types is None:
+        robot_types = [c[2:] for c in row.keys() if c.startswith("n_")]
     counts = {t: int(row[f"n_{t}"]) for t in robot_types}
     if constraints.fixed_planner is not None and row["planner"] != constraints.fixed_planner:
         return False

@@ -38,7 +38,8 @@ Example (see data/studies/cs1.toml..cs4.toml)::
 Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.maps.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
-bottom edge (y = 0) of every map, in fleet order (types in the order aerial_m, aerial_l, ground):
+bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.fleet.type_order``: aerial_m, aerial_l, ground, then a
+catalog's other types by name):
 simulation.model.default_starts_xy.
 
 Validation (one-line errors naming file, key and field; the rules of milpdesign.validation):
@@ -76,7 +77,7 @@ from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
 
 from .bundled import STUDY_DIR
-from .catalog import ROBOT_TYPES, Catalog
+from .catalog import Catalog
 from .errors import InputError
 from .fleet import Fleet
 from .maps import is_polygon_map, parse_polygon_map
@@ -177,6 +178,10 @@ class Study:
                 if v not in catalog.variants(t):
                     fail(f"{key}.fixed_actuation", t, f"{t} has no actuation variant {v!r} in the catalog "
                          f"{catalog.source} (it has {', '.join(catalog.variants(t))})")
+            for t in known:
+                if (c.allowed_types is None or t in c.allowed_types) and c.max_per_type.get(t, c.max_total) is None:
+                    fail(key, "max_per_type", f"no count limit for robot type {t}: set max_per_type.{t} or "
+                         "max_total (or leave the type out of types)")
             if count_fleets(c, catalog) == 0:
                 fail(key, "max_per_type", f"the design space is empty with the catalog {catalog.source}: no "
                      f"robot type it has ({', '.join(known)}) may have a robot")
@@ -264,7 +269,7 @@ def enumerate_fleets(constraints: Constraints, catalog: Catalog) -> list[Fleet]:
 
 def _type_options(constraints: Constraints, catalog: Catalog) -> dict[str, tuple[tuple[str, ...], int]]:
     """(actuation variants, max count) per robot type of ``catalog`` the constraints allow, in
-    ROBOT_TYPES order. The count is capped by ``max_total``: a larger one could never be used."""
+    the catalog's order. The count is capped by ``max_total``: a larger one could never be used."""
     out = {}
     for t in catalog.robot_types:
         if constraints.allowed_types is not None and t not in constraints.allowed_types:
@@ -358,23 +363,17 @@ def _parse_map(t: Table) -> MapSpec:
 def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constraints:
     kw = {}
     if "types" in t:
-        types = t.strings("types", choices=ROBOT_TYPES)
+        types = t.strings("types")
         if not types:
             t.fail("types", "empty: the design space needs at least one robot type")
         kw["allowed_types"] = tuple(types)
     if "max_per_type" in t:
         table = t.table("max_per_type")
-        for rt in table.data:
-            if rt not in ROBOT_TYPES:
-                table.fail(rt, f"unknown robot type {rt!r}; expected one of {', '.join(ROBOT_TYPES)}")
         kw["max_per_type"] = {rt: table.number(rt, ROBOT_COUNT) for rt in table.data}
     if "max_total" in t:
         kw["max_total"] = t.number("max_total", Range(1, ROBOT_COUNT.high, integer=True))
     if "fixed_actuation" in t:
         table = t.table("fixed_actuation")
-        for rt in table.data:
-            if rt not in ROBOT_TYPES:
-                table.fail(rt, f"unknown robot type {rt!r}; expected one of {', '.join(ROBOT_TYPES)}")
         kw["fixed_actuation"] = {rt: _name(table, rt, None) for rt in table.data}
     if "fixed_planner" in t:
         planner = t.string("fixed_planner")
@@ -385,8 +384,9 @@ def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constrai
     if "homogeneous" in t:
         kw["homogeneous"] = t.boolean("homogeneous")
     c = Constraints(planners=tuple(planners), **kw) if base is None else replace(base, **kw)
-    # Emptiness that needs no catalog; Study.check repeats the count with the catalog's types.
-    limits = {rt: c.max_per_type.get(rt, c.max_total) for rt in (c.allowed_types or ROBOT_TYPES)}
+    # Emptiness that needs no catalog (the types named here); Study.check repeats it with the
+    # catalog's types, which only the catalog knows (robot types are the catalog's rows).
+    limits = {rt: c.max_per_type.get(rt, c.max_total) for rt in (c.allowed_types or c.max_per_type)}
     for rt, n in limits.items():
         if n is None:
             t.fail("max_per_type", f"no count limit for robot type {rt}: set max_per_type.{rt} or max_total "

@@ -97,8 +97,10 @@ def read_text(path: Path | str, what: str) -> str:
                          f"column {column}) is not valid UTF-8; save the file as UTF-8") from None
 
 
-def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[int, dict[str, str]]]:
-    """(row number, {column: stripped text}) for every data row of a CSV with exactly ``columns``."""
+def read_csv(path: Path | str, columns: Sequence[str], what: str,
+             optional: Sequence[str] = ()) -> list[tuple[int, dict[str, str]]]:
+    """(row number, {column: stripped text}) for every data row of a CSV with exactly ``columns``;
+    those in ``optional`` may be absent (then read as empty text)."""
     path = Path(path)
     reader = csv.reader(io.StringIO(read_text(path, what), newline=""), strict=True)
     try:
@@ -111,7 +113,7 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[
             if name in header[:i]:
                 raise InputError(path, f"duplicate column {name!r} (columns {header.index(name) + 1} and {i + 1})",
                                  row=header_row, field=name)
-        missing = [c for c in columns if c not in header]
+        missing = [c for c in columns if c not in header and c not in optional]
         if missing:
             other = next((sep for sep in (";", "\t", "|") if len(header) == 1 and sep in header[0]), None)
             hint = f" (the header is one column holding {other!r}: the file must be comma-separated)" if other else ""
@@ -132,7 +134,7 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str) -> list[tuple[
             if len(record) < len(header):
                 raise InputError(path, f"{len(record)} fields but the header has {len(header)}", row=row,
                                  field=header[len(record)])
-            rows.append((row, {h: c.strip() for h, c in zip(header, record)}))
+            rows.append((row, {**dict.fromkeys(optional, ""), **{h: c.strip() for h, c in zip(header, record)}}))
     except csv.Error as exc:
         raise InputError(path, f"not valid CSV: {exc}", row=reader.line_num) from None
     if not rows:

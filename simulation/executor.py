@@ -54,7 +54,7 @@ import numpy as np
 
 from simulation.avoidance import first_blocked_sample, route_waypoints
 from simulation.geometry import blocked_area
-from simulation.model import MapSpec, RobotSpec, Trajectory, robot_kind
+from simulation.model import MapSpec, RobotSpec, Trajectory
 from simulation.reeds_shepp import insert_samples, sample_chain
 from simulation.speed_profile import (BACKENDS, interior_kinks, interval_times_s,
                                       max_speed_sq_profile, speed_limit_sq)
@@ -180,7 +180,7 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
     (benchmarks/bench_executor.py).
     """
     waypoints = _check_inputs(robot, waypoints, backend, ds_m)
-    if world is not None and not world.is_rectangle and not blocked_area(world, robot_kind(robot.robot_type)).is_empty:
+    if world is not None and not world.is_rectangle and not blocked_area(world, robot.kind).is_empty:
         return _execute_avoiding(robot, start_xy, waypoints, world, backend=backend, ds_m=ds_m,
                                  heading_rule=heading_rule, merge_tolerance_m=merge_tolerance_m)
     if merge_tolerance_m is None:
@@ -217,7 +217,7 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
 
 
 def _execute_avoiding(robot: RobotSpec, start_xy, waypoints: np.ndarray, world: MapSpec, **options) -> Trajectory:
-    kind = robot_kind(robot.robot_type)
+    kind = robot.kind
     clearance_m = CLEARANCE_TURNS * robot.r_turn_m + 1.0
     for _ in range(CLEARANCE_RETRIES + 1):
         routed = route_waypoints(world, kind, start_xy, waypoints, clearance_m)

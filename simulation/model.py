@@ -19,7 +19,7 @@ class RobotSpec:
     the robot operates.
     """
 
-    robot_type: str  # aerial_m | aerial_l | ground
+    robot_type: str  # a catalog robot type, e.g. aerial_m | aerial_l | ground
     variant: str  # actuation variant, V1 | V2
     v_max_mps: float
     a_lat_max_mps2: float
@@ -35,6 +35,15 @@ class RobotSpec:
     sigma_d_m: float
     beta_v_s_per_m: float
     path_type: str = "reeds_shepp"
+    # aerial | ground: which no-go zones and holes the robot may cross (aerial robots fly over
+    # holes; ground robots may not enter them). Empty: the catalog's default, robot_kind(robot_type).
+    kind: str = ""
+
+    def __post_init__(self):
+        if not self.kind:
+            object.__setattr__(self, "kind", robot_kind(self.robot_type))
+        if self.kind not in ROBOT_KINDS:
+            raise ValueError(f"unknown robot kind {self.kind!r}; expected one of {', '.join(ROBOT_KINDS)}")
 
     @property
     def label(self) -> str:
@@ -45,8 +54,8 @@ ROBOT_KINDS = ("aerial", "ground")
 
 
 def robot_kind(robot_type: str) -> str:
-    """The kind (aerial | ground) a robot type belongs to: it decides which no-go zones and holes
-    the robot may cross (aerial robots fly over holes; ground robots may not enter them)."""
+    """The default kind of a robot type that declares none (catalogs written before robot types
+    declared their kind): aerial for a name starting with 'aerial', ground otherwise."""
     return "aerial" if robot_type.startswith("aerial") else "ground"
 
 

@@ -48,7 +48,7 @@ import numpy as np
 from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
 from simulation.geometry import GEOMETRY_VERSION
-from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy
+from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy, robot_kind
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -92,7 +92,10 @@ def _map_json(world: MapSpec) -> str:
 
 @functools.lru_cache(maxsize=4096)
 def _robot_canonical(robot: RobotSpec) -> dict:
-    values = ((f.name, getattr(robot, f.name)) for f in dataclasses.fields(robot))
+    # The kind enters only when it differs from the name rule, so keys made before robots carried
+    # a kind (every paper robot) are unchanged.
+    values = ((f.name, getattr(robot, f.name)) for f in dataclasses.fields(robot)
+              if not (f.name == "kind" and robot.kind == robot_kind(robot.robot_type)))
     return {k: (float(v) if isinstance(v, (int, float)) else str(v)) for k, v in values}
 
 

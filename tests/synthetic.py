@@ -12,7 +12,7 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from milpdesign.catalog import ROBOT_TYPES, Catalog
+from milpdesign.catalog import PAPER_ROBOT_TYPES, Catalog
 from milpdesign.problem import design_table_columns
 from milpdesign.resources import battery_mass_budget_kg
 
@@ -27,7 +27,7 @@ def synthetic_design_table(catalog: Catalog, *, seed: int = 0, max_per_type: int
     """
     rng = np.random.default_rng(seed)
     options = []
-    for t in ROBOT_TYPES:
+    for t in PAPER_ROBOT_TYPES:
         options.append([(0, "")] + [(n, v) for n in range(1, max_per_type + 1) for v in catalog.variants(t)])
     fleets = [f for f in itertools.product(*options) if any(n for n, _ in f)]
     combos = [(p, f) for p in planners for f in fleets]
@@ -35,19 +35,19 @@ def synthetic_design_table(catalog: Catalog, *, seed: int = 0, max_per_type: int
         picks = rng.integers(0, len(combos), size=n_rows)
         combos = [combos[i] for i in picks]
     max_energy = {(t, v): battery_mass_budget_kg(catalog, t, v) * max(b.rho_wh_per_kg for b in catalog.batteries)
-                  for t in ROBOT_TYPES for v in catalog.variants(t)}
+                  for t in PAPER_ROBOT_TYPES for v in catalog.variants(t)}
     rows = []
     for planner, fleet in combos:
         row = {"planner": planner}
         capability = 0.0
-        for t, (n, v) in zip(ROBOT_TYPES, fleet):
+        for t, (n, v) in zip(PAPER_ROBOT_TYPES, fleet):
             row[f"n_{t}"] = n
             row[f"actuation_{t}"] = v
             if n:
                 spec = catalog.robot_spec(t, v)
                 capability += n * spec.v_max_mps * spec.sensing_radius_m
         time_s = 300000.0 / capability * rng.uniform(0.6, 1.6)
-        for t, (n, v) in zip(ROBOT_TYPES, fleet):
+        for t, (n, v) in zip(PAPER_ROBOT_TYPES, fleet):
             if n == 0:
                 row[f"energy_wh_{t}"] = 0.0
                 continue
@@ -56,7 +56,7 @@ def synthetic_design_table(catalog: Catalog, *, seed: int = 0, max_per_type: int
         feasible = rng.random() >= infeasible_fraction
         if ties:
             time_s = float(np.round(time_s, -1))
-            for t in ROBOT_TYPES:
+            for t in PAPER_ROBOT_TYPES:
                 row[f"energy_wh_{t}"] = float(np.round(row[f"energy_wh_{t}"], -1))
         row["feasible"] = feasible
         row["time_s"] = time_s if feasible else float("inf")

@@ -83,9 +83,9 @@ def catalog_copy(tmp_path) -> Path:
 
 # --- catalogs: `milpdesign catalog --data DIR` ------------------------------------------------
 
-A_V1 = "aerial_m,V1,10.0,1.5,2.0,1.0,1.0,4,7,5,50,500,1.0,reeds_shepp"  # actuation.csv row 2
+A_V1 = "aerial_m,V1,10.0,1.5,2.0,1.0,1.0,4,7,5,50,500,1.0,reeds_shepp,aerial"  # actuation.csv row 2
 A_HEADER = ("robot_type,variant,v_max_mps,a_lat_max_mps2,a_lon_max_mps2,r_turn_m,turn_rate_max_radps,"
-            "c_vel_ws2_per_m2,c_acc_ws2_per_m,m_max_kg,p_idle_w,cost_usd,mass_kg,path_type")
+            "c_vel_ws2_per_m2,c_acc_ws2_per_m,m_max_kg,p_idle_w,cost_usd,mass_kg,path_type,kind")
 S_GROUND = "ground,imp1,30,0.99,26,0.02,35,150,2.5"  # sensing.csv row 4
 
 
@@ -116,10 +116,11 @@ CATALOG_CASES = [
     ("actuation.csv", A_V1, a_row(mass_kg="5.0"), ["row 2", "field 'm_max_kg'", "no mass for a battery"]),
     ("actuation.csv", A_V1, a_row(variant=""), ["row 2", "field 'variant'", "empty value"]),
     ("actuation.csv", A_V1, a_row(path_type="dubins"), ["row 2", "field 'path_type'", "unknown value 'dubins'"]),
-    ("actuation.csv", A_V1, a_row(robot_type="boat"), ["row 2", "field 'robot_type'", "unknown value 'boat'"]),
+    ("actuation.csv", A_V1, a_row(kind="flying"), ["row 2", "field 'kind'", "unknown value 'flying'",
+                                                   "expected one of aerial, ground"]),
     ("actuation.csv", "aerial_m,V2", "aerial_m,V1", ["row 3", "field 'variant'", "duplicate entry aerial_m V1"]),
-    ("actuation.csv", A_V1, A_V1 + ",extra", ["row 2", "15 fields but the header has 14", "'extra'"]),
-    ("actuation.csv", A_V1, A_V1.rsplit(",", 1)[0], ["row 2", "field 'path_type'", "13 fields"]),
+    ("actuation.csv", A_V1, A_V1 + ",extra", ["row 2", "16 fields but the header has 15", "'extra'"]),
+    ("actuation.csv", A_V1, A_V1.rsplit(",", 1)[0], ["row 2", "field 'kind'", "14 fields"]),
     ("actuation.csv", "mass_kg,path_type", "cost_usd,path_type", ["row 1", "field 'cost_usd'", "duplicate column"]),
     ("actuation.csv", ",path_type", ",path_type,colour", ["row 1", "field 'colour'", "unknown column"]),
     ("actuation.csv", ",r_turn_m,", ",r_turn,", ["row 1", "field 'r_turn_m'", "missing column"]),
@@ -232,7 +233,7 @@ STUDY_CASES = [
     (("ground = 1 }", 'ground = "1" }'), ["key 'fleet.max_per_type', field 'ground'", "must be a number"]),
     (("ground = 1 }", "ground = 1.5 }"), ["key 'fleet.max_per_type', field 'ground'", "must be an integer"]),
     (("ground = 1 }", "ground = -1 }"), ["key 'fleet.max_per_type', field 'ground'", "[0, 1000]"]),
-    (("ground = 1 }", "ground = 1, boat = 1 }"), ["key 'fleet.max_per_type', field 'boat'", "unknown robot type"]),
+    (("ground = 1 }", "ground = 1, boat = 1 }"), ["key 'fleet.max_per_type', field 'boat'", "robot type 'boat' is not in the catalog"]),
     (("max_total = 3", "max_total = 0"), ["key 'fleet', field 'max_total'", "[1, 1000]"]),
     (("max_total = 3", "max_total = true"), ["key 'fleet', field 'max_total'", "must be a number, got True"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 1000, aerial_l = 1000, ground = 1000", "max_total = 3", ""),

@@ -44,7 +44,11 @@ def _edit(path: Path, old: str, new: str) -> None:
      "actuation.csv, row 7, field 'cost_usd': must be a number in [0, 10000000] USD, got -1"),
     ("actuation.csv", "ground,V2", "ground,V1", "actuation.csv, row 7, field 'variant': duplicate entry ground V1 (first at row 6)"),
     ("battery.csv", "LFP,90", "LFP,0", "battery.csv, row 7, field 'rho_wh_per_kg': must be a number in [1, 1000] Wh/kg, got 0"),
-    ("actuation.csv", "aerial_l,V2", "aerial_x,V2", "actuation.csv, row 5, field 'robot_type': unknown value"),
+    ("actuation.csv", "3.5,reeds_shepp,aerial", "3.5,reeds_shepp,ground",
+     "actuation.csv, row 5, field 'kind': robot type aerial_l is ground here but aerial at row 4"),
+    ("actuation.csv", "aerial_l,V2", "aerial-l,V2", "actuation.csv, row 5, field 'robot_type': bad robot type name"),
+    ("actuation.csv", "10,reeds_shepp,ground", "10,reeds_shepp,wheeled",
+     "actuation.csv, row 6, field 'kind': unknown value 'wheeled'; expected one of aerial, ground"),
 ])
 def test_validation_errors_name_file_row_field(catalog_copy, file, old, new, expected):
     _edit(catalog_copy / file, old, new)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from milpdesign.catalog import ROBOT_TYPES, load_catalog
+from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.errors import MissingResultsError
 from milpdesign.design_table import build_design_table, study_runs
 from milpdesign.problem import Constraints, design_table_columns
@@ -50,7 +50,7 @@ def robots_of(fleet):
 
 def expected_energy(fleet, per_requirement):
     """per_requirement: list of (map factor f, tau_s, T_s); energy = max over reqs of f P min(tau, D_i)."""
-    out = {t: 0.0 for t in ROBOT_TYPES}
+    out = {t: 0.0 for t in PAPER_ROBOT_TYPES}
     for i, (t, power_w) in enumerate(robots_of(fleet)):
         for f, tau_s, scale_s in per_requirement:
             d_s = (1 + 0.1 * i) * scale_s
@@ -91,7 +91,7 @@ def test_coverage_table_matches_closed_form(filled):
         for t, e in expected_energy(fleet, [(2.0, 0.95 * scale, scale)]).items():
             assert row[f"energy_wh_{t}"] == pytest.approx(e, rel=2 ** -23, abs=0 if e else 1e-15)  # float32 store
         counts = {t: n for t, v, n in fleet.groups}
-        for t in ROBOT_TYPES:
+        for t in PAPER_ROBOT_TYPES:
             assert row[f"n_{t}"] == counts.get(t, 0)
             assert row[f"actuation_{t}"] == next((v for tt, v, _ in fleet.groups if tt == t), "")
 
@@ -112,7 +112,7 @@ def test_multi_requirement_max_rule(filled):
         assert row["feasible"] and row["time_s"] == pytest.approx(tau1)
         expected = expected_energy(fleet, [(2.0, tau1, scale), (8.0, tau2, scale)])
         m2_only = expected_energy(fleet, [(8.0, tau2, scale)])
-        for t in ROBOT_TYPES:
+        for t in PAPER_ROBOT_TYPES:
             assert row[f"energy_wh_{t}"] == pytest.approx(expected[t], rel=1e-6)
             assert expected[t] == pytest.approx(m2_only[t])  # the shorter deployment sets the battery
 
@@ -143,7 +143,7 @@ def test_infeasible_reasons_and_full_trajectory_energy(filled):
                                  f"only {found} of 3 required targets detected on M2 (delta 0.95)")
         # never met: each deployment is charged its whole trajectory (the type's last robot is longest)
         expected = expected_energy(fleet, [(2.0, math.inf, scale), (8.0, math.inf, scale)])
-        for t in ROBOT_TYPES:
+        for t in PAPER_ROBOT_TYPES:
             assert row[f"energy_wh_{t}"] == pytest.approx(expected[t])
 
 
@@ -154,7 +154,7 @@ def test_failed_runs_make_infeasible_rows(filled):
     assert len(failed) == 10 and not failed.feasible.any() and np.isinf(failed.time_s).all()
     assert set(failed.reason) == {"run failed on M1: RuntimeError: planner exploded"}
     for _, row in failed.iterrows():
-        for t in ROBOT_TYPES:
+        for t in PAPER_ROBOT_TYPES:
             e = row[f"energy_wh_{t}"]
             assert (math.isnan(e) if row[f"n_{t}"] else e == 0.0)
     assert table[table.planner != "FAIL"].feasible.all()

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import ROBOT_TYPES, load_catalog
+from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.errors import NoDesignError
 from milpdesign.front import evaluate_design
 from milpdesign.objectives import check_objectives
@@ -23,7 +23,7 @@ CATALOG = load_catalog()
 def make_table(*rows: dict) -> pd.DataFrame:
     """A design table from partial rows (defaults: AGD, feasible, 100 s, no robots)."""
     base = {"planner": "AGD", "feasible": True, "time_s": 100.0, "reason": ""}
-    for t in ROBOT_TYPES:
+    for t in PAPER_ROBOT_TYPES:
         base |= {f"n_{t}": 0, f"actuation_{t}": "", f"energy_wh_{t}": 0.0}
     return pd.DataFrame([{**base, **r} for r in rows], columns=design_table_columns())
 

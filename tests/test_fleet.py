@@ -38,7 +38,6 @@ def test_canonical_order_and_conversions():
     ("2 ground", "each part is 'COUNT TYPE VARIANT'"),
     ("0 ground V1", "each part is 'COUNT TYPE VARIANT'"),
     ("x ground V1", "each part is 'COUNT TYPE VARIANT'"),
-    ("1 boat V1", "unknown robot type 'boat'"),
     ("1 ground V1 + 2 ground V2", "robot type listed twice"),
 ])
 def test_bad_labels_give_one_line_errors(label, message):
@@ -46,3 +45,12 @@ def test_bad_labels_give_one_line_errors(label, message):
         Fleet.parse(label)
     text = str(info.value)
     assert message in text and "\n" not in text and text.startswith(f"bad fleet {label!r}")
+
+
+def test_other_types_follow_the_paper_types_by_name():
+    """A catalog's own types (any name) sort after the paper's, by name: one canonical fleet
+    whatever order the groups come in, and the paper's fleets keep their order (and run keys)."""
+    fleet = Fleet.parse("1 rover V1 + 2 ground V2 + 1 boat V1 + 1 aerial_l V1")
+    assert fleet.label == "1 aerial_l V1 + 2 ground V2 + 1 boat V1 + 1 rover V1"
+    assert Fleet.parse(fleet.label) == fleet
+    assert fleet.robots()[-1] == ("rover", "V1")

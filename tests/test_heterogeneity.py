@@ -6,7 +6,7 @@ import math
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import ROBOT_TYPES, load_catalog
+from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.front import FrontPoint, TypeDesign
 from milpdesign.heterogeneity import (budget_table, compare, cost_budgets, fastest, slower_summary,
                                       subfleet_ratios)
@@ -19,11 +19,11 @@ CATALOG = load_catalog()
 def row(planner, time_s, feasible=True, energy_wh=50.0, **fleet):
     """fleet: aerial_m=(n, variant), ..."""
     out = {"planner": planner}
-    for t in ROBOT_TYPES:
+    for t in PAPER_ROBOT_TYPES:
         n, v = fleet.get(t, (0, ""))
         out[f"n_{t}"], out[f"actuation_{t}"] = n, v
     out["feasible"], out["time_s"] = feasible, time_s if feasible else math.inf
-    for t in ROBOT_TYPES:
+    for t in PAPER_ROBOT_TYPES:
         out[f"energy_wh_{t}"] = energy_wh if fleet.get(t, (0,))[0] else 0.0
     out["reason"] = "" if feasible else "coverage 0.95 not reached on M1 (final 0.900)"
     return out
@@ -67,7 +67,7 @@ def test_slower_summary_counts_rows_beyond_the_tolerance(small_table):
 
 
 def point(cost_usd, time_s, planner="P", **counts) -> FrontPoint:
-    types = {t: TypeDesign(counts.get(t, 0), "V1" if counts.get(t, 0) else "") for t in ROBOT_TYPES}
+    types = {t: TypeDesign(counts.get(t, 0), "V1" if counts.get(t, 0) else "") for t in PAPER_ROBOT_TYPES}
     return FrontPoint(cost_usd, 10.0, time_s, planner, types)
 
 

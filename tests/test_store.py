@@ -140,6 +140,8 @@ def test_key_changes_with_every_field():
     for f in dataclasses.fields(a.robots[0]):  # every robot field, one at a time
         value = getattr(a.robots[0], f.name)
         changed = value + "x" if isinstance(value, str) else value * 1.01 + 0.001
+        if f.name == "kind":  # the other kind: one the name rule does not give
+            changed = "aerial" if value == "ground" else "ground"
         variants.append(dataclasses.replace(a, robots=(dataclasses.replace(a.robots[0], **{f.name: changed}),
                                                        a.robots[1])))
     keys = {v.key for v in variants}

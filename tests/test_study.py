@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from milpdesign.catalog import ROBOT_TYPES, load_catalog
+from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.errors import InputError
 from milpdesign.fleet import Fleet
 from milpdesign.problem import Constraints
@@ -74,7 +74,7 @@ def test_fleet_enumeration_respects_limits(tmp_path):
      "key 'tasks[0].requirements[0]', field 'coverage': must be a number in (0, 1], got 1.5"),
     ("width_m = 100", "width_m = -100", "key 'maps[0]', field 'width_m': must be a number in [1, 100000] m, got -100"),
     ('["AGD", "DARP"]', '["AGD", "RRT"]', "field 'planners[1]': unknown planner 'RRT'"),
-    ("aerial_l = 1", "aerial_x = 1", "key 'fleet.max_per_type', field 'aerial_x': unknown robot type"),
+    ("aerial_l = 1", "aerial_x = 1", "key 'fleet.max_per_type', field 'aerial_x': robot type 'aerial_x' is not in the catalog"),
     ('map = "M"', 'map = "Q"', "unknown map 'Q'"),
     ("detect_k = 2", "detect_k = 4", "detect_k = 4 but map M has 3 targets"),
     ("max_total = 3", "max_totl = 3", "key 'fleet', field 'max_totl': unknown key 'max_totl'"),
@@ -84,7 +84,7 @@ def test_bad_study_is_one_line_error(tmp_path, old, new, message):
     assert old in BASE
     path.write_text(BASE.replace(old, new, 1))
     with pytest.raises(InputError) as info:
-        load_study(path)
+        load_study(path).check(CATALOG)  # robot types are checked against the catalog
     assert message in str(info.value) and str(path) in str(info.value)
     assert "\n" not in str(info.value)
 
@@ -94,14 +94,14 @@ def test_unknown_study_name():
         load_study("cs9")
 
 
-@given(st.dictionaries(st.sampled_from(ROBOT_TYPES), st.integers(0, 4)), st.one_of(st.none(), st.integers(1, 8)),
-       st.one_of(st.none(), st.lists(st.sampled_from(ROBOT_TYPES), min_size=1, max_size=3, unique=True)),
-       st.dictionaries(st.sampled_from(ROBOT_TYPES), st.sampled_from(("V1", "V2"))), st.booleans())
+@given(st.dictionaries(st.sampled_from(PAPER_ROBOT_TYPES), st.integers(0, 4)), st.one_of(st.none(), st.integers(1, 8)),
+       st.one_of(st.none(), st.lists(st.sampled_from(PAPER_ROBOT_TYPES), min_size=1, max_size=3, unique=True)),
+       st.dictionaries(st.sampled_from(PAPER_ROBOT_TYPES), st.sampled_from(("V1", "V2"))), st.booleans())
 @settings(max_examples=150)
 def test_count_fleets_matches_the_enumeration(max_per_type, max_total, types, fixed, homogeneous):
     """The closed-form count the size guard uses is the number of fleets enumerated, and the
     largest fleet is the largest enumerated."""
-    if max_total is None and set(types or ROBOT_TYPES) - set(max_per_type):
+    if max_total is None and set(types or PAPER_ROBOT_TYPES) - set(max_per_type):
         return  # no count limit for some type: refused at load
     c = Constraints(max_per_type=max_per_type, max_total=max_total, allowed_types=tuple(types) if types else None,
                     fixed_actuation=fixed, homogeneous=homogeneous)

@@ -4,6 +4,7 @@ Every function writes one PNG and returns its path. Matplotlib runs headless (Ag
 """
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import matplotlib
@@ -24,6 +25,17 @@ MIX_MARKERS = {("aerial_m",): "o", ("aerial_l",): "^", ("ground",): "s", ("aeria
 AXIS_LABELS = {"cost_usd": "total cost (USD)", "energy_wh": "total energy (Wh)", "time_s": "mission time (s)"}
 LEGEND_ROW_IN = 0.24  # height of one legend row under the panels
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
+
+
+SPARE_MARKERS = ("v", "<", ">", "p", "h", "d", "8", "H")  # mixes with a catalog's other types
+
+
+def mix_marker(mix: tuple[str, ...]) -> str:
+    """The paper's marker for a mix of its types; any other mix (a catalog's own types) a spare
+    marker chosen by a checksum of its name, so it keeps its marker across figures and runs."""
+    if mix in MIX_MARKERS:
+        return MIX_MARKERS[mix]
+    return SPARE_MARKERS[zlib.crc32(" + ".join(mix).encode()) % len(SPARE_MARKERS)]
 
 
 def fleet_mix(point: FrontPoint) -> tuple[str, ...]:
@@ -60,7 +72,7 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
             _staircase(ax, xs, ys, "grey" if single else colour)
             for p, x, y in zip(front.points, xs, ys):
                 c = PLANNER_COLOURS.get(p.planner, "k") if single else colour
-                ax.scatter(x, y, color=c, marker=MIX_MARKERS.get(fleet_mix(p), "o"), s=36,
+                ax.scatter(x, y, color=c, marker=mix_marker(fleet_mix(p)), s=36,
                            edgecolor="k", linewidth=0.3, alpha=0.85, zorder=3)
         for name, p in (annotate or {}).items():
             ax.annotate(name, (getattr(p, xk), getattr(p, yk)), xytext=(8, 8), textcoords="offset points",
@@ -76,7 +88,7 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
         colours = [plt.Line2D([], [], color=FRONT_COLOURS[i % len(FRONT_COLOURS)], marker="o", ls="", label=lbl)
                    for i, lbl in enumerate(fronts)]
     mixes = sorted({fleet_mix(p) for f in fronts.values() for p in f.points}, key=lambda m: (len(m), m))
-    markers = [plt.Line2D([], [], color="grey", marker=MIX_MARKERS.get(m, "o"), ls="", label=" + ".join(m))
+    markers = [plt.Line2D([], [], color="grey", marker=mix_marker(m), ls="", label=" + ".join(m))
                for m in mixes]
     # Legends under the panels: fleet-mix markers at the bottom, colours (planners or fronts) above.
     colour_cols = len(colours) if single else 1

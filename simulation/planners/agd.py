@@ -49,7 +49,7 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from simulation.geometry import INSIDE_MARGIN_M, free_area, move_inside, reachable_area
-from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
+from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
@@ -224,7 +224,7 @@ def _assign_zones(fleet: Sequence[RobotSpec], world: MapSpec, area, shares_m2: n
     to divide, convex zone pieces per robot). A zone goes to the robot with the largest remaining
     share among those whose kind it does not block; zones no robot of the fleet may enter stay in
     the area to divide (covered by sensing from outside)."""
-    kinds = [robot_kind(r.robot_type) for r in fleet]
+    kinds = [r.kind for r in fleet]
     shares = np.array(shares_m2, float)
     zone_pieces: list[list] = [[] for _ in fleet]
     for zone in world.no_go:
@@ -266,7 +266,7 @@ def _plan_polygon(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[t
             initial.append(offset + order)
             centres.append(cells.centres_xy)
             here = cells.centres_xy[order[-1]]
-        xy = move_inside(reachable_area(world, robot_kind(robot.robot_type)), np.vstack(centres), INSIDE_MARGIN_M)
+        xy = move_inside(reachable_area(world, robot.kind), np.vstack(centres), INSIDE_MARGIN_M)
         order = order_tour(xy, start, seed + k, initial_order=np.concatenate(initial))
         waypoints.append(xy[order])
         regions.append(shapely.union_all(pieces))

@@ -70,7 +70,7 @@ import shapely
 from shapely import box, union_all
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
-from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
+from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
@@ -367,11 +367,11 @@ def allowed_cells(grid: DarpGrid, world: MapSpec, fleet: Sequence[RobotSpec]) ->
     boxes = cell_boxes(grid)
     cell_area = grid.cell_width_m * grid.cell_height_m
     by_kind = {}
-    for kind in {robot_kind(r.robot_type) for r in fleet}:
+    for kind in {r.kind for r in fleet}:
         area = coverable_area(world, kind)
         shapely.prepare(area)
         by_kind[kind] = shapely.area(shapely.intersection(area, boxes)) >= MIN_CELL_SHARE * cell_area
-    return np.array([by_kind[robot_kind(r.robot_type)] for r in fleet])
+    return np.array([by_kind[r.kind] for r in fleet])
 
 
 def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
@@ -438,7 +438,7 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
             loop_rc = stc.stc_path(cells_rc, grid.subcell_size_m, start_xy, rng)
             waypoints.append(stc.subcell_centres_xy(stc.compress_collinear(loop_rc), grid.subcell_size_m))
         else:
-            reach = reachable_area(world, robot_kind(fleet[robot].robot_type))
+            reach = reachable_area(world, fleet[robot].kind)
             waypoints.append(move_inside(reach, _stc_waypoints(cells_rc, grid, start_xy, rng), INSIDE_MARGIN_M))
         regions.append(_region_geometry(grid, cells_rc, world))
     notes = ""

@@ -72,7 +72,7 @@ import numpy as np
 from shapely.geometry import LineString, box
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
-from simulation.model import MapSpec, Plan, RobotSpec, robot_kind
+from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.ergodic import smc_coverage
 
@@ -236,7 +236,7 @@ def waypoints_from_path(path_xy: np.ndarray, tolerance_m: float) -> np.ndarray:
 def _smc_region(world: MapSpec, robot: RobotSpec, rect: Rect):
     """What a robot's ergodic coverage targets on a polygon map: its rectangle's part of the area
     its kind can cover (of the free area, if a zone blocking it fills the rectangle)."""
-    mine = coverable_area(world, robot_kind(robot.robot_type)).intersection(box(*rect))
+    mine = coverable_area(world, robot.kind).intersection(box(*rect))
     return mine if mine.area > 0 else free_area(world).intersection(box(*rect))
 
 
@@ -261,7 +261,7 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
             notes.append(f"robot {j} ({robot.label}) stopped at the horizon cap with {run.coverage_fraction:.1%} of its region")
         wp = waypoints_from_path(run.paths_xy[0], WAYPOINT_TOLERANCE_FRACTION * robot.sensing_radius_m)
         if not world.is_rectangle:  # SMC may steer across a zone blocking the robot: step out of it
-            wp = move_inside(reachable_area(world, robot_kind(robot.robot_type)), wp, INSIDE_MARGIN_M)
+            wp = move_inside(reachable_area(world, robot.kind), wp, INSIDE_MARGIN_M)
         waypoints.append(wp)
     regions = [box(*rect) if world.is_rectangle else free_area(world).intersection(box(*rect))
                for rect in allocation.rects_m]
