@@ -133,10 +133,6 @@ class Catalog:
         """The design space's robot types, in the order of their first actuation row."""
         return tuple(dict.fromkeys(a.robot_type for a in self.actuation))
 
-    def kind(self, robot_type: str) -> str:
-        """aerial | ground (the same on every actuation row of a type: checked at load)."""
-        return next(a.kind for a in self.actuation if a.robot_type == robot_type)
-
     def variants(self, robot_type: str) -> tuple[str, ...]:
         return tuple(a.variant for a in self.actuation if a.robot_type == robot_type)
 

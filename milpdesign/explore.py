@@ -95,9 +95,11 @@ def explorer_data(title: str, subtitle: str, front: Front, catalog: Catalog, lay
               if p is knee and role == "knee" else ""} for role, p in marked.items()]
     layer_data = [{"name": name, "points": [_point_record(p, catalog, i, []) for i, p in enumerate(f.points)],
                    "steps": _steps(f)} for name, f in (layers or {}).items()]
+    mixes = {r["mix"] for r in points} | {r["mix"] for layer in layer_data for r in layer["points"]}
     return {"title": title, "subtitle": subtitle, "footer": footer, "csv_name": csv_name,
             "objectives": list(OBJECTIVES), "units": dict(UNITS), "robot_types": list(catalog.robot_types),
-            "mix_order": list(MIX_ORDER) + sorted({p["mix"] for p in points} - set(MIX_ORDER)), "projections": [list(p) for p in PROJECTIONS],
+            "mix_order": list(MIX_ORDER) + sorted(mixes - set(MIX_ORDER)),
+            "projections": [list(p) for p in PROJECTIONS],
             "points": points, "steps": _steps(front), "picks": picks, "layers": layer_data}
 
 

@@ -38,8 +38,8 @@ Example (see data/studies/cs1.toml..cs4.toml)::
 Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.maps.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
-bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.fleet.type_order``: aerial_m, aerial_l, ground, then a
-catalog's other types by name):
+bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.fleet.type_order``:
+aerial_m, aerial_l, ground, then a catalog's other types by name):
 simulation.model.default_starts_xy.
 
 Validation (one-line errors naming file, key and field; the rules of milpdesign.validation):

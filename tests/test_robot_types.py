@@ -3,9 +3,11 @@ a ground robot, and ``scout``, an aerial robot whose name does not say so) runs 
 the paper's catalog keeps its run keys and design-table columns."""
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -17,7 +19,9 @@ from milpdesign.front import read_front
 from milpdesign.problem import design_table_columns
 from milpdesign.report.text_checks import check_report_text
 from milpdesign.study import load_study
-from simulation.model import MapSpec, RobotSpec
+from simulation.avoidance import first_blocked_sample
+from simulation.executor import execute
+from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec
 
 # rover: slow and cheap, so the cheapest design is a rover and the front must hold one.
@@ -63,8 +67,8 @@ def catalog_dir(tmp_path):
 def test_catalog_types_in_row_order_with_their_kind(catalog_dir):
     catalog = load_catalog(catalog_dir)
     assert catalog.robot_types == (*PAPER_ROBOT_TYPES, "rover", "scout")
-    assert [catalog.kind(t) for t in catalog.robot_types] == ["aerial", "aerial", "ground", "ground", "aerial"]
-    assert catalog.robot_spec("scout", "V1").kind == "aerial"  # declared, not guessed from the name
+    kinds = [catalog.robot_spec(t, catalog.variants(t)[0]).kind for t in catalog.robot_types]
+    assert kinds == ["aerial", "aerial", "ground", "ground", "aerial"]  # scout: declared, not from the name
     assert load_catalog().robot_types == PAPER_ROBOT_TYPES
 
 
@@ -75,10 +79,11 @@ def test_kind_enters_the_run_key_only_against_the_name_rule(catalog_dir):
     assert all("kind" not in r for r in paper.canonical()["robots"])  # the name rule gives their kind
     scout = RunSpec.build(world, "AGD", [catalog.robot_spec("scout", "V1")])
     assert scout.canonical()["robots"][0]["kind"] == "aerial"
-    as_ground = RunSpec.build(world, "AGD", [RobotSpec(**{**vars(catalog.robot_spec("scout", "V1")), "kind": "ground"})])
+    grounded = dataclasses.replace(catalog.robot_spec("scout", "V1"), kind="ground")
+    as_ground = RunSpec.build(world, "AGD", [grounded])
     assert as_ground.key != scout.key
     with pytest.raises(ValueError, match="unknown robot kind 'boat'"):
-        RobotSpec(**{**vars(catalog.robot_spec("scout", "V1")), "kind": "boat"})
+        dataclasses.replace(catalog.robot_spec("scout", "V1"), kind="boat")
 
 
 def test_paper_catalog_keeps_keys_and_columns():
@@ -142,3 +147,21 @@ def test_user_catalog_type_runs_end_to_end(catalog_dir, tmp_path):
     assert cheapest.fleet_label == "1 rover V1"
     text = (out / "README.md").read_text()
     assert "rover" in text and not re.search(r"\bnan\b", text, re.I) and check_report_text(text) == []
+
+
+def test_declared_kind_decides_who_may_cross_a_ground_zone(catalog_dir):
+    """The executor routes by the catalog's kind, not the name: the aerial scout flies straight
+    over a ground no-go zone, the rover (and an 'aerial_*'-named robot declared ground) goes round."""
+    square = ((0.0, 0.0), (600.0, 0.0), (600.0, 300.0), (0.0, 300.0))
+    zone = NoGoZone(((250.0, 50.0), (350.0, 50.0), (350.0, 250.0), (250.0, 250.0)), ("ground",))
+    world = MapSpec("z", 600.0, 300.0, (), square, (), (zone,))
+    catalog = load_catalog(catalog_dir)
+    grounded = dataclasses.replace(catalog.robot_spec("aerial_m", "V1"), kind="ground")
+    lengths = {}
+    for name, spec in (("scout", catalog.robot_spec("scout", "V1")), ("rover", catalog.robot_spec("rover", "V1")),
+                       ("grounded", grounded)):
+        tr = execute(spec, (100.0, 150.0), np.array([[500.0, 150.0]]), world=world)
+        assert first_blocked_sample(world, spec.kind, tr.x_m, tr.y_m) is None
+        lengths[name] = float(np.sum(np.hypot(np.diff(tr.x_m), np.diff(tr.y_m))))
+    assert lengths["scout"] == pytest.approx(400.0, abs=1e-6)
+    assert lengths["rover"] > 450.0 and lengths["grounded"] > 450.0  # round the 200 m tall zone
