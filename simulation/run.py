@@ -48,6 +48,7 @@ from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
 from simulation.geometry import GEOMETRY_VERSION
 from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy
+from simulation.planners import PLANNER_VERSIONS
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -87,7 +88,8 @@ class RunSpec:
     ``robots`` and ``starts_xy`` are in fleet order (one start per robot). ``world`` is the map
     including its hidden targets (only the evaluator reads them). ``coverage_target`` is set only
     for planners that stop at a coverage target (``simulation.planners.coverage_target``); it
-    enters the key only when set, so other planners' keys do not depend on it.
+    enters the key only when set, so other planners' keys do not depend on it; so does the
+    planner's version (``simulation.planners.PLANNER_VERSIONS``, the heterogeneity-aware planners).
     """
 
     world: MapSpec
@@ -143,6 +145,8 @@ class RunSpec:
         }
         if self.coverage_target is not None:
             content["coverage_target"] = float(self.coverage_target)
+        if self.planner in PLANNER_VERSIONS:
+            content["planner_version"] = PLANNER_VERSIONS[self.planner]
         return content
 
     def canonical_json(self) -> str:

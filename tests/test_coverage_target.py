@@ -44,3 +44,18 @@ def test_mrta_reaches_a_higher_required_coverage():
     # about the same time (Douglas-Peucker of a longer path may move waypoints by < 0.2 r_s)
     t_low, t_high = (r.evaluation.time_to_coverage_s(0.9) for r in (low, high))
     assert abs(t_high - t_low) <= 0.05 * t_low
+
+
+def test_new_planners_plan_for_the_required_coverage_and_carry_a_version_in_their_keys():
+    # DARP-W / AGD-W are scored by the executed time to the task's coverage (no margin); their run
+    # keys carry the target and the algorithm's version, so a changed algorithm is re-simulated,
+    # while the paper's AGD / DARP keys hold neither.
+    from simulation.planners import PLANNER_VERSIONS
+    assert coverage_target("DARP-W", 0.95) == 0.95 and coverage_target("AGD-W", 0.9) == 0.9
+    world = MapSpec("m", 100.0, 200.0)
+    fleet = [robot("aerial_l", "V1")]
+    for planner in ("DARP-W", "AGD-W"):
+        content = RunSpec.build(world, planner, fleet, coverage_target=0.95).canonical()
+        assert content["planner_version"] == PLANNER_VERSIONS[planner] and content["coverage_target"] == 0.95
+    for planner in ("AGD", "DARP"):
+        assert "planner_version" not in RunSpec.build(world, planner, fleet).canonical()

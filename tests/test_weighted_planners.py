@@ -12,7 +12,7 @@ from simulation.planners import PLANNER_MODULES, get_planner
 from simulation.planners import agd_weighted, darp_weighted
 from simulation.planners.darp import _region_geometry
 from simulation.planners.lanes import LANE_FILL, lane_waypoints
-from simulation.planners.weighted import effective_rate_m2ps, idle_robots, shares_error
+from simulation.planners.weighted import MIN_SHARE, balanced_areas, effective_rate_m2ps, idle_robots, shares_error
 from simulation.run import RunSpec, simulate
 from tests.fleets import robot
 from tests.planner_checks import assert_regions_partition
@@ -92,6 +92,37 @@ def test_adding_a_robot_never_slows_the_mission_by_more_than_1_percent(planner):
         if previous is not None:
             assert time_s <= 1.01 * previous, (n, time_s, previous)
         previous = time_s
+
+
+def coverage_time_s(planner, fleet, target=0.95) -> float:
+    """Time to ``target`` coverage of SMALL by the evaluator, the design table's measure, with the
+    run's default starts (evenly spaced over the whole fleet) and the target passed to the planner."""
+    result = simulate(RunSpec.build(SMALL, planner, fleet, coverage_target=target))
+    assert result.ok, result.error
+    return result.evaluation.time_to_coverage_s(target)
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_adding_a_robot_that_moves_the_others_starts_never_slows_the_task_by_more_than_1_percent(planner):
+    # The design table's case: a fleet of n + 1 robots starts evenly spaced along y = 0 over
+    # n + 1 slots, so appending a robot moves every other start; the time measured is the time
+    # to the task's coverage (95 %). Includes a slow ground robot and a second aerial_m, which the
+    # planners must idle or give a small share.
+    kinds = [("aerial_l", "V2"), ("ground", "V1"), ("aerial_m", "V1"), ("ground", "V1"), ("aerial_m", "V1")]
+    times = [coverage_time_s(planner, [robot(*k) for k in kinds[:n]]) for n in range(1, len(kinds) + 1)]
+    for n in range(1, len(kinds)):
+        assert times[n] <= 1.01 * min(times[:n]), (n, times)
+
+
+def test_balanced_areas_equalise_finish_times_and_drop_late_robots():
+    rates, transit = np.array([2.0, 1.0, 1.0]), np.array([10.0, 0.0, 30.0])
+    areas = balanced_areas(rates, transit, 400.0)
+    finish = transit + areas / rates
+    assert areas.sum() == pytest.approx(400.0) and np.ptp(finish) == pytest.approx(0.0, abs=1e-9)
+    # a robot whose transit alone outlasts the others' finish gets only the minimum share
+    areas = balanced_areas(rates, np.array([10.0, 0.0, 1e4]), 400.0)
+    assert areas[2] == pytest.approx(MIN_SHARE * 400.0)
+    assert 10.0 + areas[0] / 2.0 == pytest.approx(areas[1] / 1.0)
 
 
 @pytest.mark.parametrize("planner", NEW_PLANNERS)

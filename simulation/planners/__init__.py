@@ -2,7 +2,7 @@
 
 A planner that stops at a coverage target instead of covering everything (listed in
 ``TARGETED_PLANNERS``) also takes ``coverage_target=``: the largest coverage any task of the study
-requires on that map plus ``COVERAGE_MARGIN`` (:func:`coverage_target`); the run spec carries it,
+requires on that map plus the planner's margin in ``COVERAGE_MARGINS`` (:func:`coverage_target`); the run spec carries it,
 so it is part of that planner's run keys only.
 
 Adding a planner is adding one module and one line below. Modules are imported on first use
@@ -20,12 +20,20 @@ PLANNER_MODULES = {
     "AGD-W": "simulation.planners.agd_weighted",
     "DARP-W": "simulation.planners.darp_weighted",
 }
+# Version of a planner's algorithm, folded into its run keys (``simulation.run.RunSpec``) so that a
+# changed algorithm is re-simulated instead of read from a stale store; the paper's planners have none
+# (their keys stay as they are).
+PLANNER_VERSIONS = {"DARP-W": 3, "AGD-W": 3}
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
-TARGETED_PLANNERS = frozenset({"MRTA"})
+# Planners that stop at (MRTA) or plan for (DARP-W, AGD-W: balance and free disposal scored by the
+# time to the target) a coverage target, with the margin added to the task's required coverage.
 # MRTA's subregion raster is conservative: at a 0.97 target the evaluator measured 0.971-0.996 final
 # coverage on all 696 Case Study I-IV runs, so 0.01 already suffices; 0.02 keeps the paper's 0.97 for
-# the case studies' 95 % tasks (identical trajectories).
-COVERAGE_MARGIN = 0.02
+# the case studies' 95 % tasks (identical trajectories). DARP-W and AGD-W still cover everything;
+# their score is the evaluator's own raster time, so they need no margin.
+COVERAGE_MARGINS = {"MRTA": 0.02, "DARP-W": 0.0, "AGD-W": 0.0}
+TARGETED_PLANNERS = frozenset(COVERAGE_MARGINS)
+COVERAGE_MARGIN = COVERAGE_MARGINS["MRTA"]
 
 
 def coverage_target(planner: str, required_coverage: float | None) -> float | None:
@@ -35,10 +43,12 @@ def coverage_target(planner: str, required_coverage: float | None) -> float | No
 
     >>> coverage_target("MRTA", 0.95), coverage_target("MRTA", 0.99), coverage_target("AGD", 0.95)
     (0.97, 1.0, None)
+    >>> coverage_target("AGD-W", 0.95)
+    0.95
     """
     if planner not in TARGETED_PLANNERS or required_coverage is None:
         return None
-    return min(1.0, round(required_coverage + COVERAGE_MARGIN, 9))
+    return min(1.0, round(required_coverage + COVERAGE_MARGINS[planner], 9))
 
 
 def get_planner(name: str) -> Callable:

@@ -17,7 +17,10 @@ changes what the shares, the anchors and the sweeps are:
   side sqrt(2) r_s ordered by a tour: on the aerial_l V1 (r_s = 40 m) that is 76 m between lanes
   instead of 57 m, with straight lanes (few turns) instead of a Christofides tour;
 * free disposal (:func:`simulation.planners.weighted.plan_with_free_disposal`): robots that
-  would make the mission slower stay at their depot, named in the plan's notes.
+  would make the mission slower stay at their depot, named in the plan's notes;
+* ``coverage_target`` (the task's required coverage, from the run spec): balancing rounds and
+  free-disposal subsets are scored by the executed time to that coverage
+  (:func:`simulation.planners.weighted.coverage_time_scorer`); the plan still covers everything.
 
 Complexity: the partition is O(n^3 V) per balancing round (about 10 ms for 9 robots); one
 executor call per active robot per round.
@@ -70,7 +73,8 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]]):
     return partition
 
 
-def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int, *,
+         coverage_target: float | None = None) -> Plan:
     """AGD-W plan: per robot a convex piece (empty when idle) and its lane waypoints. The plan
     is deterministic and does not use ``seed`` (no random choice is made)."""
     check_plan_inputs(PLANNER_NAME, fleet, world, starts)
@@ -79,4 +83,5 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     def cover(region, robot: RobotSpec, start):
         return lane_waypoints(region, robot.sensing_radius_m, start, bounds)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts), cover)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts), cover,
+                                   world=world, coverage_target=coverage_target)

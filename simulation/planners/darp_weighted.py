@@ -24,6 +24,9 @@ original DARP formulation does) and changes:
   (:func:`simulation.planners.lanes.grid_lane_waypoints`, straight from the cell mask), which
   covers every point of the region, whatever its shape.
 * Free disposal (:func:`simulation.planners.weighted.plan_with_free_disposal`).
+* ``coverage_target`` (the task's required coverage, from the run spec): balancing rounds and
+  free-disposal subsets are scored by the executed time to that coverage
+  (:func:`simulation.planners.weighted.coverage_time_scorer`); the plan still covers everything.
 
 Deterministic for a given seed (the seed drives DARP's random factors).
 
@@ -93,7 +96,8 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
     return partition
 
 
-def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int) -> Plan:
+def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[float, float]], seed: int, *,
+         coverage_target: float | None = None) -> Plan:
     """DARP-W plan: per robot a connected union of grid cells (empty when idle) and its lanes."""
     check_plan_inputs(PLANNER_NAME, fleet, world, starts)
 
@@ -104,4 +108,5 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     def geometry(region: CellRegion):
         return _region_geometry(region.grid, np.argwhere(region.mask), world)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed), cover, geometry)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed), cover, geometry,
+                                   world=world, coverage_target=coverage_target)
