@@ -16,7 +16,7 @@ Everything else is common:
 2. **Score** (:func:`coverage_time_scorer`). A plan is judged by what the design table measures:
    the time at which the executed trajectories reach the run's coverage target (the task's
    required coverage, passed as ``coverage_target`` like MRTA's; ``simulation.planners``), by the
-   evaluator's own first-visit raster at ``SCORE_CELL_M`` (~15 ms for 9 robots); the makespan
+   evaluator's own first-visit raster at ``SCORE_CELL_M`` (~30 ms for 9 robots); the makespan
    when the target is full coverage or not given. Why not the makespan: with lanes, the time to
    95 % and the makespan rank plans differently (measured, DARP-W on Case Study I, 1 aerial_l V2 +
    2 ground V1: makespans 314 s and 317 s, times to 95 % 222 s and 298 s).
@@ -68,14 +68,14 @@ from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
-BALANCE_ROUNDS = 3
+BALANCE_ROUNDS = 4
 SHRINK_FACTORS = (0.94,)  # area kept by the robots finishing last, in the shrink trials
 SHRINK_BAND = 0.05  # robots finishing within this fraction of the makespan count as last
 BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is below this
 DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by more than this fraction
 DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
-DISPOSAL_VERIFY = 1  # single-robot removals balanced per descent step (best predicted first)
-SCORE_CELL_M = 4.0  # raster of the planner's own time-to-coverage score (the evaluator's, coarser)
+DISPOSAL_VERIFY = 2  # single-robot removals screened per descent step (best predicted first)
+SCORE_CELL_M = 2.0  # raster of the planner's time-to-coverage score: the studies' evaluator raster (a 4 m one misranks by ~3 %)
 MIN_SHARE = 1e-3  # a robot whose transit alone outlasts the others' finish keeps only this share
 
 Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
