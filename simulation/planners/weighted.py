@@ -16,7 +16,7 @@ Everything else is common:
 2. **Score** (:func:`coverage_time_scorer`). A plan is judged by what the design table measures:
    the time at which the executed trajectories reach the run's coverage target (the task's
    required coverage, passed as ``coverage_target`` like MRTA's; ``simulation.planners``), by the
-   evaluator's own first-visit raster at ``SCORE_CELL_M`` (~30 ms for 9 robots); the makespan
+   evaluator's own first-visit raster at ``SCORE_CELL_M`` (~15 ms for 9 robots); the makespan
    when the target is full coverage or not given. Why not the makespan: with lanes, the time to
    95 % and the makespan rank plans differently (measured, DARP-W on Case Study I, 1 aerial_l V2 +
    2 ground V1: makespans 314 s and 317 s, times to 95 % 222 s and 298 s).
@@ -39,13 +39,14 @@ Everything else is common:
    of the rest from the current plan's measured rates and transits, :func:`predicted_finish_s`;
    which member of a group is idled matters, their starts differ), each (type, variant) group's
    last robot (the sub-fleet with one robot fewer) and whole groups; each such subset is
-   *screened* by one executed and scored trial at its predicted balanced areas, and only the best
-   is balanced (3.). The descent goes on while that subset's score is within
+   *screened* by two executed and scored trials, at its predicted balanced areas and at its
+   effective-rate shares (the first round of that sub-fleet planned alone: measured on Case Study
+   I, a sub-fleet's best plan is often its first round), and only the best is balanced (3.). The descent goes on while that subset's score is within
    ``DISPOSAL_LOOKAHEAD`` of the best plan seen (a removal that does not pay can open one that
    does), and the best plan seen is returned (a subset replaces it only when faster by more than
    ``DISPOSAL_GAIN``). Idle robots stay at their depot (no waypoints, no energy; they still count
    in the fleet's cost) and are named in the notes. Cost: one balancing (<= 4 trials) plus, per
-   descent step, one trial per candidate subset and one balancing; in practice 1-2 steps.
+   descent step, two trials per candidate subset and one balancing; in practice 1-2 steps.
 
 Deviation from an exact sub-fleet comparison: the design table's smaller fleet starts at other
 positions (the default starts are spaced over the whole fleet), which no subset of the larger
@@ -68,14 +69,14 @@ from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
-BALANCE_ROUNDS = 4
+BALANCE_ROUNDS = 3
 SHRINK_FACTORS = (0.94,)  # area kept by the robots finishing last, in the shrink trials
 SHRINK_BAND = 0.05  # robots finishing within this fraction of the makespan count as last
 BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is below this
 DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by more than this fraction
 DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
-DISPOSAL_VERIFY = 2  # single-robot removals screened per descent step (best predicted first)
-SCORE_CELL_M = 2.0  # raster of the planner's time-to-coverage score: the studies' evaluator raster (a 4 m one misranks by ~3 %)
+DISPOSAL_VERIFY = 1  # single-robot removals screened per descent step (best predicted first)
+SCORE_CELL_M = 4.0  # raster of the planner's time-to-coverage score (the evaluator's at 2 m: 2x the CPU, no better front)
 MIN_SHARE = 1e-3  # a robot whose transit alone outlasts the others' finish keeps only this share
 
 Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
@@ -272,9 +273,10 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, pa
                    if s not in memo]
         if not subsets:
             break
-        # Screen: one executed trial per subset at its predicted balanced areas; balance the best.
-        screened = [_trial(fleet, starts, keep, predicted_areas(current, keep), partition, cover, score)
-                    for keep in subsets]
+        # Screen: two executed trials per subset, at its predicted balanced areas and at the shares
+        # of its effective rates (the first round the sub-fleet would plan alone); balance the best.
+        screened = [_trial(fleet, starts, keep, areas, partition, cover, score) for keep in subsets
+                    for areas in (predicted_areas(current, keep), np.array([effective_rate_m2ps(fleet[j]) for j in keep]))]
         pick = min(screened, key=rank)
         current = memo[pick.active] = balance(fleet, starts, pick.active, partition, cover, score, first=pick)
         if current.score_s < (1.0 - DISPOSAL_GAIN) * best_seen.score_s:
