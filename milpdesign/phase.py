@@ -148,6 +148,7 @@ class PhaseDiagram:
     cells: list[PhaseCell]
     runs: int  # distinct runs the diagram needs
     simulated_now: int  # of them, simulated by this call
+    runs_cpu_s: float  # process CPU seconds the stored simulations of those runs took
     timings_s: dict = field(default_factory=dict)  # simulate, tables, queries
 
     @property
@@ -271,11 +272,9 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     cell (a varied budget overrides its fixed value). Cost: the missing runs of every scaled map,
     then one design table per distinct (area, requirement) combination and one MILP query per cell.
     """
-    from simulation.store import ResultStore
-
     from .design_table import build_design_table, study_runs
+    from .runner import open_store, simulate_study
     from .solvers.milp_model import DesignMILP
-    from .runner import simulate_study
 
     axes = tuple(axes)
     task = task or study.tasks[0]
@@ -303,7 +302,8 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     budget_names = set(BUDGETS.values())
     cells = []
     models = {}  # (area, requirement params) -> DesignMILP, shared by every budget cell
-    with ResultStore.open(cache_dir) as store:
+    with open_store(cache_dir) as store:
+        runs_cpu_s = store.cpu_seconds(runs)
         for combo in itertools.product(*(a.values for a in axes)):
             params = {a.name: v for a, v in zip(axes, combo)}
             area = params.get("area_km2")
@@ -329,7 +329,7 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
             else:
                 cells.append(PhaseCell(params, point, classify_design(point, classify)))
     return PhaseDiagram(study.name, task.name, axes, minimize, budgets, classify, cells, len(runs), simulated,
-                        timings)
+                        runs_cpu_s, timings)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -413,7 +413,8 @@ def describe(diagram: PhaseDiagram) -> str:
         "",
         *summary_lines(diagram),
         "",
-        f"Computed from {diagram.runs} runs ({diagram.simulated_now} simulated by this call): "
-        f"{t.get('simulate', 0):.1f} s simulating, {t.get('tables', 0):.1f} s building design tables, "
+        f"Computed from {diagram.runs:,} runs, whose simulation took {diagram.runs_cpu_s:,.0f} CPU-s once "
+        f"(stored; {diagram.simulated_now:,} simulated by this call); this call: "
+        f"{t.get('simulate', 0):.1f} s simulating or checking the store, {t.get('tables', 0):.1f} s building design tables, "
         f"{t.get('queries', 0):.1f} s building MILPs and answering {len(diagram.cells)} queries.",
     ])

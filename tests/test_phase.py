@@ -42,7 +42,7 @@ def test_every_cell_equals_a_brute_force_scan(store):
     catalog = load_catalog()
     axes = [Axis.parse("coverage=0.8:0.98:4"), Axis.parse("max_time_s=10:130:4")]
     diagram = phase(study, catalog, axes=axes, cache_dir=cache, progress=False)
-    assert len(diagram.cells) == 16 and diagram.runs > 0 and diagram.simulated_now == 0
+    assert len(diagram.cells) == 16 and diagram.runs > 0 and diagram.simulated_now == 0 and diagram.runs_cpu_s > 0
     feasible = 0
     for cell in diagram.cells:
         best = _brute_force(study, study.tasks[0], catalog, cache, cell.params)
