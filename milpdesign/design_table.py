@@ -63,14 +63,26 @@ from .fleet import Fleet
 from .study import Requirement, Study, Task
 
 
+def required_coverage(study: Study) -> dict[str, float]:
+    """Map -> the largest coverage any task of the study requires there (a targeted planner's stop)."""
+    required = {}
+    for requirement in (r for t in study.tasks for r in t.requirements if r.coverage is not None):
+        required[requirement.map] = max(required.get(requirement.map, 0.0), requirement.coverage)
+    return required
+
+
+def run_spec(study: Study, planner: str, robots, map_name: str, required: dict[str, float]) -> RunSpec:
+    """The spec of one run of the study: its map, settings and the planner's coverage target."""
+    sim = study.simulation
+    return RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
+                         seed=sim.seed, coverage_target=coverage_target(planner, required.get(map_name)))
+
+
 def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[tuple[Fleet, str, str, RunSpec]]:
     """Every (fleet, planner, map name, RunSpec) the study's tables need, in planner, fleet, map
     order; ``maps`` defaults to the maps of the study's tasks. O(fleets x planners x maps)."""
-    sim = study.simulation
     maps = study.task_maps() if maps is None else maps
-    required = {}  # map -> the largest coverage any task requires there (sets MRTA's stop target)
-    for requirement in (r for t in study.tasks for r in t.requirements if r.coverage is not None):
-        required[requirement.map] = max(required.get(requirement.map, 0.0), requirement.coverage)
+    required = required_coverage(study)
     specs = {}
     fleets = study.fleets(catalog)
     out = []
@@ -82,10 +94,7 @@ def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) ->
                     specs[(t, v)] = catalog.robot_spec(t, v)
                 robots.append(specs[(t, v)])
             for map_name in maps:
-                spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s,
-                                     ds_m=sim.ds_m, seed=sim.seed,
-                                     coverage_target=coverage_target(planner, required.get(map_name)))
-                out.append((fleet, planner, map_name, spec))
+                out.append((fleet, planner, map_name, run_spec(study, planner, robots, map_name, required)))
     return out
 
 

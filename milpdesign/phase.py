@@ -363,10 +363,10 @@ def _describe_line(axis: Axis, labels) -> str:
         return f"{runs[0][0]} throughout"
     parts = []
     for k, (label, i, j) in enumerate(runs):
-        if k == 0:
-            parts.append(f"{label} up to {axis.format(axis.values[j])}")
-        elif i == j:
+        if i == j:
             parts.append(f"{label} at {axis.format(axis.values[i])}")
+        elif k == 0:
+            parts.append(f"{label} up to {axis.format(axis.values[j])}")
         elif k == len(runs) - 1:
             parts.append(f"{label} from {axis.format(axis.values[i])}")
         else:
@@ -386,8 +386,7 @@ def summary_lines(diagram: PhaseDiagram) -> list[str]:
         for a, axis in enumerate(diagram.axes):
             idx = sorted({int(i) for i in np.argwhere(grid == label)[:, a]})
             where.append(f"{axis.title} {_span(axis, idx)}")
-        noun = "cell" if n == 1 else "cells"
-        lines.append(f"- {count} of {n} {noun}: {label} ({'; '.join(where)}).")
+        lines.append(f"- In {count} of the {n} cells the answer is {label} ({', '.join(where)}).")
     first = diagram.axes[0]
     if len(diagram.axes) == 1:
         lines.append(f"- Along {first.title}: {_describe_line(first, list(grid))}.")

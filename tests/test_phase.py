@@ -101,7 +101,7 @@ def test_summary_counts_match_the_grid(store):
     diagram = phase(study, load_catalog(), axes=[Axis.parse("coverage=0.8:0.98:3"), Axis.parse("max_time_s=10:130:3")],
                     cache_dir=cache, progress=False)
     lines = summary_lines(diagram)
-    counts = [int(line.split()[1]) for line in lines if " of 9 cell" in line]
+    counts = [int(line.split()[2]) for line in lines if " of the 9 cells" in line]
     assert sum(counts) == 9 and len(counts) == len(diagram.classes())
     frame = diagram.to_frame()
     assert len(frame) == 9 and set(frame["class"]) == set(diagram.classes())
@@ -141,7 +141,7 @@ def test_cli_writes_csv_figure_and_summary(store, capsys, tmp_path):
     assert main(["phase", STUDY, "--cache", str(cache), "--out", str(tmp_path), "--vary", "coverage=0.8:0.98:3",
                  "--vary", "max_time_s=10:130:3", "--classify", "planner"]) == 0
     out = capsys.readouterr().out
-    assert "of 9 cells" in out
+    assert "of the 9 cells" in out
     assert (tmp_path / "phase.png").stat().st_size > 10_000
     text = (tmp_path / "README.md").read_text()
     assert "nan" not in text and "![phase diagram](phase.png)" in text

@@ -9,9 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from simulation.evaluator import coverage_curve, first_visit_times_s, free_cell_mask
-from simulation.executor import execute
-from simulation.model import default_starts_xy
-from simulation.planners import get_planner
+from simulation.run import execute_plan, plan_run
 
 from ..catalog import Catalog
 from ..fleet import Fleet
@@ -20,28 +18,31 @@ from .analysis import example_coverage_target, example_fleet, example_map
 from .figures import plot_plans, plot_trajectory
 
 
-def _setup(study: Study, catalog: Catalog, fleet: Fleet | None):
+def _specs(study: Study, catalog: Catalog, fleet: Fleet | None, planners) -> tuple[Fleet, list]:
+    """The study's own run specs of ``fleet`` (default: the example fleet) on the example map, one
+    per planner: re-planning them gives exactly the stored runs (starts, coverage targets)."""
+    from ..design_table import required_coverage, run_spec
+
     fleet = fleet or example_fleet(study, catalog)
-    world = study.maps[example_map(study)]
     robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    return world, robots, default_starts_xy(world, len(robots)), fleet
+    required = required_coverage(study)
+    return fleet, [run_spec(study, p, robots, example_map(study), required) for p in planners]
 
 
 def plot_planner_comparison(study: Study, catalog: Catalog, out: Path, fleet: Fleet | None = None) -> Path:
-    world, robots, starts, fleet = _setup(study, catalog, fleet)
-    plans = [get_planner(p)(robots, world, starts, study.simulation.seed) for p in study.planners]
-    return plot_plans(world, robots, plans, out,
+    fleet, specs = _specs(study, catalog, fleet, study.planners)
+    world = specs[0].world
+    return plot_plans(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out,
                       title=f"{fleet.label} on {world.name} ({world.width_m:g} m x {world.height_m:g} m)")
 
 
 def plot_example_trajectory(study: Study, catalog: Catalog, planner: str, out: Path,
                             fleet: Fleet | None = None) -> Path:
-    world, robots, starts, fleet = _setup(study, catalog, fleet)
-    sim = study.simulation
-    plan = get_planner(planner)(robots, world, starts, sim.seed)
-    trajectories = [execute(r, s, w, ds_m=sim.ds_m, world=world) for r, s, w in zip(robots, starts, plan.waypoints)]
-    first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], sim.cell_m)
-    first_visit = first_visit[free_cell_mask(world, sim.cell_m)]  # a polygon map's area to cover
+    fleet, (spec,) = _specs(study, catalog, fleet, [planner])
+    world, robots = spec.world, list(spec.robots)
+    trajectories = execute_plan(spec, plan_run(spec))
+    first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], spec.cell_m)
+    first_visit = first_visit[free_cell_mask(world, spec.cell_m)]  # a polygon map's area to cover
     t_s, fraction = coverage_curve(first_visit)
     return plot_trajectory(world, robots, trajectories, t_s, fraction, out,
                            title=f"{planner} plan for {fleet.label}, executed (Reeds-Shepp, time-optimal)",

@@ -82,9 +82,10 @@ def plot_map(world, fleet, plans: list, path: Path, title: str = "") -> Path:
 
 def plot_study_map(study, catalog, out: Path, fleet) -> Path:
     """The study's first task map with every planner's plan for ``fleet``."""
-    from simulation.planners import get_planner
+    from simulation.run import plan_run
 
-    from .examples import _setup
-    world, robots, starts, fleet = _setup(study, catalog, fleet)
-    plans = [get_planner(p)(robots, world, starts, study.simulation.seed) for p in study.planners]
-    return plot_map(world, robots, plans, out, title=f"{fleet.label} on {world.name}")
+    from .examples import _specs
+    fleet, specs = _specs(study, catalog, fleet, study.planners)
+    world = specs[0].world
+    return plot_map(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out,
+                    title=f"{fleet.label} on {world.name}")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from simulation.planners import COVERAGE_MARGIN
+from simulation.planners import COVERAGE_MARGINS
 
 from ..catalog import Catalog
 from ..explore import write_study_explorer
@@ -238,12 +238,12 @@ def _coverage_stop_sentences(result) -> list[str]:
         for map_name in sorted(maps & set(stops)):
             stop = stops[map_name]
             above = [(c, q) for c, q in result.sensitivity.items() if c > stop + 1e-9 and planner in q.rows_by_planner]
-            if not above:
-                continue
+            if not any(q.feasible_by_planner[planner] < q.rows_by_planner[planner] for _, q in above):
+                continue  # the stop costs this planner no row: nothing to explain
             counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
                                for c, q in above)
             out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on map {map_name} (the study's "
-                       f"largest required coverage there plus {COVERAGE_MARGIN:g}), so at a re-queried threshold above "
+                       f"largest required coverage there plus {COVERAGE_MARGINS[planner]:g}), so at a re-queried threshold above "
                        f"that, {planner}'s rows meet it only where their runs overshot the stop; the other planners "
                        f"plan to cover the whole map. {planner} rows feasible above the stop: {counts}.")
     return out
