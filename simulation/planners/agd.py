@@ -51,6 +51,7 @@ from shapely.geometry import Polygon, box
 from simulation.geometry import INSIDE_MARGIN_M, free_area, move_inside, reachable_area
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
+from simulation.planners.lanes import sweep_angles
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
 from simulation.planners.tour import order_tour
@@ -117,18 +118,6 @@ def _layout(vertices_xy: np.ndarray, r_s: float, angle: float):
     return u_lo, u_hi, counts, v_edges, rot
 
 
-def _candidate_angles(region: Polygon) -> list[float]:
-    """Region axes first, then the sides of its minimum-area bounding rectangle."""
-    corners = np.asarray(region.minimum_rotated_rectangle.exterior.coords)
-    edge = corners[1] - corners[0]
-    theta = math.atan2(edge[1], edge[0]) % math.pi
-    angles: list[float] = []
-    for a in (0.0, math.pi / 2, theta, (theta + math.pi / 2) % math.pi):
-        if all(abs(math.remainder(a - b, math.pi)) > 1e-9 for b in angles):
-            angles.append(a)
-    return angles
-
-
 def agd_cells(region: Polygon, sensing_radius_m: float) -> AgdCells:
     """AGD adaptive grid of a convex region for a robot with sensing radius r_s.
 
@@ -141,7 +130,7 @@ def agd_cells(region: Polygon, sensing_radius_m: float) -> AgdCells:
         raise ValueError("region must be a polygon with positive area")
     vertices = np.asarray(region.exterior.coords)[:-1]
     layouts = []
-    for angle in _candidate_angles(region):
+    for angle in sweep_angles(region):
         u_lo, u_hi, counts, v_edges, rot = _layout(vertices, sensing_radius_m, angle)
         layouts.append((int(counts.sum()), len(counts), angle, u_lo, u_hi, counts, v_edges, rot))
     total, n_channels, angle, u_lo, u_hi, counts, v_edges, rot = min(layouts, key=lambda x: (x[0], x[1]))

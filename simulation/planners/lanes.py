@@ -77,8 +77,9 @@ def _band_segments(region, reach_m: float) -> list[list[tuple[float, float, floa
     return bands
 
 
-def _sweep_angles(region) -> list[float]:
-    """The map axes, then the sides of the region's minimum-area bounding rectangle."""
+def sweep_angles(region) -> list[float]:
+    """Candidate sweep directions: the map axes, then the sides of the region's minimum-area bounding
+    rectangle (duplicates modulo pi dropped). AGD's cells and the weighted planners' lanes use them."""
     corners = np.asarray(region.minimum_rotated_rectangle.exterior.coords)
     edge = corners[1] - corners[0]
     theta = math.atan2(edge[1], edge[0]) % math.pi
@@ -119,7 +120,7 @@ def lane_waypoints(region, sensing_radius_m: float, start_xy, bounds=None) -> np
         return np.empty((0, 2))
     reach_m = LANE_FILL * sensing_radius_m
     layouts = []
-    for angle in _sweep_angles(region):
+    for angle in sweep_angles(region):
         local = shapely.transform(region, lambda xy, a=angle: _rotate(xy, -a))
         bands = _band_segments(local, reach_m)
         n_segments = sum(len(b) for b in bands)
