@@ -85,6 +85,16 @@ STORE_FILENAME = "results.sqlite"
 SCHEMA_VERSION = "2"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 
+# Stores this process has quick-checked, by (path, size, mtime): a command opening the same unchanged
+# file several times (simulate, tables, report) pays the O(file size) check once.
+_QUICK_CHECKED: set[tuple] = set()
+
+
+def _file_stamp(path: Path) -> tuple:
+    st = path.stat()
+    return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+
 def _use_wal(db: sqlite3.Connection) -> None:
     """WAL journal (readers never block the writer), full sync. Switching the mode needs an
     exclusive lock, so it is only asked for when the file is not in WAL mode yet: a store another
@@ -387,10 +397,12 @@ class ResultStore:
                 _use_wal(self._db)
             else:
                 self._db = self._connect_readonly()
-            if check:
+            stamp = _file_stamp(path)
+            if check and stamp not in _QUICK_CHECKED:
                 problem = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
                 if problem != "ok":
                     raise StoreError(f"{path}: damaged store ({_one_line(problem)}); {recovery_hint(path)}")
+                _QUICK_CHECKED.add(stamp)
             tables = {name for (name,) in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             version = None
             if "store_info" in tables:
