@@ -63,6 +63,14 @@ from .fleet import Fleet
 from .study import Requirement, Study, Task
 
 
+def check_stored(results: dict, runs, task: Task, store) -> None:
+    """MissingResultsError when ``results`` (key -> stored value) lacks a run of ``runs``."""
+    missing = sum(s.key not in results for *_, s in runs)
+    if missing:
+        raise MissingResultsError(f"{missing} of {len(runs)} runs for task {task.name!r} are not in the store "
+                                  f"{getattr(store, 'path', '')}")
+
+
 def required_coverage(study: Study) -> dict[str, float]:
     """Map -> the largest coverage any task of the study requires there (a targeted planner's stop)."""
     required = {}
@@ -155,10 +163,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     lean = hasattr(store, "summaries")
     detection = any(r.detect_k is not None for r in task.requirements)
     results = store.summaries(keys, exposure=detection) if lean else store.get_many(keys)
-    missing = [s for *_, s in runs if s.key not in results]
-    if missing:
-        raise MissingResultsError(f"{len(missing)} of {len(runs)} runs for task {task.name!r} are not in the store "
-                                  f"{getattr(store, 'path', '')}")
+    check_stored(results, runs, task, store)
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
     taus, lean_energy = {}, {}
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):

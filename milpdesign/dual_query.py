@@ -33,9 +33,9 @@ import numpy as np
 from simulation.run import RunResult
 
 from .catalog import Catalog
-from .design_table import study_runs
-from .errors import InputError, MissingResultsError
-from .front import FrontPoint, TypeDesign
+from .design_table import check_stored, study_runs
+from .errors import InputError
+from .front import FrontPoint, TypeDesign, evaluate_design
 from .problem import Constraints, row_admissible
 from .resources import InfeasibleRobot, design_robot
 from .fleet import Fleet
@@ -124,16 +124,13 @@ class DesignRuns:
                 for robot in result.robots:
                     energy[robot.robot_type] = max(energy[robot.robot_type], robot.energy_at_wh(tau_s))
             tau_s = max(taus)
-            types, cost_usd, energy_wh = {t: TypeDesign(0) for t in catalog.robot_types}, 0.0, 0.0
-            try:
+            types = {t: TypeDesign(0) for t in catalog.robot_types}
+            try:  # C = E with the least-cost battery, then the one design -> objectives rule
                 for t, v, n in fleet.groups:
-                    robot = design_robot(catalog, t, v, energy[t])
-                    types[t] = TypeDesign(n, v, robot.battery, energy[t])
-                    cost_usd += n * robot.cost_usd
-                    energy_wh += n * energy[t]
+                    types[t] = TypeDesign(n, v, design_robot(catalog, t, v, energy[t]).battery, energy[t])
             except InfeasibleRobot:
                 continue
-            out.append(Candidate(value, FrontPoint(cost_usd, energy_wh, tau_s, planner, types)))
+            out.append(Candidate(value, evaluate_design(catalog, planner, types, tau_s)))
         return out
 
 
@@ -156,10 +153,7 @@ def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: 
     maps = sorted({q.map for q in requirements})
     runs = study_runs(study, catalog, maps)
     results = store.get_many([s.key for *_, s in runs])
-    missing = sum(s.key not in results for *_, s in runs)
-    if missing:
-        raise MissingResultsError(f"{missing} of {len(runs)} runs for task {task.name!r} are not in the store "
-                                  f"{getattr(store, 'path', '')}; run `milpdesign simulate {study.name}` first")
+    check_stored(results, runs, task, store)
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
     designs = []
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
@@ -220,12 +214,12 @@ def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dic
 
     ``budgets`` needs ``max_cost_usd`` and ``max_time_s``; ``max_energy_wh`` is optional.
     """
-    from .runner import _select_tasks, open_store
+    from .runner import open_store, select_task
 
     for name in ("max_cost_usd", "max_time_s"):
         if budgets.get(name) is None:
             raise InputError("--" + name.replace("_", "-"), f"required with --maximize {measure}")
-    chosen = _select_tasks(study, task)[0]
+    chosen = select_task(study, task)
     with open_store(cache_dir) as store:
         runs = load_design_runs(study, catalog, store, measure, chosen)
     return best_design(runs, catalog, max_cost_usd=budgets["max_cost_usd"], max_time_s=budgets["max_time_s"],
