@@ -148,22 +148,22 @@ def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
 
     The main front is ``task`` (default the first task); the layers are the study's comparisons
     (posed on the first task, so only when it is the main one) and its other tasks. Fronts by the
-    antichain solver (identical to the MILP's, which the reports cross-check, and ~25x faster).
+    MILP sweep (the reports cross-check it against the antichain solver).
     """
     from .design_table import build_design_table
     from .errors import NoDesignError
     from .problem import DesignProblem
-    from .runner import _select_tasks, _with_coverage, open_store, solve
+    from .runner import open_store, select_task, solve, with_coverage
 
-    main = _select_tasks(study, task)[0]
-    tasks = [_with_coverage(t, coverage) for t in study.tasks]
+    main = select_task(study, task)
+    tasks = [with_coverage(t, coverage) for t in study.tasks]
     main_task = tasks[study.tasks.index(main)]
     with open_store(cache_dir) as store:
         tables = {t.name: build_design_table(study, t, catalog, store) for t in tasks}
 
     def front_of(table, constraints) -> Front:
         try:
-            return solve(DesignProblem(table, catalog, constraints), "antichain")
+            return solve(DesignProblem(table, catalog, constraints), "milp")
         except NoDesignError:
             return Front(OBJECTIVES, [])
 
@@ -174,7 +174,7 @@ def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
     if main is study.tasks[0]:
         layers.update({c.name: front_of(tables[main_task.name], c.constraints) for c in study.comparisons})
     layers.update({f"task: {t.name}": front_of(tables[t.name], study.constraints) for t in tasks if t is not main_task})
-    return _write_study_page(study, catalog, main_task.name, front, layers, out, plotly_js, "antichain solver")
+    return _write_study_page(study, catalog, main_task.name, front, layers, out, plotly_js, "MILP")
 
 
 def write_study_explorer(result, catalog: Catalog, out: Path | str, *, plotly_js: Path | str | None = None) -> Path:

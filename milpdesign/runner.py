@@ -70,7 +70,7 @@ def _select_tasks(study: Study, task: str | None) -> list[Task]:
         f"{i} ({t.name})" for i, t in enumerate(study.tasks, start=1)), field="tasks")
 
 
-def _with_coverage(task: Task, coverage: float | None) -> Task:
+def with_coverage(task: Task, coverage: float | None) -> Task:
     if coverage is None:
         return task
     if not 0 < coverage <= 1:
@@ -83,7 +83,7 @@ def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, c
     """Design table per task, read from the store (no simulation)."""
     with open_store(cache_dir) as store:
         return {t.name: build_design_table(study, t, catalog, store)
-                for t in (_with_coverage(t, coverage) for t in _select_tasks(study, task))}
+                for t in (with_coverage(t, coverage) for t in _select_tasks(study, task))}
 
 
 @dataclass
@@ -286,7 +286,7 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
         if own == {coverage}:
             table = task_table
         else:
-            table = build_design_table(study, _with_coverage(task, coverage), catalog, store)
+            table = build_design_table(study, with_coverage(task, coverage), catalog, store)
         try:
             front = solve(DesignProblem(table, catalog, study.constraints), "milp")
         except NoDesignError:
