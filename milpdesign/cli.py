@@ -80,6 +80,14 @@ def _add_query(p):
     _add_force(p)
 
 
+def _add_objective_and_budgets(p):
+    """--minimize and one --max-<objective> option per budget (objectives.BUDGETS)."""
+    from .objectives import BUDGETS, OBJECTIVES
+    p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd")
+    for name in BUDGETS.values():
+        p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None)
+
+
 def _add_sim(p):
     p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -384,10 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
-    p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
-    p.add_argument("--max-cost-usd", type=cli_args.finite_non_negative, default=None)
-    p.add_argument("--max-energy-wh", type=cli_args.finite_non_negative, default=None)
-    p.add_argument("--max-time-s", type=cli_args.finite_non_negative, default=None)
+    _add_objective_and_budgets(p)
     p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
@@ -424,10 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
                         "max_time_s, max_cost_usd, max_energy_wh")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
-    p.add_argument("--minimize", choices=("cost_usd", "energy_wh", "time_s"), default="cost_usd")
-    p.add_argument("--max-cost-usd", type=cli_args.finite_non_negative, default=None)
-    p.add_argument("--max-energy-wh", type=cli_args.finite_non_negative, default=None)
-    p.add_argument("--max-time-s", type=cli_args.finite_non_negative, default=None)
+    _add_objective_and_budgets(p)
     p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix")
     p.add_argument("--out", type=cli_args.output_dir, default="phase", metavar="DIR",
                    help="folder for phase.csv, phase.png and README.md (default: ./phase)")
