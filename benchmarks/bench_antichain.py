@@ -9,22 +9,27 @@ The fronts are checked equal (front.fronts_equal) whenever two solvers ran.
 
 Usage (from the repo root):
 
-    PYTHONPATH=. /work/venv/bin/python benchmarks/bench_antichain.py             # 1x, 10x, 100x
-    PYTHONPATH=. /work/venv/bin/python benchmarks/bench_antichain.py --scales 1 10 --objectives cost_usd time_s
+    python benchmarks/bench_antichain.py             # 1x, 10x, 100x
+    python benchmarks/bench_antichain.py --scales 1 10 --objectives cost_usd time_s
 """
 from __future__ import annotations
 
-import argparse
-import time
+import sys
+from pathlib import Path
 
-from milpdesign.catalog import load_catalog
-from milpdesign.front import fronts_equal
-from milpdesign.objectives import OBJECTIVES
-from milpdesign.problem import Constraints, DesignProblem
-from milpdesign.solvers.antichain import solve_antichain
-from milpdesign.solvers.enumeration import solve_enumerate
-from milpdesign.solvers.epsilon_sweep import solve_milp
-from tests.synthetic import synthetic_design_table
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helpers and the repo's packages
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+from milpdesign.catalog import load_catalog  # noqa: E402
+from milpdesign.front import fronts_equal  # noqa: E402
+from milpdesign.objectives import OBJECTIVES  # noqa: E402
+from milpdesign.problem import Constraints, DesignProblem  # noqa: E402
+from milpdesign.solvers.antichain import solve_antichain  # noqa: E402
+from milpdesign.solvers.enumeration import solve_enumerate  # noqa: E402
+from milpdesign.solvers.epsilon_sweep import solve_milp  # noqa: E402
+from tests.synthetic import synthetic_design_table  # noqa: E402
 
 BASE_ROWS = 1026
 

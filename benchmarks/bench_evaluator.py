@@ -11,17 +11,22 @@ Cases:
   wandering  9 robots on smooth 5 km random walks (ergodic-planner-like), 10 targets.
 Lawnmower turns are semicircles flown at the lateral-acceleration limit.
 
-Run: cd /work/main && PYTHONPATH=. /work/venv/bin/python benchmarks/bench_evaluator.py
+Run: python benchmarks/bench_evaluator.py
 """
 from __future__ import annotations
 
-import time
+import sys
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helpers and the repo's packages
 
-from simulation.evaluator import evaluate, exact_coverage_fraction, exposure_curves, first_visit_times_s
-from simulation.model import MapSpec, Trajectory
-from tests.fleets import robot
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from simulation.evaluator import evaluate, exact_coverage_fraction, exposure_curves, first_visit_times_s  # noqa: E402
+from simulation.model import MapSpec, Trajectory  # noqa: E402
+from tests.fleets import robot  # noqa: E402
 
 WIDTH_M, HEIGHT_M = 400.0, 800.0
 

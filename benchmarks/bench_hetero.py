@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from milpdesign.catalog import load_catalog  # noqa: E402
 from milpdesign.design_table import build_design_table  # noqa: E402
 from milpdesign.heterogeneity import slower_summary, subfleet_ratios  # noqa: E402
-from milpdesign.runner import _with_coverage  # noqa: E402
+from milpdesign.runner import with_coverage  # noqa: E402
 from milpdesign.study import load_study  # noqa: E402
 from simulation.store import ResultStore  # noqa: E402
 
@@ -31,7 +31,7 @@ def main() -> None:
     parser.add_argument("--coverage", type=float, default=None, help="re-query the task at this coverage")
     args = parser.parse_args()
     study, catalog = load_study(args.study), load_catalog()
-    task = _with_coverage(study.tasks[0], args.coverage)
+    task = with_coverage(study.tasks[0], args.coverage)
     with ResultStore.open(args.cache) as store:
         table = build_design_table(study, task, catalog, store)
     print(f"{study.name}, task {task.name!r}: rows slower than a sub-fleet by more than 1 %")

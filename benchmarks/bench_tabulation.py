@@ -12,8 +12,8 @@ goal for the whole study).
 ``--full`` tabulates the whole Case Study I into the default cache (or ``--cache DIR``) with
 all cores (``--workers``), resumable, and prints the tabulation summary.
 
-    PYTHONPATH=. /work/venv/bin/python benchmarks/bench_tabulation.py            # ~30 s
-    PYTHONPATH=. /work/venv/bin/python benchmarks/bench_tabulation.py --full     # ~0.5 h on 2 cores
+    python benchmarks/bench_tabulation.py            # ~30 s
+    python benchmarks/bench_tabulation.py --full     # ~0.5 h on 2 cores
 """
 from __future__ import annotations
 
