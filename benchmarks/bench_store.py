@@ -2,7 +2,8 @@
 full (the pre-summary path), side by side on one warm store, and the store's bytes per run.
 
 The full path is the same ``build_design_table`` given an object that only offers ``get_many``
-(every energy curve decoded); both tables must be equal (energies to float32 rounding). Needs a
+(every energy curve decoded); both tables must be equal (energies to float32 rounding, or to
+``COVERAGE_ONLY_ENERGY_RTOL`` on maps without targets, whose curves the store keeps coarser). Needs a
 store holding the study's runs (``milpdesign simulate cs1 --cache DIR``); it is opened read-only.
 
     PYTHONPATH=. python benchmarks/bench_store.py --cache .cache/milpdesign            # ~10 s
@@ -23,7 +24,7 @@ import numpy as np  # noqa: E402
 from milpdesign.catalog import load_catalog  # noqa: E402
 from milpdesign.design_table import build_design_table  # noqa: E402
 from milpdesign.study import load_study  # noqa: E402
-from simulation.store import ResultStore  # noqa: E402
+from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore  # noqa: E402
 
 
 class FullDecode:
@@ -58,8 +59,11 @@ def main() -> None:
             full_s, full = best_of(lambda: build_design_table(study, task, catalog, FullDecode(store)), args.repeat)
             lean_s, lean = best_of(lambda: build_design_table(study, task, catalog, store), args.repeat)
             energy = [c for c in lean.columns if c.startswith("energy_wh_")]
+            # curves of maps without targets are kept to COVERAGE_ONLY_ENERGY_RTOL (simulation.store)
+            coarse = any(not study.maps[r.map].targets_xy for r in task.requirements)
+            rtol = COVERAGE_ONLY_ENERGY_RTOL + 1e-6 if coarse else 2 ** -22
             same = (lean.drop(columns=energy).equals(full.drop(columns=energy))
-                    and np.allclose(lean[energy], full[energy], rtol=2 ** -22, atol=0, equal_nan=True))
+                    and np.allclose(lean[energy], full[energy], rtol=rtol, atol=0, equal_nan=True))
             print(f"{task.name[:40]:40s} {len(lean):5d} {full_s:8.3f} {lean_s:8.3f} {full_s / lean_s:6.1f}  {same}")
 
 

@@ -130,12 +130,27 @@ def requirement_time_s(result: RunResult, requirement: Requirement) -> tuple[flo
     return tau_s, "; ".join(reasons)
 
 
-def _energy_by_type(result: RunResult, tau_s: float) -> dict:
-    """Per robot type, the largest energy one of its robots draws up to ``tau_s``."""
+def energy_by_type_at(run, tau_s: float, curves: dict) -> dict:
+    """Per robot type, the largest energy one of its robots draws up to ``tau_s``.
+
+    ``run`` is a stored run's :class:`~simulation.store.RunSummary` (or a full RunResult): its
+    level energies answer when ``tau_s`` is a coverage level's time, 0 or inf; otherwise the run's
+    energy curves answer, from ``curves`` (key -> RunResult, read from the store). O(robots)."""
+    by_type = run.energy_by_type_at(tau_s) if hasattr(run, "energy_by_type_at") else None
+    if by_type is not None:
+        return by_type
     energy = {}
-    for robot in result.robots:
+    for robot in curves.get(run.key, run).robots:
         energy[robot.robot_type] = max(energy.get(robot.robot_type, 0.0), robot.energy_at_wh(tau_s))
     return energy
+
+
+def curves_needed(runs_at: list, store) -> dict:
+    """key -> full RunResult of the runs among ``runs_at`` ((run, tau_s) pairs) whose energies at
+    ``tau_s`` the summary does not hold: one store read."""
+    need = sorted({run.key for run, tau_s in runs_at
+                   if hasattr(run, "energy_by_type_at") and run.ok and run.energy_by_type_at(tau_s) is None})
+    return store.get_many(need) if need else {}
 
 
 def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
@@ -165,17 +180,12 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     results = store.summaries(keys, exposure=detection) if lean else store.get_many(keys)
     check_stored(results, runs, task, store)
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
-    taus, lean_energy = {}, {}
+    taus = {}
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
         for requirement in task.requirements:
-            result = by_cell[(fleet, planner, requirement.map)]
-            cell = (planner, fleet, requirement)
-            taus[cell] = requirement_time_s(result, requirement)
-            if lean and result.ok:
-                lean_energy[cell] = result.energy_by_type_at(taus[cell][0])
-    # energies at times the summaries do not hold (a detection time): read those runs' curves
-    need = sorted({by_cell[(f, p, r.map)].key for (p, f, r), e in lean_energy.items() if e is None})
-    curves = store.get_many(need) if need else {}
+            taus[(planner, fleet, requirement)] = requirement_time_s(by_cell[(fleet, planner, requirement.map)],
+                                                                     requirement)
+    curves = curves_needed([(by_cell[(f, p, r.map)], tau_s) for (p, f, r), (tau_s, _) in taus.items()], store)
     rows = []
     types = catalog.robot_types
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
@@ -196,10 +206,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
                     if counts[t]:
                         energy[t] = math.nan
                 continue
-            by_type = lean_energy.get((planner, fleet, requirement))
-            if by_type is None:
-                by_type = _energy_by_type(curves.get(result.key, result), tau_s)
-            for t, e in by_type.items():
+            for t, e in energy_by_type_at(result, tau_s, curves).items():
                 energy[t] = max(energy[t], e)
         row = {"planner": planner}
         for t in types:

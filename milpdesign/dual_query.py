@@ -21,7 +21,8 @@ largest threshold whose primal query (least cost with coverage v, same budgets) 
 tests verify that against the MILP.
 
 Tasks with several maps: the value is the least over the maps (each map a deployment of the same
-hardware with the same time budget). Cost: one store read per run plus O(designs x maps).
+hardware with the same time budget). Cost: one summary read per run (and, for targets, its energy
+curves) plus O(designs x maps).
 """
 from __future__ import annotations
 
@@ -30,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulation.run import RunResult
+from simulation.store import RunSummary
 
 from .catalog import Catalog
-from .design_table import check_stored, study_runs
+from .design_table import check_stored, energy_by_type_at, study_runs
 from .errors import InputError
 from .front import FrontPoint, TypeDesign, evaluate_design
 from .problem import Constraints, row_admissible
@@ -75,7 +76,7 @@ class NoBudgetDesign(Exception):
     """No design meets the budgets (the message says which budget binds)."""
 
 
-def _value_at(result: RunResult, measure: str, requirement: Requirement, time_s: float) -> float:
+def _value_at(result: RunSummary, measure: str, requirement: Requirement, time_s: float) -> float:
     """The value one run has reached by ``time_s``: coverage on the stored grid, or targets detected."""
     ev = result.evaluation
     if measure == "coverage":
@@ -108,7 +109,8 @@ class DesignRuns:
     measure: str
     task: str
     requirements: list
-    designs: list  # (planner, fleet, [RunResult per requirement])
+    designs: list  # (planner, fleet, [RunSummary per requirement])
+    curves: dict  # key -> RunResult: the energy curves of runs read between coverage levels (targets)
 
     def candidates(self, catalog: Catalog, time_s: float) -> list[Candidate]:
         """Every design that can run within ``time_s``, with its value and sized batteries."""
@@ -121,8 +123,8 @@ class DesignRuns:
             taus = [_time_to(r, self.measure, q, value) for r, q in zip(results, self.requirements)]
             energy = {t: 0.0 for t, _, _ in fleet.groups}
             for result, tau_s in zip(results, taus):
-                for robot in result.robots:
-                    energy[robot.robot_type] = max(energy[robot.robot_type], robot.energy_at_wh(tau_s))
+                for t, e in energy_by_type_at(result, tau_s, self.curves).items():
+                    energy[t] = max(energy[t], e)
             tau_s = max(taus)
             types = {t: TypeDesign(0) for t in catalog.robot_types}
             try:  # C = E with the least-cost battery, then the one design -> objectives rule
@@ -134,7 +136,7 @@ class DesignRuns:
         return out
 
 
-def _time_to(result: RunResult, measure: str, requirement: Requirement, value: float) -> float:
+def _time_to(result: RunSummary, measure: str, requirement: Requirement, value: float) -> float:
     """Earliest time ``result`` reaches ``value`` (0 for a zero value)."""
     if value <= 0:
         return 0.0
@@ -152,14 +154,17 @@ def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: 
     requirements = _requirements(study, task, measure)
     maps = sorted({q.map for q in requirements})
     runs = study_runs(study, catalog, maps)
-    results = store.get_many([s.key for *_, s in runs])
+    keys = [s.key for *_, s in runs]
+    results = store.summaries(keys, exposure=measure == "targets")
     check_stored(results, runs, task, store)
+    # detection times fall between coverage levels: those energies come from the curves
+    curves = store.get_many(keys) if measure == "targets" else {}
     by_cell = {(f, p, m): results[s.key] for f, p, m, s in runs}
     designs = []
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
         if row_admissible(_row(planner, fleet), constraints):
             designs.append((planner, fleet, [by_cell[(fleet, planner, q.map)] for q in requirements]))
-    return DesignRuns(measure, task.name, requirements, designs)
+    return DesignRuns(measure, task.name, requirements, designs, curves)
 
 
 def _row(planner: str, fleet: Fleet) -> dict:

@@ -16,25 +16,34 @@ recover (:func:`salvage` copies every readable record into a new store). A store
 is not writable opens read-only (SQLite ``mode=ro``, else ``immutable=1``); a missing store reads
 as empty and is created only by the first write, so read-only commands never create one.
 
-Schema 2 (tables)::
+Schema 3 (tables)::
 
     runs     key TEXT PRIMARY KEY (RunSpec.key), status "ok" | "failed", error, planner, map_name,
              n_robots, final_coverage, cpu_s, total_s, written_at (unix time of the commit),
              meta TEXT (JSON: RunResult.to_record()[0]), summary BLOB and exposure BLOB (below)
     curves   key, spec BLOB (zlib of RunSpec.canonical_json()), energy BLOB (per-robot curves)
     claims   key, owner, expires_at (unix time)
-    store_info  name -> value ('schema_version' = '2')
+    store_info  name -> value ('schema_version' = '3')
 
 Lean summary. What a design table reads, so that building one touches no energy curve: the
-coverage curve (``coverage_times_s``, float64, its finite prefix) and per robot type the largest
-energy of its robots at every reached coverage level (``level_energy_wh``, float32) and at the end of
-the trajectories (``final_energy_wh``), stored raw (no decompression: numpy views of the bytes,
-~20 KB per run of 3 types) behind a CRC-32; in a column of its own, read only for detection
-requirements, the exposure grid and curves (float64). The energy curves
-(knots of :class:`~simulation.run.RobotRun`) are stored as float32, which adds at most 2^-24
-relative rounding to times and energies, below 3 % of ``simulation.run.ENERGY_RTOL``; the level
-energies are computed from those rounded knots and stored as float32 too, so the lean lookup
-and interpolating the decoded curves agree to float32 rounding (~1e-7 relative).
+coverage curve (``coverage_times_s``: the time each 0.1 % level is first reached, inf if never)
+and per robot type the largest energy of its robots at every level's time (``level_energy_wh``)
+and at the end of the trajectories (``final_energy_wh``, float64, in the JSON header). Times and
+level energies are float32 (2^-24 relative: ~0.1 ms at 1000 s, far below the trajectories' own
+sampling step), packed as one matrix like :func:`pack_arrays` packs an array: ~7 KB per Case
+Study I run, decoded in ~70 us. In a column of its own, read only for detection requirements,
+the exposure grid and curves (float64).
+
+Energy curves (knots of :class:`~simulation.run.RobotRun`, float32: at most 2^-24 relative
+rounding, below 3 % of ``simulation.run.ENERGY_RTOL``). The level energies are computed from
+these float32 knots at the stored float32 times, so the lean lookup and interpolating the
+decoded curves agree to float32 rounding (~1e-7 relative). A run whose map has targets keeps its
+curves at ``ENERGY_RTOL``: a detection requirement finishes between coverage levels and the design
+table reads its energies from the curves. A run without targets is only ever read at coverage
+levels, whose energies the summary holds exactly, so its curves are re-simplified to
+``COVERAGE_ONLY_ENERGY_RTOL`` (1e-3; ~1.1 KB instead of ~5.3 KB per robot), enough for plots and
+inspection. Measured on the 12,216 runs of the reports: 48 KB per run in schema 2, ~17 KB in
+schema 3.
 
 Array packing: 4-byte little-endian header length, a JSON header ``[[name, shape, dtype], ...]``,
 then zlib of the concatenated arrays. Each array is stored as the differences of consecutive bit
@@ -42,8 +51,10 @@ patterns along its last axis (modulo 2^bits: exact) and byte-shuffled by its ite
 every value together). Positive floats order like their bit patterns, so a smooth increasing
 curve becomes small integers, which zlib packs ~1.5x tighter than shuffled floats.
 
-Schema 1 stores (every array float64 in one blob per run, ~100 KB per Case Study I run) are
-migrated in place by the first writable open; read-only, they are refused with one line.
+Older stores (schema 1: every array float64 in one blob per run, ~100 KB per Case Study I run;
+schema 2: raw float64 summaries and full-precision curves for every run, ~48 KB) are migrated in
+place by the first writable open (~7 ms per run; a migrated record equals a freshly simulated
+one); read-only, they are refused with one line.
 
 Example
 -------
@@ -78,16 +89,22 @@ import numpy as np
 
 from simulation.errors import StoreError
 from simulation.evaluator import Evaluation
-from simulation.run import RobotRun, RunResult, RunSpec
+from simulation.run import RobotRun, RunResult, RunSpec, simplify_energy_curve
 
 DEFAULT_CACHE_DIR = Path(".cache") / "milpdesign"  # relative to the working folder (milpdesign adds $MILPDESIGN_CACHE)
 STORE_FILENAME = "results.sqlite"
-SCHEMA_VERSION = "2"
+SCHEMA_VERSION = "3"
+COVERAGE_ONLY_ENERGY_RTOL = 1e-3  # energy curves of runs without targets (no table reads them)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 
 # Stores this process has quick-checked, by (path, size, mtime): a command opening the same unchanged
 # file several times (simulate, tables, report) pays the O(file size) check once.
 _QUICK_CHECKED: set[tuple] = set()
+# Decoded summaries of successful runs, by (store path, key, with exposure): a command reads the same
+# runs for several tables (the coverage re-queries, the dual query). A key is a content hash of the
+# run and a successful record is never rewritten, so an entry cannot go stale. ~25 KB each.
+_DECODED: dict[tuple, "RunSummary"] = {}
+_DECODED_MAX = 8192
 
 
 def _file_stamp(path: Path) -> tuple:
@@ -124,6 +141,8 @@ CREATE TABLE IF NOT EXISTS curves (key TEXT PRIMARY KEY, spec BLOB NOT NULL, ene
 CREATE TABLE IF NOT EXISTS claims (key TEXT PRIMARY KEY, owner TEXT NOT NULL, expires_at REAL NOT NULL);
 CREATE TABLE IF NOT EXISTS store_info (name TEXT PRIMARY KEY, value TEXT NOT NULL);
 """
+_RUN_COLUMNS = ("key, status, error, planner, map_name, n_robots, final_coverage, cpu_s, total_s, written_at, "
+                "meta, summary, exposure")
 
 
 def default_store_path(cache_dir: Path | str | None = None) -> Path:
@@ -214,9 +233,11 @@ class RunSummary:
 
     def energy_by_type_at(self, tau_s: float) -> dict | None:
         """Per robot type, the largest energy drawn up to ``tau_s``, when the summary holds it
-        (``tau_s`` infinite or equal to a reached coverage level's time); None otherwise."""
+        (``tau_s`` infinite, 0 or equal to a reached coverage level's time); None otherwise."""
         if math.isinf(tau_s):
             return dict(self.final_energy_wh)
+        if tau_s <= 0.0:  # curves start at zero energy
+            return {t: 0.0 for t in self.final_energy_wh}
         times = self.evaluation.coverage_times_s
         j = int(np.searchsorted(times, tau_s, side="left"))
         if j >= len(times) or times[j] != tau_s:
@@ -235,36 +256,68 @@ def _level_energies(robots, times_s: np.ndarray) -> tuple[dict, dict]:
     return {t: v.astype(np.float32) for t, v in level.items()}, final
 
 
+def _has_targets(evaluation: Evaluation | None) -> bool:
+    return evaluation is not None and np.asarray(evaluation.exposure).size > 0
+
+
+def _stored_curves(result: RunResult) -> tuple[RobotRun, ...]:
+    """The robots with their energy curves as the store keeps them: float32 knots, and for a run
+    without targets re-simplified to ``COVERAGE_ONLY_ENERGY_RTOL`` (module docstring)."""
+    coarse = not _has_targets(result.evaluation)
+    robots = []
+    for r in result.robots:
+        t_s, e_wh = np.asarray(r.energy_t_s, np.float32), np.asarray(r.energy_wh, np.float32)
+        if coarse:
+            t_s, e_wh = simplify_energy_curve(t_s.astype(float), e_wh.astype(float), rtol=COVERAGE_ONLY_ENERGY_RTOL)
+            t_s, e_wh = t_s.astype(np.float32), e_wh.astype(np.float32)
+        robots.append(RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s, t_s, e_wh))
+    return tuple(robots)
+
+
+def _shuffled_deltas(matrix: np.ndarray) -> bytes:
+    """float32 rows -> the modular differences of consecutive bit patterns along each row,
+    byte-shuffled (the packing of :func:`pack_arrays`, for one matrix)."""
+    bits = matrix.view("<u4").copy()
+    bits[:, 1:] -= matrix.view("<u4")[:, :-1]
+    return bits.reshape(-1).view(np.uint8).reshape(-1, 4).T.tobytes()
+
+
+def _unshuffled_sums(raw: bytes, n_rows: int, n_cols: int) -> np.ndarray:
+    """Inverse of :func:`_shuffled_deltas` (bit-identical)."""
+    size = n_rows * n_cols
+    bits = np.frombuffer(raw, np.uint8, 4 * size).reshape(4, size).T.copy().view("<u4").reshape(n_rows, n_cols)
+    return np.cumsum(bits, axis=1, dtype=np.uint32).view("<f4")
+
+
 def encode_result(result: RunResult) -> tuple[dict, bytes, bytes, bytes]:
-    """(meta, summary blob, exposure blob, energy blob) of a result. The energy curves are
-    rounded to float32 first and the summary's level energies are computed from the rounded
-    curves. The summary is raw little-endian arrays after a JSON header (read without copying)."""
+    """(meta, summary blob, exposure blob, energy blob) of a result, as the store keeps it:
+    float32 coverage times and energy knots (coverage-only runs: coarse curves), the summary's
+    level energies computed from the float32 knots at the float32 times (module docstring)."""
     meta, _ = result.to_record()
-    robots = [RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s,
-                       np.asarray(r.energy_t_s, np.float32), np.asarray(r.energy_wh, np.float32))
-              for r in result.robots]
+    robots = _stored_curves(result)
     energy = {}
     for i, r in enumerate(robots):
         energy[f"energy_t_s.{i}"], energy[f"energy_wh.{i}"] = r.energy_t_s, r.energy_wh
-    raw, exposure, info = [], {}, {}
+    body, exposure, info = b"", {}, {}
     ev = result.evaluation
     if ev is not None:
         fractions = np.asarray(ev.coverage_fractions, float)
-        times = np.asarray(ev.coverage_times_s, float)
-        level, final = _level_energies(robots, times)
+        times = np.asarray(ev.coverage_times_s, np.float32)
+        # level energies from the float32 knots of the full-precision curves, at the stored times
+        level, final = _level_energies([RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s,
+                                                 np.asarray(r.energy_t_s, np.float32).astype(float),
+                                                 np.asarray(r.energy_wh, np.float32).astype(float))
+                                        for r in result.robots], times.astype(float))
         info.update(final_coverage=float(ev.final_coverage), types=list(level),
-                    final_energy_wh=[final[t] for t in level], regular=bool(np.array_equal(
-                        fractions, _regular_fractions(len(fractions)))))
-        raw.append(np.ascontiguousarray(times, "<f8"))
+                    final_energy_wh=[final[t] for t in level], n_fractions=len(fractions),
+                    regular=bool(np.array_equal(fractions, _regular_fractions(len(fractions)))))
+        body = _shuffled_deltas(np.vstack([times, *(level[t] for t in level)]))
         if not info["regular"]:
-            raw.append(np.ascontiguousarray(fractions, "<f8"))
-        raw.extend(np.ascontiguousarray(level[t], "<f4") for t in level)
-        info["n_fractions"] = len(fractions)
+            body += np.ascontiguousarray(fractions, "<f8").tobytes()
         exposure["exposure_t_s"] = np.asarray(ev.exposure_t_s, float)
         exposure["exposure"] = np.asarray(ev.exposure, float).reshape(-1, len(ev.exposure_t_s))
     head = json.dumps(info, separators=(",", ":"), allow_nan=False).encode()
-    body = struct.pack("<I", len(head)) + head + b"".join(a.tobytes() for a in raw)
-    summary = struct.pack("<I", zlib.crc32(body)) + body  # raw bytes carry no zlib checksum of their own
+    summary = struct.pack("<I", len(head)) + head + zlib.compress(body, 6)  # zlib checks its own Adler-32
     return meta, summary, pack_arrays(exposure, 9), pack_arrays(energy, 9)
 
 
@@ -278,10 +331,35 @@ def _regular_fractions(n: int) -> np.ndarray:
 _NO_EXPOSURE = {"exposure_t_s": np.zeros(0), "exposure": np.zeros((0, 0))}
 
 
+def _evaluation(info: dict, times: np.ndarray, fractions: np.ndarray | None, exposure_blob: bytes | None):
+    exposure = _NO_EXPOSURE if exposure_blob is None else unpack_arrays(exposure_blob)
+    return Evaluation(_regular_fractions(info["n_fractions"]) if fractions is None else fractions, times,
+                      info["final_coverage"], exposure["exposure_t_s"], exposure["exposure"])
+
+
 def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
-    """A :class:`RunSummary` (its arrays are read-only views of ``blob``); without
-    ``exposure_blob`` its evaluation has no targets. O(size) for the CRC-32 check (~1 GB/s)
-    plus the exposure's inflate."""
+    """A :class:`RunSummary`; without ``exposure_blob`` its evaluation has no targets. One inflate
+    of ~20 KB and a cumulative sum (~70 us) plus the exposure's inflate."""
+    (n_info,) = struct.unpack_from("<I", blob, 0)
+    info = json.loads(blob[4:4 + n_info])
+    evaluation, level, final = None, {}, {}
+    if "n_fractions" in info:
+        n, types = info["n_fractions"], info["types"]
+        raw = zlib.decompress(blob[4 + n_info:])
+        expected = 4 * n * (1 + len(types)) + (0 if info["regular"] else 8 * n)
+        if len(raw) != expected:
+            raise ValueError(f"summary of run {key[:12]} has {len(raw)} bytes, its header describes {expected}")
+        matrix = _unshuffled_sums(raw, 1 + len(types), n)
+        fractions = None if info["regular"] else np.frombuffer(raw, "<f8", n, 4 * n * (1 + len(types)))
+        level = dict(zip(types, matrix[1:]))
+        final = dict(zip(types, info["final_energy_wh"]))
+        evaluation = _evaluation(info, matrix[0].astype(float), fractions, exposure_blob)
+    return RunSummary(key, status, error, evaluation, level, final)
+
+
+def _decode_summary_v2(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
+    """A schema 2 summary (CRC-32, header, raw float64 times and float32 level energies), read
+    only to migrate or salvage a schema 2 store."""
     crc, n_info = struct.unpack_from("<II", blob, 0)
     if zlib.crc32(memoryview(blob)[4:]) != crc:
         raise ValueError(f"summary of run {key[:12]} fails its CRC-32 check")
@@ -291,9 +369,8 @@ def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob
         n, offset = info["n_fractions"], 8 + n_info
         times = np.frombuffer(blob, "<f8", n, offset)
         offset += 8 * n
-        if info["regular"]:
-            fractions = _regular_fractions(n)
-        else:
+        fractions = None
+        if not info["regular"]:
             fractions = np.frombuffer(blob, "<f8", n, offset)
             offset += 8 * n
         for t, e in zip(info["types"], info["final_energy_wh"]):
@@ -302,9 +379,7 @@ def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob
             offset += 4 * n
         if offset != len(blob):
             raise ValueError(f"summary of run {key[:12]} has {len(blob)} bytes, its header describes {offset}")
-        exposure = _NO_EXPOSURE if exposure_blob is None else unpack_arrays(exposure_blob)
-        evaluation = Evaluation(fractions, times, info["final_coverage"], exposure["exposure_t_s"],
-                                exposure["exposure"])
+        evaluation = _evaluation(info, times, fractions, exposure_blob)
     return RunSummary(key, status, error, evaluation, level, final)
 
 
@@ -342,6 +417,32 @@ def _guarded(method=None, *, decoding: bool = False):
             raise StoreError(f"{self.path}: damaged store ({type(exc).__name__}: {_one_line(exc)}); "
                              f"{recovery_hint(self.path)}") from None
     return wrapper
+
+
+def _old_records(db: sqlite3.Connection, version: str, path: Path):
+    """(RunResult, spec JSON, written_at) of every record of the renamed ``runs_old`` (and, schema
+    2, ``curves_old``) tables, read in batches of keys; a record that does not decode raises
+    StoreError with the recovery hint."""
+    keys = [k for (k,) in db.execute("SELECT key FROM runs_old").fetchall()]
+    if version == "1":
+        sql = "SELECT key, meta, arrays, spec, written_at FROM runs_old WHERE key IN ({marks})"
+    else:
+        sql = ("SELECT r.key, r.status, r.error, r.meta, r.summary, r.exposure, c.energy, c.spec, r.written_at "
+               "FROM runs_old r JOIN curves_old c ON c.key = r.key WHERE r.key IN ({marks})")
+    for chunk in _chunks(keys, 200):
+        for row in db.execute(sql.format(marks=",".join("?" * len(chunk))), chunk).fetchall():
+            try:
+                if version == "1":
+                    key, meta, blob, spec_json, written_at = row
+                    result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
+                else:
+                    key, status, error, meta, summary, exposure, energy, spec, written_at = row
+                    result = decode_result(json.loads(meta), _decode_summary_v2(key, status, error, summary, exposure),
+                                           energy)
+                    spec_json = zlib.decompress(spec).decode()
+            except (zlib.error, struct.error, ValueError, KeyError) as exc:
+                raise StoreError(f"{path}: run {row[0][:12]} is damaged ({exc}); {recovery_hint(path)}") from None
+            yield result, spec_json, written_at
 
 
 class ResultStore:
@@ -422,12 +523,12 @@ class ResultStore:
             return
         if version == SCHEMA_VERSION:
             return
-        if version == "1":
+        if version in ("1", "2"):
             if not self._writable:
                 self.close()
-                raise StoreError(f"{path}: store schema 1 (older); open it once from a writable folder (e.g. "
+                raise StoreError(f"{path}: store schema {version} (older); open it once from a writable folder (e.g. "
                                  f"`milpdesign simulate STUDY --cache {path.parent}`) to migrate it in place")
-            self._migrate_v1()
+            self._migrate(version)
             return
         self.close()
         raise StoreError(f"{path}: unsupported store schema {version!r} (this code reads {SCHEMA_VERSION}); "
@@ -462,34 +563,34 @@ class ResultStore:
         self._create_schema()
         return self._db
 
-    def _migrate_v1(self) -> None:
-        """Schema 1 -> 2 in place, in one transaction (an interruption leaves schema 1), then
-        VACUUM to return the freed pages."""
+    def _migrate(self, version: str) -> None:
+        """Schema 1 or 2 -> current, in place, in one transaction (an interruption leaves the old
+        schema), then VACUUM to return the freed pages. Every record is decoded by its schema's
+        reader and encoded anew, exactly as a fresh run would be (~7 ms per run)."""
         db = self._db
-        n = 0
+        print(f"{self.path}: migrating store schema {version} to {SCHEMA_VERSION} ...", file=sys.stderr)
         db.execute("BEGIN IMMEDIATE")
         try:
-            db.execute("ALTER TABLE runs RENAME TO runs_v1")
+            db.execute("ALTER TABLE runs RENAME TO runs_old")
+            if version == "2":
+                db.execute("ALTER TABLE curves RENAME TO curves_old")
             for statement in _SCHEMA.split(";"):
                 if statement.strip():
                     db.execute(statement)
-            for key, meta, blob, spec, written_at in db.execute(
-                    "SELECT key, meta, arrays, spec, written_at FROM runs_v1").fetchall():
-                try:
-                    result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
-                except (zlib.error, struct.error, ValueError, KeyError) as exc:
-                    raise StoreError(f"{self.path}: run {key[:12]} is damaged ({exc}); "
-                                     f"{recovery_hint(self.path)}") from None
-                self._insert(result, spec, written_at)
+            n = 0
+            for result, spec_json, written_at in _old_records(db, version, self.path):
+                self._insert(result, spec_json, written_at)
                 n += 1
-            db.execute("DROP TABLE runs_v1")
+            db.execute("DROP TABLE runs_old")
+            if version == "2":
+                db.execute("DROP TABLE curves_old")
             db.execute("INSERT OR REPLACE INTO store_info VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
         except BaseException:
             db.execute("ROLLBACK")
             raise
         db.execute("COMMIT")
         db.execute("VACUUM")
-        print(f"{self.path}: migrated {n} runs from store schema 1 to {SCHEMA_VERSION}", file=sys.stderr)
+        print(f"{self.path}: migrated {n} runs from store schema {version} to {SCHEMA_VERSION}", file=sys.stderr)
 
     def close(self) -> None:
         if self._db is not None:
@@ -516,13 +617,16 @@ class ResultStore:
     def _insert(self, result: RunResult, spec_json: str, written_at: float) -> None:
         meta, summary, exposure, energy = encode_result(result)
         final = None if result.evaluation is None else float(result.evaluation.final_coverage)
-        self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                         (result.key, result.status, result.error, result.planner, result.map_name,
+        self._insert_row((result.key, result.status, result.error, result.planner, result.map_name,
                           len(result.robots), final, float(result.cpu_s), float(result.total_s), written_at,
-                          json.dumps(meta, allow_nan=False), summary, exposure))
-        self._db.execute("INSERT OR REPLACE INTO curves VALUES (?, ?, ?)",
-                         (result.key, zlib.compress(spec_json.encode(), 9), energy))
-        self._db.execute("DELETE FROM claims WHERE key = ?", (result.key,))
+                          json.dumps(meta, allow_nan=False), summary, exposure),
+                         zlib.compress(spec_json.encode(), 9), energy)
+
+    def _insert_row(self, row: tuple, spec_blob: bytes, energy: bytes) -> None:
+        """One record as stored (``row``: the runs columns in ``_RUN_COLUMNS`` order), dropping its claim."""
+        self._db.execute(f"INSERT OR REPLACE INTO runs ({_RUN_COLUMNS}) VALUES ({','.join('?' * len(row))})", row)
+        self._db.execute("INSERT OR REPLACE INTO curves VALUES (?, ?, ?)", (row[0], spec_blob, energy))
+        self._db.execute("DELETE FROM claims WHERE key = ?", (row[0],))
 
     @_guarded
     def put(self, result: RunResult, spec: RunSpec | None = None) -> None:
@@ -618,11 +722,21 @@ class ResultStore:
     @_guarded(decoding=True)
     def summaries(self, keys: Iterable[str], *, exposure: bool = True) -> dict:
         """key -> :class:`RunSummary` for the given keys that are stored (no energy curve read;
-        ``exposure=False``: no detection data either, for coverage-only queries)."""
+        ``exposure=False``: no detection data either, for coverage-only queries). Summaries of
+        successful runs decoded earlier in this process are reused (``_DECODED``)."""
+        keys = list(keys)
+        where = str(self.path.resolve())
+        out = {k: hit for k in keys if (hit := _DECODED.get((where, k, exposure))) is not None}
         column = "exposure" if exposure else "NULL"
-        return {key: decode_summary(key, status, error, blob, exposure_blob)
-                for key, status, error, blob, exposure_blob in self._rows(
-                    f"SELECT key, status, error, summary, {column} FROM runs WHERE key IN ({{marks}})", keys)}
+        for key, status, error, blob, exposure_blob in self._rows(
+                f"SELECT key, status, error, summary, {column} FROM runs WHERE key IN ({{marks}})",
+                [k for k in keys if k not in out]):
+            out[key] = decode_summary(key, status, error, blob, exposure_blob)
+            if status == "ok":
+                if len(_DECODED) >= _DECODED_MAX:
+                    _DECODED.clear()
+                _DECODED[(where, key, exposure)] = out[key]
+        return out
 
     @_guarded(decoding=True)
     def get_many(self, keys: Iterable[str]) -> dict:
@@ -746,7 +860,7 @@ def _read_rows(db: sqlite3.Connection, sql: str, upper: int, batch: int = 64):
 
 
 def salvage(src: Path | str, out: Path | str) -> tuple[int, int]:
-    """Copy every readable run of the (possibly damaged, schema 1 or 2) store file ``src`` into
+    """Copy every readable run of the (possibly damaged, schema 1, 2 or 3) store file ``src`` into
     a new store file ``out``; returns (copied, lost). A record is lost when SQLite cannot read it
     or it does not decode (a damaged blob). ``src`` is only read. O(file size)."""
     src, out = Path(src), Path(out)
@@ -794,9 +908,13 @@ def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) ->
     v1 = "arrays" in columns
     if v1:
         sql = "SELECT rowid, key, meta, arrays, spec, written_at FROM runs WHERE rowid BETWEEN ? AND ?"
+        version = "1"
     else:
-        sql = ("SELECT rowid, key, status, error, meta, summary, exposure, written_at FROM runs "
-               "WHERE rowid BETWEEN ? AND ?")
+        sql = (f"SELECT rowid, {_RUN_COLUMNS} FROM runs WHERE rowid BETWEEN ? AND ?")
+        try:
+            version = db.execute("SELECT value FROM store_info WHERE name = 'schema_version'").fetchone()[0]
+        except (sqlite3.DatabaseError, TypeError):
+            version = SCHEMA_VERSION
     curves = {}
     if not v1:  # by rowid too: the key index may be what the damage hit
         try:
@@ -820,17 +938,20 @@ def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) ->
                     _, key, meta, blob, spec_json, written_at = item
                     result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
                 else:
-                    _, key, status, error, meta, summary, exposure, written_at = item
+                    key, status, error, written_at, meta, summary, exposure = (*item[1:4], *item[10:14])
                     spec_blob, energy = curves[key]
-                    result = decode_result(json.loads(meta), decode_summary(key, status, error, summary, exposure),
-                                           energy)
+                    decode = decode_summary if version == SCHEMA_VERSION else _decode_summary_v2
+                    result = decode_result(json.loads(meta), decode(key, status, error, summary, exposure), energy)
                     spec_json = zlib.decompress(spec_blob).decode()
                 if result.key != key:
                     raise ValueError("key mismatch")
             except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, TypeError, IndexError):
                 lost += 1
                 continue
-            dest._insert(result, spec_json, written_at)
+            if version == SCHEMA_VERSION:  # verbatim: re-encoding would coarsen the curves again
+                dest._insert_row(item[1:], spec_blob, energy)
+            else:
+                dest._insert(result, spec_json, written_at)
             copied += 1
         db_out.execute("COMMIT")
     return copied, lost

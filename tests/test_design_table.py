@@ -14,7 +14,7 @@ from milpdesign.design_table import build_design_table, study_runs
 from milpdesign.problem import Constraints, design_table_columns
 from milpdesign.study import Requirement, SimulationSettings, Study, Task, load_study
 from simulation.model import MapSpec, default_starts_xy
-from simulation.store import ResultStore
+from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore
 from simulation.tabulation import tabulate
 from tests.test_store import COVERAGE_CAP, fake_run
 
@@ -193,11 +193,22 @@ class FullDecode:
         self.path, self.get_many = store.path, store.get_many
 
 
-def assert_same_table(lean, full):
-    energy = [c for c in lean.columns if c.startswith("energy_wh_")]
-    assert lean.drop(columns=energy).equals(full.drop(columns=energy))  # times, feasibility, reasons exact
-    # the lean energies are float32 roundings of interpolating the stored float32 curves
-    np.testing.assert_allclose(lean[energy], full[energy], rtol=2 ** -23, atol=0)
+class InMemory:
+    """Runs as simulate() returned them, never stored (float64 times, full-precision curves)."""
+
+    def __init__(self, results: dict):
+        self.path, self.results = "memory", results
+
+    def get_many(self, keys):
+        return {k: self.results[k] for k in keys if k in self.results}
+
+
+def assert_same_table(lean, full, energy_rtol=2 ** -23, time_rtol=0.0):
+    """Equal tables: reasons and feasibility exact, times and energies to the given tolerances."""
+    numbers = [c for c in lean.columns if c.startswith("energy_wh_")] + ["time_s"]
+    assert lean.drop(columns=numbers).equals(full.drop(columns=numbers))
+    np.testing.assert_allclose(lean.time_s, full.time_s, rtol=time_rtol, atol=0)
+    np.testing.assert_allclose(lean[numbers[:-1]], full[numbers[:-1]], rtol=energy_rtol, atol=0)
 
 
 LEAN_TASKS = [Task(f"c{c}", (Requirement("M1", coverage=c),)) for c in (0.5, 0.9, 0.95, 0.98, 0.99, 1.0)] + [
@@ -220,9 +231,21 @@ def test_lean_summaries_on_real_runs(tmp_path):
     small = {"M1": MapSpec("M1", 200.0, 160.0),  # small maps keep the 20 real runs ~2 s
              "M2": MapSpec("M2", 120.0, 240.0, ((30.0, 40.0), (90.0, 120.0), (60.0, 200.0)))}
     study = dataclasses.replace(make_study(planners=("DARP",), tasks=tuple(LEAN_TASKS)), maps=small)
+    fresh = {}
+
+    def run_and_keep(spec):
+        fresh[spec.key] = simulate(spec)
+        return fresh[spec.key]
+
     with ResultStore(tmp_path / "r.sqlite") as store:
-        tabulate([s for *_, s in study_runs(study, CATALOG)], store, workers=1, progress=False, run_fn=simulate)
+        tabulate([s for *_, s in study_runs(study, CATALOG)], store, workers=1, progress=False, run_fn=run_and_keep)
         for task in LEAN_TASKS:
             lean = build_design_table(study, task, CATALOG, store)
-            assert_same_table(lean, build_design_table(study, task, CATALOG, FullDecode(store)))
+            # against the unstored runs: float32 times, energies at those times from float32 knots
+            assert_same_table(lean, build_design_table(study, task, CATALOG, InMemory(fresh)),
+                              energy_rtol=1e-6, time_rtol=2 ** -24)
+            # against the stored curves: M1 has no targets, so its curves are kept coarser
+            coarse = any(r.map == "M1" for r in task.requirements)
+            assert_same_table(lean, build_design_table(study, task, CATALOG, FullDecode(store)),
+                              energy_rtol=COVERAGE_ONLY_ENERGY_RTOL + 1e-6 if coarse else 2 ** -23)
         assert not lean.time_s.isna().any()

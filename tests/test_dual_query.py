@@ -45,7 +45,8 @@ def primal_least_cost(study, store, requirement, budgets):
 
 def _budget_grid(runs, n=4):
     """Time and cost budgets spread over the designs' own ranges (some too tight for any design)."""
-    times = sorted(r.robots[0].duration_s for _, _, results in runs.designs for r in results[:1])
+    times = sorted(float(np.max(t[np.isfinite(t)])) for _, _, results in runs.designs for r in results[:1]
+                   for t in [np.asarray(r.evaluation.coverage_times_s)])  # when each run covers its most
     costs = [c.point.cost_usd for c in runs.candidates(CATALOG, math.inf)]
     t_grid = np.quantile(times, np.linspace(0.1, 0.9, n))
     c_grid = np.quantile(costs, np.linspace(0.0, 0.8, n)) * 1.001

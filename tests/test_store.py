@@ -31,7 +31,7 @@ from simulation.errors import StoreError
 from simulation.evaluator import Evaluation
 from simulation.model import MapSpec, RobotSpec
 from simulation.run import RobotRun, RunResult, RunSpec, simplify_energy_curve
-from simulation.store import ResultStore, pack_arrays, unpack_arrays
+from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, SCHEMA_VERSION, ResultStore, pack_arrays, unpack_arrays
 from tests.fleets import robot
 
 REPO = Path(__file__).resolve().parent.parent
@@ -83,10 +83,11 @@ def slow_fake_run(spec: RunSpec) -> RunResult:
 
 def comparable(result: RunResult):
     """Everything of a result except wall-clock run times (which differ between executions); the
-    store keeps energy curves as float32, so curves compare after that rounding."""
+    store keeps energy curves and coverage times as float32, so they compare after that rounding."""
     meta, arrays = result.to_record()
     meta = {k: v for k, v in meta.items() if k not in ("runtimes_s", "total_s", "cpu_s")}
-    return meta, {k: (v.astype(np.float32) if k.startswith("energy") else v).tolist() for k, v in arrays.items()}
+    rounded = ("energy", "coverage_times_s")
+    return meta, {k: (v.astype(np.float32) if k.startswith(rounded) else v).tolist() for k, v in arrays.items()}
 
 
 def tiny_specs(n: int, planner: str = "AGD") -> list[RunSpec]:
@@ -329,12 +330,105 @@ def test_schema_1_store_migrates_in_place(tmp_path, capsys):
     results = [fake_run(s) for s in specs[:5]] + [RunResult(specs[5].key, "failed", "AGD", "W", error="boom")]
     write_v1_store(tmp_path / "r.sqlite", zip(results, specs))
     with ResultStore(tmp_path / "r.sqlite") as store:
-        assert "migrated 6 runs from store schema 1 to 2" in capsys.readouterr().err
+        assert f"migrated 6 runs from store schema 1 to {SCHEMA_VERSION}" in capsys.readouterr().err
         back = store.get_many([s.key for s in specs])
         assert [comparable(back[r.key]) for r in results] == [comparable(r) for r in results]
         assert store.spec_json(specs[0].key) == specs[0].canonical_json()
         assert store.failures() == {specs[5].key: "boom"}
         summary = store.summaries([specs[0].key])[specs[0].key]
-        assert summary.evaluation.time_to_coverage_s(0.95) == results[0].evaluation.time_to_coverage_s(0.95)
+        assert summary.evaluation.time_to_coverage_s(0.95) == np.float32(results[0].evaluation.time_to_coverage_s(0.95))
     with ResultStore(tmp_path / "r.sqlite") as store:  # migrated once
         assert len(store) == 6 and capsys.readouterr().err == ""
+
+
+# --- schema 2 stores migrate ----------------------------------------------------------------------
+def schema_2_records(result: RunResult) -> tuple:
+    """(summary, exposure, energy) blobs of ``result`` as schema 2 wrote them: a CRC-32, the JSON
+    header, raw float64 coverage times and float32 level energies; every curve at full precision."""
+    import json
+    import struct
+    import zlib
+    robots = [RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s, np.asarray(r.energy_t_s, np.float32),
+                       np.asarray(r.energy_wh, np.float32)) for r in result.robots]
+    energy = {}
+    for i, r in enumerate(robots):
+        energy[f"energy_t_s.{i}"], energy[f"energy_wh.{i}"] = r.energy_t_s, r.energy_wh
+    ev = result.evaluation
+    times = np.asarray(ev.coverage_times_s, float)
+    level, final = {}, {}
+    for r in robots:
+        e = np.where(times >= r.duration_s, r.final_energy_wh,
+                     np.interp(np.clip(times, 0.0, r.duration_s), r.energy_t_s, r.energy_wh))
+        level[r.robot_type] = np.maximum(level[r.robot_type], e) if r.robot_type in level else e
+        final[r.robot_type] = max(final.get(r.robot_type, 0.0), r.final_energy_wh)
+    info = {"final_coverage": float(ev.final_coverage), "types": list(level),
+            "final_energy_wh": [final[t] for t in level], "regular": True, "n_fractions": len(times)}
+    head = json.dumps(info).encode()
+    body = struct.pack("<I", len(head)) + head + times.astype("<f8").tobytes() + b"".join(
+        level[t].astype("<f4").tobytes() for t in level)
+    exposure = {"exposure_t_s": np.asarray(ev.exposure_t_s, float), "exposure": np.asarray(ev.exposure, float)}
+    return struct.pack("<I", zlib.crc32(body)) + body, pack_arrays(exposure, 9), pack_arrays(energy, 9)
+
+
+def curvy(result: RunResult) -> RunResult:
+    """``result`` with each robot's energy curve made quadratic (E = a t^2): many knots at ENERGY_RTOL."""
+    robots = []
+    for r in result.robots:
+        t = np.linspace(0.0, r.duration_s, 4000)
+        robots.append(dataclasses.replace(r, energy_t_s=t, energy_wh=r.energy_wh[-1] * (t / r.duration_s) ** 2))
+    knots = [simplify_energy_curve(r.energy_t_s, r.energy_wh) for r in robots]
+    robots = [dataclasses.replace(r, energy_t_s=t, energy_wh=e) for r, (t, e) in zip(robots, knots)]
+    return dataclasses.replace(result, robots=tuple(robots))
+
+
+def test_schema_2_store_migrates_to_what_a_fresh_store_holds(tmp_path, capsys):
+    """A migrated record is byte for byte what storing the run afresh gives (same summary, same
+    coarsened curves), so a migrated store and a re-simulated one give the same fronts."""
+    import json
+    import zlib
+    bare = MapSpec("B", 100.0, 60.0)  # no targets: its curves are coarsened
+    specs = tiny_specs(3) + [RunSpec.build(bare, "AGD", [robot("ground")] * 2, seed=9)]
+    results = [curvy(fake_run(s)) for s in specs]
+    db = sqlite3.connect(tmp_path / "old.sqlite")
+    from simulation.store import _SCHEMA
+    db.executescript(_SCHEMA + "INSERT INTO store_info VALUES ('schema_version', '2');")
+    for spec, result in zip(specs, results):
+        summary, exposure, energy = schema_2_records(result)
+        db.execute("INSERT INTO runs VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                   (result.key, "ok", "", result.planner, result.map_name, len(result.robots),
+                    float(result.evaluation.final_coverage), 0.05, 0.06, 1.0, json.dumps(result.to_record()[0]),
+                    summary, exposure))
+        db.execute("INSERT INTO curves VALUES (?,?,?)", (result.key, zlib.compress(spec.canonical_json().encode()), energy))
+    db.commit()
+    db.close()
+    with ResultStore(tmp_path / "old.sqlite") as old:
+        assert f"migrated 4 runs from store schema 2 to {SCHEMA_VERSION}" in capsys.readouterr().err
+    with ResultStore(tmp_path / "fresh.sqlite") as fresh:
+        for spec, result in zip(specs, results):
+            fresh.put(dataclasses.replace(result, cpu_s=0.05, total_s=0.06), spec)
+    read = "SELECT r.key, summary, exposure, energy FROM runs r JOIN curves c USING (key) ORDER BY r.key"
+    migrated, stored = (sqlite3.connect(tmp_path / f).execute(read).fetchall() for f in ("old.sqlite", "fresh.sqlite"))
+    assert migrated == stored
+    with ResultStore(tmp_path / "old.sqlite") as store:
+        back = store.get_many([s.key for s in specs])
+        coarse, full = back[specs[-1].key].robots[0], back[specs[0].key].robots[0]
+        assert len(coarse.energy_t_s) < len(curvy(fake_run(specs[-1])).robots[0].energy_t_s) / 2
+        assert len(full.energy_t_s) == len(results[0].robots[0].energy_t_s)  # a map with targets: untouched
+
+
+def test_coverage_only_curves_stay_within_their_tolerance_and_levels_stay_exact(tmp_path):
+    bare = MapSpec("B", 100.0, 60.0)
+    spec = RunSpec.build(bare, "AGD", [robot("ground")] * 2, seed=9)
+    result = curvy(fake_run(spec))
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.put(result, spec)
+        back, summary = store.get(spec.key), store.summaries([spec.key])[spec.key]
+    for before, after in zip(result.robots, back.robots):
+        taus = np.linspace(0.0, before.duration_s, 997)
+        exact = np.array([before.energy_at_wh(t) for t in taus])
+        stored = np.array([after.energy_at_wh(t) for t in taus])
+        assert np.all(np.abs(stored - exact) <= (COVERAGE_ONLY_ENERGY_RTOL + 1e-6) * exact + 1e-5)
+        assert np.any(np.abs(stored - exact) > 1e-5 * exact + 1e-5)  # really coarser than ENERGY_RTOL
+    tau = summary.evaluation.time_to_coverage_s(0.5)
+    exact = max(r.energy_at_wh(tau) for r in result.robots)
+    assert summary.energy_by_type_at(tau)["ground"] == pytest.approx(exact, rel=3e-7)  # levels from the full curves

@@ -17,7 +17,7 @@ from milpdesign.cli import main
 from milpdesign.design_table import study_runs
 from milpdesign.study import load_study
 from simulation.errors import StoreError
-from simulation.store import ResultStore, salvage
+from simulation.store import SCHEMA_VERSION, ResultStore, salvage
 from simulation.tabulation import tabulate
 from tests.test_store import comparable, fake_run
 
@@ -96,7 +96,7 @@ def test_store_check_reports_a_good_store(good_store, capsys):
     code = main(["store", "check", "--cache", str(good_store)])
     out = capsys.readouterr().out
     n = len(set(s.key for s in mini_specs()))
-    assert code == 0 and f"ok: schema 2, {n} runs ({n} ok, 0 failed)" in out
+    assert code == 0 and f"ok: schema {SCHEMA_VERSION}, {n} runs ({n} ok, 0 failed)" in out
 
 
 @pytest.mark.parametrize("damage", [truncate_half, garbage_in_the_middle])
