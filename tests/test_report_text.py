@@ -212,3 +212,25 @@ def test_run_with_a_catalog_without_ground_v2(tmp_path, capsys):
     text = (tmp_path / "reports" / "tiny" / "README.md").read_text()
     assert check_report_text(text) == []
     assert "ground V2" not in text and "ground V1" in text  # the front's example mixes aerial_m and ground V1
+
+
+def test_unchanged_figures_are_not_redrawn_and_changed_ones_are(tmp_path, monkeypatch):
+    """A second report from the same result re-plans nothing and rewrites none of the expensive
+    figures (each PNG carries the digest of its inputs); a figure of other inputs is redrawn."""
+    import milpdesign.report.examples as examples
+    from milpdesign.report.figures import plot_front_projections
+
+    catalog = load_catalog()
+    study = load_study("tests/data/mini.toml")
+    result = _synthetic_result(study, catalog)
+    out = tmp_path / study.name
+    write_study_report(result, catalog, out)
+    kept = ("planners.png", "trajectory.png", "front_projections.png")
+    before = {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept}
+    monkeypatch.setattr(examples, "plan_run", lambda spec: pytest.fail("re-planned an unchanged example"))
+    write_study_report(result, catalog, out)
+    assert {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept} == before
+    front = result.fronts[study.tasks[0].name]
+    path = out / "front_projections.png"
+    plot_front_projections({"fewer": Front(front.objectives, front.points[:2])}, path)
+    assert path.read_bytes() != before["front_projections.png"][1]

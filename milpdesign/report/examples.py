@@ -2,7 +2,8 @@
 
 The fleet comes from the study itself (a report passes a design of its front; without one,
 ``analysis.example_fleet`` picks from the study's design space), so any catalog works. These re-run
-a single (cheap) simulation for the picture; the fronts never depend on them.
+a single (cheap) simulation for the picture, only when the figure on disk was drawn from other runs
+(``figures.drawn_from``); the fronts never depend on them.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from ..catalog import Catalog
 from ..fleet import Fleet
 from ..study import Study
 from .analysis import example_coverage_target, example_fleet, example_map
-from .figures import plot_plans, plot_trajectory
+from .figures import drawn_from, inputs_digest, plot_plans, plot_trajectory
 
 
 def _specs(study: Study, catalog: Catalog, fleet: Fleet | None, planners) -> tuple[Fleet, list]:
@@ -32,18 +33,26 @@ def _specs(study: Study, catalog: Catalog, fleet: Fleet | None, planners) -> tup
 def plot_planner_comparison(study: Study, catalog: Catalog, out: Path, fleet: Fleet | None = None) -> Path:
     fleet, specs = _specs(study, catalog, fleet, study.planners)
     world = specs[0].world
-    return plot_plans(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out,
-                      title=f"{fleet.label} on {world.name} ({world.width_m:g} m x {world.height_m:g} m)")
+    title = f"{fleet.label} on {world.name} ({world.width_m:g} m x {world.height_m:g} m)"
+    digest = inputs_digest("planner comparison", [spec.key for spec in specs], title)
+    if drawn_from(out, digest):  # the same runs: re-planning would draw the same picture
+        return Path(out)
+    return plot_plans(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out, title=title,
+                      digest=digest)
 
 
 def plot_example_trajectory(study: Study, catalog: Catalog, planner: str, out: Path,
                             fleet: Fleet | None = None) -> Path:
     fleet, (spec,) = _specs(study, catalog, fleet, [planner])
+    title = f"{planner} plan for {fleet.label}, executed (Reeds-Shepp, time-optimal)"
+    target = example_coverage_target(study)
+    digest = inputs_digest("example trajectory", spec.key, title, target)
+    if drawn_from(out, digest):
+        return Path(out)
     world, robots = spec.world, list(spec.robots)
     trajectories = execute_plan(spec, plan_run(spec))
     first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], spec.cell_m)
     first_visit = first_visit[free_cell_mask(world, spec.cell_m)]  # a polygon map's area to cover
     t_s, fraction = coverage_curve(first_visit)
-    return plot_trajectory(world, robots, trajectories, t_s, fraction, out,
-                           title=f"{planner} plan for {fleet.label}, executed (Reeds-Shepp, time-optimal)",
-                           coverage_target=example_coverage_target(study))
+    return plot_trajectory(world, robots, trajectories, t_s, fraction, out, title=title, coverage_target=target,
+                           digest=digest)

@@ -1,9 +1,19 @@
 """Figures for the reports: front projections, planner waypoints, an executed trajectory.
 
 Every function writes one PNG and returns its path. Matplotlib runs headless (Agg).
+
+Unchanged figures are not redrawn. A figure whose inputs are expensive to recompute or to draw
+(the worked example re-plans and executes its runs, the projections draw hundreds of markers)
+carries in a PNG text chunk the digest of what it was drawn from (:func:`inputs_digest`: its
+inputs, the report package's source and the matplotlib version); when the file on disk already
+carries the digest of the new inputs (:func:`drawn_from`), the figure is left as it is. A warm
+``milpdesign run`` then redraws nothing it drew before, and a code change redraws everything.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import zlib
 from pathlib import Path
 
@@ -14,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from ..front import Front, FrontPoint  # noqa: E402
+from ..front import Front, FrontPoint, point_json  # noqa: E402
 from ..objectives import nondominated_mask  # noqa: E402
 
 PLANNER_COLOURS = {"AGD": "tab:blue", "DARP": "tab:orange", "MRTA": "tab:green"}
@@ -57,7 +67,13 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
 
     With one front and ``colour_by_planner``, colours are planners and markers fleet mixes; with several
     fronts, colours are fronts. ``annotate`` labels chosen points (e.g. cheapest, fastest, knee).
+    Not redrawn when ``path`` was drawn from the same inputs (module docstring).
     """
+    digest = inputs_digest("front projections", _front_inputs(fronts),
+                           {k: point_json(p) for k, p in (annotate or {}).items()}, colour_by_planner,
+                           projections, title)
+    if drawn_from(path, digest):
+        return Path(path)
     single = len(fronts) == 1 and colour_by_planner
     legend_rows = 2 + (1 if single else len(fronts))
     fig, axes = plt.subplots(1, len(projections), squeeze=False,
@@ -101,11 +117,12 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
     if title:
         fig.suptitle(title)
     fig.tight_layout(rect=(0, bottom, 1, 0.95 if title else 1))
-    return _save(fig, path)
+    return _save(fig, path, digest)
 
 
-def plot_plans(world, fleet, plans: list, path: Path, title: str = "") -> Path:
-    """Waypoints of several planners for one fleet, side by side, regions shaded per robot."""
+def plot_plans(world, fleet, plans: list, path: Path, title: str = "", digest: str | None = None) -> Path:
+    """Waypoints of several planners for one fleet, side by side, regions shaded per robot
+    (``digest``: of the inputs the plans came from, see :func:`drawn_from`)."""
     from shapely.geometry import MultiPolygon, Polygon
 
     fig, axes = plt.subplots(1, len(plans), figsize=(4.0 * len(plans), 6.2), squeeze=False)
@@ -132,13 +149,13 @@ def plot_plans(world, fleet, plans: list, path: Path, title: str = "") -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, digest)
 
 
 def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction, path: Path, title: str = "",
-                    coverage_target: float | None = None) -> Path:
+                    coverage_target: float | None = None, digest: str | None = None) -> Path:
     """Trajectories coloured by speed (left) and the fleet's coverage over time (right), with the
-    task's coverage threshold as a dashed line when it has one."""
+    task's coverage threshold as a dashed line when it has one (``digest``: see :func:`drawn_from`)."""
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 6), gridspec_kw={"width_ratios": [1, 1.2]})
     v_max = max(float(np.max(np.abs(t.v_mps))) for t in trajectories) or 1.0
     for traj in trajectories:
@@ -163,12 +180,46 @@ def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, digest)
 
 
-def _save(fig, path: Path) -> Path:
+DIGEST_KEY = "milpdesign-inputs"  # the PNG text chunk holding a figure's inputs digest
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """The report package's source and matplotlib's version: what draws the figures."""
+    h = hashlib.sha256(matplotlib.__version__.encode())
+    for source in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(source.read_bytes())
+    return h.hexdigest()
+
+
+def inputs_digest(kind: str, *inputs) -> str:
+    """Digest of a figure's kind and inputs (JSON values; anything else by ``str``) and of the
+    drawing code."""
+    text = json.dumps([kind, *inputs], sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256((_code_digest() + text).encode()).hexdigest()
+
+
+def drawn_from(path: Path | str, digest: str) -> bool:
+    """True when the PNG at ``path`` was drawn from inputs with this digest (reads its header only)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            return getattr(image, "text", {}).get(DIGEST_KEY) == digest
+    except (OSError, UnidentifiedImageError, SyntaxError, ValueError):
+        return False
+
+
+def _front_inputs(fronts: dict[str, Front]) -> list:
+    return [[label, [point_json(p) for p in front.points]] for label, front in fronts.items()]
+
+
+def _save(fig, path: Path, digest: str | None = None) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, metadata={DIGEST_KEY: digest} if digest else None)
     plt.close(fig)
     return path

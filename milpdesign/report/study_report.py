@@ -7,6 +7,7 @@ the invariants the text must satisfy.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -107,9 +108,6 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     ``plotly.min.js`` from ``out_dir``'s parent) for one study; return the README path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for old in out_dir.glob("*.png"):
-        if old.name != SCREENSHOT:
-            old.unlink()
     study = result.study
     first_task = study.tasks[0].name
     main = result.fronts[first_task]
@@ -157,7 +155,13 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     for label in result.comparisons:
         lines.append(f"- `{slug(label)}/front.csv`, `.json`: {label}.")
     readme = out_dir / "README.md"
-    readme.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    readme.write_text(text)
+    # figures are kept when drawn from the same inputs (figures.drawn_from); drop those this report no longer shows
+    shown = set(re.findall(r"\]\(([^)/]+\.png)\)", text))
+    for old in out_dir.glob("*.png"):
+        if old.name not in shown:
+            old.unlink()
     return readme
 
 
