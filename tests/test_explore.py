@@ -226,6 +226,9 @@ def test_filters_change_the_highlighted_set(pages, main_page):
     assert page.evaluate(dim) == len(everyone) - len(inside)
     assert page.evaluate("document.querySelectorAll('#table tbody tr').length") == len(inside)
     assert page.evaluate("explorer.csv().trim().split('\\n').length") == len(inside) + 1
+    # a cell a spreadsheet would evaluate as a formula stays text; numbers, even negative, stay numbers
+    cells = page.evaluate("['=1+2', '+x', '@SUM(A1)', '-cmd', 'a,b', 'AGD', -1.5].map(explorer.csvCell)")
+    assert cells == ["'=1+2", "'+x", "'@SUM(A1)", "'-cmd", '"a,b"', "AGD", "-1.5"]
     planner = front.points[inside[0]].planner
     page.click(f"#planner-{list(dict.fromkeys(p.planner for p in front.points)).index(planner)}")
     assert page.evaluate("explorer.highlighted()") == [i for i in inside if front.points[i].planner != planner]
