@@ -40,6 +40,7 @@ from typing import Sequence
 
 import networkx as nx
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
@@ -48,6 +49,8 @@ N_NEIGHBOURS = 8  # candidate list size of 2-opt / Or-opt
 N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
+_MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
+_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
 
 
 def path_length_m(points_xy: np.ndarray, start_xy: Sequence[float], order: np.ndarray) -> float:
@@ -109,16 +112,135 @@ def _christofides_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
     n = len(pts)
     nodes = np.vstack([pts, start[None, :]])  # node n is the start
     dist = cdist(nodes, nodes)
-    graph = nx.Graph()
-    iu, ju = np.triu_indices(n + 1, k=1)
-    graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
-    cycle = nx.approximation.christofides(graph, weight="weight")[:-1]
+    cycle = christofides_cycle(dist)[:-1]
     k = cycle.index(n)
     path = cycle[k + 1:] + cycle[:k]  # the waypoints after the start, around the cycle
     # Keep the direction whose dropped closing edge (last waypoint -> start) is the longer.
     if dist[path[0], n] > dist[path[-1], n]:
         path = path[::-1]
     return np.asarray(path, dtype=int)
+
+
+def christofides_cycle(dist: np.ndarray) -> list[int]:
+    """The closed tour ``networkx.approximation.christofides`` returns on the complete graph of
+    the symmetric distance matrix ``dist`` (nodes 0..m-1 added in index order), computed
+    without building that graph: the same tour, node for node, several times faster.
+
+    Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
+    stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
+    minimum-weight perfect matching, the Eulerian circuit of tree + matching (networkx's
+    ``eulerian_circuit`` on the multigraph built in networkx's order; the circuit depends on the
+    matching's edges, not on their order) and the shortcut to first visits. The matching is
+    :func:`_unique_min_matching` when that certifies it as the only optimum (then networkx's exact
+    blossom algorithm returns it too); otherwise networkx's own ``min_weight_matching`` on the
+    same graph decides. O(m^2 log m) plus the matching; the tests compare it with networkx.
+    """
+    m = len(dist)
+    iu, ju = np.triu_indices(m, k=1)
+    weights = dist[iu, ju]
+    parent = list(range(m))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    adjacency = [[] for _ in range(m)]  # tree neighbours in Kruskal order, as networkx stores them
+    n_tree = 0
+    for e in np.argsort(weights, kind="stable").tolist():
+        u, v = int(iu[e]), int(ju[e])
+        ru, rv = root(u), root(v)
+        if ru != rv:
+            parent[ru] = rv
+            adjacency[u].append(v)
+            adjacency[v].append(u)
+            n_tree += 1
+            if n_tree == m - 1:
+                break
+    tree_edges = [(u, v) for u in range(m) for v in adjacency[u] if v > u]  # networkx's EdgeView order
+    odd = [u for u in range(m) if len(adjacency[u]) % 2]
+    matching = _unique_min_matching(dist, odd)
+    if matching is None:
+        matching = _networkx_min_matching(dist, odd)
+    graph = nx.MultiGraph()
+    graph.add_edges_from(tree_edges)
+    graph.add_edges_from(matching)
+    cycle, seen = [], set()
+    for u, v in nx.eulerian_circuit(graph):  # shortcut: each node at its first visit
+        if v in seen:
+            continue
+        if not cycle:
+            cycle.append(u)
+            seen.add(u)
+        cycle.append(v)
+        seen.add(v)
+    cycle.append(cycle[0])
+    return cycle
+
+
+def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]] | None:
+    """The minimum-weight perfect matching of the nodes ``odd`` (an even count k) under ``dist``
+    when it is certified to be the only matching within ``_MATCHING_GAP_M`` of the optimum;
+    None for a tie or near-tie, or above ``_MATCHING_DP_MAX_NODES`` nodes.
+
+    Exact dynamic programme over node subsets: the best and second-best weight of a perfect
+    matching of subset S pair S's lowest node i with each j in S, over the best and second-best
+    of S - {i, j} (distinct j or distinct rest give distinct matchings). One vectorised pass per
+    lowest node i, O(k 2^k). When the second-best weight exceeds the best by more than the gap
+    the optimum is unique, so any exact algorithm (networkx's blossom one included) returns it.
+    """
+    k = len(odd)
+    if k > _MATCHING_DP_MAX_NODES:
+        return None
+    w = dist[np.ix_(odd, odd)]
+    best = np.full(1 << k, np.inf)
+    second = np.full(1 << k, np.inf)
+    best[0] = 0.0
+    for i in range(k - 2, -1, -1):
+        rest = np.arange(1 << (k - 1 - i)) << (i + 1)  # every subset of the nodes above i
+        j = np.arange(i + 1, k)[:, None]
+        has = (rest[None, :] >> j) & 1 == 1
+        without = np.where(has, rest[None, :] ^ (1 << j), 0)
+        first = np.where(has, w[i, i + 1:, None] + best[without], np.inf)  # (j, subset)
+        other = np.where(has, w[i, i + 1:, None] + second[without], np.inf)
+        lowest = np.argmin(first, axis=0)
+        columns = np.arange(len(rest))
+        runner_up = np.partition(first, 1, axis=0)[1] if k - 1 - i > 1 else np.full(len(rest), np.inf)
+        best[rest | (1 << i)] = first[lowest, columns]
+        second[rest | (1 << i)] = np.minimum(runner_up, other[lowest, columns])
+    full = (1 << k) - 1
+    if not second[full] > best[full] + _MATCHING_GAP_M:
+        return None
+    pairs, mask = [], full
+    while mask:
+        i = (mask & -mask).bit_length() - 1
+        j = min((j for j in range(i + 1, k) if mask >> j & 1),
+                key=lambda j: w[i, j] + best[mask ^ (1 << i) ^ (1 << j)])
+        pairs.append((odd[i], odd[j]))
+        mask ^= (1 << i) | (1 << j)
+    return pairs
+
+
+def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> set:
+    """networkx's minimum-weight perfect matching of the complete graph on ``odd``, built as
+    christofides builds it (the odd nodes' subgraph of the complete graph, in index order)."""
+    pairs = [(u, v) for a, u in enumerate(odd) for v in odd[a + 1:]]
+    weights = [float(dist[u, v]) for u, v in pairs]
+    # min_weight_matching's own transformation, into a graph with plain-dict lookups (its blossom
+    # algorithm reads G[v][w] ~10^4 times): the same edges in the same order, so the same result.
+    top = 1 + max(weights)
+    graph = _PlainLookupGraph()
+    graph.add_weighted_edges_from((u, v, top - w) for (u, v), w in zip(pairs, weights))
+    return nx.max_weight_matching(graph, maxcardinality=True, weight="weight")
+
+
+class _PlainLookupGraph(nx.Graph):
+    """A networkx Graph whose ``G[u]`` is the adjacency dict itself instead of a read-only view
+    (a read-only caller sees the same data, several Python calls cheaper per lookup)."""
+
+    def __getitem__(self, node):
+        return self._adj[node]
 
 
 def _nearest_neighbour_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
