@@ -63,7 +63,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, label as label_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 import shapely
@@ -250,13 +250,10 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     log_eval = np.log(np.maximum(distance, 1e-3))
     if allowed is not None:
         log_eval[~allowed] = np.inf
-    # 4-neighbour pairs of the grid, for one connected-components pass over all regions at once.
-    grid = np.arange(n_cells).reshape(shape)
-    pair_u = np.concatenate([grid[:, :-1].ravel(), grid[:-1, :].ravel()])
-    pair_v = np.concatenate([grid[:, 1:].ravel(), grid[1:, :].ravel()])
-    if free is not None:  # obstacle cells join no region
-        both = free[pair_u] & free[pair_v]
-        pair_u, pair_v = pair_u[both], pair_v[both]
+    # Links between 4-neighbour cells that may join one region (both free), for one labelling
+    # pass over all regions at once (see _region_components).
+    free_grid = np.ones(shape, bool) if free is None else free.reshape(shape)
+    linkable = (free_grid[:, :-1] & free_grid[:, 1:], free_grid[:-1, :] & free_grid[1:, :])
     threshold = 1.0
     max_threshold = max(2.0, max_imbalance_fraction * float(targets.min()))
     best_imbalance, best_assignment = np.inf, None
@@ -268,10 +265,7 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         if free is not None:
             assignment[~free] = -1
         counts = np.bincount(assignment if free is None else assignment[free], minlength=n_robots)
-        same = assignment[pair_u] == assignment[pair_v]
-        adjacency = coo_matrix((np.ones(np.count_nonzero(same)), (pair_u[same], pair_v[same])),
-                               shape=(n_cells, n_cells))
-        _, component = connected_components(adjacency, directed=False)
+        component = _region_components(assignment.reshape(shape), linkable)
         _, first_cell = np.unique(component, return_index=True)
         owner = assignment[first_cell]
         if free is None:
@@ -296,16 +290,19 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         gain = np.where(error * previous_error < 0, 0.5 * gain, np.minimum(1.2 * gain, balance_gain))
         previous_error = error
         log_eval += np.log1p(gain * error)[:, None]
-        for robot in np.flatnonzero(n_components > 1):
+        split = np.flatnonzero(n_components > 1)
+        if len(split):  # all disconnected regions at once (row k: robot split[k])
+            own = assignment[None, :] == split[:, None]
             if anchored is None:
-                home = (component == component[start_flat[robot]]).reshape(shape)
+                home = component[None, :] == component[start_flat[split]][:, None]
             else:
-                home = ((assignment == robot) & anchored[component]).reshape(shape)
-            stray = (assignment == robot).reshape(shape) & ~home
-            gap = (distance_transform_edt(~home) - distance_transform_edt(~stray)).ravel()
-            span = gap.max() - gap.min()
-            if span > 0:
-                log_eval[robot] += np.log1p(connectivity_variation * (2.0 * (gap - gap.min()) / span - 1.0))
+                home = own & anchored[component][None, :]
+            gap = _distance_to_cells(home, shape) - _distance_to_cells(own & ~home, shape)
+            low = gap.min(axis=1)
+            span = gap.max(axis=1) - low
+            keep = span > 0
+            log_eval[split[keep]] += np.log1p(connectivity_variation * (
+                2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
         log_eval += np.log1p(rng.uniform(-random_level, random_level, size=log_eval.shape))
         # one common factor for every robot: the argmin is unchanged
         log_eval -= log_eval.max() if allowed is None else log_eval[allowed].max()
@@ -313,6 +310,38 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     if allowed is not None:
         assignment = _respect_allowed(assignment, allowed, n_cols)
     return DarpPartition(assignment, start_cells_used, iteration, threshold, False, True, targets)
+
+
+def _distance_to_cells(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Euclidean distance (cell units) of every cell to the nearest set cell of each row of
+    ``masks`` (k, n_cells), each with a set cell: row k is ``distance_transform_edt(~mask_k)``.
+
+    One transform of the k grids stacked along a third axis whose spacing exceeds any in-grid
+    distance, so each cell's nearest set cell lies in its own grid; the distance then adds an
+    exact 0.0 across the stack, so the values are those of the k separate transforms bit for bit
+    (a test checks it), at ~1.4x less cost on DARP's small grids.
+    """
+    n_rows, n_cols = shape
+    spacing = 2.0 * (n_rows + n_cols)
+    stacked = distance_transform_edt(~masks.reshape(len(masks), n_rows, n_cols), sampling=(spacing, 1.0, 1.0))
+    return stacked.reshape(len(masks), -1)
+
+
+def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Flat component label (0..c-1) of every cell: the 4-connected components of the cells of
+    equal assignment, neighbours joined only where ``linkable`` (horizontal, vertical) allows.
+
+    One ``scipy.ndimage.label`` pass on a (2 r - 1) x (2 c - 1) image: cells at even positions,
+    the pixel between two neighbours set when they share a robot (and may be linked), corner
+    pixels clear. O(cells), with no sparse graph to build.
+    """
+    n_rows, n_cols = assignment.shape
+    image = np.zeros((2 * n_rows - 1, 2 * n_cols - 1), bool)
+    image[::2, ::2] = True
+    image[::2, 1::2] = (assignment[:, :-1] == assignment[:, 1:]) & linkable[0]
+    image[1::2, ::2] = (assignment[:-1, :] == assignment[1:, :]) & linkable[1]
+    labels, _ = label_components(image)
+    return labels[::2, ::2].ravel() - 1
 
 
 def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -> np.ndarray:
