@@ -36,6 +36,7 @@ Example:
 """
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Sequence
 
@@ -67,7 +68,7 @@ class _ConvexBoundary:
     def _edge_at(self, s: float) -> tuple[int, float]:
         """Edge index and offset along it of boundary parameter s (wrapped)."""
         s = s % self.perimeter
-        k = int(np.searchsorted(self.s_vertex, s, side="right")) - 1
+        k = bisect.bisect_right(self.s_vertex, s) - 1  # numpy's searchsorted would copy the list per call
         return k, min(s - self.s_vertex[k], self.edge_len[k])
 
     def point(self, s: float) -> tuple[float, float]:

@@ -49,6 +49,7 @@ N_NEIGHBOURS = 8  # candidate list size of 2-opt / Or-opt
 N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
+_TABLE_MAX_NODES = 130  # local searches up to this many nodes look distances up in a table
 _MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
 _MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
 
@@ -302,8 +303,16 @@ class _LocalSearch:
         # Drop each node itself explicitly: with coincident points it need not come first.
         self.neigh = [[c for c in row if c != a][:k] for a, row in enumerate(idx.tolist())]
         self.neigh.append([])  # the dummy end node has no geometric neighbours
+        if self.n + 2 <= _TABLE_MAX_NODES:
+            # Small tours are searched many times (kicks): tabulate d once, the same expression
+            # per entry, so every lookup returns exactly what the method computes.
+            table = [[math.hypot(xa - xb, ya - yb) for xb, yb in zip(self.xs, self.ys)] + [0.0]
+                     for xa, ya in zip(self.xs, self.ys)]
+            table.append([0.0] * (self.n + 2))
+            self.d = lambda a, b: table[a][b]
 
     def d(self, a: int, b: int) -> float:
+        """Distance between nodes a and b, metres (0 to or from the dummy end node)."""
         if a > self.n or b > self.n:  # the dummy end node
             return 0.0
         return math.hypot(self.xs[a] - self.xs[b], self.ys[a] - self.ys[b])
