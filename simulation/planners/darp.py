@@ -63,7 +63,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt, label as label_components
+from scipy.ndimage import distance_transform_edt, generate_binary_structure, label as label_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 import shapely
@@ -75,6 +75,7 @@ from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
 MIN_CELL_SHARE = 0.01  # a cell is free for a robot when this share of it is area its kind covers
+_FOUR_NEIGHBOURS = generate_binary_structure(2, 1)  # label()'s default, passed to skip rebuilding it
 
 
 @dataclass(frozen=True)
@@ -297,7 +298,8 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
                 home = component[None, :] == component[start_flat[split]][:, None]
             else:
                 home = own & anchored[component][None, :]
-            gap = _distance_to_cells(home, shape) - _distance_to_cells(own & ~home, shape)
+            distance = _distance_to_cells(np.vstack([home, own & ~home]), shape)
+            gap = distance[:len(split)] - distance[len(split):]
             low = gap.min(axis=1)
             span = gap.max(axis=1) - low
             keep = span > 0
@@ -340,7 +342,7 @@ def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.nd
     image[::2, ::2] = True
     image[::2, 1::2] = (assignment[:, :-1] == assignment[:, 1:]) & linkable[0]
     image[1::2, ::2] = (assignment[:-1, :] == assignment[1:, :]) & linkable[1]
-    labels, _ = label_components(image)
+    labels, _ = label_components(image, _FOUR_NEIGHBOURS)
     return labels[::2, ::2].ravel() - 1
 
 

@@ -1,0 +1,119 @@
+"""CPU seconds per run by stage (planner / executor / evaluator) against fleet size, side by side
+with a baseline checkout (e.g. main), for the paper's planners AGD, DARP and MRTA.
+
+    python benchmarks/bench_run_cpu.py --baseline ../main [--sizes 2,6,9,14] [--runs 8] [--rounds 2]
+
+Runs: for each fleet size, a seeded sample of ``--runs`` fleets of that size from a Case Study I
+variant with up to 5 robots per type (15 in all; k <= 9 robots are Case Study I fleets), on M1.
+Each side (this checkout, the baseline) runs every sample in its own process: plan
+(``simulation.run.plan_run``), execute (``execute_plan``), evaluate, as ``simulate`` does, timing
+each stage with ``time.process_time``. Sides alternate for ``--rounds`` rounds and each figure is
+the best round (the machine is shared). Prints mean CPU-s per run by stage, the total (stages +
+energy-curve simplification, i.e. a whole simulate) and the ratio baseline / this.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PLANNERS = ("AGD", "DARP", "MRTA")
+STAGES = ("planner", "executor", "evaluator", "total")
+
+
+def sample(sizes: list[int], runs: int, seed: int) -> dict:
+    """(planner, size) -> run specs, the same on both sides (built from this checkout's study)."""
+    import numpy as np
+    from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
+    from milpdesign.design_table import study_runs
+    from milpdesign.study import load_study
+    base = load_study("cs1")
+    constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
+    specs = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), load_catalog())]
+    rng = np.random.default_rng(seed)
+    out = {}
+    for planner in PLANNERS:
+        for size in sizes:
+            pool = [s for s in specs if s.planner == planner and len(s.robots) == size]
+            out[(planner, size)] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
+    return out
+
+
+def measure(specs_file: str, out_file: str) -> None:
+    """Child process: CPU per stage of every run, with the code on sys.path."""
+    import pickle
+    import time
+    from simulation.evaluator import evaluate
+    from simulation.run import execute_plan, plan_run, simplify_energy_curve
+    with open(specs_file, "rb") as f:
+        cells = pickle.load(f)
+    plan_run(next(iter(cells.values()))[0])  # imports and first-call costs out of the figures
+    out = {}
+    for (planner, size), specs in cells.items():
+        totals = dict.fromkeys(STAGES, 0.0)
+        for spec in specs:
+            t0 = time.process_time()
+            plan = plan_run(spec)
+            t1 = time.process_time()
+            trajectories = execute_plan(spec, plan)
+            t2 = time.process_time()
+            evaluate(spec.world, list(spec.robots), trajectories, cell_m=spec.cell_m, dt_s=spec.dt_s)
+            t3 = time.process_time()
+            for traj in trajectories:
+                simplify_energy_curve(traj.t_s, traj.energy_wh)
+            t4 = time.process_time()
+            for stage, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t0)):
+                totals[stage] += dt
+        out[f"{planner}:{size}"] = {k: v / len(specs) for k, v in totals.items()}
+    with open(out_file, "w") as f:
+        json.dump(out, f)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", required=True, type=Path, help="checkout whose code is the baseline")
+    parser.add_argument("--sizes", default="2,6,9,14")
+    parser.add_argument("--runs", type=int, default=8, help="fleets per planner and size")
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--measure", nargs=2, help=argparse.SUPPRESS)  # child mode
+    args = parser.parse_args()
+    if args.measure:
+        measure(*args.measure)
+        return
+    import pickle
+    import tempfile
+    sys.path.insert(0, str(ROOT))
+    sizes = [int(s) for s in args.sizes.split(",")]
+    cells = sample(sizes, args.runs, args.seed)
+    best = {"this": {}, "baseline": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        specs_file = str(Path(tmp) / "specs.pkl")
+        with open(specs_file, "wb") as f:
+            pickle.dump(cells, f)
+        for _ in range(args.rounds):
+            for side, root in (("baseline", args.baseline.resolve()), ("this", ROOT)):
+                out_file = str(Path(tmp) / f"{side}.json")
+                subprocess.run([sys.executable, str(Path(__file__).resolve()), "--baseline", str(root),
+                                "--measure", specs_file, out_file],
+                               cwd=root, env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}, check=True)
+                with open(out_file) as f:
+                    for cell, figures in json.load(f).items():
+                        old = best[side].get(cell)
+                        best[side][cell] = figures if old is None or figures["total"] < old["total"] else old
+    print(f"CPU-s per run, mean of {args.runs} fleets per cell, best of {args.rounds} rounds; ratio = baseline / this")
+    print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
+    for planner in PLANNERS:
+        for size in sizes:
+            cell = f"{planner}:{size}"
+            a, b = best["baseline"][cell], best["this"][cell]
+            row = " ".join(f"{a[s]:14.4f} {b[s]:14.4f}" for s in STAGES)
+            print(f"{planner:8} {size:6d} {row} {a['total'] / b['total']:6.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+"""The planners' fast kernels against the computations they replace: each must give the same
+values bit for bit (the paper's planners keep their plans, hence the stored run keys)."""
+from __future__ import annotations
+
+import itertools
+
+import networkx as nx
+import numpy as np
+import pytest
+from scipy.ndimage import distance_transform_edt
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial.distance import cdist
+
+from simulation.planners import darp, partition, tour
+
+
+def _points(case: int, rng: np.random.Generator) -> np.ndarray:
+    """Scattered points, an axis-aligned grid (ties everywhere) or a rotated grid."""
+    m = int(rng.integers(3, 62))
+    side = int(np.ceil(np.sqrt(m)))
+    grid = np.array([(10.0 * i, 7.0 * j) for i in range(side) for j in range(side)])[:m]
+    if case % 3 == 0:
+        return rng.uniform(0.0, 100.0, size=(m, 2))
+    if case % 3 == 1:
+        return grid
+    angle = rng.uniform(0.0, np.pi)
+    return grid @ np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _networkx_christofides(dist: np.ndarray) -> list[int]:
+    graph = nx.Graph()
+    iu, ju = np.triu_indices(len(dist), k=1)
+    graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
+    return nx.approximation.christofides(graph, weight="weight")
+
+
+@pytest.mark.parametrize("case", range(45))
+def test_christofides_cycle_is_networkx_tour(case):
+    dist = cdist(*[_points(case, np.random.default_rng(case))] * 2)
+    assert tour.christofides_cycle(dist) == _networkx_christofides(dist)
+
+
+def _brute_force_matchings(w: np.ndarray) -> list[tuple[float, frozenset]]:
+    def matchings(nodes):
+        if not nodes:
+            yield []
+            return
+        first, rest = nodes[0], nodes[1:]
+        for k, other in enumerate(rest):
+            for tail in matchings(rest[:k] + rest[k + 1:]):
+                yield [(first, other)] + tail
+    return sorted((sum(w[i, j] for i, j in m), frozenset(m)) for m in matchings(list(range(len(w)))))
+
+
+@pytest.mark.parametrize("case", range(20))
+def test_unique_min_matching_is_the_optimum_or_declines_a_tie(case):
+    rng = np.random.default_rng(100 + case)
+    k = 2 * int(rng.integers(1, 6))
+    pts = rng.uniform(0, 50, size=(k, 2)) if case % 2 else rng.integers(0, 4, size=(k, 2)).astype(float)
+    dist = cdist(pts, pts)
+    found = tour._unique_min_matching(dist, list(range(k)))
+    ranked = _brute_force_matchings(dist)
+    unique = len(ranked) == 1 or ranked[1][0] > ranked[0][0] + tour._MATCHING_GAP_M
+    if unique:
+        assert found is not None and frozenset(found) == ranked[0][1]
+    else:
+        assert found is None
+
+
+def test_unique_min_matching_declines_the_square():
+    square = np.array([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)])  # two optimal matchings
+    assert tour._unique_min_matching(cdist(square, square), [0, 1, 2, 3]) is None
+    wide = square * [2.0, 1.0]  # now the short sides pair up, uniquely
+    assert sorted(tour._unique_min_matching(cdist(wide, wide), [0, 1, 2, 3])) == [(0, 2), (1, 3)]
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_networkx_min_matching_on_plain_lookup_graph_is_networkx_matching(case):
+    rng = np.random.default_rng(200 + case)
+    pts = rng.uniform(0, 100, size=(40, 2))
+    dist = cdist(pts, pts)
+    odd = sorted(rng.choice(40, size=18, replace=False).tolist())
+    graph = nx.Graph()
+    graph.add_weighted_edges_from((u, v, float(dist[u, v])) for a, u in enumerate(odd) for v in odd[a + 1:])
+    reference = nx.min_weight_matching(graph, weight="weight")
+    assert {frozenset(e) for e in tour._networkx_min_matching(dist, odd)} == {frozenset(e) for e in reference}
+
+
+@pytest.mark.parametrize("case", range(8))
+def test_tabulated_local_search_is_the_computed_one(case):
+    rng = np.random.default_rng(300 + case)
+    pts = _points(case, rng)
+    start = rng.uniform(0, 50, size=2)
+    fast = tour._LocalSearch(pts, start)
+    slow = tour._LocalSearch(pts, start)
+    assert "d" in vars(fast)  # small: the table is in use
+    del slow.d  # back to the method
+    n = len(pts)
+    for a, b in itertools.product(range(n + 2), repeat=2):
+        assert fast.d(a, b) == slow.d(a, b)
+    order = rng.permutation(n)
+    assert fast.improve(order).tolist() == slow.improve(order).tolist()
+    seeded = fast.improve(order)
+    assert (fast.kick(seeded, np.random.default_rng(case)).tolist()
+            == slow.kick(seeded, np.random.default_rng(case)).tolist())
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_distance_to_cells_is_the_distance_transform(case):
+    rng = np.random.default_rng(400 + case)
+    n_rows, n_cols = (int(v) for v in rng.integers(1, 30, size=2))
+    masks = rng.random((int(rng.integers(1, 8)), n_rows * n_cols)) < rng.uniform(0.005, 0.5)
+    masks[np.arange(len(masks)), rng.integers(0, n_rows * n_cols, size=len(masks))] = True
+    expected = np.array([distance_transform_edt(~m.reshape(n_rows, n_cols)).ravel() for m in masks])
+    got = darp._distance_to_cells(masks, (n_rows, n_cols))
+    assert got.dtype == expected.dtype and np.array_equal(got, expected)
+
+
+def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal up to renaming of the labels."""
+    pairs = set(zip(a.tolist(), b.tolist()))
+    return len(pairs) == len(set(a.tolist())) == len(set(b.tolist()))
+
+
+@pytest.mark.parametrize("case", range(30))
+def test_region_components_are_the_connected_components(case):
+    rng = np.random.default_rng(500 + case)
+    n_rows, n_cols = (int(v) for v in rng.integers(1, 25, size=2))
+    assignment = rng.integers(0, int(rng.integers(1, 5)), size=(n_rows, n_cols))
+    free = rng.random((n_rows, n_cols)) > (0.2 if case % 2 else 0.0)
+    linkable = (free[:, :-1] & free[:, 1:], free[:-1, :] & free[1:, :])
+    got = darp._region_components(assignment, linkable)
+    grid = np.arange(n_rows * n_cols).reshape(n_rows, n_cols)
+    u = np.concatenate([grid[:, :-1].ravel(), grid[:-1, :].ravel()])
+    v = np.concatenate([grid[:, 1:].ravel(), grid[1:, :].ravel()])
+    flat, ok = assignment.ravel(), np.concatenate([linkable[0].ravel(), linkable[1].ravel()])
+    keep = ok & (flat[u] == flat[v])
+    graph = coo_matrix((np.ones(keep.sum()), (u[keep], v[keep])), shape=(flat.size, flat.size))
+    expected = connected_components(graph, directed=False)[1]
+    assert got.min() == 0 and got.max() == expected.max()
+    assert _same_partition(got, expected)
+
+
+def test_boundary_edge_lookup_matches_searchsorted():
+    rng = np.random.default_rng(7)
+    vertices = [(0.0, 0.0), (400.0, 0.0), (400.0, 800.0), (130.0, 800.0), (0.0, 300.0)]
+    boundary = partition._ConvexBoundary(vertices)
+    probes = list(rng.uniform(-boundary.perimeter, 2 * boundary.perimeter, 200)) + boundary.s_vertex
+    for s in probes:
+        wrapped = s % boundary.perimeter
+        k = int(np.searchsorted(boundary.s_vertex, wrapped, side="right")) - 1
+        assert boundary._edge_at(s) == (k, min(wrapped - boundary.s_vertex[k], boundary.edge_len[k]))
