@@ -129,9 +129,9 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
 
     Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
     stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
-    minimum-weight perfect matching, the Eulerian circuit of tree + matching (networkx's
-    ``eulerian_circuit`` on the multigraph built in networkx's order; the circuit depends on the
-    matching's edges, not on their order) and the shortcut to first visits. The matching is
+    minimum-weight perfect matching, the Eulerian circuit of tree + matching that networkx's
+    ``eulerian_circuit`` walks on the multigraph christofides builds (:func:`_euler_circuit_nodes`;
+    it depends on the matching's edges, not on their order) and the shortcut to first visits. The matching is
     :func:`_unique_min_matching` when that certifies it as the only optimum (then networkx's exact
     blossom algorithm returns it too); otherwise networkx's own ``min_weight_matching`` on the
     same graph decides. O(m^2 log m) plus the matching; the tests compare it with networkx.
@@ -164,20 +164,54 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
     matching = _unique_min_matching(dist, odd)
     if matching is None:
         matching = _networkx_min_matching(dist, odd)
-    graph = nx.MultiGraph()
-    graph.add_edges_from(tree_edges)
-    graph.add_edges_from(matching)
     cycle, seen = [], set()
-    for u, v in nx.eulerian_circuit(graph):  # shortcut: each node at its first visit
-        if v in seen:
-            continue
-        if not cycle:
-            cycle.append(u)
-            seen.add(u)
-        cycle.append(v)
-        seen.add(v)
+    for node in _euler_circuit_nodes(tree_edges + [tuple(e) for e in matching]):
+        if node not in seen:  # shortcut: each node at its first visit
+            cycle.append(node)
+            seen.add(node)
     cycle.append(cycle[0])
     return cycle
+
+
+def _euler_circuit_nodes(edges: list[tuple[int, int]]) -> list[int]:
+    """The nodes, in order, of the Eulerian circuit ``networkx.eulerian_circuit`` walks on the
+    MultiGraph built by adding ``edges`` in order (each node's degree even, the graph connected).
+
+    networkx's circuit takes, at each step, the current node's first neighbour in adjacency
+    order, in the copy it walks: ``MultiGraph.copy`` re-adds the edges node by node, so a node's
+    neighbours become those earlier in node order (in that order) and then its own later
+    neighbours in their original order. Parallel edges are a count (which key goes first does
+    not change the nodes). Hierholzer's stack walk as networkx does it, O(edges).
+    """
+    original: dict[int, dict[int, list[int]]] = {}
+    for u, v in edges:
+        for a in (u, v):
+            original.setdefault(a, {})
+        if v in original[u]:
+            original[u][v][0] += 1
+        else:
+            original[u][v] = original[v][u] = [1]  # shared, as networkx shares the key dict
+    adjacency: dict[int, dict[int, list[int]]] = {a: {} for a in original}
+    for u, neighbours in original.items():
+        for v, count in neighbours.items():
+            if v not in adjacency[u]:
+                adjacency[u][v] = adjacency[v][u] = [count[0]]
+    stack, walk = [next(iter(adjacency))], []
+    while stack:
+        here = stack[-1]
+        neighbours = adjacency[here]
+        if not neighbours:
+            walk.append(here)
+            stack.pop()
+            continue
+        there = next(iter(neighbours))
+        stack.append(there)
+        count = neighbours[there]
+        count[0] -= 1
+        if not count[0]:
+            del neighbours[there]
+            del adjacency[there][here]
+    return walk
 
 
 def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]] | None:
