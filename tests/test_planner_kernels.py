@@ -110,6 +110,8 @@ def test_tabulated_local_search_is_the_computed_one(case):
 def test_distance_to_cells_is_the_distance_transform(case):
     rng = np.random.default_rng(400 + case)
     n_rows, n_cols = (int(v) for v in rng.integers(1, 30, size=2))
+    if case % 4 == 3:  # above the table's size limit: the stacked transform
+        n_rows, n_cols = darp._TABLE_MAX_CELLS // n_cols + 1, n_cols
     masks = rng.random((int(rng.integers(1, 8)), n_rows * n_cols)) < rng.uniform(0.005, 0.5)
     masks[np.arange(len(masks)), rng.integers(0, n_rows * n_cols, size=len(masks))] = True
     expected = np.array([distance_transform_edt(~m.reshape(n_rows, n_cols)).ravel() for m in masks])

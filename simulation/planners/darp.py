@@ -58,6 +58,7 @@ Deterministic for a given seed (numpy ``default_rng(seed)`` drives R_i and the S
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -75,6 +76,7 @@ from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
 MIN_CELL_SHARE = 0.01  # a cell is free for a robot when this share of it is area its kind covers
+_TABLE_MAX_CELLS = 512  # grids up to this size get region distances from a table (see _distance_to_cells)
 _FOUR_NEIGHBOURS = generate_binary_structure(2, 1)  # label()'s default, passed to skip rebuilding it
 
 
@@ -318,15 +320,32 @@ def _distance_to_cells(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Euclidean distance (cell units) of every cell to the nearest set cell of each row of
     ``masks`` (k, n_cells), each with a set cell: row k is ``distance_transform_edt(~mask_k)``.
 
-    One transform of the k grids stacked along a third axis whose spacing exceeds any in-grid
-    distance, so each cell's nearest set cell lies in its own grid; the distance then adds an
-    exact 0.0 across the stack, so the values are those of the k separate transforms bit for bit
-    (a test checks it), at ~1.4x less cost on DARP's small grids.
+    Both are exact (sqrt of the exact integer squared distance), so the values agree bit for
+    bit (a test checks it). On grids up to ``_TABLE_MAX_CELLS`` cells: the rows of a table of
+    squared cell-to-cell distances for all set cells of all masks, reduced mask by mask with one
+    ``minimum.reduceat`` (O(cells x set cells)); the k transform calls cost ~10x more on DARP's
+    small grids, where their fixed cost dominates (break-even near 600 cells). Larger grids: one transform of the k grids
+    stacked along a third axis spaced wider than any in-grid distance (each cell's nearest set
+    cell is then in its own grid and the stack adds an exact 0.0).
     """
     n_rows, n_cols = shape
-    spacing = 2.0 * (n_rows + n_cols)
-    stacked = distance_transform_edt(~masks.reshape(len(masks), n_rows, n_cols), sampling=(spacing, 1.0, 1.0))
-    return stacked.reshape(len(masks), -1)
+    if n_rows * n_cols > _TABLE_MAX_CELLS:
+        spacing = 2.0 * (n_rows + n_cols)
+        stacked = distance_transform_edt(~masks.reshape(len(masks), n_rows, n_cols), sampling=(spacing, 1.0, 1.0))
+        return stacked.reshape(len(masks), -1)
+    which, cells = np.nonzero(masks)  # set cells, mask by mask
+    starts = np.searchsorted(which, np.arange(len(masks)))
+    return np.sqrt(np.minimum.reduceat(_squared_cell_distances(shape)[cells], starts, axis=0).astype(float))
+
+
+@functools.lru_cache(maxsize=4)
+def _squared_cell_distances(shape: tuple[int, int]) -> np.ndarray:
+    """(cells, cells) squared distances between cell centres, in cell units (exact integers)."""
+    rows, cols = np.divmod(np.arange(shape[0] * shape[1]), shape[1])
+    table = (rows[:, None] - rows[None, :]) ** 2 + (cols[:, None] - cols[None, :]) ** 2
+    table = table.astype(np.int32)
+    table.flags.writeable = False  # shared between calls
+    return table
 
 
 def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
