@@ -332,6 +332,7 @@ class _LocalSearch:
         nodes = np.vstack([pts, start[None, :]])
         self.xs = nodes[:, 0].tolist()
         self.ys = nodes[:, 1].tolist()
+        self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()  # for _length
         k = min(N_NEIGHBOURS, self.n)
         idx = cKDTree(nodes).query(nodes, k=k + 1)[1]
         # Drop each node itself explicitly: with coincident points it need not come first.
@@ -484,6 +485,5 @@ class _LocalSearch:
         return best
 
     def _length(self, order: np.ndarray) -> float:
-        xs, ys = np.asarray(self.xs), np.asarray(self.ys)
         seq = np.concatenate([[self.n], order])
-        return float(np.sum(np.hypot(np.diff(xs[seq]), np.diff(ys[seq]))))
+        return float(np.sum(np.hypot(np.diff(self.x_array[seq]), np.diff(self.y_array[seq]))))
