@@ -323,10 +323,11 @@ def _distance_to_cells(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     Both are exact (sqrt of the exact integer squared distance), so the values agree bit for
     bit (a test checks it). On grids up to ``_TABLE_MAX_CELLS`` cells: the rows of a table of
     squared cell-to-cell distances for all set cells of all masks, reduced mask by mask with one
-    ``minimum.reduceat`` (O(cells x set cells)); the k transform calls cost ~10x more on DARP's
-    small grids, where their fixed cost dominates (break-even near 600 cells). Larger grids: one transform of the k grids
-    stacked along a third axis spaced wider than any in-grid distance (each cell's nearest set
-    cell is then in its own grid and the stack adds an exact 0.0).
+    ``minimum.reduceat`` (O(cells x set cells)); the k transform calls cost several times more
+    on DARP's small grids, where their fixed cost dominates (break-even near 600 cells). Larger
+    grids: one transform of the k grids stacked along a third axis spaced wider than any in-grid
+    distance (each cell's nearest set cell is then in its own grid, and the stack adds an exact
+    0.0). Every mask needs a set cell (a disconnected region has a home and a stray part).
     """
     n_rows, n_cols = shape
     if n_rows * n_cols > _TABLE_MAX_CELLS:

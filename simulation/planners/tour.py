@@ -3,7 +3,8 @@
 Method. The paper orders each robot's waypoints with Christofides' heuristic (N. Christofides,
 "Worst-case analysis of a new heuristic for the travelling salesman problem", 1976; reprinted
 Operations Research Forum 2022). Christofides builds a closed tour over the start and the
-waypoints (networkx.approximation.christofides on the complete Euclidean graph); we rotate it to
+waypoints (the tour networkx.approximation.christofides returns on the complete Euclidean graph,
+reproduced node for node without building that graph by :func:`christofides_cycle`); we rotate it to
 the start and drop the closing edge on the side that removes the longer edge, i.e. keep the
 better of the two directions. Then 2-opt and Or-opt (segments of 1-3 waypoints, either
 orientation) with neighbour lists and don't-look bits improve the open path, followed by a few
@@ -40,7 +41,6 @@ from typing import Sequence
 
 import networkx as nx
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
@@ -131,10 +131,11 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
     stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
     minimum-weight perfect matching, the Eulerian circuit of tree + matching that networkx's
     ``eulerian_circuit`` walks on the multigraph christofides builds (:func:`_euler_circuit_nodes`;
-    it depends on the matching's edges, not on their order) and the shortcut to first visits. The matching is
-    :func:`_unique_min_matching` when that certifies it as the only optimum (then networkx's exact
-    blossom algorithm returns it too); otherwise networkx's own ``min_weight_matching`` on the
-    same graph decides. O(m^2 log m) plus the matching; the tests compare it with networkx.
+    it depends on the matching's edges, not on their order) and the shortcut to first visits.
+    The matching is :func:`_unique_min_matching` when that certifies it as the only optimum
+    (then networkx's exact blossom algorithm returns it too); otherwise networkx's own blossom
+    algorithm decides, on the graph min_weight_matching would give it (near-ties, which grid-like
+    cell centres make common, are settled by its floating-point path, which only it reproduces). O(m^2 log m) plus the matching; the tests compare it with networkx.
     """
     m = len(dist)
     iu, ju = np.triu_indices(m, k=1)
