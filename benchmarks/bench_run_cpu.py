@@ -5,10 +5,11 @@ with a baseline checkout (e.g. main), for the paper's planners AGD, DARP and MRT
 
 Runs: for each fleet size, a seeded sample of ``--runs`` fleets of that size from a Case Study I
 variant with up to 5 robots per type (15 in all; k <= 9 robots are Case Study I fleets), on M1.
-Each side (this checkout, the baseline) runs every sample in its own process: plan
+Each side (this checkout, the baseline) runs in its own process: plan
 (``simulation.run.plan_run``), execute (``execute_plan``), evaluate, as ``simulate`` does, timing
-each stage with ``time.process_time``. Sides alternate for ``--rounds`` rounds and each figure is
-the best round (the machine is shared). Prints mean CPU-s per run by stage, the total (stages +
+each stage with ``time.process_time``. The two processes take turns cell by cell (which goes
+first alternates) for ``--rounds`` rounds, and each figure is the cell's best round, so that the
+load of a shared machine falls on both sides alike. Prints mean CPU-s per run by stage, the total (stages +
 energy-curve simplification, i.e. a whole simulate) and the ratio baseline / this.
 """
 from __future__ import annotations
@@ -43,34 +44,33 @@ def sample(sizes: list[int], runs: int, seed: int) -> dict:
     return out
 
 
-def measure(specs_file: str, out_file: str) -> None:
-    """Child process: CPU per stage of every run, with the code on sys.path."""
+def serve(specs_file: str) -> None:
+    """Child process: for each cell name read on stdin, the mean CPU per stage of its runs (with
+    the code on sys.path), one JSON line on stdout."""
     import pickle
     import time
     from simulation.evaluator import evaluate
     from simulation.run import execute_plan, plan_run, simplify_energy_curve
     with open(specs_file, "rb") as f:
         cells = pickle.load(f)
-    plan_run(next(iter(cells.values()))[0])  # imports and first-call costs out of the figures
-    out = {}
-    for (planner, size), specs in cells.items():
-        totals = dict.fromkeys(STAGES, 0.0)
-        for spec in specs:
-            t0 = time.process_time()
-            plan = plan_run(spec)
-            t1 = time.process_time()
-            trajectories = execute_plan(spec, plan)
-            t2 = time.process_time()
-            evaluate(spec.world, list(spec.robots), trajectories, cell_m=spec.cell_m, dt_s=spec.dt_s)
-            t3 = time.process_time()
-            for traj in trajectories:
-                simplify_energy_curve(traj.t_s, traj.energy_wh)
-            t4 = time.process_time()
-            for stage, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t0)):
-                totals[stage] += dt
-        out[f"{planner}:{size}"] = {k: v / len(specs) for k, v in totals.items()}
-    with open(out_file, "w") as f:
-        json.dump(out, f)
+
+    def run(spec) -> tuple[float, ...]:
+        t0 = time.process_time()
+        plan = plan_run(spec)
+        t1 = time.process_time()
+        trajectories = execute_plan(spec, plan)
+        t2 = time.process_time()
+        evaluate(spec.world, list(spec.robots), trajectories, cell_m=spec.cell_m, dt_s=spec.dt_s)
+        t3 = time.process_time()
+        for traj in trajectories:
+            simplify_energy_curve(traj.t_s, traj.energy_wh)
+        return t1 - t0, t2 - t1, t3 - t2, time.process_time() - t0
+
+    run(next(iter(cells.values()))[0])  # imports and first-call costs out of the figures
+    for line in sys.stdin:
+        specs = cells[tuple(json.loads(line))]
+        sums = [sum(stage) / len(specs) for stage in zip(*(run(spec) for spec in specs))]
+        print(json.dumps(dict(zip(STAGES, sums))), flush=True)
 
 
 def main() -> None:
@@ -80,10 +80,10 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=8, help="fleets per planner and size")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--measure", nargs=2, help=argparse.SUPPRESS)  # child mode
+    parser.add_argument("--serve", help=argparse.SUPPRESS)  # child mode
     args = parser.parse_args()
-    if args.measure:
-        measure(*args.measure)
+    if args.serve:
+        serve(args.serve)
         return
     import pickle
     import tempfile
@@ -95,22 +95,29 @@ def main() -> None:
         specs_file = str(Path(tmp) / "specs.pkl")
         with open(specs_file, "wb") as f:
             pickle.dump(cells, f)
-        for _ in range(args.rounds):
-            for side, root in (("baseline", args.baseline.resolve()), ("this", ROOT)):
-                out_file = str(Path(tmp) / f"{side}.json")
-                subprocess.run([sys.executable, str(Path(__file__).resolve()), "--baseline", str(root),
-                                "--measure", specs_file, out_file],
-                               cwd=root, env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}, check=True)
-                with open(out_file) as f:
-                    for cell, figures in json.load(f).items():
+        workers = {side: subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--baseline", str(root),
+                                           "--serve", specs_file], cwd=root, text=True, stdin=subprocess.PIPE,
+                                          stdout=subprocess.PIPE, env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
+                   for side, root in (("baseline", args.baseline.resolve()), ("this", ROOT))}
+        try:
+            for round_ in range(args.rounds):
+                for n, cell in enumerate(cells):
+                    # alternate which side goes first, so neither always meets the same load
+                    for side in (("baseline", "this") if (n + round_) % 2 == 0 else ("this", "baseline")):
+                        workers[side].stdin.write(json.dumps(list(cell)) + "\n")
+                        workers[side].stdin.flush()
+                        figures = json.loads(workers[side].stdout.readline())
                         old = best[side].get(cell)
                         best[side][cell] = figures if old is None or figures["total"] < old["total"] else old
+        finally:
+            for worker in workers.values():
+                worker.stdin.close()
+                worker.wait()
     print(f"CPU-s per run, mean of {args.runs} fleets per cell, best of {args.rounds} rounds; ratio = baseline / this")
     print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
     for planner in PLANNERS:
         for size in sizes:
-            cell = f"{planner}:{size}"
-            a, b = best["baseline"][cell], best["this"][cell]
+            a, b = best["baseline"][(planner, size)], best["this"][(planner, size)]
             row = " ".join(f"{a[s]:14.4f} {b[s]:14.4f}" for s in STAGES)
             print(f"{planner:8} {size:6d} {row} {a['total'] / b['total']:6.2f}")
 
