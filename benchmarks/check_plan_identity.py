@@ -1,10 +1,12 @@
 """Bit-identity check of the paper's planners against a baseline checkout (e.g. main).
 
-    python benchmarks/check_plan_identity.py --baseline ../main [--per-study 300] [--simulate 40]
+    python benchmarks/check_plan_identity.py --baseline ../main [--per-study 300] [--polygon 30] [--simulate 40]
 
 Run specs: every run of Case Study I and a seeded sample of ``--per-study`` runs from each of
 Case Studies II-IV (``milpdesign.design_table.study_runs``), plus ``--scaled`` runs of a Case
-Study I variant with up to 5 robots per type (10-15 robots). Each side (this checkout and the
+Study I variant with up to 5 robots per type (10-15 robots), plus ``--polygon`` of those fleets
+on the holed L-shaped map of ``bench_planners.py`` for each planner (the case studies' maps are
+rectangles, so the polygon code paths need their own runs). Each side (this checkout and the
 baseline's) plans them in its own process (``simulation.run.plan_run``) and pickles the
 waypoints; for a sample of ``--simulate`` specs it also runs the whole ``simulate`` and keeps the
 robots' durations and energy curves and the evaluation's coverage and exposure arrays. The script
@@ -24,11 +26,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def sample_specs(per_study: int, scaled: int, seed: int):
+def sample_specs(per_study: int, scaled: int, polygon: int, seed: int):
     import numpy as np
+    from bench_planners import HOLED
     from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
     from milpdesign.design_table import study_runs
     from milpdesign.study import load_study
+    from simulation.run import RunSpec
     catalog = load_catalog()
     rng = np.random.default_rng(seed)
     specs = [s for *_, s in study_runs(load_study("cs1"), catalog)]
@@ -39,6 +43,10 @@ def sample_specs(per_study: int, scaled: int, seed: int):
     constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
     big = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), catalog) if len(s.robots) >= 10]
     specs += [big[i] for i in sorted(rng.choice(len(big), size=min(scaled, len(big)), replace=False))]
+    # The case studies' maps are rectangles: the polygon code paths run on the holed L-shaped map.
+    fleets = [s for s in specs if s.planner == "AGD"]
+    for i in sorted(rng.choice(len(fleets), size=min(polygon, len(fleets)), replace=False)):
+        specs += [RunSpec.build(HOLED, planner, fleets[i].robots, seed=fleets[i].seed) for planner in ("AGD", "DARP", "MRTA")]
     return specs
 
 
@@ -81,6 +89,7 @@ def main() -> None:
     parser.add_argument("--baseline", required=True, type=Path, help="checkout whose code is the reference")
     parser.add_argument("--per-study", type=int, default=300)
     parser.add_argument("--scaled", type=int, default=60)
+    parser.add_argument("--polygon", type=int, default=30, help="fleets also planned on a holed polygon map")
     parser.add_argument("--simulate", type=int, default=40, help="specs (a seeded sample) also simulated whole")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--outputs", nargs=3, help=argparse.SUPPRESS)  # child mode
@@ -90,7 +99,7 @@ def main() -> None:
         return
     import numpy as np
     sys.path.insert(0, str(ROOT))
-    specs = sample_specs(args.per_study, args.scaled, args.seed)
+    specs = sample_specs(args.per_study, args.scaled, args.polygon, args.seed)
     # Simulate a sample spread over the list: put it first so both children agree on which.
     pick = set(np.random.default_rng(args.seed + 1).choice(len(specs), size=min(args.simulate, len(specs)), replace=False).tolist())
     specs = [specs[i] for i in sorted(pick)] + [s for i, s in enumerate(specs) if i not in pick]
@@ -116,7 +125,8 @@ def main() -> None:
     print(f"plans compared: {len(specs)} {by_planner}; waypoint mismatches: {len(bad_plans)}")
     print(f"whole runs compared (times, energy curves, coverage, exposure): {len(pick)}; mismatches: {len(bad_runs)}")
     for k in (bad_plans + bad_runs)[:10]:
-        print(f"  mismatch: {specs[k].planner} {specs[k].world.name} {len(specs[k].robots)} robots key {specs[k].key[:12]}")
+        print(f"  mismatch: {specs[k].planner} {specs[k].world.name} {len(specs[k].robots)} robots "
+              f"key {specs[k].key[:12]}")
     sys.exit(1 if bad_plans or bad_runs else 0)
 
 

@@ -132,7 +132,7 @@ def test_region_components_are_the_connected_components(case):
     assignment = rng.integers(0, int(rng.integers(1, 5)), size=(n_rows, n_cols))
     free = rng.random((n_rows, n_cols)) > (0.2 if case % 2 else 0.0)
     linkable = (free[:, :-1] & free[:, 1:], free[:-1, :] & free[1:, :])
-    got = darp._region_components(assignment, linkable)
+    got, n_labels = darp._region_components(assignment, linkable)
     grid = np.arange(n_rows * n_cols).reshape(n_rows, n_cols)
     u = np.concatenate([grid[:, :-1].ravel(), grid[:-1, :].ravel()])
     v = np.concatenate([grid[:, 1:].ravel(), grid[1:, :].ravel()])
@@ -140,7 +140,7 @@ def test_region_components_are_the_connected_components(case):
     keep = ok & (flat[u] == flat[v])
     graph = coo_matrix((np.ones(keep.sum()), (u[keep], v[keep])), shape=(flat.size, flat.size))
     expected = connected_components(graph, directed=False)[1]
-    assert got.min() == 0 and got.max() == expected.max()
+    assert got.min() == 0 and got.max() == expected.max() == n_labels - 1
     assert _same_partition(got, expected)
 
 

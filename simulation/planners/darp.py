@@ -268,14 +268,14 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         if free is not None:
             assignment[~free] = -1
         counts = np.bincount(assignment if free is None else assignment[free], minlength=n_robots)
-        component = _region_components(assignment.reshape(shape), linkable)
-        _, first_cell = np.unique(component, return_index=True)
-        owner = assignment[first_cell]
+        component, n_labels = _region_components(assignment.reshape(shape), linkable)
+        owner = np.empty(n_labels, dtype=assignment.dtype)
+        owner[component] = assignment  # a component's cells share one robot (-1: an obstacle cell)
         if free is None:
             n_components = np.bincount(owner, minlength=n_robots)
             anchored = None
         else:  # components anchored by the start or by restricted cells are acceptable
-            anchored = np.bincount(component, weights=restricted, minlength=len(first_cell)) > 0
+            anchored = np.bincount(component, weights=restricted, minlength=n_labels) > 0
             anchored[component[start_flat]] = True
             n_components = 1 + np.bincount(owner[(owner >= 0) & ~anchored], minlength=n_robots)
         imbalance = float(np.max(np.abs(counts - targets)))
@@ -349,8 +349,8 @@ def _squared_cell_distances(shape: tuple[int, int]) -> np.ndarray:
     return table
 
 
-def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Flat component label (0..c-1) of every cell: the 4-connected components of the cells of
+def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, int]:
+    """(flat component label 0..c-1 of every cell, c): the 4-connected components of the cells of
     equal assignment, neighbours joined only where ``linkable`` (horizontal, vertical) allows.
 
     One ``scipy.ndimage.label`` pass on a (2 r - 1) x (2 c - 1) image: cells at even positions,
@@ -362,8 +362,8 @@ def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.nd
     image[::2, ::2] = True
     image[::2, 1::2] = (assignment[:, :-1] == assignment[:, 1:]) & linkable[0]
     image[1::2, ::2] = (assignment[:-1, :] == assignment[1:, :]) & linkable[1]
-    labels, _ = label_components(image, _FOUR_NEIGHBOURS)
-    return labels[::2, ::2].ravel() - 1
+    labels, n_labels = label_components(image, _FOUR_NEIGHBOURS)
+    return labels[::2, ::2].ravel() - 1, n_labels
 
 
 def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -> np.ndarray:
