@@ -160,13 +160,11 @@ def test_euler_circuit_nodes_are_networkx_circuit(case):
     rng = np.random.default_rng(600 + case)
     n = int(rng.integers(3, 30))
     edges = []
-    for _ in range(int(rng.integers(1, 6))):  # a union of closed walks: every degree even
-        walk = rng.choice(n, size=int(rng.integers(3, n + 1)), replace=False).tolist()
-        edges += list(zip(walk, walk[1:] + walk[:1]))
+    for m in range(int(rng.integers(1, 6))):  # closed walks, the first through every node: even
+        walk = rng.choice(n, size=n if m == 0 else int(rng.integers(3, n + 1)), replace=False).tolist()
+        edges += list(zip(walk, walk[1:] + walk[:1]))  # degrees, connected
     edges += [edges[0], edges[0][::-1]]  # parallel edges too
     graph = nx.MultiGraph()
     graph.add_edges_from(edges)
-    if not nx.is_connected(graph):
-        pytest.skip("disconnected sample")
     circuit = list(nx.eulerian_circuit(graph))
     assert tour._euler_circuit_nodes(edges) == [circuit[0][0]] + [v for _, v in circuit]
