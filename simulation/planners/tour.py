@@ -3,7 +3,8 @@
 Method. The paper orders each robot's waypoints with Christofides' heuristic (N. Christofides,
 "Worst-case analysis of a new heuristic for the travelling salesman problem", 1976; reprinted
 Operations Research Forum 2022). Christofides builds a closed tour over the start and the
-waypoints (networkx.approximation.christofides on the complete Euclidean graph); we rotate it to
+waypoints (the tour networkx.approximation.christofides returns on the complete Euclidean graph,
+reproduced node for node without building that graph by :func:`christofides_cycle`); we rotate it to
 the start and drop the closing edge on the side that removes the longer edge, i.e. keep the
 better of the two directions. Then 2-opt and Or-opt (segments of 1-3 waypoints, either
 orientation) with neighbour lists and don't-look bits improve the open path, followed by a few
@@ -48,6 +49,9 @@ N_NEIGHBOURS = 8  # candidate list size of 2-opt / Or-opt
 N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
+_TABLE_MAX_NODES = 130  # local searches up to this many nodes look distances up in a table
+_MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
+_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
 
 
 def path_length_m(points_xy: np.ndarray, start_xy: Sequence[float], order: np.ndarray) -> float:
@@ -109,16 +113,170 @@ def _christofides_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
     n = len(pts)
     nodes = np.vstack([pts, start[None, :]])  # node n is the start
     dist = cdist(nodes, nodes)
-    graph = nx.Graph()
-    iu, ju = np.triu_indices(n + 1, k=1)
-    graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
-    cycle = nx.approximation.christofides(graph, weight="weight")[:-1]
+    cycle = christofides_cycle(dist)[:-1]
     k = cycle.index(n)
     path = cycle[k + 1:] + cycle[:k]  # the waypoints after the start, around the cycle
     # Keep the direction whose dropped closing edge (last waypoint -> start) is the longer.
     if dist[path[0], n] > dist[path[-1], n]:
         path = path[::-1]
     return np.asarray(path, dtype=int)
+
+
+def christofides_cycle(dist: np.ndarray) -> list[int]:
+    """The closed tour ``networkx.approximation.christofides`` returns on the complete graph of
+    the symmetric distance matrix ``dist`` (nodes 0..m-1 added in index order), computed
+    without building that graph: the same tour, node for node, several times faster.
+
+    Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
+    stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
+    minimum-weight perfect matching, the Eulerian circuit of tree + matching that networkx's
+    ``eulerian_circuit`` walks on the multigraph christofides builds (:func:`_euler_circuit_nodes`;
+    it depends on the matching's edges, not on their order) and the shortcut to first visits.
+    The matching is :func:`_unique_min_matching` when that certifies it as the only optimum
+    (then networkx's exact blossom algorithm returns it too); otherwise networkx's own blossom
+    algorithm decides, on the graph min_weight_matching would give it (near-ties, which grid-like
+    cell centres make common, are settled by its floating-point path, which only it reproduces). O(m^2 log m) plus the matching; the tests compare it with networkx.
+    """
+    m = len(dist)
+    iu, ju = np.triu_indices(m, k=1)
+    weights = dist[iu, ju]
+    parent = list(range(m))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    adjacency = [[] for _ in range(m)]  # tree neighbours in Kruskal order, as networkx stores them
+    n_tree = 0
+    for e in np.argsort(weights, kind="stable").tolist():
+        u, v = int(iu[e]), int(ju[e])
+        ru, rv = root(u), root(v)
+        if ru != rv:
+            parent[ru] = rv
+            adjacency[u].append(v)
+            adjacency[v].append(u)
+            n_tree += 1
+            if n_tree == m - 1:
+                break
+    tree_edges = [(u, v) for u in range(m) for v in adjacency[u] if v > u]  # networkx's EdgeView order
+    odd = [u for u in range(m) if len(adjacency[u]) % 2]
+    matching = _unique_min_matching(dist, odd)
+    if matching is None:
+        matching = _networkx_min_matching(dist, odd)
+    cycle, seen = [], set()
+    for node in _euler_circuit_nodes(tree_edges + [tuple(e) for e in matching]):
+        if node not in seen:  # shortcut: each node at its first visit
+            cycle.append(node)
+            seen.add(node)
+    cycle.append(cycle[0])
+    return cycle
+
+
+def _euler_circuit_nodes(edges: list[tuple[int, int]]) -> list[int]:
+    """The nodes, in order, of the Eulerian circuit ``networkx.eulerian_circuit`` walks on the
+    MultiGraph built by adding ``edges`` in order (each node's degree even, the graph connected).
+
+    networkx's circuit takes, at each step, the current node's first neighbour in adjacency
+    order, in the copy it walks: ``MultiGraph.copy`` re-adds the edges node by node, so a node's
+    neighbours become those earlier in node order (in that order) and then its own later
+    neighbours in their original order. Parallel edges are a count (which key goes first does
+    not change the nodes). Hierholzer's stack walk as networkx does it, O(edges).
+    """
+    original: dict[int, dict[int, list[int]]] = {}
+    for u, v in edges:
+        for a in (u, v):
+            original.setdefault(a, {})
+        if v in original[u]:
+            original[u][v][0] += 1
+        else:
+            original[u][v] = original[v][u] = [1]  # shared, as networkx shares the key dict
+    adjacency: dict[int, dict[int, list[int]]] = {a: {} for a in original}
+    for u, neighbours in original.items():
+        for v, count in neighbours.items():
+            if v not in adjacency[u]:
+                adjacency[u][v] = adjacency[v][u] = [count[0]]
+    stack, walk = [next(iter(adjacency))], []
+    while stack:
+        here = stack[-1]
+        neighbours = adjacency[here]
+        if not neighbours:
+            walk.append(here)
+            stack.pop()
+            continue
+        there = next(iter(neighbours))
+        stack.append(there)
+        count = neighbours[there]
+        count[0] -= 1
+        if not count[0]:
+            del neighbours[there]
+            del adjacency[there][here]
+    return walk
+
+
+def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]] | None:
+    """The minimum-weight perfect matching of the nodes ``odd`` (an even count k) under ``dist``
+    when it is certified to be the only matching within ``_MATCHING_GAP_M`` of the optimum;
+    None for a tie or near-tie, or above ``_MATCHING_DP_MAX_NODES`` nodes.
+
+    Exact dynamic programme over node subsets: the best and second-best weight of a perfect
+    matching of subset S pair S's lowest node i with each j in S, over the best and second-best
+    of S - {i, j} (distinct j or distinct rest give distinct matchings). One vectorised pass per
+    lowest node i, O(k 2^k). When the second-best weight exceeds the best by more than the gap
+    the optimum is unique, so any exact algorithm (networkx's blossom one included) returns it.
+    """
+    k = len(odd)
+    if k > _MATCHING_DP_MAX_NODES:
+        return None
+    w = dist[np.ix_(odd, odd)]
+    best = np.full(1 << k, np.inf)
+    second = np.full(1 << k, np.inf)
+    best[0] = 0.0
+    for i in range(k - 2, -1, -1):
+        rest = np.arange(1 << (k - 1 - i)) << (i + 1)  # every subset of the nodes above i
+        j = np.arange(i + 1, k)[:, None]
+        has = (rest[None, :] >> j) & 1 == 1
+        without = np.where(has, rest[None, :] ^ (1 << j), 0)
+        first = np.where(has, w[i, i + 1:, None] + best[without], np.inf)  # (j, subset)
+        other = np.where(has, w[i, i + 1:, None] + second[without], np.inf)
+        lowest = np.argmin(first, axis=0)
+        columns = np.arange(len(rest))
+        runner_up = np.partition(first, 1, axis=0)[1] if k - 1 - i > 1 else np.full(len(rest), np.inf)
+        best[rest | (1 << i)] = first[lowest, columns]
+        second[rest | (1 << i)] = np.minimum(runner_up, other[lowest, columns])
+    full = (1 << k) - 1
+    if not second[full] > best[full] + _MATCHING_GAP_M:
+        return None
+    pairs, mask = [], full
+    while mask:
+        i = (mask & -mask).bit_length() - 1
+        j = min((j for j in range(i + 1, k) if mask >> j & 1),
+                key=lambda j: w[i, j] + best[mask ^ (1 << i) ^ (1 << j)])
+        pairs.append((odd[i], odd[j]))
+        mask ^= (1 << i) | (1 << j)
+    return pairs
+
+
+def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> set:
+    """networkx's minimum-weight perfect matching of the complete graph on ``odd``, built as
+    christofides builds it (the odd nodes' subgraph of the complete graph, in index order)."""
+    pairs = [(u, v) for a, u in enumerate(odd) for v in odd[a + 1:]]
+    weights = [float(dist[u, v]) for u, v in pairs]
+    # min_weight_matching's own transformation, into a graph with plain-dict lookups (its blossom
+    # algorithm reads G[v][w] ~10^4 times): the same edges in the same order, so the same result.
+    top = 1 + max(weights)
+    graph = _PlainLookupGraph()
+    graph.add_weighted_edges_from((u, v, top - w) for (u, v), w in zip(pairs, weights))
+    return nx.max_weight_matching(graph, maxcardinality=True, weight="weight")
+
+
+class _PlainLookupGraph(nx.Graph):
+    """A networkx Graph whose ``G[u]`` is the adjacency dict itself instead of a read-only view
+    (a read-only caller sees the same data, several Python calls cheaper per lookup)."""
+
+    def __getitem__(self, node):
+        return self._adj[node]
 
 
 def _nearest_neighbour_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -175,13 +333,22 @@ class _LocalSearch:
         nodes = np.vstack([pts, start[None, :]])
         self.xs = nodes[:, 0].tolist()
         self.ys = nodes[:, 1].tolist()
+        self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()  # for _length
         k = min(N_NEIGHBOURS, self.n)
         idx = cKDTree(nodes).query(nodes, k=k + 1)[1]
         # Drop each node itself explicitly: with coincident points it need not come first.
         self.neigh = [[c for c in row if c != a][:k] for a, row in enumerate(idx.tolist())]
         self.neigh.append([])  # the dummy end node has no geometric neighbours
+        if self.n + 2 <= _TABLE_MAX_NODES:
+            # Small tours are searched many times (kicks): tabulate d once, the same expression
+            # per entry, so every lookup returns exactly what the method computes.
+            table = [[math.hypot(xa - xb, ya - yb) for xb, yb in zip(self.xs, self.ys)] + [0.0]
+                     for xa, ya in zip(self.xs, self.ys)]
+            table.append([0.0] * (self.n + 2))
+            self.d = lambda a, b: table[a][b]
 
     def d(self, a: int, b: int) -> float:
+        """Distance between nodes a and b, metres (0 to or from the dummy end node)."""
         if a > self.n or b > self.n:  # the dummy end node
             return 0.0
         return math.hypot(self.xs[a] - self.xs[b], self.ys[a] - self.ys[b])
@@ -319,6 +486,5 @@ class _LocalSearch:
         return best
 
     def _length(self, order: np.ndarray) -> float:
-        xs, ys = np.asarray(self.xs), np.asarray(self.ys)
         seq = np.concatenate([[self.n], order])
-        return float(np.sum(np.hypot(np.diff(xs[seq]), np.diff(ys[seq]))))
+        return float(np.sum(np.hypot(np.diff(self.x_array[seq]), np.diff(self.y_array[seq]))))
