@@ -173,3 +173,45 @@ def test_idle_robots_parses_notes():
     notes = "sliver guard: 1 clustered anchors spread; idle at depot (free disposal): robot 0 (aerial_m:V1), robot 3 (ground:V2)"
     assert idle_robots(notes) == [0, 3]
     assert idle_robots("") == []
+
+
+CS1 = MapSpec("M1", 400.0, 800.0)  # Case Study I's map
+
+
+# Fleets with one extra slow robot against the same fleet without it, at the design table's
+# default starts (evenly spaced over the whole fleet, so the larger fleet's starts differ) and its
+# 95 % task. Before sub-fleets were planned as their own runs (free disposal screened subsets at
+# the larger fleet's starts and greedily), both failed: on Case Study I's map (its worst DARP-W
+# row) 161.3 s vs 131.5 s, on the small map 37.3 s vs 36.9 s (1.1 %).
+@pytest.mark.parametrize("world, extra, base", [
+    (CS1, [("aerial_m", "V1")], [("aerial_l", "V2"), ("aerial_l", "V2"), ("ground", "V2"), ("ground", "V2")]),
+    (SMALL, [], [("aerial_l", "V1"), ("ground", "V2"), ("ground", "V2"), ("ground", "V2")]),
+])
+def test_an_extra_slow_robot_never_slows_the_fleet_by_more_than_1_percent(world, extra, base):
+    sub = base if extra else base[:-1]  # the small case: the fleet without its last ground robot
+    times = []
+    for kinds in (extra + base, sub):
+        result = simulate(RunSpec.build(world, "DARP-W", [robot(*k) for k in kinds], coverage_target=0.95))
+        assert result.ok, result.error
+        times.append(result.evaluation.time_to_coverage_s(0.95))
+    assert times[0] <= 1.01 * times[1], times
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_sub_fleet_memo_does_not_change_plans(planner):
+    # Sub-fleet plans are memoised per process; a plan must not depend on what ran before it.
+    from simulation.planners import weighted
+    fleet = [robot("aerial_m", "V1"), robot("aerial_l", "V2"), robot("ground", "V1"), robot("ground", "V1")]
+    plan = get_planner(planner)
+
+    def run(kinds):
+        return plan(kinds, SMALL, default_starts_xy(SMALL, len(kinds)), 0, coverage_target=0.95)
+
+    weighted._SUBFLEET_PLANS.clear()
+    cold = run(fleet)
+    weighted._SUBFLEET_PLANS.clear()
+    run(fleet[1:3])  # a sub-fleet first: its plan is then read from the memo
+    warm = run(fleet)
+    assert cold.notes == warm.notes
+    assert all(np.array_equal(a, b) for a, b in zip(cold.waypoints, warm.waypoints))
+    assert weighted._SUBFLEET_PLANS  # the memo was used

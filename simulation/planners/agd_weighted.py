@@ -83,5 +83,5 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     def cover(region, robot: RobotSpec, start):
         return lane_waypoints(region, robot.sensing_radius_m, start, bounds)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts), cover,
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at: partitioner(world, at), cover,
                                    world=world, coverage_target=coverage_target)

@@ -108,5 +108,5 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     def geometry(region: CellRegion):
         return _region_geometry(region.grid, np.argwhere(region.mask), world)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, partitioner(world, starts, seed), cover, geometry,
-                                   world=world, coverage_target=coverage_target)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at: partitioner(world, at, seed), cover,
+                                   geometry, world=world, coverage_target=coverage_target, seed=seed)

@@ -1,9 +1,9 @@
 """Shared core of the heterogeneity-aware planners (DARP-W, AGD-W): measured coverage rates,
 finish-time balancing and free disposal.
 
-A planner built on this module supplies ``partition(active, weights) -> (regions, notes)``: a
-region per active robot (any value with an ``area`` in m^2) with area shares proportional to
-``weights``; ``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
+A planner built on this module supplies ``make_partition(starts)``, for a fleet at those starts
+the function ``partition(active, weights) -> (regions, notes)``: a region per active robot (any
+value with an ``area`` in m^2) with area shares proportional to ``weights``; ``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
 ``geometry(region)``, the shapely geometry reported in the plan (built for the final plan only).
 Everything else is common:
 
@@ -34,38 +34,61 @@ Everything else is common:
 4. **Free disposal** (:func:`plan_with_free_disposal`). Giving a robot a region can make the
    mission slower (a slow robot far from its region, a share too small for a lane). The starts
    of a run are fixed (an idle robot still occupies its start), but the planner chooses which
-   robots to idle. Greedy backward elimination from the whole fleet: each step considers
-   removing the ``DISPOSAL_VERIFY`` single robots whose removal is predicted best (finish time
-   of the rest from the current plan's measured rates and transits, :func:`predicted_finish_s`;
-   which member of a group is idled matters, their starts differ), each (type, variant) group's
-   last robot (the sub-fleet with one robot fewer) and whole groups; each such subset is
-   *screened* by two executed and scored trials, at its predicted balanced areas and at its
-   effective-rate shares (the first round of that sub-fleet planned alone: measured on Case Study
-   I, a sub-fleet's best plan is often its first round), and only the best is balanced (3.). The descent goes on while that subset's score is within
-   ``DISPOSAL_LOOKAHEAD`` of the best plan seen (a removal that does not pay can open one that
-   does), and the best plan seen is returned (a subset replaces it only when faster by more than
-   ``DISPOSAL_GAIN``). Idle robots stay at their depot (no waypoints, no energy; they still count
-   in the fleet's cost) and are named in the notes. Cost: one balancing (<= 4 trials) plus, per
-   descent step, two trials per candidate subset and one balancing; in practice 1-2 steps.
+   robots to idle, so that a fleet is not slower than a sub-fleet (fewer robots of some spec)
+   planned by the same planner, the design table's comparison. The time to 95 % is a rugged
+   function of the fleet (measured, DARP-W on Case Study I: 3 aerial_l V1 + 2 ground V2 + 2
+   aerial_m V2 balances to 78.7 s, its neighbours with one robot more or fewer to 88-93 s), so
+   a greedy search over subsets planned at the larger fleet's starts missed the sub-fleet's own
+   plan (the worst row, 1 aerial_m V1 + 2 aerial_l V2 + 2 ground V2: 161 s vs 132 s without the
+   aerial_m, with the same pieces: only the lane order from the other starts differed).
+
+   * With the map's default starts (the design table's) and at most ``LATTICE_NODES`` sub-fleets,
+     *every* sub-fleet (the first robots of each spec) is planned as its own run would plan it:
+     balanced (3.) at the default starts of a fleet of its size and scored there
+     (:func:`_subfleet_balance`). So the search of a fleet contains the search of each of its
+     sub-fleets, and its best planned score is never above theirs. These plans are pure
+     functions of (planner, map, seed, target, robots) and memoised per process: the fleets of a
+     study share them (a cold run of 9 robots plans 63 sub-fleets; a study plans each about once
+     per worker).
+   * Otherwise (other starts, larger fleets): greedy backward elimination
+     (:func:`_greedy_descent`) from the whole fleet: each step screens each spec's last robot, whole
+     groups and, at the run's own starts, the ``DISPOSAL_VERIFY`` single robots whose removal is
+     predicted best (:func:`predicted_finish_s`; which member is idled matters there) by two
+     executed trials (the subset's first balancing round and its predicted balanced areas),
+     balances the best and goes on while that is within ``DISPOSAL_LOOKAHEAD`` of its parent's.
+   * Finalists: the ``FINALISTS`` best plans and the whole fleet's are flown from the run's own
+     starts (a sub-fleet's piece goes to the robot of the same spec with the least transit to it,
+     :func:`_fly_finalists`, flying its waypoints or lanes re-ordered from its own start) and
+     scored at ``FINAL_SCORE_CELL_M``, the design table's raster (the 4 m search raster was up to
+     5 % off the evaluator's time to 95 %); the best with idle robots replaces the whole fleet's
+     plan only if faster by more than ``DISPOSAL_GAIN``. (Re-balancing the best subsets at the
+     run's own starts was tried: no row of the study changed by more than 1 %.)
+
+   Idle robots stay at their depot (no waypoints, no energy; they still count in the fleet's
+   cost) and are named in the notes.
 
 Deviation from an exact sub-fleet comparison: the design table's smaller fleet starts at other
 positions (the default starts are spaced over the whole fleet), which no subset of the larger
-fleet can reproduce; the screening compares the subsets this run's starts allow. Its measured
-effect is in ``benchmarks/bench_hetero.py``.
+fleet can reproduce: a sub-fleet's plan flown from the larger fleet's starts has other transits
+(a ground robot 30 m further away loses 6 s). That residual is what ``benchmarks/bench_hetero.py``
+still measures.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
+import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 from shapely.geometry import Polygon, box
 
 from simulation.evaluator import first_visit_times_s, free_cell_mask
 from simulation.executor import execute
-from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.model import MapSpec, Plan, RobotSpec, default_starts_xy
 from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
@@ -76,7 +99,12 @@ BALANCE_TOLERANCE = 0.02  # stop balancing when (max - min) / max finish time is
 DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by more than this fraction
 DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
 DISPOSAL_VERIFY = 1  # single-robot removals screened per descent step (best predicted first)
-SCORE_CELL_M = 4.0  # raster of the planner's time-to-coverage score (the evaluator's at 2 m: 2x the CPU, no better front)
+SCORE_CELL_M = 4.0  # raster of the planner's time-to-coverage score during the search
+FINAL_SCORE_CELL_M = 2.0  # raster of the finalists' score: the design table's (at 4 m, times to 95 % were up to 5 % off)
+FINALISTS = 3  # best trials of the search re-flown from the run's own starts and re-scored
+LATTICE_NODES = 64  # plan every sub-fleet when a fleet has at most this many (counts per spec + 1, multiplied)
+SUBFLEET_MEMO_SIZE = 4096  # sub-fleet plans kept per process
+LOWER_BOUND_SLACK = 0.1  # coverage_lower_bound_s counts 10 % more covered area than swept
 MIN_SHARE = 1e-3  # a robot whose transit alone outlasts the others' finish keeps only this share
 
 Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
@@ -96,20 +124,21 @@ def makespan_score(active, trajectories) -> float:
     return max(t.duration_s for t in trajectories)
 
 
-def coverage_time_scorer(world: MapSpec, fleet: Sequence[RobotSpec], coverage_target: float | None):
+def coverage_time_scorer(world: MapSpec, fleet: Sequence[RobotSpec], coverage_target: float | None,
+                         cell_m: float = SCORE_CELL_M):
     """``score(active, trajectories) -> s``: the time at which the executed trajectories of the
     ``active`` robots (fleet indices) reach
     ``coverage_target`` of the map's free area, by the evaluator's own first-visit raster
-    (:func:`simulation.evaluator.first_visit_times_s`) at ``SCORE_CELL_M``; the makespan when
+    (:func:`simulation.evaluator.first_visit_times_s`) at ``cell_m``; the makespan when
     the target is None or 1 (full coverage: a raster time would ignore the last sliver)."""
     if coverage_target is None or coverage_target >= 1.0:
         return makespan_score
-    free = free_cell_mask(world, SCORE_CELL_M)
+    free = free_cell_mask(world, cell_m)
     rank = max(0, math.ceil(coverage_target * int(free.sum()) - 1e-9) - 1)
     radii = [r.sensing_radius_m for r in fleet]
 
     def score(active, trajectories) -> float:
-        times = first_visit_times_s(world, trajectories, [radii[j] for j in active], SCORE_CELL_M)[free]
+        times = first_visit_times_s(world, trajectories, [radii[j] for j in active], cell_m)[free]
         return float(np.partition(times, rank)[rank])
 
     return score
@@ -128,6 +157,7 @@ class Trial:
     transit_s: np.ndarray
     score_s: float
     notes: str
+    trajectories: list = field(default_factory=list, repr=False)  # of the active robots, in ``active`` order
 
     @property
     def makespan_s(self) -> float:
@@ -176,22 +206,28 @@ def straight_time_s(robot: RobotSpec, distance_m: float) -> float:
     return 2.0 * math.sqrt(distance_m / a)
 
 
-def _trial(fleet, starts, active, weights, partition: Partition, cover, score) -> Trial:
-    regions, notes = partition(active, weights)
+def _fly(fleet, starts, active, regions, waypoints, score, notes="") -> Trial:
+    """Execute the ``active`` robots' waypoints (one array per active robot) from their starts; score."""
     all_regions: list = [Polygon() for _ in fleet]
-    waypoints = [np.empty((0, 2)) for _ in fleet]
+    all_waypoints = [np.empty((0, 2)) for _ in fleet]
     finish, transit = np.zeros(len(fleet)), np.zeros(len(fleet))
     trajectories = []
-    for j, region in zip(active, regions):
+    for j, region, wps in zip(active, regions, waypoints):
         robot = fleet[j]
-        all_regions[j] = region
-        waypoints[j] = cover(region, robot, starts[j])
-        trajectory = execute(robot, starts[j], waypoints[j])
+        all_regions[j], all_waypoints[j] = region, wps
+        trajectory = execute(robot, starts[j], wps)
         trajectories.append(trajectory)
         finish[j] = trajectory.duration_s
-        if len(waypoints[j]):
-            transit[j] = straight_time_s(robot, math.dist(starts[j], waypoints[j][0]))
-    return Trial(tuple(active), all_regions, waypoints, finish, transit, score(active, trajectories), notes)
+        if len(wps):
+            transit[j] = straight_time_s(robot, math.dist(starts[j], wps[0]))
+    return Trial(tuple(active), all_regions, all_waypoints, finish, transit, score(active, trajectories), notes,
+                 trajectories)
+
+
+def _trial(fleet, starts, active, weights, partition: Partition, cover, score) -> Trial:
+    regions, notes = partition(active, weights)
+    waypoints = [cover(region, fleet[j], starts[j]) for j, region in zip(active, regions)]
+    return _fly(fleet, starts, active, regions, waypoints, score, notes)
 
 
 def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, cover,
@@ -247,49 +283,199 @@ def predicted_finish_s(trial: Trial, keep: Sequence[int]) -> float:
     return float(np.max(trial.transit_s[list(keep)] + predicted_areas(trial, keep) / r))
 
 
-def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, partition: Partition,
-                            cover, geometry=lambda region: region, *, world: MapSpec | None = None,
-                            coverage_target: float | None = None) -> Plan:
-    """The balanced plan of the best robot subset found by greedy elimination (module doc, 3),
-    scored by the time to ``coverage_target`` on ``world`` (:func:`coverage_time_scorer`)."""
+def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, make_partition, cover,
+                            geometry=lambda region: region, *, world: MapSpec | None = None,
+                            coverage_target: float | None = None, seed: int = 0) -> Plan:
+    """The best plan of a robot subset (module doc, 4), scored by the time to ``coverage_target``
+    on ``world`` (:func:`coverage_time_scorer`). ``make_partition(starts)`` is the planner's
+    partition function for a fleet at those starts (one start per fleet robot)."""
     score = makespan_score if world is None else coverage_time_scorer(world, fleet, coverage_target)
-    memo: dict = {}
+    final_score = (makespan_score if world is None
+                   else coverage_time_scorer(world, fleet, coverage_target, FINAL_SCORE_CELL_M))
+    n = len(fleet)
+    groups: dict = {}  # robot spec -> its robots, in fleet order
+    for j, robot in enumerate(fleet):
+        groups.setdefault(robot, []).append(j)
+    # With the map's default starts, a subset is planned at the default starts of a fleet of its
+    # size: as the design table's sub-fleet plans itself (module doc, 4).
+    as_subfleet = world is not None and np.allclose(np.asarray(starts, float), default_starts_xy(world, n))
+
+    def plan_starts(keep) -> list:
+        out = list(starts)
+        if as_subfleet and len(keep) < n:
+            for j, xy in zip(keep, default_starts_xy(world, len(keep))):
+                out[j] = xy
+        return out
 
     def rank(t: Trial):
         return (t.score_s, t.makespan_s)
 
-    current = best_seen = balance(fleet, starts, tuple(range(len(fleet))), partition, cover, score)
-    while len(current.active) > 1:
-        groups: dict = {}  # (type, variant) -> active members, in fleet order
-        for j in current.active:
-            groups.setdefault((fleet[j].robot_type, fleet[j].variant), []).append(j)
-        # Any single robot (which of a group to idle matters: their starts differ), best predicted
-        # first, then each group's last robot (the sub-fleet with one robot fewer) and whole groups.
-        singles = sorted(current.active, key=lambda k: predicted_finish_s(
-            current, [j for j in current.active if j != k]))[:DISPOSAL_VERIFY]
-        removals = [{k} for k in singles] + [{members[-1]} for members in groups.values()]
-        removals += [set(members) for members in groups.values() if 1 < len(members) < len(current.active)]
-        subsets = [s for s in dict.fromkeys(tuple(k for k in current.active if k not in gone) for gone in removals)
-                   if s not in memo]
-        if not subsets:
-            break
-        # Screen: two executed trials per subset, at its predicted balanced areas and at the shares
-        # of its effective rates (the first round the sub-fleet would plan alone); balance the best.
-        screened = [_trial(fleet, starts, keep, areas, partition, cover, score) for keep in subsets
-                    for areas in (predicted_areas(current, keep), np.array([effective_rate_m2ps(fleet[j]) for j in keep]))]
-        pick = min(screened, key=rank)
-        current = memo[pick.active] = balance(fleet, starts, pick.active, partition, cover, score, first=pick)
-        if current.score_s < (1.0 - DISPOSAL_GAIN) * best_seen.score_s:
-            best_seen = current
-        elif current.score_s > (1.0 + DISPOSAL_LOOKAHEAD) * best_seen.score_s:
-            break
-    current = best_seen
-    idle = [j for j in range(len(fleet)) if j not in current.active]
-    notes = [current.notes] if current.notes else []
+    if as_subfleet and math.prod(len(m) + 1 for m in groups.values()) <= LATTICE_NODES:
+        # Every sub-fleet (its first robots of each spec), planned as its own run would be.
+        subsets = [tuple(sorted(j for m, c in zip(groups.values(), counts) for j in m[:c]))
+                   for counts in itertools.product(*[range(len(m) + 1) for m in groups.values()])][1:]
+        pool = []
+        # Most capable first; a sub-fleet that cannot beat the FINALISTS-th best plan so far even at
+        # its ideal rate (:func:`coverage_lower_bound_s`) cannot be a finalist: not planned.
+        for keep in sorted(subsets, key=lambda k: -sum(_ideal_rate_m2ps(fleet[j]) for j in k)):
+            specs = tuple(fleet[j] for j in keep)
+            if (len(pool) >= FINALISTS and len(keep) < n and coverage_lower_bound_s(world, specs, coverage_target)
+                    > sorted(t.score_s for t in pool)[FINALISTS - 1]):
+                continue
+            pool.append(_in_fleet(_subfleet_balance((planner, world, seed, coverage_target, specs),
+                                                    make_partition, cover), keep, n))
+        whole = next(t for t in pool if len(t.active) == n)
+    else:
+        pool = _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet)
+        whole = pool[0]
+    whole, others = _fly_finalists(fleet, starts, plan_starts, sorted(pool, key=rank)[:FINALISTS] + [whole],
+                                   cover, final_score)
+    other = min(others, key=rank) if others else whole
+    chosen = other if other.score_s < (1.0 - DISPOSAL_GAIN) * whole.score_s else whole
+    idle = [j for j in range(n) if j not in chosen.active]
+    notes = [chosen.notes] if chosen.notes else []
     if idle:
         notes.append("idle at depot (free disposal): " + ", ".join(f"robot {j} ({fleet[j].label})" for j in idle))
-    regions = [geometry(r) if j in current.active else r for j, r in enumerate(current.regions)]
-    return Plan(planner=planner, waypoints=current.waypoints, regions=regions, notes="; ".join(notes))
+    regions = [geometry(r) if j in chosen.active else r for j, r in enumerate(chosen.regions)]
+    return Plan(planner=planner, waypoints=chosen.waypoints, regions=regions, notes="; ".join(notes))
+
+
+def _ideal_rate_m2ps(robot: RobotSpec) -> float:
+    """The most area per second a sensing disk can sweep: its width 2 r_s at v_max."""
+    return 2.0 * robot.sensing_radius_m * robot.v_max_mps
+
+
+def coverage_lower_bound_s(world: MapSpec, fleet: Sequence[RobotSpec], coverage_target: float | None) -> float:
+    """A lower bound of any plan's time to ``coverage_target`` (None: 1) of the map's free area:
+    by then the disks have swept at most their start disks plus 2 r_s v_max per second each;
+    ``LOWER_BOUND_SLACK`` absorbs the raster's cell centres near the swept boundary.
+
+    >>> from tests.fleets import robot
+    >>> round(coverage_lower_bound_s(MapSpec("m", 100.0, 100.0), [robot("ground", "V1")], 1.0), 3)
+    20.878
+    """
+    target = 1.0 if coverage_target is None else coverage_target
+    free_m2 = float(free_cell_mask(world, SCORE_CELL_M).sum()) * SCORE_CELL_M ** 2
+    start_m2 = sum(math.pi * r.sensing_radius_m ** 2 for r in fleet)
+    return max(0.0, target * free_m2 / (1.0 + LOWER_BOUND_SLACK) - start_m2) / sum(_ideal_rate_m2ps(r) for r in fleet)
+
+
+_SUBFLEET_PLANS: dict = {}  # (planner, map, seed, target, robot specs) -> balanced Trial, per process
+
+
+def _subfleet_balance(key, make_partition, cover) -> Trial:
+    """:func:`balance` of the fleet ``key[-1]`` (all robots active) at the map's default starts
+    for it, scored by the time to the target: a pure function of ``key``, memoised per process
+    (without trajectories), since every fleet of a study plans its sub-fleets again."""
+    if key not in _SUBFLEET_PLANS:
+        _, world, _, target, specs = key
+        sub_starts = default_starts_xy(world, len(specs))
+        trial = balance(list(specs), sub_starts, tuple(range(len(specs))), make_partition(sub_starts), cover,
+                        coverage_time_scorer(world, specs, target))
+        if len(_SUBFLEET_PLANS) >= SUBFLEET_MEMO_SIZE:
+            _SUBFLEET_PLANS.clear()
+        _SUBFLEET_PLANS[key] = dataclasses.replace(trial, trajectories=[])
+    return _SUBFLEET_PLANS[key]
+
+
+def _in_fleet(sub: Trial, keep: Sequence[int], n: int) -> Trial:
+    """A trial of the sub-fleet ``keep`` (its robots numbered 0..k-1) with fleet indices."""
+    regions: list = [Polygon() for _ in range(n)]
+    waypoints = [np.empty((0, 2)) for _ in range(n)]
+    finish, transit = np.zeros(n), np.zeros(n)
+    for i, j in enumerate(keep):
+        regions[j], waypoints[j] = sub.regions[i], sub.waypoints[i]
+        finish[j], transit[j] = sub.finish_s[i], sub.transit_s[i]
+    return Trial(tuple(keep[i] for i in sub.active), regions, waypoints, finish, transit, sub.score_s, sub.notes)
+
+
+def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet) -> list[Trial]:
+    """The trials of a greedy backward elimination from the whole fleet (module doc, 4), the
+    whole fleet's balanced plan first."""
+    n = len(fleet)
+    first_rounds: dict = {}  # subset -> its trial at effective-rate shares (its balancing's first round)
+    balanced: dict = {}  # subset -> its balanced trial
+
+    def first_round(keep) -> Trial:
+        if keep not in first_rounds:
+            rates = np.array([effective_rate_m2ps(fleet[j]) for j in keep])
+            at = plan_starts(keep)
+            first_rounds[keep] = _trial(fleet, at, keep, rates, make_partition(at), cover, score)
+        return first_rounds[keep]
+
+    def balanced_plan(keep) -> Trial:
+        if keep not in balanced:
+            at = plan_starts(keep)
+            balanced[keep] = balance(fleet, at, keep, make_partition(at), cover, score, first=first_round(keep))
+        return balanced[keep]
+
+    current = balanced_plan(tuple(range(n)))
+    pool = [current]
+    while len(current.active) > 1:
+        groups: dict = {}  # robot spec -> active members, in fleet order
+        for j in current.active:
+            groups.setdefault(fleet[j], []).append(j)
+        # Each group's last robot (the sub-fleet with one robot of that type fewer) and whole groups;
+        # at the run's own starts, also the single robot whose removal is predicted best (which
+        # member is idled matters there: their starts differ).
+        removals = [{members[-1]} for members in groups.values()]
+        removals += [set(members) for members in groups.values() if 1 < len(members) < len(current.active)]
+        if not as_subfleet:
+            removals += [{k} for k in sorted(current.active, key=lambda k: predicted_finish_s(
+                current, [j for j in current.active if j != k]))[:DISPOSAL_VERIFY]]
+        subsets = list(dict.fromkeys(tuple(k for k in current.active if k not in gone) for gone in removals))
+        # Screen: two trials per subset, its balancing's first round and its predicted balanced areas.
+        screened = []
+        for keep in subsets:
+            at = plan_starts(keep)
+            screened += [first_round(keep),
+                         _trial(fleet, at, keep, predicted_areas(current, keep), make_partition(at), cover, score)]
+        pick = min(screened, key=lambda t: (t.score_s, t.makespan_s))
+        parent, current = current, balanced_plan(pick.active)
+        pool += screened + [current]
+        if min(pick.score_s, current.score_s) > (1.0 + DISPOSAL_LOOKAHEAD) * parent.score_s:
+            break
+    return pool
+
+
+def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, score) -> tuple[Trial, list[Trial]]:
+    """The finalists flown from the run's own starts and scored by ``score``: the whole fleet's
+    best (the last finalist's) and, best first, the best of each subset with idle robots. A finalist planned at other starts (a
+    sub-fleet's) gives its pieces to the robots of the same spec with the least total transit to
+    them (linear assignment), which fly either its waypoints or lanes re-ordered from their own
+    starts."""
+    flown: dict = {}
+    for trial in finalists:
+        if trial.active in flown and flown[trial.active][0] is trial:
+            continue
+        active, planned_at = list(trial.active), plan_starts(trial.active)
+        if all(planned_at[j] == starts[j] for j in active):
+            options = [_fly(fleet, starts, active, [trial.regions[j] for j in active],
+                            [trial.waypoints[j] for j in active], score, trial.notes)]
+        else:
+            members = {}
+            for j in active:
+                members.setdefault(fleet[j], []).append(j)
+            robot_of = {}  # active robot (planned at a sub-fleet start) -> the fleet robot flying its piece
+            for spec, slots in members.items():
+                pool = [k for k in range(len(fleet)) if fleet[k] == spec]
+                cost = np.array([[straight_time_s(spec, math.dist(starts[k], trial.waypoints[j][0]))
+                                  if len(trial.waypoints[j]) else 0.0 for k in pool] for j in slots])
+                rows, cols = linear_sum_assignment(cost)
+                robot_of.update({slots[r]: pool[c] for r, c in zip(rows, cols)})
+            flyers = sorted(active, key=robot_of.get)
+            regions = [trial.regions[j] for j in flyers]
+            real = [robot_of[j] for j in flyers]
+            options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes),
+                       _fly(fleet, starts, real, regions, [cover(r, fleet[k], starts[k]) for r, k in zip(regions, real)],
+                            score, trial.notes)]
+        flown.setdefault(trial.active, (trial, []))[1].extend(options)
+    plans = [p for _, options in flown.values() for p in options]
+    whole = finalists[-1].active
+    best: dict = {}  # active robots -> their best flown plan
+    for p in sorted(plans, key=lambda t: (t.score_s, t.makespan_s)):
+        best.setdefault(p.active, p)
+    return best.pop(whole), list(best.values())
 
 
 def share_anchor_params(start_params: np.ndarray, active: Sequence[int], shares: np.ndarray,
