@@ -2,7 +2,8 @@
 
     python benchmarks/bench_planners.py [--repeat 3]
 
-Prints, per planner and fleet size, the best-of-N wall time, the total number of waypoints and
+Prints, per planner and fleet size, the best-of-N wall time (DARP-W and AGD-W cold: their per-process
+memo of sub-fleet plans emptied before each call), the total number of waypoints and
 the ratio to the issue's per-call budget (AGD, DARP, AGD-W and DARP-W 2 s, MRTA 5 s), then side by side the
 best time on a holed L-shaped polygon of the same free area (320 000 m^2: a 200 m x 200 m hole and
 a 100 m x 100 m zone blocking ground robots) and its ratio to the rectangle (goal: within 2x).
@@ -16,6 +17,7 @@ import time
 from milpdesign.catalog import load_catalog
 from simulation.model import MapSpec, NoGoZone, default_starts_xy
 from simulation.planners import PLANNER_MODULES, get_planner
+from simulation.planners.weighted import clear_subfleet_plans
 
 BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0, "AGD-W": 2.0, "DARP-W": 2.0}
 # Robot i of a fleet is KINDS[i % 6]: every type appears by the third robot, both variants by the sixth.
@@ -33,6 +35,7 @@ def best_time_s(plan, fleet, world, repeat: int):
     starts = default_starts_xy(world, len(fleet))
     best = float("inf")
     for _ in range(repeat):
+        clear_subfleet_plans()  # DARP-W / AGD-W memoise sub-fleet plans: time a cold run
         t0 = time.perf_counter()
         result = plan(fleet, world, starts, 0)
         best = min(best, time.perf_counter() - t0)

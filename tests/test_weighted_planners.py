@@ -207,9 +207,9 @@ def test_sub_fleet_memo_does_not_change_plans(planner):
     def run(kinds):
         return plan(kinds, SMALL, default_starts_xy(SMALL, len(kinds)), 0, coverage_target=0.95)
 
-    weighted._SUBFLEET_PLANS.clear()
+    weighted.clear_subfleet_plans()
     cold = run(fleet)
-    weighted._SUBFLEET_PLANS.clear()
+    weighted.clear_subfleet_plans()
     run(fleet[1:3])  # a sub-fleet first: its plan is then read from the memo
     warm = run(fleet)
     assert cold.notes == warm.notes

@@ -363,6 +363,11 @@ def coverage_lower_bound_s(world: MapSpec, fleet: Sequence[RobotSpec], coverage_
 _SUBFLEET_PLANS: dict = {}  # (planner, map, seed, target, robot specs) -> balanced Trial, per process
 
 
+def clear_subfleet_plans() -> None:
+    """Empty the per-process memo of sub-fleet plans (a cold start, e.g. for timing one run)."""
+    _SUBFLEET_PLANS.clear()
+
+
 def _subfleet_balance(key, make_partition, cover) -> Trial:
     """:func:`balance` of the fleet ``key[-1]`` (all robots active) at the map's default starts
     for it, scored by the time to the target: a pure function of ``key``, memoised per process
