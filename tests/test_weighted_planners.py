@@ -102,10 +102,11 @@ def coverage_time_s(planner, fleet, target=0.95) -> float:
     return result.evaluation.time_to_coverage_s(target)
 
 
-# DARP-W's bound is looser: its cell partition moves by whole grid cells when the shares change,
-# and no subset of the larger fleet can reproduce the smaller fleet's starts; measured 2.1 % here
-# (45.6 s vs 44.7 s at 4 robots), the same order as in benchmarks/bench_hetero.py.
-@pytest.mark.parametrize("planner, tolerance", [("DARP-W", 0.03), ("AGD-W", 0.01)])
+# DARP-W's bound is looser: no subset of the larger fleet can reproduce the smaller fleet's starts
+# (its sub-fleets are planned at their own starts, then flown from the larger fleet's); measured
+# 1.2 % here (45.2 s vs 44.7 s at 4 robots; 2.2 % before sub-fleets were planned as their own
+# runs), the same order as in benchmarks/bench_hetero.py.
+@pytest.mark.parametrize("planner, tolerance", [("DARP-W", 0.02), ("AGD-W", 0.01)])
 def test_adding_a_robot_that_moves_the_others_starts_never_slows_the_task_much(planner, tolerance):
     # The design table's case: a fleet of n + 1 robots starts evenly spaced along y = 0 over
     # n + 1 slots, so appending a robot moves every other start; the time measured is the time
