@@ -9,6 +9,7 @@ import pandas as pd
 from ..front import FrontPoint
 from ..heterogeneity import HeterogeneityComparison, SLOWER_TOLERANCE, cheapest, fastest, n_types
 from .tables import markdown_table
+from simulation.planners.weighted import LATTICE_NODES
 
 
 def _design(point: FrontPoint | None) -> str:
@@ -27,7 +28,10 @@ def render_heterogeneity_section(comparison: HeterogeneityComparison, heading_le
     lines += [f"{h}# Rows slower than a sub-fleet", "",
               f"A (planner, fleet) row is slower than a sub-fleet when some fleet with fewer robots of some "
               f"type (same variants) and the same planner meets the task more than {SLOWER_TOLERANCE:.0%} "
-              f"faster.", ""]
+              f"faster. {new} plan the sub-fleets as their own runs would (at the default starts of a fleet "
+              f"of their size; all of them when a fleet has at most {LATTICE_NODES - 1}, itself included) and fly the best from the "
+              f"run's own starts, so what remains comes mainly from the sub-fleet's other start positions "
+              f"(the default starts are spaced over the whole fleet).", ""]
     slower = pd.DataFrame([{
         "planner": s["planner"], "slower / rows": f"{s['slower']} / {s['rows']}", "share": f"{s['share']:.1%}",
         "worst case": (f"{s['worst_fleet']}: {s['worst_time_s']:,.0f} s vs {s['worst_subfleet_time_s']:,.0f} s "
