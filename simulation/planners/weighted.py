@@ -3,7 +3,8 @@ finish-time balancing and free disposal.
 
 A planner built on this module supplies ``make_partition(starts)``, for a fleet at those starts
 the function ``partition(active, weights) -> (regions, notes)``: a region per active robot (any
-value with an ``area`` in m^2) with area shares proportional to ``weights``; ``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
+value with an ``area`` in m^2) with area shares proportional to ``weights``;
+``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
 ``geometry(region)``, the shapely geometry reported in the plan (built for the final plan only).
 Everything else is common:
 
@@ -48,8 +49,9 @@ Everything else is common:
      (:func:`_subfleet_balance`). So the search of a fleet contains the search of each of its
      sub-fleets, and its best planned score is never above theirs. These plans are pure
      functions of (planner, map, seed, target, robots) and memoised per process: the fleets of a
-     study share them (a cold run of 9 robots plans 63 sub-fleets; a study plans each about once
-     per worker).
+     study share them (a study plans each about once per worker). Sub-fleets that cannot be
+     finalists even at their ideal rate (:func:`coverage_lower_bound_s`) are skipped: a cold run
+     of 3 + 3 + 3 robots on Case Study I plans 37 of its 63.
    * Otherwise (other starts, larger fleets): greedy backward elimination
      (:func:`_greedy_descent`) from the whole fleet: each step screens each spec's last robot, whole
      groups and, at the run's own starts, the ``DISPOSAL_VERIFY`` single robots whose removal is
@@ -100,7 +102,7 @@ DISPOSAL_GAIN = 0.002  # a subset replaces the best plan only if it is faster by
 DISPOSAL_LOOKAHEAD = 0.05  # the descent goes on while its best subset is within this of the best plan
 DISPOSAL_VERIFY = 1  # single-robot removals screened per descent step (best predicted first)
 SCORE_CELL_M = 4.0  # raster of the planner's time-to-coverage score during the search
-FINAL_SCORE_CELL_M = 2.0  # raster of the finalists' score: the design table's (at 4 m, times to 95 % were up to 5 % off)
+FINAL_SCORE_CELL_M = 2.0  # the finalists' raster: the design table's (the 4 m one was up to 5 % off its times to 95 %)
 FINALISTS = 3  # best trials of the search re-flown from the run's own starts and re-scored
 LATTICE_NODES = 64  # plan every sub-fleet when a fleet has at most this many (counts per spec + 1, multiplied)
 SUBFLEET_MEMO_SIZE = 4096  # sub-fleet plans kept per process
@@ -445,10 +447,10 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
 
 def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, score) -> tuple[Trial, list[Trial]]:
     """The finalists flown from the run's own starts and scored by ``score``: the whole fleet's
-    best (the last finalist's) and, best first, the best of each subset with idle robots. A finalist planned at other starts (a
-    sub-fleet's) gives its pieces to the robots of the same spec with the least total transit to
-    them (linear assignment), which fly either its waypoints or lanes re-ordered from their own
-    starts."""
+    best (the last finalist's) and, best first, the best of each subset with idle robots. A
+    finalist planned at other starts (a sub-fleet's) gives its pieces to the robots of the same
+    spec with the least total transit to them (linear assignment), which fly either its waypoints
+    or lanes re-ordered from their own starts."""
     flown: dict = {}
     for trial in finalists:
         if trial.active in flown and flown[trial.active][0] is trial:
