@@ -102,10 +102,11 @@ def coverage_time_s(planner, fleet, target=0.95) -> float:
     return result.evaluation.time_to_coverage_s(target)
 
 
-# DARP-W's bound is looser: its cell partition moves by whole grid cells when the shares change,
-# and no subset of the larger fleet can reproduce the smaller fleet's starts; measured 2.1 % here
-# (45.6 s vs 44.7 s at 4 robots), the same order as in benchmarks/bench_hetero.py.
-@pytest.mark.parametrize("planner, tolerance", [("DARP-W", 0.03), ("AGD-W", 0.01)])
+# DARP-W's bound is looser: no subset of the larger fleet can reproduce the smaller fleet's starts
+# (its sub-fleets are planned at their own starts, then flown from the larger fleet's); measured
+# 1.2 % here (45.2 s vs 44.7 s at 4 robots; 2.2 % before sub-fleets were planned as their own
+# runs), the same order as in benchmarks/bench_hetero.py.
+@pytest.mark.parametrize("planner, tolerance", [("DARP-W", 0.02), ("AGD-W", 0.01)])
 def test_adding_a_robot_that_moves_the_others_starts_never_slows_the_task_much(planner, tolerance):
     # The design table's case: a fleet of n + 1 robots starts evenly spaced along y = 0 over
     # n + 1 slots, so appending a robot moves every other start; the time measured is the time
@@ -173,3 +174,45 @@ def test_idle_robots_parses_notes():
     notes = "sliver guard: 1 clustered anchors spread; idle at depot (free disposal): robot 0 (aerial_m:V1), robot 3 (ground:V2)"
     assert idle_robots(notes) == [0, 3]
     assert idle_robots("") == []
+
+
+CS1 = MapSpec("M1", 400.0, 800.0)  # Case Study I's map
+
+
+# Fleets with one extra slow robot against the same fleet without it, at the design table's
+# default starts (evenly spaced over the whole fleet, so the larger fleet's starts differ) and its
+# 95 % task. Before sub-fleets were planned as their own runs (free disposal screened subsets at
+# the larger fleet's starts and greedily), both failed: on Case Study I's map (its worst DARP-W
+# row) 161.3 s vs 131.5 s, on the small map 37.3 s vs 36.9 s (1.1 %).
+@pytest.mark.parametrize("world, extra, base", [
+    (CS1, [("aerial_m", "V1")], [("aerial_l", "V2"), ("aerial_l", "V2"), ("ground", "V2"), ("ground", "V2")]),
+    (SMALL, [], [("aerial_l", "V1"), ("ground", "V2"), ("ground", "V2"), ("ground", "V2")]),
+])
+def test_an_extra_slow_robot_never_slows_the_fleet_by_more_than_1_percent(world, extra, base):
+    sub = base if extra else base[:-1]  # the small case: the fleet without its last ground robot
+    times = []
+    for kinds in (extra + base, sub):
+        result = simulate(RunSpec.build(world, "DARP-W", [robot(*k) for k in kinds], coverage_target=0.95))
+        assert result.ok, result.error
+        times.append(result.evaluation.time_to_coverage_s(0.95))
+    assert times[0] <= 1.01 * times[1], times
+
+
+@pytest.mark.parametrize("planner", NEW_PLANNERS)
+def test_sub_fleet_memo_does_not_change_plans(planner):
+    # Sub-fleet plans are memoised per process; a plan must not depend on what ran before it.
+    from simulation.planners import weighted
+    fleet = [robot("aerial_m", "V1"), robot("aerial_l", "V2"), robot("ground", "V1"), robot("ground", "V1")]
+    plan = get_planner(planner)
+
+    def run(kinds):
+        return plan(kinds, SMALL, default_starts_xy(SMALL, len(kinds)), 0, coverage_target=0.95)
+
+    weighted.clear_subfleet_plans()
+    cold = run(fleet)
+    weighted.clear_subfleet_plans()
+    run(fleet[1:3])  # a sub-fleet first: its plan is then read from the memo
+    warm = run(fleet)
+    assert cold.notes == warm.notes
+    assert all(np.array_equal(a, b) for a, b in zip(cold.waypoints, warm.waypoints))
+    assert weighted._SUBFLEET_PLANS  # the memo was used
