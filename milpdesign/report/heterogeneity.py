@@ -23,13 +23,16 @@ def render_heterogeneity_section(comparison: HeterogeneityComparison, heading_le
     planners (indicators, extreme designs) and the homogeneous-vs-heterogeneous budget table."""
     h = "#" * heading_level
     new, paper = ", ".join(comparison.new_planners), ", ".join(comparison.paper_planners)
+    *others, last = comparison.new_planners
+    planners = f"{', '.join(others)} and {last}" if others else last
     lines = [f"{h} Heterogeneity-aware planners ({new}) against the paper's ({paper})", ""]
 
     lines += [f"{h}# Rows slower than a sub-fleet", "",
               f"A (planner, fleet) row is slower than a sub-fleet when some fleet with fewer robots of some "
               f"type (same variants) and the same planner meets the task more than {SLOWER_TOLERANCE:.0%} "
-              f"faster. {new} plan the sub-fleets as their own runs would (at the default starts of a fleet "
-              f"of their size; all of them when a fleet has at most {LATTICE_NODES - 1}, itself included) and fly the best from the "
+              f"faster. {planners} plan{'s' if len(comparison.new_planners) == 1 else ''} the sub-fleets as their "
+              f"own runs would (at the default starts of a fleet of their size; every one of them when the fleet "
+              f"has at most {LATTICE_NODES - 1} non-empty sub-fleets, itself included) and fly the best from the "
               f"run's own starts, so what remains comes mainly from the sub-fleet's other start positions "
               f"(the default starts are spaced over the whole fleet).", ""]
     slower = pd.DataFrame([{

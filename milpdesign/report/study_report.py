@@ -97,7 +97,7 @@ def _summary_lines(result) -> list[str]:
            if pop["simulated_now"] else "")
     return [f"- Population (simulation): {count(pop['runs'], 'run')} (planner x fleet x map), {pop['cpu_s']:,.0f} "
             f"CPU-s ({pop['cpu_s'] / 60:,.1f} CPU-min) in the results store{now}; {pop['failed']} failed.",
-            f"- Query (solvers): {result.query_s:,.1f} s wall for every front of this study (MILP sweep), "
+            f"- Query (solvers): {result.query_s:,.2f} s wall for every front of this study (MILP sweep), "
             f"cross-checked against the antichain solver: "
             + ("identical fronts, every point and design." if not any(result.cross_check.values())
                else "DIFFERENCES: " + "; ".join(f"{k}: {v[:3]}" for k, v in result.cross_check.items() if v))]
