@@ -117,13 +117,20 @@ class Plan:
     """A planner's output: one waypoint array (k, 2) per robot, in fleet order.
 
     ``regions`` holds the shapely geometry each robot was assigned (for plots and tests);
-    ``notes`` records fallbacks or non-convergence, empty when the planner ran as designed.
+    ``notes`` records fallbacks or non-convergence, empty when the planner ran as designed;
+    ``starts_xy``, when set, the launch point of every robot chosen by the planner (free
+    disposal deploys the active robots where a smaller fleet would start), otherwise the run's.
     """
 
     planner: str
     waypoints: list[np.ndarray]
     regions: list = field(default_factory=list)
     notes: str = ""
+    starts_xy: tuple | None = None
+
+    def launch_points(self, starts_xy) -> list:
+        """Where each robot starts: the planner's launch points, else ``starts_xy`` (the run's)."""
+        return list(starts_xy if self.starts_xy is None else self.starts_xy)
 
 
 @dataclass

@@ -343,7 +343,7 @@ def execute_plan(spec: RunSpec, plan: Plan) -> list[Trajectory]:
     the same spec gives the same trajectories the stored run was scored on)."""
     from simulation.executor import execute
     return [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
-            for robot, start_xy, wp in zip(spec.robots, spec.starts_xy, plan.waypoints)]
+            for robot, start_xy, wp in zip(spec.robots, plan.launch_points(spec.starts_xy), plan.waypoints)]
 
 
 def simulate(spec: RunSpec) -> RunResult:

@@ -216,3 +216,21 @@ def test_sub_fleet_memo_does_not_change_plans(planner):
     assert cold.notes == warm.notes
     assert all(np.array_equal(a, b) for a, b in zip(cold.waypoints, warm.waypoints))
     assert weighted._SUBFLEET_PLANS  # the memo was used
+
+
+def test_a_deployed_sub_fleet_launches_where_that_fleet_starts():
+    """On Case Study I's map, aerial_m V1 + aerial_l V2 + ground V2 idles its aerial_m and deploys the
+    other two as the 2-robot fleet deploys itself: launch points are that fleet's default starts, the
+    idle robot keeps its own, the executed trajectories begin there, and the row is not slower than
+    the sub-fleet's own run (flown from the 3-robot starts it was 2.4 % slower)."""
+    from simulation.run import execute_plan, plan_run
+    kinds = [("aerial_m", "V1"), ("aerial_l", "V2"), ("ground", "V2")]
+    spec = RunSpec.build(CS1, "DARP-W", [robot(*k) for k in kinds], coverage_target=0.95)
+    plan = plan_run(spec)
+    assert idle_robots(plan.notes) == [0] and "launched from the default starts of a 2-robot fleet" in plan.notes
+    assert plan.launch_points(spec.starts_xy) == [spec.starts_xy[0], *default_starts_xy(CS1, 2)]
+    for trajectory, xy in zip(execute_plan(spec, plan), plan.launch_points(spec.starts_xy)):
+        assert (trajectory.x_m[0], trajectory.y_m[0]) == pytest.approx(xy)
+    sub = RunSpec.build(CS1, "DARP-W", [robot(*k) for k in kinds[1:]], coverage_target=0.95)
+    fleet_s, sub_s = (simulate(s).evaluation.time_to_coverage_s(0.95) for s in (spec, sub))
+    assert fleet_s <= sub_s * 1.001

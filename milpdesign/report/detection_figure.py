@@ -54,7 +54,8 @@ def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fle
     robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
     starts = default_starts_xy(world, len(robots))
     plan = get_planner(planner)(robots, world, starts, sim.seed)
-    trajectories = [execute(r, s, w, ds_m=sim.ds_m) for r, s, w in zip(robots, starts, plan.waypoints)]
+    trajectories = [execute(r, s, w, ds_m=sim.ds_m) for r, s, w in zip(robots, plan.launch_points(starts),
+                                                                          plan.waypoints)]
     horizon_s = max(t.duration_s for t in trajectories)
     t_grid = np.arange(math.ceil(horizon_s / sim.dt_s) + 1) * sim.dt_s
     exposure = exposure_curves(world.targets_xy, robots, trajectories, t_grid)

@@ -32,9 +32,10 @@ def render_heterogeneity_section(comparison: HeterogeneityComparison, heading_le
               f"type (same variants) and the same planner meets the task more than {SLOWER_TOLERANCE:.0%} "
               f"faster. {planners} plan{'s' if len(comparison.new_planners) == 1 else ''} the sub-fleets as their "
               f"own runs would (at the default starts of a fleet of their size; every one of them when the fleet "
-              f"has at most {LATTICE_NODES - 1} non-empty sub-fleets, itself included) and fly the best from the "
-              f"run's own starts, so what remains comes mainly from the sub-fleet's other start positions "
-              f"(the default starts are spaced over the whole fleet).", ""]
+              f"has at most {LATTICE_NODES - 1} non-empty sub-fleets, itself included) and deploy the best, "
+              f"with the idle robots left at their starts and the active ones launched from the run's own starts "
+              f"or from the sub-fleet's; what remains comes from choosing the finalists by a coarser (4 m) raster "
+              f"score than the design table's.", ""]
     slower = pd.DataFrame([{
         "planner": s["planner"], "slower / rows": f"{s['slower']} / {s['rows']}", "share": f"{s['share']:.1%}",
         "worst case": (f"{s['worst_fleet']}: {s['worst_time_s']:,.0f} s vs {s['worst_subfleet_time_s']:,.0f} s "

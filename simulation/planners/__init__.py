@@ -23,7 +23,7 @@ PLANNER_MODULES = {
 # Version of a planner's algorithm, folded into its run keys (``simulation.run.RunSpec``) so that a
 # changed algorithm is re-simulated instead of read from a stale store; the paper's planners have none
 # (their keys stay as they are).
-PLANNER_VERSIONS = {"DARP-W": 8, "AGD-W": 8}
+PLANNER_VERSIONS = {"DARP-W": 9, "AGD-W": 9}
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
 # Planners that stop at (MRTA) or plan for (DARP-W, AGD-W: balance and free disposal scored by the
 # time to the target) a coverage target, with the margin added to the task's required coverage.

@@ -33,9 +33,9 @@ Everything else is common:
    past a multiple of its swath, so the fixed point can oscillate around a lane boundary). The
    trial with the best score is kept.
 4. **Free disposal** (:func:`plan_with_free_disposal`). Giving a robot a region can make the
-   mission slower (a slow robot far from its region, a share too small for a lane). The starts
-   of a run are fixed (an idle robot still occupies its start), but the planner chooses which
-   robots to idle, so that a fleet is not slower than a sub-fleet (fewer robots of some spec)
+   mission slower (a slow robot far from its region, a share too small for a lane). An idle
+   robot stays at its start; the planner chooses which robots to idle (and, with the default
+   starts, where the active ones launch), so that a fleet is not slower than a sub-fleet (fewer robots of some spec)
    planned by the same planner, the design table's comparison. The time to 95 % is a rugged
    function of the fleet (measured, DARP-W on Case Study I: 3 aerial_l V1 + 2 ground V2 + 2
    aerial_m V2 balances to 78.7 s, its neighbours with one robot more or fewer to 88-93 s), so
@@ -58,22 +58,26 @@ Everything else is common:
      predicted best (:func:`predicted_finish_s`; which member is idled matters there) by two
      executed trials (the subset's first balancing round and its predicted balanced areas),
      balances the best and goes on while that is within ``DISPOSAL_LOOKAHEAD`` of its parent's.
-   * Finalists: the ``FINALISTS`` best plans and the whole fleet's are flown from the run's own
-     starts (a sub-fleet's piece goes to the robot of the same spec with the least transit to it,
-     :func:`_fly_finalists`, flying its waypoints or lanes re-ordered from its own start) and
-     scored at ``FINAL_SCORE_CELL_M``, the design table's raster (the 4 m search raster was up to
-     5 % off the evaluator's time to 95 %); the best with idle robots replaces the whole fleet's
-     plan only if faster by more than ``DISPOSAL_GAIN``. (Re-balancing the best subsets at the
-     run's own starts was tried: no row of the study changed by more than 1 %.)
+   * Finalists: the ``FINALISTS`` best plans and the whole fleet's are flown (:func:`_fly_finalists`)
+     and scored at ``FINAL_SCORE_CELL_M``, the design table's raster (the 4 m search raster was up
+     to 5 % off the evaluator's time to 95 %). A sub-fleet's plan is flown from the run's own
+     starts (each piece by the robot of the same spec with the least transit to it, along its
+     waypoints or lanes re-ordered from its own start) and, with the map's default starts, also
+     *deployed* as the sub-fleet deploys itself: its robots launched from the default starts of a
+     fleet of its size (``Plan.starts_xy``). The best with idle robots replaces the whole fleet's
+     plan only if faster by more than ``DISPOSAL_GAIN``.
 
    Idle robots stay at their depot (no waypoints, no energy; they still count in the fleet's
-   cost) and are named in the notes.
+   cost) and are named in the notes, as is a deployment at a sub-fleet's launch points.
 
-Deviation from an exact sub-fleet comparison: the design table's smaller fleet starts at other
-positions (the default starts are spaced over the whole fleet), which no subset of the larger
-fleet can reproduce: a sub-fleet's plan flown from the larger fleet's starts has other transits
-(a ground robot 30 m further away loses 6 s). That residual is what ``benchmarks/bench_hetero.py``
-still measures.
+Why the launch points may move. Without depots, the default starts are a convention (evenly
+spaced along the bottom edge for the whole fleet), not a constraint of the mission: an operator
+who fields 6 of 9 robots places those 6 where 6 robots would start. Flown from the larger
+fleet's starts instead, the sub-fleet's plan has other transits and no subset reproduces the
+smaller fleet's run (measured on cs1-hetero before this: DARP-W 59 and AGD-W 23 of 336 rows
+more than 1 % slower than a sub-fleet, against 10 and 3 with it). The paper's planners keep the
+run's starts. What remains (``benchmarks/bench_hetero.py``): the finalists are the best by the
+4 m search score, so a sub-fleet's best plan at the 2 m raster can be missed (within 4 %).
 """
 from __future__ import annotations
 
@@ -160,6 +164,7 @@ class Trial:
     score_s: float
     notes: str
     trajectories: list = field(default_factory=list, repr=False)  # of the active robots, in ``active`` order
+    starts: tuple | None = None  # every robot's launch point when not the run's own (a sub-fleet deployed)
 
     @property
     def makespan_s(self) -> float:
@@ -331,15 +336,18 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
         pool = _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet)
         whole = pool[0]
     whole, others = _fly_finalists(fleet, starts, plan_starts, sorted(pool, key=rank)[:FINALISTS] + [whole],
-                                   cover, final_score)
+                                   cover, final_score, deploy=as_subfleet)
     other = min(others, key=rank) if others else whole
     chosen = other if other.score_s < (1.0 - DISPOSAL_GAIN) * whole.score_s else whole
     idle = [j for j in range(n) if j not in chosen.active]
     notes = [chosen.notes] if chosen.notes else []
     if idle:
         notes.append("idle at depot (free disposal): " + ", ".join(f"robot {j} ({fleet[j].label})" for j in idle))
+    if chosen.starts is not None:
+        notes.append(f"active robots launched from the default starts of a {len(chosen.active)}-robot fleet")
     regions = [geometry(r) if j in chosen.active else r for j, r in enumerate(chosen.regions)]
-    return Plan(planner=planner, waypoints=chosen.waypoints, regions=regions, notes="; ".join(notes))
+    return Plan(planner=planner, waypoints=chosen.waypoints, regions=regions, notes="; ".join(notes),
+                starts_xy=chosen.starts)
 
 
 def _ideal_rate_m2ps(robot: RobotSpec) -> float:
@@ -445,12 +453,13 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
     return pool
 
 
-def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, score) -> tuple[Trial, list[Trial]]:
-    """The finalists flown from the run's own starts and scored by ``score``: the whole fleet's
-    best (the last finalist's) and, best first, the best of each subset with idle robots. A
-    finalist planned at other starts (a sub-fleet's) gives its pieces to the robots of the same
-    spec with the least total transit to them (linear assignment), which fly either its waypoints
-    or lanes re-ordered from their own starts."""
+def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, score,
+                   deploy: bool = False) -> tuple[Trial, list[Trial]]:
+    """The finalists flown and scored by ``score``: the whole fleet's best (the last finalist's)
+    and, best first, the best of each subset with idle robots. A finalist planned at other starts
+    (a sub-fleet's) gives its pieces to the robots of the same spec with the least total transit
+    to them (linear assignment), which fly either its waypoints or lanes re-ordered from their own
+    starts; with ``deploy`` also from the sub-fleet's own launch points (module doc, 4)."""
     flown: dict = {}
     for trial in finalists:
         if trial.active in flown and flown[trial.active][0] is trial:
@@ -476,6 +485,10 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
             options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes),
                        _fly(fleet, starts, real, regions, [cover(r, fleet[k], starts[k]) for r, k in zip(regions, real)],
                             score, trial.notes)]
+            if deploy:  # or deploy the sub-fleet as it would deploy itself: its own launch points
+                launched = _fly(fleet, planned_at, active, [trial.regions[j] for j in active],
+                                [trial.waypoints[j] for j in active], score, trial.notes)
+                options.append(dataclasses.replace(launched, starts=tuple(planned_at)))
         flown.setdefault(trial.active, (trial, []))[1].extend(options)
     plans = [p for _, options in flown.values() for p in options]
     whole = finalists[-1].active
