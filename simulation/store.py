@@ -42,7 +42,7 @@ curves at ``ENERGY_RTOL``: a detection requirement finishes between coverage lev
 table reads its energies from the curves. A run without targets is only ever read at coverage
 levels, whose energies the summary holds exactly, so its curves are re-simplified to
 ``COVERAGE_ONLY_ENERGY_RTOL`` (1e-3; ~1.1 KB instead of ~5.3 KB per robot), enough for plots and
-inspection. Measured on the 12,216 runs of the reports: 48.2 KB per run on disk in schema 2, 18.2
+inspection. Measured on a store of 12,216 runs (the reports'): 48.2 KB per run on disk in schema 2, 18.2
 KB in schema 3 (Case Study I 16.3 KB; maps with targets ~26 KB).
 
 Array packing: 4-byte little-endian header length, a JSON header ``[[name, shape, dtype], ...]``,
