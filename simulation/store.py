@@ -30,7 +30,7 @@ coverage curve (``coverage_times_s``: the time each 0.1 % level is first reached
 and per robot type the largest energy of its robots at every level's time (``level_energy_wh``)
 and at the end of the trajectories (``final_energy_wh``, float64, in the JSON header). Times and
 level energies are float32 (2^-24 relative: ~0.1 ms at 1000 s, far below the trajectories' own
-sampling step), packed as one matrix like :func:`pack_arrays` packs an array: ~7 KB per Case
+sampling step), packed as one matrix as :func:`pack_arrays` packs an array: ~7 KB per Case
 Study I run, decoded in ~70 us. In a column of its own, read only for detection requirements,
 the exposure grid and curves (float64).
 
@@ -103,7 +103,7 @@ _QUICK_CHECKED: set[tuple] = set()
 # Decoded summaries of successful runs, by (store path, key, with exposure): a command reads the same
 # runs for several tables (the coverage re-queries, the dual query). A key is a content hash of the
 # run and a successful record is never rewritten, so an entry cannot go stale. ~25 KB each.
-_DECODED: dict[tuple, "RunSummary"] = {}
+_DECODED: dict[tuple, RunSummary] = {}
 _DECODED_MAX = 8192
 
 
@@ -163,6 +163,27 @@ def recovery_hint(path: Path) -> str:
 # --------------------------------------------------------------------------------------------
 # Array packing
 # --------------------------------------------------------------------------------------------
+def _delta_bytes(a: np.ndarray) -> bytes:
+    """A contiguous little-endian float array as the modular differences of consecutive bit
+    patterns along its last axis (exact, and small for smooth monotone curves), byte-shuffled by
+    its item size (module docstring)."""
+    width = a.dtype.itemsize
+    bits = a.view(f"<u{width}").copy()
+    if bits.ndim and bits.shape[-1] > 1:
+        bits[..., 1:] -= a.view(bits.dtype)[..., :-1]
+    return bits.reshape(-1).view(np.uint8).reshape(-1, width).T.tobytes()
+
+
+def _from_delta_bytes(raw: bytes, offset: int, shape, dtype: str) -> np.ndarray:
+    """Inverse of :func:`_delta_bytes` for the array of ``shape`` and ``dtype`` at ``offset``."""
+    width, size = np.dtype(dtype).itemsize, math.prod(shape)
+    bits = np.frombuffer(raw, np.uint8, size * width, offset).reshape(width, size).T.copy().view(f"<u{width}")
+    bits = bits.reshape(shape)
+    if bits.ndim and bits.shape[-1] > 1:
+        bits = np.cumsum(bits, axis=-1, dtype=bits.dtype)  # wraps modulo 2^bits, undoing the differences
+    return bits.view(dtype)
+
+
 def pack_arrays(arrays: dict, level: int = 6) -> bytes:
     """Named numeric arrays -> bytes (see the module docstring). Float arrays keep their dtype
     (float32 or float64), anything else becomes float64. O(total size)."""
@@ -172,10 +193,7 @@ def pack_arrays(arrays: dict, level: int = 6) -> bytes:
         dtype = "<f4" if a.dtype == np.float32 else "<f8"
         a = np.ascontiguousarray(a, dtype=dtype)
         header.append([name, list(a.shape), dtype])
-        bits = a.view(f"<u{a.dtype.itemsize}").copy()
-        if bits.ndim and bits.shape[-1] > 1:  # modular differences of the bit patterns: exact, and
-            bits[..., 1:] -= a.view(bits.dtype)[..., :-1]  # small for smooth monotone curves
-        parts.append(bits.reshape(-1).view(np.uint8).reshape(-1, a.dtype.itemsize).T.tobytes())
+        parts.append(_delta_bytes(a))
     head = json.dumps(header, separators=(",", ":")).encode()
     return struct.pack("<I", len(head)) + head + zlib.compress(b"".join(parts), level)
 
@@ -194,14 +212,8 @@ def unpack_arrays(blob: bytes) -> dict:
             offset += size
         return arrays
     for name, shape, dtype in header:
-        width = np.dtype(dtype).itemsize
-        size = math.prod(shape)
-        chunk = np.frombuffer(raw, np.uint8, size * width, offset).reshape(width, size)
-        bits = chunk.T.copy().view(f"<u{width}").reshape(shape)
-        if bits.ndim and bits.shape[-1] > 1:
-            bits = np.cumsum(bits, axis=-1, dtype=bits.dtype)  # wraps modulo 2^bits, undoing the differences
-        arrays[name] = bits.view(dtype)
-        offset += size * width
+        arrays[name] = _from_delta_bytes(raw, offset, shape, dtype)
+        offset += math.prod(shape) * np.dtype(dtype).itemsize
     if offset != len(raw):
         raise ValueError(f"array payload has {len(raw)} bytes, header describes {offset}")
     return arrays
@@ -260,62 +272,42 @@ def _has_targets(evaluation: Evaluation | None) -> bool:
     return evaluation is not None and np.asarray(evaluation.exposure).size > 0
 
 
-def _stored_curves(result: RunResult) -> tuple[RobotRun, ...]:
-    """The robots with their energy curves as the store keeps them: float32 knots, and for a run
-    without targets re-simplified to ``COVERAGE_ONLY_ENERGY_RTOL`` (module docstring)."""
-    coarse = not _has_targets(result.evaluation)
-    robots = []
-    for r in result.robots:
-        t_s, e_wh = np.asarray(r.energy_t_s, np.float32), np.asarray(r.energy_wh, np.float32)
-        if coarse:
-            t_s, e_wh = simplify_energy_curve(t_s.astype(float), e_wh.astype(float), rtol=COVERAGE_ONLY_ENERGY_RTOL)
-            t_s, e_wh = t_s.astype(np.float32), e_wh.astype(np.float32)
-        robots.append(RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s, t_s, e_wh))
-    return tuple(robots)
-
-
-def _shuffled_deltas(matrix: np.ndarray) -> bytes:
-    """float32 rows -> the modular differences of consecutive bit patterns along each row,
-    byte-shuffled (the packing of :func:`pack_arrays`, for one matrix)."""
-    bits = matrix.view("<u4").copy()
-    bits[:, 1:] -= matrix.view("<u4")[:, :-1]
-    return bits.reshape(-1).view(np.uint8).reshape(-1, 4).T.tobytes()
-
-
-def _unshuffled_sums(raw: bytes, n_rows: int, n_cols: int) -> np.ndarray:
-    """Inverse of :func:`_shuffled_deltas` (bit-identical)."""
-    size = n_rows * n_cols
-    bits = np.frombuffer(raw, np.uint8, 4 * size).reshape(4, size).T.copy().view("<u4").reshape(n_rows, n_cols)
-    return np.cumsum(bits, axis=1, dtype=np.uint32).view("<f4")
+def _coarsened(robot: RobotRun) -> RobotRun:
+    """``robot`` with its float32 curve re-simplified to ``COVERAGE_ONLY_ENERGY_RTOL`` (module docstring)."""
+    t_s, e_wh = simplify_energy_curve(robot.energy_t_s.astype(float), robot.energy_wh.astype(float),
+                                      rtol=COVERAGE_ONLY_ENERGY_RTOL)
+    return RobotRun(robot.robot_type, robot.variant, robot.n_waypoints, robot.duration_s,
+                    t_s.astype(np.float32), e_wh.astype(np.float32))
 
 
 def encode_result(result: RunResult) -> tuple[dict, bytes, bytes, bytes]:
     """(meta, summary blob, exposure blob, energy blob) of a result, as the store keeps it:
     float32 coverage times and energy knots (coverage-only runs: coarse curves), the summary's
-    level energies computed from the float32 knots at the float32 times (module docstring)."""
+    level energies computed from the full-precision float32 knots at the float32 times (module
+    docstring)."""
     meta, _ = result.to_record()
-    robots = _stored_curves(result)
-    energy = {}
-    for i, r in enumerate(robots):
-        energy[f"energy_t_s.{i}"], energy[f"energy_wh.{i}"] = r.energy_t_s, r.energy_wh
+    robots = [RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s,
+                       np.asarray(r.energy_t_s, np.float32), np.asarray(r.energy_wh, np.float32))
+              for r in result.robots]
     body, exposure, info = b"", {}, {}
     ev = result.evaluation
     if ev is not None:
         fractions = np.asarray(ev.coverage_fractions, float)
         times = np.asarray(ev.coverage_times_s, np.float32)
-        # level energies from the float32 knots of the full-precision curves, at the stored times
-        level, final = _level_energies([RobotRun(r.robot_type, r.variant, r.n_waypoints, r.duration_s,
-                                                 np.asarray(r.energy_t_s, np.float32).astype(float),
-                                                 np.asarray(r.energy_wh, np.float32).astype(float))
-                                        for r in result.robots], times.astype(float))
+        level, final = _level_energies(robots, times.astype(float))
         info.update(final_coverage=float(ev.final_coverage), types=list(level),
                     final_energy_wh=[final[t] for t in level], n_fractions=len(fractions),
                     regular=bool(np.array_equal(fractions, _regular_fractions(len(fractions)))))
-        body = _shuffled_deltas(np.vstack([times, *(level[t] for t in level)]))
+        body = _delta_bytes(np.ascontiguousarray(np.vstack([times, *(level[t] for t in level)]), "<f4"))
         if not info["regular"]:
             body += np.ascontiguousarray(fractions, "<f8").tobytes()
         exposure["exposure_t_s"] = np.asarray(ev.exposure_t_s, float)
         exposure["exposure"] = np.asarray(ev.exposure, float).reshape(-1, len(ev.exposure_t_s))
+    if not _has_targets(ev):
+        robots = [_coarsened(r) for r in robots]
+    energy = {}
+    for i, r in enumerate(robots):
+        energy[f"energy_t_s.{i}"], energy[f"energy_wh.{i}"] = r.energy_t_s, r.energy_wh
     head = json.dumps(info, separators=(",", ":"), allow_nan=False).encode()
     summary = struct.pack("<I", len(head)) + head + zlib.compress(body, 6)  # zlib checks its own Adler-32
     return meta, summary, pack_arrays(exposure, 9), pack_arrays(energy, 9)
@@ -349,7 +341,7 @@ def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob
         expected = 4 * n * (1 + len(types)) + (0 if info["regular"] else 8 * n)
         if len(raw) != expected:
             raise ValueError(f"summary of run {key[:12]} has {len(raw)} bytes, its header describes {expected}")
-        matrix = _unshuffled_sums(raw, 1 + len(types), n)
+        matrix = _from_delta_bytes(raw, 0, (1 + len(types), n), "<f4")
         fractions = None if info["regular"] else np.frombuffer(raw, "<f8", n, 4 * n * (1 + len(types)))
         level = dict(zip(types, matrix[1:]))
         final = dict(zip(types, info["final_energy_wh"]))
@@ -419,6 +411,12 @@ def _guarded(method=None, *, decoding: bool = False):
     return wrapper
 
 
+def _decoded_record(version: str, key, status, error, meta, summary, exposure, energy) -> RunResult:
+    """A schema 2 or 3 record (its runs and curves columns) as the full RunResult."""
+    decode = decode_summary if version == SCHEMA_VERSION else _decode_summary_v2
+    return decode_result(json.loads(meta), decode(key, status, error, summary, exposure), energy)
+
+
 def _old_records(db: sqlite3.Connection, version: str, path: Path):
     """(RunResult, spec JSON, written_at) of every record of the renamed ``runs_old`` (and, schema
     2, ``curves_old``) tables, read in batches of keys; a record that does not decode raises
@@ -437,8 +435,7 @@ def _old_records(db: sqlite3.Connection, version: str, path: Path):
                     result = RunResult.from_record(json.loads(meta), unpack_arrays(blob))
                 else:
                     key, status, error, meta, summary, exposure, energy, spec, written_at = row
-                    result = decode_result(json.loads(meta), _decode_summary_v2(key, status, error, summary, exposure),
-                                           energy)
+                    result = _decoded_record(version, key, status, error, meta, summary, exposure, energy)
                     spec_json = zlib.decompress(spec).decode()
             except (zlib.error, struct.error, ValueError, KeyError) as exc:
                 raise StoreError(f"{path}: run {row[0][:12]} is damaged ({exc}); {recovery_hint(path)}") from None
@@ -745,7 +742,7 @@ class ResultStore:
         for key, status, error, meta, summary, exposure, energy in self._rows(
                 "SELECT r.key, r.status, r.error, r.meta, r.summary, r.exposure, c.energy FROM runs r "
                 "JOIN curves c ON c.key = r.key WHERE r.key IN ({marks})", keys):
-            out[key] = decode_result(json.loads(meta), decode_summary(key, status, error, summary, exposure), energy)
+            out[key] = _decoded_record(SCHEMA_VERSION, key, status, error, meta, summary, exposure, energy)
         return out
 
     @_guarded
@@ -940,8 +937,7 @@ def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) ->
                 else:
                     key, status, error, written_at, meta, summary, exposure = (*item[1:4], *item[10:14])
                     spec_blob, energy = curves[key]
-                    decode = decode_summary if version == SCHEMA_VERSION else _decode_summary_v2
-                    result = decode_result(json.loads(meta), decode(key, status, error, summary, exposure), energy)
+                    result = _decoded_record(version, key, status, error, meta, summary, exposure, energy)
                     spec_json = zlib.decompress(spec_blob).decode()
                 if result.key != key:
                     raise ValueError("key mismatch")
