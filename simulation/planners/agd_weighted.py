@@ -40,7 +40,6 @@ import math
 from typing import Sequence
 
 import numpy as np
-import shapely
 from shapely.geometry import box
 
 from simulation.model import MapSpec, Plan, RobotSpec
@@ -48,7 +47,7 @@ from simulation.planners import check_plan_inputs
 from simulation.planners.agd import ANCHOR_GAP_FACTOR
 from simulation.planners.lanes import lane_waypoints
 from simulation.planners.partition import anchored_area_partition, spread_anchors
-from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
+from simulation.planners.weighted import plan_with_free_disposal, share_anchors
 
 PLANNER_NAME = "AGD-W"
 
@@ -57,14 +56,11 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]]):
     """The partition function (active robots, weights) -> (convex pieces, notes) for a map and
     the fleet's starts: anchored areas proportional to the weights, anchors by share."""
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
-    boundary = world_box.exterior
-    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
-    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
+    anchors_of = share_anchors(world, starts)
 
     def partition(active: Sequence[int], weights: np.ndarray):
         areas = weights / weights.sum() * world_box.area
-        params = share_anchor_params(start_params, active, areas / areas.sum(), vertex_params, boundary.length)
-        anchors = [tuple(boundary.interpolate(p).coords[0]) for p in params]
+        anchors = anchors_of(active, areas / areas.sum())
         spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
         moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))
         notes = f"sliver guard: {moved} clustered anchors spread along the boundary" if moved else ""

@@ -46,14 +46,12 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-import shapely
-from shapely.geometry import box
 
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.darp import DarpGrid, _region_geometry, darp_partition, fit_grid
 from simulation.planners.lanes import grid_lane_waypoints
-from simulation.planners.weighted import plan_with_free_disposal, share_anchor_params
+from simulation.planners.weighted import plan_with_free_disposal, share_anchors
 
 PLANNER_NAME = "DARP-W"
 PARTITION_CELLS = 450  # about this many grid cells on any map (26.7 m x 26.7 m on 400 m x 800 m)
@@ -76,15 +74,12 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
     fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid."""
     cell_m = math.sqrt(world.area_m2 / PARTITION_CELLS)
     grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
-    boundary = box(0.0, 0.0, world.width_m, world.height_m).exterior
-    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
-    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
+    anchors_of = share_anchors(world, starts)
 
     def partition(active: Sequence[int], weights: np.ndarray):
         rng = np.random.default_rng(seed)
         shares = np.maximum(weights / weights.sum(), 1.0 / (grid.n_rows * grid.n_cols))
-        seeds = share_anchor_params(start_params, active, shares / shares.sum(), vertex_params, boundary.length)
-        seed_cells = [grid.cell_of(boundary.interpolate(p).coords[0]) for p in seeds]
+        seed_cells = [grid.cell_of(xy) for xy in anchors_of(active, shares / shares.sum())]
         result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares)
         regions = [CellRegion(result.assignment == k, grid) for k in range(len(active))]
         notes = ""

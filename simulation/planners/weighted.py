@@ -89,6 +89,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+import shapely
 from scipy.optimize import linear_sum_assignment
 from shapely.geometry import Polygon, box
 
@@ -496,6 +497,22 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
     for p in sorted(plans, key=lambda t: (t.score_s, t.makespan_s)):
         best.setdefault(p.active, p)
     return best.pop(whole), list(best.values())
+
+
+def share_anchors(world: MapSpec, starts: Sequence[tuple[float, float]]):
+    """``anchors(active, shares) -> points``: for a fleet at ``starts`` on ``world``'s bounding box,
+    one boundary point per active robot (in ``active`` order), placed by
+    :func:`share_anchor_params`. The partitioners of DARP-W (region seeds) and AGD-W (piece
+    anchors) both grow their regions from these."""
+    boundary = box(0.0, 0.0, world.width_m, world.height_m).exterior
+    start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
+    vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
+
+    def anchors(active: Sequence[int], shares: np.ndarray) -> list[tuple[float, float]]:
+        params = share_anchor_params(start_params, active, shares, vertex_params, boundary.length)
+        return [tuple(boundary.interpolate(p).coords[0]) for p in params]
+
+    return anchors
 
 
 def share_anchor_params(start_params: np.ndarray, active: Sequence[int], shares: np.ndarray,
