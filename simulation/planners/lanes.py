@@ -57,12 +57,19 @@ def _intervals(pieces) -> list[tuple[float, float]]:
     return [(lo, hi) for lo, hi in merged]
 
 
+def _band_layout(extent_m: float, reach_m: float) -> tuple[int, float, float]:
+    """(bands, band height, lane-end inset) for ``extent_m`` swept by lanes ``reach_m`` either
+    side: the fewest bands of height <= 2 reach, and how far inside a band's ends the disk still
+    covers the band's corners."""
+    n_bands = max(1, math.ceil(extent_m / (2.0 * reach_m) - 1e-9))
+    height = extent_m / n_bands
+    return n_bands, height, math.sqrt(max(reach_m * reach_m - 0.25 * height * height, 0.0))
+
+
 def _band_segments(region, reach_m: float) -> list[list[tuple[float, float, float]]]:
     """Per band across y: the segments (v, u_start, u_end) sweeping it along x, in increasing u."""
     x0, y0, x1, y1 = region.bounds
-    n_bands = max(1, math.ceil((y1 - y0) / (2.0 * reach_m) - 1e-9))
-    height = (y1 - y0) / n_bands
-    inset = math.sqrt(max(reach_m * reach_m - 0.25 * height * height, 0.0))
+    n_bands, height, inset = _band_layout(y1 - y0, reach_m)
     bands = []
     for k in range(n_bands):
         lo_v = y0 + k * height
@@ -160,9 +167,7 @@ def _mask_bands(mask: np.ndarray, cell_u_m: float, cell_v_m: float, reach_m: flo
     """Bands across v of a cell mask whose rows run along u (mask[v_index, u_index])."""
     rows = np.flatnonzero(mask.any(axis=1))
     v0, v1 = rows[0] * cell_v_m, (rows[-1] + 1) * cell_v_m
-    n_bands = max(1, math.ceil((v1 - v0) / (2.0 * reach_m) - 1e-9))
-    height = (v1 - v0) / n_bands
-    inset = math.sqrt(max(reach_m * reach_m - 0.25 * height * height, 0.0))
+    n_bands, height, inset = _band_layout(v1 - v0, reach_m)
     bands = []
     for k in range(n_bands):
         lo_v = v0 + k * height
