@@ -6,10 +6,11 @@ import math
 
 import pandas as pd
 
+from simulation.planners.weighted import LATTICE_NODES
+
 from ..front import FrontPoint
 from ..heterogeneity import HeterogeneityComparison, SLOWER_TOLERANCE, cheapest, fastest, n_types
 from .tables import markdown_table
-from simulation.planners.weighted import LATTICE_NODES
 
 
 def _design(point: FrontPoint | None) -> str:
