@@ -22,14 +22,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helper
 import argparse  # noqa: E402
 import time  # noqa: E402
 
-from milpdesign.catalog import load_catalog  # noqa: E402
-from milpdesign.front import fronts_equal  # noqa: E402
-from milpdesign.objectives import OBJECTIVES  # noqa: E402
-from milpdesign.problem import Constraints, DesignProblem  # noqa: E402
+from tests.synthetic import synthetic_design_table  # noqa: E402
+
+from milpdesign.model.catalog import load_catalog  # noqa: E402
+from milpdesign.model.front import fronts_equal  # noqa: E402
+from milpdesign.model.objectives import OBJECTIVES  # noqa: E402
+from milpdesign.model.problem import Constraints, DesignProblem  # noqa: E402
 from milpdesign.solvers.antichain import solve_antichain  # noqa: E402
 from milpdesign.solvers.enumeration import solve_enumerate  # noqa: E402
 from milpdesign.solvers.epsilon_sweep import solve_milp  # noqa: E402
-from tests.synthetic import synthetic_design_table  # noqa: E402
 
 BASE_ROWS = 1026
 

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from simulation.executor import execute, waypoint_poses  # noqa: E402
 from simulation.optional import require  # noqa: E402
 from simulation.reeds_shepp import sample_chain, shortest_paths  # noqa: E402
-from simulation.speed_profile import max_speed_sq_profile, speed_limit_sq, interval_times_s  # noqa: E402
+from simulation.speed_profile import interval_times_s, max_speed_sq_profile, speed_limit_sq  # noqa: E402
 from tests.fleets import robot as catalog_robot  # noqa: E402
 
 CASADI_PREFIX_SAMPLES = 2000

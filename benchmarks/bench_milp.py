@@ -45,8 +45,8 @@ def worker(table_path: str, solvers: list[str]) -> None:
     except ImportError:
         from milpdesign.enumerate import solve_enumerate
         from milpdesign.pareto import solve_milp
-    from milpdesign.catalog import load_catalog
-    from milpdesign.problem import Constraints, DesignProblem
+    from milpdesign.model.catalog import load_catalog
+    from milpdesign.model.problem import Constraints, DesignProblem
 
     with open(table_path, "rb") as f:
         table, constraints = pickle.load(f)
@@ -84,13 +84,14 @@ def same_front(a: list[dict], b: list[dict]) -> bool:
 
 def tables(args) -> list[tuple[str, object, dict]]:
     sys.path.insert(0, str(HERE))
-    from milpdesign.catalog import load_catalog
     from tests.synthetic import synthetic_design_table
+
+    from milpdesign.model.catalog import load_catalog
 
     out = []
     if args.cs1_cache:
-        from milpdesign.runner import study_tables
-        from milpdesign.study import load_study
+        from milpdesign.model.study import load_study
+        from milpdesign.tables.store_access import study_tables
 
         study = load_study("cs1")
         table = next(iter(study_tables(study, load_catalog(), cache_dir=args.cs1_cache).values()))

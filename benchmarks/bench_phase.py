@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from milpdesign.catalog import load_catalog
-from milpdesign.phase import Axis, phase
-from milpdesign.study import load_study
+from milpdesign.decisions.phase import Axis, phase
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import load_study
 
 
 def main() -> None:

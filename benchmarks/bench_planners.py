@@ -14,10 +14,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from milpdesign.catalog import load_catalog
-from simulation.model import MapSpec, NoGoZone, default_starts_xy
+from simulation.geometry import default_starts_xy, free_area_m2
+from simulation.model import MapSpec, NoGoZone
 from simulation.planners import PLANNER_MODULES, get_planner
 from simulation.planners.weighted import clear_subfleet_plans
+
+from milpdesign.model.catalog import load_catalog
 
 BUDGET_S = {"AGD": 2.0, "DARP": 2.0, "MRTA": 5.0, "AGD-W": 2.0, "DARP-W": 2.0}
 # Robot i of a fleet is KINDS[i % 6]: every type appears by the third robot, both variants by the sixth.
@@ -52,7 +54,7 @@ def main() -> None:
     args = parser.parse_args()
     catalog = load_catalog()
     world = MapSpec("M1", 400.0, 800.0)
-    assert abs(HOLED.area_m2 - world.area_m2) < 1e-6 * world.area_m2
+    assert abs(free_area_m2(HOLED) - free_area_m2(world)) < 1e-6 * free_area_m2(world)
     print(f"{'planner':8} {'robots':>6} {'best s':>8} {'waypoints':>9} {'/budget':>8} {'holed s':>8} {'holed/rect':>10}")
     for name in PLANNER_MODULES:
         plan = get_planner(name)

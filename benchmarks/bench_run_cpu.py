@@ -29,9 +29,10 @@ STAGES = ("planner", "executor", "evaluator", "total")
 def sample(sizes: list[int], runs: int, seed: int) -> dict:
     """(planner, size) -> run specs, the same on both sides (built from this checkout's study)."""
     import numpy as np
-    from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-    from milpdesign.design_table import study_runs
-    from milpdesign.study import load_study
+
+    from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+    from milpdesign.model.study import load_study
+    from milpdesign.tables.design_table import study_runs
     base = load_study("cs1")
     constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
     specs = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), load_catalog())]
@@ -49,6 +50,7 @@ def serve(specs_file: str) -> None:
     the code on sys.path), one JSON line on stdout."""
     import pickle
     import time
+
     from simulation.evaluator import evaluate
     from simulation.run import execute_plan, plan_run, simplify_energy_curve
     with open(specs_file, "rb") as f:

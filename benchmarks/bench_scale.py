@@ -7,7 +7,7 @@ then one table row shows: runs, stored CPU-s per run split by stage (planner / e
 evaluator, each run's CPU in its stages' elapsed shares), the store's bytes per run and what the
 size's runs take (bytes per run x runs), the design
 table build time (lean store read), and the time and front size of the three solvers called
-through the public entry ``milpdesign.runner.solve`` (MILP epsilon-constraint sweep, antichain,
+through the public entry ``milpdesign.solvers.solve`` (MILP epsilon-constraint sweep, antichain,
 exact enumeration), which must give equal fronts.
 
 Simulating k = 4 (2184 runs) and k = 5 (3990 runs) costs minutes of CPU; interrupted, the script
@@ -27,15 +27,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog  # noqa: E402
-from milpdesign.design_table import build_design_table, study_runs  # noqa: E402
-from milpdesign.front import fronts_equal  # noqa: E402
-from milpdesign.problem import DesignProblem  # noqa: E402
-from milpdesign.runner import solve  # noqa: E402
-from milpdesign.study import load_study  # noqa: E402
 from simulation.run import STAGES  # noqa: E402
 from simulation.store import ResultStore  # noqa: E402
 from simulation.tabulation import tabulate  # noqa: E402
+
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog  # noqa: E402
+from milpdesign.model.front import fronts_equal  # noqa: E402
+from milpdesign.model.problem import DesignProblem  # noqa: E402
+from milpdesign.model.study import load_study  # noqa: E402
+from milpdesign.solvers import solve  # noqa: E402
+from milpdesign.tables.design_table import build_design_table, study_runs  # noqa: E402
 
 SOLVERS = ("milp", "antichain", "enumerate")
 

@@ -1,4 +1,4 @@
-"""The measurements behind the study size limits (milpdesign.study: MAX_ROBOTS_PER_FLEET,
+"""The measurements behind the study size limits (milpdesign.model.study: MAX_ROBOTS_PER_FLEET,
 RASTER_BYTES_PER_CELL / MAX_RASTER_CELLS; MAX_RUNS follows from the Case Study I population in
 benchmarks/bench_tabulation.py).
 
@@ -22,10 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from milpdesign.catalog import load_catalog  # noqa: E402
-from milpdesign.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, RASTER_BYTES_PER_CELL  # noqa: E402
 from simulation.model import MapSpec  # noqa: E402
 from simulation.run import RunSpec, simulate  # noqa: E402
+
+from milpdesign.model.catalog import load_catalog  # noqa: E402
+from milpdesign.model.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, RASTER_BYTES_PER_CELL  # noqa: E402
 
 M1 = MapSpec("M1", 400.0, 800.0)
 

@@ -21,10 +21,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from milpdesign.catalog import load_catalog  # noqa: E402
-from milpdesign.design_table import build_design_table  # noqa: E402
-from milpdesign.study import load_study  # noqa: E402
 from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore  # noqa: E402
+
+from milpdesign.model.catalog import load_catalog  # noqa: E402
+from milpdesign.model.study import load_study  # noqa: E402
+from milpdesign.tables.design_table import build_design_table  # noqa: E402
 
 
 class FullDecode:

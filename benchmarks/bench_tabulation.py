@@ -28,13 +28,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from milpdesign.catalog import load_catalog  # noqa: E402
-from milpdesign.design_table import build_design_table, study_runs  # noqa: E402
-from milpdesign.study import Requirement, Task, load_study  # noqa: E402
 from simulation.model import MapSpec  # noqa: E402
 from simulation.run import STAGES, RunSpec, simulate  # noqa: E402
 from simulation.store import ResultStore  # noqa: E402
 from simulation.tabulation import tabulate  # noqa: E402
+
+from milpdesign.model.catalog import load_catalog  # noqa: E402
+from milpdesign.model.study import Requirement, Task, load_study  # noqa: E402
+from milpdesign.tables.design_table import build_design_table, study_runs  # noqa: E402
 
 BUDGET_CPU_S_PER_RUN = 1.5
 GOAL_CPU_MIN = 30.0

@@ -3,7 +3,7 @@
     python benchmarks/check_plan_identity.py --baseline ../main [--per-study 300] [--polygon 30] [--simulate 40]
 
 Run specs: every run of Case Study I and a seeded sample of ``--per-study`` runs from each of
-Case Studies II-IV (``milpdesign.design_table.study_runs``), plus ``--scaled`` runs of a Case
+Case Studies II-IV (``milpdesign.tables.design_table.study_runs``), plus ``--scaled`` runs of a Case
 Study I variant with up to 5 robots per type (10-15 robots), plus ``--polygon`` of those fleets
 on the holed L-shaped map of ``bench_planners.py`` for each planner (the case studies' maps are
 rectangles, so the polygon code paths need their own runs). Each side (this checkout and the
@@ -29,10 +29,12 @@ ROOT = Path(__file__).resolve().parent.parent
 def sample_specs(per_study: int, scaled: int, polygon: int, seed: int):
     import numpy as np
     from bench_planners import HOLED
-    from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-    from milpdesign.design_table import study_runs
-    from milpdesign.study import load_study
+
     from simulation.run import RunSpec
+
+    from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+    from milpdesign.model.study import load_study
+    from milpdesign.tables.design_table import study_runs
     catalog = load_catalog()
     rng = np.random.default_rng(seed)
     specs = [s for *_, s in study_runs(load_study("cs1"), catalog)]
@@ -54,6 +56,7 @@ def outputs(specs_file: str, n_simulate: int, out_file: str) -> None:
     """Child process: plan every spec (and simulate the first ``n_simulate``) with the code on
     sys.path, pickle plain arrays."""
     import numpy as np
+
     import simulation
     from simulation.run import plan_run, simulate
     print(f"planning with {Path(simulation.__file__).parent}", file=sys.stderr)

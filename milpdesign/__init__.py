@@ -20,9 +20,10 @@ except PackageNotFoundError:  # a source tree on sys.path, never installed
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
     "load_study": "api", "load_catalog": "api", "simulate": "api", "tables": "api", "solve": "api",
-    "query": "api", "Fleet": "fleet", "Front": "front", "FrontPoint": "front", "Study": "study",
-    "Catalog": "catalog", "StudyResult": "runner", "Design": "runner",
-    "InputError": "errors", "MissingResultsError": "errors", "NoDesignError": "errors",
+    "query": "api", "Fleet": "model.fleet", "Front": "model.front", "FrontPoint": "model.front",
+    "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
+    "Design": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
+    "NoDesignError": "model.errors",
 }
 __all__ = ["__version__", *_LAZY]
 

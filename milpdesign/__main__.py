@@ -1,7 +1,7 @@
 """``python -m milpdesign``: the command line."""
 import sys
 
-from .cli import main
+from milpdesign.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -25,7 +25,7 @@ Example
 -------
 >>> import numpy as np
 >>> from simulation.model import MapSpec, Trajectory
->>> from milpdesign.catalog import load_catalog
+>>> from milpdesign.model.catalog import load_catalog
 >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
 >>> world = MapSpec("strip", 100.0, 40.0, targets_xy=((50.0, 20.0),))
 >>> x = np.arange(0.0, 101.0)
@@ -386,7 +386,7 @@ def exposure_curves(targets_xy, robots: Sequence[RobotSpec], trajectories: Seque
     total (the robot has finished). Complexity O(n_targets * sum_r n_r + n_targets * n_grid).
 
     >>> from simulation.model import Trajectory
-    >>> from milpdesign.catalog import load_catalog
+    >>> from milpdesign.model.catalog import load_catalog
     >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
     >>> t = np.array([0.0, 10.0]); z = np.zeros(2)
     >>> exposure_curves([(0.0, 0.0)], [robot("ground", "V1")], [Trajectory(t, z, z, z, z, z, z)],

@@ -42,7 +42,7 @@ constant d(v_mps)/dt on the interval from sample i to i+1, and 0 at the last sam
 
 Example:
     >>> import numpy as np
-    >>> from milpdesign.catalog import load_catalog
+    >>> from milpdesign.model.catalog import load_catalog
     >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
     >>> traj = execute(robot("ground", "V1"), (0.0, 0.0), np.array([[100.0, 0.0]]))
     >>> round(traj.duration_s, 6)  # 5 s up to 5 m/s, 75 m cruise (15 s), 5 s down
@@ -56,8 +56,7 @@ from simulation.avoidance import first_blocked_sample, route_waypoints
 from simulation.geometry import blocked_area
 from simulation.model import MapSpec, RobotSpec, Trajectory
 from simulation.reeds_shepp import insert_samples, sample_chain
-from simulation.speed_profile import (BACKENDS, interior_kinks, interval_times_s,
-                                      max_speed_sq_profile, speed_limit_sq)
+from simulation.speed_profile import BACKENDS, interior_kinks, interval_times_s, max_speed_sq_profile, speed_limit_sq
 
 HEADING_RULES = ("bisector", "towards_next")
 MERGE_TOLERANCE_FRACTION = 0.02  # of the sensing radius: the default waypoint-merge tolerance

@@ -122,3 +122,25 @@ def cell_centre_mask(area, n_rows: int, n_cols: int, cell_h_m: float, cell_w_m: 
     shapely.prepare(area)
     return shapely.intersects_xy(area, gx.ravel(), gy.ravel()).reshape(n_rows, n_cols)
 
+
+def free_area_m2(world: MapSpec) -> float:
+    """Area to cover: the rectangle, or the boundary polygon minus its holes."""
+    if world.is_rectangle:
+        return world.width_m * world.height_m
+    return float(free_area(world).area)
+
+
+def default_starts_xy(world: MapSpec, n_robots: int) -> list[tuple[float, float]]:
+    """Start positions in fleet order.
+
+    With depots, robot i starts at depot ``i mod n_depots`` (fleet order, round robin). Without,
+    robots are evenly spaced along the bottom edge (y = 0): spacing width/n keeps starts in
+    distinct, usually non-adjacent planner cells. On a polygon map without depots each of those
+    points moves to its nearest point of the area every robot may enter.
+    """
+    if world.starts_xy:
+        return [tuple(world.starts_xy[i % len(world.starts_xy)]) for i in range(n_robots)]
+    starts = [((i + 0.5) * world.width_m / n_robots, 0.0) for i in range(n_robots)]
+    if world.is_rectangle:
+        return starts
+    return nearest_points_in(common_area(world), starts)

@@ -73,7 +73,7 @@ class MapSpec:
     """A workspace inside the box [0, width_m] x [0, height_m].
 
     The plain form is the whole rectangle. A polygon map adds ``boundary_xy`` (a simple polygon,
-    its bounding box inside the rectangle, which :mod:`milpdesign.maps` sizes to fit), ``holes_xy``
+    its bounding box inside the rectangle, which :mod:`milpdesign.model.maps` sizes to fit), ``holes_xy``
     (areas that need no coverage; ground robots may not enter them), ``no_go`` zones and depots
     ``starts_xy`` (robots start there). Geometry lives in :mod:`simulation.geometry`; a map
     without any of these is the rectangle and behaves exactly as before they existed.
@@ -94,14 +94,6 @@ class MapSpec:
     def is_rectangle(self) -> bool:
         """True for the plain rectangle: no boundary polygon, holes or no-go zones."""
         return not (self.boundary_xy or self.holes_xy or self.no_go)
-
-    @property
-    def area_m2(self) -> float:
-        """Area to cover: the rectangle, or the boundary polygon minus its holes."""
-        if self.is_rectangle:
-            return self.width_m * self.height_m
-        from simulation.geometry import free_area  # geometry imports this module: import on use
-        return float(free_area(self).area)
 
     def scaled(self, factor: float, name: str) -> MapSpec:
         """This map with every coordinate multiplied by ``factor`` (area by factor^2), renamed."""
@@ -152,20 +144,3 @@ class Trajectory:
     @property
     def duration_s(self) -> float:
         return float(self.t_s[-1]) if len(self.t_s) else 0.0
-
-
-def default_starts_xy(world: MapSpec, n_robots: int) -> list[tuple[float, float]]:
-    """Start positions in fleet order.
-
-    With depots, robot i starts at depot ``i mod n_depots`` (fleet order, round robin). Without,
-    robots are evenly spaced along the bottom edge (y = 0): spacing width/n keeps starts in
-    distinct, usually non-adjacent planner cells. On a polygon map without depots each of those
-    points moves to its nearest point of the area every robot may enter.
-    """
-    if world.starts_xy:
-        return [tuple(world.starts_xy[i % len(world.starts_xy)]) for i in range(n_robots)]
-    starts = [((i + 0.5) * world.width_m / n_robots, 0.0) for i in range(n_robots)]
-    if world.is_rectangle:
-        return starts
-    from simulation.geometry import common_area, nearest_points_in  # geometry imports this module
-    return nearest_points_in(common_area(world), starts)

@@ -24,7 +24,7 @@ at most ~2.5e-7 relative: 1e-5 + 2.5e-7 overall for a curve read back from the s
 Example
 -------
 >>> from simulation.model import MapSpec
->>> from milpdesign.catalog import load_catalog
+>>> from milpdesign.model.catalog import load_catalog
 >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
 >>> world = MapSpec("M1", 400.0, 800.0)
 >>> spec = RunSpec.build(world, "DARP", [robot("ground", "V1")], cell_m=2.0, dt_s=1.0, ds_m=1.0, seed=0)
@@ -47,8 +47,8 @@ import numpy as np
 
 from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
-from simulation.geometry import GEOMETRY_VERSION
-from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, default_starts_xy, robot_kind
+from simulation.geometry import GEOMETRY_VERSION, default_starts_xy
+from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, robot_kind
 from simulation.planners import PLANNER_VERSIONS
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)

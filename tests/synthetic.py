@@ -12,9 +12,9 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, Catalog
-from milpdesign.problem import design_table_columns
-from milpdesign.resources import battery_mass_budget_kg
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, Catalog
+from milpdesign.model.problem import design_table_columns
+from milpdesign.model.resources import battery_mass_budget_kg
 
 
 def synthetic_design_table(catalog: Catalog, *, seed: int = 0, max_per_type: int = 3,

@@ -9,7 +9,8 @@ import pytest
 from shapely.geometry import MultiPoint, Polygon, box
 from shapely.prepared import prep
 
-from simulation.model import MapSpec, default_starts_xy
+from simulation.geometry import default_starts_xy, free_area_m2
+from simulation.model import MapSpec
 from simulation.planners import get_planner
 from simulation.planners.agd import agd_cells, area_shares, boustrophedon_order, footprint_side_m, plan
 from tests.fleets import robot
@@ -128,7 +129,7 @@ def test_plan_heterogeneous_fleets(size, n):
     assert result.planner == "AGD"
     assert len(result.waypoints) == len(result.regions) == n
     assert_regions_partition(world, result.regions)
-    shares = np.array([r.area for r in result.regions]) / world.area_m2
+    shares = np.array([r.area for r in result.regions]) / free_area_m2(world)
     want = np.array([r.v_max_mps * r.sensing_radius_m for r in fleet])
     assert np.allclose(shares, want / want.sum(), rtol=0.01)
     assert swept_coverage_fraction(world, result, fleet) >= 0.99

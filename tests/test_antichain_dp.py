@@ -5,17 +5,26 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
 from milpdesign.solvers.antichain.antichains import maximize, minimize
 from milpdesign.solvers.antichain.codesign import BatteryDP, capacity_loop, fleet_composer, robot_dp, slot_dp
-from milpdesign.solvers.antichain.posets import Discrete
-from milpdesign.solvers.antichain.dp import (Catalog, KleeneDivergence, Limit, Loop, MonotoneMap, Parallel, Series,
-                                     SolveStats, Switch, identity, leaves)
-from milpdesign.solvers.antichain.posets import Product, Reals
-from milpdesign.catalog import load_catalog
-from milpdesign.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
+from milpdesign.solvers.antichain.dp import (
+    Catalog,
+    KleeneDivergence,
+    Limit,
+    Loop,
+    MonotoneMap,
+    Parallel,
+    Series,
+    SolveStats,
+    Switch,
+    identity,
+    leaves,
+)
+from milpdesign.solvers.antichain.posets import Discrete, Product, Reals
 
 R = Reals()
 R2 = Product(R, R)

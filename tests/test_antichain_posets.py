@@ -6,12 +6,19 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from milpdesign.solvers.antichain.antichains import Antichain, maximize, minimize, pareto_min_indices
-from milpdesign.solvers.antichain.posets import (Discrete, FinitePoset, Naturals, Opposite, Product, Reals,
-                                         numeric_embedding, power)
+from milpdesign.solvers.antichain.posets import (
+    Discrete,
+    FinitePoset,
+    Naturals,
+    Opposite,
+    Product,
+    Reals,
+    numeric_embedding,
+    power,
+)
 
 
 def brute_min(values) -> list[int]:

@@ -6,13 +6,14 @@ import math
 import pandas as pd
 import pytest
 
-from milpdesign.solvers.antichain import build_graph, solve_antichain
-from milpdesign.catalog import load_catalog
-from milpdesign.errors import NoDesignError
-from milpdesign.front import evaluate_design
-from milpdesign.problem import Constraints, DesignProblem, design_table_columns, row_admissible
-from milpdesign.resources import battery_mass_budget_kg, design_robot
 from tests.synthetic import synthetic_design_table
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import evaluate_design
+from milpdesign.model.problem import Constraints, DesignProblem, design_table_columns, row_admissible
+from milpdesign.model.resources import battery_mass_budget_kg, design_robot
+from milpdesign.solvers.antichain import build_graph, solve_antichain
 
 CATALOG = load_catalog()
 TYPES = ("aerial_m", "aerial_l", "ground")

@@ -11,8 +11,8 @@ import pytest
 
 import milpdesign as md
 from milpdesign.cli import main
-from milpdesign.objectives import nondominated_mask
-from milpdesign.runner import cache_path
+from milpdesign.model.objectives import nondominated_mask
+from milpdesign.tables.store_access import cache_path
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = """

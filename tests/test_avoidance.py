@@ -6,8 +6,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import assume, given, settings, strategies as st
 from shapely.geometry import Polygon
 
 from simulation.avoidance import first_blocked_sample, route_waypoints

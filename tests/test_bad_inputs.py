@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from milpdesign.catalog import DEFAULT_CATALOG_DIR, RANGES, load_catalog
 from milpdesign.cli import main
-from milpdesign.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, MAX_RUNS, load_study
+from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, RANGES, load_catalog
+from milpdesign.model.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, MAX_RUNS, load_study
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -196,7 +196,7 @@ def test_catalog_with_byte_order_marks_loads_as_the_default(catalog_copy):
 
 def test_catalog_docstring_states_every_range():
     """The ranges the docs state are the ranges enforced (no drift), and each bound is where it says."""
-    import milpdesign.catalog as catalog_module
+    import milpdesign.model.catalog as catalog_module
     doc = catalog_module.__doc__.splitlines()
     for column, rng in RANGES.items():
         bounds = str(rng).removesuffix(f" {rng.unit}")  # e.g. "(0, 100]"
@@ -338,7 +338,7 @@ def test_study_with_byte_order_mark_loads_as_without(tmp_path):
 
 
 def test_force_lifts_the_size_guard_and_sizes_are_exact(tmp_path):
-    from milpdesign.errors import InputError
+    from milpdesign.model.errors import InputError
     path = tmp_path / "big.toml"
     path.write_text(edit(STUDY, "width_m = 100", "width_m = 90000", "height_m = 200", "height_m = 2000"))
     study, catalog = load_study(path), load_catalog()
@@ -406,7 +406,7 @@ def test_bad_input_as_a_subprocess(tmp_path, catalog_copy, argv, expected):
     study.write_text(edit(STUDY, "[fleet]\nmax_per_type = { aerial_m = 2, aerial_l = 1, ground = 1 }\n"
                           "max_total = 3\n", ""))
     argv = [a.format(bad=catalog_copy, study=study) for a in argv]
-    proc = subprocess.run([sys.executable, "-m", "milpdesign.cli", *argv, *(["--cache", str(tmp_path / "c")]
+    proc = subprocess.run([sys.executable, "-m", "milpdesign", *argv, *(["--cache", str(tmp_path / "c")]
                                                                            if argv[0] == "table" else [])],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
     assert_one_line_error(proc.returncode, proc.stderr, expected)
@@ -416,8 +416,8 @@ def test_battery_reason_prints_the_digits_that_differ():
     """'needs 900.0 Wh ... allows 900.0 Wh' would hide why no battery fits: print more digits."""
     import pandas as pd
 
-    from milpdesign.problem import DesignProblem, design_table_columns, explain_infeasibility
-    from milpdesign.resources import battery_mass_budget_kg
+    from milpdesign.model.problem import DesignProblem, design_table_columns, explain_infeasibility
+    from milpdesign.model.resources import battery_mass_budget_kg
 
     catalog = load_catalog()
     allows_wh = 250 * battery_mass_budget_kg(catalog, "aerial_m", "V1")  # LiPo, the lightest

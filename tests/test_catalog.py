@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from milpdesign.catalog import DEFAULT_CATALOG_DIR, load_catalog
-from milpdesign.errors import InputError
+from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, load_catalog
+from milpdesign.model.errors import InputError
 
 
 def test_paper_tables_loaded():

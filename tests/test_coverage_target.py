@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import json
 
-from milpdesign.catalog import load_catalog
-from milpdesign.design_table import study_runs
-from milpdesign.study import load_study
 from simulation.model import MapSpec
 from simulation.planners import COVERAGE_MARGIN, coverage_target
 from simulation.run import RunSpec, simulate
 from tests.fleets import robot
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import load_study
+from milpdesign.tables.design_table import study_runs
 
 WORLD = MapSpec("small", 120.0, 240.0)
 

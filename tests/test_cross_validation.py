@@ -9,19 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
-from milpdesign.solvers.antichain import solve_antichain
-from milpdesign.catalog import load_catalog
-from milpdesign.solvers.enumeration import solve_enumerate
-from milpdesign.errors import NoDesignError
-from milpdesign.front import Front, TypeDesign, evaluate_design, fronts_equal
-from milpdesign.solvers.epsilon_sweep import solve_milp
-from milpdesign.objectives import OBJECTIVES
-from milpdesign.problem import Constraints, DesignProblem, row_admissible
-from milpdesign.resources import InfeasibleRobot, design_robot
 from tests.synthetic import synthetic_design_table
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import Front, TypeDesign, evaluate_design, fronts_equal
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import Constraints, DesignProblem, row_admissible
+from milpdesign.model.resources import InfeasibleRobot, design_robot
+from milpdesign.solvers.antichain import solve_antichain
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.epsilon_sweep import solve_milp
 
 CATALOG = load_catalog()
 TYPES = ("aerial_m", "aerial_l", "ground")

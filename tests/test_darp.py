@@ -8,7 +8,8 @@ import pytest
 from scipy.ndimage import label
 from shapely.geometry import Point, Polygon
 
-from simulation.model import MapSpec, default_starts_xy
+from simulation.geometry import default_starts_xy, free_area_m2
+from simulation.model import MapSpec
 from simulation.planners import darp, get_planner
 from tests.fleets import robot
 from tests.planner_checks import assert_regions_partition, swept_coverage_fraction
@@ -101,7 +102,7 @@ def test_plan_partition_and_completeness(world, n_robots):
     for k, region in enumerate(plan.regions):
         assert isinstance(region, Polygon)  # a connected region of 4-adjacent cells
         for other in plan.regions[k + 1:]:
-            assert region.intersection(other).area <= 1e-6 * world.area_m2
+            assert region.intersection(other).area <= 1e-6 * free_area_m2(world)
         wps = plan.waypoints[k]
         assert wps.ndim == 2 and wps.shape[1] == 2 and len(wps) >= 1
         assert all(region.covers(Point(xy)) for xy in wps)  # a robot stays in its own region
@@ -131,7 +132,7 @@ def test_crowded_coarse_starts_fall_back_to_balanced_strips():
     plan = darp.plan(fleet, world, default_starts_xy(world, 6), seed=0)
     assert "fallback" in plan.notes
     assert_regions_partition(world, plan.regions)
-    cell_area_m2 = world.area_m2 / 50
+    cell_area_m2 = free_area_m2(world) / 50
     assert all(isinstance(r, Polygon) and round(r.area / cell_area_m2) in (8, 9) for r in plan.regions)
     assert swept_coverage_fraction(world, plan, fleet) >= 0.99
 

@@ -8,15 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-from milpdesign.errors import MissingResultsError
-from milpdesign.design_table import build_design_table, study_runs
-from milpdesign.problem import Constraints, design_table_columns
-from milpdesign.study import Requirement, SimulationSettings, Study, Task, load_study
-from simulation.model import MapSpec, default_starts_xy
+from simulation.geometry import default_starts_xy
+from simulation.model import MapSpec
 from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore
 from simulation.tabulation import tabulate
 from tests.test_store import COVERAGE_CAP, fake_run
+
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.errors import MissingResultsError
+from milpdesign.model.problem import Constraints, design_table_columns
+from milpdesign.model.study import Requirement, SimulationSettings, Study, Task, load_study
+from milpdesign.tables.design_table import build_design_table, study_runs
 
 CATALOG = load_catalog()
 AREA_M2 = 320000.0  # both maps: the fake's time scale is T = AREA / (1000 n)
@@ -227,6 +229,7 @@ def test_lean_summaries_on_real_runs(tmp_path):
     """Real simulations (curved energy, plateaus in coverage): the lean table equals decoding
     every curve for many coverage thresholds, infeasible ones included, and detection tasks."""
     import dataclasses
+
     from simulation.run import simulate
     small = {"M1": MapSpec("M1", 200.0, 160.0),  # small maps keep the 20 real runs ~2 s
              "M2": MapSpec("M2", 120.0, 240.0, ((30.0, 40.0), (90.0, 120.0), (60.0, 200.0)))}

@@ -5,11 +5,12 @@ import math
 
 import numpy as np
 
-from milpdesign.catalog import load_catalog
-from milpdesign.report.detection_figure import detection_map, plot_detections, simulate_detections
-from milpdesign.fleet import Fleet
-from milpdesign.study import load_study
 from simulation.run import RunSpec, simulate
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import load_study
+from milpdesign.report.detection_figure import detection_map, plot_detections, simulate_detections
 
 STUDY = "tests/data/mini.toml"
 FLEET = Fleet.parse("1 aerial_m V1 + 1 ground V2")

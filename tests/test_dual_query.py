@@ -13,15 +13,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.cli import main
-from milpdesign.design_table import build_design_table
-from milpdesign.dual_query import NoBudgetDesign, best_design, load_design_runs, reachable_curve
-from milpdesign.solvers.milp_model import DesignMILP
-from milpdesign.problem import DesignProblem
-from milpdesign.runner import simulate_study
-from milpdesign.study import Requirement, Task, load_study
 from simulation.store import ResultStore
+
+from milpdesign.cli import main
+from milpdesign.decisions.dual_query import NoBudgetDesign, best_design, load_design_runs, reachable_curve
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import Requirement, Task, load_study
+from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.store_access import simulate_study
 
 STUDY = "tests/data/mini.toml"
 CATALOG = load_catalog()

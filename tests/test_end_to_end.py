@@ -7,13 +7,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import load_catalog
+from milpdesign.api.jobs import run_study
 from milpdesign.cli import main
-from milpdesign.front import read_front
-from milpdesign.objectives import nondominated_mask
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.front import read_front
+from milpdesign.model.objectives import nondominated_mask
+from milpdesign.model.study import load_study
 from milpdesign.report.text_checks import check_report_text
-from milpdesign.runner import run_study
-from milpdesign.study import load_study
 
 STUDY = "tests/data/mini.toml"
 
@@ -103,7 +103,7 @@ def test_report_links_the_explorer_and_shows_the_new_figures(report):
 
 def test_mrta_stop_sentence_counts_the_requeried_table(report):
     """The sentence on MRTA's coverage stop states the rows a 0.98 re-query of the table finds feasible."""
-    from milpdesign.runner import study_tables
+    from milpdesign.tables.store_access import study_tables
 
     root, study, summary = report
     assert summary.result.coverage_stops == {"MRTA": {"S": 0.97}}  # 0.95 required on S, plus 0.02
@@ -117,7 +117,7 @@ def test_mrta_stop_sentence_counts_the_requeried_table(report):
 def test_reachable_coverage_sentence_matches_the_dual_query(report):
     """The least cost budget the report states for the task's coverage within 600 s is where the dual
     query (an independent scan of the stored runs) first reaches that coverage."""
-    from milpdesign.dual_query import NoBudgetDesign, maximize_study
+    from milpdesign.decisions.dual_query import NoBudgetDesign, maximize_study
 
     root, study, summary = report
     reach = summary.result.reachable

@@ -7,15 +7,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-from milpdesign.errors import NoDesignError
-from milpdesign.front import evaluate_design
-from milpdesign.objectives import check_objectives
-from milpdesign.problem import Constraints, DesignProblem, design_table_columns, limit_exclusions, row_admissible
-from milpdesign.resources import InfeasibleRobot
+from tests.synthetic import synthetic_design_table
+
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import evaluate_design
+from milpdesign.model.objectives import check_objectives
+from milpdesign.model.problem import Constraints, DesignProblem, design_table_columns, limit_exclusions, row_admissible
+from milpdesign.model.resources import InfeasibleRobot
 from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
 from milpdesign.solvers.row_design import row_objectives, row_point
-from tests.synthetic import synthetic_design_table
 
 CATALOG = load_catalog()
 

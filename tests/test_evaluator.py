@@ -9,8 +9,16 @@ import numpy as np
 import pytest
 from scipy.special import erf
 
-from simulation.evaluator import (Evaluation, coverage_curve, evaluate, exact_coverage_fraction,
-                                  exposure_curves, first_visit_times_s, raster_shape)
+from simulation.evaluator import (
+    Evaluation,
+    coverage_curve,
+    evaluate,
+    exact_coverage_fraction,
+    exposure_curves,
+    first_visit_times_s,
+    raster_shape,
+)
+from simulation.geometry import free_area_m2
 from simulation.model import MapSpec, Trajectory
 from tests.fleets import robot
 
@@ -54,9 +62,9 @@ def test_straight_swath_matches_capsule_area_and_membership():
     traj = line(40.0, 50.3, 40.0 + length_m, 50.3, step_m=1.0, speed_mps=5.0)
     first = first_visit_times_s(world, [traj], [r_m], cell_m=2.0)
     covered = np.isfinite(first)
-    expected = (2 * r_m * length_m + math.pi * r_m**2) / world.area_m2
+    expected = (2 * r_m * length_m + math.pi * r_m**2) / free_area_m2(world)
     # raster error: about half a cell times the perimeter, far less on average; bound generously
-    assert abs(covered.mean() - expected) < 0.2 * (2 * length_m + 2 * math.pi * r_m) * 2.0 / world.area_m2
+    assert abs(covered.mean() - expected) < 0.2 * (2 * length_m + 2 * math.pi * r_m) * 2.0 / free_area_m2(world)
     # membership is exact: a centre is covered iff within r of the segment (up to 0.02 m slack)
     cx, cy = cell_centres(world, 2.0)
     dist = segment_distance(cx, cy, 40.0, 50.3, 40.0 + length_m, 50.3)
@@ -91,7 +99,7 @@ def test_disk_at_time_zero_covers_pi_r2():
     world = MapSpec("m", 100.0, 100.0)
     r_m = 20.0
     first = first_visit_times_s(world, [hover(50.2, 49.7, 30.0)], [r_m], cell_m=1.0)
-    assert abs(np.isfinite(first).mean() - math.pi * r_m**2 / world.area_m2) < 0.002
+    assert abs(np.isfinite(first).mean() - math.pi * r_m**2 / free_area_m2(world)) < 0.002
     assert np.all(first[np.isfinite(first)] == 0.0)
     single = Trajectory(*(np.array([v]) for v in (0.0, 50.2, 49.7, 0.0, 0.0, 0.0, 0.0)))
     np.testing.assert_array_equal(first_visit_times_s(world, [single], [r_m], cell_m=1.0), first)
@@ -115,7 +123,7 @@ def test_robots_outside_the_map_cover_only_what_their_disk_reaches():
     very_far = first_visit_times_s(world, [hover(1e12, -1e12, 5.0), hover(50.0, 50.0, 5.0)], [20.0, 0.0])
     assert not np.any(np.isfinite(very_far))  # no int overflow far away; a point sensor covers nothing
     edge = first_visit_times_s(world, [line(-30.0, -10.0, 130.0, -10.0, speed_mps=2.0)], [20.0], cell_m=1.0)
-    assert abs(np.isfinite(edge).mean() - 10.0 * 100.0 / world.area_m2) < 0.002
+    assert abs(np.isfinite(edge).mean() - 10.0 * 100.0 / free_area_m2(world)) < 0.002
     assert np.all(np.isfinite(edge[:10])) and not np.any(np.isfinite(edge[10:]))
 
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from milpdesign.front import Front, FrontPoint, TypeDesign
-from milpdesign.objectives import OBJECTIVES, nondominated_mask
+from milpdesign.model.front import Front, FrontPoint, TypeDesign
+from milpdesign.model.objectives import OBJECTIVES, nondominated_mask
 
 
 def _point(cost, energy, time, planner="AGD", n_ground=1):
@@ -80,10 +80,10 @@ import json  # noqa: E402
 import shutil  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from milpdesign.catalog import load_catalog  # noqa: E402
-from milpdesign.explore import explore, explorer_data, script_json  # noqa: E402
-from milpdesign.runner import simulate_study  # noqa: E402
-from milpdesign.study import load_study  # noqa: E402
+from milpdesign.model.catalog import load_catalog  # noqa: E402
+from milpdesign.model.study import load_study  # noqa: E402
+from milpdesign.report.explore import explore, explorer_data, script_json  # noqa: E402
+from milpdesign.tables.store_access import simulate_study  # noqa: E402
 
 MINI = "tests/data/mini.toml"
 CATALOG = load_catalog()
@@ -97,14 +97,14 @@ def test_script_json_cannot_leave_its_element():
 
 
 def test_page_data_per_robot_breakdowns_add_up():
-    from milpdesign.front import evaluate_design
+    from milpdesign.model.front import evaluate_design
     designs = [{"aerial_m": TypeDesign(2, "V1", "", 80.0), "ground": TypeDesign(1, "V2", "", 300.0)},
                {"aerial_l": TypeDesign(1, "V2", "", 150.0)}, {"ground": TypeDesign(3, "V1", "", 40.0)}]
     points = []
     for i, types in enumerate(designs):
         sized = {t: TypeDesign(0) for t in ("aerial_m", "aerial_l", "ground")}
         for t, d in types.items():  # the least-cost battery of the resource model
-            from milpdesign.resources import design_robot
+            from milpdesign.model.resources import design_robot
             sized[t] = TypeDesign(d.count, d.actuation, design_robot(CATALOG, t, d.actuation, d.capacity_wh).battery,
                                   d.capacity_wh)
         points.append(evaluate_design(CATALOG, "DARP", sized, 100.0 * (3 - i)))
@@ -183,14 +183,14 @@ def main_page(pages, browser):
 def _table(study, cache, task="1"):
     from simulation.store import ResultStore
 
-    from milpdesign.design_table import build_design_table
+    from milpdesign.tables.design_table import build_design_table
     with ResultStore.open(cache) as store:
         return build_design_table(study, study.tasks[int(task) - 1], CATALOG, store)
 
 
 def _front_of(study, cache, task="1", constraints=None):
-    from milpdesign.problem import DesignProblem
-    from milpdesign.runner import solve
+    from milpdesign.model.problem import DesignProblem
+    from milpdesign.solvers import solve
     return solve(DesignProblem(_table(study, cache, task), CATALOG, constraints or study.constraints), "antichain")
 
 
@@ -272,7 +272,7 @@ def _page_data(path):
 def test_report_page_from_study_result_matches_explore(pages, tmp_path):
     from types import SimpleNamespace
 
-    from milpdesign.explore import write_study_explorer
+    from milpdesign.report.explore import write_study_explorer
     root, study, path, _, _ = pages
     fronts = {t.name: _front_of(study, root / "cache", str(i)) for i, t in enumerate(study.tasks, start=1)}
     comparisons = {c.name: _front_of(study, root / "cache", "1", c.constraints) for c in study.comparisons}

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.fleet import Fleet
-from milpdesign.front import FrontPoint, TypeDesign
-from milpdesign.study import load_study
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.front import FrontPoint, TypeDesign
+from milpdesign.model.study import load_study
 
 
 def test_every_case_study_fleet_label_round_trips():

@@ -6,11 +6,17 @@ import math
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-from milpdesign.front import FrontPoint, TypeDesign
-from milpdesign.heterogeneity import (budget_table, compare, cost_budgets, fastest, slower_summary,
-                                      subfleet_ratios)
-from milpdesign.problem import Constraints, design_table_columns
+from milpdesign.decisions.heterogeneity import (
+    budget_table,
+    compare,
+    cost_budgets,
+    fastest,
+    slower_summary,
+    subfleet_ratios,
+)
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.front import FrontPoint, TypeDesign
+from milpdesign.model.problem import Constraints, design_table_columns
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 
 CATALOG = load_catalog()
@@ -103,7 +109,7 @@ def test_compare_fronts_with_and_without_new_planners():
 
 
 def test_cost_budgets_span_the_front():
-    from milpdesign.front import Front
+    from milpdesign.model.front import Front
     front = Front(("cost_usd", "energy_wh", "time_s"), [point(1000, 500), point(16000, 80)])
     budgets = cost_budgets(front, n=5)
     assert budgets[0] == 1000 and budgets[-1] == 16000 and len(budgets) == 5

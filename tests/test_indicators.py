@@ -5,7 +5,7 @@ import moocore
 import numpy as np
 import pytest
 
-from milpdesign.indicators import gd_plus, hypervolume, igd_plus, indicator_table, normalise_jointly
+from milpdesign.decisions.indicators import gd_plus, hypervolume, igd_plus, indicator_table, normalise_jointly
 
 
 def test_hypervolume_of_one_point_is_its_box():

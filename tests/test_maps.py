@@ -7,12 +7,13 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
-from milpdesign.errors import InputError
-from milpdesign.study import load_study
-from simulation.geometry import blocked_area, coverable_area, free_area
-from simulation.model import MapSpec, default_starts_xy
+from simulation.geometry import blocked_area, coverable_area, default_starts_xy, free_area, free_area_m2
+from simulation.model import MapSpec
 from simulation.run import RunSpec
 from tests.fleets import robot
+
+from milpdesign.model.errors import InputError
+from milpdesign.model.study import load_study
 
 HARBOUR_MAP = """
 [[maps]]
@@ -47,10 +48,10 @@ def test_polygon_map_parses_to_its_geometry(tmp_path):
     assert (world.width_m, world.height_m) == (600.0, 500.0)
     assert not world.is_rectangle
     # L-shape 600 x 300 + 300 x 200 minus the 80 x 60 hole
-    assert world.area_m2 == pytest.approx(600 * 300 + 300 * 200 - 80 * 60)
+    assert free_area_m2(world) == pytest.approx(600 * 300 + 300 * 200 - 80 * 60)
     assert blocked_area(world, "aerial").is_empty
     assert blocked_area(world, "ground").area == pytest.approx(100 * 100 + 80 * 60)
-    assert coverable_area(world, "ground").area == pytest.approx(world.area_m2 - 100 * 100)
+    assert coverable_area(world, "ground").area == pytest.approx(free_area_m2(world) - 100 * 100)
     assert default_starts_xy(world, 3) == [(10.0, 10.0)] * 3
     assert len(world.targets_xy) == 4
     assert all(free_area(world).covers(shapely.Point(t)) for t in world.targets_xy)
@@ -96,7 +97,7 @@ def test_geojson_map_is_shifted_to_the_origin(tmp_path):
     assert world.starts_xy == ((10.0, 10.0),)
     assert world.no_go[0].blocks == ("aerial",)
     assert Polygon(world.no_go[0].polygon_xy).bounds == (400.0, 50.0, 500.0, 150.0)
-    assert world.area_m2 == pytest.approx(600 * 300 - 80 * 60)
+    assert free_area_m2(world) == pytest.approx(600 * 300 - 80 * 60)
 
 
 BAD_MAPS = [
@@ -141,6 +142,7 @@ def test_bad_geometry_is_one_line_naming_map_and_field(tmp_path, body, field, wo
 def _lane_trajectory(lanes_x, y0: float, y1: float):
     """A lawnmower through vertical lanes at ``lanes_x``, sampled every 1 m, at 5 m/s."""
     import numpy as np
+
     from simulation.model import Trajectory
     xs, ys = [], []
     for k, x in enumerate(lanes_x):
@@ -183,10 +185,11 @@ def test_harbour_geojson_example_is_the_harbour_toml_map(tmp_path):
 def test_harbour_run_avoids_the_yard_and_covers_the_free_area():
     """The study's done-when checks on one mixed fleet: ground samples never in the yard or the
     basin, and the sensing footprint (shapely) covers the task's share of the free area."""
-    from milpdesign.catalog import load_catalog
     from simulation.evaluator import evaluate, exact_coverage_fraction
     from simulation.executor import execute
     from simulation.planners import get_planner
+
+    from milpdesign.model.catalog import load_catalog
     study = load_study("harbour")
     world = study.maps["harbour"]
     catalog = load_catalog()

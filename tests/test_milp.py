@@ -7,19 +7,20 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.errors import InputError, NoDesignError
-from milpdesign.front import evaluate_design
-from milpdesign.objectives import OBJECTIVES
-from milpdesign.problem import Constraints, DesignProblem
-from milpdesign.resources import InfeasibleRobot
+from tests.synthetic import synthetic_design_table
+from tests.test_enumerate import aerial_m, make_table
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.errors import InputError, NoDesignError
+from milpdesign.model.front import evaluate_design
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import Constraints, DesignProblem
+from milpdesign.model.resources import InfeasibleRobot
 from milpdesign.solvers.antichain import solve_antichain
 from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
 from milpdesign.solvers.epsilon_sweep import solve_milp
 from milpdesign.solvers.milp_model import DesignMILP
 from milpdesign.solvers.row_design import row_point
-from tests.synthetic import synthetic_design_table
-from tests.test_enumerate import aerial_m, make_table
 
 CATALOG = load_catalog()
 

@@ -1,12 +1,12 @@
 """MRTA planner: allocation by predicted makespan, regions, completeness, determinism, speed."""
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
-from simulation.model import MapSpec, default_starts_xy
+from simulation.geometry import default_starts_xy, free_area_m2
+from simulation.model import MapSpec
 from simulation.planners import get_planner
 from simulation.planners.mrta import (
     ERGODIC_OVERHEAD,
@@ -49,9 +49,9 @@ def test_without_travel_areas_are_proportional_to_sweep_rate():
     alloc = allocate(fleet, world, [(0.0, 0.0), (world.width_m, 0.0)])
     areas = np.array([_area(r) for r in alloc.rects_m])
     rates = np.array([sweep_rate_m2ps(r) for r in fleet])
-    np.testing.assert_allclose(areas / rates, world.area_m2 / rates.sum(), rtol=1e-6)
+    np.testing.assert_allclose(areas / rates, free_area_m2(world) / rates.sum(), rtol=1e-6)
     assert areas[1] / areas[0] == pytest.approx(1280.0 / 240.0)
-    assert alloc.predicted_makespan_s == pytest.approx(ERGODIC_OVERHEAD * world.area_m2 / rates.sum())
+    assert alloc.predicted_makespan_s == pytest.approx(ERGODIC_OVERHEAD * free_area_m2(world) / rates.sum())
     assert alloc.rects_m[0][0] == 0.0 and alloc.rects_m[1][2] == world.width_m  # left / right
 
 
@@ -62,8 +62,8 @@ def test_allocation_balances_predicted_makespan_including_travel(world):
     finish = alloc.predicted_finish_s
     assert finish.max() - finish.min() <= 1e-3 * finish.max()
     rates = np.array([sweep_rate_m2ps(r) for r in MIXED])
-    assert ERGODIC_OVERHEAD * world.area_m2 / rates.sum() <= alloc.predicted_makespan_s
-    assert alloc.predicted_makespan_s < 1.2 * ERGODIC_OVERHEAD * world.area_m2 / rates.sum()
+    assert ERGODIC_OVERHEAD * free_area_m2(world) / rates.sum() <= alloc.predicted_makespan_s
+    assert alloc.predicted_makespan_s < 1.2 * ERGODIC_OVERHEAD * free_area_m2(world) / rates.sum()
     # Near-square cells: no region narrower than two sensing radii of its robot.
     for rect, rb in zip(alloc.rects_m, MIXED):
         assert min(rect[2] - rect[0], rect[3] - rect[1]) >= 2.0 * rb.sensing_radius_m
@@ -95,7 +95,7 @@ def test_robots_starting_apart_get_regions_at_their_starts():
     fleet = [robot("aerial_l", "V1"), robot("ground", "V1")]
     alloc = allocate(fleet, world, [(50.0, 4000.0), (50.0, 0.0)])
     assert alloc.rects_m[1][1] == 0.0 and alloc.rects_m[0][3] == world.height_m
-    assert sum(_area(r) for r in alloc.rects_m) == pytest.approx(world.area_m2)
+    assert sum(_area(r) for r in alloc.rects_m) == pytest.approx(free_area_m2(world))
     np.testing.assert_allclose(alloc.predicted_finish_s, alloc.predicted_finish_s[0], rtol=1e-3)
 
 

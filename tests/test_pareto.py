@@ -8,16 +8,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.errors import NoDesignError
-from milpdesign.front import evaluate_design, fronts_equal
-from milpdesign.objectives import OBJECTIVES
-from milpdesign.problem import Constraints, DesignProblem
+from tests.synthetic import synthetic_design_table
+from tests.test_enumerate import aerial_m, make_table
+
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import evaluate_design, fronts_equal
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.solvers.enumeration import solve_enumerate
 from milpdesign.solvers.epsilon_sweep import _update_upper_bounds, solve_milp
 from milpdesign.solvers.milp_model import DesignMILP
-from tests.synthetic import synthetic_design_table
-from tests.test_enumerate import aerial_m, make_table
 
 CATALOG = load_catalog()
 PAIRS = [("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("energy_wh", "time_s")]

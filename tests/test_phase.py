@@ -6,16 +6,18 @@ import math
 import numpy as np
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.cli import main
-from milpdesign.design_table import build_design_table
-from milpdesign.solvers.enumeration import candidate_points
-from milpdesign.errors import InputError
-from milpdesign.phase import INFEASIBLE, Axis, _with_requirements, phase, summary_lines
-from milpdesign.problem import DesignProblem
-from milpdesign.runner import simulate_study
-from milpdesign.study import load_study
+from simulation.geometry import free_area_m2
 from simulation.store import ResultStore
+
+from milpdesign.cli import main
+from milpdesign.decisions.phase import INFEASIBLE, Axis, _with_requirements, phase, summary_lines
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import load_study
+from milpdesign.solvers.enumeration import candidate_points
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.store_access import simulate_study
 
 STUDY = "tests/data/mini.toml"
 
@@ -87,7 +89,7 @@ def test_nested_grids_agree_and_no_class_vanishes(store):
 def test_area_axis_scales_maps_and_reuses_the_unscaled_runs(store):
     study, cache = store
     catalog = load_catalog()
-    own_km2 = study.maps["S"].area_m2 / 1e6  # 0.024
+    own_km2 = free_area_m2(study.maps["S"]) / 1e6  # 0.024
     diagram = phase(study, catalog, axes=[Axis.parse(f"area_km2=0.012:{own_km2:g}:2")], cache_dir=cache,
                     workers=2, progress=False)
     n_fleet_runs = diagram.runs // 2
@@ -151,10 +153,10 @@ def test_cli_writes_csv_figure_and_summary(store, capsys, tmp_path):
 
 
 def test_scaled_polygon_map_keeps_its_shape_and_reaches_the_area():
-    from milpdesign.phase import _scaled_map
+    from milpdesign.decisions.phase import _scaled_map
     world = load_study("harbour").maps["harbour"]
-    scaled = _scaled_map(world, 2 * world.area_m2 / 1e6)
-    assert math.isclose(scaled.area_m2, 2 * world.area_m2, rel_tol=1e-9)
+    scaled = _scaled_map(world, 2 * free_area_m2(world) / 1e6)
+    assert math.isclose(free_area_m2(scaled), 2 * free_area_m2(world), rel_tol=1e-9)
     assert len(scaled.holes_xy) == len(world.holes_xy) and len(scaled.no_go) == len(world.no_go)
     assert scaled.starts_xy[0] == pytest.approx(tuple(math.sqrt(2) * c for c in world.starts_xy[0]))
-    assert _scaled_map(world, world.area_m2 / 1e6) is world  # its own area: same map, same runs
+    assert _scaled_map(world, free_area_m2(world) / 1e6) is world  # its own area: same map, same runs

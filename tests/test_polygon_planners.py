@@ -6,8 +6,8 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
-from simulation.geometry import blocked_area, free_area, reachable_area
-from simulation.model import MapSpec, NoGoZone, default_starts_xy
+from simulation.geometry import blocked_area, default_starts_xy, free_area, reachable_area
+from simulation.model import MapSpec, NoGoZone
 from simulation.planners import darp, get_planner
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
 from tests.fleets import robot

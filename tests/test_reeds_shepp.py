@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 import rsplan
 
-from simulation.reeds_shepp import (insert_samples, path_end_poses, relative_poses, sample_chain,
-                                    shortest_paths)
+from simulation.reeds_shepp import insert_samples, path_end_poses, relative_poses, sample_chain, shortest_paths
 
 
 def random_poses(rng: np.random.Generator, n: int, extent_m: float = 6.0) -> np.ndarray:

@@ -7,18 +7,20 @@ from types import SimpleNamespace
 
 import pytest
 
-from milpdesign.catalog import load_catalog
+from tests.synthetic import synthetic_design_table
+from tests.test_report_analysis import pt
+
 from milpdesign.cli import main
-from milpdesign.front import Front
-from milpdesign.objectives import OBJECTIVES
-from milpdesign.problem import DesignProblem
+from milpdesign.decisions.study_fronts import CoverageRequery, StudyResult, heterogeneity_comparison
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.front import Front
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import load_study
 from milpdesign.report import analysis as an
 from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
 from milpdesign.report.text_checks import check_report_text
-from milpdesign.runner import CoverageRequery, StudyResult, heterogeneity_comparison, solve
-from milpdesign.study import load_study
-from tests.synthetic import synthetic_design_table
-from tests.test_report_analysis import pt
+from milpdesign.solvers import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 # Sentences of the reports committed before the report was split into analysis and rendering.

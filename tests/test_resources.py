@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
 
 CATALOG = load_catalog()
 

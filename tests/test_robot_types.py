@@ -11,18 +11,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milpdesign.catalog import DEFAULT_CATALOG_DIR, PAPER_ROBOT_TYPES, load_catalog
-from milpdesign.cli import main
-from milpdesign.design_table import study_runs
-from milpdesign.errors import InputError
-from milpdesign.front import read_front
-from milpdesign.problem import design_table_columns
-from milpdesign.report.text_checks import check_report_text
-from milpdesign.study import load_study
 from simulation.avoidance import first_blocked_sample
 from simulation.executor import execute
 from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec
+
+from milpdesign.cli import main
+from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.front import read_front
+from milpdesign.model.problem import design_table_columns
+from milpdesign.model.study import load_study
+from milpdesign.report.text_checks import check_report_text
+from milpdesign.tables.design_table import study_runs
 
 # rover: slow and cheap, so the cheapest design is a rover and the front must hold one.
 ROVER = "rover,V1,3.0,1.0,1.0,1.0,1.0,1,2,60,40,300,8,reeds_shepp,ground"

@@ -29,6 +29,7 @@ import pytest
 
 from simulation.errors import StoreError
 from simulation.evaluator import Evaluation
+from simulation.geometry import free_area_m2
 from simulation.model import MapSpec, RobotSpec
 from simulation.run import RobotRun, RunResult, RunSpec, simplify_energy_curve
 from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, SCHEMA_VERSION, ResultStore, pack_arrays, unpack_arrays
@@ -40,7 +41,7 @@ PINNED_KEY = "045b611e9539152b3026baefcf4a8235cbc1554a62b3a5c9b6e03898df7f57ae"
 
 
 def fake_time_scale_s(spec: RunSpec) -> float:
-    return spec.world.area_m2 / (1000.0 * len(spec.robots))
+    return free_area_m2(spec.world) / (1000.0 * len(spec.robots))
 
 
 def fake_power_w(spec: RunSpec, r) -> float:

@@ -12,14 +12,15 @@ from pathlib import Path
 
 import pytest
 
-from milpdesign.catalog import load_catalog
-from milpdesign.cli import main
-from milpdesign.design_table import study_runs
-from milpdesign.study import load_study
 from simulation.errors import StoreError
 from simulation.store import SCHEMA_VERSION, ResultStore, salvage
 from simulation.tabulation import tabulate
 from tests.test_store import comparable, fake_run
+
+from milpdesign.cli import main
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import load_study
+from milpdesign.tables.design_table import study_runs
 
 MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
 

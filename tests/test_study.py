@@ -2,14 +2,13 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from milpdesign.catalog import PAPER_ROBOT_TYPES, load_catalog
-from milpdesign.errors import InputError
-from milpdesign.fleet import Fleet
-from milpdesign.problem import Constraints
-from milpdesign.study import count_fleets, enumerate_fleets, load_study, max_fleet_robots
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.problem import Constraints
+from milpdesign.model.study import count_fleets, enumerate_fleets, load_study, max_fleet_robots
 
 CATALOG = load_catalog()
 

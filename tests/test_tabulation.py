@@ -11,7 +11,6 @@ import textwrap
 import time
 
 import numpy as np
-
 import pytest
 
 from simulation.model import MapSpec

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 import shapely
 
-from milpdesign.catalog import load_catalog
-from milpdesign.cli import main
-from milpdesign.design_table import study_runs
-from milpdesign.study import load_study
-from milpdesign.fleet import Fleet
-from milpdesign.trajectory import COLUMNS, run_trajectories
 from simulation.geometry import blocked_area
 from simulation.run import simulate
+
+from milpdesign.cli import main
+from milpdesign.decisions.trajectory import COLUMNS, run_trajectories
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import load_study
+from milpdesign.tables.design_table import study_runs
 
 CATALOG = load_catalog()
 

@@ -7,9 +7,9 @@ from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import unary_union
 
 from simulation.executor import execute
-from simulation.model import MapSpec, default_starts_xy
-from simulation.planners import PLANNER_MODULES, get_planner
-from simulation.planners import agd_weighted, darp_weighted
+from simulation.geometry import default_starts_xy, free_area_m2
+from simulation.model import MapSpec
+from simulation.planners import PLANNER_MODULES, agd_weighted, darp_weighted, get_planner
 from simulation.planners.darp import _region_geometry
 from simulation.planners.lanes import LANE_FILL, lane_waypoints
 from simulation.planners.weighted import MIN_SHARE, balanced_areas, effective_rate_m2ps, idle_robots, shares_error
@@ -154,9 +154,9 @@ def test_every_cell_assigned_once_and_covered(planner):
     assert_regions_partition(SMALL, active)
     for k, a in enumerate(active):
         for b in active[k + 1:]:
-            assert a.intersection(b).area <= 1e-6 * SMALL.area_m2
+            assert a.intersection(b).area <= 1e-6 * free_area_m2(SMALL)
     swaths = [swath(w, r.sensing_radius_m) for r, w in zip(fleet, plan.waypoints) if len(w)]
-    assert box(0, 0, SMALL.width_m, SMALL.height_m).difference(unary_union(swaths)).area <= 1e-6 * SMALL.area_m2
+    assert box(0, 0, SMALL.width_m, SMALL.height_m).difference(unary_union(swaths)).area <= 1e-6 * free_area_m2(SMALL)
     wps = np.vstack([w for w in plan.waypoints if len(w)])
     assert wps.min() >= 0.0 and np.all(wps.max(axis=0) <= [SMALL.width_m, SMALL.height_m])
 

@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..catalog import Catalog
-from ..front import Front, FrontPoint
-from ..objectives import nondominated_mask
-from ..fleet import Fleet
-from ..study import Comparison, Study, Task, enumerate_fleets
-from .tables import robot_capabilities_frame
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.front import Front, FrontPoint
+from milpdesign.model.objectives import nondominated_mask
+from milpdesign.model.study import Comparison, Study, Task, enumerate_fleets
+from milpdesign.report.tables import robot_capabilities_frame
 
 NEAR_FASTEST_SLACK = 0.25  # "near-fastest": the cheapest design within 25 % of the fastest time
 

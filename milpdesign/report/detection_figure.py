@@ -16,13 +16,13 @@ import numpy as np
 
 from simulation.evaluator import Evaluation, exposure_curves
 from simulation.executor import execute
-from simulation.model import default_starts_xy
+from simulation.geometry import default_starts_xy
 from simulation.planners import get_planner
 
-from ..catalog import Catalog
-from ..fleet import Fleet
-from ..study import Study
-from .figures import _save, plt
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import Study
+from milpdesign.report.figures import _save, plt
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ def plot_detections(study: Study, catalog: Catalog, out: Path | str, *, planner:
     """Left: the map, the fleet's trajectories and its targets labelled with their detection times
     (the robot nearest each target at that moment marked); right: P_hit(t) per target against delta.
     Writes ``out`` (PNG) and returns its path."""
-    from .analysis import example_fleet
+    from milpdesign.report.analysis import example_fleet
 
     fleet = fleet or example_fleet(study, catalog)
     map_name, delta = detection_map(study, map_name)

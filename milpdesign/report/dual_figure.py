@@ -1,49 +1,19 @@
 """Figure for the dual query: the best coverage reachable against the cost budget, per time budget.
 
-Each curve is the exact step function of :func:`milpdesign.dual_query.reachable_curve` (one step
-per cost at which some design covers more within the time budget), read from the results store.
-:func:`reachable_coverage` is the value (what the report's sentence reads), :func:`plot_reachable`
-draws it.
+Each curve is the exact step function of :func:`milpdesign.decisions.dual_query.reachable_curve` (one
+step per cost at which some design covers more within the time budget), read from the results store.
+:func:`~milpdesign.decisions.dual_query.reachable_coverage` is the value (what the report's sentence
+reads), :func:`plot_reachable` draws it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from ..catalog import Catalog
-from ..dual_query import load_design_runs, reachable_curve
-from ..study import Study, Task
-from .figures import FRONT_COLOURS, _save, plt
-
-TIME_BUDGETS_S = (300.0, 600.0, 1200.0)
-
-
-@dataclass(frozen=True)
-class ReachableCoverage:
-    """Per time budget, the best coverage reachable as a step function of the cost budget."""
-
-    task: str
-    maps: tuple[str, ...]
-    required: float  # the task's (largest) required coverage, drawn dashed
-    curves: dict  # time budget (s) -> (cost budgets USD, best coverage fraction), both ascending
-
-    def least_cost_usd(self, time_s: float, coverage: float) -> float | None:
-        """The least cost budget at which ``coverage`` is reachable within ``time_s`` (None: never)."""
-        costs, values = self.curves[time_s]
-        reached = np.flatnonzero(values >= coverage - 1e-9)
-        return float(costs[reached[0]]) if len(reached) else None
-
-
-def reachable_coverage(study: Study, catalog: Catalog, store, *, time_budgets_s=TIME_BUDGETS_S,
-                       task: Task | None = None) -> ReachableCoverage:
-    """The curves of :func:`plot_reachable` for ``task`` (default the study's first), from ``store``."""
-    task = task or study.tasks[0]
-    runs = load_design_runs(study, catalog, store, "coverage", task)
-    required = max(r.coverage for r in task.requirements if r.coverage is not None)
-    return ReachableCoverage(task.name, tuple(dict.fromkeys(q.map for q in runs.requirements)), required,
-                             {float(t): reachable_curve(runs, catalog, t) for t in time_budgets_s})
+from milpdesign.decisions.dual_query import TIME_BUDGETS_S, ReachableCoverage, reachable_coverage
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.study import Study
+from milpdesign.report.figures import FRONT_COLOURS, _save, plt
+from milpdesign.tables.store_access import open_store
 
 
 def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
@@ -73,8 +43,6 @@ def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
 def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, time_budgets_s=TIME_BUDGETS_S,
                             cache_dir=None, task=None) -> Path:
     """:func:`reachable_coverage` from the store at ``cache_dir``, drawn to ``out``; returns its path."""
-    from ..runner import open_store
-
     with open_store(cache_dir) as store:
         reach = reachable_coverage(study, catalog, store, time_budgets_s=time_budgets_s, task=task)
     return plot_reachable(reach, out)

@@ -12,17 +12,17 @@ from pathlib import Path
 from simulation.evaluator import coverage_curve, first_visit_times_s, free_cell_mask
 from simulation.run import execute_plan, plan_run
 
-from ..catalog import Catalog
-from ..fleet import Fleet
-from ..study import Study
-from .analysis import example_coverage_target, example_fleet, example_map
-from .figures import drawn_from, inputs_digest, plot_plans, plot_trajectory
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import Study
+from milpdesign.report.analysis import example_coverage_target, example_fleet, example_map
+from milpdesign.report.figures import drawn_from, inputs_digest, plot_plans, plot_trajectory
 
 
 def _specs(study: Study, catalog: Catalog, fleet: Fleet | None, planners) -> tuple[Fleet, list]:
     """The study's own run specs of ``fleet`` (default: the example fleet) on the example map, one
     per planner: re-planning them gives exactly the stored runs (starts, coverage targets)."""
-    from ..design_table import required_coverage, run_spec
+    from milpdesign.tables.design_table import required_coverage, run_spec
 
     fleet = fleet or example_fleet(study, catalog)
     robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]

@@ -24,8 +24,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from ..front import Front, FrontPoint, point_json  # noqa: E402
-from ..objectives import nondominated_mask  # noqa: E402
+from milpdesign.model.front import Front, FrontPoint, point_json  # noqa: E402
+from milpdesign.model.objectives import nondominated_mask  # noqa: E402
 
 PLANNER_COLOURS = {"AGD": "tab:blue", "DARP": "tab:orange", "MRTA": "tab:green"}
 FRONT_COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:brown"]

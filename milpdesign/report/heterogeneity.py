@@ -1,5 +1,5 @@
 """Report section: the heterogeneity-aware planners against the paper's (Markdown from a
-:class:`milpdesign.heterogeneity.HeterogeneityComparison`; formatting only)."""
+:class:`milpdesign.decisions.heterogeneity.HeterogeneityComparison`; formatting only)."""
 from __future__ import annotations
 
 import math
@@ -8,9 +8,9 @@ import pandas as pd
 
 from simulation.planners.weighted import LATTICE_NODES
 
-from ..front import FrontPoint
-from ..heterogeneity import HeterogeneityComparison, SLOWER_TOLERANCE, cheapest, fastest, n_types
-from .tables import markdown_table
+from milpdesign.decisions.heterogeneity import SLOWER_TOLERANCE, HeterogeneityComparison, cheapest, fastest, n_types
+from milpdesign.model.front import FrontPoint
+from milpdesign.report.tables import markdown_table
 
 
 def _design(point: FrontPoint | None) -> str:

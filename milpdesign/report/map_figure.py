@@ -17,7 +17,7 @@ from shapely.geometry import Polygon  # noqa: E402
 
 from simulation.geometry import boundary_polygon  # noqa: E402
 
-from .figures import _save  # noqa: E402
+from milpdesign.report.figures import _save  # noqa: E402
 
 ZONE_COLOURS = {("ground",): "tab:red", ("aerial",): "tab:blue", ("aerial", "ground"): "tab:purple"}
 
@@ -84,7 +84,7 @@ def plot_study_map(study, catalog, out: Path, fleet) -> Path:
     """The study's first task map with every planner's plan for ``fleet``."""
     from simulation.run import plan_run
 
-    from .examples import _specs
+    from milpdesign.report.examples import _specs
     fleet, specs = _specs(study, catalog, fleet, study.planners)
     world = specs[0].world
     return plot_map(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out,

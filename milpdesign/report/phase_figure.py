@@ -15,8 +15,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
-from ..objectives import UNITS  # noqa: E402
-from ..phase import INFEASIBLE, PhaseDiagram, budget_text  # noqa: E402
+from milpdesign.decisions.phase import INFEASIBLE, PhaseDiagram, budget_text  # noqa: E402
+from milpdesign.model.objectives import UNITS  # noqa: E402
 
 _PALETTE = plt.get_cmap("tab20").colors[::2] + plt.get_cmap("tab20").colors[1::2]
 _INFEASIBLE_FACE = "#e6e6e6"

@@ -1,6 +1,6 @@
 """``reports/phase/README.md``: robotics phase diagrams on the case-study settings.
 
-Three diagrams, each one :func:`milpdesign.phase.phase` call (the figures and ``phase.csv`` go in
+Three diagrams, each one :func:`milpdesign.decisions.phase.phase` call (the figures and ``phase.csv`` go in
 a sub-folder per diagram):
 
 1. Case Study I: area x required coverage at a 900 s time budget, least cost;
@@ -11,10 +11,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..catalog import Catalog
-from ..phase import Axis, describe, phase
-from ..runner import select_task
-from ..study import load_study
+from milpdesign.decisions.phase import Axis, PhaseDiagram, describe, phase
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.study import load_study
+from milpdesign.report.phase_figure import plot_phase
+from milpdesign.tables.store_access import select_task
 
 # (folder, title, study, task, axes, fixed budgets)
 DIAGRAMS = (
@@ -27,6 +28,18 @@ DIAGRAMS = (
 )
 
 
+def write_phase_diagram(diagram: PhaseDiagram, out_dir) -> dict:
+    """``phase.csv`` (one row per cell), ``phase.png`` and ``README.md`` (the summary) in ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {"csv": out_dir / "phase.csv", "figure": out_dir / "phase.png", "summary": out_dir / "README.md"}
+    diagram.to_frame().to_csv(paths["csv"], index=False, float_format="%.6g")
+    plot_phase(diagram, paths["figure"])
+    paths["summary"].write_text(f"# Phase diagram: {diagram.study}\n\n![phase diagram](phase.png)\n\n"
+                                f"{describe(diagram)}\n")
+    return paths
+
+
 def write_phase_report(catalog: Catalog, reports_dir: Path | str, *, cache_dir=None, workers=None,
                        progress=True) -> Path:
     """Compute the diagrams (simulating what the store lacks) and write the report; returns its path."""
@@ -36,7 +49,7 @@ def write_phase_report(catalog: Catalog, reports_dir: Path | str, *, cache_dir=N
         study = load_study(study_name)
         diagram = phase(study, catalog, axes=[Axis.parse(s) for s in specs], task=select_task(study, task_name),
                         budgets=budgets, cache_dir=cache_dir, workers=workers, progress=progress)
-        diagram.write(out / folder)
+        write_phase_diagram(diagram, out / folder)
         command = (f"milpdesign phase {study_name}" + (f" --task {task_name}" if task_name else "")
                    + "".join(f" --vary {s}" for s in specs)
                    + "".join(f" --{k.replace('_', '-')} {v:g}" for k, v in budgets.items()))

@@ -14,19 +14,18 @@ import pandas as pd
 
 from simulation.planners import COVERAGE_MARGINS
 
-from ..catalog import Catalog
-from ..explore import write_study_explorer
-from ..front import FrontPoint
-from ..indicators import indicator_table
-from . import analysis as an
-from . import slug
-from .detection_figure import plot_simulated_detections, simulate_detections
-from .dual_figure import plot_reachable
-from .examples import plot_example_trajectory, plot_planner_comparison
-from .heterogeneity import render_heterogeneity_section
-from .map_figure import plot_study_map
-from .figures import PROJECTIONS, plot_front_projections
-from .tables import markdown_table, robot_capabilities_frame
+from milpdesign.decisions.indicators import indicator_table
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.front import FrontPoint
+from milpdesign.report import analysis as an, slug
+from milpdesign.report.detection_figure import plot_simulated_detections, simulate_detections
+from milpdesign.report.dual_figure import plot_reachable
+from milpdesign.report.examples import plot_example_trajectory, plot_planner_comparison
+from milpdesign.report.explore import write_study_explorer
+from milpdesign.report.figures import PROJECTIONS, plot_front_projections
+from milpdesign.report.heterogeneity import render_heterogeneity_section
+from milpdesign.report.map_figure import plot_study_map
+from milpdesign.report.tables import markdown_table, robot_capabilities_frame
 
 SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
 LIST_LIMIT = 10  # designs or fleets listed after a count; longer lists say "the first 10 of N"

@@ -5,7 +5,7 @@ from dataclasses import asdict
 
 import pandas as pd
 
-from ..catalog import Catalog
+from milpdesign.model.catalog import Catalog
 
 
 def catalog_frames(catalog: Catalog) -> dict[str, pd.DataFrame]:
@@ -38,7 +38,7 @@ def robot_capabilities_frame(catalog: Catalog) -> pd.DataFrame:
     Sweep rate 2 r_s v_max, cruise power P_idle + P_req + c_vel v_max^2, energy per hectare swept,
     module cost per unit sweep rate, and the largest battery the mass limit allows (best rho).
     """
-    from ..resources import battery_mass_budget_kg
+    from milpdesign.model.resources import battery_mass_budget_kg
 
     best_rho = max(b.rho_wh_per_kg for b in catalog.batteries)
     rows = []

@@ -11,8 +11,8 @@ identical fronts, design by design.
 """
 from __future__ import annotations
 
-from ..front import Front
-from ..objectives import OBJECTIVES
+from milpdesign.model.front import Front
+from milpdesign.model.objectives import OBJECTIVES
 
 SOLVERS = ("milp", "antichain", "enumerate")
 
@@ -20,11 +20,11 @@ SOLVERS = ("milp", "antichain", "enumerate")
 def solve(problem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
     """The front of ``problem`` by the named solver (imported on demand: each is heavy)."""
     if solver == "milp":
-        from .epsilon_sweep import solve_milp as fn
+        from milpdesign.solvers.epsilon_sweep import solve_milp as fn
     elif solver == "antichain":
-        from .antichain import solve_antichain as fn
+        from milpdesign.solvers.antichain import solve_antichain as fn
     elif solver == "enumerate":
-        from .enumeration import solve_enumerate as fn
+        from milpdesign.solvers.enumeration import solve_enumerate as fn
     else:
         raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
     return fn(problem, objectives=tuple(objectives))

@@ -24,12 +24,11 @@ import time
 
 import numpy as np
 
-from ..errors import NoDesignError
-from ..front import Front, FrontPoint
-from ..objectives import check_objectives, nondominated_mask
-from ..objectives import OBJECTIVES
-from ..problem import DesignProblem, explain_infeasibility
-from .row_design import candidate_mask, row_objectives, row_point
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import Front, FrontPoint
+from milpdesign.model.objectives import OBJECTIVES, check_objectives, nondominated_mask
+from milpdesign.model.problem import DesignProblem, explain_infeasibility
+from milpdesign.solvers.row_design import candidate_mask, row_objectives, row_point
 
 
 def candidate_points(problem: DesignProblem) -> tuple[list[int], list[FrontPoint]]:

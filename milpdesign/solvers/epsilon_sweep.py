@@ -63,12 +63,12 @@ import time
 
 import numpy as np
 
-from ..errors import NoDesignError
-from ..front import Front
-from ..objectives import OBJECTIVES, check_objectives, nondominated_mask
-from ..problem import DesignProblem, explain_infeasibility
-from .milp_model import DesignMILP
-from .row_design import row_point
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import Front
+from milpdesign.model.objectives import OBJECTIVES, check_objectives, nondominated_mask
+from milpdesign.model.problem import DesignProblem, explain_infeasibility
+from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.solvers.row_design import row_point
 
 # Below this many columns a HiGHS run is cheap enough that rebuilding the model would not pay.
 FOCUS_MIN_COLUMNS = 256

@@ -68,12 +68,12 @@ import time
 import highspy
 import numpy as np
 
-from ..catalog import Catalog
-from ..errors import InputError
-from ..front import FrontPoint
-from ..objectives import BUDGETS, OBJECTIVES, check_objective_names
-from ..problem import DesignProblem, limit_exclusions
-from .row_design import RowObjectives, candidate_mask, row_objectives, row_point
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.front import FrontPoint
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names
+from milpdesign.model.problem import DesignProblem, limit_exclusions
+from milpdesign.solvers.row_design import RowObjectives, candidate_mask, row_objectives, row_point
 
 # Simplex (a vertex, hence one row, is what makes the relaxation's answer integral); presolve off
 # (each query is presolved exactly by fixing columns out); mip_rel_gap = 0 for the branch and

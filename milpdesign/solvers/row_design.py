@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..front import FrontPoint, TypeDesign, evaluate_design
-from ..objectives import BUDGETS, OBJECTIVES
-from ..problem import DesignProblem, limit_exclusions
-from ..resources import MASS_TOLERANCE, battery_mass_budget_kg, design_robot
+from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES
+from milpdesign.model.problem import DesignProblem, limit_exclusions
+from milpdesign.model.resources import MASS_TOLERANCE, battery_mass_budget_kg, design_robot
 
 
 def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None = None) -> FrontPoint:

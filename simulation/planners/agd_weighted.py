@@ -26,8 +26,9 @@ Complexity: the partition is O(n^3 V) per balancing round (about 10 ms for 9 rob
 executor call per active robot per round.
 
 Example:
-    >>> from simulation.model import MapSpec, default_starts_xy
-    >>> from milpdesign.catalog import load_catalog
+    >>> from simulation.geometry import default_starts_xy
+    >>> from simulation.model import MapSpec
+    >>> from milpdesign.model.catalog import load_catalog
     >>> world = MapSpec("demo", 200.0, 400.0)
     >>> fleet = [load_catalog().robot_spec("aerial_l", "V1"), load_catalog().robot_spec("ground", "V1")]
     >>> result = plan(fleet, world, default_starts_xy(world, 2), seed=0)

@@ -64,10 +64,10 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import shapely
 from scipy.ndimage import distance_transform_edt, generate_binary_structure, label as label_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-import shapely
 from shapely import box, union_all
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area

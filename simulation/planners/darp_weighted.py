@@ -31,8 +31,9 @@ original DARP formulation does) and changes:
 Deterministic for a given seed (the seed drives DARP's random factors).
 
 Example:
-    >>> from simulation.model import MapSpec, default_starts_xy
-    >>> from milpdesign.catalog import load_catalog
+    >>> from simulation.geometry import default_starts_xy
+    >>> from simulation.model import MapSpec
+    >>> from milpdesign.model.catalog import load_catalog
     >>> world = MapSpec("demo", 200.0, 400.0)
     >>> fleet = [load_catalog().robot_spec("aerial_l", "V1"), load_catalog().robot_spec("ground", "V1")]
     >>> result = plan(fleet, world, default_starts_xy(world, 2), seed=0)
@@ -47,6 +48,7 @@ from typing import Sequence
 
 import numpy as np
 
+from simulation.geometry import free_area_m2
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.darp import DarpGrid, _region_geometry, darp_partition, fit_grid
@@ -72,7 +74,7 @@ class CellRegion:
 def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int):
     """The partition function (active robots, weights) -> (regions, notes) for a map and the
     fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid."""
-    cell_m = math.sqrt(world.area_m2 / PARTITION_CELLS)
+    cell_m = math.sqrt(free_area_m2(world) / PARTITION_CELLS)
     grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
     anchors_of = share_anchors(world, starts)
 

@@ -54,8 +54,9 @@ Departures from Hu et al.:
 Complexity: O(N^2) for the allocation, O(sum_j steps_j K_j^2) for the ergodic runs (K_j <= 48).
 
 Example:
-    >>> from simulation.model import MapSpec, default_starts_xy
-    >>> from milpdesign.catalog import load_catalog
+    >>> from simulation.geometry import default_starts_xy
+    >>> from simulation.model import MapSpec
+    >>> from milpdesign.model.catalog import load_catalog
     >>> robot = load_catalog().robot_spec  # (type, variant) -> RobotSpec
     >>> world = MapSpec("demo", 400.0, 800.0)
     >>> fleet = [robot("aerial_l", "V1"), robot("ground", "V1")]
@@ -71,7 +72,7 @@ from typing import Sequence
 import numpy as np
 from shapely.geometry import LineString, box
 
-from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
+from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, free_area_m2, move_inside, reachable_area
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
 from simulation.planners.ergodic import smc_coverage
@@ -204,7 +205,7 @@ def allocate(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[
     rate = np.array([sweep_rate_m2ps(r) for r in fleet])
     speed = np.array([r.v_max_mps for r in fleet])
     world_rect = (0.0, 0.0, float(world.width_m), float(world.height_m))
-    area_m2 = world.area_m2
+    area_m2 = free_area_m2(world)
     free = None if world.is_rectangle else free_area(world)  # polygon map: cuts balance free area
     min_area = MIN_AREA_FRACTION * area_m2 / n
     areas = area_m2 * rate / rate.sum()

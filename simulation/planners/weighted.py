@@ -95,7 +95,8 @@ from shapely.geometry import Polygon, box
 
 from simulation.evaluator import first_visit_times_s, free_cell_mask
 from simulation.executor import execute
-from simulation.model import MapSpec, Plan, RobotSpec, default_starts_xy
+from simulation.geometry import default_starts_xy
+from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners.lanes import lane_waypoints
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map

@@ -6,6 +6,6 @@
 Modules: posets (orders), antichains (Pareto-min), dp (design problems and compositions),
 codesign (the fleet co-design graph and solve_antichain).
 """
-from .codesign import BatteryDP, build_graph, solve_antichain
+from milpdesign.solvers.antichain.codesign import BatteryDP, build_graph, solve_antichain
 
 __all__ = ["solve_antichain", "build_graph", "BatteryDP"]

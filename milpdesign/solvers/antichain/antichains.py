@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .posets import Opposite, Poset
+from milpdesign.solvers.antichain.posets import Opposite, Poset
 
 
 def pareto_min_indices(values) -> list[int]:

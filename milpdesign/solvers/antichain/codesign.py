@@ -45,15 +45,28 @@ from __future__ import annotations
 import math
 import time
 
-from ...errors import NoDesignError
-from ...front import Front, FrontPoint, TypeDesign, evaluate_design
-from ...objectives import OBJECTIVES, check_objectives
-from ...problem import DesignProblem, explain_infeasibility, row_admissible
-from ...resources import MASS_TOLERANCE
-from .antichains import maximize, minimize
-from .dp import (DP, Catalog, Leaf, Limit, Loop, Memo, MonotoneMap, Parallel, Series, SolveStats, Switch,
-                 identity, leaves)
-from .posets import INF, Discrete, Naturals, Product, Reals
+from milpdesign.model.errors import NoDesignError
+from milpdesign.model.front import Front, FrontPoint, TypeDesign, evaluate_design
+from milpdesign.model.objectives import OBJECTIVES, check_objectives
+from milpdesign.model.problem import DesignProblem, explain_infeasibility, row_admissible
+from milpdesign.model.resources import MASS_TOLERANCE
+from milpdesign.solvers.antichain.antichains import maximize, minimize
+from milpdesign.solvers.antichain.dp import (
+    DP,
+    Catalog,
+    Leaf,
+    Limit,
+    Loop,
+    Memo,
+    MonotoneMap,
+    Parallel,
+    Series,
+    SolveStats,
+    Switch,
+    identity,
+    leaves,
+)
+from milpdesign.solvers.antichain.posets import INF, Discrete, Naturals, Product, Reals
 
 R = Reals()
 N = Naturals()

@@ -32,8 +32,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .antichains import Antichain, maximize, minimize
-from .posets import Discrete, Opposite, Poset, Product
+from milpdesign.solvers.antichain.antichains import Antichain, maximize, minimize
+from milpdesign.solvers.antichain.posets import Discrete, Opposite, Poset, Product
 
 
 @dataclass(frozen=True)

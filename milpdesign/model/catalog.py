@@ -3,8 +3,8 @@
 A catalog folder holds ``battery.csv``, ``actuation.csv`` and ``sensing.csv`` with exactly the
 columns below (units in the names), UTF-8 (a byte-order mark is accepted), one header row.
 Rows are numbered as lines of the file: the header is row 1. Every problem is reported as an
-:class:`~milpdesign.errors.InputError` naming file, row and column (the rules of
-:mod:`milpdesign.validation`). Numbers must lie in these physically plausible ranges (the paper's
+:class:`~milpdesign.model.errors.InputError` naming file, row and column (the rules of
+:mod:`milpdesign.model.validation`). Numbers must lie in these physically plausible ranges (the paper's
 values sit well inside; the bounds catch typos, overflow such as 1e308 and near-zero values that
 would make a run take forever, long before a simulation or a solver would):
 
@@ -54,13 +54,13 @@ from pathlib import Path
 
 from simulation.model import ROBOT_KINDS, RobotSpec, robot_kind
 
-from .bundled import CATALOG_DIR
-from .errors import InputError
-from .validation import Range, csv_number, read_csv, show
+from milpdesign.model.bundled import CATALOG_DIR
+from milpdesign.model.errors import InputError
+from milpdesign.model.validation import Range, csv_number, read_csv, show
 
 DEFAULT_CATALOG_DIR = CATALOG_DIR  # the paper's tables, bundled
 # The paper's robot types, in the paper's order: the bundled catalog's types, and the order of
-# fleet groups (milpdesign.fleet) for these names, which run keys depend on.
+# fleet groups (milpdesign.model.fleet) for these names, which run keys depend on.
 PAPER_ROBOT_TYPES = ("aerial_m", "aerial_l", "ground")
 PATH_TYPES = ("reeds_shepp",)
 OPTIONAL_COLUMNS = ("kind",)

@@ -1,89 +1,32 @@
-"""Case-study orchestration: simulate -> design tables -> fronts (MILP, antichain check) -> report.
-
-Each stage returns a plain value; the CLI only formats them.
+"""The fronts of a study: one per task and comparison, single-design queries, and the report's
+analyses around them (coverage sensitivity, the planners' coverage stops, the dual query's
+reachable coverage, the heterogeneity comparison). Values only: the report layer formats them.
 """
 from __future__ import annotations
 
 import logging
-import os
 import sys
 import time
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import pandas as pd
 from tqdm.auto import tqdm
 
-from simulation.store import DEFAULT_CACHE_DIR, ResultStore
-from simulation.tabulation import TabulationSummary, tabulate
+from simulation.store import ResultStore
+from simulation.tabulation import TabulationSummary
 
-from .catalog import Catalog
-from .design_table import build_design_table, study_runs
-from .errors import InputError, NoDesignError
-from .front import Front, FrontPoint, fronts_equal, point_json
-from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
-from .problem import DesignProblem, explain_infeasibility
-from .solvers import SOLVERS, solve  # noqa: F401 (SOLVERS re-exported for the CLI)
-from .study import Study, Task, load_study
+from milpdesign.decisions.dual_query import reachable_coverage
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError, NoDesignError
+from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
+from milpdesign.model.problem import DesignProblem, explain_infeasibility
+from milpdesign.model.study import Study
+from milpdesign.solvers import solve
+from milpdesign.tables.design_table import build_design_table, study_runs
+from milpdesign.tables.store_access import open_store, select_tasks, study_tables, with_coverage
 
 log = logging.getLogger(__name__)
-
-ALL_STUDIES = ("cs1", "cs1-hetero", "cs2", "cs3", "cs4", "harbour")
-
-
-def cache_path(cache_dir=None) -> Path:
-    """The results store folder: ``cache_dir`` if given, else ``$MILPDESIGN_CACHE``, else
-    ``./.cache/milpdesign`` relative to the working folder. The one place the default is resolved
-    (CLI and API both come through here)."""
-    if cache_dir is not None:
-        return Path(cache_dir)
-    return Path(os.environ.get("MILPDESIGN_CACHE") or DEFAULT_CACHE_DIR)
-
-
-def open_store(cache_dir=None) -> ResultStore:
-    path = cache_path(cache_dir)
-    log.debug("results store %s", path)
-    return ResultStore.open(path)
-
-
-def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None,
-                   retry_failed=False, progress=True) -> TabulationSummary:
-    """Every planner x fleet x map the study needs, simulated once into the results store."""
-    specs = [spec for *_, spec in study_runs(study, catalog)]
-    with open_store(cache_dir) as store:
-        return tabulate(specs, store, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
-                        progress=progress)
-
-
-def select_task(study: Study, task: str | None) -> Task:
-    """The named (or 1-based index) task of ``study``; its first task when ``task`` is None."""
-    return _select_tasks(study, task)[0]
-
-
-def _select_tasks(study: Study, task: str | None) -> list[Task]:
-    if task is None:
-        return list(study.tasks)
-    for i, t in enumerate(study.tasks, start=1):
-        if str(task) in (t.name, str(i)):
-            return [t]
-    raise InputError(study.path, f"unknown task {task!r}; tasks: " + ", ".join(
-        f"{i} ({t.name})" for i, t in enumerate(study.tasks, start=1)), field="tasks")
-
-
-def with_coverage(task: Task, coverage: float | None) -> Task:
-    if coverage is None:
-        return task
-    if not 0 < coverage <= 1:
-        raise InputError("--coverage", f"must be in (0, 1], got {coverage}")
-    reqs = tuple(replace(r, coverage=coverage) if r.coverage is not None else r for r in task.requirements)
-    return Task(f"{task.name} -> coverage {coverage:g}", reqs)
-
-
-def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None) -> dict[str, pd.DataFrame]:
-    """Design table per task, read from the store (no simulation)."""
-    with open_store(cache_dir) as store:
-        return {t.name: build_design_table(study, t, catalog, store)
-                for t in (with_coverage(t, coverage) for t in _select_tasks(study, task))}
 
 
 @dataclass
@@ -139,7 +82,7 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
     objectives = check_objectives(objectives)
     tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
     jobs = [(name, table, study.constraints) for name, table in tables.items()]
-    comparisons_posed = _select_tasks(study, task)[0] is study.tasks[0]
+    comparisons_posed = select_tasks(study, task)[0] is study.tasks[0]
     if comparisons_posed:
         jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
     result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
@@ -181,7 +124,7 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
     the reason) when no design meets a task within the budgets.
     """
-    from .solvers.milp_model import DesignMILP
+    from milpdesign.solvers.milp_model import DesignMILP
 
     check_objective_names([minimize])
     unknown = sorted(set(budgets) - set(BUDGETS.values()))
@@ -197,37 +140,12 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     return designs
 
 
-@dataclass
-class RunOutcome:
-    """What the main job did: the simulation summary, the fronts and where the report is."""
-
-    simulation: TabulationSummary
-    result: StudyResult
-    report: Path  # the study's README.md
-    wall_s: float
-
-
-def run_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None, retry_failed=False,
-              reports_dir: Path | str = "reports", progress=True) -> RunOutcome:
-    """The main job: simulate, solve every front (MILP, cross-checked by the antichain solver), write the report."""
-    from .report.study_report import write_study_report
-
-    wall0 = time.perf_counter()
-    sim = simulate_study(study, catalog, cache_dir=cache_dir, workers=workers, scheduler=scheduler,
-                         retry_failed=retry_failed, progress=progress)
-    result = solve_fronts(study, catalog, cache_dir=cache_dir, simulation=sim, progress=progress)
-    readme = write_study_report(result, catalog, Path(reports_dir) / study.name)
-    return RunOutcome(sim, result, Path(readme), time.perf_counter() - wall0)
-
-
 def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: TabulationSummary,
                  progress=True) -> StudyResult:
     """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
     solver, plus the report's extras: population figures, coverage sensitivity and the planners'
     coverage stops, the dual query's reachable coverage (first task with a coverage requirement) and
     the heterogeneity comparison (studies with planners beyond the paper's)."""
-    from .report.dual_figure import reachable_coverage
-
     result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
     first = study.tasks[0]
     runs = study_runs(study, catalog)
@@ -251,7 +169,7 @@ def heterogeneity_comparison(study: Study, catalog: Catalog, first_table: pd.Dat
     the paper's planners."""
     from simulation.planners import PAPER_PLANNERS
 
-    from .heterogeneity import compare
+    from milpdesign.decisions.heterogeneity import compare
 
     new_planners = [p for p in study.planners if p not in PAPER_PLANNERS]
     return compare(first_table, catalog, study.constraints, new_planners) if new_planners else None
@@ -296,21 +214,3 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
                                         {p: int(n) for p, n in by_planner.size().items()},
                                         {p: int(n) for p, n in by_planner.sum().items()})
     return out
-
-
-def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir: Path | str = "reports",
-                   workers=None, progress=True) -> tuple[list[RunOutcome], Path | None]:
-    """Regenerate the reports of one study or of every bundled study (ALL_STUDIES); with "all" also
-    reports/index.md (its path)."""
-    names = ALL_STUDIES if which == "all" else (which,)
-    outcomes = [run_study(load_study(n), catalog, cache_dir=cache_dir, workers=workers, reports_dir=reports_dir,
-                          progress=progress) for n in names]
-    index = None
-    if which == "all":
-        from .report.index import write_index
-        from .report.phase_report import write_phase_report
-        log.info("phase diagrams: %s", write_phase_report(catalog, reports_dir, cache_dir=cache_dir, workers=workers,
-                                                          progress=progress))
-        index = Path(write_index(reports_dir))
-    return outcomes, index
-

@@ -1,6 +1,6 @@
 """One validator for the files a user writes: catalogs (CSV) and study files (TOML).
 
-Every check raises :class:`~milpdesign.errors.InputError`, one line naming the file, the row (CSV)
+Every check raises :class:`~milpdesign.model.errors.InputError`, one line naming the file, the row (CSV)
 or the key (TOML) and the field::
 
     actuation.csv, row 3, field 'v_max_mps': must be in (0, 100] m/s, got 1e+308
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from .errors import InputError
+from milpdesign.model.errors import InputError
 
 _BOM = b"\xef\xbb\xbf"
 _SHOWN_CHARS = 60  # longest value quoted in a message

@@ -19,14 +19,14 @@ from pathlib import Path
 from simulation.errors import SetupError
 from simulation.optional import MissingBackendError
 
-from . import cli_args
-from .errors import InputError, MissingResultsError, NoDesignError
+from milpdesign.cli import args as cli_args
+from milpdesign.model.errors import InputError, MissingResultsError, NoDesignError
 
 log = logging.getLogger("milpdesign")
 
 
 def _objectives(text: str) -> tuple[str, ...]:
-    from .objectives import OBJECTIVES
+    from milpdesign.model.objectives import OBJECTIVES
     names = tuple(n.strip() for n in text.split(","))
     if len(set(names)) != len(names) or not 2 <= len(names) <= 3 or any(n not in OBJECTIVES for n in names):
         raise argparse.ArgumentTypeError(f"need 2 or 3 distinct names from {','.join(OBJECTIVES)}, got {text!r}")
@@ -35,7 +35,7 @@ def _objectives(text: str) -> tuple[str, ...]:
 
 def _fleet(text: str):
     """A fleet option: the label format ``1 aerial_m V1 + 2 ground V2`` (``Fleet.parse``)."""
-    from .fleet import Fleet
+    from milpdesign.model.fleet import Fleet
     try:
         return Fleet.parse(text)
     except ValueError as exc:
@@ -50,7 +50,7 @@ def _add_fleet(p):
 
 def _catalog_fleet(args, study, catalog):
     """``--fleet`` (or the study's example fleet), every module checked against ``catalog``."""
-    from .report.analysis import example_fleet
+    from milpdesign.report.analysis import example_fleet
     fleet = args.fleet or example_fleet(study, catalog)
     for t, v, _ in fleet.groups:
         if t not in catalog.robot_types or v not in catalog.variants(t):
@@ -82,7 +82,7 @@ def _add_query(p):
 
 def _add_objective_and_budgets(p):
     """--minimize and one --max-<objective> option per budget (objectives.BUDGETS)."""
-    from .objectives import BUDGETS, OBJECTIVES
+    from milpdesign.model.objectives import BUDGETS, OBJECTIVES
     p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd")
     for name in BUDGETS.values():
         p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None)
@@ -97,7 +97,7 @@ def _add_sim(p):
 
 
 def _catalog(args):
-    from .api import load_catalog
+    from milpdesign.api import load_catalog
     return load_catalog(args.data)
 
 
@@ -112,20 +112,20 @@ def _add_force(p):
 
 def _study(args, name=None):
     """The study checked against the catalog and, unless --force, the size limits."""
-    from .study import load_study
+    from milpdesign.model.study import load_study
     study = load_study(name or args.study)
     study.check_size(_catalog(args), force=args.force)
     return study
 
 
 def cmd_catalog(args) -> int:
-    from .report.tables import catalog_tables
+    from milpdesign.report.tables import catalog_tables
     print(catalog_tables(_catalog(args)))
     return 0
 
 
 def cmd_robot(args) -> int:
-    from .resources import InfeasibleRobot, design_robot
+    from milpdesign.model.resources import InfeasibleRobot, design_robot
     catalog = _catalog(args)
     catalog.actuation_module(args.type, args.variant)  # InputError naming what the catalog has
     try:
@@ -144,7 +144,7 @@ def cmd_robot(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .api import simulate
+    from milpdesign.api import simulate
     summary = simulate(_study(args), _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
                        retry_failed=args.retry_failed, progress=_progress(args))
     print(summary.report())
@@ -152,8 +152,8 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from .api import tables
-    from .report import slug
+    from milpdesign.api import tables
+    from milpdesign.report import slug
     found = tables(_study(args), _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
     for name, table in found.items():
         if args.out:
@@ -166,8 +166,8 @@ def cmd_table(args) -> int:
 
 
 def cmd_solve(args) -> int:
-    from .api import solve
-    from .report import slug
+    from milpdesign.api import solve
+    from milpdesign.report import slug
     catalog = _catalog(args)
     result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
                    cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
@@ -191,9 +191,9 @@ def cmd_solve(args) -> int:
 
 
 def cmd_query(args) -> int:
-    from .api import query
-    from .front import Front
-    from .objectives import BUDGETS, OBJECTIVES
+    from milpdesign.api import query
+    from milpdesign.model.front import Front
+    from milpdesign.model.objectives import BUDGETS, OBJECTIVES
     study, catalog = _study(args), _catalog(args)
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     if args.maximize:
@@ -228,7 +228,7 @@ def _run_summary(outcome) -> str:
 
 def _query_maximize(args, study, catalog, budgets) -> int:
     """The dual query (``query --maximize``): most coverage / targets within the budgets."""
-    from .dual_query import NoBudgetDesign, maximize_study
+    from milpdesign.decisions.dual_query import NoBudgetDesign, maximize_study
     try:
         answer = maximize_study(study, catalog, measure=args.maximize, budgets=budgets, cache_dir=args.cache,
                                 task=args.task)
@@ -240,7 +240,7 @@ def _query_maximize(args, study, catalog, budgets) -> int:
 
 
 def cmd_run(args) -> int:
-    from .runner import run_study
+    from milpdesign.api.jobs import run_study
     outcome = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
                         progress=_progress(args))
@@ -249,7 +249,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .runner import ALL_STUDIES, report_studies
+    from milpdesign.api.jobs import ALL_STUDIES, report_studies
     for name in ALL_STUDIES if args.study == "all" else (args.study,):
         _study(args, name)
     outcomes, index = report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
@@ -259,7 +259,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_plot_trajectory(args) -> int:
-    from .report.examples import plot_example_trajectory
+    from milpdesign.report.examples import plot_example_trajectory
     study, catalog = _study(args), _catalog(args)
     out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
@@ -267,7 +267,7 @@ def cmd_plot_trajectory(args) -> int:
 
 
 def cmd_plot_plan(args) -> int:
-    from .report.examples import plot_planner_comparison
+    from milpdesign.report.examples import plot_planner_comparison
     study, catalog = _study(args), _catalog(args)
     out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
@@ -293,7 +293,7 @@ def _command(sub, name: str, help: str) -> argparse.ArgumentParser:
 def cmd_store(args) -> int:
     from simulation.store import check_store, default_store_path, salvage
 
-    from .runner import cache_path
+    from milpdesign.tables.store_access import cache_path
     cache = cache_path(args.cache)
     path = default_store_path(cache)
     if args.action == "check":
@@ -311,7 +311,7 @@ def cmd_store(args) -> int:
 
 
 def cmd_explore(args) -> int:
-    from .explore import explore
+    from milpdesign.report.explore import explore
     out = explore(_study(args), _catalog(args), cache_dir=args.cache, task=args.task,
                   coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
     print(f"wrote {out}")
@@ -319,7 +319,7 @@ def cmd_explore(args) -> int:
 
 
 def cmd_trajectory(args) -> int:
-    from .trajectory import run_trajectories, write_trajectory_csv
+    from milpdesign.decisions.trajectory import run_trajectories, write_trajectory_csv
     study, catalog = _study(args), _catalog(args)
     run = run_trajectories(study, catalog, args.planner, _catalog_fleet(args, study, catalog), args.map)
     out = write_trajectory_csv(run, args.csv)
@@ -329,16 +329,17 @@ def cmd_trajectory(args) -> int:
 
 
 def cmd_phase(args) -> int:
-    from .objectives import BUDGETS
-    from .phase import Axis, describe, phase
-    from .runner import select_task
+    from milpdesign.decisions.phase import Axis, describe, phase
+    from milpdesign.model.objectives import BUDGETS
+    from milpdesign.report.phase_report import write_phase_diagram
+    from milpdesign.tables.store_access import select_task
     study = _study(args)
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     diagram = phase(study, _catalog(args), axes=[Axis.parse(v) for v in args.vary],
                     task=select_task(study, args.task), minimize=args.minimize, budgets=budgets,
                     classify=args.classify, cache_dir=args.cache, workers=args.workers, scheduler=args.scheduler,
                     progress=_progress(args))
-    paths = diagram.write(args.out)
+    paths = write_phase_diagram(diagram, args.out)
     print(describe(diagram))
     print(f"wrote {paths['csv']}, {paths['figure']} and {paths['summary']}")
     return 0
@@ -477,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _version() -> str:
-    from . import __version__
+    from milpdesign import __version__
     return __version__
 
 
@@ -517,6 +518,3 @@ def main(argv=None) -> int:
         print("interrupted: finished runs are in the store; re-run the same command to resume", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,10 +1,10 @@
 """Design tables from the results store: per (planner, fleet), the least mission time meeting a
 task and the energy each robot type needs for it (paper Section 5, the design table of the
-co-design problem; columns: :func:`milpdesign.problem.design_table_columns`).
+co-design problem; columns: :func:`milpdesign.model.problem.design_table_columns`).
 
 Runs. :func:`study_runs` lists one run per fleet (``Study.fleets``: the main design space and every
 comparison) x planner x map used by any task of the study. Robots are in fleet order (types in
-``milpdesign.fleet.type_order``, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
+``milpdesign.model.fleet.type_order``, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
 cell / time step / path step / seed from the study's ``[simulation]`` table; a planner that stops at
 a coverage target (MRTA) gets the largest coverage the study's tasks require on that map plus a
 margin (``simulation.planners.coverage_target``). The tabulation
@@ -39,8 +39,8 @@ charged its whole trajectory, energy at tau = inf); rows with a failed run have 
 
 Example
 -------
->>> from milpdesign.catalog import load_catalog
->>> from milpdesign.study import load_study
+>>> from milpdesign.model.catalog import load_catalog
+>>> from milpdesign.model.study import load_study
 >>> from simulation.store import ResultStore
 >>> study, catalog = load_study("cs1"), load_catalog()
 >>> len(study_runs(study, catalog))          # 342 fleets x 3 planners x 1 map
@@ -56,11 +56,11 @@ import pandas as pd
 from simulation.planners import coverage_target
 from simulation.run import RunResult, RunSpec
 
-from .catalog import Catalog
-from .errors import MissingResultsError
-from .problem import design_table_columns
-from .fleet import Fleet
-from .study import Requirement, Study, Task
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import MissingResultsError
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.problem import design_table_columns
+from milpdesign.model.study import Requirement, Study, Task
 
 
 def check_stored(results: dict, runs, task: Task, store) -> None:

@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalog import Catalog
-from .fleet import type_order
-from .front import Front, FrontPoint, point_json
-from .objectives import OBJECTIVES, UNITS, nondominated_mask
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import type_order
+from milpdesign.model.front import Front, FrontPoint, point_json
+from milpdesign.model.objectives import OBJECTIVES, UNITS, nondominated_mask
 
 TEMPLATE = Path(__file__).resolve().parent / "assets" / "explore.html"
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
@@ -150,10 +150,11 @@ def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
     (posed on the first task, so only when it is the main one) and its other tasks. Fronts by the
     MILP sweep (the reports cross-check it against the antichain solver).
     """
-    from .design_table import build_design_table
-    from .errors import NoDesignError
-    from .problem import DesignProblem
-    from .runner import open_store, select_task, solve, with_coverage
+    from milpdesign.model.errors import NoDesignError
+    from milpdesign.model.problem import DesignProblem
+    from milpdesign.solvers import solve
+    from milpdesign.tables.design_table import build_design_table
+    from milpdesign.tables.store_access import open_store, select_task, with_coverage
 
     main = select_task(study, task)
     tasks = [with_coverage(t, coverage) for t in study.tasks]
@@ -178,7 +179,7 @@ def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
 
 
 def write_study_explorer(result, catalog: Catalog, out: Path | str, *, plotly_js: Path | str | None = None) -> Path:
-    """The explorer page from a ``runner.StudyResult`` (its MILP fronts, no re-solve): main front
+    """The explorer page from a ``StudyResult`` (its MILP fronts, no re-solve): main front
     the first task's, layers its comparisons and other tasks. What ``milpdesign report`` writes."""
     study = result.study
     first = study.tasks[0].name

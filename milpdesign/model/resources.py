@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .catalog import Catalog
+from milpdesign.model.catalog import Catalog
 
 # Relative slack on the mass limit: a battery that fills m_max exactly stays feasible despite
 # rounding in C / rho.

@@ -13,7 +13,7 @@ Design table (a pandas DataFrame, one row per (planner, fleet) simulated for a t
 
 for <type> in the catalog's robot types (``Catalog.robot_types``; the paper's: aerial_m, aerial_l,
 ground). The MILP, the antichain solver and the enumeration all
-read exactly this table; the tabulation (milpdesign.design_table) writes it.
+read exactly this table; the tabulation (milpdesign.tables.design_table) writes it.
 
 Constraints are the study's fleet limits plus optional budgets. Solvers impose them as
 constraints on the same table (the Case Study II and III baselines are constraint sets, not code
@@ -27,8 +27,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
-from .catalog import PAPER_ROBOT_TYPES, Catalog
-from .objectives import BUDGETS
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, Catalog
+from milpdesign.model.objectives import BUDGETS
 
 
 def design_table_columns(robot_types=PAPER_ROBOT_TYPES) -> list[str]:
@@ -160,7 +160,7 @@ def explain_infeasibility(problem: DesignProblem) -> str:
     """
     from collections import Counter
 
-    from .resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
+    from milpdesign.model.resources import InfeasibleRobot, battery_mass_budget_kg, design_robot
 
     table, cons, catalog = problem.table, problem.constraints, problem.catalog
     if len(table) == 0:

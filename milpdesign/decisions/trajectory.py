@@ -22,10 +22,10 @@ from pathlib import Path
 from simulation.model import Trajectory
 from simulation.run import RunSpec, execute_plan, plan_run
 
-from .catalog import Catalog
-from .errors import InputError
-from .fleet import Fleet
-from .study import Study
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import Study
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")

@@ -35,14 +35,14 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.maps.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
-bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.fleet.type_order``:
+bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
 aerial_m, aerial_l, ground, then a catalog's other types by name):
 simulation.model.default_starts_xy.
 
-Validation (one-line errors naming file, key and field; the rules of milpdesign.validation):
+Validation (one-line errors naming file, key and field; the rules of milpdesign.model.validation):
 UTF-8 (a byte-order mark is accepted); every key known; every value of its TOML type (arrays are
 arrays, tables are tables, ``homogeneous`` a real boolean); names unique (maps, tasks,
 comparisons; a study name is a folder name); ``[fleet]`` required; planners from the planner
@@ -76,13 +76,13 @@ from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
 
-from .bundled import STUDY_DIR
-from .catalog import Catalog
-from .errors import InputError
-from .fleet import Fleet
-from .maps import is_polygon_map, parse_polygon_map
-from .validation import Range, Table, read_text, show
-from .problem import Constraints
+from milpdesign.model.bundled import STUDY_DIR
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.maps import is_polygon_map, parse_polygon_map
+from milpdesign.model.problem import Constraints
+from milpdesign.model.validation import Range, Table, read_text, show
 
 
 @dataclass(frozen=True)
@@ -335,7 +335,7 @@ def _name(table: Table, field: str, default: str) -> str:
 
 
 def _parse_map(t: Table) -> MapSpec:
-    if is_polygon_map(t.data):  # boundary, holes, no-go zones, depots or GeoJSON: milpdesign.maps
+    if is_polygon_map(t.data):  # boundary, holes, no-go zones, depots or GeoJSON: milpdesign.model.maps
         return parse_polygon_map(t.path, t.data, t.key)
     t.check_keys({"name", "width_m", "height_m", "targets", "n_targets", "target_seed"})
     name = _name(t, "name", None) if "name" in t else t.fail("name", "map needs a name")

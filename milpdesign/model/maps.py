@@ -23,7 +23,7 @@ start hundreds of kilometres away); a ``crs`` naming a geographic system (degree
 
 Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are drawn uniformly
 from, the free area (boundary minus holes). Every check fails with one line naming the map and
-the field (:class:`~milpdesign.errors.InputError`).
+the field (:class:`~milpdesign.model.errors.InputError`).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from shapely.validation import explain_validity
 from simulation.geometry import boundary_polygon, coverable_area, free_area
 from simulation.model import ROBOT_KINDS, MapSpec, NoGoZone
 
-from .errors import InputError
+from milpdesign.model.errors import InputError
 
 POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "geojson"}
 MAP_KEYS = {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"} | POLYGON_KEYS

@@ -16,7 +16,7 @@ def data_dir() -> Path:
     try:
         root = files("milpdesign.data")
     except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "data"
+        return Path(__file__).resolve().parents[2] / "data"
     # pip installs wheels unpacked, so the resource root is a real folder (the catalog and study
     # loaders take paths, as they also read user folders).
     return Path(str(root))

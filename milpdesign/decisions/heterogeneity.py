@@ -1,7 +1,7 @@
 """When does a heterogeneous fleet outperform a homogeneous one? The comparison values of one design
 table (issue 14; the paper's central question, Case Study III).
 
-Pure functions of a design table (``milpdesign.design_table``) and its fronts:
+Pure functions of a design table (``milpdesign.tables.design_table``) and its fronts:
 
 * :func:`subfleet_ratios` - per (planner, fleet) row, the fastest *sub-fleet* with the same planner
   (fewer robots of some type, the same variants, at least one robot) and the ratio of the row's
@@ -9,7 +9,7 @@ Pure functions of a design table (``milpdesign.design_table``) and its fronts:
   A fleet whose row is infeasible while a sub-fleet's is feasible has ratio inf.
 * :func:`slower_summary` - per planner, how many rows are slower than a sub-fleet by more than a
   tolerance (1 % by default), and the worst case.
-* :func:`front_indicators` - HV, GD+, IGD+ (``milpdesign.indicators``) of the fronts with and
+* :func:`front_indicators` - HV, GD+, IGD+ (``milpdesign.decisions.indicators``) of the fronts with and
   without some planners, jointly normalised, against the front with all planners.
 * :func:`fastest`, :func:`cheapest` - the extreme designs of a front.
 * :func:`budget_table` - for each cost budget, the fastest homogeneous design (one robot type)
@@ -31,14 +31,14 @@ import pandas as pd
 
 from simulation.planners import PAPER_PLANNERS
 
-from .catalog import Catalog
-from .design_table import build_design_table
-from .solvers.enumeration import candidate_points, solve_enumerate
-from .front import Front, FrontPoint
-from .indicators import indicator_table
-from .objectives import OBJECTIVES
-from .problem import Constraints, DesignProblem
-from .study import Study
+from milpdesign.decisions.indicators import indicator_table
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.front import Front, FrontPoint
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import Constraints, DesignProblem
+from milpdesign.model.study import Study
+from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
+from milpdesign.tables.design_table import build_design_table
 
 SLOWER_TOLERANCE = 0.01  # a row counts as slower than a sub-fleet beyond this relative margin
 

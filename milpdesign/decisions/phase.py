@@ -33,18 +33,20 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 
-from .catalog import Catalog
-from .errors import InputError
-from .front import FrontPoint
-from .objectives import BUDGETS, OBJECTIVES, UNITS
-from .problem import DesignProblem, explain_infeasibility
-from .study import Study, Task
+from simulation.geometry import free_area_m2
+
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.front import FrontPoint
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, UNITS
+from milpdesign.model.problem import DesignProblem, explain_infeasibility
+from milpdesign.model.study import Study, Task
+
 
 class Parameter(NamedTuple):
     title: str  # name in text
@@ -164,19 +166,6 @@ class PhaseDiagram:
         """Class labels as an array of ``shape``."""
         return np.array([c.label for c in self.cells], dtype=object).reshape(self.shape)
 
-    def write(self, out_dir) -> dict:
-        """``phase.csv`` (one row per cell), ``phase.png`` and ``README.md`` (the summary) in ``out_dir``."""
-        from .report.phase_figure import plot_phase
-
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        paths = {"csv": out_dir / "phase.csv", "figure": out_dir / "phase.png", "summary": out_dir / "README.md"}
-        self.to_frame().to_csv(paths["csv"], index=False, float_format="%.6g")
-        plot_phase(self, paths["figure"])
-        paths["summary"].write_text(f"# Phase diagram: {self.study}\n\n![phase diagram](phase.png)\n\n"
-                                    f"{describe(self)}\n")
-        return paths
-
     def to_frame(self) -> pd.DataFrame:
         rows = []
         for c in self.cells:
@@ -198,7 +187,7 @@ def _scaled_map(world, area_km2: float):
 
     The map keeps its name (and so its runs in the store) when the area is its own.
     """
-    factor = math.sqrt(area_km2 * 1e6 / world.area_m2)
+    factor = math.sqrt(area_km2 * 1e6 / free_area_m2(world))
     if abs(factor - 1.0) < 1e-12:
         return world
     return world.scaled(factor, f"{world.name} @ {area_km2:g} km2")
@@ -272,9 +261,9 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     cell (a varied budget overrides its fixed value). Cost: the missing runs of every scaled map,
     then one design table per distinct (area, requirement) combination and one MILP query per cell.
     """
-    from .design_table import build_design_table, study_runs
-    from .runner import open_store, simulate_study
-    from .solvers.milp_model import DesignMILP
+    from milpdesign.solvers.milp_model import DesignMILP
+    from milpdesign.tables.design_table import build_design_table, study_runs
+    from milpdesign.tables.store_access import open_store, simulate_study
 
     axes = tuple(axes)
     task = task or study.tasks[0]

@@ -33,14 +33,15 @@ import numpy as np
 
 from simulation.store import RunSummary
 
-from .catalog import Catalog
-from .design_table import check_stored, energy_by_type_at, study_runs
-from .errors import InputError
-from .front import FrontPoint, TypeDesign, evaluate_design
-from .problem import Constraints, row_admissible
-from .resources import InfeasibleRobot, design_robot
-from .fleet import Fleet
-from .study import Requirement, Study, Task
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design
+from milpdesign.model.problem import Constraints, row_admissible
+from milpdesign.model.resources import InfeasibleRobot, design_robot
+from milpdesign.model.study import Requirement, Study, Task
+from milpdesign.tables.design_table import check_stored, energy_by_type_at, study_runs
+from milpdesign.tables.store_access import open_store, select_task
 
 MEASURES = ("coverage", "targets")
 
@@ -219,8 +220,6 @@ def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dic
 
     ``budgets`` needs ``max_cost_usd`` and ``max_time_s``; ``max_energy_wh`` is optional.
     """
-    from .runner import open_store, select_task
-
     for name in ("max_cost_usd", "max_time_s"):
         if budgets.get(name) is None:
             raise InputError("--" + name.replace("_", "-"), f"required with --maximize {measure}")
@@ -229,3 +228,32 @@ def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dic
         runs = load_design_runs(study, catalog, store, measure, chosen)
     return best_design(runs, catalog, max_cost_usd=budgets["max_cost_usd"], max_time_s=budgets["max_time_s"],
                        max_energy_wh=budgets.get("max_energy_wh"))
+
+
+TIME_BUDGETS_S = (300.0, 600.0, 1200.0)
+
+
+@dataclass(frozen=True)
+class ReachableCoverage:
+    """Per time budget, the best coverage reachable as a step function of the cost budget."""
+
+    task: str
+    maps: tuple[str, ...]
+    required: float  # the task's (largest) required coverage, drawn dashed
+    curves: dict  # time budget (s) -> (cost budgets USD, best coverage fraction), both ascending
+
+    def least_cost_usd(self, time_s: float, coverage: float) -> float | None:
+        """The least cost budget at which ``coverage`` is reachable within ``time_s`` (None: never)."""
+        costs, values = self.curves[time_s]
+        reached = np.flatnonzero(values >= coverage - 1e-9)
+        return float(costs[reached[0]]) if len(reached) else None
+
+
+def reachable_coverage(study: Study, catalog: Catalog, store, *, time_budgets_s=TIME_BUDGETS_S,
+                       task: Task | None = None) -> ReachableCoverage:
+    """The curves of :func:`plot_reachable` for ``task`` (default the study's first), from ``store``."""
+    task = task or study.tasks[0]
+    runs = load_design_runs(study, catalog, store, "coverage", task)
+    required = max(r.coverage for r in task.requirements if r.coverage is not None)
+    return ReachableCoverage(task.name, tuple(dict.fromkeys(q.map for q in runs.requirements)), required,
+                             {float(t): reachable_curve(runs, catalog, t) for t in time_budgets_s})

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .catalog import PAPER_ROBOT_TYPES
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES
 
 _EXAMPLE = "'1 aerial_m V1 + 2 ground V2'"
 

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .catalog import Catalog
-from .fleet import Fleet
-from .objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives, nondominated_mask
-from .resources import design_robot
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives, nondominated_mask
+from milpdesign.model.resources import design_robot
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,9 @@
 
 Re-exported by ``milpdesign`` (``import milpdesign as md; md.solve("cs1")``) and used by the
 command line, so a script and ``milpdesign solve`` compute the same values. Every function takes
-a study as a :class:`~milpdesign.study.Study` or as what :func:`load_study` accepts, and
+a study as a :class:`~milpdesign.model.study.Study` or as what :func:`load_study` accepts, and
 ``catalog=None`` (the paper's catalogs) and ``cache=None`` (the results store: ``$MILPDESIGN_CACHE``
-or ``./.cache/milpdesign``, see :func:`milpdesign.runner.cache_path`).
+or ``./.cache/milpdesign``, see :func:`milpdesign.tables.store_access.cache_path`).
 
 >>> import milpdesign as md
 >>> study = md.load_study("cs1")
@@ -15,11 +15,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .catalog import Catalog
-from .catalog import load_catalog as _read_catalog
-from .objectives import BUDGETS, OBJECTIVES
-from .study import Study
-from .study import load_study as _read_study
+from milpdesign.model.catalog import Catalog, load_catalog as _read_catalog
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES
+from milpdesign.model.study import Study, load_study as _read_study
 
 
 def load_study(name_or_path, data=None) -> Study:
@@ -35,7 +33,7 @@ def load_study(name_or_path, data=None) -> Study:
 
 def load_catalog(data=None) -> Catalog:
     """The module catalogs of folder ``data`` (battery.csv, actuation.csv, sensing.csv); default the paper's."""
-    from .catalog import DEFAULT_CATALOG_DIR
+    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
     return _read_catalog(DEFAULT_CATALOG_DIR if data is None else data)
 
 
@@ -47,27 +45,27 @@ def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, prog
     """Simulate every run the study needs that the store lacks; returns the
     :class:`~simulation.tabulation.TabulationSummary`. ``scheduler``: a Dask scheduler address
     (needs the ``[dask]`` extra); ``workers``: local processes (default: all cores)."""
-    from .runner import simulate_study
+    from milpdesign.tables.store_access import simulate_study
     return simulate_study(load_study(study), _catalog(catalog), cache_dir=cache, workers=workers,
                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)
 
 
 def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
     """Design table per task (pandas DataFrames) from the store; ``coverage`` overrides every threshold."""
-    from .runner import study_tables
+    from milpdesign.tables.store_access import study_tables
     return study_tables(load_study(study), _catalog(catalog), cache_dir=cache, task=task, coverage=coverage)
 
 
 def solve(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
           cross_check=False, progress=False):
-    """The study's fronts from the store (no simulation): a :class:`~milpdesign.runner.StudyResult`
+    """The study's fronts from the store (no simulation): a :class:`~milpdesign.decisions.study_fronts.StudyResult`
     whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
 
     ``solver``: milp, antichain or enumerate (same fronts); ``objectives``: 2 or 3 of
     cost_usd, energy_wh, time_s (default all three). Raises MissingResultsError when the store
     lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
     """
-    from .runner import solve_study
+    from milpdesign.decisions.study_fronts import solve_study
     return solve_study(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
                        objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
                        task=task, coverage=coverage, progress=progress)
@@ -76,8 +74,8 @@ def solve(study, catalog=None, cache=None, solver="milp", objectives=None, cover
 def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, max_time_s=None, task=None,
           catalog=None, cache=None, coverage=None):
     """The least-``minimize`` design of one task (default: the first) within the budgets, by one
-    MILP solve: a :class:`~milpdesign.runner.Design`. NoDesignError (with the reason) when none exists."""
-    from .runner import query_study
+    MILP solve: a :class:`~milpdesign.decisions.study_fronts.Design`. NoDesignError (with the reason) when none exists."""
+    from milpdesign.decisions.study_fronts import query_study
     study = load_study(study)
     given = {"max_cost_usd": max_cost_usd, "max_energy_wh": max_energy_wh, "max_time_s": max_time_s}
     budgets = {b: given[b] for b in BUDGETS.values() if given[b] is not None}
