@@ -390,7 +390,7 @@ def test_schema_2_store_migrates_to_what_a_fresh_store_holds(tmp_path, capsys):
     specs = tiny_specs(3) + [RunSpec.build(bare, "AGD", [robot("ground")] * 2, seed=9)]
     results = [curvy(fake_run(s)) for s in specs]
     db = sqlite3.connect(tmp_path / "old.sqlite")
-    from simulation.store import _SCHEMA
+    from simulation.store.results import _SCHEMA
     db.executescript(_SCHEMA + "INSERT INTO store_info VALUES ('schema_version', '2');")
     for spec, result in zip(specs, results):
         summary, exposure, energy = schema_2_records(result)

@@ -1,0 +1,17 @@
+"""The results store: one SQLite file, one record per simulated run, keyed by the run's hash.
+One module per job, each importing only those listed before it:
+
+- :mod:`~simulation.store.codec`: a run's record encoded as the store keeps it (meta, lean summary, exposure, energy curves) and decoded back, schemas 1 to 3.
+- :mod:`~simulation.store.leases`: claim owner ids and whether an owner still runs, for several writers on one store.
+- :mod:`~simulation.store.results`: :class:`ResultStore`, the SQLite file (open and quick check, schema and migration, writing, claims, reading).
+- :mod:`~simulation.store.integrity`: :func:`check_store` (full integrity check, every record decoded) and :func:`salvage` (every readable run into a new store).
+
+The names the rest of the project uses are re-exported here.
+"""
+from simulation.store.codec import COVERAGE_ONLY_ENERGY_RTOL, SCHEMA_VERSION, RunSummary, pack_arrays, unpack_arrays
+from simulation.store.leases import new_owner
+from simulation.store.results import DEFAULT_CACHE_DIR, ResultStore, default_store_path
+from simulation.store.integrity import check_store, salvage
+
+__all__ = ["COVERAGE_ONLY_ENERGY_RTOL", "DEFAULT_CACHE_DIR", "SCHEMA_VERSION", "ResultStore", "RunSummary",
+           "check_store", "default_store_path", "new_owner", "pack_arrays", "salvage", "unpack_arrays"]
