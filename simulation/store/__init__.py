@@ -1,10 +1,10 @@
 """The results store: one SQLite file, one record per simulated run, keyed by the run's hash.
 One module per job, each importing only those listed before it:
 
-- :mod:`~simulation.store.codec`: a run's record encoded as the store keeps it (meta, lean summary, exposure, energy curves) and decoded back, schemas 1 to 3.
+- :mod:`~simulation.store.codec`: run records and summaries encoded as stored, and decoded back (schemas 1 to 3).
 - :mod:`~simulation.store.leases`: claim owner ids and whether an owner still runs, for several writers on one store.
-- :mod:`~simulation.store.results`: :class:`ResultStore`, the SQLite file (open and quick check, schema and migration, writing, claims, reading).
-- :mod:`~simulation.store.integrity`: :func:`check_store` (full integrity check, every record decoded) and :func:`salvage` (every readable run into a new store).
+- :mod:`~simulation.store.results`: :class:`ResultStore`, the SQLite file (open, schema, migration, put, claims, reads).
+- :mod:`~simulation.store.integrity`: :func:`check_store` (full check) and :func:`salvage` (readable runs, new store).
 
 The names the rest of the project uses are re-exported here.
 """
