@@ -111,7 +111,9 @@ class Plan:
     ``regions`` holds the shapely geometry each robot was assigned (for plots and tests);
     ``notes`` records fallbacks or non-convergence, empty when the planner ran as designed;
     ``starts_xy``, when set, the launch point of every robot chosen by the planner (free
-    disposal deploys the active robots where a smaller fleet would start), otherwise the run's.
+    disposal deploys the active robots where a smaller fleet would start), otherwise the run's;
+    ``feasible`` is False when the planner found that the fleet physically cannot meet the run's
+    coverage target (the reason leads the notes).
     """
 
     planner: str
@@ -119,6 +121,7 @@ class Plan:
     regions: list = field(default_factory=list)
     notes: str = ""
     starts_xy: tuple | None = None
+    feasible: bool = True
 
     def launch_points(self, starts_xy) -> list:
         """Where each robot starts: the planner's launch points, else ``starts_xy`` (the run's)."""

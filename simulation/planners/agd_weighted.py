@@ -49,13 +49,18 @@ from simulation.planners.agd import ANCHOR_GAP_FACTOR
 from simulation.planners.lanes import lane_waypoints
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.weighted import plan_with_free_disposal, share_anchors
+from simulation.planners.weighted_polygon import inside_reach, polygon_partitioner
 
 PLANNER_NAME = "AGD-W"
 
 
-def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]]):
-    """The partition function (active robots, weights) -> (convex pieces, notes) for a map and
-    the fleet's starts: anchored areas proportional to the weights, anchors by share."""
+def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], fleet: Sequence[RobotSpec] = ()):
+    """The partition function (active robots, weights) -> (regions, notes) for a map and the
+    fleet's starts: on a rectangle anchored convex areas proportional to the weights, anchors by
+    share; on a polygon map the kind-aware division of
+    :func:`simulation.planners.weighted_polygon.polygon_partitioner` (who may cover what)."""
+    if not world.is_rectangle:
+        return polygon_partitioner(world, starts, fleet)
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
     anchors_of = share_anchors(world, starts)
 
@@ -78,7 +83,8 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     bounds = (0.0, 0.0, world.width_m, world.height_m)
 
     def cover(region, robot: RobotSpec, start):
-        return lane_waypoints(region, robot.sensing_radius_m, start, bounds)
+        waypoints = lane_waypoints(region, robot.sensing_radius_m, start, bounds)
+        return waypoints if world.is_rectangle else inside_reach(world, robot, start, waypoints)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at: partitioner(world, at), cover,
-                                   world=world, coverage_target=coverage_target)
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at, robots: partitioner(world, at, robots),
+                                   cover, world=world, coverage_target=coverage_target)

@@ -42,18 +42,21 @@ Example:
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import shapely
 
 from simulation.geometry import free_area_m2
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners import check_plan_inputs
-from simulation.planners.darp import DarpGrid, _region_geometry, darp_partition, fit_grid
+from simulation.planners.darp import MIN_CELL_SHARE, DarpGrid, _region_geometry, cell_boxes, darp_partition, fit_grid
 from simulation.planners.lanes import grid_lane_waypoints
 from simulation.planners.weighted import plan_with_free_disposal, share_anchors
+from simulation.planners.weighted_polygon import allocate_areas, cell_classes, domain_key, inside_reach, robot_domain
 
 PLANNER_NAME = "DARP-W"
 PARTITION_CELLS = 450  # about this many grid cells on any map (26.7 m x 26.7 m on 400 m x 800 m)
@@ -71,18 +74,50 @@ class CellRegion:
         return float(self.mask.sum()) * self.grid.cell_width_m * self.grid.cell_height_m
 
 
-def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int):
+@functools.lru_cache(maxsize=64)
+def partition_grid(world: MapSpec) -> DarpGrid:
+    """The map's fixed partition grid: about ``PARTITION_CELLS`` cells over its free area."""
+    cell_m = math.sqrt(free_area_m2(world) / PARTITION_CELLS)
+    return fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=2)
+
+
+@functools.lru_cache(maxsize=512)
+def _domain_cells(world: MapSpec, key: tuple) -> np.ndarray:
+    """Flat cells of the partition grid that a robot of domain ``key`` (kind, reachable part) may
+    take: at least ``MIN_CELL_SHARE`` of the cell in its domain."""
+    grid = partition_grid(world)
+    kind, point = key
+    domain = robot_domain(world, kind, point)
+    shapely.prepare(domain)
+    share = shapely.area(shapely.intersection(domain, cell_boxes(grid))) / (grid.cell_width_m * grid.cell_height_m)
+    return share >= MIN_CELL_SHARE
+
+
+def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int, fleet: Sequence[RobotSpec] = ()):
     """The partition function (active robots, weights) -> (regions, notes) for a map and the
-    fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid."""
+    fleet's starts: DARP with target shares proportional to the weights on the map's fixed grid.
+    On a polygon map each robot may take only the cells of its domain (what it may cover and can
+    reach, :mod:`simulation.planners.weighted_polygon`), and the shares are first made feasible
+    for that (:func:`~simulation.planners.weighted_polygon.allocate_areas` over the cell classes:
+    a zone blocking ground counts against the aerial robots' shares)."""
     cell_m = math.sqrt(free_area_m2(world) / PARTITION_CELLS)
     grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
     anchors_of = share_anchors(world, starts)
+    if not world.is_rectangle:
+        grid = partition_grid(world)
+        keys = [domain_key(world, r, s) for r, s in zip(fleet, starts)]
 
     def partition(active: Sequence[int], weights: np.ndarray):
         rng = np.random.default_rng(seed)
+        allowed = None
         shares = np.maximum(weights / weights.sum(), 1.0 / (grid.n_rows * grid.n_cols))
+        if not world.is_rectangle:
+            allowed = np.array([_domain_cells(world, keys[j]) for j in active])
+            members, counts = cell_classes(allowed)
+            cells = allocate_areas(counts, members, shares / shares.sum() * counts.sum()).sum(axis=1)
+            shares = np.maximum(cells, 1.0) / max(counts.sum(), 1.0)
         seed_cells = [grid.cell_of(xy) for xy in anchors_of(active, shares / shares.sum())]
-        result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares)
+        result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares, allowed=allowed)
         regions = [CellRegion(result.assignment == k, grid) for k in range(len(active))]
         notes = ""
         if result.fallback:
@@ -100,10 +135,12 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
 
     def cover(region: CellRegion, robot: RobotSpec, start):
         grid = region.grid
-        return grid_lane_waypoints(region.mask, (grid.cell_width_m, grid.cell_height_m), robot.sensing_radius_m, start)
+        waypoints = grid_lane_waypoints(region.mask, (grid.cell_width_m, grid.cell_height_m),
+                                        robot.sensing_radius_m, start)
+        return waypoints if world.is_rectangle else inside_reach(world, robot, start, waypoints)
 
     def geometry(region: CellRegion):
         return _region_geometry(region.grid, np.argwhere(region.mask), world)
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at: partitioner(world, at, seed), cover,
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at, robots: partitioner(world, at, seed, robots), cover,
                                    geometry, world=world, coverage_target=coverage_target, seed=seed)

@@ -1,7 +1,7 @@
 """Shared core of the heterogeneity-aware planners (DARP-W, AGD-W): measured coverage rates,
 finish-time balancing and free disposal.
 
-A planner built on this module supplies ``make_partition(starts)``, for a fleet at those starts
+A planner built on this module supplies ``make_partition(starts, fleet)``, for a fleet at those starts
 the function ``partition(active, weights) -> (regions, notes)``: a region per active robot (any
 value with an ``area`` in m^2) with area shares proportional to ``weights``;
 ``cover(region, robot, start) -> waypoints`` (its lanes, :mod:`.lanes`); and
@@ -95,9 +95,10 @@ from shapely.geometry import Polygon, box
 
 from simulation.evaluator import first_visit_times_s, free_cell_mask
 from simulation.executor import execute
-from simulation.geometry import default_starts_xy
+from simulation.geometry import boundary_polygon, default_starts_xy
 from simulation.model import MapSpec, Plan, RobotSpec
 from simulation.planners.lanes import lane_waypoints
+from simulation.planners.weighted_polygon import infeasibility
 
 REFERENCE_STRIP_M = (150.0, 400.0)  # width x length: about one robot's piece of a 400 m x 800 m map
 BALANCE_ROUNDS = 3
@@ -215,8 +216,9 @@ def straight_time_s(robot: RobotSpec, distance_m: float) -> float:
     return 2.0 * math.sqrt(distance_m / a)
 
 
-def _fly(fleet, starts, active, regions, waypoints, score, notes="") -> Trial:
-    """Execute the ``active`` robots' waypoints (one array per active robot) from their starts; score."""
+def _fly(fleet, starts, active, regions, waypoints, score, notes="", world: MapSpec | None = None) -> Trial:
+    """Execute the ``active`` robots' waypoints (one array per active robot) from their starts, on
+    ``world`` (so links around what blocks a robot take the executor's detours, as in the run); score."""
     all_regions: list = [Polygon() for _ in fleet]
     all_waypoints = [np.empty((0, 2)) for _ in fleet]
     finish, transit = np.zeros(len(fleet)), np.zeros(len(fleet))
@@ -224,7 +226,7 @@ def _fly(fleet, starts, active, regions, waypoints, score, notes="") -> Trial:
     for j, region, wps in zip(active, regions, waypoints):
         robot = fleet[j]
         all_regions[j], all_waypoints[j] = region, wps
-        trajectory = execute(robot, starts[j], wps)
+        trajectory = execute(robot, starts[j], wps, world=world)
         trajectories.append(trajectory)
         finish[j] = trajectory.duration_s
         if len(wps):
@@ -233,14 +235,14 @@ def _fly(fleet, starts, active, regions, waypoints, score, notes="") -> Trial:
                  trajectories)
 
 
-def _trial(fleet, starts, active, weights, partition: Partition, cover, score) -> Trial:
+def _trial(fleet, starts, active, weights, partition: Partition, cover, score, world=None) -> Trial:
     regions, notes = partition(active, weights)
     waypoints = [cover(region, fleet[j], starts[j]) for j, region in zip(active, regions)]
-    return _fly(fleet, starts, active, regions, waypoints, score, notes)
+    return _fly(fleet, starts, active, regions, waypoints, score, notes, world)
 
 
 def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition: Partition, cover,
-            score=None, first: Trial | None = None) -> Trial:
+            score=None, first: Trial | None = None, world: MapSpec | None = None) -> Trial:
     """Partition among ``active`` robots with areas iterated to equal executed finish times
     (:func:`balanced_areas` on each round's measured sweep rates and transits), then
     ``SHRINK_FACTORS`` trials that take area from the robots finishing last; the trial with the
@@ -256,7 +258,7 @@ def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition
     weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
     best = None
     for k in range(BALANCE_ROUNDS):
-        trial = first if k == 0 and first is not None else _trial(fleet, starts, active, weights, partition, cover, score)
+        trial = first if k == 0 and first is not None else _trial(fleet, starts, active, weights, partition, cover, score, world)
         if best is None or (trial.score_s, trial.makespan_s) < (best.score_s, best.makespan_s):
             best = trial
         finish = trial.finish_s[idx]
@@ -271,7 +273,7 @@ def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition
                 shrunk = np.where(last, factor * areas, areas)
                 others = areas[~last].sum()
                 shrunk[~last] *= (areas.sum() - shrunk[last].sum()) / others
-                trial = _trial(fleet, starts, active, shrunk, partition, cover, score)
+                trial = _trial(fleet, starts, active, shrunk, partition, cover, score, world)
                 if (trial.score_s, trial.makespan_s) < (best.score_s, best.makespan_s):
                     best = trial
     return best
@@ -296,8 +298,8 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
                             geometry=lambda region: region, *, world: MapSpec | None = None,
                             coverage_target: float | None = None, seed: int = 0) -> Plan:
     """The best plan of a robot subset (module doc, 4), scored by the time to ``coverage_target``
-    on ``world`` (:func:`coverage_time_scorer`). ``make_partition(starts)`` is the planner's
-    partition function for a fleet at those starts (one start per fleet robot)."""
+    on ``world`` (:func:`coverage_time_scorer`). ``make_partition(starts, fleet)`` is the planner's
+    partition function for ``fleet`` at those starts (one start per robot)."""
     score = makespan_score if world is None else coverage_time_scorer(world, fleet, coverage_target)
     final_score = (makespan_score if world is None
                    else coverage_time_scorer(world, fleet, coverage_target, FINAL_SCORE_CELL_M))
@@ -308,6 +310,9 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
     # With the map's default starts, a subset is planned at the default starts of a fleet of its
     # size: as the design table's sub-fleet plans itself (module doc, 4).
     as_subfleet = world is not None and np.allclose(np.asarray(starts, float), default_starts_xy(world, n))
+    # Launching a sub-fleet from its own default starts is a convention of maps without depots;
+    # where the map has depots, every robot launches from its own depot (the run's starts).
+    deploy = as_subfleet and not world.starts_xy
 
     def plan_starts(keep) -> list:
         out = list(starts)
@@ -335,10 +340,10 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
                                                     make_partition, cover), keep, n))
         whole = next(t for t in pool if len(t.active) == n)
     else:
-        pool = _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet)
+        pool = _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet, world)
         whole = pool[0]
     whole, others = _fly_finalists(fleet, starts, plan_starts, sorted(pool, key=rank)[:FINALISTS] + [whole],
-                                   cover, final_score, deploy=as_subfleet)
+                                   cover, final_score, deploy=deploy, world=world)
     other = min(others, key=rank) if others else whole
     chosen = other if other.score_s < (1.0 - DISPOSAL_GAIN) * whole.score_s else whole
     idle = [j for j in range(n) if j not in chosen.active]
@@ -348,8 +353,11 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
     if chosen.starts is not None:
         notes.append(f"active robots launched from the default starts of a {len(chosen.active)}-robot fleet")
     regions = [geometry(r) if j in chosen.active else r for j, r in enumerate(chosen.regions)]
+    infeasible = "" if world is None or world.is_rectangle else infeasibility(world, fleet, starts, coverage_target)
+    if infeasible:
+        notes.insert(0, infeasible)
     return Plan(planner=planner, waypoints=chosen.waypoints, regions=regions, notes="; ".join(notes),
-                starts_xy=chosen.starts)
+                starts_xy=chosen.starts, feasible=not infeasible)
 
 
 def _ideal_rate_m2ps(robot: RobotSpec) -> float:
@@ -387,8 +395,8 @@ def _subfleet_balance(key, make_partition, cover) -> Trial:
     if key not in _SUBFLEET_PLANS:
         _, world, _, target, specs = key
         sub_starts = default_starts_xy(world, len(specs))
-        trial = balance(list(specs), sub_starts, tuple(range(len(specs))), make_partition(sub_starts), cover,
-                        coverage_time_scorer(world, specs, target))
+        trial = balance(list(specs), sub_starts, tuple(range(len(specs))), make_partition(sub_starts, specs), cover,
+                        coverage_time_scorer(world, specs, target), world=world)
         if len(_SUBFLEET_PLANS) >= SUBFLEET_MEMO_SIZE:
             _SUBFLEET_PLANS.clear()
         _SUBFLEET_PLANS[key] = dataclasses.replace(trial, trajectories=[])
@@ -406,7 +414,7 @@ def _in_fleet(sub: Trial, keep: Sequence[int], n: int) -> Trial:
     return Trial(tuple(keep[i] for i in sub.active), regions, waypoints, finish, transit, sub.score_s, sub.notes)
 
 
-def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet) -> list[Trial]:
+def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet, world=None) -> list[Trial]:
     """The trials of a greedy backward elimination from the whole fleet (module doc, 4), the
     whole fleet's balanced plan first."""
     n = len(fleet)
@@ -417,13 +425,14 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
         if keep not in first_rounds:
             rates = np.array([effective_rate_m2ps(fleet[j]) for j in keep])
             at = plan_starts(keep)
-            first_rounds[keep] = _trial(fleet, at, keep, rates, make_partition(at), cover, score)
+            first_rounds[keep] = _trial(fleet, at, keep, rates, make_partition(at, fleet), cover, score, world)
         return first_rounds[keep]
 
     def balanced_plan(keep) -> Trial:
         if keep not in balanced:
             at = plan_starts(keep)
-            balanced[keep] = balance(fleet, at, keep, make_partition(at), cover, score, first=first_round(keep))
+            balanced[keep] = balance(fleet, at, keep, make_partition(at, fleet), cover, score, first=first_round(keep),
+                                     world=world)
         return balanced[keep]
 
     current = balanced_plan(tuple(range(n)))
@@ -446,7 +455,8 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
         for keep in subsets:
             at = plan_starts(keep)
             screened += [first_round(keep),
-                         _trial(fleet, at, keep, predicted_areas(current, keep), make_partition(at), cover, score)]
+                         _trial(fleet, at, keep, predicted_areas(current, keep), make_partition(at, fleet), cover, score,
+                                world)]
         pick = min(screened, key=lambda t: (t.score_s, t.makespan_s))
         parent, current = current, balanced_plan(pick.active)
         pool += screened + [current]
@@ -456,7 +466,7 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
 
 
 def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, score,
-                   deploy: bool = False) -> tuple[Trial, list[Trial]]:
+                   deploy: bool = False, world: MapSpec | None = None) -> tuple[Trial, list[Trial]]:
     """The finalists flown and scored by ``score``: the whole fleet's best (the last finalist's)
     and, best first, the best of each subset with idle robots. A finalist planned at other starts
     (a sub-fleet's) gives its pieces to the robots of the same spec with the least total transit
@@ -469,7 +479,7 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
         active, planned_at = list(trial.active), plan_starts(trial.active)
         if all(planned_at[j] == starts[j] for j in active):
             options = [_fly(fleet, starts, active, [trial.regions[j] for j in active],
-                            [trial.waypoints[j] for j in active], score, trial.notes)]
+                            [trial.waypoints[j] for j in active], score, trial.notes, world)]
         else:
             members = {}
             for j in active:
@@ -484,12 +494,12 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
             flyers = sorted(active, key=robot_of.get)
             regions = [trial.regions[j] for j in flyers]
             real = [robot_of[j] for j in flyers]
-            options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes),
+            options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes, world),
                        _fly(fleet, starts, real, regions, [cover(r, fleet[k], starts[k]) for r, k in zip(regions, real)],
-                            score, trial.notes)]
+                            score, trial.notes, world)]
             if deploy:  # or deploy the sub-fleet as it would deploy itself: its own launch points
                 launched = _fly(fleet, planned_at, active, [trial.regions[j] for j in active],
-                                [trial.waypoints[j] for j in active], score, trial.notes)
+                                [trial.waypoints[j] for j in active], score, trial.notes, world)
                 options.append(dataclasses.replace(launched, starts=tuple(planned_at)))
         flown.setdefault(trial.active, (trial, []))[1].extend(options)
     plans = [p for _, options in flown.values() for p in options]
@@ -501,11 +511,11 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
 
 
 def share_anchors(world: MapSpec, starts: Sequence[tuple[float, float]]):
-    """``anchors(active, shares) -> points``: for a fleet at ``starts`` on ``world``'s bounding box,
+    """``anchors(active, shares) -> points``: for a fleet at ``starts`` on ``world``'s boundary polygon,
     one boundary point per active robot (in ``active`` order), placed by
     :func:`share_anchor_params`. The partitioners of DARP-W (region seeds) and AGD-W (piece
     anchors) both grow their regions from these."""
-    boundary = box(0.0, 0.0, world.width_m, world.height_m).exterior
+    boundary = boundary_polygon(world).exterior  # the rectangle's box on a plain map
     start_params = np.array([boundary.project(shapely.Point(s)) for s in starts])
     vertex_params = np.array([boundary.project(shapely.Point(v)) for v in boundary.coords[:-1]])
 
