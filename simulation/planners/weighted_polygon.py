@@ -45,7 +45,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
+from simulation.geometry import INSIDE_MARGIN_M, blocked_area, coverable_area, free_area, move_inside, reachable_area
 from simulation.model import MapSpec, RobotSpec
 from simulation.planners.polygon_partition import sequential_area_partition
 
@@ -204,7 +204,54 @@ def cell_classes(allowed: np.ndarray) -> tuple[list[tuple[int, ...]], np.ndarray
 
 
 def inside_reach(world: MapSpec, robot: RobotSpec, start_xy, waypoints: np.ndarray) -> np.ndarray:
-    """Waypoints outside the part of the map the robot can reach from its start moved
-    ``INSIDE_MARGIN_M`` inside it (a lane end in a hole, for a ground robot)."""
+    """Lane waypoints a robot can fly: each link clipped to what it may enter (the parts of the
+    link inside what blocks its kind, grown by ``INSIDE_MARGIN_M``, cut out, so a lane across a
+    hole becomes two lanes and the executor's detour joins them), then points outside the part of
+    the map it can reach from its start moved ``INSIDE_MARGIN_M`` inside it.
+
+    Why clip: a whole lane left through a hole makes the executor route it by the shortest path
+    round the hole, which cuts corners across the band the lane was to sweep (measured on the
+    quay map of harbour-hetero, DARP-W, 2 ground V1: 8 % of the free area missed, 91.8 % coverage).
+    """
+    points = np.asarray(waypoints, float).reshape(-1, 2)
+    if len(points) == 0:
+        return points
+    blocked = blocked_area(world, robot.kind)
+    if not blocked.is_empty and len(points) > 1:
+        grown = _grown_blocked(world, robot.kind)
+        links = shapely.linestrings(np.stack([points[:-1], points[1:]], axis=1))
+        crossing = shapely.intersects(grown, links)
+        out = [points[0]]
+        for k in range(len(links)):
+            if not crossing[k]:
+                out.append(points[k + 1])
+                continue
+            a, b = points[k], points[k + 1]
+            direction = b - a
+            length_sq = float(direction @ direction)
+            kept = [g for g in _parts_lines(links[k].difference(grown)) if g.length > 1e-6]
+            kept.sort(key=lambda g: float((np.asarray(g.coords[0]) - a) @ direction) / max(length_sq, 1e-12))
+            for g in kept:
+                c = np.asarray(g.coords)
+                if float((c[-1] - c[0]) @ direction) < 0:
+                    c = c[::-1]
+                out.extend([c[0], c[-1]])
+            out.append(b)  # moved inside below if it lies in the blocked area
+        points = np.asarray(out)
+        keep = np.r_[True, np.hypot(*np.diff(points, axis=0).T) > 1e-9]
+        points = points[keep]
     part = reach_component(world, robot.kind, (float(start_xy[0]), float(start_xy[1])))
-    return move_inside(part, waypoints, INSIDE_MARGIN_M) if len(waypoints) else waypoints
+    return move_inside(part, points, INSIDE_MARGIN_M)
+
+
+@functools.lru_cache(maxsize=64)
+def _grown_blocked(world: MapSpec, kind: str):
+    grown = blocked_area(world, kind).buffer(INSIDE_MARGIN_M, join_style="mitre")
+    shapely.prepare(grown)
+    return grown
+
+
+def _parts_lines(geometry) -> list:
+    if geometry.is_empty:
+        return []
+    return [g for g in getattr(geometry, "geoms", [geometry]) if g.geom_type == "LineString"]
