@@ -49,7 +49,7 @@ from simulation import SIMULATION_VERSION
 from simulation.evaluator import Evaluation
 from simulation.geometry import GEOMETRY_VERSION, default_starts_xy
 from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, robot_kind
-from simulation.planners import PLANNER_VERSIONS
+from simulation.planners import PLANNER_VERSIONS, POLYGON_PLANNER_VERSIONS
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -167,6 +167,8 @@ class RunSpec:
             content["coverage_target"] = float(self.coverage_target)
         if self.planner in PLANNER_VERSIONS:
             content["planner_version"] = PLANNER_VERSIONS[self.planner]
+        if self.planner in POLYGON_PLANNER_VERSIONS and not self.world.is_rectangle:
+            content["polygon_planner_version"] = POLYGON_PLANNER_VERSIONS[self.planner]
         return content
 
     def canonical_json(self) -> str:

@@ -26,6 +26,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
+from milpdesign.tables.design_table import required_coverage, run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
@@ -58,10 +59,8 @@ def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
     map_name = map_name or study.task_maps()[0]
     if map_name not in study.maps:
         raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
-    sim = study.simulation
     robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
-                         seed=sim.seed)
+    spec = run_spec(study, planner, robots, map_name, required_coverage(study))  # the design table's run
     plan = plan_run(spec)
     return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes)
 

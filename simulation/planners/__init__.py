@@ -24,6 +24,10 @@ PLANNER_MODULES = {
 # changed algorithm is re-simulated instead of read from a stale store; the paper's planners have none
 # (their keys stay as they are).
 PLANNER_VERSIONS = {"DARP-W": 9, "AGD-W": 9}
+# Version of a planner's polygon-map code path, folded into its run keys on polygon maps only, so
+# a change there re-simulates those runs and leaves the rectangle keys (cs1-hetero) as they are.
+# 1: the kind-aware division of issue 23 (simulation.planners.weighted_polygon).
+POLYGON_PLANNER_VERSIONS = {"DARP-W": 1, "AGD-W": 1}
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
 # Planners that stop at (MRTA) or plan for (DARP-W, AGD-W: balance and free disposal scored by the
 # time to the target) a coverage target, with the margin added to the task's required coverage.
