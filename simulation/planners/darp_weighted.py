@@ -64,10 +64,14 @@ PARTITION_CELLS = 450  # about this many grid cells on any map (26.7 m x 26.7 m 
 
 @dataclass(frozen=True)
 class CellRegion:
-    """One robot's DARP region: a boolean mask over the grid's cells."""
+    """One robot's DARP region: a boolean mask over the grid's cells; on a polygon map also the
+    robot's domain key (:func:`simulation.planners.weighted_polygon.domain_key`), which clips
+    the region's geometry to what the robot may cover (a cell on a zone's edge is the robot's
+    for the part outside the zone; its sensing reaches into the zone from there)."""
 
     mask: np.ndarray
     grid: DarpGrid
+    domain: tuple | None = None
 
     @property
     def area(self) -> float:
@@ -100,10 +104,11 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
     reach, :mod:`simulation.planners.weighted_polygon`), and the shares are first made feasible
     for that (:func:`~simulation.planners.weighted_polygon.allocate_areas` over the cell classes:
     a zone blocking ground counts against the aerial robots' shares)."""
-    cell_m = math.sqrt(free_area_m2(world) / PARTITION_CELLS)
-    grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
     anchors_of = share_anchors(world, starts)
-    if not world.is_rectangle:
+    if world.is_rectangle:
+        cell_m = math.sqrt(free_area_m2(world) / PARTITION_CELLS)
+        grid = fit_grid(world, cell_m / (2.0 * math.sqrt(2.0)), min_cells=len(starts))
+    else:
         grid = partition_grid(world)
         keys = [domain_key(world, r, s) for r, s in zip(fleet, starts)]
 
@@ -118,7 +123,8 @@ def partitioner(world: MapSpec, starts: Sequence[tuple[float, float]], seed: int
             shares = np.maximum(cells, 1.0) / max(counts.sum(), 1.0)
         seed_cells = [grid.cell_of(xy) for xy in anchors_of(active, shares / shares.sum())]
         result = darp_partition((grid.n_rows, grid.n_cols), seed_cells, rng, shares, allowed=allowed)
-        regions = [CellRegion(result.assignment == k, grid) for k in range(len(active))]
+        regions = [CellRegion(result.assignment == k, grid, None if world.is_rectangle else keys[j])
+                   for k, j in enumerate(active)]
         notes = ""
         if result.fallback:
             notes = (f"DARP found no connected partition within {result.threshold_cells:.0f} cells of the "
@@ -140,7 +146,8 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         return waypoints if world.is_rectangle else inside_reach(world, robot, start, waypoints)
 
     def geometry(region: CellRegion):
-        return _region_geometry(region.grid, np.argwhere(region.mask), world)
+        cells = _region_geometry(region.grid, np.argwhere(region.mask), world)
+        return cells if region.domain is None else cells.intersection(robot_domain(world, *region.domain))
 
     return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at, robots: partitioner(world, at, seed, robots), cover,
                                    geometry, world=world, coverage_target=coverage_target, seed=seed)
