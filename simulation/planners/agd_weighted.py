@@ -22,6 +22,12 @@ changes what the shares, the anchors and the sweeps are:
   free-disposal subsets are scored by the executed time to that coverage
   (:func:`simulation.planners.weighted.coverage_time_scorer`); the plan still covers everything.
 
+Polygon maps: the anchored convex split becomes the kind-aware division of
+:func:`simulation.planners.weighted_polygon.polygon_partitioner` (coverage classes of the robots'
+domains, each divided by the convex decomposition and walk of Hert & Lumelsky,
+:mod:`.polygon_partition`); lanes are clipped where they cross what blocks the robot
+(:func:`simulation.planners.weighted_polygon.inside_reach`).
+
 Complexity: the partition is O(n^3 V) per balancing round (about 10 ms for 9 robots); one
 executor call per active robot per round.
 

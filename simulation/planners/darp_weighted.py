@@ -28,6 +28,12 @@ original DARP formulation does) and changes:
   free-disposal subsets are scored by the executed time to that coverage
   (:func:`simulation.planners.weighted.coverage_time_scorer`); the plan still covers everything.
 
+* Polygon maps: the grid spans the map's box; each robot may take the cells of its domain (what
+  its kind may cover, reachable from its start: DARP's per-robot obstacle cells), the target
+  shares are made feasible class by class first
+  (:func:`simulation.planners.weighted_polygon.allocate_areas`), lanes are clipped where they
+  cross what blocks the robot, and the region's geometry is its cells within its domain.
+
 Deterministic for a given seed (the seed drives DARP's random factors).
 
 Example:

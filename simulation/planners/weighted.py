@@ -70,6 +70,13 @@ Everything else is common:
    Idle robots stay at their depot (no waypoints, no energy; they still count in the fleet's
    cost) and are named in the notes, as is a deployment at a sub-fleet's launch points.
 
+Polygon maps (holes, no-go zones per kind, depots; :mod:`.weighted_polygon`): the partitions divide
+each robot's domain (what its kind may cover, reachable from its start) class by class, the
+trials are executed on the map (links round what blocks a robot take the executor's detours, so
+the scores are the run's), and a fleet that cannot see the coverage target at all is planned
+anyway with ``Plan.feasible`` false and the reason first in its notes. With depots the robots
+launch from their own depots: a sub-fleet's plan is flown from the run's starts, never relaunched.
+
 Why the launch points may move. Without depots, the default starts are a convention (evenly
 spaced along the bottom edge for the whole fleet), not a constraint of the mission: an operator
 who fields 6 of 9 robots places those 6 where 6 robots would start. Flown from the larger

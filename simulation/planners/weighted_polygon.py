@@ -46,10 +46,12 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from simulation.geometry import INSIDE_MARGIN_M, blocked_area, coverable_area, free_area, move_inside, reachable_area
+from simulation.executor import CLEARANCE_TURNS
 from simulation.model import MapSpec, RobotSpec
 from simulation.planners.polygon_partition import sequential_area_partition
 
 _MIN_CLASS_FRACTION = 1e-6  # classes smaller than this share of the free area are dropped (overlay slivers)
+CLIP_SLACK_M = 0.5  # lanes end this much outside the executor's detour clearance round a blocked area
 
 
 def _parts(geometry) -> list[Polygon]:
@@ -205,48 +207,55 @@ def cell_classes(allowed: np.ndarray) -> tuple[list[tuple[int, ...]], np.ndarray
 
 def inside_reach(world: MapSpec, robot: RobotSpec, start_xy, waypoints: np.ndarray) -> np.ndarray:
     """Lane waypoints a robot can fly: each link clipped to what it may enter (the parts of the
-    link inside what blocks its kind, grown by ``INSIDE_MARGIN_M``, cut out, so a lane across a
-    hole becomes two lanes and the executor's detour joins them), then points outside the part of
-    the map it can reach from its start moved ``INSIDE_MARGIN_M`` inside it.
+    link within the executor's clearance of what blocks its kind cut out, so a lane across a hole
+    becomes two lanes and the executor's detour joins them; waypoints in there dropped), then
+    points outside the part of the map it can reach from its start moved ``INSIDE_MARGIN_M``
+    inside it.
 
     Why clip: a whole lane left through a hole makes the executor route it by the shortest path
     round the hole, which cuts corners across the band the lane was to sweep (measured on the
     quay map of harbour-hetero, DARP-W, 2 ground V1: 8 % of the free area missed, 91.8 % coverage).
+    Why the executor's clearance (:func:`clip_margin_m`): a lane end inside it makes every link
+    to it a detour (measured, DARP-W on the quay, in-study: 10 shortest-path searches per
+    executed robot with a 2 m margin, 43 % of the run's CPU).
     """
     points = np.asarray(waypoints, float).reshape(-1, 2)
-    if len(points) == 0:
-        return points
-    blocked = blocked_area(world, robot.kind)
-    if not blocked.is_empty and len(points) > 1:
-        grown = _grown_blocked(world, robot.kind)
+    part = reach_component(world, robot.kind, (float(start_xy[0]), float(start_xy[1])))
+    if len(points) == 0 or blocked_area(world, robot.kind).is_empty:
+        return move_inside(part, points, INSIDE_MARGIN_M) if len(points) else points
+    grown = _grown_blocked(world, robot.kind, clip_margin_m(robot))
+    inside = shapely.intersects_xy(grown, points[:, 0], points[:, 1])
+    out = [] if inside[0] else [points[0]]
+    if len(points) > 1:
         links = shapely.linestrings(np.stack([points[:-1], points[1:]], axis=1))
         crossing = shapely.intersects(grown, links)
-        out = [points[0]]
         for k in range(len(links)):
-            if not crossing[k]:
+            if crossing[k]:
+                a, direction = points[k], points[k + 1] - points[k]
+                kept = [np.asarray(g.coords) for g in _parts_lines(links[k].difference(grown)) if g.length > 1e-6]
+                kept = [c if float((c[-1] - c[0]) @ direction) >= 0 else c[::-1] for c in kept]
+                kept.sort(key=lambda c: float((c[0] - a) @ direction))
+                for c in kept:
+                    out.extend([c[0], c[-1]])
+            if not inside[k + 1]:
                 out.append(points[k + 1])
-                continue
-            a, b = points[k], points[k + 1]
-            direction = b - a
-            length_sq = float(direction @ direction)
-            kept = [g for g in _parts_lines(links[k].difference(grown)) if g.length > 1e-6]
-            kept.sort(key=lambda g: float((np.asarray(g.coords[0]) - a) @ direction) / max(length_sq, 1e-12))
-            for g in kept:
-                c = np.asarray(g.coords)
-                if float((c[-1] - c[0]) @ direction) < 0:
-                    c = c[::-1]
-                out.extend([c[0], c[-1]])
-            out.append(b)  # moved inside below if it lies in the blocked area
-        points = np.asarray(out)
-        keep = np.r_[True, np.hypot(*np.diff(points, axis=0).T) > 1e-9]
-        points = points[keep]
-    part = reach_component(world, robot.kind, (float(start_xy[0]), float(start_xy[1])))
+    if not out:  # the whole sweep lies within the clearance: keep it, moved inside what the robot may reach
+        return move_inside(part, points, INSIDE_MARGIN_M)
+    points = np.asarray(out)
+    points = points[np.r_[True, np.hypot(*np.diff(points, axis=0).T) > 1e-9]]
     return move_inside(part, points, INSIDE_MARGIN_M)
 
 
+def clip_margin_m(robot: RobotSpec) -> float:
+    """How far from what blocks it a robot's lanes end: the executor's first detour clearance
+    (:data:`simulation.executor.CLEARANCE_TURNS` turning radii + 1 m) plus ``CLIP_SLACK_M``."""
+    return CLEARANCE_TURNS * robot.r_turn_m + 1.0 + CLIP_SLACK_M
+
+
 @functools.lru_cache(maxsize=64)
-def _grown_blocked(world: MapSpec, kind: str):
-    grown = blocked_area(world, kind).buffer(INSIDE_MARGIN_M, join_style="mitre")
+def _grown_blocked(world: MapSpec, kind: str, margin_m: float):
+    """The blocked area of ``kind`` grown by ``margin_m`` as the executor grows it (mitred)."""
+    grown = blocked_area(world, kind).buffer(margin_m, join_style="mitre", mitre_limit=2.0)
     shapely.prepare(grown)
     return grown
 
