@@ -43,7 +43,8 @@ def main() -> None:
             for s in slower_summary(subfleet_ratios(table)):
                 case = (f"{s['worst_fleet']} {s['worst_time_s']:.0f} s vs {s['worst_subfleet']} "
                         f"{s['worst_subfleet_time_s']:.0f} s" if math.isfinite(s["worst_ratio"]) else "-")
-                print(f"{s['planner']:8} {s['slower']:8d} {s['rows']:5d} {s['share']:7.1%} {s['worst_ratio']:7.3f}  {case}")
+                print(f"{s['planner']:8} {s['slower']:8d} {s['rows']:5d} {s['share']:7.1%} "
+                      f"{s['worst_ratio']:7.3f}  {case}")
             print()
 
 if __name__ == "__main__":

@@ -16,8 +16,13 @@ from simulation.evaluator import evaluate
 from simulation.geometry import blocked_area, coverable_area, default_starts_xy, free_area
 from simulation.model import MapSpec, NoGoZone
 from simulation.planners import get_planner
-from simulation.planners.weighted_polygon import (allocate_areas, attainable_coverage, coverage_classes,
-                                                  inside_reach, robot_domain)
+from simulation.planners.weighted_polygon import (
+    allocate_areas,
+    attainable_coverage,
+    coverage_classes,
+    inside_reach,
+    robot_domain,
+)
 from simulation.run import RunSpec, execute_plan, plan_run
 from tests.fleets import robot
 

@@ -35,8 +35,8 @@ def render_heterogeneity_section(comparison: HeterogeneityComparison, heading_le
               f"own runs would (at the default starts of a fleet of their size; every one of them when the fleet "
               f"has at most {LATTICE_NODES - 1} non-empty sub-fleets, itself included) and deploy the best, "
               f"with the idle robots left at their starts and the active ones launched from the run's own starts "
-              f"or (on maps without depots) from the sub-fleet's; what remains comes from choosing the finalists by a coarser (4 m) raster "
-              f"score than the design table's.", ""]
+              f"or (on maps without depots) from the sub-fleet's; what remains comes from choosing the finalists "
+              f"by a coarser (4 m) raster score than the design table's.", ""]
     slower = pd.DataFrame([{
         "planner": s["planner"], "slower / rows": f"{s['slower']} / {s['rows']}", "share": f"{s['share']:.1%}",
         "worst case": (f"{s['worst_fleet']}: {s['worst_time_s']:,.0f} s vs {s['worst_subfleet_time_s']:,.0f} s "

@@ -155,5 +155,6 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         cells = _region_geometry(region.grid, np.argwhere(region.mask), world)
         return cells if region.domain is None else cells.intersection(robot_domain(world, *region.domain))
 
-    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at, robots: partitioner(world, at, seed, robots), cover,
+    return plan_with_free_disposal(PLANNER_NAME, fleet, starts, lambda at, robots: partitioner(world, at, seed, robots),
+                                   cover,
                                    geometry, world=world, coverage_target=coverage_target, seed=seed)

@@ -265,7 +265,8 @@ def balance(fleet: Sequence[RobotSpec], starts, active: Sequence[int], partition
     weights = np.array([effective_rate_m2ps(fleet[j]) for j in active])
     best = None
     for k in range(BALANCE_ROUNDS):
-        trial = first if k == 0 and first is not None else _trial(fleet, starts, active, weights, partition, cover, score, world)
+        trial = (first if k == 0 and first is not None
+                 else _trial(fleet, starts, active, weights, partition, cover, score, world))
         if best is None or (trial.score_s, trial.makespan_s) < (best.score_s, best.makespan_s):
             best = trial
         finish = trial.finish_s[idx]
@@ -462,8 +463,8 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
         for keep in subsets:
             at = plan_starts(keep)
             screened += [first_round(keep),
-                         _trial(fleet, at, keep, predicted_areas(current, keep), make_partition(at, fleet), cover, score,
-                                world)]
+                         _trial(fleet, at, keep, predicted_areas(current, keep), make_partition(at, fleet), cover,
+                                score, world)]
         pick = min(screened, key=lambda t: (t.score_s, t.makespan_s))
         parent, current = current, balanced_plan(pick.active)
         pool += screened + [current]
@@ -501,8 +502,10 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
             flyers = sorted(active, key=robot_of.get)
             regions = [trial.regions[j] for j in flyers]
             real = [robot_of[j] for j in flyers]
-            options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes, world),
-                       _fly(fleet, starts, real, regions, [cover(r, fleet[k], starts[k]) for r, k in zip(regions, real)],
+            options = [_fly(fleet, starts, real, regions, [trial.waypoints[j] for j in flyers], score, trial.notes,
+                            world),
+                       _fly(fleet, starts, real, regions,
+                            [cover(r, fleet[k], starts[k]) for r, k in zip(regions, real)],
                             score, trial.notes, world)]
             if deploy:  # or deploy the sub-fleet as it would deploy itself: its own launch points
                 launched = _fly(fleet, planned_at, active, [trial.regions[j] for j in active],

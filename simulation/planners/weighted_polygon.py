@@ -45,8 +45,8 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from simulation.geometry import INSIDE_MARGIN_M, blocked_area, coverable_area, free_area, move_inside, reachable_area
 from simulation.executor import CLEARANCE_TURNS
+from simulation.geometry import INSIDE_MARGIN_M, blocked_area, coverable_area, free_area, move_inside, reachable_area
 from simulation.model import MapSpec, RobotSpec
 from simulation.planners.polygon_partition import sequential_area_partition
 
