@@ -6,16 +6,17 @@ calling process (the writer) as soon as it comes back, one transaction per run. 
 
 - re-running a batch only simulates what is missing; the same spec is never simulated twice;
 - Ctrl-C, a crash or SIGKILL of the caller lose at most the runs in flight: the store stays
-  consistent and the next call resumes; pool workers end with the caller (SIGKILL included);
+  consistent and the next call resumes; worker processes end with the caller (SIGKILL included);
 - two processes tabulating into one store share the work through leased claims (a run claimed
   by a live process is not simulated by the other; a crashed claimer's runs are taken over
   once its lease expires);
 - results do not depend on where a run executed: a run is a pure function of its spec, and
   every backend calls the same ``run_fn`` on the same pickled spec.
 
-Backends: ``workers == 1`` runs in-process (no pool; easiest to debug); otherwise a
-``concurrent.futures.ProcessPoolExecutor`` with the "spawn" start method (``workers=None``: all
-cores); with ``scheduler="tcp://host:8786"`` a ``dask.distributed.Client`` ships runs to the
+Backends: ``workers == 1`` runs in-process (no pool; easiest to debug); otherwise local worker
+processes of :mod:`simulation.workers`, fresh interpreters that never re-import the caller's
+``__main__``, so a plain script, ``python -c``, standard input and a Jupyter kernel all work
+without a main guard (``workers=None``: all cores); with ``scheduler="tcp://host:8786"`` a ``dask.distributed.Client`` ships runs to the
 cluster's workers (which must import this repository, e.g. started from its root with
 ``PYTHONPATH=.``). ``run_fn`` must be a module-level function (picklable by reference); it is
 wrapped so that an exception becomes a failed :class:`~simulation.run.RunResult`.
@@ -27,23 +28,20 @@ Example
 """
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
 from simulation.errors import SetupError, StoreError
 from simulation.optional import require
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
+from simulation.workers import WorkerPool, run_guarded
 
 LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
-PARENT_POLL_S = 1.0  # pool workers check this often that their parent is alive
 SCHEDULER_TIMEOUT_S = 4.0  # connecting to a Dask scheduler (the CLI answers within 10 s)
 
 
@@ -99,20 +97,6 @@ class TabulationSummary:
 
     def __str__(self) -> str:
         return self.report()
-
-
-def run_guarded(run_fn: Callable[[RunSpec], RunResult], spec: RunSpec) -> RunResult:
-    """``run_fn(spec)``, with any exception turned into a failed result (runs in the workers)."""
-    start, cpu_start = time.perf_counter(), time.process_time()
-    try:
-        result = run_fn(spec)
-    except Exception as exc:
-        return failed_result(spec, error_line(exc), total_s=time.perf_counter() - start,
-                             cpu_s=time.process_time() - cpu_start)
-    if result.key != spec.key:  # a run function must not answer for another spec
-        return failed_result(spec, f"ValueError: run function returned key {result.key[:12]} for {spec.key[:12]}",
-                             total_s=result.total_s, cpu_s=result.cpu_s)
-    return result
 
 
 def pending_specs(specs: Iterable[RunSpec], store: ResultStore, *, retry_failed: bool = False):
@@ -251,51 +235,23 @@ class _Claims:
             self.store.release_claims(self.owner)
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Pool workers end with their parent, even when it is SIGKILLed: on Linux the kernel sends
-    SIGKILL (``prctl(PR_SET_PDEATHSIG)``); everywhere a daemon thread polls the parent pid."""
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent_pid,), name="parent-watch", daemon=True).start()
-
-
-def _watch_parent(parent_pid: int) -> None:
-    while os.getppid() == parent_pid:
-        time.sleep(PARENT_POLL_S)
-    os._exit(1)
-
-
 def _run_pool(claims: _Claims, n_workers: int, run_fn, commit) -> None:
-    """Process pool; keeps at most 2 x workers runs queued so Ctrl-C stops promptly."""
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=context, initializer=_worker_init,
-                               initargs=(os.getpid(),))
-    in_flight = {}
-    try:
+    """Local worker processes (:mod:`simulation.workers`), each kept busy with one run; claims
+    are taken in batches (one store transaction per batch) and only as workers free up, so
+    Ctrl-C stops promptly."""
+    with WorkerPool(n_workers, run_fn) as pool:
+        queued: list = []
         while True:
-            if len(in_flight) <= n_workers:  # claim in batches: one store transaction per batch
-                for spec in claims.take(2 * n_workers - len(in_flight)):
-                    in_flight[pool.submit(run_guarded, run_fn, spec)] = spec
-            if not in_flight:
+            if len(queued) < pool.idle():
+                queued += claims.take(2 * n_workers - len(queued) - pool.busy())
+            while queued and pool.idle():
+                pool.submit(queued.pop(0))
+            if not pool.busy():
                 if claims.wait_for_others():
                     continue
                 return
-            finished, _ = wait(in_flight, timeout=claims.lease_s / 4, return_when=FIRST_COMPLETED)
-            for future in finished:
-                spec = in_flight.pop(future)
-                exc = future.exception()
-                if exc is not None:  # the worker process itself died (e.g. out of memory)
-                    raise RuntimeError(f"a worker process died while running {spec.key[:12]} "
-                                       f"({error_line(exc)}); finished runs are stored, re-run to resume") from exc
-                commit(future.result())
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+            for _spec, result in pool.results(timeout_s=claims.lease_s / 4):
+                commit(result)
 
 
 def _dask_client(scheduler):

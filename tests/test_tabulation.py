@@ -252,7 +252,7 @@ def test_sigkill_of_the_parent_leaves_no_worker_alive(tmp_path):
     try:
         assert wait_for_committed(path, 4) >= 4
         children = psutil.Process(proc.pid).children(recursive=True)
-        assert len(children) >= 3  # two pool workers and multiprocessing's resource tracker
+        assert len(children) >= 2  # the two worker processes
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
         gone, alive = psutil.wait_procs(children, timeout=10)
