@@ -50,3 +50,20 @@ def test_cli_writes_every_sample_and_ground_rows_stay_out_of_the_yard(tmp_path, 
     with pytest.raises(SystemExit) as exit_info:  # argparse refuses an unregistered planner
         main(["trajectory", "harbour", "--planner", "STC", "--fleet", "1 ground V1", "--csv", str(out)])
     assert exit_info.value.code == 2 and "unknown planner 'STC'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("planner", ["AGD", "DARP", "MRTA", "AGD-W", "DARP-W"])
+def test_exported_samples_reproduce_the_stored_runs_coverage_time(planner):
+    """The export is the design table's run (same key, coverage target included: the weighted
+    planners and MRTA plan for it) and its samples give that run's coverage time."""
+    from simulation.evaluator import evaluate
+
+    study = load_study("cs1-hetero")
+    fleet = Fleet.parse("1 aerial_m V1 + 1 ground V2")
+    run = run_trajectories(study, CATALOG, planner, fleet)
+    keys = {f: spec.key for f, p, _, spec in study_runs(study, CATALOG) if p == planner}
+    assert run.spec.key == keys[fleet]
+    stored = simulate(run.spec)
+    again = evaluate(run.spec.world, list(run.spec.robots), run.trajectories, cell_m=run.spec.cell_m,
+                     dt_s=run.spec.dt_s)
+    assert again.time_to_coverage_s(0.95) == stored.evaluation.time_to_coverage_s(0.95)

@@ -23,9 +23,9 @@ from simulation.model import Trajectory
 from simulation.run import RunSpec, execute_plan, plan_run
 
 from milpdesign.model.catalog import Catalog
-from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
+from milpdesign.tables.design_table import study_run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
@@ -50,20 +50,12 @@ class RunTrajectories:
 def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
                      map_name: str | None = None) -> RunTrajectories:
     """Plan and execute the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the
-    first task map). Raises InputError for a planner or map the study does not have; a planner
+    first task map): the spec of :func:`~milpdesign.tables.design_table.study_run_spec`, so the run its
+    design tables read. Raises InputError for a planner or map the study does not have; a planner
     or executor failure (e.g. a robot that cannot avoid a blocked zone) propagates as ValueError."""
-    if planner not in study.planners:
-        raise InputError(study.path, f"planner {planner!r} is not among the study's planners "
-                         f"({', '.join(study.planners)})", field="--planner")
-    map_name = map_name or study.task_maps()[0]
-    if map_name not in study.maps:
-        raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
-    sim = study.simulation
-    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
-                         seed=sim.seed)
+    spec = study_run_spec(study, catalog, planner, fleet, map_name)
     plan = plan_run(spec)
-    return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes)
+    return RunTrajectories(spec, [r.robot_type for r in spec.robots], execute_plan(spec, plan), plan.notes)
 
 
 def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:

@@ -15,14 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from simulation.evaluator import Evaluation, exposure_curves
-from simulation.executor import execute
-from simulation.geometry import default_starts_xy
-from simulation.planners import get_planner
+from simulation.run import execute_plan, plan_run
 
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.report.figures import _save, plt
+from milpdesign.tables.design_table import study_run_spec
 
 
 @dataclass(frozen=True)
@@ -49,13 +48,9 @@ def detection_map(study: Study, map_name: str | None = None) -> tuple[str, float
 def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str, delta: float):
     """Plan and execute ``fleet`` on the map; return (world, robots, trajectories, t grid, P_hit per
     target over the grid, detections)."""
-    world = study.maps[map_name]
-    sim = study.simulation
-    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    starts = default_starts_xy(world, len(robots))
-    plan = get_planner(planner)(robots, world, starts, sim.seed)
-    trajectories = [execute(r, s, w, ds_m=sim.ds_m) for r, s, w in zip(robots, plan.launch_points(starts),
-                                                                          plan.waypoints)]
+    spec = study_run_spec(study, catalog, planner, fleet, map_name)
+    world, robots, sim = spec.world, list(spec.robots), study.simulation
+    trajectories = execute_plan(spec, plan_run(spec))
     horizon_s = max(t.duration_s for t in trajectories)
     t_grid = np.arange(math.ceil(horizon_s / sim.dt_s) + 1) * sim.dt_s
     exposure = exposure_curves(world.targets_xy, robots, trajectories, t_grid)

@@ -17,17 +17,14 @@ from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.report.analysis import example_coverage_target, example_fleet, example_map
 from milpdesign.report.figures import drawn_from, inputs_digest, plot_plans, plot_trajectory
+from milpdesign.tables.design_table import study_run_spec
 
 
 def _specs(study: Study, catalog: Catalog, fleet: Fleet | None, planners) -> tuple[Fleet, list]:
     """The study's own run specs of ``fleet`` (default: the example fleet) on the example map, one
     per planner: re-planning them gives exactly the stored runs (starts, coverage targets)."""
-    from milpdesign.tables.design_table import required_coverage, run_spec
-
     fleet = fleet or example_fleet(study, catalog)
-    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    required = required_coverage(study)
-    return fleet, [run_spec(study, p, robots, example_map(study), required) for p in planners]
+    return fleet, [study_run_spec(study, catalog, p, fleet, example_map(study)) for p in planners]
 
 
 def plot_planner_comparison(study: Study, catalog: Catalog, out: Path, fleet: Fleet | None = None) -> Path:

@@ -57,7 +57,7 @@ from simulation.planners import coverage_target
 from simulation.run import RunResult, RunSpec
 
 from milpdesign.model.catalog import Catalog
-from milpdesign.model.errors import MissingResultsError
+from milpdesign.model.errors import InputError, MissingResultsError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.problem import design_table_columns
 from milpdesign.model.study import Requirement, Study, Task
@@ -84,6 +84,20 @@ def run_spec(study: Study, planner: str, robots, map_name: str, required: dict[s
     sim = study.simulation
     return RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
                          seed=sim.seed, coverage_target=coverage_target(planner, required.get(map_name)))
+
+
+def study_run_spec(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str | None = None) -> RunSpec:
+    """The spec of the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the first
+    task map): the very run its design tables read (same key), so what is exported or drawn from
+    it is the stored run. InputError for a planner or map the study does not have."""
+    if planner not in study.planners:
+        raise InputError(study.path, f"planner {planner!r} is not among the study's planners "
+                         f"({', '.join(study.planners)})", field="--planner")
+    map_name = map_name or study.task_maps()[0]
+    if map_name not in study.maps:
+        raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
+    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
+    return run_spec(study, planner, robots, map_name, required_coverage(study))
 
 
 def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[tuple[Fleet, str, str, RunSpec]]:
