@@ -28,6 +28,7 @@ Example
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import threading
@@ -98,6 +99,10 @@ class TabulationSummary:
     def __str__(self) -> str:
         return self.report()
 
+    def to_json(self) -> dict:
+        """A JSON-ready dict of every field (``errors``: error line -> run keys)."""
+        return dataclasses.asdict(self)
+
 
 def pending_specs(specs: Iterable[RunSpec], store: ResultStore, *, retry_failed: bool = False):
     """(distinct specs in first-seen order, the ones still to run, skipped count, skipped failures)."""
@@ -142,7 +147,7 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
                                 backend=backend)
     client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
-    bar = tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr, dynamic_ncols=True,
+    bar = tqdm(total=len(todo), unit="run", disable=not (progress and todo), file=sys.stderr, dynamic_ncols=True,
                desc="simulating")
     claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
 

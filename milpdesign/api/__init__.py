@@ -84,4 +84,15 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     return next(iter(designs.values()))
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query"]
+def maximize(study, measure="coverage", *, max_cost_usd=None, max_time_s=None, max_energy_wh=None, task=None, catalog=None,
+             cache=None):
+    """The dual query on one task (default: the first): the design reaching the most ``measure``
+    (coverage or targets) within the cost and time budgets (and optionally energy), read from the
+    store: a :class:`~milpdesign.decisions.dual_query.DualAnswer`. NoBudgetDesign when none fits."""
+    from milpdesign.decisions.dual_query import maximize_study
+    budgets = {"max_cost_usd": max_cost_usd, "max_time_s": max_time_s, "max_energy_wh": max_energy_wh}
+    return maximize_study(load_study(study), _catalog(catalog), measure=measure, cache_dir=cache, task=task,
+                          budgets={k: v for k, v in budgets.items() if v is not None})
+
+
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize"]

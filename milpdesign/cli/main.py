@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -59,6 +60,17 @@ def _catalog_fleet(args, study, catalog):
     return fleet
 
 
+def _study_help(default: str = "") -> str:
+    """The study argument's help: every bundled study by name, or a file."""
+    from milpdesign.model.bundled import STUDY_DIR
+    names = ", ".join(sorted(p.stem for p in STUDY_DIR.glob("*.toml")))
+    return f"a bundled study ({names}) or a study TOML file" + (f" ({default})" if default else "")
+
+
+def _add_json(p, what: str):
+    p.add_argument("--json", action="store_true", help=f"print {what} as one JSON document on stdout")
+
+
 def _add_data(p):
     p.add_argument("--data", type=cli_args.input_dir, default=None, metavar="DIR",
                    help="catalog folder with battery.csv, actuation.csv, sensing.csv (default: the paper's)")
@@ -71,7 +83,7 @@ def _add_cache(p):
 
 def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--task", default=None, help="task name or 1-based index (default: every task)")
     p.add_argument("--coverage", type=cli_args.fraction, default=None,
                    help="override every coverage threshold (e.g. 0.90) and re-query the store")
@@ -83,9 +95,12 @@ def _add_query(p):
 def _add_objective_and_budgets(p):
     """--minimize and one --max-<objective> option per budget (objectives.BUDGETS)."""
     from milpdesign.model.objectives import BUDGETS, OBJECTIVES
-    p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd")
-    for name in BUDGETS.values():
-        p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None)
+    from milpdesign.model.objectives import UNITS
+    p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd",
+                   help="the objective to minimise (default: cost_usd)")
+    for objective, name in BUDGETS.items():
+        p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None,
+                       metavar=UNITS[objective], help=f"budget: {objective} at most this ({UNITS[objective]})")
 
 
 def _add_sim(p):
@@ -147,14 +162,19 @@ def cmd_simulate(args) -> int:
     from milpdesign.api import simulate
     summary = simulate(_study(args), _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
                        retry_failed=args.retry_failed, progress=_progress(args))
-    print(summary.report())
+    print(json.dumps(summary.to_json(), indent=2) if args.json else summary.report())
     return 0 if summary.failed == 0 else 1
 
 
 def cmd_table(args) -> int:
     from milpdesign.api import tables
     from milpdesign.report import slug
-    found = tables(_study(args), _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    study = _study(args)
+    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    if args.json:  # pandas writes NaN as null: strict JSON
+        print(json.dumps({"study": study.name, "tables": {name: json.loads(table.to_json(orient="records"))
+                                                          for name, table in found.items()}}, indent=2))
+        return 0
     for name, table in found.items():
         if args.out:
             out = args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{slug(name)}.csv")
@@ -228,10 +248,10 @@ def _run_summary(outcome) -> str:
 
 def _query_maximize(args, study, catalog, budgets) -> int:
     """The dual query (``query --maximize``): most coverage / targets within the budgets."""
-    from milpdesign.decisions.dual_query import NoBudgetDesign, maximize_study
+    from milpdesign.api import maximize
+    from milpdesign.decisions.dual_query import NoBudgetDesign
     try:
-        answer = maximize_study(study, catalog, measure=args.maximize, budgets=budgets, cache_dir=args.cache,
-                                task=args.task)
+        answer = maximize(study, args.maximize, catalog=catalog, cache=args.cache, task=args.task, **budgets)
     except NoBudgetDesign as exc:
         print(f"no design meets the budgets: {exc}", file=sys.stderr)
         return 1
@@ -244,6 +264,11 @@ def cmd_run(args) -> int:
     outcome = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
                         progress=_progress(args))
+    if args.json:
+        print(json.dumps({"report": str(outcome.report), "wall_s": outcome.wall_s,
+                          "simulation": outcome.simulation.to_json(), **outcome.result.to_json(_catalog(args))},
+                         indent=2))
+        return 0
     print(_run_summary(outcome))
     return 0
 
@@ -340,6 +365,11 @@ def cmd_phase(args) -> int:
                     classify=args.classify, cache_dir=args.cache, workers=args.workers, scheduler=args.scheduler,
                     progress=_progress(args))
     paths = write_phase_diagram(diagram, args.out)
+    if args.json:
+        print(json.dumps({"study": diagram.study, "summary": describe(diagram),
+                          "files": {k: str(v) for k, v in paths.items()},
+                          "cells": json.loads(diagram.to_frame().to_json(orient="records"))}, indent=2))
+        return 0
     print(describe(diagram))
     print(f"wrote {paths['csv']}, {paths['figure']} and {paths['summary']}")
     return 0
@@ -362,12 +392,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("variant", help="actuation variant, e.g. V1")
     p.add_argument("--energy-wh", type=cli_args.finite_non_negative, required=True,
                    help="energy the robot must carry (Wh)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    _add_json(p, "the battery, cost and mass")
     _add_data(p)
     p.set_defaults(func=cmd_robot)
 
     p = _command(sub, "simulate", "tabulate every planner x fleet x map of a study into the results store")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
+    _add_json(p, "the tabulation summary")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -377,39 +408,42 @@ def build_parser() -> argparse.ArgumentParser:
     _add_query(p)
     p.add_argument("--out", type=cli_args.output_file, default=None, metavar="FILE.csv",
                    help="write CSV instead of printing")
+    _add_json(p, "the design table(s)")
     p.set_defaults(func=cmd_table)
 
     p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
     _add_query(p)
-    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp")
+    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp",
+                   help="milp (epsilon-constraint sweep, default), antichain or enumerate: the same exact front")
     p.add_argument("--objectives", type=_objectives, default="cost_usd,energy_wh,time_s",
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
                    help="also solve with the antichain solver and report any difference point by point")
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
-    p.add_argument("--json", action="store_true", help="print every front as one JSON document")
+    _add_json(p, "every front")
     p.set_defaults(func=cmd_solve)
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     _add_objective_and_budgets(p)
-    p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
+    _add_json(p, "the design(s)")
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
                         "--max-time-s (and --max-energy-wh), read from the stored runs")
     p.set_defaults(func=cmd_query)
 
     p = _command(sub, "run", "the main job: simulate, tabulate, solve, cross-check and write the report")
-    p.add_argument("study", nargs="?", default="cs1", help="cs1..cs4 or a study TOML file (default: cs1)")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
     p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
+    _add_json(p, "the fronts, the simulation summary and the report's path")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_run)
 
     p = _command(sub, "report", "regenerate reports (runs what is missing from the store)")
-    p.add_argument("study", help="'all' or cs1..cs4 or a study TOML file")
+    p.add_argument("study", help="'all' (every bundled study and the phase diagrams) or " + _study_help())
     p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
     p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
     _add_cache(p)
@@ -419,21 +453,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "explore", "interactive offline HTML page of a study's fronts (hover, filters, layers)")
     _add_query(p)
-    p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html")
+    p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html",
+                   help="the page (default: ./explore.html)")
     p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
                    help="write plotly.js here once and reference it (default: inline it in the page)")
     p.set_defaults(func=cmd_explore)
 
     p = _command(sub, "phase", "phase diagram: the optimal design's class over a grid of task parameters")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--vary", action="append", required=True, metavar="PARAM=START:STOP:N",
                    help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
                         "max_time_s, max_cost_usd, max_energy_wh")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
     _add_objective_and_budgets(p)
-    p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix")
+    p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix",
+                   help="what colours a cell: the optimal design's fleet mix (default), planner or whole design")
     p.add_argument("--out", type=cli_args.output_dir, default="phase", metavar="DIR",
                    help="folder for phase.csv, phase.png and README.md (default: ./phase)")
+    _add_json(p, "the cells and the summary")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -449,24 +486,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_store)
 
     p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
-    p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--planner", type=cli_args.planner, default="DARP")
-    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
+    p.add_argument("--planner", type=cli_args.planner, default="DARP", help="one of the study's planners (default: DARP)")
+    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png", metavar="FILE.png",
+                   help="figure file (default: ./trajectory.png)")
     _add_fleet(p)
     _add_data(p)
     _add_force(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
     p = _command(sub, "plot-plan", "waypoints of the three planners for one heterogeneous fleet")
-    p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--out", type=cli_args.figure_file, default="planners.png")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
+    p.add_argument("--out", type=cli_args.figure_file, default="planners.png", metavar="FILE.png",
+                   help="figure file (default: ./planners.png)")
     _add_fleet(p)
     _add_data(p)
     _add_force(p)
     p.set_defaults(func=cmd_plot_plan)
 
     p = _command(sub, "trajectory", "every trajectory sample of one run as CSV")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--planner", type=cli_args.planner, required=True, help="one of the study's planners")
     _add_fleet(p)
     p.add_argument("--map", default=None, help="map name (default: the first task map)")
@@ -517,4 +556,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted: finished runs are in the store; re-run the same command to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `milpdesign ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 

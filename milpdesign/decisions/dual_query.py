@@ -36,7 +36,7 @@ from simulation.store import RunSummary
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
-from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design
+from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design, point_json
 from milpdesign.model.problem import Constraints, row_admissible
 from milpdesign.model.resources import InfeasibleRobot, design_robot
 from milpdesign.model.study import Requirement, Study, Task
@@ -61,6 +61,12 @@ class DualAnswer:
     budgets: dict  # budget name -> bound
     best: Candidate
     candidates: int  # how many designs met the budgets
+
+    def to_json(self, catalog: Catalog | None = None) -> dict:
+        """A JSON-ready dict: the budgets, the best value and its design (``point_json``)."""
+        return {"task": self.task, "measure": self.measure, "budgets": dict(self.budgets),
+                "value": float(self.best.value), "designs_within_budgets": self.candidates,
+                "design": point_json(self.best.point, catalog)}
 
     def __str__(self) -> str:
         p = self.best.point

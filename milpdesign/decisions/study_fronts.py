@@ -86,7 +86,7 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
     if comparisons_posed:
         jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
     result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
-    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts", unit="front",
+    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts" + (" + cross-check" if cross_check else ""), unit="front",
                                                          disable=not progress, file=sys.stderr, dynamic_ncols=True)):
         problem = DesignProblem(table, catalog, constraints)
         t0 = time.perf_counter()
