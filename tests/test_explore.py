@@ -282,3 +282,19 @@ def test_report_page_from_study_result_matches_explore(pages, tmp_path):
     for key in ("title", "subtitle", "points", "steps", "picks", "layers"):
         assert mine[key] == theirs[key], key
     assert [layer["name"] for layer in mine["layers"]] == [*comparisons, *(f"task: {t.name}" for t in study.tasks[1:])]
+
+
+def test_page_uses_the_palettes_planner_colours_and_mix_markers(pages, main_page):
+    """The explorer's 2-D traces carry the same colour per planner and marker per fleet mix as the
+    PNG figures (both read milpdesign.report.palette)."""
+    from milpdesign.report.palette import mix_markers, planner_colours
+
+    root, study, _, _, _ = pages
+    front = _front_of(study, root / "cache")
+    page, _ = main_page
+    trace = page.evaluate("(() => { const t = document.getElementById('plot0').data[1];"
+                          " return {colour: t.marker.color, symbol: t.marker.symbol}; })()")
+    colours = planner_colours(sorted({p.planner for p in front.points}))
+    markers = mix_markers(tuple(t for t, d in p.types.items() if d.count) for p in front.points)
+    assert trace["colour"] == [colours[p.planner] for p in front.points]
+    assert trace["symbol"] == [markers[tuple(t for t, d in p.types.items() if d.count)].plotly for p in front.points]

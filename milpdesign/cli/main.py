@@ -94,8 +94,7 @@ def _add_query(p):
 
 def _add_objective_and_budgets(p):
     """--minimize and one --max-<objective> option per budget (objectives.BUDGETS)."""
-    from milpdesign.model.objectives import BUDGETS, OBJECTIVES
-    from milpdesign.model.objectives import UNITS
+    from milpdesign.model.objectives import BUDGETS, OBJECTIVES, UNITS
     p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd",
                    help="the objective to minimise (default: cost_usd)")
     for objective, name in BUDGETS.items():

@@ -21,6 +21,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.report.figures import _save, plt
+from milpdesign.report.map_figure import draw_area, robot_colour, robot_label
 from milpdesign.tables.design_table import study_run_spec
 
 
@@ -83,11 +84,10 @@ def plot_simulated_detections(simulated: tuple, planner: str, fleet: Fleet, delt
     """:func:`plot_detections` from the value of :func:`simulate_detections` (what the report uses, so
     its sentence and the figure read one simulation)."""
     world, robots, trajectories, t_grid, p_hit, detections = simulated
-    cmap = plt.get_cmap("tab10")
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1, 1.15]})
     for i, (robot, traj) in enumerate(zip(robots, trajectories)):
-        ax.plot(traj.x_m, traj.y_m, color=cmap(i % 10), lw=0.8, alpha=0.8, label=f"{robot.robot_type} {robot.variant}")
-        ax.plot(traj.x_m[0], traj.y_m[0], "o", color=cmap(i % 10), ms=5)
+        ax.plot(traj.x_m, traj.y_m, color=robot_colour(i), lw=0.8, alpha=0.8, label=robot_label(i, robot))
+        ax.plot(traj.x_m[0], traj.y_m[0], "o", color=robot_colour(i), ms=5)
     for j, d in enumerate(detections):
         found = math.isfinite(d.time_s)
         ax.plot(*d.target_xy, marker="*", ms=15, color="gold" if found else "lightgrey", mec="k", mew=0.8, zorder=5)
@@ -99,14 +99,10 @@ def plot_simulated_detections(simulated: tuple, planner: str, fleet: Fleet, delt
         if found:
             tr = trajectories[d.robot]
             x, y = np.interp(d.time_s, tr.t_s, tr.x_m), np.interp(d.time_s, tr.t_s, tr.y_m)
-            ax.plot([x, d.target_xy[0]], [y, d.target_xy[1]], ":", color=cmap(d.robot % 10), lw=1.2, zorder=4)
-            ax.plot(x, y, "o", mfc="white", mec=cmap(d.robot % 10), ms=6, mew=1.5, zorder=5)
-    ax.set_xlim(0, world.width_m)
-    ax.set_ylim(0, world.height_m)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(fontsize=7, loc="upper right")
+            ax.plot([x, d.target_xy[0]], [y, d.target_xy[1]], ":", color=robot_colour(d.robot), lw=1.2, zorder=4)
+            ax.plot(x, y, "o", mfc="white", mec=robot_colour(d.robot), ms=6, mew=1.5, zorder=5)
+    draw_area(ax, world)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, frameon=False)
     ax.set_title(f"{world.name}: trajectories, targets (stars) and the detecting robot's position (circle)",
                  fontsize=9)
     for j, d in enumerate(detections):

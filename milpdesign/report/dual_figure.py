@@ -12,7 +12,8 @@ from pathlib import Path
 from milpdesign.decisions.dual_query import TIME_BUDGETS_S, ReachableCoverage, reachable_coverage
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.study import Study
-from milpdesign.report.figures import FRONT_COLOURS, _save, plt
+from milpdesign.report.figures import _save, plt
+from milpdesign.report.palette import FRONT_COLOURS
 from milpdesign.tables.store_access import open_store
 
 

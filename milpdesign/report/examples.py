@@ -16,7 +16,8 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.report.analysis import example_coverage_target, example_fleet, example_map
-from milpdesign.report.figures import drawn_from, inputs_digest, plot_plans, plot_trajectory
+from milpdesign.report.figures import drawn_from, inputs_digest
+from milpdesign.report.map_figure import plot_plans, plot_trajectory
 from milpdesign.tables.design_table import study_run_spec
 
 

@@ -29,14 +29,12 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import type_order
 from milpdesign.model.front import Front, FrontPoint, point_json
 from milpdesign.model.objectives import OBJECTIVES, UNITS, nondominated_mask
+from milpdesign.report.palette import PAPER_MIXES, mix_markers, planner_colours
 
 TEMPLATE = Path(__file__).resolve().parent / "assets" / "explore.html"
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
-# The paper's fleet mixes in a fixed order, so a mix keeps its marker across pages (mixes with a
-# catalog's other types follow, by name).
-MIX_ORDER = tuple(" + ".join(m) for m in (("aerial_m",), ("aerial_l",), ("ground",), ("aerial_m", "aerial_l"),
-                                          ("aerial_m", "ground"), ("aerial_l", "ground"),
-                                          ("aerial_m", "aerial_l", "ground")))
+# The legend lists the paper's fleet mixes in their order, then mixes with a catalog's other types by name.
+MIX_ORDER = tuple(" + ".join(m) for m in PAPER_MIXES)
 _JSON_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
 
 
@@ -95,10 +93,15 @@ def explorer_data(title: str, subtitle: str, front: Front, catalog: Catalog, lay
               if p is knee and role == "knee" else ""} for role, p in marked.items()]
     layer_data = [{"name": name, "points": [_point_record(p, catalog, i, []) for i, p in enumerate(f.points)],
                    "steps": _steps(f)} for name, f in (layers or {}).items()]
-    mixes = {r["mix"] for r in points} | {r["mix"] for layer in layer_data for r in layer["points"]}
+    records = points + [r for layer in layer_data for r in layer["points"]]
+    mixes = {r["mix"] for r in records}
+    markers = mix_markers(tuple(r["types"]) for r in records)
     return {"title": title, "subtitle": subtitle, "footer": footer, "csv_name": csv_name,
             "objectives": list(OBJECTIVES), "units": dict(UNITS), "robot_types": list(catalog.robot_types),
             "mix_order": list(MIX_ORDER) + sorted(mixes - set(MIX_ORDER)),
+            "planner_colours": planner_colours(sorted({r["planner"] for r in records})),
+            "mix_markers": {" + ".join(m): {"plotly": k.plotly, "plotly_3d": k.plotly_3d, "glyph": k.glyph}
+                            for m, k in markers.items()},
             "projections": [list(p) for p in PROJECTIONS],
             "points": points, "steps": _steps(front), "picks": picks, "layers": layer_data}
 

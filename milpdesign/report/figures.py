@@ -1,4 +1,5 @@
-"""Figures for the reports: front projections, planner waypoints, an executed trajectory.
+"""Front figures for the reports (pairwise projections), and what every figure shares: saving,
+and the inputs digest that spares redrawing an unchanged figure (maps: ``map_figure``).
 
 Every function writes one PNG and returns its path. Matplotlib runs headless (Agg).
 
@@ -14,7 +15,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import zlib
 from pathlib import Path
 
 import matplotlib
@@ -22,30 +22,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 
 from milpdesign.model.front import Front, FrontPoint, point_json  # noqa: E402
 from milpdesign.model.objectives import nondominated_mask  # noqa: E402
+from milpdesign.report.palette import FRONT_COLOURS, mix_markers, planner_colours  # noqa: E402
 
-PLANNER_COLOURS = {"AGD": "tab:blue", "DARP": "tab:orange", "MRTA": "tab:green"}
-FRONT_COLOURS = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:brown"]
-# Marker by which robot types the fleet contains.
-MIX_MARKERS = {("aerial_m",): "o", ("aerial_l",): "^", ("ground",): "s", ("aerial_m", "aerial_l"): "D",
-               ("aerial_m", "ground"): "P", ("aerial_l", "ground"): "X", ("aerial_m", "aerial_l", "ground"): "*"}
 AXIS_LABELS = {"cost_usd": "total cost (USD)", "energy_wh": "total energy (Wh)", "time_s": "mission time (s)"}
 LEGEND_ROW_IN = 0.24  # height of one legend row under the panels
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
-
-
-SPARE_MARKERS = ("v", "<", ">", "p", "h", "d", "8", "H")  # mixes with a catalog's other types
-
-
-def mix_marker(mix: tuple[str, ...]) -> str:
-    """The paper's marker for a mix of its types; any other mix (a catalog's own types) a spare
-    marker chosen by a checksum of its name, so it keeps its marker across figures and runs."""
-    if mix in MIX_MARKERS:
-        return MIX_MARKERS[mix]
-    return SPARE_MARKERS[zlib.crc32(" + ".join(mix).encode()) % len(SPARE_MARKERS)]
 
 
 def fleet_mix(point: FrontPoint) -> tuple[str, ...]:
@@ -75,6 +59,10 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
     if drawn_from(path, digest):
         return Path(path)
     single = len(fronts) == 1 and colour_by_planner
+    planners = sorted({p.planner for f in fronts.values() for p in f.points})
+    colour_of = planner_colours(planners)
+    mixes = sorted({fleet_mix(p) for f in fronts.values() for p in f.points}, key=lambda m: (len(m), m))
+    marker_of = mix_markers(mixes)
     legend_rows = 2 + (1 if single else len(fronts))
     fig, axes = plt.subplots(1, len(projections), squeeze=False,
                              figsize=(5.2 * len(projections), 3.8 + LEGEND_ROW_IN * legend_rows))
@@ -87,8 +75,8 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
             ys = np.array([getattr(p, yk) for p in front.points])
             _staircase(ax, xs, ys, "grey" if single else colour)
             for p, x, y in zip(front.points, xs, ys):
-                c = PLANNER_COLOURS.get(p.planner, "k") if single else colour
-                ax.scatter(x, y, color=c, marker=mix_marker(fleet_mix(p)), s=36,
+                c = colour_of[p.planner] if single else colour
+                ax.scatter(x, y, color=c, marker=marker_of[fleet_mix(p)].matplotlib, s=36,
                            edgecolor="k", linewidth=0.3, alpha=0.85, zorder=3)
         for name, p in (annotate or {}).items():
             ax.annotate(name, (getattr(p, xk), getattr(p, yk)), xytext=(8, 8), textcoords="offset points",
@@ -97,14 +85,11 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
         ax.set_ylabel(AXIS_LABELS[yk])
         ax.grid(alpha=0.3)
     if single:
-        planners = sorted({p.planner for f in fronts.values() for p in f.points})
-        colours = [plt.Line2D([], [], color=PLANNER_COLOURS.get(pl, "k"), marker="o", ls="", label=pl)
-                   for pl in planners]
+        colours = [plt.Line2D([], [], color=colour_of[pl], marker="o", ls="", label=pl) for pl in planners]
     else:
         colours = [plt.Line2D([], [], color=FRONT_COLOURS[i % len(FRONT_COLOURS)], marker="o", ls="", label=lbl)
                    for i, lbl in enumerate(fronts)]
-    mixes = sorted({fleet_mix(p) for f in fronts.values() for p in f.points}, key=lambda m: (len(m), m))
-    markers = [plt.Line2D([], [], color="grey", marker=mix_marker(m), ls="", label=" + ".join(m))
+    markers = [plt.Line2D([], [], color="grey", marker=marker_of[m].matplotlib, ls="", label=" + ".join(m))
                for m in mixes]
     # Legends under the panels: fleet-mix markers at the bottom, colours (planners or fronts) above.
     colour_cols = len(colours) if single else 1
@@ -117,69 +102,6 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
     if title:
         fig.suptitle(title)
     fig.tight_layout(rect=(0, bottom, 1, 0.95 if title else 1))
-    return _save(fig, path, digest)
-
-
-def plot_plans(world, fleet, plans: list, path: Path, title: str = "", digest: str | None = None) -> Path:
-    """Waypoints of several planners for one fleet, side by side, regions shaded per robot
-    (``digest``: of the inputs the plans came from, see :func:`drawn_from`)."""
-    from shapely.geometry import MultiPolygon, Polygon
-
-    fig, axes = plt.subplots(1, len(plans), figsize=(4.0 * len(plans), 6.2), squeeze=False)
-    cmap = plt.get_cmap("tab10")
-    for ax, plan in zip(axes[0], plans):
-        for i, (robot, wps) in enumerate(zip(fleet, plan.waypoints)):
-            colour = cmap(i % 10)
-            region = plan.regions[i] if i < len(plan.regions) else None
-            polys = [] if region is None else (list(region.geoms) if isinstance(region, MultiPolygon)
-                                               else [region] if isinstance(region, Polygon) else [])
-            for poly in polys:
-                xs, ys = poly.exterior.xy
-                ax.fill(xs, ys, color=colour, alpha=0.15, lw=0)
-            wps = np.asarray(wps)
-            if len(wps):
-                ax.plot(wps[:, 0], wps[:, 1], "-", color=colour, lw=0.7)
-                ax.plot(wps[:, 0], wps[:, 1], ".", color=colour, ms=2.5,
-                        label=f"{robot.robot_type} {robot.variant} ({len(wps)} wp)")
-        ax.set_xlim(0, world.width_m)
-        ax.set_ylim(0, world.height_m)
-        ax.set_aspect("equal")
-        ax.set_title(plan.planner + (f"\n{plan.notes}" if plan.notes else ""), fontsize=9)
-        ax.legend(fontsize=6, loc="upper right")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path, digest)
-
-
-def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction, path: Path, title: str = "",
-                    coverage_target: float | None = None, digest: str | None = None) -> Path:
-    """Trajectories coloured by speed (left) and the fleet's coverage over time (right), with the
-    task's coverage threshold as a dashed line when it has one (``digest``: see :func:`drawn_from`)."""
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 6), gridspec_kw={"width_ratios": [1, 1.2]})
-    v_max = max(float(np.max(np.abs(t.v_mps))) for t in trajectories) or 1.0
-    for traj in trajectories:
-        pts = np.column_stack([traj.x_m, traj.y_m])
-        segments = np.stack([pts[:-1], pts[1:]], axis=1)
-        lc = LineCollection(segments, cmap="viridis", norm=plt.Normalize(0, v_max), lw=1.0)
-        lc.set_array(np.abs(traj.v_mps[:-1]))
-        ax.add_collection(lc)
-    fig.colorbar(lc, ax=ax, label="speed (m/s)", shrink=0.8)
-    ax.set_xlim(0, world.width_m)
-    ax.set_ylim(0, world.height_m)
-    ax.set_aspect("equal")
-    ax.set_title("executed trajectories, coloured by speed", fontsize=9)
-    ax2.plot(coverage_t_s, coverage_fraction, color="tab:blue")
-    if coverage_target is not None:
-        ax2.axhline(coverage_target, color="grey", ls="--", lw=0.8)
-    ax2.set_xlabel("time (s)")
-    ax2.set_ylabel("covered fraction of the map")
-    ax2.set_ylim(0, 1.02)
-    ax2.grid(alpha=0.3)
-    ax2.set_title("coverage over time", fontsize=9)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return _save(fig, path, digest)
 
 

@@ -1,25 +1,27 @@
-"""Map figure: the area, its holes, no-go zones and depots, and each planner's regions on it.
+"""Figures drawn on a map: every planner's plan for one fleet, and one plan executed.
 
-One panel per plan: the boundary outline, holes in grey, no-go zones hatched (red: blocks ground
-robots, blue: blocks aerial robots, purple: both), depots as black stars, each robot's region
-shaded in its colour with its waypoints. Writes one PNG and returns its path.
+Every panel shows the map as it is: the boundary, holes in grey, no-go zones hatched (red: blocks
+ground robots, blue: blocks aerial robots, purple: both), depots as black stars, axes in metres.
+Robots keep one colour per fleet index in every panel (``palette.ROBOT_COLOURS``) and are named in
+the legend (``R1 aerial_m V1``); legends sit outside the panels, so they never cover the map.
+Each function writes one PNG and returns its path (see ``figures`` for the inputs digest that
+spares redrawing an unchanged figure).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.collections import LineCollection
+from shapely.geometry import Polygon
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from shapely.geometry import Polygon  # noqa: E402
+from simulation.geometry import boundary_polygon
 
-from simulation.geometry import boundary_polygon  # noqa: E402
-
-from milpdesign.report.figures import _save  # noqa: E402
+from milpdesign.report.figures import _save, plt
+from milpdesign.report.palette import ROBOT_COLOURS
 
 ZONE_COLOURS = {("ground",): "tab:red", ("aerial",): "tab:blue", ("aerial", "ground"): "tab:purple"}
+PANEL_IN = 4.2  # width of one map panel (inches)
 
 
 def _polygons(geometry) -> list[Polygon]:
@@ -30,7 +32,16 @@ def _polygons(geometry) -> list[Polygon]:
     return [g for g in getattr(geometry, "geoms", []) if g.geom_type == "Polygon"]
 
 
-def _draw_area(ax, world) -> None:
+def robot_colour(index: int) -> str:
+    return ROBOT_COLOURS[index % len(ROBOT_COLOURS)]
+
+
+def robot_label(index: int, robot) -> str:
+    return f"R{index + 1} {robot.robot_type} {robot.variant}"
+
+
+def draw_area(ax, world) -> None:
+    """Boundary, holes, no-go zones and depots of ``world`` on ``ax``, with axis labels in metres."""
     xs, ys = boundary_polygon(world).exterior.xy
     ax.plot(xs, ys, color="black", lw=1.2)
     for k, hole in enumerate(world.holes_xy):
@@ -45,47 +56,87 @@ def _draw_area(ax, world) -> None:
         ax.fill(xs, ys, fill=False, hatch="///", ec=colour, lw=1.0, label=label)
     if world.starts_xy:
         starts = np.asarray(world.starts_xy)
-        ax.plot(starts[:, 0], starts[:, 1], "*", color="black", ms=11, label="depot")
+        ax.plot(starts[:, 0], starts[:, 1], "*", color="black", ms=11, label="depot", zorder=5)
+    ax.set_xlim(-0.02 * world.width_m, 1.02 * world.width_m)
+    ax.set_ylim(-0.02 * world.height_m, 1.02 * world.height_m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
 
 
-def plot_map(world, fleet, plans: list, path: Path, title: str = "") -> Path:
-    """The map with each plan's regions and waypoints (one panel per plan; a bare map if none)."""
-    panels = plans or [None]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 5.0 * world.height_m / world.width_m + 1.0),
-                             squeeze=False)
-    cmap = plt.get_cmap("tab10")
-    for ax, plan in zip(axes[0], panels):
-        if plan is not None:
-            for i, (robot, wps) in enumerate(zip(fleet, plan.waypoints)):
-                colour = cmap(i % 10)
-                for poly in _polygons(plan.regions[i] if i < len(plan.regions) else None):
-                    xs, ys = poly.exterior.xy
-                    ax.fill(xs, ys, color=colour, alpha=0.18, lw=0)
-                wps = np.asarray(wps).reshape(-1, 2)
-                if len(wps):
-                    ax.plot(wps[:, 0], wps[:, 1], "-", color=colour, lw=0.6,
-                            label=f"{robot.robot_type} {robot.variant}")
-        _draw_area(ax, world)
-        ax.set_xlim(-0.02 * world.width_m, 1.02 * world.width_m)
-        ax.set_ylim(-0.02 * world.height_m, 1.02 * world.height_m)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(world.name if plan is None else plan.planner + (f"\n{plan.notes}" if plan.notes else ""),
-                     fontsize=9)
-        ax.legend(fontsize=6, loc="upper right")
+def _legend_below(fig, axes, ncol: int = 4) -> None:
+    """One legend under the panels with every distinct label of ``axes``."""
+    handles = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    if handles:
+        fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=ncol, fontsize=7, frameon=False)
+
+
+def _figure(n_panels: int, world, extra_width_in: float = 0.0, legend_rows: int = 2):
+    aspect = world.height_m / world.width_m
+    height = min(PANEL_IN * aspect, 7.0) + 0.9 + 0.22 * legend_rows
+    fig, axes = plt.subplots(1, n_panels, figsize=(PANEL_IN * n_panels + extra_width_in, height), squeeze=False)
+    return fig, axes[0], 0.22 * legend_rows / height + 0.03
+
+
+def plot_plans(world, fleet, plans: list, path: Path, title: str = "", digest: str | None = None) -> Path:
+    """One panel per planner on the map: each robot's region shaded in its colour and its
+    waypoints (``digest``: of the inputs the plans came from, see ``figures.drawn_from``)."""
+    legend_rows = -(-(len(fleet) + 3) // 4)
+    fig, axes, bottom = _figure(len(plans), world, legend_rows=legend_rows)
+    for ax, plan in zip(axes, plans):
+        for i, (robot, wps) in enumerate(zip(fleet, plan.waypoints)):
+            colour = robot_colour(i)
+            for poly in _polygons(plan.regions[i] if i < len(plan.regions) else None):
+                xs, ys = poly.exterior.xy
+                ax.fill(xs, ys, color=colour, alpha=0.15, lw=0)
+            wps = np.asarray(wps).reshape(-1, 2)
+            ax.plot(wps[:, 0], wps[:, 1], "-", color=colour, lw=0.7, marker=".", ms=2.5,
+                    label=robot_label(i, robot))
+        draw_area(ax, world)
+        ax.set_title(plan.planner + (f"\n{plan.notes}" if plan.notes else ""), fontsize=9)
+    _legend_below(fig, axes)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    return _save(fig, path, digest)
 
 
-def plot_study_map(study, catalog, out: Path, fleet) -> Path:
-    """The study's first task map with every planner's plan for ``fleet``."""
-    from simulation.run import plan_run
-
-    from milpdesign.report.examples import _specs
-    fleet, specs = _specs(study, catalog, fleet, study.planners)
-    world = specs[0].world
-    return plot_map(world, list(specs[0].robots), [plan_run(spec) for spec in specs], out,
-                    title=f"{fleet.label} on {world.name}")
+def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction, path: Path, title: str = "",
+                    coverage_target: float | None = None, digest: str | None = None) -> Path:
+    """Left: the map and every executed trajectory coloured by speed, each robot's start (circle)
+    and end (square) in its colour; right: the fleet's coverage over time, with the task's
+    coverage threshold dashed when it has one (``digest``: see ``figures.drawn_from``)."""
+    legend_rows = -(-(len(robots) + 3) // 4)
+    fig, (ax, ax2), bottom = _figure(2, world, extra_width_in=1.2, legend_rows=legend_rows)
+    v_max = max(float(np.max(np.abs(t.v_mps))) for t in trajectories) or 1.0
+    lc = None
+    for i, (robot, traj) in enumerate(zip(robots, trajectories)):
+        pts = np.column_stack([traj.x_m, traj.y_m])
+        lc = LineCollection(np.stack([pts[:-1], pts[1:]], axis=1), cmap="viridis", norm=plt.Normalize(0, v_max),
+                            lw=1.0)
+        lc.set_array(np.abs(traj.v_mps[:-1]))
+        ax.add_collection(lc)
+        ax.plot(traj.x_m[0], traj.y_m[0], "o", ms=7, mfc=robot_colour(i), mec="black", mew=0.6, zorder=6,
+                label=robot_label(i, robot) + " (start o, end \u25a1)")
+        ax.plot(traj.x_m[-1], traj.y_m[-1], "s", ms=6, mfc=robot_colour(i), mec="black", mew=0.6, zorder=6)
+    if lc is not None:
+        fig.colorbar(lc, ax=ax, label="speed (m/s)", shrink=0.8)
+    draw_area(ax, world)
+    ax.set_title("executed trajectories, coloured by speed", fontsize=9)
+    ax2.plot(coverage_t_s, coverage_fraction, color="tab:blue")
+    if coverage_target is not None:
+        ax2.axhline(coverage_target, color="grey", ls="--", lw=0.8)
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel("covered fraction of the map")
+    ax2.set_ylim(0, 1.02)
+    ax2.grid(alpha=0.3)
+    ax2.set_title("coverage over time", fontsize=9)
+    ax2.set_box_aspect(min(world.height_m / world.width_m, 1.5))
+    _legend_below(fig, [ax])
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    return _save(fig, path, digest)

@@ -17,8 +17,8 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from milpdesign.decisions.phase import INFEASIBLE, PhaseDiagram, budget_text  # noqa: E402
 from milpdesign.model.objectives import UNITS  # noqa: E402
+from milpdesign.report.palette import class_colours  # noqa: E402
 
-_PALETTE = plt.get_cmap("tab20").colors[::2] + plt.get_cmap("tab20").colors[1::2]
 _INFEASIBLE_FACE = "#e6e6e6"
 _ANNOTATE_MAX_CELLS = 120
 _LABELS = {"area_km2": "area (km$^2$)", "coverage": "required coverage", "targets_required": "targets required",
@@ -42,7 +42,7 @@ def plot_phase(diagram: PhaseDiagram, path: Path | str) -> Path:
     xe = _edges(x_axis.values)
     ye = _edges(y_axis.values) if y_axis else np.array([0.0, 1.0])
     classes = diagram.classes()
-    colours = {c: _PALETTE[i % len(_PALETTE)] for i, c in enumerate(k for k in classes if k != INFEASIBLE)}
+    colours = class_colours([k for k in classes if k != INFEASIBLE], diagram.classify)
     values = np.array([getattr(c.design, diagram.minimize) if c.design else np.nan for c in diagram.cells])
     values = values.reshape(grid.shape)
 

@@ -24,7 +24,6 @@ from milpdesign.report.examples import plot_example_trajectory, plot_planner_com
 from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
-from milpdesign.report.map_figure import plot_study_map
 from milpdesign.report.tables import markdown_table, robot_capabilities_frame
 
 SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
@@ -470,15 +469,13 @@ def _section_example(result, catalog: Catalog, out_dir: Path) -> list[str]:
     traj_png = plot_example_trajectory(study, catalog, design.planner, out_dir / "trajectory.png", fleet)
     kinds, target = len(fleet.groups), an.example_coverage_target(study)
     lines = [f"## Planners and executor on map {world.name}", ""]
-    if not world.is_rectangle:  # polygon map: area, zones, depots, regions
-        map_png = plot_study_map(study, catalog, out_dir / "map.png", fleet)
-        lines += [_figure_block([(map_png.name, "The map: boundary, holes (grey), no-go zones (hatched), depots "
-                                                "(stars) and each planner's regions.")]), ""]
     return lines + [
             f"The example is {fleet.label} with {design.planner}: of the co-design front's designs mixing the "
             f"most robot types ({kinds}), the one with the fewest robots.", "",
             _figure_block([
-                (plan_png.name, f"Waypoints of every planner for {fleet.label} (regions shaded per robot)."),
+                (plan_png.name, f"Waypoints of every planner for {fleet.label} on the map (regions shaded per robot"
+                                + ("" if world.is_rectangle else "; holes grey, no-go zones hatched, depots as stars")
+                                + ")."),
                 (traj_png.name, f"The {design.planner} plan executed: Reeds-Shepp paths with a time-optimal speed "
                                 "profile, coloured by speed, and the fleet's coverage over time"
                                 + (f" (dashed: the task's {target:.0%} threshold)." if target is not None else "."))])]
