@@ -55,7 +55,7 @@ _SWATH_TOLERANCE_CELLS = 0.01
 # Samples are merged on straight runs only where linear timing errs by at most this much.
 _THIN_TIME_TOLERANCE_S = 1e-3
 
-# Row-interval entries processed per chunk in the raster sweep (bounds memory to a few MB).
+# Target x sample entries processed per block in the exposure integration (bounds memory to a few MB).
 _CHUNK_ENTRIES = 250_000
 
 
@@ -116,119 +116,6 @@ def _validate_radii(trajectories: Sequence[Trajectory], sensing_radii_m: Sequenc
     return radii
 
 
-def _densify(t_s: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, max_step_m: float):
-    """Insert points on each chord so consecutive samples are at most ``max_step_m`` apart.
-
-    Time is interpolated linearly in distance along the chord. O(n + inserted points).
-    """
-    seg_m = np.hypot(np.diff(x_m), np.diff(y_m))
-    pieces = np.maximum(1, np.ceil(seg_m / max_step_m - 1e-12)).astype(np.int64)
-    if len(seg_m) == 0 or pieces.max() == 1:
-        return t_s, x_m, y_m
-    start = np.repeat(np.arange(len(seg_m)), pieces)
-    frac = np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)
-    frac = frac / np.repeat(pieces, pieces)
-
-    def interp(a: np.ndarray) -> np.ndarray:
-        return np.append(a[start] + frac * (a[start + 1] - a[start]), a[-1])
-
-    return interp(t_s), interp(x_m), interp(y_m)
-
-
-def _thin(t_s: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, max_step_m: float, tol_m: float):
-    """Drop every other sample where the motion is straight and steady: sample i (odd) goes if it
-    lies within ``tol_m`` of the chord (i-1, i+1), that chord is at most ``max_step_m`` long, and
-    its time is within ``_THIN_TIME_TOLERANCE_S`` of linear-in-distance timing along the chord.
-
-    Only odd samples are candidates, so two neighbours are never both dropped and each dropped
-    point's deviation is measured against the chord that replaces it. Halves the raster work on
-    constant-speed straight runs (lawnmower lanes); turns and speed changes keep every sample.
-    O(n).
-    """
-    if len(t_s) < 3:
-        return t_s, x_m, y_m
-    mid = np.arange(1, len(t_s) - 1, 2)
-    cx, cy = x_m[mid + 1] - x_m[mid - 1], y_m[mid + 1] - y_m[mid - 1]
-    px, py = x_m[mid] - x_m[mid - 1], y_m[mid] - y_m[mid - 1]
-    chord_m = np.hypot(cx, cy)
-    deviation_m = np.where(chord_m > 0, np.abs(cx * py - cy * px) / np.where(chord_m > 0, chord_m, 1.0),
-                           np.hypot(px, py))
-    along = np.hypot(px, py) / np.where(chord_m > 0, chord_m, 1.0)
-    lag_s = np.abs(t_s[mid] - t_s[mid - 1] - along * (t_s[mid + 1] - t_s[mid - 1]))
-    keep = np.ones(len(t_s), bool)
-    keep[mid[(chord_m <= max_step_m) & (deviation_m <= tol_m) & (lag_s <= _THIN_TIME_TOLERANCE_S)]] = False
-    return t_s[keep], x_m[keep], y_m[keep]
-
-
-def _expand_intervals(start_cell: np.ndarray, count: np.ndarray, label: np.ndarray):
-    """Flat cell ids and labels of runs ``start_cell[i] .. start_cell[i] + count[i] - 1`` (count > 0)."""
-    offsets = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    return np.repeat(start_cell, count) + offsets, np.repeat(label, count)
-
-
-def _robot_first_sample(x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw) -> np.ndarray:
-    """For each cell (flat, row-major), the first sample index whose disk contains its centre
-    (n if none). Consecutive samples must be at most ``max_step_m`` apart.
-
-    The disk of sample k adds only the cells of ``disk_k minus disk_{k-1}`` (a thin crescent):
-    a cell first contained at sample k* lies in that crescent for k = k* and only in crescents
-    of later samples otherwise, so a scatter-min of k over crescents gives exactly k*.
-    Crescents are computed row by row as differences of two column intervals
-    ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and ``[max(lo, phi + 1), hi]``
-    (an empty previous interval with plo > phi + 1 makes the two pieces overlap: duplicates,
-    harmless for a min). Each sample's intervals are computed once, on a row window wider than
-    its disk by the largest row shift between samples, so the previous sample's intervals on the
-    current rows are a shifted gather. The raster is padded with ghost rows so that no row
-    needs a bounds test; columns are clipped.
-    Complexity O(n * r / ch) interval arithmetic plus O(cells added) scatter.
-    """
-    n = len(x_m)
-    half_rows = math.floor(radius_m / ch + 0.5)  # rows whose centre can lie within r of the sample
-    margin = math.ceil(max_step_m / ch)  # largest row shift between consecutive samples
-    pad = half_rows + margin
-    first = np.full((n_rows + 2 * pad) * n_cols, n, dtype=np.int32)
-    offsets = np.arange(-pad, pad + 1)
-    inner = np.arange(margin, margin + 2 * half_rows + 1)[None, :]  # the disk's own rows in the window
-    offsets_cw = ((offsets + 0.5) * (ch / cw))[None, :]
-    radius_cw = radius_m / cw
-    radius2_cw = radius_cw * radius_cw
-    reach_cw = radius_cw + (pad + 2) * ch / cw
-    chunk = max(1, _CHUNK_ENTRIES // offsets.size)
-    for k0 in range(0, n, chunk):
-        k1 = min(n, k0 + chunk)
-        kk = np.arange(max(k0 - 1, 0), k1)  # with the predecessor of sample k0
-        base = np.clip(np.floor(y_m[kk] / ch), 0, n_rows - 1)[:, None]
-        # clipping beyond the window's reach changes no interval and bounds |half| for the casts
-        sample_cw = np.clip((y_m[kk][:, None] - base * ch) / cw, -reach_cw, reach_cw)
-        dy_cw = offsets_cw - sample_cw
-        half2 = radius2_cw - dy_cw * dy_cw
-        half = np.copysign(np.sqrt(np.abs(half2)), half2)  # < 0 on rows the disk misses: lo > hi
-        # a centre clipped to just beyond the reach of any column keeps its (empty) columns and
-        # keeps the int32 casts below in range for far-away robots
-        centre = np.clip(x_m[kk][:, None] / cw - 0.5, -radius_cw - 2, n_cols + radius_cw + 2)
-        lo = np.ceil(centre - half).astype(np.int32)
-        hi = np.floor(centre + half).astype(np.int32)
-        np.maximum(lo, 0, out=lo)
-        np.minimum(hi, n_cols - 1, out=hi)
-        base = base.astype(np.int32)
-        if k0 == 0:  # sample 0 has no predecessor: an empty one makes its whole disk new
-            lo = np.vstack([np.zeros_like(lo[:1]), lo])
-            hi = np.vstack([np.full_like(hi[:1], -1), hi])
-            base = np.vstack([base[:1], base])
-        shift = base[1:] - base[:-1]
-        plo = np.take_along_axis(lo[:-1], inner + shift, axis=1)
-        phi = np.take_along_axis(hi[:-1], inner + shift, axis=1)
-        clo, chi = lo[1:, inner[0]], hi[1:, inner[0]]
-        row_start = (base[1:] + pad + offsets[inner]) * n_cols
-        labels = np.broadcast_to(np.arange(k0, k1, dtype=np.int32)[:, None], clo.shape)
-        for piece_lo, piece_hi in ((clo, np.minimum(chi, plo - 1)), (np.maximum(clo, phi + 1), chi)):
-            count = piece_hi - piece_lo + 1
-            keep = count > 0
-            cells, k = _expand_intervals((row_start + piece_lo)[keep], count[keep], labels[keep])
-            np.minimum.at(first, cells, k)
-    return first[pad * n_cols:(pad + n_rows) * n_cols]
-
-
 def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
                         sensing_radii_m: Sequence[float], cell_m: float = 2.0) -> np.ndarray:
     """Earliest time any robot's sensing disk contains each cell centre; shape (n_rows, n_cols).
@@ -241,6 +128,8 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
     the first entry time is solved exactly on the chord where the centre first enters
     (``|p0 + s (p1 - p0) - c| = r``, time linear in ``s``).
 
+    The sweep is the compiled kernel :func:`simulation.kernels.robot_first_visit` (crescents of
+    consecutive disks, row by row, then the entry time on the chord; about 1 ms per 10^4 samples).
     Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
     >>> from simulation.model import MapSpec, Trajectory
@@ -252,11 +141,13 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
            [ 0.,  0.,  0.],
            [inf,  0., inf]])
     """
+    from simulation.kernels import resample_path, robot_first_visit  # numba: loaded only by runs that score coverage
+
     radii = _validate_radii(trajectories, sensing_radii_m)
     n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
-    centres_x = (np.arange(n_cols) + 0.5) * cw
-    centres_y = (np.arange(n_rows) + 0.5) * ch
     best = np.full(n_rows * n_cols, np.inf)
+    first = np.full(n_rows * n_cols, -1, dtype=np.int32)  # the kernel's workspaces, shared by the robots
+    claimed = np.empty(2 * n_rows * n_cols, dtype=np.int64)
     for traj, radius_m in zip(trajectories, radii):
         if radius_m == 0:  # a point sensor sweeps a set of zero area: it covers no cell
             continue
@@ -265,26 +156,8 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
         y_m = np.asarray(traj.y_m, float)
         tol_m = _SWATH_TOLERANCE_CELLS * min(ch, cw)
         max_step_m = math.sqrt(8.0 * radius_m * tol_m)  # sagitta step^2 / (8 r) <= tol
-        t_s, x_m, y_m = _thin(*_densify(t_s, x_m, y_m, max_step_m), max_step_m, tol_m)
-        first = _robot_first_sample(x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw)
-        hit = np.flatnonzero(first < len(t_s))
-        k = first[hit]
-        # entry lies in [t_{k-1}, t_k]: skip cells another robot reached earlier
-        useful = t_s[np.maximum(k - 1, 0)] < best[hit]
-        hit, k = hit[useful], k[useful]
-        times = np.full(len(hit), t_s[0])
-        later = k > 0  # entered on chord (k-1, k): solve |w - s d| = r for the smaller root s
-        cells, k1 = hit[later], k[later]
-        k0 = k1 - 1
-        wx = centres_x[cells % n_cols] - x_m[k0]
-        wy = centres_y[cells // n_cols] - y_m[k0]
-        dx, dy = x_m[k1] - x_m[k0], y_m[k1] - y_m[k0]
-        dd = dx * dx + dy * dy
-        wd = wx * dx + wy * dy
-        disc = np.maximum(wd * wd - dd * (wx * wx + wy * wy - radius_m * radius_m), 0.0)
-        s = np.clip((wd - np.sqrt(disc)) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        times[later] = t_s[k0] + s * (t_s[k1] - t_s[k0])
-        best[hit] = np.minimum(best[hit], times)
+        t_s, x_m, y_m = resample_path(t_s, x_m, y_m, max_step_m, tol_m, _THIN_TIME_TOLERANCE_S)
+        robot_first_visit(t_s, x_m, y_m, float(radius_m), max_step_m, n_rows, n_cols, ch, cw, best, first, claimed)
     return best.reshape(n_rows, n_cols)
 
 
