@@ -50,7 +50,7 @@ def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
     total = 1
     for i in range(n - 1):
         seg_m = math.hypot(x_m[i + 1] - x_m[i], y_m[i + 1] - y_m[i])
-        pieces[i] = max(1, int(math.ceil(seg_m / max_step_m - 1e-12)))
+        pieces[i] = max(1, math.ceil(seg_m / max_step_m - 1e-12))
         total += pieces[i]
     dt = np.empty(total)
     dx = np.empty(total)
@@ -102,8 +102,8 @@ def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
     dy_cw = row_cw - sample_cw
     half2 = radius2_cw - dy_cw * dy_cw
     half = math.copysign(math.sqrt(abs(half2)), half2)
-    lo = max(int(math.ceil(centre - half)), 0)
-    hi = min(int(math.floor(centre + half)), n_cols - 1)
+    lo = max(math.ceil(centre - half), 0)
+    hi = min(math.floor(centre + half), n_cols - 1)
     return lo, hi
 
 
@@ -126,8 +126,8 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     (results bit-identical). O(n r / ch + cells claimed).
     """
     n = len(x_m)
-    half_rows = int(math.floor(radius_m / ch + 0.5))
-    margin = int(math.ceil(max_step_m / ch))
+    half_rows = math.floor(radius_m / ch + 0.5)
+    margin = math.ceil(max_step_m / ch)
     pad = half_rows + margin
     ch_over_cw = ch / cw
     radius_cw = radius_m / cw
@@ -203,3 +203,185 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
         best[cell] = min(best[cell], time_s)
     for c in range(n_claimed):
         first[claimed[2 * c]] = -1
+
+
+# --------------------------------------------------------------------------------------------
+# Cosine and sine from + - * / only (the same bits on every CPU)
+# --------------------------------------------------------------------------------------------
+# pi/2 split as in fdlibm's argument reduction (PIO2_1 has 33 bits, so n * PIO2_1 is exact for |n| < 2^20)
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_1T = 6.07710050650619224932e-11
+_INV_PIO2 = 6.36619772367581382433e-01
+# minimax polynomials of sin and cos on [-pi/4, pi/4] (fdlibm's __kernel_sin / __kernel_cos)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@njit(**_JIT)
+def cos_sin(angle):
+    """(cos(angle), sin(angle)) within about 1 ulp for |angle| < 10^5 rad, from IEEE + - * / only.
+
+    Why not libm or numpy: their results' last bit depends on the CPU (SIMD and FMA variants
+    chosen at run time), and the ergodic planner's feedback amplifies a last-bit difference into
+    another trajectory. Reduction ``r = angle - n pi/2`` with pi/2 in two parts (Cody-Waite), then
+    fdlibm's polynomials on |r| <= pi/4 and the quadrant n mod 4.
+    """
+    n = math.floor(angle * _INV_PIO2 + 0.5)
+    r = (angle - n * _PIO2_1) - n * _PIO2_1T
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * (z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))))
+    quadrant = int(n) & 3
+    if quadrant == 0:
+        return c, s
+    if quadrant == 1:
+        return -s, c
+    if quadrant == 2:
+        return -c, -s
+    return s, -c
+
+
+@njit(**_JIT)
+def cosine_table(x, wavenumber_per_m, n, cos_out, sin_out):
+    """``cos_out[k] = cos(k w x)``, ``sin_out[k] = sin(k w x)`` for k < n, by rotating by the
+    angle ``w x`` (one :func:`cos_sin`, then 4 multiplies per k; the error grows about linearly
+    in k, below 1e-14 for k <= 48)."""
+    c1, s1 = cos_sin(x * wavenumber_per_m)
+    c, s = 1.0, 0.0
+    for k in range(n):
+        cos_out[k] = c
+        sin_out[k] = s
+        c, s = c * c1 - s * s1, s * c1 + c * s1
+
+
+@njit(**_JIT)
+def mean_cosines(points, lengths, n_x, n_y):
+    """``out[k, l]`` = mean over ``points`` (domain coordinates) of ``cos(k pi x / L1) cos(l pi y / L2)``,
+    summed in point order."""
+    out = np.zeros((n_x, n_y))
+    cx, sx = np.empty(n_x), np.empty(n_x)
+    cy, sy = np.empty(n_y), np.empty(n_y)
+    for p in range(len(points)):
+        cosine_table(points[p, 0], math.pi / lengths[0], n_x, cx, sx)
+        cosine_table(points[p, 1], math.pi / lengths[1], n_y, cy, sy)
+        for k in range(n_x):
+            for m in range(n_y):
+                out[k, m] += cx[k] * cy[m]
+    return out / len(points)
+
+
+@njit(**_JIT)
+def _stamp(covered, cell_m, origin, radius_m, points_xy, lo):
+    """Mark the raster cells whose centre lies within ``radius_m`` of a point (domain coordinates
+    shifted by ``lo`` to world ones)."""
+    n_i, n_j = covered.shape
+    reach = int(math.ceil(radius_m / cell_m)) + 1
+    r2 = (radius_m / cell_m) ** 2
+    for p in range(len(points_xy)):
+        lx = (points_xy[p, 0] + lo[0] - origin[0]) / cell_m
+        ly = (points_xy[p, 1] + lo[1] - origin[1]) / cell_m
+        i0, j0 = int(math.floor(lx)), int(math.floor(ly))
+        for i in range(max(i0 - reach, 0), min(i0 + reach + 1, n_i)):
+            dx = i + 0.5 - lx
+            for j in range(max(j0 - reach, 0), min(j0 + reach + 1, n_j)):
+                dy = j + 0.5 - ly
+                if dx * dx + dy * dy <= r2:
+                    covered[i, j] = True
+
+
+@njit(**_JIT)
+def smc_steps(paths, pos, heading, s_k, lam_over_h, inv_norms, mu_k, lengths, step_m, dt_s, max_steps,
+              check_every_steps, coverage_target, covered, mask, n_mask, cell_m, origin, radii_m, lo, weights):
+    """Spectral multiscale coverage by explicit Euler steps, with the stop test; see
+    :mod:`simulation.planners.ergodic` for the law. Fills ``paths[1:steps + 1]`` (``paths[0]`` is
+    the start) and updates ``pos``, ``heading``, ``s_k``, ``covered`` in place; returns
+    ``(steps, coverage, metric_t, metric_v)``.
+
+    Each step: per agent the cosine tables of its position (:func:`cosine_table`), then
+    ``B = sum_k sum_l (Lambda_k / h_k) S_k grad prod cos`` as ``sum_k dcos_x[k] (sum_l w[k, l] cos_y[l])``
+    (and likewise for y) in index order, the heading ``-B / |B|`` (kept when |B| is negligible),
+    ``S_k += dt (sum_agents cos cos / h_k - N mu_k)`` in agent order, then the move with
+    reflection at the domain's walls. Every ``check_every_steps`` steps the new positions' disks
+    are stamped on ``covered`` and the covered share of ``mask`` is the stop test.
+    O(steps N K1 K2).
+    """
+    n_agents = len(pos)
+    n_x, n_y = s_k.shape
+    cx = np.empty((n_agents, n_x))
+    sx = np.empty((n_agents, n_x))
+    cy = np.empty((n_agents, n_y))
+    sy = np.empty((n_agents, n_y))
+    w = np.empty((n_x, n_y))
+    kx = np.empty(n_x)
+    ky = np.empty(n_y)
+    for k in range(n_x):
+        kx[k] = k * math.pi / lengths[0]
+    for m in range(n_y):
+        ky[m] = m * math.pi / lengths[1]
+    metric_t = []
+    metric_v = []
+    last_stamped = 0
+    coverage = 0.0
+    steps = 0
+    while steps < max_steps:
+        w_max = 0.0
+        for k in range(n_x):
+            for m in range(n_y):
+                w[k, m] = lam_over_h[k, m] * s_k[k, m]
+                w_max = max(w_max, abs(w[k, m]))
+        for a in range(n_agents):
+            cosine_table(pos[a, 0], math.pi / lengths[0], n_x, cx[a], sx[a])
+            cosine_table(pos[a, 1], math.pi / lengths[1], n_y, cy[a], sy[a])
+            bx = 0.0
+            by = 0.0
+            for k in range(n_x):
+                t_cos = 0.0
+                t_dcos = 0.0
+                for m in range(n_y):
+                    t_cos += w[k, m] * cy[a, m]
+                    t_dcos += w[k, m] * (-ky[m] * sy[a, m])
+                bx += (-kx[k] * sx[a, k]) * t_cos
+                by += cx[a, k] * t_dcos
+            b_norm = math.sqrt(bx * bx + by * by)
+            if b_norm > 1e-12 * (1e-300 + w_max):
+                heading[a, 0] = -bx / b_norm
+                heading[a, 1] = -by / b_norm
+        for k in range(n_x):
+            for m in range(n_y):
+                acc = 0.0
+                for a in range(n_agents):
+                    acc += cx[a, k] * cy[a, m]
+                s_k[k, m] += dt_s * (acc * inv_norms[k, m] - n_agents * mu_k[k, m])
+        steps += 1
+        for a in range(n_agents):
+            for d in range(2):
+                p = abs(pos[a, d] + step_m[a] * heading[a, d])  # reflect at 0 and at L (a step is shorter than L)
+                if p > lengths[d]:
+                    p = max(min(2.0 * lengths[d] - p, lengths[d]), 0.0)
+                pos[a, d] = p
+                paths[steps, a, d] = p
+        if steps % check_every_steps == 0 or steps == max_steps:
+            for a in range(n_agents):
+                _stamp(covered, cell_m, origin, radii_m[a], paths[last_stamped:steps + 1, a], lo)
+            last_stamped = steps
+            count = 0
+            for i in range(covered.shape[0]):
+                for j in range(covered.shape[1]):
+                    if covered[i, j] and mask[i, j]:
+                        count += 1
+            coverage = count / n_mask
+            time_s = steps * dt_s
+            phi = 0.0
+            for k in range(n_x):
+                for m in range(n_y):
+                    c = s_k[k, m] / (n_agents * time_s)
+                    phi += weights[k, m] * c * c
+            metric_t.append(time_s)
+            metric_v.append(phi)
+            if coverage >= coverage_target:
+                break
+    return steps, coverage, metric_t, metric_v

@@ -24,6 +24,9 @@ PLANNER_MODULES = {
 # changed algorithm is re-simulated instead of read from a stale store; the paper's planners have none
 # (their keys stay as they are).
 PLANNER_VERSIONS = {"DARP-W": 9, "AGD-W": 9}
+# MRTA 2: the ergodic steps in simulation.kernels (fixed summation order, own cosines): the same bits
+# on every CPU; trajectories differ from version 1 (numpy/BLAS) in the last bits, amplified by the feedback.
+PLANNER_VERSIONS["MRTA"] = 2
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
 # Planners that stop at (MRTA) or plan for (DARP-W, AGD-W: balance and free disposal scored by the
 # time to the target) a coverage target, with the margin added to the task's required coverage.

@@ -122,45 +122,17 @@ class _CoverageRaster:
         self.origin = np.array([x0, y0])
         self.shape = (max(1, int(np.ceil((x1 - x0) / self.cell_m))), max(1, int(np.ceil((y1 - y0) / self.cell_m))))
         self.covered = np.zeros(self.shape, dtype=bool)
-        self.mask = None  # cells to cover (all when None)
-        if region is not None:
+        if region is not None:  # the cells to cover
             self.mask = shapely.contains_xy(region, *self.centres_xy().T).reshape(self.shape)
             if not self.mask.any():
                 raise ValueError("the region to cover holds no raster cell centre")
-        self.radii_m = radii_m
-        self.stencils = []
-        for radius in radii_m:
-            reach = int(np.ceil(radius / self.cell_m)) + 1
-            di, dj = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1), indexing="ij")
-            self.stencils.append((di.ravel(), dj.ravel()))
-
-    def stamp(self, agent: int, points_xy: np.ndarray) -> None:
-        local = (points_xy - self.origin) / self.cell_m
-        ij = np.floor(local).astype(int)
-        di, dj = self.stencils[agent]
-        ii = ij[:, 0:1] + di[None, :]
-        jj = ij[:, 1:2] + dj[None, :]
-        inside = np.hypot(ii + 0.5 - local[:, 0:1], jj + 0.5 - local[:, 1:2]) * self.cell_m <= self.radii_m[agent]
-        inside &= (ii >= 0) & (ii < self.shape[0]) & (jj >= 0) & (jj < self.shape[1])
-        self.covered[ii[inside], jj[inside]] = True
+        else:
+            self.mask = np.ones(self.shape, dtype=bool)
 
     def centres_xy(self) -> np.ndarray:
         """(n, 2) world coordinates of the cell centres, row-major over ``shape``."""
         i, j = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
         return self.origin + (np.column_stack([i.ravel(), j.ravel()]) + 0.5) * self.cell_m
-
-    def fraction(self) -> float:
-        if self.mask is None:
-            return float(self.covered.mean())
-        return float(self.covered[self.mask].mean())
-
-
-def _reflect(pos: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Mirror positions that stepped outside [0, L] back inside (a step is shorter than L)."""
-    pos = np.abs(pos)
-    over = pos > lengths
-    pos[over] = np.minimum((2.0 * lengths - pos)[over], lengths[np.nonzero(over)[1]])
-    return np.maximum(pos, 0.0)
 
 
 def smc_coverage(
@@ -187,6 +159,8 @@ def smc_coverage(
     ``speeds_mps`` until the stop criterion of the module docstring holds. Deterministic for a
     fixed ``seed``. Raises ValueError on empty teams, mismatched lengths or degenerate input.
     """
+    from simulation.kernels import cos_sin, mean_cosines, smc_steps  # numba: loaded only when planning
+
     x0, y0, x1, y1 = (float(b) for b in bounds_m)
     if not (x1 > x0 and y1 > y0):
         raise ValueError(f"region bounds must have positive extent, got {bounds_m}")
@@ -206,8 +180,6 @@ def smc_coverage(
     lo = np.array([x0, y0]) + inset
     lengths = np.array([x1 - x0, y1 - y0]) - 2.0 * inset
     n_x, n_y = n_basis if n_basis is not None else basis_counts(lengths[0], lengths[1], radii.min())
-    k_x = np.arange(n_x) * np.pi / lengths[0]
-    k_y = np.arange(n_y) * np.pi / lengths[1]
     weights = sobolev_weights(n_x, n_y)
     inv_norms = 1.0 / basis_norms(n_x, n_y, lengths[0], lengths[1])
     lam_over_h = weights * inv_norms  # B uses Lambda_k S_k grad f_k = (Lambda_k / h_k) S_k grad prod cos
@@ -216,7 +188,7 @@ def smc_coverage(
     mu_k[0, 0] = inv_norms[0, 0]  # <1/(L1 L2), f_0> = 1 / h_0: the uniform target's only nonzero coefficient
     if region is not None:
         inside = raster.centres_xy()[raster.mask.ravel()] - lo
-        mu_k = np.cos(inside[:, 0:1] * k_x).T @ np.cos(inside[:, 1:2] * k_y) / len(inside) * inv_norms
+        mu_k = mean_cosines(inside, lengths, n_x, n_y) * inv_norms
 
     # Steps also stay below 1/8 of the domain's short side, or the feedback cannot steer in slivers.
     step_cap_m = max(lengths.min(), 1e-9) / 8.0
@@ -231,42 +203,18 @@ def smc_coverage(
 
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0.0, 2.0 * np.pi, n_agents)
-    heading = np.column_stack([np.cos(angles), np.sin(angles)])
+    heading = np.array([cos_sin(angle) for angle in angles]).reshape(n_agents, 2)
     # Domain coordinates; starts strictly inside, because the boundary is invariant under SMC
     # (grad f_k has no normal component there) and an agent on it would only slide along it.
     margin = np.minimum(0.5 * step_m.min(), 0.25 * lengths)
     pos = np.clip(starts - lo, margin, lengths - margin)
-    s_k = np.zeros((n_x, n_y))
     paths = np.empty((max_steps + 1, n_agents, 2))
     paths[0] = pos
-    metric_t, metric_v = [], []
-    last_stamped = 0
-    coverage = 0.0
-    steps = 0
-    while steps < max_steps:
-        # Control from S_k(t) and x(t); then S_k accumulates [t, t + dt] at x(t) (left Riemann sum).
-        cos_x = np.cos(pos[:, 0:1] * k_x)  # (N, K1)
-        cos_y = np.cos(pos[:, 1:2] * k_y)  # (N, K2)
-        w = lam_over_h * s_k
-        dcos_x = -k_x * np.sin(pos[:, 0:1] * k_x)
-        dcos_y = -k_y * np.sin(pos[:, 1:2] * k_y)
-        b = np.column_stack([np.einsum("ik,kl,il->i", dcos_x, w, cos_y), np.einsum("ik,kl,il->i", cos_x, w, dcos_y)])
-        b_norm = np.hypot(b[:, 0], b[:, 1])
-        moving = b_norm > 1e-12 * (1e-300 + np.abs(w).max())
-        heading[moving] = -b[moving] / b_norm[moving, None]
-        s_k += dt_s * (cos_x.T @ cos_y * inv_norms - n_agents * mu_k)
-        pos = _reflect(pos + step_m[:, None] * heading, lengths)
-        steps += 1
-        paths[steps] = pos
-        if steps % check_every_steps == 0 or steps == max_steps:
-            for agent in range(n_agents):
-                raster.stamp(agent, paths[last_stamped : steps + 1, agent] + lo)
-            last_stamped = steps
-            coverage = raster.fraction()
-            metric_t.append(steps * dt_s)
-            metric_v.append(ergodic_metric(s_k, steps * dt_s, n_agents, weights))
-            if coverage >= coverage_target:
-                break
+    # Control from S_k(t) and x(t); then S_k accumulates [t, t + dt] at x(t) (left Riemann sum).
+    steps, coverage, metric_t, metric_v = smc_steps(
+        paths, pos, heading, np.zeros((n_x, n_y)), lam_over_h, inv_norms, mu_k, lengths, step_m, dt_s, max_steps,
+        check_every_steps, coverage_target, raster.covered, raster.mask, int(raster.mask.sum()), raster.cell_m,
+        raster.origin, radii, lo, weights)
     world_paths = [paths[: steps + 1, agent] + lo for agent in range(n_agents)]
     return ErgodicRun(
         paths_xy=world_paths,
