@@ -279,12 +279,12 @@ def _stamp(covered, cell_m, origin, radius_m, points_xy, lo):
     """Mark the raster cells whose centre lies within ``radius_m`` of a point (domain coordinates
     shifted by ``lo`` to world ones)."""
     n_i, n_j = covered.shape
-    reach = int(math.ceil(radius_m / cell_m)) + 1
+    reach = math.ceil(radius_m / cell_m) + 1
     r2 = (radius_m / cell_m) ** 2
     for p in range(len(points_xy)):
         lx = (points_xy[p, 0] + lo[0] - origin[0]) / cell_m
         ly = (points_xy[p, 1] + lo[1] - origin[1]) / cell_m
-        i0, j0 = int(math.floor(lx)), int(math.floor(ly))
+        i0, j0 = math.floor(lx), math.floor(ly)
         for i in range(max(i0 - reach, 0), min(i0 + reach + 1, n_i)):
             dx = i + 0.5 - lx
             for j in range(max(j0 - reach, 0), min(j0 + reach + 1, n_j)):

@@ -14,10 +14,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from simulation.model import MapSpec  # noqa: E402
-from simulation.planners import PLANNER_MODULES, coverage_target  # noqa: E402
-from simulation.run import RunSpec, simulate  # noqa: E402
-from tests.fleets import robot  # noqa: E402
+from simulation.model import MapSpec
+from simulation.planners import PLANNER_MODULES, coverage_target
+from simulation.run import RunSpec, simulate
+from tests.fleets import robot
 
 # A small rectangle and a small holed L-shaped polygon (depot in a corner), with one target each.
 MAPS = (
