@@ -15,6 +15,7 @@ from tqdm.auto import tqdm
 from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
+from milpdesign.decisions import cross_check_memo
 from milpdesign.decisions.dual_query import reachable_coverage
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
@@ -24,7 +25,7 @@ from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
 from milpdesign.solvers import solve
 from milpdesign.tables.design_table import build_design_table, study_runs
-from milpdesign.tables.store_access import open_store, select_tasks, study_tables, with_coverage
+from milpdesign.tables.store_access import cache_path, open_store, select_tasks, study_tables, with_coverage
 
 log = logging.getLogger(__name__)
 
@@ -93,9 +94,14 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
         front = solve(problem, solver, objectives)
         result.solve_s[label] = time.perf_counter() - t0
         log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
-        if cross_check:
+        if cross_check:  # remembered beside the run records while problem and solver code are unchanged
             other = "antichain" if solver != "antichain" else "milp"
-            result.cross_check[label] = fronts_equal(front, solve(problem, other, objectives))
+            key = cross_check_memo.problem_key(problem, objectives, solver, other)
+            verdict = cross_check_memo.recall(cache_path(cache_dir), key)
+            if verdict is None:
+                verdict = fronts_equal(front, solve(problem, other, objectives))
+                cross_check_memo.remember(cache_path(cache_dir), key, verdict)
+            result.cross_check[label] = verdict
         (result.fronts if i < len(tables) else result.comparisons)[label] = front
     result.query_s = sum(result.solve_s.values())
     return result
