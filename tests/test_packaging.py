@@ -39,7 +39,14 @@ def test_every_source_package_is_listed_in_pyproject():
     mapped = {name: ROOT / folder for name, folder in config["package-dir"].items()}
     found = {".".join(p.parent.relative_to(ROOT).parts) for top in ("milpdesign", "simulation")
              for p in (ROOT / top).rglob("__init__.py")}
-    assert set(config["packages"]) == found | set(mapped)
+
+    def folder(package: str) -> Path:
+        top = next((m for m in mapped if package == m or package.startswith(m + ".")), None)
+        rest = package[len(top):].lstrip(".").split(".") if top else package.split(".")
+        return (mapped[top] if top else ROOT).joinpath(*filter(None, rest))
+
+    data_only = {p for p in config["packages"] if folder(p).is_dir() and not any(folder(p).glob("*.py"))}
+    assert set(config["packages"]) == found | set(mapped) | data_only
     assert all((folder / "__init__.py").is_file() for folder in mapped.values())
 
 
@@ -77,8 +84,9 @@ def test_wheel_works_outside_the_checkout(tmp_path):
     wheel = next((tmp_path / "dist").glob("milpdesign-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     for name in ("catalogs/battery.csv", "catalogs/actuation.csv", "catalogs/sensing.csv",
-                 *(f"studies/cs{i}.toml" for i in range(1, 5))):
+                 *(f"studies/cs{i}.toml" for i in range(1, 5)), "studies/quick.toml", "studies/harbour.geojson"):
         assert f"milpdesign/data/{name}" in names
+    assert "milpdesign/report/assets/explore.html" in names
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
                    check=True, capture_output=True)
