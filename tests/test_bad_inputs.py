@@ -236,7 +236,7 @@ STUDY_CASES = [
     (("ground = 1 }", "ground = 1, boat = 1 }"),
      ["key 'fleet.max_per_type', field 'boat'", "robot type 'boat' is not in the catalog"]),
     (("max_total = 3", "max_total = 0"), ["key 'fleet', field 'max_total'", "[1, 1000]"]),
-    (("max_total = 3", "max_total = true"), ["key 'fleet', field 'max_total'", "must be a number, got True"]),
+    (("max_total = 3", "max_total = true"), ["key 'fleet', field 'max_total'", "must be a number (an integer), got True"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 1000, aerial_l = 1000, ground = 1000", "max_total = 3", ""),
      ["key 'fleet', field 'max_per_type'", "up to 3000 robots", f"limit of {MAX_ROBOTS_PER_FLEET}", "--force"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 30, aerial_l = 30, ground = 30", "max_total = 3", ""),

@@ -116,7 +116,7 @@ BAD_MAPS = [
     ('boundary = [[0, 0], [100, 0], [100, 100], [0, 100]]\n[[maps.no_go]]\n'
      'polygon = [[0, 0], [100, 0], [100, 100], [0, 100]]\nblocks = ["ground"]', "maps[0].no_go", "no free area for ground"),
     ('boundary = [[0, 0], [100, 0], [100, 100], [0, 100]]\n[[maps.no_go]]\n'
-     'polygon = [[0, 0], [10, 0], [10, 10]]\nblocks = ["boat"]', "maps[0].no_go[0].blocks", "unknown robot kind 'boat'"),
+     'polygon = [[0, 0], [10, 0], [10, 10]]\nblocks = ["boat"]', "maps[0].no_go[0]/blocks[0]", "unknown robot kind 'boat'"),
     ('geojson = "missing.geojson"', "maps[0].geojson", "cannot read"),
     ('geojson = "bad.geojson"', "maps[0].geojson", "not valid JSON"),
     ('geojson = "degrees.geojson"', "maps[0].geojson", "metres"),
@@ -134,7 +134,7 @@ def test_bad_geometry_is_one_line_naming_map_and_field(tmp_path, body, field, wo
     with pytest.raises(InputError) as info:
         study_with(tmp_path, f'[[maps]]\nname = "harbour"\n{body}\n')
     message = str(info.value)
-    key, _, sub = field.partition(".")
+    key, _, sub = field.partition("/") if "/" in field else field.partition(".")  # "/": the schema's key form
     assert "\n" not in message and f"key '{key}', field '{sub}'" in message and "map 'harbour'" in message
     assert words in message
 

@@ -48,7 +48,6 @@ whose module masses already reach ``m_max_kg`` could carry no battery and is ref
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -56,7 +55,8 @@ from simulation.model import ROBOT_KINDS, RobotSpec, robot_kind
 
 from milpdesign.model.bundled import CATALOG_DIR
 from milpdesign.model.errors import InputError
-from milpdesign.model.validation import Range, csv_number, read_csv, show
+from milpdesign.model.limits import CATALOG_RANGES, MAX_CATALOG_BYTES, MODULE_NAME, TYPE_NAME
+from milpdesign.model.validation import csv_number, read_csv, show
 
 DEFAULT_CATALOG_DIR = CATALOG_DIR  # the paper's tables, bundled
 # The paper's robot types, in the paper's order: the bundled catalog's types, and the order of
@@ -105,17 +105,7 @@ class SensingModule:
     mass_kg: float
 
 
-# The ranges of the module docstring, per numeric column (cost_usd and mass_kg alike in both files).
-RANGES = {
-    "rho_wh_per_kg": Range(1, 1000, "Wh/kg"), "alpha_wh_per_usd": Range(0.01, 100, "Wh/USD"),
-    "v_max_mps": Range(0.1, 100, "m/s"), "a_lat_max_mps2": Range(0.01, 100, "m/s^2"),
-    "a_lon_max_mps2": Range(0.01, 100, "m/s^2"), "r_turn_m": Range(0.01, 1000, "m"),
-    "turn_rate_max_radps": Range(0.01, 100, "rad/s"), "c_vel_ws2_per_m2": Range(0, 1000, "W s^2/m^2"),
-    "c_acc_ws2_per_m": Range(0, 1000, "W s^2/m"), "m_max_kg": Range(0, 10_000, "kg", low_open=True),
-    "p_idle_w": Range(0, 100_000, "W"), "cost_usd": Range(0, 10_000_000, "USD"), "mass_kg": Range(0, 10_000, "kg"),
-    "sensing_radius_m": Range(1, 10_000, "m"), "lambda_base_per_s": Range(0, 100, "1/s"),
-    "sigma_d_m": Range(0.01, 10_000, "m"), "beta_v_s_per_m": Range(0, 100, "s/m"), "p_req_w": Range(0, 100_000, "W"),
-}
+RANGES = CATALOG_RANGES  # the ranges of the module docstring, per numeric column
 _CHOICES = {"path_type": PATH_TYPES, "kind": ROBOT_KINDS}
 
 
@@ -167,7 +157,8 @@ class Catalog:
 def _read_rows(path: Path, cls) -> list:
     """Parse one CSV into ``cls`` instances, checking columns and every value."""
     rows = []
-    for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file", OPTIONAL_COLUMNS):
+    for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file", OPTIONAL_COLUMNS,
+                                    max_bytes=MAX_CATALOG_BYTES):
         values = {}
         for f in fields(cls):
             text = raw[f.name]
@@ -175,9 +166,12 @@ def _read_rows(path: Path, cls) -> list:
                 values[f.name] = csv_number(path, row_number, f.name, text, RANGES[f.name])
             elif f.name == "kind" and not text:
                 values[f.name] = robot_kind(values["robot_type"])
-            elif f.name == "robot_type" and not _TYPE_NAME.fullmatch(text):
+            elif f.name == "robot_type" and not TYPE_NAME.fullmatch(text):
                 raise InputError(path, f"bad robot type name {show(text)}: letters, digits and '_', starting with a "
-                                 "letter", row=row_number, field=f.name)
+                                 "letter, at most 40", row=row_number, field=f.name)
+            elif f.name in _MODULE_NAMES and text and not MODULE_NAME.fullmatch(text):
+                raise InputError(path, f"bad name {show(text)}: letters, digits, '_', '.' and '-', at most 40, so that "
+                                 "it reads back from fleet labels and file names", row=row_number, field=f.name)
             elif not text:
                 raise InputError(path, "empty value", row=row_number, field=f.name)
             elif f.name in _CHOICES and text not in _CHOICES[f.name]:
@@ -189,7 +183,19 @@ def _read_rows(path: Path, cls) -> list:
     return rows
 
 
-_TYPE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+_MODULE_NAMES = ("technology", "variant", "module")  # words of fleet labels and report tables
+
+
+def catalog_columns() -> list[tuple[str, str, str]]:
+    """(file, column, rule) of every catalog column, for docs/limits.md."""
+    rules = {"robot_type": f"`{TYPE_NAME.pattern}`", "path_type": " | ".join(PATH_TYPES),
+             "kind": " | ".join(ROBOT_KINDS) + " (optional; empty: from the name)",
+             **{n: f"`{MODULE_NAME.pattern}`" for n in _MODULE_NAMES}}
+    out = []
+    for file, cls in (("battery.csv", BatteryTech), ("actuation.csv", ActuationModule),
+                      ("sensing.csv", SensingModule)):
+        out += [(file, f.name, str(RANGES[f.name]) if f.name in RANGES else rules[f.name]) for f in fields(cls)]
+    return out
 
 
 def _reject_duplicates(path: Path, rows: list, key, field: str) -> None:

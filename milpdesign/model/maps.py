@@ -13,7 +13,8 @@ TOML form (coordinates in metres, every coordinate >= 0)::
 
 A rectangle (``width_m``, ``height_m``) may also carry ``starts``, ``holes`` and ``no_go``; it is
 then the boundary ``[0, W] x [0, H]``. Instead of ``boundary``/``holes``/``no_go``/``starts``, a
-map may give ``geojson = "area.geojson"`` (relative to the study file): a FeatureCollection (or
+map may give ``geojson = "area.geojson"`` (relative to the study file, and resolving, symbolic links
+followed, inside its folder or the folder named by ``--geojson-dir``): a FeatureCollection (or
 one Feature or geometry) in metres, whose Polygon (or one-part MultiPolygon) features without a
 ``no_go`` property form the area (exterior = boundary, interiors = holes); features whose
 properties hold ``"no_go": ["ground"]`` (a list of kinds) are no-go zones; Point features with
@@ -22,8 +23,11 @@ starts at (0, 0) (projected coordinates such as UTM would otherwise make the cov
 start hundreds of kilometres away); a ``crs`` naming a geographic system (degrees) is refused.
 
 Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are drawn uniformly
-from, the free area (boundary minus holes). Every check fails with one line naming the map and
-the field (:class:`~milpdesign.model.errors.InputError`).
+from, the free area (boundary minus holes): :func:`draw_targets`, which cannot loop. Types, ranges
+and keys are the schema's (:mod:`milpdesign.model.schema`, for TOML maps; GeoJSON structures are
+checked here), so every coordinate lies in ``[0, 100 km]`` and each side of the map's bounding box
+in the rectangle's ``[1 m, 100 km]`` on every path. Every check fails with one line naming the
+map and the field (:class:`~milpdesign.model.errors.InputError`).
 """
 from __future__ import annotations
 
@@ -40,9 +44,15 @@ from simulation.geometry import boundary_polygon, coverable_area, free_area
 from simulation.model import ROBOT_KINDS, MapSpec, NoGoZone
 
 from milpdesign.model.errors import InputError
+from milpdesign.model.limits import COORDINATE, MAP_SIDE, MAX_GEOJSON_BYTES, MAX_TARGETS
+from milpdesign.model.schema import SCHEMAS, check_table
+from milpdesign.model.validation import Table, read_bytes, show
 
 POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "geojson"}
-MAP_KEYS = {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"} | POLYGON_KEYS
+MAP_KEYS = set(SCHEMAS["maps"].keys())
+# Bounding-box rejection draws kept for the first batches (the draws of earlier versions, so the
+# run keys of stored polygon maps stay put); whatever is still missing comes from the triangulation.
+REJECTION_BATCHES = 8
 _GEOGRAPHIC_CRS = ("4326", "CRS84", "4258", "4269")
 _MIN_EXTENT_M = 1.0  # a GeoJSON area narrower than this, with coordinates within +-180, is in degrees
 
@@ -73,6 +83,10 @@ def _ring(w: _Where, value, field: str, what: str) -> tuple[tuple[float, float],
     if not isinstance(value, (list, tuple)) or len(value) == 0:
         raise w.error(field, f"{what} is empty")
     pts = [_point(w, p, f"{field}[{i}]") for i, p in enumerate(value)]
+    for x, y in pts:
+        problem = COORDINATE.problem(x) or COORDINATE.problem(y)
+        if problem:
+            raise w.error(field, f"{what}: coordinate {problem} (at ({x:g}, {y:g}))")
     if len(pts) > 1 and pts[0] == pts[-1]:
         pts = pts[:-1]  # a closed ring repeats its first point
     if len(pts) < 3:
@@ -91,11 +105,13 @@ def _ring(w: _Where, value, field: str, what: str) -> tuple[tuple[float, float],
 def _blocks(w: _Where, value, field: str) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [value]
-    if not isinstance(value, list) or not value:
+    if not isinstance(value, list) or not value or not all(isinstance(k, str) for k in value):
         raise w.error(field, f"blocks is a non-empty list of robot kinds ({', '.join(ROBOT_KINDS)}), got {value!r}")
     for kind in value:
         if kind not in ROBOT_KINDS:
             raise w.error(field, f"unknown robot kind {kind!r} in blocks; expected one of {', '.join(ROBOT_KINDS)}")
+        if value.count(kind) > 1:
+            raise w.error(field, f"robot kind {kind!r} is listed twice in blocks")
     return tuple(k for k in ROBOT_KINDS if k in value)
 
 
@@ -116,24 +132,63 @@ def _from_toml(w: _Where, raw: dict):
     return holes, tuple(zones), starts
 
 
-def _from_geojson(w: _Where, study_path, ref) -> tuple:
-    """(boundary, holes, zones, starts), shifted so the area's bounding box starts at the origin."""
-    if not isinstance(ref, str):
-        raise w.error("geojson", f"geojson is a file path, got {ref!r}")
-    file = Path(study_path).parent / ref
+def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None) -> Path:
+    """The GeoJSON file ``ref`` names, relative to the study file's folder; it must resolve
+    (symbolic links followed) inside that folder, or inside ``geojson_dir`` when given."""
+    folder = Path(study_path).parent
+    root = (Path(geojson_dir) if geojson_dir is not None else folder).resolve()
+    file = folder / ref
     try:
-        data = json.loads(file.read_text())
-    except OSError as exc:
-        raise w.error("geojson", f"cannot read {file}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise w.error("geojson", f"{file} is not valid JSON: {exc}") from None
+        resolved = file.resolve()
+    except (OSError, RuntimeError) as exc:  # a symlink loop
+        raise w.error("geojson", f"cannot resolve {file}: {exc}") from None
+    if not resolved.is_relative_to(root):
+        where = "the --geojson-dir folder" if geojson_dir is not None else "the study file's folder"
+        raise w.error("geojson", f"{ref!r} resolves to {resolved}, outside {where} {root}: move the file there, or "
+                      "name its folder with --geojson-dir")
+    return resolved
+
+
+def _geojson_polygon(w: _Where, file, where: str, geometry: dict):
+    """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
+    if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
+        raise w.error("geojson", f"{file}: {where} has no geometry object, got {show(geometry)}")
+
+    def finite(value, depth=0):
+        if depth > 4:
+            return False
+        if isinstance(value, list):
+            return all(finite(v, depth + 1) for v in value)
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+    if "coordinates" in geometry and not (isinstance(geometry["coordinates"], list)
+                                          and finite(geometry["coordinates"])):
+        raise w.error("geojson", f"{file}: {where} coordinates must be nested arrays of finite numbers")
+    try:
+        return shapely.geometry.shape(geometry)
+    except Exception as exc:  # shapely raises several types on malformed geometry
+        raise w.error("geojson", f"{file}: {where} has invalid geometry ({type(exc).__name__}: {exc})") from None
+
+
+def _from_geojson(w: _Where, file: Path) -> tuple:
+    """(boundary, holes, zones, starts), shifted so the area's bounding box starts at the origin."""
+    try:
+        data = json.loads(read_bytes(file, "a GeoJSON file", MAX_GEOJSON_BYTES).decode("utf-8-sig"))
+    except InputError as exc:
+        raise w.error("geojson", f"cannot read {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise w.error("geojson", f"{file} is not UTF-8 text (byte offset {exc.start})") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise w.error("geojson", f"{file} is not valid JSON: {str(exc) or 'nested too deeply'}") from None
     crs = json.dumps(data.get("crs", "")) if isinstance(data, dict) else ""
     if any(code in crs for code in _GEOGRAPHIC_CRS):
         raise w.error("geojson", f"{file}: coordinates must be in metres (a projected CRS), got crs {crs}")
-    if not isinstance(data, dict) or "type" not in data:
+    if not isinstance(data, dict) or not isinstance(data.get("type"), str):
         raise w.error("geojson", f"{file} is not a GeoJSON object")
     if data["type"] == "FeatureCollection":
         features = data.get("features", [])
+        if not isinstance(features, list):
+            raise w.error("geojson", f"{file}: features must be an array, got {show(features)}")
     elif data["type"] == "Feature":
         features = [data]
     else:
@@ -141,13 +196,14 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
     areas, zones, starts = [], [], []
     for i, feature in enumerate(features):
         where = f"geojson feature {i}"
-        try:
-            geometry = shapely.geometry.shape(feature["geometry"])
-        except Exception as exc:  # shapely raises several types on malformed geometry
-            raise w.error("geojson", f"{file}: {where} has invalid geometry ({exc})") from None
+        if not isinstance(feature, dict):
+            raise w.error("geojson", f"{file}: {where} must be an object, got {show(feature)}")
         props = feature.get("properties") or {}
+        if not isinstance(props, dict):
+            raise w.error("geojson", f"{file}: {where} properties must be an object, got {show(props)}")
+        geometry = _geojson_polygon(w, file, where, feature.get("geometry"))
         if geometry.geom_type == "Point":
-            if props.get("depot"):
+            if props.get("depot") is True:
                 starts.append((geometry.x, geometry.y))
             continue
         if geometry.geom_type == "MultiPolygon" and len(geometry.geoms) == 1:
@@ -155,6 +211,8 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
         if geometry.geom_type != "Polygon":
             raise w.error("geojson", f"{file}: {where} must be a Polygon (or one-part MultiPolygon), "
                           f"got {geometry.geom_type} with {len(getattr(geometry, 'geoms', [0]))} parts")
+        if geometry.is_empty:
+            raise w.error("geojson", f"{file}: {where} is an empty polygon")
         if "no_go" in props:
             zones.append((geometry, props["no_go"], i))
         else:
@@ -168,7 +226,7 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
                       "GeoJSON must be in metres (a projected CRS)")
 
     def shift(coords):
-        return [[x - x0, y - y0] for x, y in list(coords)[:-1]]
+        return [[x - x0, y - y0] for x, y, *_ in list(coords)[:-1]]
 
     boundary = _ring(w, shift(area.exterior.coords), "geojson", "boundary")
     holes = tuple(_ring(w, shift(r.coords), "geojson", f"hole {k}") for k, r in enumerate(area.interiors))
@@ -180,9 +238,13 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
 def _check_geometry(w: _Where, world: MapSpec, from_geojson: bool) -> None:
     field = (lambda f: "geojson") if from_geojson else (lambda f: f)
     outer = boundary_polygon(world)
-    min_x, min_y = outer.bounds[:2]
+    min_x, min_y, max_x, max_y = outer.bounds
     if min_x < 0 or min_y < 0:
         raise w.error(field("boundary"), f"coordinates must be >= 0 m, got a corner at ({min_x:g}, {min_y:g})")
+    for side, extent in (("width", max_x - min_x), ("height", max_y - min_y)):
+        problem = MAP_SIDE.problem(extent, f"{extent:g}")
+        if problem:  # the rectangle's rule: a 0.5 m area would give a front at 0 s and 0 Wh
+            raise w.error(field("boundary"), f"the area's {side} {problem.replace('must be a number', 'must be')}")
     holes = [Polygon(h) for h in world.holes_xy]
     for i, hole in enumerate(holes):
         if not outer.contains(hole):
@@ -214,6 +276,10 @@ def _targets(w: _Where, world: MapSpec, raw: dict) -> tuple[tuple[float, float],
         raise w.error("targets", "give either targets or n_targets, not both")
     area = free_area(world)
     if "targets" in raw:
+        if not isinstance(raw["targets"], list):
+            raise w.error("targets", f"targets is an array of [x, y], got {show(raw['targets'])}")
+        if len(raw["targets"]) > MAX_TARGETS:
+            raise w.error("targets", f"{len(raw['targets'])} targets, more than the limit of {MAX_TARGETS}")
         out = []
         for i, xy in enumerate(raw["targets"]):
             x, y = _point(w, xy, f"targets[{i}]")
@@ -227,30 +293,58 @@ def _targets(w: _Where, world: MapSpec, raw: dict) -> tuple[tuple[float, float],
     for key, value in (("n_targets", n), ("target_seed", seed)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise w.error(key, f"must be a non-negative integer, got {value!r}")
-    # Uniform in the free area: rejection from its bounding box, batch by batch, in draw order.
+    if n > MAX_TARGETS:
+        raise w.error("n_targets", f"{n} targets, more than the limit of {MAX_TARGETS}")
+    return tuple((float(x), float(y)) for x, y in draw_targets(area, n, seed))
+
+
+def draw_targets(area, n: int, seed: int) -> np.ndarray:
+    """(n, 2) points uniform in ``area`` (a polygon or multipolygon of positive area), in a
+    bounded number of steps whatever its shape.
+
+    First up to REJECTION_BATCHES batches of ``max(n, 16)`` uniform draws from the bounding box,
+    keeping those inside (the draws of earlier versions: a stored map's targets, hence its run
+    keys, stay the same); a thin or sparse area, where rejection would run for ever, gets the rest
+    from its constrained Delaunay triangulation: a triangle chosen with probability proportional
+    to its area, then a uniform point in it (a reflected pair of uniforms). O(n + V log V).
+    """
     rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = area.bounds
     shapely.prepare(area)
     out = np.empty((0, 2))
-    while len(out) < n:
+    for _ in range(REJECTION_BATCHES):
+        if len(out) >= n:
+            return out[:n]
         batch = rng.uniform((x0, y0), (x1, y1), size=(max(n, 16), 2))
         out = np.vstack([out, batch[shapely.intersects_xy(area, batch[:, 0], batch[:, 1])]])
-    return tuple((float(x), float(y)) for x, y in out[:n])
+    if len(out) >= n:
+        return out[:n]
+    return np.vstack([out, _triangulation_draws(area, n - len(out), rng)])
 
 
-def parse_polygon_map(path, raw: dict, where: str) -> MapSpec:
+def _triangulation_draws(area, n: int, rng: np.random.Generator) -> np.ndarray:
+    parts = getattr(area, "geoms", [area])
+    triangles = [t for part in parts for t in shapely.constrained_delaunay_triangles(part).geoms]
+    corners = np.array([t.exterior.coords[:3] for t in triangles])  # (T, 3, 2)
+    areas = np.array([t.area for t in triangles])
+    pick = rng.choice(len(triangles), size=n, p=areas / areas.sum())
+    u, v = rng.uniform(size=(2, n))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    a, b, c = corners[pick, 0], corners[pick, 1], corners[pick, 2]
+    return a + u[:, None] * (b - a) + v[:, None] * (c - a)
+
+
+def parse_polygon_map(path, raw: dict, where: str, *, geojson_dir: Path | None = None) -> MapSpec:
     """A ``[[maps]]`` table with polygon keys as a validated MapSpec (see the module docstring).
 
     The map's box is ``[0, max x] x [0, max y]`` of its boundary (the evaluator's raster and the
-    planners' grids span it). Raises InputError naming the map and the field.
+    planners' grids span it). ``geojson_dir``: a folder a ``geojson`` file may lie in besides the
+    study file's. Raises InputError naming the map and the field.
     """
     name = str(raw.get("name", ""))
+    check_table(Table(Path(path), where, raw, f"map {name!r}"), SCHEMAS["maps"])  # keys, kinds, ranges
     w = _Where(path, where, name)
-    if not name:
-        raise w.error("name", "map needs a name")
-    bad = set(raw) - MAP_KEYS
-    if bad:
-        raise w.error(sorted(bad)[0], f"unknown key; expected one of {', '.join(sorted(MAP_KEYS))}")
     has_rect = "width_m" in raw or "height_m" in raw
     from_geojson = "geojson" in raw
     if from_geojson and (set(raw) & {"boundary", "holes", "no_go", "starts"} or has_rect):
@@ -258,7 +352,7 @@ def parse_polygon_map(path, raw: dict, where: str) -> MapSpec:
     if "boundary" in raw and has_rect:
         raise w.error("boundary", "give either boundary or width_m/height_m, not both")
     if from_geojson:
-        boundary, holes, zones, starts = _from_geojson(w, path, raw["geojson"])
+        boundary, holes, zones, starts = _from_geojson(w, geojson_file(w, path, raw["geojson"], geojson_dir))
     else:
         holes, zones, starts = _from_toml(w, raw)
         if "boundary" in raw:

@@ -65,7 +65,6 @@ measurements behind them below).
 from __future__ import annotations
 
 import itertools
-import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -80,8 +79,29 @@ from milpdesign.model.bundled import STUDY_DIR
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
+from milpdesign.model.limits import (
+    CELL,
+    DETECT_K,
+    DS,
+    DT,
+    FLEET_TOTAL,
+    FRACTION,
+    MAP_SIDE,
+    MAX_RASTER_CELLS,
+    MAX_ROBOTS_PER_FLEET,
+    MAX_RUNS,
+    MAX_STUDY_BYTES,
+    MAX_TARGETS,
+    RASTER_BYTES_PER_CELL,
+    ROBOT_COUNT,
+    SEED,
+    STUDY_NAME,
+    TARGET_COUNT,
+)
 from milpdesign.model.maps import is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
+from milpdesign.model.schema import check_study
+from milpdesign.model.text import slug
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -117,12 +137,8 @@ class SimulationSettings:
     seed: int = 0
 
 
-# Size limits, checked before any work starts (Study.check_size; the CLI's --force lifts them).
-# Measured on a 2-core machine (benchmarks/bench_size_limits.py prints the figures):
-MAX_RUNS = 20_000  # Case Study I: 1026 runs in 53 s wall; 20 000 such runs take about 17 min
-MAX_ROBOTS_PER_FLEET = 100  # a run costs ~linear in robots: 100 robots 0.6-1.9 s per run on 400 m x 800 m
-RASTER_BYTES_PER_CELL = 140  # peak memory of one run per coverage-raster cell (1.3 M - 20 M cells)
-MAX_RASTER_CELLS = 10_000_000  # ~1.3 GiB per run and worker (Case Study I: 80 000 cells)
+# Size limits, checked before any work starts (Study.check_size; the CLI's --force lifts them); their
+# values and the measurements behind them are in milpdesign.model.limits.
 
 
 @dataclass(frozen=True)
@@ -313,18 +329,8 @@ def max_fleet_robots(constraints: Constraints, catalog: Catalog) -> int:
 
 # --- parsing ---------------------------------------------------------------------------------
 
-_FLEET_KEYS = {"types", "max_per_type", "max_total", "fixed_actuation", "fixed_planner", "homogeneous"}
-# The ranges of the module docstring.
-MAP_SIDE = Range(1, 100_000, "m")
-MAX_TARGETS = 1000
-TARGET_COUNT = Range(0, MAX_TARGETS, integer=True)
-SEED = Range(0, 2**63 - 1, integer=True)
-ROBOT_COUNT = Range(0, 1000, integer=True)
-FRACTION = Range(0, 1, low_open=True)
-# A finer path step or time grid multiplies samples per run (a Case Study I robot: ~13 km of path).
-SIMULATION_RANGES = {"cell_m": Range(0, 100, "m", low_open=True), "dt_s": Range(0.1, 3600, "s"),
-                     "ds_m": Range(0.1, 100, "m"), "seed": SEED}
-_STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # it names the study's folder under reports/
+# The ranges of the module docstring (milpdesign.model.limits; docs/limits.md lists them all).
+SIMULATION_RANGES = {"cell_m": CELL, "dt_s": DT, "ds_m": DS, "seed": SEED}
 
 
 def _name(table: Table, field: str, default: str) -> str:
@@ -334,10 +340,9 @@ def _name(table: Table, field: str, default: str) -> str:
     return name
 
 
-def _parse_map(t: Table) -> MapSpec:
+def _parse_map(t: Table, geojson_dir: Path | None) -> MapSpec:
     if is_polygon_map(t.data):  # boundary, holes, no-go zones, depots or GeoJSON: milpdesign.model.maps
-        return parse_polygon_map(t.path, t.data, t.key)
-    t.check_keys({"name", "width_m", "height_m", "targets", "n_targets", "target_seed"})
+        return parse_polygon_map(t.path, t.data, t.key, geojson_dir=geojson_dir)
     name = _name(t, "name", None) if "name" in t else t.fail("name", "map needs a name")
     width = t.number("width_m", MAP_SIDE)
     height = t.number("height_m", MAP_SIDE)
@@ -371,7 +376,7 @@ def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constrai
         table = t.table("max_per_type")
         kw["max_per_type"] = {rt: table.number(rt, ROBOT_COUNT) for rt in table.data}
     if "max_total" in t:
-        kw["max_total"] = t.number("max_total", Range(1, ROBOT_COUNT.high, integer=True))
+        kw["max_total"] = t.number("max_total", FLEET_TOTAL)
     if "fixed_actuation" in t:
         table = t.table("fixed_actuation")
         kw["fixed_actuation"] = {rt: _name(table, rt, None) for rt in table.data}
@@ -397,7 +402,6 @@ def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constrai
 
 
 def _parse_requirement(t: Table, maps: dict) -> Requirement:
-    t.check_keys({"map", "coverage", "detect_k", "detect_delta"})
     map_name = t.string("map")
     if map_name not in maps:
         t.fail("map", f"unknown map {map_name!r}; defined maps: {', '.join(maps)}")
@@ -407,7 +411,7 @@ def _parse_requirement(t: Table, maps: dict) -> Requirement:
         t.fail("detect_k" if "detect_k" not in t else "detect_delta",
                "detection needs both detect_k and detect_delta")
     if "detect_k" in t:
-        k = t.number("detect_k", Range(1, MAX_TARGETS, integer=True))
+        k = t.number("detect_k", DETECT_K)
         n_targets = len(maps[map_name].targets_xy)
         if k > n_targets:
             t.fail("detect_k", f"detect_k = {k} but map {map_name} has {n_targets} targets")
@@ -419,8 +423,11 @@ def _parse_requirement(t: Table, maps: dict) -> Requirement:
     return Requirement(map_name, coverage, k, delta)
 
 
-def load_study(path_or_name: Path | str) -> Study:
+def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = None) -> Study:
     """Parse and validate a study file; ``cs1``..``cs4`` name the bundled studies.
+
+    A map's ``geojson`` file must lie inside the study file's folder, or inside ``geojson_dir``
+    when given (the CLI's ``--geojson-dir``): a study file never reads files elsewhere.
 
     Catalog-dependent checks (robot types and variants the catalog has, the size limits) need
     the catalog: :meth:`Study.check` and :meth:`Study.check_size`.
@@ -432,13 +439,13 @@ def load_study(path_or_name: Path | str) -> Study:
         raise InputError(path, "study file not found (give a path or one of: "
                          f"{', '.join(p.stem for p in sorted(STUDY_DIR.glob('*.toml')))})")
     try:
-        raw = tomllib.loads(read_text(path, "a study file (TOML)"))
+        raw = tomllib.loads(read_text(path, "a study file (TOML)", MAX_STUDY_BYTES))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"not valid TOML: {exc}") from None
     top = Table(path, None, raw)
-    top.check_keys({"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation"})
+    check_study(top)  # every key known and of its kind and range (milpdesign.model.schema)
     name = top.string("name", path.stem)
-    if not _STUDY_NAME.fullmatch(name):
+    if not STUDY_NAME.fullmatch(name):
         top.fail("name", f"{name!r} names the report folder: use letters, digits, '_', '-' and '.' only")
     title = top.string("title", path.stem)
     planners = top.array("planners", list(PLANNER_MODULES))
@@ -450,9 +457,13 @@ def load_study(path_or_name: Path | str) -> Study:
         top.fail("planners", f"empty: give at least one planner ({', '.join(PLANNER_MODULES)})")
     maps = {}
     for m in top.tables("maps"):
-        spec = _parse_map(m)
+        spec = _parse_map(m, None if geojson_dir is None else Path(geojson_dir))
         if spec.name in maps:
             m.fail("name", f"duplicate map name {spec.name!r}")
+        clash = next((other for other in maps if slug(other) == slug(spec.name)), None)
+        if clash is not None:
+            m.fail("name", f"map names {clash!r} and {spec.name!r} give the same file name "
+                   f"({slug(spec.name)!r}): rename one")
         maps[spec.name] = spec
     if not maps:
         top.fail("maps", "no [[maps]] defined")
@@ -460,11 +471,9 @@ def load_study(path_or_name: Path | str) -> Study:
         top.fail("fleet", "no [fleet] table: the design space needs limits, e.g. [fleet] with max_per_type = "
                  "{ aerial_m = 3, aerial_l = 3, ground = 3 } and/or max_total = 9")
     fleet = top.table("fleet")
-    fleet.check_keys(_FLEET_KEYS)
     constraints = _parse_constraints(fleet, None, planners)
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
-        t.check_keys({"name", "requirements"})
         task_name = _name(t, "name", f"task{i + 1}")
         if task_name in (x.name for x in tasks):
             t.fail("name", f"duplicate task name {task_name!r}")
@@ -476,14 +485,12 @@ def load_study(path_or_name: Path | str) -> Study:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
     for i, c in enumerate(top.tables("comparisons")):
-        c.check_keys(_FLEET_KEYS | {"name"})
         label = _name(c, "name", f"comparison{i + 1}")
         if label in (x.name for x in (*tasks, *comparisons)):
             c.fail("name", f"{label!r} is already the name of a task or comparison")
         body = Table(c.path, c.key, {k: v for k, v in c.data.items() if k != "name"})
         comparisons.append(Comparison(label, _parse_constraints(body, constraints, planners)))
     sim = top.table("simulation", {})
-    sim.check_keys(set(SIMULATION_RANGES))
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),

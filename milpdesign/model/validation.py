@@ -6,6 +6,8 @@ or the key (TOML) and the field::
     actuation.csv, row 3, field 'v_max_mps': must be in (0, 100] m/s, got 1e+308
     cs1.toml, key 'fleet.max_per_type', field 'ground': must be an integer, got '3'
 
+- Files (:func:`read_bytes`): a regular file (a device, pipe or socket is refused before it is
+  opened), at most a stated size (:mod:`milpdesign.model.limits`).
 - Text (:func:`read_text`): read as bytes and decoded as UTF-8; a leading byte-order mark is
   dropped (editors on Windows write one); any other encoding is refused with the byte offset,
   line and column of the first undecodable byte.
@@ -18,14 +20,17 @@ or the key (TOML) and the field::
   booleans as booleans (``"false"`` is refused, and ``true`` is not the number 1), numbers
   within a stated :class:`Range`.
 
-A schema library (pydantic) was considered: its messages would still need rewriting into this
-one-line form, and it covers neither the CSV layer nor the byte-level decoding, so the one
-validator here stays hand-written.
+Which keys a study table has and of which kind is declared once in :mod:`milpdesign.model.schema`
+(it says why this layer, made table-driven, rather than pydantic); the limits are in
+:mod:`milpdesign.model.limits`.
 """
 from __future__ import annotations
 
 import csv
 import io
+import os
+import stat
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, Sequence
@@ -68,24 +73,48 @@ class Range:
         if not (above_low and value <= self.high):
             kind = "an integer" if self.integer else "a number"
             return f"must be {kind} in {self}, got {shown}"
+        if value != 0 and abs(value) < sys.float_info.min:
+            return f"must be a normal number, got the subnormal {shown} (too close to 0 to compute with)"
         if self.integer and value != int(value):
             return f"must be an integer, got {shown}"
         return None
 
 
-def read_text(path: Path | str, what: str) -> str:
-    """The UTF-8 text of ``path`` (BOM dropped); ``what`` names the file in messages."""
+def read_bytes(path: Path | str, what: str, max_bytes: int) -> bytes:
+    """The bytes of ``path``, which must be a regular file (not a folder, device, pipe or socket:
+    reading those can block forever or never end) of at most ``max_bytes``."""
     path = Path(path)
-    if path.is_dir():
-        raise InputError(path, f"is a folder, expected {what}")
-    if not path.exists():
-        raise InputError(path, f"{what} not found")
-    if not path.is_file():
-        raise InputError(path, f"is not a regular file, expected {what}")
     try:
-        data = path.read_bytes()
+        st = path.stat()
+    except FileNotFoundError:
+        raise InputError(path, f"{what} not found") from None
     except OSError as exc:
         raise InputError(path, f"cannot read {what}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(path, f"is a folder, expected {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(path, f"is not a regular file (a device, pipe or socket), expected {what}")
+    if st.st_size > max_bytes:
+        raise InputError(path, f"{st.st_size:,} bytes, more than the limit of {max_bytes:,} for {what}")
+    try:
+        # O_NONBLOCK: had the file been swapped for a pipe since stat(), open would not block
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise InputError(path, f"is not a regular file, expected {what}")
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise InputError(path, f"cannot read {what}: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:
+        raise InputError(path, f"more than the limit of {max_bytes:,} bytes for {what}")
+    return data
+
+
+def read_text(path: Path | str, what: str, max_bytes: int) -> str:
+    """The UTF-8 text of ``path`` (BOM dropped), a regular file of at most ``max_bytes``;
+    ``what`` names the file in messages."""
+    path = Path(path)
+    data = read_bytes(path, what, max_bytes)
     skip = len(_BOM) if data.startswith(_BOM) else 0
     try:
         return data[skip:].decode("utf-8")
@@ -97,12 +126,12 @@ def read_text(path: Path | str, what: str) -> str:
                          f"column {column}) is not valid UTF-8; save the file as UTF-8") from None
 
 
-def read_csv(path: Path | str, columns: Sequence[str], what: str,
-             optional: Sequence[str] = ()) -> list[tuple[int, dict[str, str]]]:
+def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequence[str] = (), *,
+             max_bytes: int) -> list[tuple[int, dict[str, str]]]:
     """(row number, {column: stripped text}) for every data row of a CSV with exactly ``columns``;
     those in ``optional`` may be absent (then read as empty text)."""
     path = Path(path)
-    reader = csv.reader(io.StringIO(read_text(path, what), newline=""), strict=True)
+    reader = csv.reader(io.StringIO(read_text(path, what, max_bytes), newline=""), strict=True)
     try:
         header = next((r for r in reader if any(c.strip() for c in r)), None)
         if header is None:
@@ -167,9 +196,10 @@ class Table:
     path: Path
     key: str | None
     data: dict
+    label: str | None = None  # what the table is, prefixed to messages ("map 'harbour'")
 
     def fail(self, field: str | None, message: str) -> NoReturn:
-        raise InputError(self.path, message, key=self.key, field=field)
+        raise InputError(self.path, f"{self.label}: {message}" if self.label else message, key=self.key, field=field)
 
     def _sub(self, field: str) -> str:
         return f"{self.key}.{field}" if self.key else field
@@ -195,7 +225,9 @@ class Table:
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(field, f"must be a number, got {show(value)}")
+            self.fail(field, f"must be {'an integer' if rng.integer else 'a number'}, got {show(value)}")
+        if rng.integer and not isinstance(value, int):  # TOML 3.0 is a float: no silent float -> int
+            self.fail(field, f"must be an integer (written without a decimal point), got {show(value)}")
         problem = rng.problem(value)
         if problem:
             self.fail(field, problem)
@@ -235,7 +267,7 @@ class Table:
         if not isinstance(value, dict):
             self.fail(field, f"must be a table (e.g. {field} = {{ key = value }} or [{self._sub(field)}]), "
                       f"got {show(value)}")
-        return Table(self.path, self._sub(field), value)
+        return Table(self.path, self._sub(field), value, self.label)
 
     def tables(self, field: str) -> list[Table]:
         """An array of tables (``[[field]]`` or ``field = [{...}, ...]``); absent means empty."""
@@ -247,5 +279,5 @@ class Table:
         for i, item in enumerate(value):
             if not isinstance(item, dict):
                 self.fail(f"{field}[{i}]", f"must be a table {{ ... }}, got {show(item)}")
-            out.append(Table(self.path, f"{self._sub(field)}[{i}]", item))
+            out.append(Table(self.path, f"{self._sub(field)}[{i}]", item, self.label))
         return out
