@@ -62,6 +62,36 @@ def _path(text: str) -> Path:
     return Path(text)
 
 
+def cache_dir(text: str) -> Path:
+    """--cache: a results-store folder (it may not exist yet; a read-only one is read)."""
+    path = _path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a file, expected the results store's folder")
+    return path
+
+
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def scheduler(text: str) -> str:
+    """--scheduler: a Dask scheduler address ``[scheme://]host[:port]``, checked here so that a
+    malformed one is refused before Dask parses it."""
+    import urllib.parse
+    if not text.strip() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an address such as tcp://10.0.0.5:8786")
+    parts = urllib.parse.urlsplit(text if "://" in text else f"tcp://{text}")
+    if parts.scheme not in SCHEDULER_SCHEMES:
+        raise argparse.ArgumentTypeError(f"{text}: unknown scheme {parts.scheme!r}; use one of "
+                                         f"{', '.join(SCHEDULER_SCHEMES)}")
+    try:
+        port = parts.port
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text}: the port must be a number in 1..65535") from None
+    if not parts.hostname or port == 0 or parts.path not in ("", "/") or parts.query or parts.fragment:
+        raise argparse.ArgumentTypeError(f"{text}: expected [scheme://]host[:port], e.g. tcp://10.0.0.5:8786")
+    return text
+
+
 def input_dir(text: str) -> Path:
     """An existing folder to read from (e.g. --data)."""
     path = _path(text)

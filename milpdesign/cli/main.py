@@ -65,7 +65,7 @@ def _add_data(p):
 
 
 def _add_cache(p):
-    p.add_argument("--cache", type=Path, default=None, metavar="DIR",
+    p.add_argument("--cache", type=cli_args.cache_dir, default=None, metavar="DIR",
                    help="results store folder (default: $MILPDESIGN_CACHE, else ./.cache/milpdesign)")
 
 
@@ -90,7 +90,7 @@ def _add_objective_and_budgets(p):
 
 def _add_sim(p):
     p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", type=cli_args.scheduler, default=None, metavar="ADDRESS",
                    help="send runs to an existing Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--retry-failed", action="store_true", help="re-run runs recorded as failed")
     _add_force(p)
@@ -106,16 +106,34 @@ def _progress(args) -> bool:
 
 
 def _add_force(p):
+    """The options of every command that reads a study file: --force (size limits) and --geojson-dir."""
     p.add_argument("--force", action="store_true",
-                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells)")
+                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells, geometry)")
+    p.add_argument("--geojson-dir", type=cli_args.input_dir, default=None, metavar="DIR",
+                   help="a folder the study's geojson files may lie in (default: only the study file's folder)")
 
 
 def _study(args, name=None):
     """The study checked against the catalog and, unless --force, the size limits."""
     from milpdesign.model.study import load_study
-    study = load_study(name or args.study)
+    study = load_study(name or args.study, geojson_dir=getattr(args, "geojson_dir", None))
     study.check_size(_catalog(args), force=args.force)
     return study
+
+
+def _guard(args, study, files=(), trees=(), option="--out") -> None:
+    """Refuse outputs that would replace an input of this command (milpdesign.model.outputs)."""
+    from simulation.store import default_store_path
+
+    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
+    from milpdesign.model.outputs import check_outputs
+    from milpdesign.tables.store_access import cache_path
+    store = default_store_path(cache_path(getattr(args, "cache", None)))
+    catalog = Path(getattr(args, "data", None) or DEFAULT_CATALOG_DIR)
+    inputs = [(Path(study.path), "the study file"), *((Path(g), "the GeoJSON file") for g in study.sources),
+              *((catalog / n, "the catalog file") for n in ("battery.csv", "actuation.csv", "sensing.csv")),
+              *((store.with_name(store.name + s), "the results store") for s in ("", "-wal", "-shm"))]
+    check_outputs(inputs, files=[f for f in files if f is not None], trees=trees, option=option)
 
 
 def cmd_catalog(args) -> int:
@@ -153,12 +171,17 @@ def cmd_simulate(args) -> int:
 
 def cmd_table(args) -> int:
     from milpdesign.api import tables
-    from milpdesign.report import slug
-    found = tables(_study(args), _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    from milpdesign.model.text import csv_safe_frame, unique_slugs
+    study = _study(args)
+    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    words = unique_slugs(found)
+    outs = {name: args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{words[name]}.csv")
+            for name in found} if args.out else {}
+    _guard(args, study, files=outs.values())
     for name, table in found.items():
         if args.out:
-            out = args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{slug(name)}.csv")
-            table.to_csv(out, index=False)
+            out = outs[name]
+            csv_safe_frame(table).to_csv(out, index=False)
             print(f"{name}: {len(table)} rows, {int(table['feasible'].sum())} feasible -> {out}")
         else:
             print(f"# {name}\n{table.to_string(index=False)}")
@@ -167,14 +190,18 @@ def cmd_table(args) -> int:
 
 def cmd_solve(args) -> int:
     from milpdesign.api import solve
-    from milpdesign.report import slug
+    from milpdesign.model.text import unique_slugs
     catalog = _catalog(args)
-    result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+    study = _study(args)
+    result = solve(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
                    cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
     fronts = result.all_fronts
     if args.out is not None:
+        words = unique_slugs(fronts)
+        targets = {label: args.out if len(fronts) == 1 else args.out / words[label] for label in fronts}
+        _guard(args, study, files=[t / n for t in targets.values() for n in ("front.csv", "front.json")])
         for label, front in fronts.items():
-            target = args.out if len(fronts) == 1 else args.out / slug(label)
+            target = targets[label]
             front.write(target, catalog)
             log.info("wrote %s and front.json", target / "front.csv")
     if args.json:
@@ -241,7 +268,9 @@ def _query_maximize(args, study, catalog, budgets) -> int:
 
 def cmd_run(args) -> int:
     from milpdesign.api.jobs import run_study
-    outcome = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
+    study = _study(args)
+    _guard_reports(args, study)
+    outcome = run_study(study, _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
                         progress=_progress(args))
     print(_run_summary(outcome))
@@ -251,16 +280,23 @@ def cmd_run(args) -> int:
 def cmd_report(args) -> int:
     from milpdesign.api.jobs import ALL_STUDIES, report_studies
     for name in ALL_STUDIES if args.study == "all" else (args.study,):
-        _study(args, name)
+        _guard_reports(args, _study(args, name))
     outcomes, index = report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
                                      workers=args.workers, progress=_progress(args))
     print("\n\n".join([_run_summary(o) for o in outcomes] + ([f"index: {index}"] if index else [])))
     return 0
 
 
+def _guard_reports(args, study) -> None:
+    from milpdesign.report.study_report import PLOTLY_JS
+    _guard(args, study, files=[args.reports / PLOTLY_JS, args.reports / "index.md"],
+           trees=[args.reports / study.name], option="--reports")
+
+
 def cmd_plot_trajectory(args) -> int:
     from milpdesign.report.examples import plot_example_trajectory
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.out])
     out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
@@ -269,6 +305,7 @@ def cmd_plot_trajectory(args) -> int:
 def cmd_plot_plan(args) -> int:
     from milpdesign.report.examples import plot_planner_comparison
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.out])
     out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
@@ -312,7 +349,9 @@ def cmd_store(args) -> int:
 
 def cmd_explore(args) -> int:
     from milpdesign.report.explore import explore
-    out = explore(_study(args), _catalog(args), cache_dir=args.cache, task=args.task,
+    study = _study(args)
+    _guard(args, study, files=[args.out, args.plotly_js])
+    out = explore(study, _catalog(args), cache_dir=args.cache, task=args.task,
                   coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
     print(f"wrote {out}")
     return 0
@@ -321,6 +360,7 @@ def cmd_explore(args) -> int:
 def cmd_trajectory(args) -> int:
     from milpdesign.decisions.trajectory import run_trajectories, write_trajectory_csv
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.csv], option="--csv")
     run = run_trajectories(study, catalog, args.planner, _catalog_fleet(args, study, catalog), args.map)
     out = write_trajectory_csv(run, args.csv)
     print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
@@ -334,6 +374,7 @@ def cmd_phase(args) -> int:
     from milpdesign.report.phase_report import write_phase_diagram
     from milpdesign.tables.store_access import select_task
     study = _study(args)
+    _guard(args, study, files=[args.out / n for n in ("phase.csv", "phase.png", "README.md")])
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     diagram = phase(study, _catalog(args), axes=[Axis.parse(v) for v in args.vary],
                     task=select_task(study, args.task), minimize=args.minimize, budgets=budgets,
@@ -420,7 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "explore", "interactive offline HTML page of a study's fronts (hover, filters, layers)")
     _add_query(p)
     p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html")
-    p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
+    p.add_argument("--plotly-js", type=cli_args.output_file, default=None, metavar="FILE.js",
                    help="write plotly.js here once and reference it (default: inline it in the page)")
     p.set_defaults(func=cmd_explore)
 
@@ -443,7 +484,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("check", "salvage"),
                    help="check: full integrity check and decode of every record (read-only); "
                         "salvage: copy every readable run into a new store (--out)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="salvage: new store folder (default: the cache folder's name + '-salvaged')")
     _add_cache(p)
     p.set_defaults(func=cmd_store)

@@ -26,6 +26,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
+from milpdesign.model.text import csv_cell
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
@@ -72,5 +73,5 @@ def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(COLUMNS)
-        writer.writerows(run.rows())
+        writer.writerows([csv_cell(v) for v in row] for row in run.rows())
     return path

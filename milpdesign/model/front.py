@@ -18,6 +18,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives, nondominated_mask
 from milpdesign.model.resources import design_robot
+from milpdesign.model.text import csv_safe_frame
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class Front:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         csv_path, json_path = out_dir / "front.csv", out_dir / "front.json"
-        self.to_frame(catalog.robot_types).to_csv(csv_path, index=False, float_format="%.6f")
+        csv_safe_frame(self.to_frame(catalog.robot_types)).to_csv(csv_path, index=False, float_format="%.6f")
         json_path.write_text(json.dumps(self.to_json(catalog), indent=2) + "\n")
         return csv_path, json_path
 

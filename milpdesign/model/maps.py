@@ -149,6 +149,11 @@ def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None) -> P
     return resolved
 
 
+def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Path:
+    """The resolved GeoJSON file of a (valid) ``[[maps]]`` table with a ``geojson`` key."""
+    return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw["geojson"], geojson_dir)
+
+
 def _geojson_polygon(w: _Where, file, where: str, geometry: dict):
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):

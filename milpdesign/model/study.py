@@ -59,8 +59,9 @@ An empty design space (``planners = []``, ``types = []``, every maximum 0) is an
 catalog (Study.check): every robot type the fleet limits name must be in the catalog, and every
 ``fixed_actuation`` variant among its type's variants. Before any work (Study.check_size, the
 CLI's ``--force`` lifts it): at most MAX_RUNS runs (planner x fleet x task map), MAX_ROBOTS_PER_FLEET
-robots in any fleet and MAX_RASTER_CELLS coverage-raster cells per map (values and the
-measurements behind them below).
+robots in any fleet, MAX_RASTER_CELLS coverage-raster cells per map and the geometry budget
+(vertices, holes, zones, depots: milpdesign.model.budget); every value, with the measurement
+behind it, is in milpdesign.model.limits and docs/limits.md.
 """
 from __future__ import annotations
 
@@ -75,6 +76,7 @@ from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
 
+from milpdesign.model.budget import check_geometry_budget
 from milpdesign.model.bundled import STUDY_DIR
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
@@ -98,7 +100,7 @@ from milpdesign.model.limits import (
     STUDY_NAME,
     TARGET_COUNT,
 )
-from milpdesign.model.maps import is_polygon_map, parse_polygon_map
+from milpdesign.model.maps import geojson_source, is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.text import slug
@@ -163,6 +165,7 @@ class Study:
     tasks: tuple[Task, ...]
     comparisons: tuple[Comparison, ...] = ()
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    sources: tuple[str, ...] = ()  # other files the study read (its maps' GeoJSON), resolved
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -223,6 +226,8 @@ class Study:
     def check_size(self, catalog: Catalog, force: bool = False) -> StudySize:
         """:meth:`size`, refusing (InputError with the numbers) a study beyond the size limits
         unless ``force``."""
+        if not force:
+            check_geometry_budget(self)  # before size(): it rasterises the maps
         size = self.size(catalog)
         if force:
             return size
@@ -455,7 +460,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     top.strings("planners")  # distinct
     if not planners:
         top.fail("planners", f"empty: give at least one planner ({', '.join(PLANNER_MODULES)})")
-    maps = {}
+    maps, sources = {}, []
     for m in top.tables("maps"):
         spec = _parse_map(m, None if geojson_dir is None else Path(geojson_dir))
         if spec.name in maps:
@@ -465,6 +470,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
             m.fail("name", f"map names {clash!r} and {spec.name!r} give the same file name "
                    f"({slug(spec.name)!r}): rename one")
         maps[spec.name] = spec
+        if "geojson" in m.data:
+            sources.append(str(geojson_source(path, m.data, None if geojson_dir is None else Path(geojson_dir))))
     if not maps:
         top.fail("maps", "no [[maps]] defined")
     if "fleet" not in top:
@@ -494,4 +501,5 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
-                 constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings)
+                 constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
+                 sources=tuple(sources))

@@ -20,7 +20,7 @@ import re
 _SLUG_RUN = re.compile(r"[^a-z0-9]+")
 # What can start markup mid-line (emphasis, code, links, images, tables, strikethrough, headings);
 # '<', '>' and '&' become entities. A name's own '(' or '.' cannot form a link once '[' is escaped.
-_MD_SPECIAL = re.compile(r"([\\`*_\[\]#|~$])")
+_MD_SPECIAL = re.compile(r"([\\`*\[\]#|~$]|(?<![A-Za-z0-9])_|_(?![A-Za-z0-9]))")  # intraword '_' is text
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from milpdesign.decisions.phase import Axis, PhaseDiagram, describe, phase
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.study import load_study
+from milpdesign.model.text import csv_safe_frame, md
 from milpdesign.report.phase_figure import plot_phase
 from milpdesign.tables.store_access import select_task
 
@@ -33,9 +34,9 @@ def write_phase_diagram(diagram: PhaseDiagram, out_dir) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {"csv": out_dir / "phase.csv", "figure": out_dir / "phase.png", "summary": out_dir / "README.md"}
-    diagram.to_frame().to_csv(paths["csv"], index=False, float_format="%.6g")
+    csv_safe_frame(diagram.to_frame()).to_csv(paths["csv"], index=False, float_format="%.6g")
     plot_phase(diagram, paths["figure"])
-    paths["summary"].write_text(f"# Phase diagram: {diagram.study}\n\n![phase diagram](phase.png)\n\n"
+    paths["summary"].write_text(f"# Phase diagram: {md(diagram.study)}\n\n![phase diagram](phase.png)\n\n"
                                 f"{describe(diagram)}\n")
     return paths
 

@@ -17,7 +17,9 @@ from simulation.planners import COVERAGE_MARGINS
 from milpdesign.decisions.indicators import indicator_table
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.front import FrontPoint
-from milpdesign.report import analysis as an, slug
+from milpdesign.model.outputs import atomic_folder
+from milpdesign.model.text import csv_safe_frame, md, md_code, slug, unique_slugs
+from milpdesign.report import analysis as an
 from milpdesign.report.detection_figure import plot_simulated_detections, simulate_detections
 from milpdesign.report.dual_figure import plot_reachable
 from milpdesign.report.examples import plot_example_trajectory, plot_planner_comparison
@@ -102,26 +104,43 @@ def _summary_lines(result) -> list[str]:
                else "DIFFERENCES: " + "; ".join(f"{k}: {v[:3]}" for k, v in result.cross_check.items() if v))]
 
 
+def report_folders(result) -> dict[str, str]:
+    """Sub-folder of the report per task after the first and per comparison: distinct slugs of
+    their names (a collision gets ``_2``, ...; the README's Files section says which is which)."""
+    first_task = result.study.tasks[0].name
+    return unique_slugs([*(t for t in result.fronts if t != first_task), *result.comparisons])
+
+
 def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     """Write README.md, figures, front files and the explorer page (``explore.html``, loading
-    ``plotly.min.js`` from ``out_dir``'s parent) for one study; return the README path."""
+    ``plotly.min.js`` from ``out_dir``'s parent) for one study; return the README path.
+
+    The folder is written atomically: into a temporary sibling (a copy of the old folder, so figures
+    drawn from unchanged inputs are kept), which then replaces ``out_dir`` by rename; an
+    interrupted report leaves the previous one whole."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_folder(out_dir) as scratch:
+        _write_study_report(result, catalog, scratch)
+    return out_dir / "README.md"
+
+
+def _write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     study = result.study
     first_task = study.tasks[0].name
+    folders = report_folders(result)
     main = result.fronts[first_task]
     main.write(out_dir, catalog)
     for task, table in result.tables.items():
-        table_dir = out_dir if task == first_task else out_dir / slug(task)
+        table_dir = out_dir if task == first_task else out_dir / folders[task]
         table_dir.mkdir(parents=True, exist_ok=True)
-        table.to_csv(table_dir / "design_table.csv", index=False, float_format="%.6f")
+        csv_safe_frame(table).to_csv(table_dir / "design_table.csv", index=False, float_format="%.6f")
     for label, front in {**{t: f for t, f in result.fronts.items() if t != first_task},
                          **result.comparisons}.items():
-        front.write(out_dir / slug(label), catalog)
+        front.write(out_dir / folders[label], catalog)
     summary = an.tradeoff_summary(main, result.tables[first_task], study, catalog)
-    lines = [f"# {study.title}", "",
-             f"Study file: `{Path(study.path).name}`. Maps: " + ", ".join(
-                 f"{m.name} ({m.width_m:g} m x {m.height_m:g} m" + (f", {len(m.targets_xy)} hidden targets)"
+    lines = [f"# {md(study.title)}", "",
+             f"Study file: {md_code(Path(study.path).name)}. Maps: " + ", ".join(
+                 f"{md(m.name)} ({m.width_m:g} m x {m.height_m:g} m" + (f", {len(m.targets_xy)} hidden targets)"
                                                                    if m.targets_xy else ")")
                  for m in study.maps.values()) + ". Planners: " + ", ".join(study.planners) + ".",
              "", *_summary_lines(result), "", *_explorer_lines(result, catalog, out_dir), ""]
@@ -138,7 +157,7 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
         lines += ["", *_section_detections(result, catalog, out_dir)]
     lines += ["", *_section_example(result, catalog, out_dir)]
     lines += ["", "## Files", "", "- `front.csv`, `front.json`: the co-design front"
-              + (f" for {first_task}" if len(study.tasks) > 1 else "")
+              + (f" for {md(first_task)}" if len(study.tasks) > 1 else "")
               + " (one row per nondominated design; the JSON adds per-robot cost and mass breakdowns)."]
     outside = summary.table_rows - summary.space_rows
     lines.append("- `design_table.csv`: every simulated planner x fleet of the study for "
@@ -150,9 +169,9 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
                     "The co-design front reads all of them" + (", each comparison the rows within its own limits."
                                                                if result.comparisons else ".")))
     for label in [t for t in result.fronts if t != first_task]:
-        lines.append(f"- `{slug(label)}/front.csv`, `.json`, `design_table.csv`: {label}.")
+        lines.append(f"- `{folders[label]}/front.csv`, `.json`, `design_table.csv`: {md(label)}.")
     for label in result.comparisons:
-        lines.append(f"- `{slug(label)}/front.csv`, `.json`: {label}.")
+        lines.append(f"- `{folders[label]}/front.csv`, `.json`: {md(label)}.")
     readme = out_dir / "README.md"
     text = "\n".join(lines) + "\n"
     readme.write_text(text)
@@ -184,7 +203,7 @@ def _section_tradeoffs(result, s: an.TradeoffSummary, catalog: Catalog, out_dir:
     c, f, k, q = s.picks.cheapest, s.picks.fastest, s.picks.knee, s.picks.near_fastest
     lines = ["## Design trade-offs", "",
              f"Of {count(s.space_rows, 'planner x fleet combination')} in the co-design space, {s.feasible_rows:,} "
-             f"{verb(s.feasible_rows, 'reaches', 'reach')} the task ({task}); {count(s.points, 'design')} "
+             f"{verb(s.feasible_rows, 'reaches', 'reach')} the task ({md(task)}); {count(s.points, 'design')} "
              f"{verb(s.points, 'is', 'are')} Pareto-optimal in (cost, energy, time). "
              + (f"They span costs {_span(s.cost_usd, 'USD')}, energies {_span(s.energy_wh, 'Wh')} and mission "
                 f"times {_span(s.time_s, 's')}. " if s.points > 1 else "")
@@ -245,7 +264,7 @@ def _coverage_stop_sentences(result) -> list[str]:
                 continue  # the stop costs this planner no row: nothing to explain
             counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
                                for c, q in above)
-            out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on map {map_name} (the study's "
+            out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on map {md(map_name)} (the study's "
                        f"largest required coverage there plus {COVERAGE_MARGINS[planner]:g}), so at a re-queried threshold above "
                        f"that, {planner}'s rows meet it only where their runs overshot the stop; the other planners "
                        f"plan to cover the whole map. {planner} rows feasible above the stop: {counts}.")
@@ -319,7 +338,7 @@ def _section_detections(result, catalog: Catalog, out_dir: Path) -> list[str]:
                       for j, d in enumerate(detections))
     lines = [f"## Detections on map {map_name}", "",
              f"The figure flies {design.fleet_label} with {design.planner} ({design.cost_usd:,.0f} USD), the knee of "
-             f"the front of {task.name}. It detects {n} of {count(len(detections), 'target')} with confidence "
+             f"the front of {md(task.name)}. It detects {n} of {count(len(detections), 'target')} with confidence "
              f"{req.detect_delta:g} during its run. Detection times, target by target: {items}."]
     if n >= k:
         kth = times[k - 1]
@@ -327,7 +346,7 @@ def _section_detections(result, catalog: Catalog, out_dir: Path) -> list[str]:
         lines[-1] += (f" The task asks for {k}; the {_ordinal(k)} detection, at {kth:,.0f} s, is "
                       + ("the design's mission time on the front." if agree else
                          f"not the design's mission time on the front ({design.time_s:,.0f} s)."))
-    lines += ["", _figure_block([(png.name, f"{design.planner} plan for {design.fleet_label} on {map_name}: "
+    lines += ["", _figure_block([(png.name, f"{design.planner} plan for {design.fleet_label} on {md(map_name)}: "
                                             "trajectories, targets with their detection times, and each target's "
                                             f"detection confidence over time against delta {req.detect_delta:g}.")])]
     return lines
@@ -346,27 +365,27 @@ def _section_comparisons(result, catalog: Catalog, out_dir: Path) -> list[str]:
     png = plot_front_projections(fronts, out_dir / "front_comparison.png", colour_by_planner=False,
                                  title="Co-design front against constrained design spaces")
     summaries = [an.comparison_summary(study, catalog, c, result.comparisons[c.name], co) for c in study.comparisons]
-    restricted = [s.name for s in summaries if s.restriction]
+    restricted = [md(s.name) for s in summaries if s.restriction]
     widened = [s for s in summaries if not s.restriction]
     lines = ["## Co-design against constrained design spaces", ""]
     if restricted:
         one = len(restricted) == 1
         lines.append(f"{'The comparison' if one else 'The comparisons'} {names(restricted)} "
-                     f"{verb(len(restricted), 'admits', 'admit')} only designs of the co-design space ({task}), so "
+                     f"{verb(len(restricted), 'admits', 'admit')} only designs of the co-design space ({md(task)}), so "
                      f"{'its front is' if one else 'their fronts are'} dominated by or equal to the co-design front "
                      f"({count(len(co.points), 'point')}) by construction.")
     for s in widened:
         extra = [count(s.fleets_outside, "fleet")] if s.fleets_outside else []
         extra += [f"the {verb(len(s.planners_outside), 'planner', 'planners')} {names(s.planners_outside)}"] \
             if s.planners_outside else []
-        lines.append(f"The comparison {s.name} also admits {names(extra)} outside the co-design space, so its "
+        lines.append(f"The comparison {md(s.name)} also admits {names(extra)} outside the co-design space, so its "
                      "front can dominate co-design points.")
     lines.append("")
     for s in summaries:
         if not s.points:
-            lines.append(f"- {capitalised(s.name)}: no feasible design.")
+            lines.append(f"- {md(capitalised(s.name))}: no feasible design.")
             continue
-        lines.append(f"- {capitalised(s.name)}: {count(s.points, 'point')}; {s.shared:,} "
+        lines.append(f"- {md(capitalised(s.name))}: {count(s.points, 'point')}; {s.shared:,} "
                      f"{verb(s.shared, 'is', 'are')} also co-design optimal and {s.dominated:,} "
                      f"{verb(s.dominated, 'is', 'are')} strictly dominated by co-design designs. "
                      + (f"Times {_span(s.time_s, 's')}, costs {_span(s.cost_usd, 'USD')}." if s.points > 1 else
@@ -418,13 +437,13 @@ def _section_tasks(result, out_dir: Path) -> list[str]:
     for m in study.maps.values():
         if m.targets_xy:
             ys = sorted(y for _, y in m.targets_xy)
-            lines += [f"Map {m.name} hides {count(len(ys), 'target')} (seeded, unknown to the planners) at "
+            lines += [f"Map {md(m.name)} hides {count(len(ys), 'target')} (seeded, unknown to the planners) at "
                       + ", ".join(f"({x:.0f}, {y:.0f})" for x, y in m.targets_xy) + " m. Robots start on its bottom "
                       f"edge (y = 0), so the targets are {', '.join(f'{y:.0f}' for y in ys)} m from the start line: "
                       "the nearest ones are found early by any fleet that sweeps from there.", ""]
     for t in tasks:
         f = fronts[t]
-        lines.append(f"- {capitalised(t)}: {count(len(f.points), 'Pareto-optimal design')}"
+        lines.append(f"- {md(capitalised(t))}: {count(len(f.points), 'Pareto-optimal design')}"
                      + (f", times {_span(an.span(f.points, 'time_s'), 's')}, costs "
                         f"{_span(an.span(f.points, 'cost_usd'), 'USD')}." if f.points else "."))
     t1, t2, last = tasks[0], tasks[1], tasks[-1]
@@ -435,15 +454,15 @@ def _section_tasks(result, out_dir: Path) -> list[str]:
                if an.combines_other_tasks(study.tasks) else "")
         if n:
             cut = listed(n, "design")
-            lines += ["", f"{count(n, 'design')} {verb(n, 'is', 'are')} Pareto-optimal only under {last} (under no "
+            lines += ["", f"{count(n, 'design')} {verb(n, 'is', 'are')} Pareto-optimal only under {md(last)} (under no "
                       f"other task).{why} " + (f"By cost, {cut}:" if cut else
                                                "It is:" if n == 1 else "They are, by cost:"), "",
                       markdown_table(design_frame(only[:LIST_LIMIT]))]
         else:
-            lines += ["", f"No design is Pareto-optimal only under {last}: every design on its front is also on "
+            lines += ["", f"No design is Pareto-optimal only under {md(last)}: every design on its front is also on "
                       "another task's front."]
     common, switched = an.fastest_planner_switches(result.tables[t1], result.tables[t2])
-    lines += ["", f"Of {count(common, 'fleet')} that can perform both {t1} and {t2}, {switched:,} "
+    lines += ["", f"Of {count(common, 'fleet')} that can perform both {md(t1)} and {md(t2)}, {switched:,} "
               f"{verb(switched, 'has', 'have')} a different fastest planner under each."]
     moves = an.front_planner_switches(fronts[t1], fronts[t2])
     items = "; ".join(f"{m.fleet.label} ({', '.join(m.first)} -> {', '.join(m.second)})"

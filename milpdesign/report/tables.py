@@ -6,6 +6,7 @@ from dataclasses import asdict
 import pandas as pd
 
 from milpdesign.model.catalog import Catalog
+from milpdesign.model.text import md
 
 
 def catalog_frames(catalog: Catalog) -> dict[str, pd.DataFrame]:
@@ -25,8 +26,8 @@ def catalog_tables(catalog: Catalog) -> str:
 def markdown_table(frame: pd.DataFrame, float_format: str = "{:,.1f}") -> str:
     """A GitHub-flavoured Markdown table (no extra dependency)."""
     def cell(v):
-        return float_format.format(v) if isinstance(v, float) else str(v)
-    header = "| " + " | ".join(map(str, frame.columns)) + " |"
+        return float_format.format(v) if isinstance(v, float) else md(v)
+    header = "| " + " | ".join(map(md, frame.columns)) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
     body = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join([header, rule, *body])
