@@ -41,6 +41,7 @@ from simulation.errors import SetupError, StoreError
 from simulation.optional import require
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
+from simulation.store.results import recovery_hint
 
 LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
 PARENT_POLL_S = 1.0  # pool workers check this often that their parent is alive
@@ -148,6 +149,12 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
         raise ValueError(f"workers must be >= 1, got {workers}")
     wall_start, started_at = time.perf_counter(), time.time()
     unique, todo, skipped, skipped_failed = pending_specs(specs, store, retry_failed=retry_failed)
+    pending = {s.key for s in todo}
+    damaged = store.undecodable(s.key for s in unique if s.key not in pending)
+    if damaged:  # stored, but unreadable: never count them as "already in the store"
+        key, why = next(iter(damaged.items()))
+        raise StoreError(f"{store.path}: {len(damaged)} of the {skipped} stored runs this batch needs do not decode "
+                         f"(e.g. run {key[:12]}: {why}); {recovery_hint(store.path)}")
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if scheduler is not None:
         backend = f"dask {scheduler}"

@@ -63,11 +63,9 @@ def _path(text: str) -> Path:
 
 
 def cache_dir(text: str) -> Path:
-    """--cache: a results-store folder (it may not exist yet; a read-only one is read)."""
-    path = _path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text}: is a file, expected the results store's folder")
-    return path
+    """--cache: a results-store folder, not empty text (which would mean the working folder); the
+    store itself refuses a file in its place (simulation.store)."""
+    return _path(text)
 
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")

@@ -135,13 +135,15 @@ def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) ->
                                n_curves):
             if not isinstance(item, int):
                 curves[item[1]] = item[2:]
-    copied = lost = 0
+    known = set(curves) | _indexed_keys(db)  # the runs the store holds, as far as any index still says
+    copied_keys, failed_keys = set(), set()
+    unreadable = 0
     with ResultStore(out) as dest:
         db_out = dest._writer()
         db_out.execute("BEGIN IMMEDIATE")
         for item in _read_rows(db, sql, upper):
             if isinstance(item, int):
-                lost += item
+                unreadable += item
                 continue
             try:
                 if v1:
@@ -155,12 +157,24 @@ def _salvage_rows(db: sqlite3.Connection, columns: set, src: Path, out: Path) ->
                 if result.key != key:
                     raise ValueError("key mismatch")
             except (sqlite3.DatabaseError, zlib.error, struct.error, ValueError, KeyError, TypeError, IndexError):
-                lost += 1
+                failed_keys.add(item[1] if isinstance(item[1], str) else object())
                 continue
             if version == SCHEMA_VERSION:  # verbatim: re-encoding would coarsen the curves again
                 dest._insert_row(item[1:], spec_blob, energy)
             else:
                 dest._insert(result, spec_json, written_at)
-            copied += 1
+            copied_keys.add(key)
         db_out.execute("COMMIT")
-    return copied, lost
+    # Lost runs, counted as runs: the keys an index or the curves table names that were not copied.
+    # Only when no index is readable at all does the count fall back to unreadable rowid batches.
+    lost = len((known | failed_keys) - copied_keys) if known else len(failed_keys) + unreadable
+    return len(copied_keys), lost
+
+
+def _indexed_keys(db: sqlite3.Connection) -> set:
+    """Keys readable from the runs table's primary-key index alone (it lives on its own pages)."""
+    try:
+        return {k for (k,) in db.execute("SELECT key FROM runs INDEXED BY sqlite_autoindex_runs_1")
+                if isinstance(k, str)}
+    except sqlite3.DatabaseError:
+        return set()

@@ -195,6 +195,7 @@ class ResultStore:
         self.readonly = readonly
         self._db: sqlite3.Connection | None = None
         self._writable = False
+        self._identity: tuple | None = None  # (device, inode) of the file the connection writes
         for parent in self.path.parents:
             if parent.exists():
                 if not parent.is_dir():
@@ -224,6 +225,7 @@ class ResultStore:
         if magic and magic != _SQLITE_MAGIC:
             raise StoreError(f"{path}: not a results store (no SQLite header); {recovery_hint(path)}")
         self._writable = (not self.readonly and os.access(path, os.W_OK) and os.access(path.parent, os.W_OK))
+        self._identity = _identity(path)
         try:
             if self._writable:
                 # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per run.
@@ -277,8 +279,14 @@ class ResultStore:
                                f"VALUES ('schema_version', '{SCHEMA_VERSION}'); COMMIT;")
 
     def _writer(self) -> sqlite3.Connection:
-        """The connection for writing, creating the store (and its folders) on first use."""
+        """The connection for writing, creating the store (and its folders) on first use. Every
+        write first checks that the file at ``path`` is still the one the connection writes (same
+        device and inode): SQLite would go on committing into a deleted or replaced file, and the
+        runs would be lost with nothing said."""
         if self._db is not None and self._writable:
+            if _identity(self.path) != self._identity:
+                raise StoreError(f"{self.path}: the store file was deleted or replaced while this command was writing "
+                                 "to it; the runs finished since are not stored: re-run the command to simulate them")
             return self._db
         if self.readonly or self._db is not None:
             raise StoreError(f"{self.path}: the store is read-only here (file or folder not writable); "
@@ -294,6 +302,7 @@ class ResultStore:
         self._db = sqlite3.connect(self._uri(mode="rwc"), uri=True, timeout=self.timeout_s, isolation_level=None)
         _use_wal(self._db)
         self._writable = True
+        self._identity = _identity(self.path)
         self._create_schema()
         return self._db
 
@@ -503,6 +512,24 @@ class ResultStore:
         """key -> error of every failed record."""
         return dict(self._rows("SELECT key, error FROM runs WHERE status = 'failed'"))
 
+    def undecodable(self, keys: Iterable[str]) -> dict:
+        """key -> why, for the given stored runs whose summary does not decode (a damaged record:
+        what ``milpdesign store check`` finds). Decodes in batches, one by one only in a batch that
+        fails; the decoded summaries are cached for the queries that follow."""
+        keys, bad = list(keys), {}
+        for chunk in _chunks(keys, 200):
+            try:
+                self.summaries(chunk)
+                continue
+            except StoreError:
+                pass
+            for key in chunk:
+                try:
+                    self.summaries([key])
+                except StoreError as exc:
+                    bad[key] = str(exc).split("(", 1)[-1].split(")", 1)[0]
+        return bad
+
     def integrity_ok(self) -> bool:
         return self._db is None or self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
@@ -519,6 +546,14 @@ def _open_readonly(path: Path, timeout_s: float) -> sqlite3.Connection:
         except sqlite3.OperationalError:
             db.close()
     raise sqlite3.OperationalError("unable to open the store read-only")
+
+
+def _identity(path: Path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino)
 
 
 def _chunks(items: list, size: int = 500):
