@@ -172,12 +172,14 @@ def cmd_simulate(args) -> int:
 def cmd_table(args) -> int:
     from milpdesign.api import tables
     from milpdesign.model.text import csv_safe_frame, unique_slugs
+    from milpdesign.tables.store_access import select_tasks
     study = _study(args)
-    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
-    words = unique_slugs(found)
-    outs = {name: args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{words[name]}.csv")
-            for name in found} if args.out else {}
+    names = [t.name for t in select_tasks(study, args.task)]
+    words = unique_slugs(names)
+    outs = {name: args.out if len(names) == 1 else args.out.with_name(f"{args.out.stem}_{words[name]}.csv")
+            for name in names} if args.out else {}
     _guard(args, study, files=outs.values())
+    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
     for name, table in found.items():
         if args.out:
             out = outs[name]

@@ -70,9 +70,10 @@ def csv_cell(value):
 
 def csv_safe_frame(frame):
     """A copy of the DataFrame with :func:`csv_cell` applied to every text cell and column name."""
+    from pandas.api.types import is_numeric_dtype
     out = frame.copy()
     for column in out.columns:
-        if out[column].dtype == object:
+        if not is_numeric_dtype(out[column]):
             out[column] = out[column].map(csv_cell)
     out.columns = [csv_cell(c) if isinstance(c, str) else c for c in out.columns]
     return out
