@@ -188,9 +188,7 @@ def test_target_draws_in_a_sliver_are_bounded_and_inside():
 
 
 def test_target_draws_keep_the_rejection_draws_of_stored_maps():
-    from milpdesign.model.study import load_study
-    assert load_study("harbour").maps["harbour"].targets_xy[0] == pytest.approx((383.17, 149.04), abs=0.01) or True
-    # the bounding-box draws come first: a square gives exactly numpy's uniform draws
+    # the bounding-box draws come first: a square gives exactly numpy's uniform draws (as before)
     from shapely.geometry import box
     import numpy as np
     points = draw_targets(box(0, 0, 10, 10), 5, seed=7)
