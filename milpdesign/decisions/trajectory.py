@@ -25,6 +25,7 @@ from simulation.run import RunSpec, execute_plan, plan_run
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
+from milpdesign.model.text import csv_cell
 from milpdesign.tables.design_table import study_run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
@@ -64,5 +65,5 @@ def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(COLUMNS)
-        writer.writerows(run.rows())
+        writer.writerows([csv_cell(v) for v in row] for row in run.rows())
     return path
