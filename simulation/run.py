@@ -2,7 +2,8 @@
 
 A :class:`RunSpec` holds everything that determines a run (map with its hidden targets, planner
 name, robots in fleet order, start positions, raster cell, exposure time step, path sampling step,
-planner seed). Its :attr:`RunSpec.key` is the SHA-256 of a canonical JSON of those values plus
+planner seed, and for a sampled mission its :class:`~simulation.scenarios.Scenario`: the speed,
+power and dropout perturbations the executor applies to the plan). Its :attr:`RunSpec.key` is the SHA-256 of a canonical JSON of those values plus
 :data:`simulation.SIMULATION_VERSION`, so equal specs share a key across processes and machines,
 and any change of input or of the simulation code version gives a new key.
 
@@ -50,6 +51,7 @@ from simulation.evaluator import Evaluation
 from simulation.geometry import GEOMETRY_VERSION, default_starts_xy
 from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, robot_kind
 from simulation.planners import PLANNER_VERSIONS
+from simulation.scenarios import Scenario
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -125,6 +127,9 @@ class RunSpec:
     ds_m: float = 1.0
     seed: int = 0
     coverage_target: float | None = None
+    # A sampled mission (simulation.scenarios): execution perturbations flown on the plan of
+    # ``starts_xy``. It enters the key only when set, so deterministic runs keep their keys.
+    scenario: Scenario | None = None
 
     def __post_init__(self):
         if not self.robots:
@@ -139,18 +144,22 @@ class RunSpec:
             raise ValueError(f"seed must be an integer, got {self.seed!r}")
         if self.coverage_target is not None and not 0.0 < self.coverage_target <= 1.0:
             raise ValueError(f"coverage_target must be in (0, 1], got {self.coverage_target!r}")
+        if self.scenario is not None and len(self.scenario.speed_factors) != len(self.robots):
+            raise ValueError(f"scenario {self.scenario.index} perturbs {len(self.scenario.speed_factors)} robots, "
+                             f"the run has {len(self.robots)}")
 
     @classmethod
     def build(cls, world: MapSpec, planner: str, robots: Sequence[RobotSpec], starts_xy=None, *,
               cell_m: float = 2.0, dt_s: float = 1.0, ds_m: float = 1.0, seed: int = 0,
-              coverage_target: float | None = None) -> RunSpec:
+              coverage_target: float | None = None, scenario: Scenario | None = None) -> RunSpec:
         """A spec from lists; ``starts_xy`` defaults to :func:`simulation.model.default_starts_xy`."""
         robots = tuple(robots)
         if starts_xy is None:
             starts_xy = default_starts_xy(world, len(robots))
         starts = tuple((float(x), float(y)) for x, y in starts_xy)
         target = None if coverage_target is None else float(coverage_target)
-        return cls(world, planner, robots, starts, float(cell_m), float(dt_s), float(ds_m), int(seed), target)
+        return cls(world, planner, robots, starts, float(cell_m), float(dt_s), float(ds_m), int(seed), target,
+                   scenario)
 
     def canonical(self) -> dict:
         """The JSON-ready content the key hashes: numbers as floats, robots as field dicts."""
@@ -167,6 +176,8 @@ class RunSpec:
             content["coverage_target"] = float(self.coverage_target)
         if self.planner in PLANNER_VERSIONS:
             content["planner_version"] = PLANNER_VERSIONS[self.planner]
+        if self.scenario is not None:
+            content["scenario"] = self.scenario.canonical()
         return content
 
     def canonical_json(self) -> str:
@@ -191,6 +202,17 @@ class RunSpec:
     def key(self) -> str:
         """SHA-256 (hex) of :meth:`canonical_json`, computed once per instance. O(size of the spec)."""
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+    @functools.cached_property
+    def plan_key(self) -> str:
+        """SHA-256 of what the planner reads (map geometry without the hidden targets, planner and
+        its version, robots, starts, seed, coverage target): runs with equal plan keys fly the same
+        plan, so a scenario that perturbs execution only reuses the nominal run's plan."""
+        content = self.canonical()
+        content["map"] = dict(content["map"], targets_xy=[])
+        for name in ("cell_m", "dt_s", "ds_m", "scenario"):
+            content.pop(name, None)
+        return hashlib.sha256(_dumps(content).encode()).hexdigest()
 
 
 # --------------------------------------------------------------------------------------------
@@ -327,8 +349,25 @@ def failed_result(spec: RunSpec, error: str, **partial) -> RunResult:
                      error=error, **partial)
 
 
+PLAN_MEMO_SIZE = 4  # plans kept per process: the runs of one plan arrive together (study order)
+_plans: dict = {}  # plan key -> Plan, most recent last
+
+
 def plan_run(spec: RunSpec) -> Plan:
-    """The planner stage of a run: one waypoint array per robot (checked)."""
+    """The planner stage of a run: one waypoint array per robot (checked). Plans are deterministic
+    in :attr:`RunSpec.plan_key`, so the last ``PLAN_MEMO_SIZE`` plans of this process are reused:
+    the scenarios of a run that only perturb execution skip the planner (the plan is read, never
+    modified, by the stages after it)."""
+    plan = _plans.pop(spec.plan_key, None)
+    if plan is None:
+        plan = _make_plan(spec)
+    _plans[spec.plan_key] = plan
+    while len(_plans) > PLAN_MEMO_SIZE:
+        del _plans[next(iter(_plans))]
+    return plan
+
+
+def _make_plan(spec: RunSpec) -> Plan:
     from simulation.planners import get_planner
     options = {} if spec.coverage_target is None else {"coverage_target": spec.coverage_target}
     plan = get_planner(spec.planner)(list(spec.robots), spec.world, list(spec.starts_xy), spec.seed, **options)
@@ -342,8 +381,32 @@ def execute_plan(spec: RunSpec, plan: Plan) -> list[Trajectory]:
     """The executor stage of a run: every robot's trajectory, in fleet order (deterministic, so
     the same spec gives the same trajectories the stored run was scored on)."""
     from simulation.executor import execute
-    return [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
-            for robot, start_xy, wp in zip(spec.robots, plan.launch_points(spec.starts_xy), plan.waypoints)]
+    trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
+                    for robot, start_xy, wp in zip(perturbed_robots(spec), plan.launch_points(spec.starts_xy),
+                                                   plan.waypoints)]
+    return trajectories if spec.scenario is None else perturb_trajectories(spec.scenario, trajectories)
+
+
+def perturbed_robots(spec: RunSpec) -> tuple[RobotSpec, ...]:
+    """The robots as they fly: the scenario's speed factor scales each top speed (the plan, made
+    with the catalog's speeds, is unchanged); the spec's own robots without a scenario."""
+    if spec.scenario is None:
+        return spec.robots
+    return tuple(dataclasses.replace(r, v_max_mps=r.v_max_mps * f) if f != 1.0 else r
+                 for r, f in zip(spec.robots, spec.scenario.speed_factors))
+
+
+def perturb_trajectories(scenario: Scenario, trajectories: list[Trajectory]) -> list[Trajectory]:
+    """Each robot's energy draw scaled by its power factor (the same motion costs more), then its
+    trajectory cut at its dropout time (the robot stops there and covers nothing after; the
+    others fly on as planned, no replanning)."""
+    from simulation.executor import truncate
+    out = []
+    for traj, power, dropout_s in zip(trajectories, scenario.power_factors, scenario.dropout_s):
+        if power != 1.0:
+            traj = dataclasses.replace(traj, energy_wh=traj.energy_wh * power)
+        out.append(truncate(traj, dropout_s) if dropout_s < traj.duration_s else traj)
+    return out
 
 
 def simulate(spec: RunSpec) -> RunResult:

@@ -57,22 +57,24 @@ def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
 
 
 def solve(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
-          cross_check=False, progress=False):
+          cross_check=False, progress=False, risk=None):
     """The study's fronts from the store (no simulation): a :class:`~milpdesign.decisions.study_fronts.StudyResult`
     whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
 
     ``solver``: milp, antichain or enumerate (same fronts); ``objectives``: 2 or 3 of
     cost_usd, energy_wh, time_s (default all three). Raises MissingResultsError when the store
     lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
+    ``risk=0.9``: fronts that meet each task in at least 90 % of the study's sampled missions
+    (``[uncertainty]``), each design rated in ``.risk``; without it a task's own ``risk`` applies.
     """
     from milpdesign.decisions.study_fronts import solve_study
     return solve_study(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
                        objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
-                       task=task, coverage=coverage, progress=progress)
+                       task=task, coverage=coverage, progress=progress, risk=risk)
 
 
 def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, max_time_s=None, task=None,
-          catalog=None, cache=None, coverage=None):
+          catalog=None, cache=None, coverage=None, risk=None):
     """The least-``minimize`` design of one task (default: the first) within the budgets, by one
     MILP solve: a :class:`~milpdesign.decisions.study_fronts.Design`. NoDesignError (with the reason) when none exists."""
     from milpdesign.decisions.study_fronts import query_study
@@ -80,7 +82,7 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     given = {"max_cost_usd": max_cost_usd, "max_energy_wh": max_energy_wh, "max_time_s": max_time_s}
     budgets = {b: given[b] for b in BUDGETS.values() if given[b] is not None}
     designs = query_study(study, _catalog(catalog), minimize=minimize, budgets=budgets, cache_dir=cache,
-                          task=1 if task is None else task, coverage=coverage)
+                          task=1 if task is None else task, coverage=coverage, risk=risk)
     return next(iter(designs.values()))
 
 

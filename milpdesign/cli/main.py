@@ -69,6 +69,12 @@ def _add_cache(p):
                    help="results store folder (default: $MILPDESIGN_CACHE, else ./.cache/milpdesign)")
 
 
+def _add_risk(p):
+    p.add_argument("--risk", type=cli_args.fraction, default=None, metavar="Q",
+                   help="meet each task in at least this fraction of the study's sampled missions "
+                        "([uncertainty]; default: a task's own risk, else the nominal run)")
+
+
 def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
@@ -168,9 +174,11 @@ def cmd_table(args) -> int:
 def cmd_solve(args) -> int:
     from milpdesign.api import solve
     from milpdesign.report import slug
+    from milpdesign.report.robust import risk_lines
     catalog = _catalog(args)
     result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
-                   cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
+                   cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args),
+                   risk=args.risk)
     fronts = result.all_fronts
     if args.out is not None:
         for label, front in fronts.items():
@@ -187,6 +195,8 @@ def cmd_solve(args) -> int:
         if label in result.cross_check:
             diffs = result.cross_check[label]
             print(f"cross-check {args.solver} vs {other}: " + ("identical" if not diffs else "\n  ".join(diffs)))
+        if label in result.risk:
+            print(risk_lines(result.risk[label], front))
     return 0
 
 
@@ -200,7 +210,7 @@ def cmd_query(args) -> int:
         return _query_maximize(args, study, catalog, budgets)
     tasks = [args.task] if args.task is not None else [t.name for t in study.tasks]
     designs = [query(study, args.minimize, task=t, catalog=catalog, cache=args.cache, coverage=args.coverage,
-                     **budgets) for t in tasks]
+                     risk=args.risk, **budgets) for t in tasks]
     if args.json:
         print(json.dumps({"study": study.name, "designs": [d.to_json(catalog) for d in designs]}, indent=2))
         return 0
@@ -389,12 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
     p.add_argument("--json", action="store_true", help="print every front as one JSON document")
+    _add_risk(p)
     p.set_defaults(func=cmd_solve)
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     _add_objective_and_budgets(p)
     p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
+    _add_risk(p)
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
                         "--max-time-s (and --max-energy-wh), read from the stored runs")
@@ -427,7 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "phase", "phase diagram: the optimal design's class over a grid of task parameters")
     p.add_argument("study", help="cs1..cs4 or a study TOML file")
     p.add_argument("--vary", action="append", required=True, metavar="PARAM=START:STOP:N",
-                   help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
+                   help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, risk, "
                         "max_time_s, max_cost_usd, max_energy_wh")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
     _add_objective_and_budgets(p)

@@ -16,6 +16,7 @@ from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
 from milpdesign.decisions.dual_query import reachable_coverage
+from milpdesign.decisions.robust import assess, tables_at_risk
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
 from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
@@ -24,7 +25,7 @@ from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
 from milpdesign.solvers import solve
 from milpdesign.tables.design_table import build_design_table, study_runs
-from milpdesign.tables.store_access import open_store, select_tasks, study_tables, with_coverage
+from milpdesign.tables.store_access import open_store, select_tasks, with_coverage
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +56,7 @@ class StudyResult:
     solver: str = "milp"
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
+    risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
 
     @property
     def all_fronts(self) -> dict:
@@ -64,8 +66,11 @@ class StudyResult:
     def to_json(self, catalog: Catalog | None = None) -> dict:
         """A JSON-ready dict: every front (``Front.to_json``) with its solve time and cross-check."""
         def entry(label, front):
-            return {**front.to_json(catalog), "solve_s": self.solve_s.get(label),
-                    "cross_check": self.cross_check.get(label)}
+            out = {**front.to_json(catalog), "solve_s": self.solve_s.get(label),
+                   "cross_check": self.cross_check.get(label)}
+            if label in self.risk:
+                out["risk"] = self.risk[label].to_json()
+            return out
         return {"study": self.study.name, "title": self.study.title, "solver": self.solver,
                 "objectives": list(self.objectives),
                 "fronts": {k: entry(k, f) for k, f in self.fronts.items()},
@@ -73,14 +78,16 @@ class StudyResult:
 
 
 def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp", objectives=OBJECTIVES,
-                cross_check=False, task=None, coverage=None, progress=False) -> StudyResult:
+                cross_check=False, task=None, coverage=None, progress=False, risk=None) -> StudyResult:
     """Every front of the study: one per task and, when the first task is among them, one per comparison.
 
     ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
     antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
+    ``risk`` (or a task's own ``risk``) solves on the study's sampled missions (decisions.robust);
+    ``StudyResult.risk`` then rates each front design over them.
     """
     objectives = check_objectives(objectives)
-    tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
+    tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
     jobs = [(name, table, study.constraints) for name, table in tables.items()]
     comparisons_posed = select_tasks(study, task)[0] is study.tasks[0]
     if comparisons_posed:
@@ -97,6 +104,9 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
             other = "antichain" if solver != "antichain" else "milp"
             result.cross_check[label] = fronts_equal(front, solve(problem, other, objectives))
         (result.fronts if i < len(tables) else result.comparisons)[label] = front
+        level = at_risk.get(label if i < len(tables) else next(iter(tables)))
+        if level is not None:
+            result.risk[label] = assess(front, level, catalog.robot_types)
     result.query_s = sum(result.solve_s.values())
     return result
 
@@ -118,11 +128,11 @@ class Design:
 
 
 def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict, cache_dir=None, task=None,
-                coverage=None) -> dict[str, Design]:
+                coverage=None, risk=None) -> dict[str, Design]:
     """Single MILP queries per task, e.g. the cheapest design with time_s <= 300.
 
     ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
-    the reason) when no design meets a task within the budgets.
+    the reason) when no design meets a task within the budgets. ``risk``: as in :func:`solve_study`.
     """
     from milpdesign.solvers.milp_model import DesignMILP
 
@@ -131,7 +141,8 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     if unknown:
         raise InputError("budgets", f"unknown budget {unknown[0]!r}; expected one of {', '.join(BUDGETS.values())}")
     designs = {}
-    for name, table in study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage).items():
+    tables, _ = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
+    for name, table in tables.items():
         problem = DesignProblem(table, catalog, study.constraints.with_budgets(**budgets))
         point = DesignMILP(problem).minimize(minimize)
         if point is None:

@@ -35,7 +35,8 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps. Sampled
+missions (``[uncertainty]``) and a task's ``risk`` level: see milpdesign.model.uncertainty.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
 bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
@@ -75,6 +76,7 @@ import numpy as np
 from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
+from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.bundled import STUDY_DIR
 from milpdesign.model.catalog import Catalog
@@ -82,6 +84,7 @@ from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.maps import is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
+from milpdesign.model.uncertainty import RISK, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -101,6 +104,7 @@ class Task:
 
     name: str
     requirements: tuple[Requirement, ...]
+    risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
 
 
 @dataclass(frozen=True)
@@ -129,7 +133,7 @@ MAX_RASTER_CELLS = 10_000_000  # ~1.3 GiB per run and worker (Case Study I: 80 0
 class StudySize:
     """What a study costs, known before any simulation (:meth:`Study.size`)."""
 
-    runs: int  # planner x fleet x task map (a lower bound when not ``exact``)
+    runs: int  # planner x fleet x task map x (1 + scenarios) (a lower bound when not ``exact``)
     fleets: int
     robots_per_fleet: int  # the largest fleet any front may use
     raster_cells: dict  # task map name -> coverage raster cells
@@ -147,6 +151,7 @@ class Study:
     tasks: tuple[Task, ...]
     comparisons: tuple[Comparison, ...] = ()
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    uncertainty: UncertaintyModel = field(default_factory=UncertaintyModel)  # [uncertainty]; 0 scenarios: none
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -193,7 +198,7 @@ class Study:
         alone), so that a runaway design space is never enumerated.
         """
         self.check(catalog)
-        per_fleet = len(self.planners) * len(self.task_maps())
+        per_fleet = len(self.planners) * len(self.task_maps()) * (1 + self.uncertainty.scenarios)
         largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
         exact = largest * per_fleet <= MAX_RUNS
         fleets = len(self.fleets(catalog)) if exact else largest
@@ -226,7 +231,9 @@ class Study:
         if size.runs > MAX_RUNS:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
-                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow "
+                             f"{len(self.task_maps())} task map(s)"
+                             f"{f' x {1 + self.uncertainty.scenarios} missions' if self.uncertainty.scenarios else ''}"
+                             f") exceed the limit of {MAX_RUNS:,} runs; narrow "
                              "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
 
@@ -436,7 +443,7 @@ def load_study(path_or_name: Path | str) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"not valid TOML: {exc}") from None
     top = Table(path, None, raw)
-    top.check_keys({"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation"})
+    top.check_keys({"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation", "uncertainty"})
     name = top.string("name", path.stem)
     if not _STUDY_NAME.fullmatch(name):
         top.fail("name", f"{name!r} names the report folder: use letters, digits, '_', '-' and '.' only")
@@ -464,14 +471,14 @@ def load_study(path_or_name: Path | str) -> Study:
     constraints = _parse_constraints(fleet, None, planners)
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
-        t.check_keys({"name", "requirements"})
+        t.check_keys({"name", "requirements", "risk"})
         task_name = _name(t, "name", f"task{i + 1}")
         if task_name in (x.name for x in tasks):
             t.fail("name", f"duplicate task name {task_name!r}")
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs))
+        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
@@ -486,5 +493,7 @@ def load_study(path_or_name: Path | str) -> Study:
     sim.check_keys(set(SIMULATION_RANGES))
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
+    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
-                 constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings)
+                 constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
+                 uncertainty=uncertainty)

@@ -154,10 +154,12 @@ def curves_needed(runs_at: list, store) -> dict:
 
 
 def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
-                       fleets: list[Fleet] | None = None) -> pd.DataFrame:
+                       fleets: list[Fleet] | None = None, runs: list | None = None) -> pd.DataFrame:
     """The design table of ``task`` from the runs in ``store`` (see the module docstring).
 
-    ``fleets`` restricts the rows to those fleets (default: all of ``Study.fleets``). Raises
+    ``fleets`` restricts the rows to those fleets (default: all of ``Study.fleets``); ``runs`` are
+    the (fleet, planner, map, spec) to read (default :func:`study_runs`; one sampled mission's runs
+    give that mission's table, milpdesign.tables.risk_table). Raises
     ValueError when a needed run is not in the store. Reads the runs' lean summaries
     (:meth:`simulation.store.ResultStore.summaries`: coverage and exposure curves, per-type energies
     at every coverage level) and decodes energy curves only for runs whose mission time is not a
@@ -170,8 +172,8 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     if unknown:
         raise ValueError(f"task {task.name!r} uses map(s) {', '.join(unknown)} not defined in study {study.name}")
     wanted = None if fleets is None else set(fleets)
-    runs = [(f, p, m, s) for f, p, m, s in study_runs(study, catalog, sorted(maps))
-            if wanted is None or f in wanted]
+    runs = [(f, p, m, s) for f, p, m, s in (study_runs(study, catalog, sorted(maps)) if runs is None else runs)
+            if (wanted is None or f in wanted) and m in maps]
     if wanted is not None and len({f for f, *_ in runs}) < len(wanted):
         raise ValueError(f"{len(wanted) - len({f for f, *_ in runs})} requested fleet(s) are not in study {study.name}")
     keys = [s.key for *_, s in runs]

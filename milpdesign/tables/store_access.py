@@ -19,7 +19,8 @@ from simulation.tabulation import TabulationSummary, tabulate
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.study import Study, Task
-from milpdesign.tables.design_table import build_design_table, study_runs
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.risk_table import study_specs
 
 log = logging.getLogger(__name__)
 
@@ -41,8 +42,9 @@ def open_store(cache_dir=None) -> ResultStore:
 
 def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None,
                    retry_failed=False, progress=True) -> TabulationSummary:
-    """Every planner x fleet x map the study needs, simulated once into the results store."""
-    specs = [spec for *_, spec in study_runs(study, catalog)]
+    """Every planner x fleet x map the study needs (and its sampled missions, when the study has
+    ``[uncertainty] scenarios``), simulated once into the results store."""
+    specs = study_specs(study, catalog)  # the nominal runs, each followed by its sampled missions
     with open_store(cache_dir) as store:
         return tabulate(specs, store, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
                         progress=progress)
@@ -70,7 +72,7 @@ def with_coverage(task: Task, coverage: float | None) -> Task:
     if not 0 < coverage <= 1:
         raise InputError("--coverage", f"must be in (0, 1], got {coverage}")
     reqs = tuple(replace(r, coverage=coverage) if r.coverage is not None else r for r in task.requirements)
-    return Task(f"{task.name} -> coverage {coverage:g}", reqs)
+    return replace(task, name=f"{task.name} -> coverage {coverage:g}", requirements=reqs)
 
 
 def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None) -> dict[str, pd.DataFrame]:

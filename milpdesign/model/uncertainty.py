@@ -1,0 +1,86 @@
+"""The study file's ``[uncertainty]`` table and a task's ``risk`` level (robust co-design).
+
+::
+
+    [uncertainty]
+    scenarios = 32            # sampled missions per run (0, the default: the deterministic run only)
+    seed = 0
+    start_jitter_m = 25       # starts / depots displaced uniformly within this radius (the planner knows them)
+    speed_factor = { aerial = [0.75, 1.0], ground = [0.9, 1.0] }   # per robot, uniform (wind, terrain)
+    power_factor = { aerial = [1.0, 1.3] }                          # energy draw at the same speed
+    dropout_per_hour = { aerial = 0.2, ground = 0.05 }              # a robot stops at a random time
+    resample_targets = true   # maps with targets: new placements per scenario
+
+    [[tasks]]
+    name = "coverage 95%"
+    risk = 0.9                # meet the task in at least 90 % of the scenarios (default: the nominal run)
+
+Ranges: scenarios integer [0, 1000]; seed integer >= 0; start_jitter_m [0, 10000] m; factors
+``[low, high]`` with 0 < low <= high <= 10, keyed by robot kind (aerial, ground); dropout rates
+[0, 1000] per hour; risk (0, 1]. What each value does to a run: :mod:`simulation.scenarios`.
+"""
+from __future__ import annotations
+
+import math
+
+from simulation.model import ROBOT_KINDS
+from simulation.scenarios import UncertaintyModel
+
+from milpdesign.model.validation import Range, Table, show
+
+UNCERTAINTY_KEYS = {"scenarios", "seed", "start_jitter_m", "speed_factor", "power_factor", "dropout_per_hour",
+                    "resample_targets"}
+SCENARIOS = Range(0, 1000, integer=True)
+SEED = Range(0, 2**63 - 1, integer=True)
+JITTER = Range(0, 10_000, "m")
+FACTOR = Range(0, 10, low_open=True)
+DROPOUT = Range(0, 1000, "per hour")
+RISK = Range(0, 1, low_open=True)
+CONFIDENCE = 0.95  # of the success-rate intervals and of the sample-size warning
+
+
+def _factors(t: Table, field: str) -> dict:
+    out = {}
+    if field not in t:
+        return out
+    table = t.table(field)
+    for kind, pair in table.data.items():
+        if kind not in ROBOT_KINDS:
+            table.fail(kind, f"unknown robot kind {kind!r}; expected one of {', '.join(ROBOT_KINDS)}")
+        if not (isinstance(pair, list) and len(pair) == 2):
+            table.fail(kind, f"a factor range is [low, high], got {show(pair)}")
+        low, high = (table.number(kind, FACTOR, value=v) for v in pair)
+        if low > high:
+            table.fail(kind, f"low {low:g} above high {high:g}")
+        out[kind] = (low, high)
+    return out
+
+
+def parse_uncertainty(t: Table) -> UncertaintyModel:
+    """The ``[uncertainty]`` table as a :class:`simulation.scenarios.UncertaintyModel`."""
+    t.check_keys(UNCERTAINTY_KEYS)
+    rates = {}
+    if "dropout_per_hour" in t:
+        table = t.table("dropout_per_hour")
+        for kind in table.data:
+            if kind not in ROBOT_KINDS:
+                table.fail(kind, f"unknown robot kind {kind!r}; expected one of {', '.join(ROBOT_KINDS)}")
+            rates[kind] = table.number(kind, DROPOUT)
+    return UncertaintyModel(scenarios=t.number("scenarios", SCENARIOS, 0), seed=t.number("seed", SEED, 0),
+                            start_jitter_m=t.number("start_jitter_m", JITTER, 0.0),
+                            speed_factor=_factors(t, "speed_factor"), power_factor=_factors(t, "power_factor"),
+                            dropout_per_hour=rates, resample_targets=t.boolean("resample_targets", False))
+
+
+def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> int:
+    """The fewest scenarios N for which meeting the task in all N shows a success probability of at
+    least ``risk`` with ``confidence`` (zero-failure demonstration: risk^N <= 1 - confidence);
+    fewer scenarios cannot tell a ``risk``-reliable design from a worse one. q = 0.9: 29,
+    q = 0.99: 299.
+
+    >>> min_scenarios(0.9), min_scenarios(0.99), min_scenarios(1.0)
+    (29, 299, inf)
+    """
+    if risk >= 1.0:
+        return math.inf
+    return math.ceil(math.log(1.0 - confidence) / math.log(risk))

@@ -1,0 +1,220 @@
+"""The price of robustness: fronts at several risk levels, which nominal designs fail and why, the
+spread of mission time per design, and what redundancy and heterogeneity buy (studies with
+``[uncertainty] scenarios > 0``; values from :mod:`milpdesign.decisions.robust`, words here).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from milpdesign.decisions.robust import RiskAssessment, assess, sample_warning, tables_at_risk
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.front import Front
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import Study
+from milpdesign.model.uncertainty import CONFIDENCE
+from milpdesign.solvers import solve
+from milpdesign.solvers.risk import design_row, mission_success
+from milpdesign.tables.risk_table import ScenarioTables
+
+RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
+FAIL_LEVEL = 0.9  # nominal designs checked at this level
+SPREAD_FIGURE = "mission_time_spread.png"
+
+
+def risk_lines(assessment: RiskAssessment, front: Front) -> str:
+    """Per front design: missions met of N and the success rate's interval (the CLI's text)."""
+    lo_hi = ", ".join(f"{s}/{assessment.n_scenarios} [{lo:.2f}, {hi:.2f}]"
+                      for s, (lo, hi) in zip(assessment.successes, assessment.intervals))
+    lines = [f"risk {assessment.risk:g}: every design meets at least {assessment.needed} of "
+             f"{assessment.n_scenarios} sampled missions; missions met and {CONFIDENCE:.0%} Wilson interval "
+             f"of the success rate, in front order: {lo_hi}"]
+    if assessment.warning:
+        lines.append(f"warning: {assessment.warning}")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class NominalVerdict:
+    """A nominal-front design flown in the sampled missions with its own time budget and batteries."""
+
+    label: str  # planner: fleet
+    cost_usd: float
+    time_s: float
+    met: int
+    n: int
+    failed_dropout: int  # failed missions in which a robot dropped out
+    failed_wind: int  # failed missions without a dropout (slower robots, heavier draw)
+    robots: int
+
+
+@dataclass(frozen=True)
+class RobustAnalysis:
+    """What the robustness section reports, as values."""
+
+    risk_fronts: dict  # risk level -> Front (None: no design meets it)
+    assessments: dict  # risk level -> RiskAssessment
+    nominal: Front
+    verdicts: list  # NominalVerdict per nominal front design
+    spread: dict  # label -> sorted mission times over the missions (inf: not met) of the q = FAIL_LEVEL designs
+    redundancy: list  # (robots in the fleet, nominal designs, of them failing at FAIL_LEVEL)
+    mixed_share: dict  # risk level -> share of front designs with more than one robot type
+    n_scenarios: int
+
+
+def _label(point) -> str:
+    return f"{point.planner}: {point.fleet_label}"
+
+
+def analyse(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None) -> RobustAnalysis:
+    """Fronts of the first task at RISK_LEVELS, the nominal front's designs over the missions."""
+    from milpdesign.model.errors import NoDesignError
+
+    task = study.tasks[0]
+    fronts, assessments, missions = {}, {}, None
+    for level in RISK_LEVELS:
+        tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task.name, risk=level)
+        entry = at_risk[task.name]
+        missions = entry.scenarios
+        try:
+            front = solve(DesignProblem(entry.table, catalog, study.constraints), "milp")
+        except NoDesignError:
+            fronts[level] = None
+            continue
+        fronts[level], assessments[level] = front, assess(front, entry, catalog.robot_types)
+    verdicts = [_verdict(missions, p, catalog.robot_types) for p in nominal_front.points]
+    spread = {}
+    times = missions.times_s()
+    for p in (fronts.get(FAIL_LEVEL) or Front(nominal_front.objectives, [])).points:
+        spread.setdefault(_label(p), np.sort(times[design_row(missions, p)]))
+    sizes = sorted({v.robots for v in verdicts})
+    redundancy = [(n, sum(v.robots == n for v in verdicts),
+                   sum(v.robots == n and v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in verdicts)) for n in sizes]
+    mixed = {level: (float(np.mean([sum(d.count > 0 for d in p.types.values()) > 1 for p in f.points]))
+                     if f is not None and f.points else 0.0) for level, f in fronts.items()}
+    return RobustAnalysis(fronts, assessments, nominal_front, verdicts, spread, redundancy, mixed,
+                          missions.n_scenarios)
+
+
+def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
+    ok = mission_success(missions, point, robot_types)
+    r = design_row(missions, point)
+    dropped = missions.dropped[r] > 0
+    return NominalVerdict(_label(point), point.cost_usd, point.time_s, int(ok.sum()), len(ok),
+                          int((~ok & dropped).sum()), int((~ok & ~dropped).sum()),
+                          sum(d.count for d in point.types.values()))
+
+
+def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
+    """Mission time over the sampled missions per q = FAIL_LEVEL front design (a strip per design,
+    failed missions at the right edge); None when that front is empty."""
+    if not analysis.spread:
+        return None
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    del matplotlib
+    labels = list(analysis.spread)
+    fig = Figure(figsize=(8.0, 0.35 * len(labels) + 1.4))
+    ax = fig.subplots()
+    finite = np.concatenate([t[np.isfinite(t)] for t in analysis.spread.values()])
+    edge = float(finite.max()) * 1.08 if len(finite) else 1.0
+    for y, label in enumerate(labels):
+        t = analysis.spread[label]
+        met = np.isfinite(t)
+        ax.plot(t[met], np.full(met.sum(), y), "|", color="tab:blue", markersize=9)
+        if met.any():
+            ax.plot([np.median(t[met])], [y], "o", color="tab:blue", markersize=4)
+        if (~met).any():
+            ax.plot([edge], [y], "x", color="tab:red")
+            ax.annotate(f"{int((~met).sum())} failed", (edge, y), xytext=(6, -3), textcoords="offset points",
+                        fontsize=7, color="tab:red")
+    ax.set_yticks(range(len(labels)), labels, fontsize=7)
+    ax.set_xlabel("mission time over the sampled missions (s); dot: median, x: missions not met")
+    ax.set_title(f"Spread of mission time, front at risk {FAIL_LEVEL:g} ({analysis.n_scenarios} missions)",
+                 fontsize=9)
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def _front_table(analysis: RobustAnalysis) -> list[str]:
+    lines = ["| risk q | designs | cheapest (USD) | fastest (s) | least energy (Wh) | cheapest design |",
+             "|---|---|---|---|---|---|"]
+    for level, front in analysis.risk_fronts.items():
+        if front is None or not front.points:
+            lines.append(f"| {level:g} | 0 | - | - | - | no design meets the task |")
+            continue
+        cheapest = min(front.points, key=lambda p: (p.cost_usd, p.time_s))
+        lines.append(f"| {level:g} | {len(front.points)} | {cheapest.cost_usd:,.0f} | "
+                     f"{min(p.time_s for p in front.points):,.1f} | {min(p.energy_wh for p in front.points):,.1f} | "
+                     f"{_label(cheapest)} ({cheapest.time_s:,.1f} s) |")
+    return lines
+
+
+def render_robust_section(study: Study, catalog: Catalog, nominal_front: Front, out_dir: Path, *,
+                          cache_dir=None) -> list[str]:
+    """The README section "Robustness" (markdown lines) and its figure in ``out_dir``; empty for a
+    study without sampled missions."""
+    if study.uncertainty.scenarios == 0:
+        return []
+    a = analyse(study, catalog, nominal_front, cache_dir=cache_dir)
+    u = study.uncertainty
+    lines = ["## Robustness: fronts that hold in a fraction q of the missions", "",
+             f"Every run was also flown in {a.n_scenarios} sampled missions (seed {u.seed}): "
+             + "; ".join(filter(None, [
+                 f"starts displaced up to {u.start_jitter_m:g} m (known to the planner)" if u.start_jitter_m else "",
+                 "speed factors " + ", ".join(f"{k} {lo:g}-{hi:g}" for k, (lo, hi) in u.speed_factor.items())
+                 if u.speed_factor else "",
+                 "power factors " + ", ".join(f"{k} {lo:g}-{hi:g}" for k, (lo, hi) in u.power_factor.items())
+                 if u.power_factor else "",
+                 "dropouts per hour " + ", ".join(f"{k} {r:g}" for k, r in u.dropout_per_hour.items())
+                 if u.dropout_per_hour else "",
+                 "targets placed anew per mission" if u.resample_targets else ""])) + ". "
+             "Plans see the starts and the fleet only; wind, power draw and failures perturb execution, and "
+             "a robot that drops out stops covering (no replanning). A design meets the task at risk q when, "
+             "in at least ceil(q N) missions, its fleet reaches it within the design's time budget with the "
+             "batteries it carries (time budget and batteries chosen jointly, exactly over the N samples).", ""]
+    lines += ["### Fronts at q = " + ", ".join(f"{q:g}" for q in RISK_LEVELS), "", *_front_table(a), ""]
+    lines.append(f"Nominal front (one deterministic run per design): {len(a.nominal.points)} designs, the cheapest "
+                 f"{min(p.cost_usd for p in a.nominal.points):,.0f} USD." if a.nominal.points else "")
+    for level, assessment in a.assessments.items():
+        rates = [s / assessment.n_scenarios for s in assessment.successes]
+        lo = min(i[0] for i in assessment.intervals)
+        lines.append(f"- q = {level:g}: every design meets at least {assessment.needed} of {assessment.n_scenarios} "
+                     f"missions (success rates {min(rates):.2f}-{max(rates):.2f}; the lowest {CONFIDENCE:.0%} "
+                     f"Wilson bound {lo:.2f})." + (f" Warning: {assessment.warning}." if assessment.warning else ""))
+    failing = [v for v in a.verdicts if v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9)]
+    lines += ["", f"### Nominal designs that fail at q = {FAIL_LEVEL:g}", "",
+              f"{len(failing)} of the {len(a.verdicts)} nominal-front designs meet fewer than "
+              f"{math.ceil(FAIL_LEVEL * a.n_scenarios - 1e-9)} of the {a.n_scenarios} missions with their own time "
+              "budget and batteries (a failed mission is put down to dropout when a robot stopped before the "
+              "mission would have ended, otherwise to wind and power draw):", ""]
+    if failing:
+        lines += ["| design | cost (USD) | time budget (s) | missions met | failed: dropout | failed: wind/power |",
+                  "|---|---|---|---|---|---|"]
+        for v in sorted(failing, key=lambda v: v.cost_usd)[:15]:
+            lines.append(f"| {v.label} | {v.cost_usd:,.0f} | {v.time_s:,.1f} | {v.met}/{v.n} | {v.failed_dropout} | "
+                         f"{v.failed_wind} |")
+        if len(failing) > 15:
+            lines.append(f"| ... and {len(failing) - 15} more | | | | | |")
+        lines.append("")
+    figure = plot_time_spread(a, out_dir / SPREAD_FIGURE)
+    if figure is not None:
+        lines += [f"![mission time spread]({SPREAD_FIGURE})", "",
+                  f"Mission time of each q = {FAIL_LEVEL:g} front design over the {a.n_scenarios} missions: the "
+                  "design's time budget is the time the missions it must meet stay within.", ""]
+    lines += ["### What redundancy and heterogeneity buy", "",
+              "| robots in the fleet | nominal-front designs | of them failing at q = "
+              f"{FAIL_LEVEL:g} |", "|---|---|---|"]
+    lines += [f"| {n} | {total} | {bad} |" for n, total, bad in a.redundancy]
+    lines += ["", "Share of front designs that mix robot types: " + ", ".join(
+        f"q = {q:g}: {share:.0%}" for q, share in a.mixed_share.items()) + ".", ""]
+    return lines
+
+
+__all__ = ["risk_lines", "render_robust_section", "analyse", "sample_warning"]
