@@ -10,6 +10,8 @@ of design that is optimal there. :func:`phase` computes one on a grid of 1 or 2 
     coverage          the coverage every coverage requirement asks for
     targets_required  the number of targets every detection requirement asks for (integers)
     delta             the detection confidence every detection requirement asks for
+    risk              the fraction of the study's sampled missions ([uncertainty]) a design must
+                      meet (decisions.robust; the task's design table over the missions)
     max_time_s, max_cost_usd, max_energy_wh
                       budgets of the query
 
@@ -62,6 +64,7 @@ PARAMETERS = {
     "coverage": Parameter("coverage", "", 1e-3, 1.0, False, "requirement"),
     "targets_required": Parameter("targets required", "", 1, 10_000, True, "requirement"),
     "delta": Parameter("confidence delta", "", 1e-3, 1 - 1e-9, False, "requirement"),
+    "risk": Parameter("risk level", "", 1e-3, 1.0, False, "requirement"),
     "max_time_s": Parameter("time budget", "s", 0.0, 1e7, False, "budget"),
     "max_cost_usd": Parameter("cost budget", "USD", 0.0, 1e9, False, "budget"),
     "max_energy_wh": Parameter("energy budget", "Wh", 0.0, 1e7, False, "budget"),
@@ -219,7 +222,7 @@ def _with_requirements(task: Task, params: dict) -> Task:
             if "delta" in params:
                 r = replace(r, detect_delta=params["delta"])
         reqs.append(r)
-    return replace(task, requirements=tuple(reqs))
+    return replace(task, requirements=tuple(reqs), risk=params.get("risk", task.risk))
 
 
 def _check_axes(axes, study: Study, task: Task) -> None:
@@ -233,6 +236,8 @@ def _check_axes(axes, study: Study, task: Task) -> None:
     for a in axes:
         if a.name == "coverage" and not has_cov:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no coverage requirement")
+        if a.name == "risk" and not study.uncertainty.scenarios:
+            raise InputError("--vary", f"study {study.name} samples no missions: risk needs [uncertainty] scenarios > 0")
         if a.name in ("targets_required", "delta") and not has_det:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no detection requirement")
         if a.name == "targets_required":
@@ -261,8 +266,9 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     cell (a varied budget overrides its fixed value). Cost: the missing runs of every scaled map,
     then one design table per distinct (area, requirement) combination and one MILP query per cell.
     """
+    from milpdesign.decisions.robust import task_table
     from milpdesign.solvers.milp_model import DesignMILP
-    from milpdesign.tables.design_table import build_design_table, study_runs
+    from milpdesign.tables.risk_table import study_specs
     from milpdesign.tables.store_access import open_store, simulate_study
 
     axes = tuple(axes)
@@ -285,7 +291,7 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
                                  progress=progress)
         timings["simulate"] += time.perf_counter() - tick
         simulated += summary.done
-        runs.update(spec.key for *_, spec in study_runs(s_study, catalog))
+        runs.update(spec.key for spec in study_specs(s_study, catalog))
         scaled[area] = (s_study, s_task)
 
     budget_names = set(BUDGETS.values())
@@ -301,7 +307,7 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
             key = (area, tuple(sorted(req_params.items())))
             if key not in models:
                 tick = time.perf_counter()
-                table = build_design_table(s_study, _with_requirements(s_task, req_params), catalog, store)
+                table = task_table(s_study, _with_requirements(s_task, req_params), catalog, store)
                 timings["tables"] += time.perf_counter() - tick
                 tick = time.perf_counter()
                 models[key] = DesignMILP(DesignProblem(table, catalog, study.constraints))

@@ -14,20 +14,26 @@ time budget and batteries, the rate's Wilson interval, and a warning when N is t
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
+from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import Study, Task
 from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
-from milpdesign.solvers.risk import mission_success, needed_successes, risk_design_table, wilson_interval
+from milpdesign.solvers import solve
+from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
 from milpdesign.tables.store_access import open_store, select_tasks, with_coverage
 
 log = logging.getLogger(__name__)
+RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
+FAIL_LEVEL = 0.9  # the level the nominal front's designs are checked at
 
 
 def check_risk(risk: float | None) -> float | None:
@@ -94,6 +100,17 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
     return tables, at_risk
 
 
+def task_table(study: Study, task: Task, catalog: Catalog, store) -> pd.DataFrame:
+    """The design table of ``task`` at its own risk level (the nominal one without)."""
+    from milpdesign.tables.design_table import build_design_table
+
+    nominal = build_design_table(study, task, catalog, store)
+    level = task_risk(study, task, None)
+    if level is None:
+        return nominal
+    return risk_design_table(scenario_tables(study, task, catalog, store, nominal), level, catalog.robot_types)
+
+
 @dataclass(frozen=True)
 class RiskAssessment:
     """How reliable each point of a front is over the sampled missions (points in front order)."""
@@ -117,3 +134,77 @@ def assess(front: Front, at_risk: TableAtRisk, robot_types) -> RiskAssessment:
     successes = tuple(int(mission_success(at_risk.scenarios, p, robot_types).sum()) for p in front.points)
     return RiskAssessment(at_risk.risk, n, needed_successes(at_risk.risk, n), successes,
                           tuple(wilson_interval(s, n) for s in successes), sample_warning(at_risk.risk, n))
+
+
+@dataclass(frozen=True)
+class NominalVerdict:
+    """A nominal-front design flown in the sampled missions with its own time budget and batteries."""
+
+    label: str  # planner: fleet
+    cost_usd: float
+    time_s: float
+    met: int
+    n: int
+    failed_dropout: int  # failed missions in which a robot dropped out
+    failed_wind: int  # failed missions without a dropout (slower robots, heavier draw)
+    robots: int
+
+
+@dataclass(frozen=True)
+class RobustAnalysis:
+    """What the robustness section reports, as values."""
+
+    risk_fronts: dict  # risk level -> Front (None: no design meets it)
+    assessments: dict  # risk level -> RiskAssessment
+    nominal: Front
+    verdicts: list  # NominalVerdict per nominal front design
+    spread: dict  # label -> sorted mission times over the missions (inf: not met) of the q = FAIL_LEVEL designs
+    redundancy: list  # (robots in the fleet, nominal designs, of them failing at FAIL_LEVEL)
+    mixed_share: dict  # risk level -> share of front designs with more than one robot type
+    n_scenarios: int
+
+
+def _label(point) -> str:
+    return f"{point.planner}: {point.fleet_label}"
+
+
+def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None) -> RobustAnalysis:
+    """The first task's fronts at RISK_LEVELS (each rated by :func:`assess`), the nominal front's
+    designs flown in the missions with their own time budgets and batteries, the mission-time
+    spread of the q = FAIL_LEVEL front's designs, failures by fleet size, and the share of mixed
+    fleets per level."""
+    from milpdesign.model.errors import NoDesignError
+
+    task = study.tasks[0]
+    fronts, assessments, missions = {}, {}, None
+    for level in RISK_LEVELS:
+        tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task.name, risk=level)
+        entry = at_risk[task.name]
+        missions = entry.scenarios
+        try:
+            front = solve(DesignProblem(entry.table, catalog, study.constraints), "milp")
+        except NoDesignError:
+            fronts[level] = None
+            continue
+        fronts[level], assessments[level] = front, assess(front, entry, catalog.robot_types)
+    verdicts = [_verdict(missions, p, catalog.robot_types) for p in nominal_front.points]
+    spread = {}
+    times = missions.times_s()
+    for p in (fronts.get(FAIL_LEVEL) or Front(nominal_front.objectives, [])).points:
+        spread.setdefault(_label(p), np.sort(times[design_row(missions, p)]))
+    sizes = sorted({v.robots for v in verdicts})
+    redundancy = [(n, sum(v.robots == n for v in verdicts),
+                   sum(v.robots == n and v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in verdicts)) for n in sizes]
+    mixed = {level: (float(np.mean([sum(d.count > 0 for d in p.types.values()) > 1 for p in f.points]))
+                     if f is not None and f.points else 0.0) for level, f in fronts.items()}
+    return RobustAnalysis(fronts, assessments, nominal_front, verdicts, spread, redundancy, mixed,
+                          missions.n_scenarios)
+
+
+def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
+    ok = mission_success(missions, point, robot_types)
+    r = design_row(missions, point)
+    dropped = missions.dropped[r] > 0
+    return NominalVerdict(_label(point), point.cost_usd, point.time_s, int(ok.sum()), len(ok),
+                          int((~ok & dropped).sum()), int((~ok & ~dropped).sum()),
+                          sum(d.count for d in point.types.values()))

@@ -16,7 +16,7 @@ from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
 from milpdesign.decisions.dual_query import reachable_coverage
-from milpdesign.decisions.robust import assess, tables_at_risk
+from milpdesign.decisions.robust import assess, robust_analysis, tables_at_risk
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
 from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
@@ -25,6 +25,7 @@ from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
 from milpdesign.solvers import solve
 from milpdesign.tables.design_table import build_design_table, study_runs
+from milpdesign.tables.risk_table import study_specs
 from milpdesign.tables.store_access import open_store, select_tasks, with_coverage
 
 log = logging.getLogger(__name__)
@@ -57,6 +58,7 @@ class StudyResult:
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
     risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
+    robust: object = None  # robust.RobustAnalysis of the first task when the study samples missions
 
     @property
     def all_fronts(self) -> dict:
@@ -155,21 +157,25 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
                  progress=True) -> StudyResult:
     """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
     solver, plus the report's extras: population figures, coverage sensitivity and the planners'
-    coverage stops, the dual query's reachable coverage (first task with a coverage requirement) and
-    the heterogeneity comparison (studies with planners beyond the paper's)."""
+    coverage stops, the dual query's reachable coverage (first task with a coverage requirement),
+    the heterogeneity comparison (studies with planners beyond the paper's) and the robustness
+    analysis (studies with sampled missions)."""
     result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
     first = study.tasks[0]
     runs = study_runs(study, catalog)
+    specs = study_specs(study, catalog)
     for _, planner, map_name, spec in runs:
         if spec.coverage_target is not None:
             result.coverage_stops.setdefault(planner, {})[map_name] = spec.coverage_target
     with open_store(cache_dir) as store:
-        cpu_s = store.cpu_seconds(spec.key for *_, spec in runs)
+        cpu_s = store.cpu_seconds(spec.key for spec in specs)
         result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name])
         if any(r.coverage is not None for r in first.requirements):
             result.reachable = reachable_coverage(study, catalog, store, task=first)
     result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
-    result.population = {"runs": len(runs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
+    if study.uncertainty.scenarios:
+        result.robust = robust_analysis(study, catalog, result.fronts[first.name], cache_dir=cache_dir)
+    result.population = {"runs": len(specs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result
 

@@ -23,7 +23,8 @@ _INFEASIBLE_FACE = "#e6e6e6"
 _ANNOTATE_MAX_CELLS = 120
 _LABELS = {"area_km2": "area (km$^2$)", "coverage": "required coverage", "targets_required": "targets required",
            "delta": "detection confidence $\\delta$", "max_time_s": "time budget (s)",
-           "max_cost_usd": "cost budget (USD)", "max_energy_wh": "energy budget (Wh)"}
+           "max_cost_usd": "cost budget (USD)", "max_energy_wh": "energy budget (Wh)",
+           "risk": "risk level q (fraction of missions met)"}
 
 
 def _edges(values) -> np.ndarray:

@@ -5,23 +5,15 @@ spread of mission time per design, and what redundancy and heterogeneity buy (st
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from milpdesign.decisions.robust import RiskAssessment, assess, sample_warning, tables_at_risk
-from milpdesign.model.catalog import Catalog
+from milpdesign.decisions.robust import FAIL_LEVEL, RISK_LEVELS, RiskAssessment, RobustAnalysis
 from milpdesign.model.front import Front
-from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import Study
 from milpdesign.model.uncertainty import CONFIDENCE
-from milpdesign.solvers import solve
-from milpdesign.solvers.risk import design_row, mission_success
-from milpdesign.tables.risk_table import ScenarioTables
 
-RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
-FAIL_LEVEL = 0.9  # nominal designs checked at this level
 SPREAD_FIGURE = "mission_time_spread.png"
 
 
@@ -35,77 +27,6 @@ def risk_lines(assessment: RiskAssessment, front: Front) -> str:
     if assessment.warning:
         lines.append(f"warning: {assessment.warning}")
     return "\n".join(lines)
-
-
-@dataclass(frozen=True)
-class NominalVerdict:
-    """A nominal-front design flown in the sampled missions with its own time budget and batteries."""
-
-    label: str  # planner: fleet
-    cost_usd: float
-    time_s: float
-    met: int
-    n: int
-    failed_dropout: int  # failed missions in which a robot dropped out
-    failed_wind: int  # failed missions without a dropout (slower robots, heavier draw)
-    robots: int
-
-
-@dataclass(frozen=True)
-class RobustAnalysis:
-    """What the robustness section reports, as values."""
-
-    risk_fronts: dict  # risk level -> Front (None: no design meets it)
-    assessments: dict  # risk level -> RiskAssessment
-    nominal: Front
-    verdicts: list  # NominalVerdict per nominal front design
-    spread: dict  # label -> sorted mission times over the missions (inf: not met) of the q = FAIL_LEVEL designs
-    redundancy: list  # (robots in the fleet, nominal designs, of them failing at FAIL_LEVEL)
-    mixed_share: dict  # risk level -> share of front designs with more than one robot type
-    n_scenarios: int
-
-
-def _label(point) -> str:
-    return f"{point.planner}: {point.fleet_label}"
-
-
-def analyse(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None) -> RobustAnalysis:
-    """Fronts of the first task at RISK_LEVELS, the nominal front's designs over the missions."""
-    from milpdesign.model.errors import NoDesignError
-
-    task = study.tasks[0]
-    fronts, assessments, missions = {}, {}, None
-    for level in RISK_LEVELS:
-        tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task.name, risk=level)
-        entry = at_risk[task.name]
-        missions = entry.scenarios
-        try:
-            front = solve(DesignProblem(entry.table, catalog, study.constraints), "milp")
-        except NoDesignError:
-            fronts[level] = None
-            continue
-        fronts[level], assessments[level] = front, assess(front, entry, catalog.robot_types)
-    verdicts = [_verdict(missions, p, catalog.robot_types) for p in nominal_front.points]
-    spread = {}
-    times = missions.times_s()
-    for p in (fronts.get(FAIL_LEVEL) or Front(nominal_front.objectives, [])).points:
-        spread.setdefault(_label(p), np.sort(times[design_row(missions, p)]))
-    sizes = sorted({v.robots for v in verdicts})
-    redundancy = [(n, sum(v.robots == n for v in verdicts),
-                   sum(v.robots == n and v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in verdicts)) for n in sizes]
-    mixed = {level: (float(np.mean([sum(d.count > 0 for d in p.types.values()) > 1 for p in f.points]))
-                     if f is not None and f.points else 0.0) for level, f in fronts.items()}
-    return RobustAnalysis(fronts, assessments, nominal_front, verdicts, spread, redundancy, mixed,
-                          missions.n_scenarios)
-
-
-def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
-    ok = mission_success(missions, point, robot_types)
-    r = design_row(missions, point)
-    dropped = missions.dropped[r] > 0
-    return NominalVerdict(_label(point), point.cost_usd, point.time_s, int(ok.sum()), len(ok),
-                          int((~ok & dropped).sum()), int((~ok & ~dropped).sum()),
-                          sum(d.count for d in point.types.values()))
 
 
 def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
@@ -142,6 +63,10 @@ def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
     return out
 
 
+def _label(point) -> str:
+    return f"{point.planner}: {point.fleet_label}"
+
+
 def _front_table(analysis: RobustAnalysis) -> list[str]:
     lines = ["| risk q | designs | cheapest (USD) | fastest (s) | least energy (Wh) | cheapest design |",
              "|---|---|---|---|---|---|"]
@@ -156,13 +81,9 @@ def _front_table(analysis: RobustAnalysis) -> list[str]:
     return lines
 
 
-def render_robust_section(study: Study, catalog: Catalog, nominal_front: Front, out_dir: Path, *,
-                          cache_dir=None) -> list[str]:
-    """The README section "Robustness" (markdown lines) and its figure in ``out_dir``; empty for a
-    study without sampled missions."""
-    if study.uncertainty.scenarios == 0:
-        return []
-    a = analyse(study, catalog, nominal_front, cache_dir=cache_dir)
+def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> list[str]:
+    """The README section "Robustness" (markdown lines) and its figure in ``out_dir``, from the
+    analysis :func:`milpdesign.decisions.robust.robust_analysis` computed."""
     u = study.uncertainty
     lines = ["## Robustness: fronts that hold in a fraction q of the missions", "",
              f"Every run was also flown in {a.n_scenarios} sampled missions (seed {u.seed}): "
@@ -215,6 +136,3 @@ def render_robust_section(study: Study, catalog: Catalog, nominal_front: Front, 
     lines += ["", "Share of front designs that mix robot types: " + ", ".join(
         f"q = {q:g}: {share:.0%}" for q, share in a.mixed_share.items()) + ".", ""]
     return lines
-
-
-__all__ = ["risk_lines", "render_robust_section", "analyse", "sample_warning"]

@@ -25,6 +25,7 @@ from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.map_figure import plot_study_map
+from milpdesign.report.robust import render_robust_section
 from milpdesign.report.tables import markdown_table, robot_capabilities_frame
 
 SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
@@ -132,6 +133,8 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
         lines += ["", *_section_comparisons(result, catalog, out_dir)]
     if result.heterogeneity is not None:
         lines += ["", *render_heterogeneity_section(result.heterogeneity).rstrip("\n").splitlines()]
+    if result.robust is not None:
+        lines += ["", *render_robust_section(study, result.robust, out_dir)]
     if len(study.tasks) > 1:
         lines += ["", *_section_tasks(result, out_dir)]
     if _detection_task(study) is not None:
