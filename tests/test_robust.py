@@ -366,3 +366,36 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
     assert summary.done == len(specs) - len(stored_before)  # nothing simulated twice
     with ResultStore.open(cache) as store:
         assert set(store.statuses(s.key for s in specs)) == {s.key for s in specs}
+
+
+# --- cs1-robust (slow: simulates 3,135 runs, about 5 CPU-min, unless the store holds them) --------------
+@pytest.fixture(scope="module")
+def cs1_robust():
+    from milpdesign.tables.store_access import cache_path
+    study = load_study(ROOT / "data" / "studies" / "cs1-robust.toml")
+    cache = cache_path()
+    simulate_study(study, CATALOG, cache_dir=cache, progress=False)
+    return study, cache
+
+
+@pytest.mark.slow
+def test_cs1_robust_fronts_and_the_single_robot_design(cs1_robust):
+    study, cache = cs1_robust
+    name = study.tasks[0].name
+    results = {q: solve_study(study, CATALOG, cache_dir=cache, risk=q) for q in (0.5, 0.9, 1.0)}
+    fronts = {q: r.fronts[name] for q, r in results.items()}
+    for low, high in ((0.5, 0.9), (0.9, 1.0)):
+        looser = fronts[low].values()
+        for point in fronts[high].values():
+            assert np.all(looser <= point * (1 + 1e-9) + 1e-9, axis=1).any()
+    for q, r in results.items():
+        assert all(s >= needed_successes(q, 32) for s in r.risk[name].successes)
+    nominal = solve_study(study, CATALOG, cache_dir=cache).fronts[name]
+    cheapest = min(nominal.points, key=lambda p: p.cost_usd)
+    assert sum(d.count for d in cheapest.types.values()) == 1
+    table = results[0.9].tables[name]
+    same = table[(table["planner"] == cheapest.planner)
+                 & np.logical_and.reduce([table[f"n_{t}"] == d.count for t, d in cheapest.types.items()])
+                 & np.logical_and.reduce([(table[f"actuation_{t}"] == d.actuation) | (d.count == 0)
+                                          for t, d in cheapest.types.items()])]
+    assert len(same) == 1 and not same["feasible"].iloc[0]  # the cheapest design: infeasible at q = 0.9
