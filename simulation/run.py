@@ -3,9 +3,10 @@
 A :class:`RunSpec` holds everything that determines a run (map with its hidden targets, planner
 name, robots in fleet order, start positions, raster cell, exposure time step, path sampling step,
 planner seed, and for a sampled mission its :class:`~simulation.scenarios.Scenario`: the speed,
-power and dropout perturbations the executor applies to the plan). Its :attr:`RunSpec.key` is the SHA-256 of a canonical JSON of those values plus
-:data:`simulation.SIMULATION_VERSION`, so equal specs share a key across processes and machines,
-and any change of input or of the simulation code version gives a new key.
+power and dropout perturbations the executor applies to the plan). Its :attr:`RunSpec.key` is
+the SHA-256 of a canonical JSON of those values plus :data:`simulation.SIMULATION_VERSION`, so
+equal specs share a key across processes and machines, and any change of input or of the
+simulation code version gives a new key.
 
 :func:`simulate` runs the three stages and returns a :class:`RunResult`: per robot its type,
 variant, waypoint count, trajectory duration and cumulative energy curve; the evaluator's

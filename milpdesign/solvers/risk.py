@@ -170,7 +170,7 @@ def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> t
     """The Wilson score interval of a success probability from ``successes`` of ``n`` trials.
 
     >>> [round(v, 4) for v in wilson_interval(29, 32)]
-    [0.7573, 0.9676]
+    [0.7578, 0.9676]
     """
     if n <= 0:
         return 0.0, 1.0
