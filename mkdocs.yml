@@ -17,6 +17,7 @@ nav:
   - Command line: cli.md
   - Python API: api.md
   - Reports and decisions: reports.md
+  - Robust co-design: robust.md
   - Architecture: architecture.md
   - Performance: performance.md
   - Deviations from the paper: deviations.md

@@ -35,7 +35,8 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps. Sampled
+missions (``[uncertainty]``) and a task's ``risk`` level: see milpdesign.model.uncertainty.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
 bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
@@ -75,6 +76,7 @@ import numpy as np
 from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
+from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.budget import check_geometry_budget
 from milpdesign.model.bundled import STUDY_DIR
@@ -104,6 +106,7 @@ from milpdesign.model.maps import geojson_source, is_polygon_map, parse_polygon_
 from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.text import slug
+from milpdesign.model.uncertainty import RISK, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -123,6 +126,7 @@ class Task:
 
     name: str
     requirements: tuple[Requirement, ...]
+    risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
 
 
 @dataclass(frozen=True)
@@ -147,7 +151,7 @@ class SimulationSettings:
 class StudySize:
     """What a study costs, known before any simulation (:meth:`Study.size`)."""
 
-    runs: int  # planner x fleet x task map (a lower bound when not ``exact``)
+    runs: int  # planner x fleet x task map x (1 + scenarios) (a lower bound when not ``exact``)
     fleets: int
     robots_per_fleet: int  # the largest fleet any front may use
     raster_cells: dict  # task map name -> coverage raster cells
@@ -166,6 +170,7 @@ class Study:
     comparisons: tuple[Comparison, ...] = ()
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     sources: tuple[str, ...] = ()  # other files the study read (its maps' GeoJSON), resolved
+    uncertainty: UncertaintyModel = field(default_factory=UncertaintyModel)  # [uncertainty]; 0 scenarios: none
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -212,7 +217,7 @@ class Study:
         alone), so that a runaway design space is never enumerated.
         """
         self.check(catalog)
-        per_fleet = len(self.planners) * len(self.task_maps())
+        per_fleet = len(self.planners) * len(self.task_maps()) * (1 + self.uncertainty.scenarios)
         largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
         exact = largest * per_fleet <= MAX_RUNS
         fleets = len(self.fleets(catalog)) if exact else largest
@@ -247,7 +252,9 @@ class Study:
         if size.runs > MAX_RUNS:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
-                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow "
+                             f"{len(self.task_maps())} task map(s)"
+                             f"{f' x {1 + self.uncertainty.scenarios} missions' if self.uncertainty.scenarios else ''}"
+                             f") exceed the limit of {MAX_RUNS:,} runs; narrow "
                              "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
 
@@ -487,7 +494,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs))
+        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
@@ -500,6 +507,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     sim = top.table("simulation", {})
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
+    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
-                 sources=tuple(sources))
+                 sources=tuple(sources), uncertainty=uncertainty)

@@ -1,0 +1,210 @@
+"""Robust fronts: the design tables of a study at a risk level, and how reliable each front design is.
+
+A task is solved at risk level q when ``--risk q`` (``solve(..., risk=q)``) or the task's own
+``risk = q`` asks for it and the study samples missions (``[uncertainty] scenarios = N > 0``); its
+design table is then :func:`milpdesign.solvers.risk.risk_design_table` over the task's
+:class:`~milpdesign.tables.risk_table.ScenarioTables`, and the solvers run unchanged on it. Without
+a risk level, or with ``scenarios = 0``, the tables are the nominal ones (the fronts of today,
+bit for bit).
+
+:func:`assess` rates every point of a front over the N missions: how many it meets with its
+time budget and batteries, the rate's Wilson interval, and a warning when N is too small for q
+(fewer than :func:`~milpdesign.model.uncertainty.min_scenarios`).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
+from milpdesign.model.front import Front
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import Study, Task
+from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
+from milpdesign.solvers import solve
+from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
+from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
+from milpdesign.tables.store_access import open_store, select_tasks, with_coverage
+
+log = logging.getLogger(__name__)
+RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
+FAIL_LEVEL = 0.9  # the level the nominal front's designs are checked at
+
+
+def check_risk(risk: float | None) -> float | None:
+    """``risk`` itself, or InputError (field '--risk') outside (0, 1]."""
+    if risk is not None and RISK.problem(risk):
+        raise InputError("--risk", RISK.problem(risk))
+    return risk
+
+
+def task_risk(study: Study, task: Task, risk: float | None) -> float | None:
+    """The risk level ``task`` is solved at: ``risk`` if given, else the task's own; None (nominal)
+    when the study samples no missions (a level asked for is then reported and ignored)."""
+    level = task.risk if risk is None else risk
+    if level is not None and study.uncertainty.scenarios == 0:
+        log.warning("%s: risk %g ignored: the study samples no missions ([uncertainty] scenarios = 0)",
+                    task.name, level)
+        return None
+    return level
+
+
+def sample_warning(risk: float, n_scenarios: int) -> str:
+    """Why ``n_scenarios`` missions cannot support risk level ``risk`` ("" when they can)."""
+    needed = min_scenarios(risk)
+    if n_scenarios >= needed:
+        return ""
+    if risk >= 1.0:
+        return (f"risk 1 is the worst case over the {n_scenarios} sampled missions, not a guarantee for "
+                "unsampled ones")
+    return (f"{n_scenarios} missions are too few for risk {risk:g}: meeting all of them shows a success "
+            f"probability of {risk:g} with {CONFIDENCE:.0%} confidence only from {needed} missions on")
+
+
+@dataclass(frozen=True)
+class TableAtRisk:
+    """A task's design table at a risk level and the mission tables it was chosen over."""
+
+    risk: float
+    table: pd.DataFrame
+    scenarios: ScenarioTables
+
+
+def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None,
+                   risk: float | None = None) -> tuple[dict, dict]:
+    """(design table per task, TableAtRisk per task solved at a risk level) from the store: the
+    nominal table for tasks without a level (:func:`milpdesign.tables.store_access.study_tables`)."""
+    from milpdesign.tables.design_table import build_design_table
+
+    check_risk(risk)
+    tables, at_risk = {}, {}
+    with open_store(cache_dir) as store:
+        for t in (with_coverage(t, coverage) for t in select_tasks(study, task)):
+            nominal = build_design_table(study, t, catalog, store)
+            level = task_risk(study, t, risk)
+            if level is None:
+                tables[t.name] = nominal
+                continue
+            missions = scenario_tables(study, t, catalog, store, nominal)
+            table = risk_design_table(missions, level, catalog.robot_types)
+            tables[t.name] = table
+            at_risk[t.name] = TableAtRisk(level, table, missions)
+            warning = sample_warning(level, missions.n_scenarios)
+            if warning:
+                log.warning("%s: %s", t.name, warning)
+    return tables, at_risk
+
+
+def task_table(study: Study, task: Task, catalog: Catalog, store) -> pd.DataFrame:
+    """The design table of ``task`` at its own risk level (the nominal one without)."""
+    from milpdesign.tables.design_table import build_design_table
+
+    nominal = build_design_table(study, task, catalog, store)
+    level = task_risk(study, task, None)
+    if level is None:
+        return nominal
+    return risk_design_table(scenario_tables(study, task, catalog, store, nominal), level, catalog.robot_types)
+
+
+@dataclass(frozen=True)
+class RiskAssessment:
+    """How reliable each point of a front is over the sampled missions (points in front order)."""
+
+    risk: float
+    n_scenarios: int
+    needed: int  # missions a design must meet: ceil(q N)
+    successes: tuple[int, ...]
+    intervals: tuple[tuple[float, float], ...]  # 95 % Wilson interval of each point's success rate
+    warning: str  # "" when N supports q
+
+    def to_json(self) -> dict:
+        return {"risk": self.risk, "scenarios": self.n_scenarios, "needed": self.needed,
+                "successes": list(self.successes), "confidence": CONFIDENCE,
+                "intervals": [list(i) for i in self.intervals], "warning": self.warning}
+
+
+def assess(front: Front, at_risk: TableAtRisk, robot_types) -> RiskAssessment:
+    """Every front point's missions met (its time budget and battery capacities) and its interval."""
+    n = at_risk.scenarios.n_scenarios
+    successes = tuple(int(mission_success(at_risk.scenarios, p, robot_types).sum()) for p in front.points)
+    return RiskAssessment(at_risk.risk, n, needed_successes(at_risk.risk, n), successes,
+                          tuple(wilson_interval(s, n) for s in successes), sample_warning(at_risk.risk, n))
+
+
+@dataclass(frozen=True)
+class NominalVerdict:
+    """A nominal-front design flown in the sampled missions with its own time budget and batteries."""
+
+    label: str  # planner: fleet
+    cost_usd: float
+    time_s: float
+    met: int
+    n: int
+    failed_dropout: int  # failed missions in which a robot dropped out
+    failed_wind: int  # failed missions without a dropout (slower robots, heavier draw)
+    robots: int
+
+
+@dataclass(frozen=True)
+class RobustAnalysis:
+    """What the robustness section reports, as values."""
+
+    risk_fronts: dict  # risk level -> Front (None: no design meets it)
+    assessments: dict  # risk level -> RiskAssessment
+    nominal: Front
+    verdicts: list  # NominalVerdict per nominal front design
+    spread: dict  # label -> sorted mission times over the missions (inf: not met) of the q = FAIL_LEVEL designs
+    redundancy: list  # (robots in the fleet, nominal designs, of them failing at FAIL_LEVEL)
+    mixed_share: dict  # risk level -> share of front designs with more than one robot type
+    n_scenarios: int
+
+
+def _label(point) -> str:
+    return f"{point.planner}: {point.fleet_label}"
+
+
+def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None) -> RobustAnalysis:
+    """The first task's fronts at RISK_LEVELS (each rated by :func:`assess`), the nominal front's
+    designs flown in the missions with their own time budgets and batteries, the mission-time
+    spread of the q = FAIL_LEVEL front's designs, failures by fleet size, and the share of mixed
+    fleets per level."""
+    from milpdesign.model.errors import NoDesignError
+
+    task = study.tasks[0]
+    fronts, assessments, missions = {}, {}, None
+    for level in RISK_LEVELS:
+        tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task.name, risk=level)
+        entry = at_risk[task.name]
+        missions = entry.scenarios
+        try:
+            front = solve(DesignProblem(entry.table, catalog, study.constraints), "milp")
+        except NoDesignError:
+            fronts[level] = None
+            continue
+        fronts[level], assessments[level] = front, assess(front, entry, catalog.robot_types)
+    verdicts = [_verdict(missions, p, catalog.robot_types) for p in nominal_front.points]
+    spread = {}
+    times = missions.times_s()
+    for p in (fronts.get(FAIL_LEVEL) or Front(nominal_front.objectives, [])).points:
+        spread.setdefault(_label(p), np.sort(times[design_row(missions, p)]))
+    sizes = sorted({v.robots for v in verdicts})
+    redundancy = [(n, sum(v.robots == n for v in verdicts),
+                   sum(v.robots == n and v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in verdicts)) for n in sizes]
+    mixed = {level: (float(np.mean([sum(d.count > 0 for d in p.types.values()) > 1 for p in f.points]))
+                     if f is not None and f.points else 0.0) for level, f in fronts.items()}
+    return RobustAnalysis(fronts, assessments, nominal_front, verdicts, spread, redundancy, mixed,
+                          missions.n_scenarios)
+
+
+def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
+    ok = mission_success(missions, point, robot_types)
+    r = design_row(missions, point)
+    dropped = missions.dropped[r] > 0
+    return NominalVerdict(_label(point), point.cost_usd, point.time_s, int(ok.sum()), len(ok),
+                          int((~ok & dropped).sum()), int((~ok & ~dropped).sum()),
+                          sum(d.count for d in point.types.values()))
