@@ -15,9 +15,9 @@ for <type> in the catalog's robot types (``Catalog.robot_types``; the paper's: a
 ground). The MILP, the antichain solver and the enumeration all
 read exactly this table; the tabulation (milpdesign.tables.design_table) writes it.
 
-Constraints are the study's fleet limits plus optional budgets. Solvers impose them as
-constraints on the same table (the Case Study II and III baselines are constraint sets, not code
-paths).
+Constraints are the study's fleet limits plus optional budgets and side constraints
+(model.side_constraints: battery, mass and count limits). Solvers impose them as constraints on
+the same table (the Case Study II and III baselines are constraint sets, not code paths).
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ import pandas as pd
 
 from milpdesign.model.catalog import PAPER_ROBOT_TYPES, Catalog
 from milpdesign.model.objectives import BUDGETS
+from milpdesign.model.side_constraints import SideConstraints
 
 
 def design_table_columns(robot_types=PAPER_ROBOT_TYPES) -> list[str]:
@@ -55,6 +56,7 @@ class Constraints:
     max_cost_usd: float | None = None
     max_energy_wh: float | None = None
     max_time_s: float | None = None
+    side: SideConstraints = SideConstraints()  # the study's [constraints] (model.side_constraints)
 
     def with_budgets(self, **budgets) -> Constraints:
         return replace(self, **budgets)
@@ -119,7 +121,8 @@ def limit_exclusions(problem: DesignProblem) -> dict[str, np.ndarray]:
     The vectorised form of row_admissible's fleet limits (simulated feasibility and budgets are
     not limits): a row is admissible iff it is feasible and no mask holds it. Names: planner_limit,
     max_total, homogeneous, allowed_types, max_per_type_<t>, fixed_actuation_<t>; only limits
-    that are set appear. O(R * types).
+    that are set appear, then the row-separable count side constraints (SideConstraints.row_exclusions).
+    O(R * types).
     """
     table, cons = problem.table, problem.constraints
     counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in problem.robot_types}
@@ -147,6 +150,7 @@ def limit_exclusions(problem: DesignProblem) -> dict[str, np.ndarray]:
     for t, variant in cons.fixed_actuation.items():
         if t in counts:
             out[f"fixed_actuation_{t}"] = present[t] & (table[f"actuation_{t}"].astype(str).to_numpy() != variant)
+    out.update(cons.side.row_exclusions(table, problem.catalog, problem.robot_types))
     return out
 
 
@@ -175,6 +179,12 @@ def explain_infeasibility(problem: DesignProblem) -> str:
     if not admissible:
         return (f"the constraints exclude every simulated fleet ({len(simulated)} fleets reach the task, "
                 f"none meets the fleet limits)")
+    if cons.side:
+        from milpdesign.model.side_constraints import explain_side_infeasibility
+
+        reason = explain_side_infeasibility(problem, admissible)
+        if reason:
+            return reason
     needs: dict[tuple[str, str], float] = {}  # (type, variant) -> least energy it blocks at
     points = []
     for r in admissible:

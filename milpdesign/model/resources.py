@@ -59,11 +59,12 @@ def battery_mass_budget_kg(catalog: Catalog, robot_type: str, variant: str) -> f
 
 
 def design_robot(catalog: Catalog, robot_type: str, variant: str, energy_wh: float,
-                 battery: str | None = None) -> RobotDesign:
+                 battery: str | None = None, side=None) -> RobotDesign:
     """The robot of (type, variant) carrying ``energy_wh`` at least cost.
 
-    With ``battery`` given, that technology is used (still sized C = E and mass-checked).
-    Raises :class:`InfeasibleRobot` when no (or the given) technology fits under m_max.
+    With ``battery`` given, that technology is used (still sized C = E and mass-checked). With
+    ``side`` (model.side_constraints.SideConstraints) only technologies its per-battery limits
+    allow are considered. Raises :class:`InfeasibleRobot` when no (or the given) technology fits.
     """
     if energy_wh < 0:
         raise ValueError(f"energy_wh must be >= 0, got {energy_wh}")
@@ -74,6 +75,8 @@ def design_robot(catalog: Catalog, robot_type: str, variant: str, energy_wh: flo
     for order, tech in enumerate(catalog.batteries):
         if battery is not None and tech.technology != battery:
             continue
+        if side is not None and not side.battery_allows(tech, energy_wh):
+            continue
         mass_kg = energy_wh / tech.rho_wh_per_kg
         if mass_kg > budget_kg + MASS_TOLERANCE * a.m_max_kg:
             continue
@@ -82,6 +85,9 @@ def design_robot(catalog: Catalog, robot_type: str, variant: str, energy_wh: flo
             best = (key, tech)
     if best is None:
         which = f"a {battery} battery" if battery else "every battery technology"
+        if side is not None and side.limits_batteries:
+            raise InfeasibleRobot(f"infeasible: {robot_type} {variant} carrying {energy_wh:.1f} Wh: no battery "
+                                  f"meets both m_max = {a.m_max_kg:g} kg and the per-battery limits")
         lightest = max(t.rho_wh_per_kg for t in catalog.batteries if battery in (None, t.technology))
         raise InfeasibleRobot(
             f"infeasible: {robot_type} {variant} carrying {energy_wh:.1f} Wh with {which} weighs at least "

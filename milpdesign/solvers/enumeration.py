@@ -9,7 +9,9 @@ per (type, variant) and bit-identical to row_design.row_point), the admissible r
 (row_design.candidate_mask), the nondominated vectors by objectives.nondominated_mask (moocore,
 O(n log n) for 2-3 objectives), and the exact FrontPoint (row_point) built only for the
 survivors. Exact ties (identical objective vectors) keep the row of smallest position, the tie
-rule every solver follows.
+rule every solver follows. Under coupled side constraints (one technology, fleet mass) each row's
+cost is its least-cost battery assignment by brute force (row_design.exact_row_objectives): the
+reference the structured model is checked against.
 
 Complexity: O(R * types * batteries) numpy work, O(R log R) for the filter, O(front) Python.
 
@@ -28,12 +30,12 @@ from milpdesign.model.errors import NoDesignError
 from milpdesign.model.front import Front, FrontPoint
 from milpdesign.model.objectives import OBJECTIVES, check_objectives, nondominated_mask
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
-from milpdesign.solvers.row_design import candidate_mask, row_objectives, row_point
+from milpdesign.solvers.row_design import candidate_mask, exact_row_objectives, row_point
 
 
 def candidate_points(problem: DesignProblem) -> tuple[list[int], list[FrontPoint]]:
     """Row positions and points of every admissible, mass-feasible row within the budgets."""
-    rows = np.flatnonzero(candidate_mask(problem, row_objectives(problem)))
+    rows = np.flatnonzero(candidate_mask(problem, exact_row_objectives(problem)))
     return [int(r) for r in rows], [row_point(problem, int(r)) for r in rows]
 
 
@@ -41,7 +43,7 @@ def solve_enumerate(problem: DesignProblem, objectives=OBJECTIVES) -> Front:
     """The exact front by enumeration (solver="enumerate"). Raises NoDesignError when empty."""
     objectives = check_objectives(objectives)
     tick = time.perf_counter()
-    rows = row_objectives(problem)
+    rows = exact_row_objectives(problem)
     candidates = np.flatnonzero(candidate_mask(problem, rows))
     if not len(candidates):
         raise NoDesignError(explain_infeasibility(problem))

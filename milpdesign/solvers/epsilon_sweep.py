@@ -186,11 +186,15 @@ class _Sweep:
 def solve_milp(problem: DesignProblem, objectives=OBJECTIVES, milp: DesignMILP | None = None) -> Front:
     """The exact nondominated front of ``problem`` for 2 or 3 ``objectives`` (solver="milp").
 
-    The first objective is the one minimised in stage 1; the others are bounded. Pass ``milp``
+    The first objective is the one minimised in stage 1; the others are bounded. With a coupled
+    side constraint (model.side_constraints.COUPLED) the fast model is not exact and the sweep
+    runs on the structured model instead (solve_structured). Pass ``milp``
     to reuse a built model (any number of fronts and queries on one DesignMILP). Raises
     NoDesignError (with explain_infeasibility's reason) when no design exists.
     """
     objectives = check_objectives(objectives)
+    if problem.constraints.side.coupled:
+        return solve_structured(problem, objectives)
     tick = time.perf_counter()
     milp = milp or DesignMILP(problem)
     if milp.problem is not problem:
@@ -212,3 +216,142 @@ def solve_milp(problem: DesignProblem, objectives=OBJECTIVES, milp: DesignMILP |
              "branch_and_bound": branched, "model_loads": loads,
              **sweep.counts, "build_time_s": milp.build_time_s, "wall_time_s": time.perf_counter() - tick}
     return Front(objectives, points, solver="milp", stats=stats)
+
+
+class _StructuredSweep:
+    """The same box loop on the structured model (solvers.pyomo_model), for coupled side constraints.
+
+    The objectives are swept with cost first (the front is a set: the order does not change it),
+    because energy and time are the chosen row's data (C_t = E_t) while cost is decided by the
+    model's technologies. So every strict bound of a box is on data and exact (rows breaking one
+    are fixed out: z_r <= 0), the stage-1 answer's cost is compared with u_cost after the solve,
+    and only stage 2 bounds cost in the model (cost <= B_cost, loosened by COST_BOUND_SLACK).
+    Every answer row is re-priced exactly (side_constraints.least_cost_batteries: the least-cost
+    technologies of that row under every constraint); a row the model took only within HiGHS's
+    tolerances is dropped and the query re-solved. Presolve as in the fast model: a query over no
+    row is empty, over one row it is that row's exact design, without a solve; rows whose
+    lower-bound vector (the row-separable closed-form cost, which coupled constraints can only
+    raise, with the row's energy and time) a found point weakly dominates leave the search region.
+    Optimal up to HiGHS's MIP tolerances (mip_rel_gap = 0), checked against enumeration by the tests.
+    """
+
+    def __init__(self, problem: DesignProblem, objectives: tuple[str, ...], solver: str):
+        from milpdesign.model.side_constraints import least_cost_batteries, row_robots
+        from milpdesign.solvers.pyomo_model import StructuredModel
+        from milpdesign.solvers.row_design import candidate_mask, row_objectives
+
+        self.problem = problem
+        self.order = tuple(sorted(objectives, key=lambda j: j != "cost_usd"))
+        self.with_cost = self.order[0] == "cost_usd"
+        rows = row_objectives(problem)  # cost: a lower bound under coupled constraints; energy, time exact
+        self.lower = rows.matrix(self.order)
+        self.model = StructuredModel(problem, solver)
+        admitted = candidate_mask(problem, rows)
+        admitted[np.setdiff1d(np.arange(len(admitted)), self.model.rows)] = False
+        self.region = np.flatnonzero(admitted)
+        records = problem.table.to_dict("records")
+        self._robots = lambda r: row_robots(records[r], problem.robot_types)
+        self._least = least_cost_batteries
+        self._exact: dict[int, np.ndarray | None] = {}
+        self.counts = {"stage1_queries": 0, "stage2_queries": 0, "boxes_emptied": 0, "tie_swaps": 0,
+                       "empty_queries": 0, "singleton_queries": 0, "bound_answers": 0, "rejected_answers": 0}
+
+    def exact(self, row: int) -> np.ndarray | None:
+        """The row's exact objective vector (sweep order) under every constraint; None if it has no design."""
+        if row not in self._exact:
+            p = self.problem
+            best = self._least(p.catalog, p.constraints.side, self._robots(row))
+            vector = None
+            if best is not None and (p.constraints.max_cost_usd is None or best.cost_usd <= p.constraints.max_cost_usd):
+                vector = self.lower[row].copy()
+                if self.with_cost:
+                    vector[0] = best.cost_usd
+            self._exact[row] = vector
+        return self._exact[row]
+
+    def query(self, weights: dict, rows: np.ndarray, cost_max: float | None = None) -> int | None:
+        """The best row among ``rows`` (model answer, re-priced exactly); None when none has a design."""
+        while True:
+            if len(rows) == 0:
+                self.counts["empty_queries"] += 1
+                return None
+            if len(rows) == 1:
+                self.counts["singleton_queries"] += 1
+                v = self.exact(int(rows[0]))
+                return int(rows[0]) if v is not None and (cost_max is None or v[0] <= cost_max) else None
+            w = np.array([weights.get(j, 0.0) for j in self.order])
+            bound = self.lower[rows] @ w
+            least = int(rows[np.argmin(bound)])
+            v = self.exact(least)
+            if v is not None and v @ w == bound.min() and (cost_max is None or v[0] <= cost_max):
+                self.counts["bound_answers"] += 1  # its exact value meets every row's lower bound
+                return least
+            row = self.model.best_row(weights, rows, cost_max if self.with_cost else None)
+            if row is None:
+                return None
+            v = self.exact(row)
+            if v is not None and (cost_max is None or v[0] <= cost_max):
+                return row
+            self.counts["rejected_answers"] += 1
+            rows = rows[rows != row]
+
+    def run(self) -> list[int]:
+        found: list[int] = []
+        upper = np.full((1, len(self.order)), math.inf)
+        while len(upper):
+            u, upper = upper[-1], upper[:-1]
+            self.counts["stage1_queries"] += 1
+            box = self.region[np.all(self.lower[self.region] < u, axis=1)]
+            first = self.query({self.order[0]: 1.0}, box)
+            if first is None or not self.exact(first)[0] < u[0]:
+                self.counts["boxes_emptied"] += 1
+                continue
+            row = self.smallest_tied_row(self.stage2(first))
+            found.append(row)
+            vector = self.exact(row)
+            upper = _update_upper_bounds(np.vstack([upper, u]), tuple(vector))
+            self.region = self.region[~np.all(self.lower[self.region] >= vector, axis=1)]
+        return found
+
+    def stage2(self, row: int) -> int:
+        """Among designs weakly dominating ``row``'s, the least sum of the other objectives."""
+        self.counts["stage2_queries"] += 1
+        b = self.exact(row)
+        rest = self.lower[self.region][:, 1:].sum(axis=1)
+        better = self.region[np.all(self.lower[self.region] <= b, axis=1) & (rest < b[1:].sum())]
+        if not len(better):
+            return row
+        answer = self.query({j: 1.0 for j in self.order[1:]}, np.union1d(better, [row]),
+                            b[0] if self.with_cost else None)
+        return row if answer is None else answer
+
+    def smallest_tied_row(self, row: int) -> int:
+        """The row of smallest position with exactly ``row``'s objective vector (the shared tie rule)."""
+        v = self.exact(row)
+        same = self.region[(self.region < row) & np.all(self.lower[self.region, 1:] == v[1:], axis=1)
+                           & (self.lower[self.region, 0] <= v[0])]
+        for r in same:
+            w = self.exact(int(r))
+            if w is not None and np.array_equal(w, v):
+                self.counts["tie_swaps"] += 1
+                return int(r)
+        return row
+
+
+def solve_structured(problem: DesignProblem, objectives=OBJECTIVES, solver: str = "appsi_highs") -> Front:
+    """The exact front of ``problem`` on the structured model (solver="pyomo"; solver="milp" takes it
+    when a coupled side constraint is set). ``solver`` is the Pyomo solver. Raises NoDesignError."""
+    objectives = check_objectives(objectives)
+    tick = time.perf_counter()
+    sweep = _StructuredSweep(problem, objectives, solver)
+    rows = sweep.run()
+    if not rows:
+        raise NoDesignError(explain_infeasibility(problem))
+    keep = nondominated_mask(np.array([sweep.exact(r) for r in rows]))
+    points = [row_point(problem, r) for r, k in zip(rows, keep) if k]
+    model = sweep.model
+    stats = {"model": "structured (Pyomo)", "pyomo_solver": solver, "pyomo_solves": model.n_solves, "branch_and_bound": model.n_branch_and_bound,
+             "front_size": len(points), "rows": len(problem.table), "model_rows": len(model.rows),
+             "dominated_dropped": int((~keep).sum()), **sweep.counts, "build_time_s": model.build_time_s,
+             "solve_time_s": model.solve_time_s, "wall_time_s": time.perf_counter() - tick}
+    return Front(objectives, points, solver="pyomo", stats=stats)

@@ -55,6 +55,11 @@ Fixing a battery technology for one query (``minimize(fix={"battery_<t>": ...})`
 per-row values with that technology imposed (the model is reloaded with them) and restores them
 after.
 
+Side constraints (model.side_constraints): the row-separable ones are folded into the rows
+(per-battery limits into row_objectives' battery choice, count limits into limit_exclusions);
+the coupled ones make the closed form inexact, so this model refuses them (epsilon_sweep then
+runs on solvers.pyomo_model).
+
 Model magnitudes: HiGHS treats |coefficients| >= 1e15 as infinite, so a catalog value that
 makes a design's cost reach that (e.g. cost_usd = 1e308) is refused as an InputError naming it.
 """
@@ -100,6 +105,9 @@ class DesignMILP:
     """
 
     def __init__(self, problem: DesignProblem, threads: int = 1):
+        if problem.constraints.side.coupled:
+            raise ValueError(f"the row model is not exact under {', '.join(problem.constraints.side.coupled)}: "
+                             "use the structured model (solvers.pyomo_model)")
         tick = time.perf_counter()
         self.problem = problem
         self._threads = threads

@@ -6,6 +6,13 @@ cost -> mass -> catalog order). ``row_point`` builds that design for one row; ``
 computes the objectives of every row with numpy, in the same floating-point operations in the
 same order as row_point (so the values are bit-identical and can be compared exactly with the
 points the solvers return); ``candidate_mask`` says which rows are designs the problem admits.
+
+Side constraints (model.side_constraints): the per-battery limits are folded in (a technology
+counts only where its battery of C = E meets them); the count limits are row filters
+(problem.limit_exclusions). The coupled ones (one technology, fleet mass) have no per-type closed
+form: row_point then takes the least-cost assignment by enumeration (least_cost_batteries), and
+row_objectives' cost is only a lower bound (the structured model, solvers.pyomo_model, is the
+exact path; solvers.epsilon_sweep chooses it).
 """
 from __future__ import annotations
 
@@ -17,16 +24,24 @@ import pandas as pd
 from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES
 from milpdesign.model.problem import DesignProblem, limit_exclusions
-from milpdesign.model.resources import MASS_TOLERANCE, battery_mass_budget_kg, design_robot
+from milpdesign.model.resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg, design_robot
+from milpdesign.model.side_constraints import least_cost_batteries, row_robots
 
 
 def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None = None) -> FrontPoint:
     """The design realised by design-table row position ``row``: C_t = E_t, least-cost battery.
 
     ``batteries`` (type -> technology) imposes a technology instead of the least-cost one.
-    Raises resources.InfeasibleRobot when a type's energy fits no (or the given) battery.
+    Raises resources.InfeasibleRobot when a type's energy fits no (or the given) battery. Under
+    coupled side constraints (and no ``batteries``) the technologies are least_cost_batteries'.
     """
     record = problem.table.iloc[row]
+    side = problem.constraints.side
+    if side.coupled and batteries is None:
+        chosen = least_cost_batteries(problem.catalog, side, row_robots(record, problem.robot_types))
+        if chosen is None:
+            raise InfeasibleRobot(f"design table row {row}: no battery assignment meets the side constraints")
+        batteries = chosen.batteries
     types = {}
     for t in problem.robot_types:
         n = int(record[f"n_{t}"])
@@ -34,7 +49,7 @@ def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None
             types[t] = TypeDesign(0)
             continue
         variant, energy_wh = str(record[f"actuation_{t}"]), float(record[f"energy_wh_{t}"])
-        robot = design_robot(problem.catalog, t, variant, energy_wh, battery=(batteries or {}).get(t))
+        robot = design_robot(problem.catalog, t, variant, energy_wh, battery=(batteries or {}).get(t), side=side)
         types[t] = TypeDesign(n, variant, robot.battery, energy_wh)
     return evaluate_design(problem.catalog, str(record["planner"]), types, float(record["time_s"]))
 
@@ -74,7 +89,7 @@ def row_objectives(problem: DesignProblem, batteries: dict[str, str] | None = No
     in catalog order) and evaluate_design's sums (types in order, n * ((actuation + sensing) +
     battery)), so no value differs from row_point in the last bit.
     """
-    table, catalog = problem.table, problem.catalog
+    table, catalog, side = problem.table, problem.catalog, problem.constraints.side
     n_rows = len(table)
     time_s = np.asarray(table["time_s"], dtype=float)
     designed = np.asarray(table["feasible"], dtype=bool) & np.isfinite(time_s)
@@ -99,7 +114,7 @@ def row_objectives(problem: DesignProblem, batteries: dict[str, str] | None = No
                 if batteries and t in batteries and b.technology != batteries[t]:
                     continue
                 c, mass = ev / b.alpha_wh_per_usd, ev / b.rho_wh_per_kg
-                better = (mass <= limit_kg) & (~found | (c < best_cost) | ((c == best_cost) & (mass < best_mass)))
+                better = (mass <= limit_kg) & side.battery_allows(b, ev) & (~found | (c < best_cost) | ((c == best_cost) & (mass < best_mass)))
                 best_cost, best_mass = np.where(better, c, best_cost), np.where(better, mass, best_mass)
                 found |= better
             unit[rows] = np.where(found, (a.cost_usd + s.cost_usd) + best_cost, np.nan)
@@ -145,3 +160,25 @@ def candidate_mask(problem: DesignProblem, rows: RowObjectives) -> np.ndarray:
         if budget is not None:
             ok &= rows.values[objective] <= budget
     return ok
+
+
+def exact_row_objectives(problem: DesignProblem) -> RowObjectives:
+    """row_objectives made exact under coupled side constraints: every designed row re-priced by
+    enumerating its battery assignments (least_cost_batteries, B^K per row for K present types),
+    rows no assignment fits marked undesigned. Without coupled constraints: row_objectives itself."""
+    rows = row_objectives(problem)
+    side = problem.constraints.side
+    if not side.coupled:
+        return rows
+    designed, cost = rows.designed.copy(), rows.values["cost_usd"].copy()
+    records = problem.table.to_dict("records")
+    for r in np.flatnonzero(designed & candidate_mask(problem, rows)):
+        best = least_cost_batteries(problem.catalog, side, row_robots(records[r], problem.robot_types))
+        if best is None:
+            designed[r], cost[r] = False, np.nan
+        else:
+            cost[r] = best.cost_usd
+    designed &= candidate_mask(problem, rows)
+    nan = np.where(designed, 0.0, np.nan)
+    return RowObjectives(designed, {"cost_usd": cost + nan, "energy_wh": rows.values["energy_wh"] + nan,
+                                    "time_s": rows.values["time_s"] + nan})

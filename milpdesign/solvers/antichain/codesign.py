@@ -45,6 +45,8 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
+
 from milpdesign.model.errors import NoDesignError
 from milpdesign.model.front import Front, FrontPoint, TypeDesign, evaluate_design
 from milpdesign.model.objectives import OBJECTIVES, check_objectives
@@ -195,8 +197,11 @@ def build_graph(problem: DesignProblem, objectives=OBJECTIVES):
     table = problem.table
     with_time = "time_s" in objectives
     entries = []
+    side_excluded = np.zeros(len(table), dtype=bool)  # count side constraints: row filters at the PEE
+    for excluded in c.side.row_exclusions(table, problem.catalog, types).values():
+        side_excluded |= excluded
     for iloc, row in enumerate(table.to_dict("records")):
-        if not row_admissible(row, c, types):
+        if not row_admissible(row, c, types) or side_excluded[iloc]:
             continue
         time_s = float(row["time_s"])
         if c.max_time_s is not None and time_s > c.max_time_s:
@@ -259,6 +264,11 @@ def solve_antichain(problem: DesignProblem, objectives=OBJECTIVES) -> Front:
         front = solve_antichain(DesignProblem(table, load_catalog()), ("cost_usd", "time_s"))
     """
     objectives = check_objectives(objectives)
+    side = problem.constraints.side
+    unsupported = [n for n in side.names() if n in ("max_battery_wh", "max_battery_kg", *side.coupled)]
+    if unsupported:
+        raise ValueError(f"the antichain solver assumes each type's battery is chosen alone (monotone per "
+                         f"robot); it does not take {', '.join(unsupported)}: use solver milp, pyomo or enumerate")
     start = time.perf_counter()
     graph, pee = build_graph(problem, objectives)
     built = time.perf_counter()
