@@ -57,18 +57,54 @@ def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
 
 
 def solve(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
-          cross_check=False, progress=False):
+          cross_check=False, progress=False, constraints=None):
     """The study's fronts from the store (no simulation): a :class:`~milpdesign.decisions.study_fronts.StudyResult`
     whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
 
-    ``solver``: milp, antichain or enumerate (same fronts); ``objectives``: 2 or 3 of
-    cost_usd, energy_wh, time_s (default all three). Raises MissingResultsError when the store
-    lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
+    ``solver``: milp, pyomo (the structured model; ``pyomo:cbc`` etc. for another Pyomo solver),
+    antichain or enumerate (same fronts); ``objectives``: 2 or 3 of cost_usd, energy_wh, time_s
+    (default all three); ``constraints``: side constraints replacing the study's ``[constraints]``
+    (a dict with the study file's keys, e.g. ``{"same_battery_technology": True}``, or a
+    :class:`~milpdesign.model.side_constraints.SideConstraints`). Raises MissingResultsError when
+    the store lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
     """
     from milpdesign.decisions.study_fronts import solve_study
-    return solve_study(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
+    catalog = _catalog(catalog)
+    return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache, solver=solver,
                        objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
                        task=task, coverage=coverage, progress=progress)
+
+
+def with_constraints(study, constraints, catalog: Catalog) -> Study:
+    """``study`` with its side constraints replaced by ``constraints`` (None: unchanged), checked
+    against ``catalog``; comparisons take them too."""
+    if constraints is None:
+        return load_study(study)
+    from dataclasses import replace
+
+    from milpdesign.model.side_constraints import side_constraints_from
+    study, side = load_study(study), side_constraints_from(constraints)
+    side.check(catalog)
+    return replace(study, constraints=replace(study.constraints, side=side), comparisons=tuple(
+        replace(c, constraints=replace(c.constraints, side=side)) for c in study.comparisons))
+
+
+def write_model(study, path, catalog=None, cache=None, task=None, coverage=None, constraints=None) -> list[Path]:
+    """Write the structured (Pyomo) model of each task's front to ``path`` (.lp or .mps; with several
+    tasks, one file per task named ``<stem>_<task>``); returns the files written."""
+    from milpdesign.model.problem import DesignProblem
+    from milpdesign.report import slug
+    from milpdesign.solvers.pyomo_model import write_model as write
+    from milpdesign.tables.store_access import study_tables
+    catalog = _catalog(catalog)
+    study = with_constraints(study, constraints, catalog)
+    path = Path(path)
+    found = study_tables(study, catalog, cache_dir=cache, task=task, coverage=coverage)
+    out = []
+    for name, table in found.items():
+        target = path if len(found) == 1 else path.with_name(f"{path.stem}_{slug(name)}{path.suffix}")
+        out.append(write(DesignProblem(table, catalog, study.constraints), target))
+    return out
 
 
 def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, max_time_s=None, task=None,
@@ -84,4 +120,4 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     return next(iter(designs.values()))
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query"]
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "write_model"]

@@ -130,3 +130,20 @@ def finite_non_negative(text: str) -> float:
     if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value + 0.0  # -0 -> 0
+
+
+def solver_name(text: str) -> str:
+    """``milp``, ``pyomo`` or ``pyomo:<Pyomo solver>``, ``antichain`` or ``enumerate``."""
+    name, colon, backend = text.partition(":")
+    if name not in ("milp", "pyomo", "antichain", "enumerate") or (colon and (name != "pyomo" or not backend)):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected milp, pyomo, pyomo:<solver> (e.g. pyomo:cbc), "
+                                         "antichain or enumerate")
+    return text
+
+
+def model_file(text: str) -> Path:
+    """A .lp or .mps file to write (the structured model)."""
+    path = output_file(text)
+    if path.suffix.lower() not in (".lp", ".mps"):
+        raise argparse.ArgumentTypeError(f"{text}: the model is written as .lp or .mps")
+    return path

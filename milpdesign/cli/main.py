@@ -169,6 +169,11 @@ def cmd_solve(args) -> int:
     from milpdesign.api import solve
     from milpdesign.report import slug
     catalog = _catalog(args)
+    if args.write_model is not None:
+        from milpdesign.api import write_model
+        for path in write_model(_study(args), args.write_model, catalog, cache=args.cache, task=args.task,
+                                coverage=args.coverage):
+            log.info("wrote the structured model to %s", path)
     result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
                    cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
     fronts = result.all_fronts
@@ -180,12 +185,12 @@ def cmd_solve(args) -> int:
     if args.json:
         print(json.dumps(result.to_json(catalog), indent=2))
         return 0
-    other = "antichain" if args.solver != "antichain" else "milp"
     for label, front in fronts.items():
         print(f"# {label}: {len(front.points)} nondominated designs ({args.solver}, {result.solve_s[label]:.2f} s)\n"
               f"{front.to_frame().to_string(index=False)}")
         if label in result.cross_check:
             diffs = result.cross_check[label]
+            other = result.cross_checked_by[label]
             print(f"cross-check {args.solver} vs {other}: " + ("identical" if not diffs else "\n  ".join(diffs)))
     return 0
 
@@ -381,11 +386,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
     _add_query(p)
-    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp")
+    p.add_argument("--solver", type=cli_args.solver_name, default="milp",
+                   help="milp (default: the exact model for the constraints), pyomo (the structured model; "
+                        "pyomo:cbc etc. for another Pyomo solver), antichain or enumerate")
     p.add_argument("--objectives", type=_objectives, default="cost_usd,energy_wh,time_s",
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
-                   help="also solve with the antichain solver and report any difference point by point")
+                   help="also solve with an independent solver (antichain, or enumerate under side constraints "
+                        "it does not take) and report any difference point by point")
+    p.add_argument("--write-model", type=cli_args.model_file, default=None, metavar="FILE.lp|FILE.mps",
+                   help="also write the structured (Pyomo) model for other tools")
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
     p.add_argument("--json", action="store_true", help="print every front as one JSON document")

@@ -22,7 +22,7 @@ from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
-from milpdesign.solvers import solve
+from milpdesign.solvers import cross_check_solver, solve
 from milpdesign.tables.design_table import build_design_table, study_runs
 from milpdesign.tables.store_access import open_store, select_tasks, study_tables, with_coverage
 
@@ -55,6 +55,7 @@ class StudyResult:
     solver: str = "milp"
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
+    cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
 
     @property
     def all_fronts(self) -> dict:
@@ -76,8 +77,10 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
                 cross_check=False, task=None, coverage=None, progress=False) -> StudyResult:
     """Every front of the study: one per task and, when the first task is among them, one per comparison.
 
-    ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
-    antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
+    ``cross_check`` solves each again with an independent solver (solvers.cross_check_solver: the
+    antichain solver, or the MILP when ``solver`` is antichain, or the enumeration under side
+    constraints the antichain solver does not take); ``StudyResult.cross_check`` lists the
+    differences point by point (empty: identical), ``cross_checked_by`` the solver used.
     """
     objectives = check_objectives(objectives)
     tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
@@ -94,7 +97,8 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
         result.solve_s[label] = time.perf_counter() - t0
         log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
         if cross_check:
-            other = "antichain" if solver != "antichain" else "milp"
+            other = cross_check_solver(problem, solver)
+            result.cross_checked_by[label] = other
             result.cross_check[label] = fronts_equal(front, solve(problem, other, objectives))
         (result.fronts if i < len(tables) else result.comparisons)[label] = front
     result.query_s = sum(result.solve_s.values())

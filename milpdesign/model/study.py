@@ -35,7 +35,9 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps. Side
+constraints (``[constraints]``: battery technology, per-battery and fleet mass and energy limits,
+count limits): see milpdesign.model.side_constraints.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
 bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
@@ -82,6 +84,7 @@ from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.maps import is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
+from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -163,6 +166,7 @@ class Study:
         def fail(where, field, message):
             raise InputError(self.path, message, key=where, field=field)
 
+        self.constraints.side.check(catalog, self.path)
         known = catalog.robot_types
         missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
         for key, c in self.design_spaces():
@@ -436,7 +440,7 @@ def load_study(path_or_name: Path | str) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"not valid TOML: {exc}") from None
     top = Table(path, None, raw)
-    top.check_keys({"name", "title", "planners", "maps", "fleet", "tasks", "comparisons", "simulation"})
+    top.check_keys({"name", "title", "planners", "maps", "fleet", "constraints", "tasks", "comparisons", "simulation"})
     name = top.string("name", path.stem)
     if not _STUDY_NAME.fullmatch(name):
         top.fail("name", f"{name!r} names the report folder: use letters, digits, '_', '-' and '.' only")
@@ -462,6 +466,8 @@ def load_study(path_or_name: Path | str) -> Study:
     fleet = top.table("fleet")
     fleet.check_keys(_FLEET_KEYS)
     constraints = _parse_constraints(fleet, None, planners)
+    if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
+        constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
         t.check_keys({"name", "requirements"})

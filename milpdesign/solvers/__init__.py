@@ -44,3 +44,13 @@ def solve(problem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
     else:
         raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
     return fn(problem, objectives=tuple(objectives))
+
+
+def cross_check_solver(problem, solver: str) -> str:
+    """The independent solver that cross-checks ``solver`` on ``problem``: the antichain solver where
+    its monotonicity assumptions hold (no per-battery or coupled side constraint), else the enumeration."""
+    side = problem.constraints.side
+    antichain_ok = not (side.limits_batteries or side.coupled)
+    if solver.partition(":")[0] == "antichain" or not antichain_ok:
+        return "enumerate" if not antichain_ok else "milp"
+    return "antichain"

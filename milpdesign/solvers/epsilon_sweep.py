@@ -235,12 +235,12 @@ class _StructuredSweep:
     Optimal up to HiGHS's MIP tolerances (mip_rel_gap = 0), checked against enumeration by the tests.
     """
 
-    def __init__(self, problem: DesignProblem, objectives: tuple[str, ...], solver: str):
+    def __init__(self, problem: DesignProblem, objectives: tuple[str, ...], solver: str, presolve: bool = True):
         from milpdesign.model.side_constraints import least_cost_batteries, row_robots
         from milpdesign.solvers.pyomo_model import StructuredModel
         from milpdesign.solvers.row_design import candidate_mask, row_objectives
 
-        self.problem = problem
+        self.problem, self.presolve = problem, presolve
         self.order = tuple(sorted(objectives, key=lambda j: j != "cost_usd"))
         self.with_cost = self.order[0] == "cost_usd"
         rows = row_objectives(problem)  # cost: a lower bound under coupled constraints; energy, time exact
@@ -275,7 +275,7 @@ class _StructuredSweep:
             if len(rows) == 0:
                 self.counts["empty_queries"] += 1
                 return None
-            if len(rows) == 1:
+            if len(rows) == 1 and self.presolve:
                 self.counts["singleton_queries"] += 1
                 v = self.exact(int(rows[0]))
                 return int(rows[0]) if v is not None and (cost_max is None or v[0] <= cost_max) else None
@@ -283,7 +283,7 @@ class _StructuredSweep:
             bound = self.lower[rows] @ w
             least = int(rows[np.argmin(bound)])
             v = self.exact(least)
-            if v is not None and v @ w == bound.min() and (cost_max is None or v[0] <= cost_max):
+            if self.presolve and v is not None and v @ w == bound.min() and (cost_max is None or v[0] <= cost_max):
                 self.counts["bound_answers"] += 1  # its exact value meets every row's lower bound
                 return least
             row = self.model.best_row(weights, rows, cost_max if self.with_cost else None)
@@ -338,12 +338,15 @@ class _StructuredSweep:
         return row
 
 
-def solve_structured(problem: DesignProblem, objectives=OBJECTIVES, solver: str = "appsi_highs") -> Front:
+def solve_structured(problem: DesignProblem, objectives=OBJECTIVES, solver: str = "appsi_highs",
+                     presolve: bool = True) -> Front:
     """The exact front of ``problem`` on the structured model (solver="pyomo"; solver="milp" takes it
-    when a coupled side constraint is set). ``solver`` is the Pyomo solver. Raises NoDesignError."""
+    when a coupled side constraint is set). ``solver`` is the Pyomo solver; ``presolve=False``
+    sends every query that has rows to it (no singleton or bound answers: the tests' cross-check
+    of the model itself). Raises NoDesignError."""
     objectives = check_objectives(objectives)
     tick = time.perf_counter()
-    sweep = _StructuredSweep(problem, objectives, solver)
+    sweep = _StructuredSweep(problem, objectives, solver, presolve)
     rows = sweep.run()
     if not rows:
         raise NoDesignError(explain_infeasibility(problem))
