@@ -56,6 +56,7 @@ class StudyResult:
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
     cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
+    side_costs: object = None  # side_costs.SideCosts of the first task when the study has [constraints]
 
     @property
     def all_fronts(self) -> dict:
@@ -162,6 +163,10 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
         if any(r.coverage is not None for r in first.requirements):
             result.reachable = reachable_coverage(study, catalog, store, task=first)
     result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
+    if study.constraints.side:
+        from milpdesign.decisions.side_costs import side_costs
+
+        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints)
     result.population = {"runs": len(runs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result

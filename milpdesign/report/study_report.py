@@ -25,9 +25,11 @@ from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.map_figure import plot_study_map
+from milpdesign.report.side_constraints_section import render_side_constraints_section
 from milpdesign.report.tables import markdown_table, robot_capabilities_frame
 
-SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
+SOLVER_NAMES = {"milp": "MILP sweep", "pyomo": "structured model (Pyomo)", "antichain": "antichain solver",
+                "enumerate": "exact enumeration"}
 LIST_LIMIT = 10  # designs or fleets listed after a count; longer lists say "the first 10 of N"
 PLANE_NAMES = {"cost_usd": "cost", "time_s": "time", "energy_wh": "energy"}
 EXPLORER = "explore.html"
@@ -97,7 +99,9 @@ def _summary_lines(result) -> list[str]:
     return [f"- Population (simulation): {count(pop['runs'], 'run')} (planner x fleet x map), {pop['cpu_s']:,.0f} "
             f"CPU-s ({pop['cpu_s'] / 60:,.1f} CPU-min) in the results store{now}; {pop['failed']} failed.",
             f"- Query (solvers): {result.query_s:,.2f} s wall for every front of this study (MILP sweep), "
-            f"cross-checked against the antichain solver: "
+            f"cross-checked against the "
+            + " and ".join(sorted({SOLVER_NAMES[s] for s in result.cross_checked_by.values()} or {"antichain solver"}))
+            + ": "
             + ("identical fronts, every point and design." if not any(result.cross_check.values())
                else "DIFFERENCES: " + "; ".join(f"{k}: {v[:3]}" for k, v in result.cross_check.items() if v))]
 
@@ -128,6 +132,8 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     lines += _section_tradeoffs(result, summary, catalog, out_dir)
     if result.reachable is not None:
         lines += ["", *_section_reachable(result, out_dir)]
+    if result.side_costs is not None:
+        lines += ["", *render_side_constraints_section(result.side_costs, out_dir)]
     if result.comparisons:
         lines += ["", *_section_comparisons(result, catalog, out_dir)]
     if result.heterogeneity is not None:
