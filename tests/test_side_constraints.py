@@ -10,6 +10,7 @@ import highspy
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
+from synthetic import synthetic_design_table
 
 from milpdesign.cli.main import main
 from milpdesign.model.catalog import BatteryTech, load_catalog
@@ -24,7 +25,6 @@ from milpdesign.solvers import cross_check_solver, solve
 from milpdesign.solvers.epsilon_sweep import solve_structured
 from milpdesign.solvers.milp_model import DesignMILP
 from milpdesign.solvers.pyomo_model import write_model
-from synthetic import synthetic_design_table
 
 CATALOG = load_catalog()
 LITHIUM_100 = {"LiPo": 100, "LCO": 100, "LMO": 100, "LFP": 100}
