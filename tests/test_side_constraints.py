@@ -306,3 +306,30 @@ def test_a_pyomo_solver_that_is_not_installed_is_named():
 
     with pytest.raises(MissingBackendError, match="solver 'no-such-solver' is not installed for Pyomo"):
         solve(problem(SideConstraints()), "pyomo:no-such-solver")
+
+
+def test_the_logistics_report_section_on_a_reduced_copy(tmp_path):
+    """cs1-logistics' constraints on a small table: the constrained front equals brute force and
+    differs from the unconstrained one; the section states the constraints and what each costs."""
+    from pathlib import Path
+
+    from milpdesign.decisions.side_costs import side_costs
+    from milpdesign.report.side_constraints_section import FIGURE, render_side_constraints_section
+
+    study = load_study(Path(__file__).parents[1] / "data" / "studies" / "cs1-logistics.toml")
+    study.check(CATALOG)
+    side = study.constraints.side
+    assert side.coupled == ["same_battery_technology", "max_fleet_mass_kg"] and side.max_battery_wh == LITHIUM_100
+    t = table(4, max_per_type=1)
+    costs = side_costs(t, CATALOG, Constraints(side=replace(side, max_fleet_mass_kg=20.0)))
+    together = costs.together
+    assert together.model == "structured model"
+    assert np.array_equal(together.front.values(), brute_force_front(DesignProblem(t, CATALOG, Constraints(
+        side=replace(side, max_fleet_mass_kg=20.0)))))
+    assert fronts_equal(together.front, costs.unconstrained.front) != []
+    assert [c.label.split(" = ")[0] for c in costs.alone] == ["same_battery_technology", "max_battery_wh",
+                                                               "max_fleet_mass_kg"]
+    text = "\n".join(render_side_constraints_section(costs, tmp_path))
+    assert "`max_fleet_mass_kg = 20` (coupled: the structured model (Pyomo) carries it)" in text
+    assert "`max_battery_wh = { LiPo = 100, LCO = 100, LMO = 100, LFP = 100 }` (row-separable" in text
+    assert "knee vs none" in text and (tmp_path / FIGURE).exists()
