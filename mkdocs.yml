@@ -18,6 +18,7 @@ nav:
   - Python API: api.md
   - Reports and decisions: reports.md
   - Robust co-design: robust.md
+  - Side constraints: constraints.md
   - Architecture: architecture.md
   - Performance: performance.md
   - Deviations from the paper: deviations.md

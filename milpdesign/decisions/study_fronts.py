@@ -24,7 +24,7 @@ from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
-from milpdesign.solvers import solve
+from milpdesign.solvers import cross_check_solver, solve
 from milpdesign.tables.design_table import build_design_table, study_runs
 from milpdesign.tables.risk_table import study_specs
 from milpdesign.tables.store_access import cache_path, open_store, select_tasks, with_coverage
@@ -60,6 +60,8 @@ class StudyResult:
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
     risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
     robust: object = None  # robust.RobustAnalysis of the first task when the study samples missions
+    cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
+    side_costs: object = None  # side_costs.SideCosts of the first task when the study has [constraints]
 
     @property
     def all_fronts(self) -> dict:
@@ -88,6 +90,10 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
     antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
     ``risk`` (or a task's own ``risk``) solves on the study's sampled missions (decisions.robust);
     ``StudyResult.risk`` then rates each front design over them.
+    ``cross_check`` solves each again with an independent solver (solvers.cross_check_solver: the
+    antichain solver, or the MILP when ``solver`` is antichain, or the enumeration under side
+    constraints the antichain solver does not take); ``StudyResult.cross_check`` lists the
+    differences point by point (empty: identical), ``cross_checked_by`` the solver used.
     """
     objectives = check_objectives(objectives)
     tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
@@ -104,7 +110,8 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
         result.solve_s[label] = time.perf_counter() - t0
         log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
         if cross_check:  # remembered beside the run records while problem and solver code are unchanged
-            other = "antichain" if solver != "antichain" else "milp"
+            other = cross_check_solver(problem, solver)
+            result.cross_checked_by[label] = other
             key = cross_check_memo.problem_key(problem, objectives, solver, other)
             verdict = cross_check_memo.recall(cache_path(cache_dir), key)
             if verdict is None:
@@ -181,6 +188,10 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
     result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
     if study.uncertainty.scenarios:
         result.robust = robust_analysis(study, catalog, result.fronts[first.name], cache_dir=cache_dir)
+    if study.constraints.side:
+        from milpdesign.decisions.side_costs import side_costs
+
+        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints)
     result.population = {"runs": len(specs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result

@@ -32,7 +32,7 @@ from re import Pattern
 from simulation.model import ROBOT_KINDS
 from simulation.planners import PLANNER_MODULES
 
-from milpdesign.model import limits as L, uncertainty as U
+from milpdesign.model import limits as L, side_constraints as C, uncertainty as U
 from milpdesign.model.validation import Range, Table, show
 
 
@@ -222,6 +222,12 @@ def _interval(t: Table, f: Field, value) -> None:
         t.fail(f.name, f"low {value[0]:g} above high {value[1]:g}")
 
 
+def _number_table(t: Table, f: Field, value) -> None:
+    table = _table_value(t, f, value)
+    for name, v in table.data.items():
+        _number(table, Field(name, "integer" if f.range and f.range.integer else "number", "", range=f.range), v)
+
+
 def _table_value(t: Table, f: Field, value) -> Table:
     if not isinstance(value, dict):
         t.fail(f.name, f"must be a table (e.g. {f.name} = {{ key = value }}), got {show(value)}")
@@ -243,7 +249,7 @@ def _tables(t: Table, f: Field, value) -> None:
 
 KINDS: dict[str, tuple[str, Callable]] = {  # kind -> (as documented, checker)
     "number": ("number", _number), "integer": ("integer", _number), "string": ("string", _string),
-    "interval": ("[low, high]", _interval),
+    "interval": ("[low, high]", _interval), "numbers": ("table name -> number", _number_table),
     "name": ("name", _string), "text": ("text", _text), "boolean": ("true / false", _boolean),
     "strings": ("array of strings", _strings), "kinds": ("robot kind or array of them", _kinds),
     "point": ("[x_m, y_m]", _point), "points": ("array of [x_m, y_m]", _points),
@@ -339,6 +345,24 @@ for _name, _doc in (("speed_factor", "speed factor per robot, uniform in [low, h
                         parent="uncertainty"))
 declare(TableSchema("dropout_per_hour", "rate at which a robot stops at a random time", tuple(
     Field(k, "number", f"{k} robots", range=U.DROPOUT) for k in ROBOT_KINDS), parent="uncertainty"))
+_SIDE = C.RANGES
+declare(TableSchema("constraints", "side constraints on the whole fleet (milpdesign.model.side_constraints)", (
+    Field("same_battery_technology", "boolean", "one battery technology for the whole fleet"),
+    Field("max_battery_wh", "numbers", "per battery, by technology (e.g. LiPo = 100)", range=_SIDE["max_battery_wh"]),
+    Field("max_battery_kg", "number", "per battery", range=_SIDE["max_battery_kg"]),
+    Field("max_fleet_mass_kg", "number", "all robots with their batteries", range=_SIDE["max_fleet_mass_kg"]),
+    Field("max_total_battery_wh", "number", "battery energy on site", range=_SIDE["max_total_battery_wh"]),
+    Field("max_robot_types", "integer", "distinct robot types in a fleet", range=_SIDE["max_robot_types"]),
+    Field("min_robots", "numbers", "at least this many robots of a type or kind", range=_SIDE["min_robots"]),
+    Field("stock", "numbers", "at most this many robots of a type and variant (\"aerial_m V2\" = 2)",
+          range=_SIDE["stock"]),
+), parent="study"))
+declare(TableSchema("linear", "a linear combination of robot counts within bounds", (
+    Field("counts", "numbers", "coefficient per robot type, kind or \"type variant\"", range=_SIDE["coefficient"],
+          required=True),
+    Field("min", "number", "lower bound", range=_SIDE["bound"]),
+    Field("max", "number", "upper bound", range=_SIDE["bound"]),
+), parent="constraints", array=True))
 
 
 # --- docs/limits.md ------------------------------------------------------------------------------

@@ -37,6 +37,8 @@ Example (see data/studies/cs1.toml..cs4.toml)::
 
 Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps. Sampled
 missions (``[uncertainty]``) and a task's ``risk`` level: see milpdesign.model.uncertainty.
+Side constraints (``[constraints]``: battery technology, per-battery and fleet mass and energy
+limits, count limits): see milpdesign.model.side_constraints.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
 bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
@@ -105,6 +107,7 @@ from milpdesign.model.limits import (
 from milpdesign.model.maps import geojson_source, is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
+from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
 from milpdesign.model.uncertainty import RISK, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
@@ -187,6 +190,7 @@ class Study:
         def fail(where, field, message):
             raise InputError(self.path, message, key=where, field=field)
 
+        self.constraints.side.check(catalog, self.path)
         known = catalog.robot_types
         missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
         for key, c in self.design_spaces():
@@ -486,6 +490,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
                  "{ aerial_m = 3, aerial_l = 3, ground = 3 } and/or max_total = 9")
     fleet = top.table("fleet")
     constraints = _parse_constraints(fleet, None, planners)
+    if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
+        constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
         task_name = _name(t, "name", f"task{i + 1}")
