@@ -15,16 +15,19 @@ from tqdm.auto import tqdm
 from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
+from milpdesign.decisions import cross_check_memo
 from milpdesign.decisions.dual_query import reachable_coverage
+from milpdesign.decisions.robust import assess, robust_analysis, tables_at_risk
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
 from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
-from milpdesign.solvers import solve
+from milpdesign.solvers import cross_check_solver, solve
 from milpdesign.tables.design_table import build_design_table, study_runs
-from milpdesign.tables.store_access import open_store, select_tasks, study_tables, with_coverage
+from milpdesign.tables.risk_table import study_specs
+from milpdesign.tables.store_access import cache_path, open_store, select_tasks, with_coverage
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +58,10 @@ class StudyResult:
     solver: str = "milp"
     objectives: tuple = OBJECTIVES
     solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
+    risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
+    robust: object = None  # robust.RobustAnalysis of the first task when the study samples missions
+    cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
+    side_costs: object = None  # side_costs.SideCosts of the first task when the study has [constraints]
 
     @property
     def all_fronts(self) -> dict:
@@ -64,8 +71,11 @@ class StudyResult:
     def to_json(self, catalog: Catalog | None = None) -> dict:
         """A JSON-ready dict: every front (``Front.to_json``) with its solve time and cross-check."""
         def entry(label, front):
-            return {**front.to_json(catalog), "solve_s": self.solve_s.get(label),
-                    "cross_check": self.cross_check.get(label)}
+            out = {**front.to_json(catalog), "solve_s": self.solve_s.get(label),
+                   "cross_check": self.cross_check.get(label)}
+            if label in self.risk:
+                out["risk"] = self.risk[label].to_json()
+            return out
         return {"study": self.study.name, "title": self.study.title, "solver": self.solver,
                 "objectives": list(self.objectives),
                 "fronts": {k: entry(k, f) for k, f in self.fronts.items()},
@@ -73,30 +83,45 @@ class StudyResult:
 
 
 def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp", objectives=OBJECTIVES,
-                cross_check=False, task=None, coverage=None, progress=False) -> StudyResult:
+                cross_check=False, task=None, coverage=None, progress=False, risk=None) -> StudyResult:
     """Every front of the study: one per task and, when the first task is among them, one per comparison.
 
     ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
     antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
+    ``risk`` (or a task's own ``risk``) solves on the study's sampled missions (decisions.robust);
+    ``StudyResult.risk`` then rates each front design over them.
+    ``cross_check`` solves each again with an independent solver (solvers.cross_check_solver: the
+    antichain solver, or the MILP when ``solver`` is antichain, or the enumeration under side
+    constraints the antichain solver does not take); ``StudyResult.cross_check`` lists the
+    differences point by point (empty: identical), ``cross_checked_by`` the solver used.
     """
     objectives = check_objectives(objectives)
-    tables = study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
+    tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
     jobs = [(name, table, study.constraints) for name, table in tables.items()]
     comparisons_posed = select_tasks(study, task)[0] is study.tasks[0]
     if comparisons_posed:
         jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
     result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
-    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts", unit="front",
+    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts" + (" + cross-check" if cross_check else ""), unit="front",
                                                          disable=not progress, file=sys.stderr, dynamic_ncols=True)):
         problem = DesignProblem(table, catalog, constraints)
         t0 = time.perf_counter()
         front = solve(problem, solver, objectives)
         result.solve_s[label] = time.perf_counter() - t0
         log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
-        if cross_check:
-            other = "antichain" if solver != "antichain" else "milp"
-            result.cross_check[label] = fronts_equal(front, solve(problem, other, objectives))
+        if cross_check:  # remembered beside the run records while problem and solver code are unchanged
+            other = cross_check_solver(problem, solver)
+            result.cross_checked_by[label] = other
+            key = cross_check_memo.problem_key(problem, objectives, solver, other)
+            verdict = cross_check_memo.recall(cache_path(cache_dir), key)
+            if verdict is None:
+                verdict = fronts_equal(front, solve(problem, other, objectives))
+                cross_check_memo.remember(cache_path(cache_dir), key, verdict)
+            result.cross_check[label] = verdict
         (result.fronts if i < len(tables) else result.comparisons)[label] = front
+        level = at_risk.get(label if i < len(tables) else next(iter(tables)))
+        if level is not None:
+            result.risk[label] = assess(front, level, catalog.robot_types)
     result.query_s = sum(result.solve_s.values())
     return result
 
@@ -118,11 +143,11 @@ class Design:
 
 
 def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict, cache_dir=None, task=None,
-                coverage=None) -> dict[str, Design]:
+                coverage=None, risk=None) -> dict[str, Design]:
     """Single MILP queries per task, e.g. the cheapest design with time_s <= 300.
 
     ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
-    the reason) when no design meets a task within the budgets.
+    the reason) when no design meets a task within the budgets. ``risk``: as in :func:`solve_study`.
     """
     from milpdesign.solvers.milp_model import DesignMILP
 
@@ -131,7 +156,8 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     if unknown:
         raise InputError("budgets", f"unknown budget {unknown[0]!r}; expected one of {', '.join(BUDGETS.values())}")
     designs = {}
-    for name, table in study_tables(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage).items():
+    tables, _ = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
+    for name, table in tables.items():
         problem = DesignProblem(table, catalog, study.constraints.with_budgets(**budgets))
         point = DesignMILP(problem).minimize(minimize)
         if point is None:
@@ -144,21 +170,29 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
                  progress=True) -> StudyResult:
     """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
     solver, plus the report's extras: population figures, coverage sensitivity and the planners'
-    coverage stops, the dual query's reachable coverage (first task with a coverage requirement) and
-    the heterogeneity comparison (studies with planners beyond the paper's)."""
+    coverage stops, the dual query's reachable coverage (first task with a coverage requirement),
+    the heterogeneity comparison (studies with planners beyond the paper's) and the robustness
+    analysis (studies with sampled missions)."""
     result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
     first = study.tasks[0]
     runs = study_runs(study, catalog)
+    specs = study_specs(study, catalog)
     for _, planner, map_name, spec in runs:
         if spec.coverage_target is not None:
             result.coverage_stops.setdefault(planner, {})[map_name] = spec.coverage_target
     with open_store(cache_dir) as store:
-        cpu_s = store.cpu_seconds(spec.key for *_, spec in runs)
+        cpu_s = store.cpu_seconds(spec.key for spec in specs)
         result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name])
         if any(r.coverage is not None for r in first.requirements):
             result.reachable = reachable_coverage(study, catalog, store, task=first)
     result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
-    result.population = {"runs": len(runs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
+    if study.uncertainty.scenarios:
+        result.robust = robust_analysis(study, catalog, result.fronts[first.name], cache_dir=cache_dir)
+    if study.constraints.side:
+        from milpdesign.decisions.side_costs import side_costs
+
+        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints)
+    result.population = {"runs": len(specs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result
 
