@@ -54,7 +54,7 @@ def test_solver_code_change_invalidates(monkeypatch):
 @pytest.mark.parametrize("solver", ["milp", "antichain"])
 def test_warm_solve_study_skips_the_cross_check_solver(tmp_path, monkeypatch, solver):
     table = synthetic_design_table(CATALOG, seed=2, max_per_type=2)
-    monkeypatch.setattr(study_fronts, "study_tables", lambda *a, **k: {"task": table})
+    monkeypatch.setattr(study_fronts, "tables_at_risk", lambda *a, **k: ({"task": table}, {}))
     monkeypatch.setattr(study_fronts, "select_tasks", lambda study, task: [None])
     study = type("S", (), {"constraints": DesignProblem(table, CATALOG).constraints, "tasks": [object()],
                            "comparisons": []})()

@@ -86,11 +86,13 @@ def test_start_jitter_stays_within_radius_and_map():
 
 # --- run keys and plan reuse -------------------------------------------------------------------------
 # sha256 of the concatenated run keys of each study's study_runs, as computed by the code before
-# scenarios existed (main at 7e17fc1): deterministic runs keep their keys, so stored runs are re-found.
-KEYS_BEFORE = {"cs1-hetero": "2b82e3cc2371d6eb4e3ca06474a54956c2fd9618eafb848fd76f5e50dd9680a7",
-               "harbour": "cfda767390c0a82ee2894c37fd31dcc686afc11c719c11d77071790ae5b98b4a",
+# scenarios existed (main at 7e17fc1), re-pinned when MRTA moved to planner version 2 (its keys
+# changed on purpose; every other planner's keys are those of 0cfb3cd): deterministic runs keep
+# their keys, so stored runs are re-found.
+KEYS_BEFORE = {"cs1-hetero": "cf480a12d12301d3081d8f92dd2d7312b05032157bef74a3da9f177c92f953ba",
+               "harbour": "2ba1ec4b6716007c8fa59ef8dd5f51d27bbfeef46f66f0874395a03e5258a528",
                str(ROOT / "tests" / "data" / "mini.toml"):
-                   "63628e38e207085adcc9d7e0a6d3cfdfe6845691e9822f3666f68b14b3ef1c23"}
+                   "de0fe7ffd38270f5502aef1672b2ce7d9314102b92aeb6229e87d9b69489e89c"}
 
 
 @pytest.mark.parametrize("name", list(KEYS_BEFORE))

@@ -86,8 +86,6 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
                 cross_check=False, task=None, coverage=None, progress=False, risk=None) -> StudyResult:
     """Every front of the study: one per task and, when the first task is among them, one per comparison.
 
-    ``cross_check`` solves each again with the antichain solver (or the MILP when ``solver`` is
-    antichain); ``StudyResult.cross_check`` lists the differences point by point (empty: identical).
     ``risk`` (or a task's own ``risk``) solves on the study's sampled missions (decisions.robust);
     ``StudyResult.risk`` then rates each front design over them.
     ``cross_check`` solves each again with an independent solver (solvers.cross_check_solver: the
