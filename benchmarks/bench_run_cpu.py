@@ -1,10 +1,12 @@
 """CPU seconds per run by stage (planner / executor / evaluator) against fleet size, side by side
 with a baseline checkout (e.g. main), for the paper's planners AGD, DARP and MRTA.
 
-    python benchmarks/bench_run_cpu.py --baseline ../main [--sizes 2,6,9,14] [--runs 8] [--rounds 2]
+    python benchmarks/bench_run_cpu.py --baseline ../main [--sizes 2,6,9,14] [--runs 8] [--rounds 2] [--polygon]
 
 Runs: for each fleet size, a seeded sample of ``--runs`` fleets of that size from a Case Study I
-variant with up to 5 robots per type (15 in all; k <= 9 robots are Case Study I fleets), on M1.
+variant with up to 5 robots per type (15 in all; k <= 9 robots are Case Study I fleets), on M1;
+with ``--polygon`` (default on) also a seeded sample of ``--runs`` runs of the harbour study (the
+holed, zoned L-shaped polygon map of ``data/studies/harbour.toml``), the row "harbour".
 Each side (this checkout, the baseline) runs in its own process: plan
 (``simulation.run.plan_run``), execute (``execute_plan``), evaluate, as ``simulate`` does, timing
 each stage with ``time.process_time``. The two processes take turns cell by cell (which goes
@@ -26,8 +28,9 @@ PLANNERS = ("AGD", "DARP", "MRTA")
 STAGES = ("planner", "executor", "evaluator", "total")
 
 
-def sample(sizes: list[int], runs: int, seed: int) -> dict:
-    """(planner, size) -> run specs, the same on both sides (built from this checkout's study)."""
+def sample(sizes: list[int], runs: int, seed: int, polygon: bool) -> dict:
+    """(planner, size or "harbour") -> run specs, the same on both sides (built from this checkout's
+    studies)."""
     import numpy as np
 
     from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
@@ -42,6 +45,11 @@ def sample(sizes: list[int], runs: int, seed: int) -> dict:
         for size in sizes:
             pool = [s for s in specs if s.planner == planner and len(s.robots) == size]
             out[(planner, size)] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
+    if polygon:
+        harbour = [s for *_, s in study_runs(load_study("harbour"), load_catalog())]
+        for planner in PLANNERS:
+            pool = [s for s in harbour if s.planner == planner]
+            out[(planner, "harbour")] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
     return out
 
 
@@ -82,6 +90,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=8, help="fleets per planner and size")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--polygon", action=argparse.BooleanOptionalAction, default=True,
+                        help="also the harbour study's polygon map (row 'harbour')")
     parser.add_argument("--serve", help=argparse.SUPPRESS)  # child mode
     args = parser.parse_args()
     if args.serve:
@@ -91,7 +101,7 @@ def main() -> None:
     import tempfile
     sys.path.insert(0, str(ROOT))
     sizes = [int(s) for s in args.sizes.split(",")]
-    cells = sample(sizes, args.runs, args.seed)
+    cells = sample(sizes, args.runs, args.seed, args.polygon)
     best = {"this": {}, "baseline": {}}
     with tempfile.TemporaryDirectory() as tmp:
         specs_file = str(Path(tmp) / "specs.pkl")
@@ -118,10 +128,10 @@ def main() -> None:
     print(f"CPU-s per run, mean of {args.runs} fleets per cell, best of {args.rounds} rounds; ratio = baseline / this")
     print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
     for planner in PLANNERS:
-        for size in sizes:
+        for size in sizes + (["harbour"] if args.polygon else []):
             a, b = best["baseline"][(planner, size)], best["this"][(planner, size)]
             row = " ".join(f"{a[s]:14.4f} {b[s]:14.4f}" for s in STAGES)
-            print(f"{planner:8} {size:6d} {row} {a['total'] / b['total']:6.2f}")
+            print(f"{planner:8} {size:>6} {row} {a['total'] / b['total']:6.2f}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Bit-identity check of the paper's planners against a baseline checkout (e.g. main).
 
     python benchmarks/check_plan_identity.py --baseline ../main [--per-study 300] [--polygon 30] [--simulate 40]
+        [--planners AGD,DARP,MRTA]
 
 Run specs: every run of Case Study I and a seeded sample of ``--per-study`` runs from each of
 Case Studies II-IV (``milpdesign.tables.design_table.study_runs``), plus ``--scaled`` runs of a Case
@@ -95,6 +96,7 @@ def main() -> None:
     parser.add_argument("--polygon", type=int, default=30, help="fleets also planned on a holed polygon map")
     parser.add_argument("--simulate", type=int, default=40, help="specs (a seeded sample) also simulated whole")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--planners", default="AGD,DARP,MRTA", help="compare only these planners' specs")
     parser.add_argument("--outputs", nargs=3, help=argparse.SUPPRESS)  # child mode
     args = parser.parse_args()
     if args.outputs:
@@ -102,7 +104,8 @@ def main() -> None:
         return
     import numpy as np
     sys.path.insert(0, str(ROOT))
-    specs = sample_specs(args.per_study, args.scaled, args.polygon, args.seed)
+    planners = set(args.planners.split(","))
+    specs = [s for s in sample_specs(args.per_study, args.scaled, args.polygon, args.seed) if s.planner in planners]
     # Simulate a sample spread over the list: put it first so both children agree on which.
     pick = set(np.random.default_rng(args.seed + 1).choice(len(specs), size=min(args.simulate, len(specs)), replace=False).tolist())
     specs = [specs[i] for i in sorted(pick)] + [s for i, s in enumerate(specs) if i not in pick]

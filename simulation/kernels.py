@@ -385,3 +385,354 @@ def smc_steps(paths, pos, heading, s_k, lam_over_h, inv_norms, mu_k, lengths, st
             if coverage >= coverage_target:
                 break
     return steps, coverage, metric_t, metric_v
+
+
+# --------------------------------------------------------------------------------------------
+# DARP: the regions an assignment makes (argmin, counts, 4-connected components)
+# --------------------------------------------------------------------------------------------
+@njit(**_JIT)
+def darp_regions(log_eval, start_flat, free, link_h, link_v, restricted, n_cols, polygon):
+    """One DARP iteration's analysis of the current evaluations ``log_eval`` (robots, cells).
+
+    Returns ``(assignment, counts, component, n_components)``: each cell's robot (the first
+    minimum over robots, as ``numpy.argmin``; start cells forced to their robot; cells not
+    ``free`` get -1), each robot's free-cell count, each cell's 4-connected component label
+    (neighbours joined when they share a robot and ``link_h`` / ``link_v`` allow; labels in
+    row-major order of first cell), each robot's number of components and which components
+    are anchored (hold a start or, on a ``polygon`` map, a ``restricted`` cell); on a polygon
+    map a robot's count is ``1 + its unanchored components`` (see
+    ``simulation.planners.darp.darp_partition``). Integer work and comparisons only.
+    O(robots x cells).
+    """
+    n_robots, n_cells = log_eval.shape
+    assignment = np.empty(n_cells, dtype=np.int64)
+    for c in range(n_cells):
+        best = 0
+        value = log_eval[0, c]
+        for r in range(1, n_robots):
+            if log_eval[r, c] < value:  # strict: the first minimum, as numpy.argmin (no NaN here)
+                value = log_eval[r, c]
+                best = r
+        assignment[c] = best
+    for r in range(n_robots):
+        assignment[start_flat[r]] = r
+    counts = np.zeros(n_robots, dtype=np.int64)
+    for c in range(n_cells):
+        if not free[c]:
+            assignment[c] = -1
+        else:
+            counts[assignment[c]] += 1
+    component = np.full(n_cells, -1, dtype=np.int64)
+    stack = np.empty(n_cells, dtype=np.int64)
+    n_labels = 0
+    for seed in range(n_cells):
+        if component[seed] >= 0:
+            continue
+        component[seed] = n_labels
+        stack[0] = seed
+        top = 1
+        while top:
+            top -= 1
+            c = stack[top]
+            row, col = c // n_cols, c % n_cols
+            a = assignment[c]
+            if col > 0 and link_h[row, col - 1] and component[c - 1] < 0 and assignment[c - 1] == a:
+                component[c - 1] = n_labels
+                stack[top] = c - 1
+                top += 1
+            if col + 1 < n_cols and link_h[row, col] and component[c + 1] < 0 and assignment[c + 1] == a:
+                component[c + 1] = n_labels
+                stack[top] = c + 1
+                top += 1
+            if row > 0 and link_v[row - 1, col] and component[c - n_cols] < 0 and assignment[c - n_cols] == a:
+                component[c - n_cols] = n_labels
+                stack[top] = c - n_cols
+                top += 1
+            if c + n_cols < n_cells and link_v[row, col] and component[c + n_cols] < 0 and assignment[c + n_cols] == a:
+                component[c + n_cols] = n_labels
+                stack[top] = c + n_cols
+                top += 1
+        n_labels += 1
+    owner = np.full(n_labels, -1, dtype=np.int64)
+    anchored = np.zeros(n_labels, dtype=np.bool_)
+    for c in range(n_cells):
+        owner[component[c]] = assignment[c]
+        if restricted[c]:
+            anchored[component[c]] = True
+    for r in range(n_robots):
+        anchored[component[start_flat[r]]] = True
+    n_components = np.zeros(n_robots, dtype=np.int64)
+    for k in range(n_labels):
+        if owner[k] < 0:
+            continue
+        if not polygon or not anchored[k]:  # on a polygon map anchored ones are the home
+            n_components[owner[k]] += 1
+    if polygon:
+        n_components += 1
+    return assignment, counts, component, n_components, anchored
+
+
+@njit(**_JIT)
+def darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon):
+    """The connectivity term's distance gap of a disconnected region: for every cell,
+    ``d(cell, home) - d(cell, stray)`` in cell units, each distance the square root of the exact
+    integer squared distance to the nearest such cell (as the Euclidean distance transform
+    computes it). Home is the robot's start component (on a polygon map: its anchored
+    components), stray the rest of its region. O(cells x region cells).
+    """
+    n_cells = len(assignment)
+    home_component = component[start_flat[robot]]
+    n_home = 0
+    n_stray = 0
+    home = np.empty(n_cells, dtype=np.int64)
+    stray = np.empty(n_cells, dtype=np.int64)
+    for c in range(n_cells):
+        if assignment[c] != robot:
+            continue
+        is_home = anchored[component[c]] if polygon else component[c] == home_component
+        if is_home:
+            home[n_home] = c
+            n_home += 1
+        else:
+            stray[n_stray] = c
+            n_stray += 1
+    gap = np.empty(n_cells)
+    for c in range(n_cells):
+        row, col = c // n_cols, c % n_cols
+        d_home = np.iinfo(np.int64).max
+        for k in range(n_home):
+            dr = home[k] // n_cols - row
+            dc = home[k] % n_cols - col
+            d_home = min(d_home, dr * dr + dc * dc)
+        d_stray = np.iinfo(np.int64).max
+        for k in range(n_stray):
+            dr = stray[k] // n_cols - row
+            dc = stray[k] % n_cols - col
+            d_stray = min(d_stray, dr * dr + dc * dc)
+        gap[c] = math.sqrt(float(d_home)) - math.sqrt(float(d_stray))
+    return gap
+
+
+# --------------------------------------------------------------------------------------------
+# Open-path local search (2-opt + Or-opt with neighbour lists), as simulation.planners.tour
+# --------------------------------------------------------------------------------------------
+_T27 = 134217729.0  # 2^27 + 1, the Veltkamp-Dekker splitting constant
+
+
+@njit(**_JIT)
+def _split(x):
+    t = x * _T27
+    hi = t - (t - x)
+    return hi, x - hi
+
+
+@njit(**_JIT)
+def python_hypot(x, y):
+    """``math.hypot(x, y)`` of CPython 3.11, operation for operation (its ``vector_norm`` for two
+    finite coordinates: power-of-two scaling, Veltkamp-Dekker squaring, Neumaier compensated sums,
+    one differential correction of the square root), so that a compiled search computes the very
+    distances the Python one did; + - * /, ``sqrt``, ``frexp``/``ldexp`` only (no libm ``hypot``,
+    whose last bit differs from CPython's now and then). Subnormal-only inputs are not handled
+    (distances between waypoints in metres are never below 1e-308)."""
+    x = abs(x)
+    y = abs(y)
+    top = max(x, y)
+    if top == 0.0:
+        return top
+    scale = math.ldexp(1.0, -math.frexp(top)[1])
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    for v in (x, y):
+        hi, lo = _split(v * scale)
+        sq = hi * hi
+        old = csum
+        csum += sq
+        frac1 += (old - csum) + sq
+        sq = 2.0 * hi * lo
+        old = csum
+        csum += sq
+        frac2 += (old - csum) + sq
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    hi, lo = _split(h)
+    sq = -hi * hi
+    old = csum
+    csum += sq
+    frac1 += (old - csum) + sq
+    sq = -2.0 * hi * lo
+    old = csum
+    csum += sq
+    frac2 += (old - csum) + sq
+    sq = -lo * lo
+    old = csum
+    csum += sq
+    frac3 += (old - csum) + sq
+    x = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + x / (2.0 * h)) / scale
+
+
+@njit(**_JIT)
+def _tour_d(xs, ys, n, a, b):
+    """Distance between tour nodes a and b (0 to or from the dummy end node n + 1)."""
+    if a > n or b > n:
+        return 0.0
+    return python_hypot(xs[a] - xs[b], ys[a] - ys[b])
+
+
+@njit(**_JIT)
+def _reverse(t, pos, i, j):
+    while i < j:
+        t[i], t[j] = t[j], t[i]
+        pos[t[i]] = i
+        pos[t[j]] = j
+        i += 1
+        j -= 1
+    if i == j:
+        pos[t[i]] = i
+
+
+@njit(**_JIT)
+def _two_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed):
+    last = len(t) - 1
+    i = pos[a]
+    b = t[i + 1]
+    d_ab = _tour_d(xs, ys, n, a, b)
+    for k in range(n_neigh[a]):  # successor variant: new edges (a, c), (b, succ c)
+        c = neigh[a, k]
+        d_ac = _tour_d(xs, ys, n, a, c)
+        if d_ac >= d_ab - eps:
+            break
+        j = pos[c]
+        e = t[j + 1]
+        if c == b or e == a:
+            continue
+        if d_ac + _tour_d(xs, ys, n, b, e) - d_ab - _tour_d(xs, ys, n, c, e) < -eps:
+            if i < j:
+                _reverse(t, pos, i + 1, j)
+            else:
+                _reverse(t, pos, j + 1, i)
+            changed[0], changed[1], changed[2] = b, c, e
+            return 3
+    if i == 0:  # the start has no removable predecessor edge
+        return 0
+    p = t[i - 1]
+    d_pa = _tour_d(xs, ys, n, p, a)
+    for k in range(n_neigh[a]):  # predecessor variant: new edges (a, c), (p, pred c)
+        c = neigh[a, k]
+        d_ac = _tour_d(xs, ys, n, a, c)
+        if d_ac >= d_pa - eps:
+            break
+        j = pos[c]
+        if j == 0 or j == last:
+            continue
+        e = t[j - 1]
+        if c == p or e == a:
+            continue
+        if d_ac + _tour_d(xs, ys, n, p, e) - d_pa - _tour_d(xs, ys, n, e, c) < -eps:
+            if i < j:
+                _reverse(t, pos, i, j - 1)
+            else:
+                _reverse(t, pos, j, i - 1)
+            changed[0], changed[1], changed[2] = p, c, e
+            return 3
+    return 0
+
+
+@njit(**_JIT)
+def _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment):
+    size = len(t)
+    last = size - 1
+    i = pos[a]
+    for length in (1, 2, 3):
+        if i < 1 or i + length - 1 > last - 1:
+            return 0
+        s_first, s_last = a, t[i + length - 1]
+        p, q = t[i - 1], t[i + length]
+        gain = _tour_d(xs, ys, n, p, s_first) + _tour_d(xs, ys, n, s_last, q) - _tour_d(xs, ys, n, p, q)
+        if gain <= eps:
+            continue
+        for x in (s_first, s_last):
+            for k in range(n_neigh[x]):
+                c = neigh[x, k]
+                if _tour_d(xs, ys, n, x, c) >= gain:
+                    break
+                jc = pos[c]
+                if i <= jc < i + length:
+                    continue
+                for ju in (jc - 1, jc):  # insertion edge (t[ju], t[ju + 1]) next to c
+                    if ju < 0 or ju >= last or i - 1 <= ju < i + length:
+                        continue
+                    u, v = t[ju], t[ju + 1]
+                    fwd = _tour_d(xs, ys, n, u, s_first) + _tour_d(xs, ys, n, s_last, v)
+                    rev = _tour_d(xs, ys, n, u, s_last) + _tour_d(xs, ys, n, s_first, v)
+                    if gain - (min(fwd, rev) - _tour_d(xs, ys, n, u, v)) > eps:
+                        for m in range(length):
+                            segment[m] = t[i + m] if not rev < fwd else t[i + length - 1 - m]
+                        for m in range(i, size - length):  # del t[i:i + length]
+                            t[m] = t[m + length]
+                        at = (ju if ju < i else ju - length) + 1
+                        for m in range(size - 1, at + length - 1, -1):  # t[at:at] = segment
+                            t[m] = t[m - length]
+                        for m in range(length):
+                            t[at + m] = segment[m]
+                        lo, hi = min(i, at), max(i, at) + length
+                        for m in range(lo, min(hi, size)):
+                            pos[t[m]] = m
+                        changed[0], changed[1], changed[2] = p, q, s_first
+                        changed[3], changed[4], changed[5] = s_last, u, v
+                        return 6
+    return 0
+
+
+@njit(**_JIT)
+def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
+    """2-opt + Or-opt to a local optimum of the tour ``t`` (node ids, in place): the start node
+    ``n`` first, the dummy end node ``n + 1`` last, waypoints 0..n-1 between; ``xs``/``ys`` the
+    coordinates of nodes 0..n, ``neigh[a, :n_neigh[a]]`` node a's nearest nodes in order.
+
+    The same moves, in the same order, with the same distances (:func:`python_hypot`) and the
+    same first-in first-out queue of nodes to examine (``queue_nodes`` first; with ``sweep``, all
+    nodes again after any pass that moved, until a pass finds nothing) as
+    ``simulation.planners.tour._LocalSearch``'s Python version, so the tours are identical.
+    O(nodes x neighbours) per pass, O(nodes) per move.
+    """
+    size = len(t)
+    n = size - 2
+    pos = np.empty(size, dtype=np.int64)
+    for k in range(size):
+        pos[t[k]] = k
+    capacity = size + 1
+    queue = np.empty(capacity, dtype=np.int64)
+    queued = np.zeros(size, dtype=np.bool_)
+    head = 0
+    count = 0
+    for a in queue_nodes:  # the caller's nodes are distinct
+        queue[(head + count) % capacity] = a
+        count += 1
+        queued[a] = True
+    changed = np.empty(6, dtype=np.int64)
+    segment = np.empty(3, dtype=np.int64)
+    while count:
+        moved = False
+        while count:
+            a = queue[head]
+            head = (head + 1) % capacity
+            count -= 1
+            queued[a] = False
+            n_changed = _two_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed)
+            if n_changed == 0:
+                n_changed = _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment)
+            if n_changed:
+                moved = True
+                for m in range(-1, n_changed):
+                    node = a if m < 0 else changed[m]
+                    if node <= n and not queued[node]:
+                        queued[node] = True
+                        queue[(head + count) % capacity] = node
+                        count += 1
+        if moved and sweep:
+            for k in range(size - 1):
+                node = t[k]
+                if node <= n and not queued[node]:
+                    queued[node] = True
+                    queue[(head + count) % capacity] = node
+                    count += 1

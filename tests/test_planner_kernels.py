@@ -3,6 +3,7 @@ values bit for bit (the paper's planners keep their plans, hence the stored run 
 from __future__ import annotations
 
 import itertools
+import math
 
 import networkx as nx
 import numpy as np
@@ -12,7 +13,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import cdist
 
-from simulation.planners import darp, partition, tour
+from simulation import kernels
+from simulation.planners import partition, tour
 
 
 def _points(case: int, rng: np.random.Generator) -> np.ndarray:
@@ -87,36 +89,65 @@ def test_networkx_min_matching_on_plain_lookup_graph_is_networkx_matching(case):
     assert {frozenset(e) for e in tour._networkx_min_matching(dist, odd)} == {frozenset(e) for e in reference}
 
 
+def test_python_hypot_is_cpythons():
+    rng = np.random.default_rng(3)
+    values = np.concatenate([rng.uniform(-1e4, 1e4, 20000), rng.uniform(-1.0, 1.0, 20000),
+                             np.arange(-400.0, 400.0, 16.970562748477143), [0.0, 3.0, 4.0, 1e-300, 1e300]])
+    pairs = rng.choice(values, size=(40000, 2))
+    assert all(kernels.python_hypot(x, y) == math.hypot(x, y) for x, y in pairs.tolist())
+
+
 @pytest.mark.parametrize("case", range(8))
-def test_tabulated_local_search_is_the_computed_one(case):
+def test_local_search_ends_in_a_two_opt_optimum(case):
     rng = np.random.default_rng(300 + case)
-    pts = _points(case, rng)
+    pts = _points(case, rng)[:tour.N_NEIGHBOURS + 1]  # every node in every neighbour list
     start = rng.uniform(0, 50, size=2)
-    fast = tour._LocalSearch(pts, start)
-    slow = tour._LocalSearch(pts, start)
-    assert "d" in vars(fast)  # small: the table is in use
-    del slow.d  # back to the method
-    n = len(pts)
-    for a, b in itertools.product(range(n + 2), repeat=2):
-        assert fast.d(a, b) == slow.d(a, b)
-    order = rng.permutation(n)
-    assert fast.improve(order).tolist() == slow.improve(order).tolist()
-    seeded = fast.improve(order)
-    assert (fast.kick(seeded, np.random.default_rng(case)).tolist()
-            == slow.kick(seeded, np.random.default_rng(case)).tolist())
+    search = tour._LocalSearch(pts, start)
+    order = rng.permutation(len(pts))
+    better = search.improve(order)
+    assert sorted(better.tolist()) == list(range(len(pts)))
+    length = tour.path_length_m(pts, start, better)
+    assert length <= tour.path_length_m(pts, start, order) + 1e-9
+    nodes = np.vstack([start[None, :], pts[better]])
+    n = len(nodes)
+    for i, j in itertools.combinations(range(n - 1), 2):  # reverse nodes[i + 1..j]: the start stays, the end is free
+        if j == i + 1:
+            continue
+        tail = math.dist(nodes[j], nodes[j + 1]) if j + 1 < n else 0.0
+        new_tail = math.dist(nodes[i + 1], nodes[j + 1]) if j + 1 < n else 0.0
+        gain = math.dist(nodes[i], nodes[i + 1]) + tail - math.dist(nodes[i], nodes[j]) - new_tail
+        assert gain < 1e-6, (i, j, gain)
+    kicked = search.kick(better, np.random.default_rng(case))
+    assert tour.path_length_m(pts, start, kicked) <= length + 1e-9
 
 
 @pytest.mark.parametrize("case", range(40))
-def test_distance_to_cells_is_the_distance_transform(case):
+def test_darp_gap_is_the_distance_transforms_difference(case):
     rng = np.random.default_rng(400 + case)
-    n_rows, n_cols = (int(v) for v in rng.integers(1, 30, size=2))
-    if case % 4 == 3:  # above the table's size limit: the stacked transform
-        n_rows, n_cols = darp._TABLE_MAX_CELLS // n_cols + 1, n_cols
-    masks = rng.random((int(rng.integers(1, 8)), n_rows * n_cols)) < rng.uniform(0.005, 0.5)
-    masks[np.arange(len(masks)), rng.integers(0, n_rows * n_cols, size=len(masks))] = True
-    expected = np.array([distance_transform_edt(~m.reshape(n_rows, n_cols)).ravel() for m in masks])
-    got = darp._distance_to_cells(masks, (n_rows, n_cols))
-    assert got.dtype == expected.dtype and np.array_equal(got, expected)
+    n_rows, n_cols = (int(v) for v in rng.integers(2, 40, size=2))
+    n_cells = n_rows * n_cols
+    assignment = rng.integers(0, 3, size=n_cells)
+    polygon = case % 2 == 1
+    free = np.ones(n_cells, bool)
+    link = np.ones((n_rows, n_cols - 1), bool), np.ones((n_rows - 1, n_cols), bool)
+    restricted = np.zeros(n_cells)
+    if polygon:  # a few restricted cells anchor their components too
+        restricted[rng.choice(n_cells, size=3, replace=False)] = 1.0
+    start = rng.choice(n_cells, size=3, replace=False)
+    assignment[start] = [0, 1, 2]
+    log_eval = (assignment[None, :] != np.arange(3)[:, None]).astype(float)  # argmin: the assignment
+    got_assignment, _, component, n_components, anchored = kernels.darp_regions(
+        log_eval, start, free, *link, restricted, n_cols, polygon)
+    assert np.array_equal(got_assignment, assignment)
+    own = assignment == 0
+    if not n_components[0] > 1:
+        pytest.skip("region 0 connected")
+    home = own & anchored[component] if polygon else component == component[start[0]]
+    stray = own & ~home
+    expected = (distance_transform_edt(~home.reshape(n_rows, n_cols))
+                - distance_transform_edt(~stray.reshape(n_rows, n_cols))).ravel()
+    got = kernels.darp_gap(assignment, component, anchored, start, 0, n_cols, polygon)
+    assert np.array_equal(got, expected)
 
 
 def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
@@ -126,22 +157,39 @@ def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @pytest.mark.parametrize("case", range(30))
-def test_region_components_are_the_connected_components(case):
+def test_darp_regions_are_the_argmin_and_connected_components(case):
     rng = np.random.default_rng(500 + case)
     n_rows, n_cols = (int(v) for v in rng.integers(1, 25, size=2))
-    assignment = rng.integers(0, int(rng.integers(1, 5)), size=(n_rows, n_cols))
+    n_robots = int(rng.integers(1, 5))
+    log_eval = rng.integers(0, 4, size=(n_robots, n_rows * n_cols)).astype(float)  # ties: first minimum
     free = rng.random((n_rows, n_cols)) > (0.2 if case % 2 else 0.0)
     linkable = (free[:, :-1] & free[:, 1:], free[:-1, :] & free[1:, :])
-    got, n_labels = darp._region_components(assignment, linkable)
+    start = rng.choice(n_rows * n_cols, size=min(n_robots, n_rows * n_cols), replace=False)
+    if len(start) < n_robots:
+        pytest.skip("grid smaller than the fleet")
+    assignment, counts, got, n_components, anchored = kernels.darp_regions(
+        log_eval, start, free.ravel(), *linkable, np.zeros(n_rows * n_cols), n_cols, bool(case % 2))
+    expected_assignment = np.argmin(log_eval, axis=0)
+    expected_assignment[start] = np.arange(n_robots)
+    expected_assignment[~free.ravel()] = -1
+    assert np.array_equal(assignment, expected_assignment)
+    assert np.array_equal(counts, np.bincount(assignment[free.ravel()], minlength=n_robots))
     grid = np.arange(n_rows * n_cols).reshape(n_rows, n_cols)
     u = np.concatenate([grid[:, :-1].ravel(), grid[:-1, :].ravel()])
     v = np.concatenate([grid[:, 1:].ravel(), grid[1:, :].ravel()])
-    flat, ok = assignment.ravel(), np.concatenate([linkable[0].ravel(), linkable[1].ravel()])
+    flat, ok = assignment, np.concatenate([linkable[0].ravel(), linkable[1].ravel()])
     keep = ok & (flat[u] == flat[v])
     graph = coo_matrix((np.ones(keep.sum()), (u[keep], v[keep])), shape=(flat.size, flat.size))
     expected = connected_components(graph, directed=False)[1]
-    assert got.min() == 0 and got.max() == expected.max() == n_labels - 1
+    assert got.min() == 0 and got.max() == expected.max()
     assert _same_partition(got, expected)
+    owners = {int(c): int(a) for c, a in zip(got, assignment) if a >= 0}
+    per_robot = np.bincount(list(owners.values()), minlength=n_robots)
+    if case % 2 == 0:
+        assert np.array_equal(n_components, per_robot)
+    else:  # polygon: home counts once, components anchored by a start do not count as stray
+        stray = [a for c, a in owners.items() if not anchored[c]]
+        assert np.array_equal(n_components, 1 + np.bincount(stray, minlength=n_robots).astype(np.int64))
 
 
 def test_boundary_edge_lookup_matches_searchsorted():

@@ -58,14 +58,12 @@ Deterministic for a given seed (numpy ``default_rng(seed)`` drives R_i and the S
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 import shapely
-from scipy.ndimage import distance_transform_edt, generate_binary_structure, label as label_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely import box, union_all
@@ -76,8 +74,6 @@ from simulation.planners import check_plan_inputs, stc
 
 PLANNER_NAME = "DARP"
 MIN_CELL_SHARE = 0.01  # a cell is free for a robot when this share of it is area its kind covers
-_TABLE_MAX_CELLS = 512  # grids up to this size get region distances from a table (see _distance_to_cells)
-_FOUR_NEIGHBOURS = generate_binary_structure(2, 1)  # label()'s default, passed to skip rebuilding it
 
 
 @dataclass(frozen=True)
@@ -215,8 +211,11 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     max(2 cells, ``max_imbalance_fraction`` x the smallest target); beyond that, or after
     ``max_iter`` iterations, the snake fallback is returned. ``balance_gain`` is c,
     ``connectivity_variation`` cc, ``random_level`` rl. Each iteration is
-    O(n N) for n robots and N cells (argmin, one connected-components pass over all regions, and
-    two distance transforms per disconnected region); at most ``max_iter`` iterations.
+    O(n N) for n robots and N cells (argmin, counts and one connected-components pass over all
+    regions: the compiled :func:`simulation.kernels.darp_regions`), plus O(N x region) per
+    disconnected region (exact distances to its home and stray parts, :func:`~simulation.kernels.darp_gap`);
+    the logarithms stay numpy's, so the evaluations are the bits the array version computed.
+    At most ``max_iter`` iterations.
 
     Obstacles: ``allowed`` (n_robots, n_rows * n_cols) bool marks the cells each robot may take
     (its kind's obstacles are False); a cell no robot may take is an obstacle, assigned -1, and
@@ -232,6 +231,8 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     >>> p.assignment.tolist(), p.converged
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
     """
+    from simulation.kernels import darp_gap, darp_regions  # numba: loaded only when planning
+
     n_rows, n_cols = shape
     n_cells = n_rows * n_cols
     n_robots = len(start_cells)
@@ -245,7 +246,6 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     targets = _target_cells(n_free, n_robots, target_shares)
     start_flat = np.asarray(_distinct_start_cells(shape, start_cells, allowed))
     start_cells_used = tuple(tuple(int(v) for v in divmod(int(c), n_cols)) for c in start_flat)
-    robot_ids = np.arange(n_robots)
     rows, cols = np.divmod(np.arange(n_cells), n_cols)
     start_rows, start_cols = np.divmod(start_flat, n_cols)
     distance = np.hypot(rows[None, :] - start_rows[:, None], cols[None, :] - start_cols[:, None])
@@ -253,31 +253,21 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     log_eval = np.log(np.maximum(distance, 1e-3))
     if allowed is not None:
         log_eval[~allowed] = np.inf
-    # Links between 4-neighbour cells that may join one region (both free), for one labelling
-    # pass over all regions at once (see _region_components).
+    # Links between 4-neighbour cells that may join one region (both free).
     free_grid = np.ones(shape, bool) if free is None else free.reshape(shape)
-    linkable = (free_grid[:, :-1] & free_grid[:, 1:], free_grid[:-1, :] & free_grid[1:, :])
+    link_h = np.ascontiguousarray(free_grid[:, :-1] & free_grid[:, 1:])
+    link_v = np.ascontiguousarray(free_grid[:-1, :] & free_grid[1:, :])
+    free_flat = free_grid.ravel()
+    restricted_flat = np.zeros(n_cells) if restricted is None else restricted
+    polygon = allowed is not None
     threshold = 1.0
     max_threshold = max(2.0, max_imbalance_fraction * float(targets.min()))
     best_imbalance, best_assignment = np.inf, None
     gain = np.full(n_robots, balance_gain)
     previous_error = np.zeros(n_robots)
     for iteration in range(max_iter + 1):
-        assignment = np.argmin(log_eval, axis=0)
-        assignment[start_flat] = robot_ids
-        if free is not None:
-            assignment[~free] = -1
-        counts = np.bincount(assignment if free is None else assignment[free], minlength=n_robots)
-        component, n_labels = _region_components(assignment.reshape(shape), linkable)
-        owner = np.empty(n_labels, dtype=assignment.dtype)
-        owner[component] = assignment  # a component's cells share one robot (-1: an obstacle cell)
-        if free is None:
-            n_components = np.bincount(owner, minlength=n_robots)
-            anchored = None
-        else:  # components anchored by the start or by restricted cells are acceptable
-            anchored = np.bincount(component, weights=restricted, minlength=n_labels) > 0
-            anchored[component[start_flat]] = True
-            n_components = 1 + np.bincount(owner[(owner >= 0) & ~anchored], minlength=n_robots)
+        assignment, counts, component, n_components, anchored = darp_regions(
+            log_eval, start_flat, free_flat, link_h, link_v, restricted_flat, n_cols, polygon)
         imbalance = float(np.max(np.abs(counts - targets)))
         if np.all(n_components == 1) and imbalance < best_imbalance:
             best_imbalance, best_assignment = imbalance, assignment.reshape(shape)
@@ -294,14 +284,9 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
         previous_error = error
         log_eval += np.log1p(gain * error)[:, None]
         split = np.flatnonzero(n_components > 1)
-        if len(split):  # all disconnected regions at once (row k: robot split[k])
-            own = assignment[None, :] == split[:, None]
-            if anchored is None:
-                home = component[None, :] == component[start_flat[split]][:, None]
-            else:
-                home = own & anchored[component][None, :]
-            distance = _distance_to_cells(np.vstack([home, own & ~home]), shape)
-            gap = distance[:len(split)] - distance[len(split):]
+        if len(split):  # each disconnected region: favour cells near its home part
+            gap = np.array([darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon)
+                            for robot in split])
             low = gap.min(axis=1)
             span = gap.max(axis=1) - low
             keep = span > 0
@@ -314,56 +299,6 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     if allowed is not None:
         assignment = _respect_allowed(assignment, allowed, n_cols)
     return DarpPartition(assignment, start_cells_used, iteration, threshold, False, True, targets)
-
-
-def _distance_to_cells(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Euclidean distance (cell units) of every cell to the nearest set cell of each row of
-    ``masks`` (k, n_cells), each with a set cell: row k is ``distance_transform_edt(~mask_k)``.
-
-    Both are exact (sqrt of the exact integer squared distance), so the values agree bit for
-    bit (a test checks it). On grids up to ``_TABLE_MAX_CELLS`` cells: the rows of a table of
-    squared cell-to-cell distances for all set cells of all masks, reduced mask by mask with one
-    ``minimum.reduceat`` (O(cells x set cells)); the k transform calls cost several times more
-    on DARP's small grids, where their fixed cost dominates (break-even near 600 cells). Larger
-    grids: one transform of the k grids stacked along a third axis spaced wider than any in-grid
-    distance (each cell's nearest set cell is then in its own grid, and the stack adds an exact
-    0.0). Every mask needs a set cell (a disconnected region has a home and a stray part).
-    """
-    n_rows, n_cols = shape
-    if n_rows * n_cols > _TABLE_MAX_CELLS:
-        spacing = 2.0 * (n_rows + n_cols)
-        stacked = distance_transform_edt(~masks.reshape(len(masks), n_rows, n_cols), sampling=(spacing, 1.0, 1.0))
-        return stacked.reshape(len(masks), -1)
-    which, cells = np.nonzero(masks)  # set cells, mask by mask
-    starts = np.searchsorted(which, np.arange(len(masks)))
-    return np.sqrt(np.minimum.reduceat(_squared_cell_distances(shape)[cells], starts, axis=0).astype(float))
-
-
-@functools.lru_cache(maxsize=4)
-def _squared_cell_distances(shape: tuple[int, int]) -> np.ndarray:
-    """(cells, cells) squared distances between cell centres, in cell units (exact integers)."""
-    rows, cols = np.divmod(np.arange(shape[0] * shape[1]), shape[1])
-    table = (rows[:, None] - rows[None, :]) ** 2 + (cols[:, None] - cols[None, :]) ** 2
-    table = table.astype(np.int32)
-    table.flags.writeable = False  # shared between calls
-    return table
-
-
-def _region_components(assignment: np.ndarray, linkable: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, int]:
-    """(flat component label 0..c-1 of every cell, c): the 4-connected components of the cells of
-    equal assignment, neighbours joined only where ``linkable`` (horizontal, vertical) allows.
-
-    One ``scipy.ndimage.label`` pass on a (2 r - 1) x (2 c - 1) image: cells at even positions,
-    the pixel between two neighbours set when they share a robot (and may be linked), corner
-    pixels clear. O(cells), with no sparse graph to build.
-    """
-    n_rows, n_cols = assignment.shape
-    image = np.zeros((2 * n_rows - 1, 2 * n_cols - 1), bool)
-    image[::2, ::2] = True
-    image[::2, 1::2] = (assignment[:, :-1] == assignment[:, 1:]) & linkable[0]
-    image[1::2, ::2] = (assignment[:-1, :] == assignment[1:, :]) & linkable[1]
-    labels, n_labels = label_components(image, _FOUR_NEIGHBOURS)
-    return labels[::2, ::2].ravel() - 1, n_labels
 
 
 def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -> np.ndarray:

@@ -36,7 +36,6 @@ Example:
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import Sequence
 
 import networkx as nx
@@ -49,7 +48,6 @@ N_NEIGHBOURS = 8  # candidate list size of 2-opt / Or-opt
 N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
-_TABLE_MAX_NODES = 130  # local searches up to this many nodes look distances up in a table
 _MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
 _MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
 
@@ -325,146 +323,34 @@ class _LocalSearch:
 
     Tour layout: t[0] is the start node (id n), t[-1] the dummy end node (id n + 1) at distance
     0 from every node; waypoint ids are 0..n-1. Moves never cut the dummy-start edge, so both
-    stay pinned.
+    stay pinned. The search itself is the compiled :func:`simulation.kernels.local_search`
+    (distances by CPython's own hypot algorithm, so the tours are those of the former Python
+    search, node for node).
     """
 
     def __init__(self, pts: np.ndarray, start: np.ndarray):
         self.n = len(pts)
         nodes = np.vstack([pts, start[None, :]])
-        self.xs = nodes[:, 0].tolist()
-        self.ys = nodes[:, 1].tolist()
-        self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()  # for _length
+        self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()
         k = min(N_NEIGHBOURS, self.n)
         idx = cKDTree(nodes).query(nodes, k=k + 1)[1]
         # Drop each node itself explicitly: with coincident points it need not come first.
-        self.neigh = [[c for c in row if c != a][:k] for a, row in enumerate(idx.tolist())]
-        self.neigh.append([])  # the dummy end node has no geometric neighbours
-        if self.n + 2 <= _TABLE_MAX_NODES:
-            # Small tours are searched many times (kicks): tabulate d once, the same expression
-            # per entry, so every lookup returns exactly what the method computes.
-            table = [[math.hypot(xa - xb, ya - yb) for xb, yb in zip(self.xs, self.ys)] + [0.0]
-                     for xa, ya in zip(self.xs, self.ys)]
-            table.append([0.0] * (self.n + 2))
-            self.d = lambda a, b: table[a][b]
-
-    def d(self, a: int, b: int) -> float:
-        """Distance between nodes a and b, metres (0 to or from the dummy end node)."""
-        if a > self.n or b > self.n:  # the dummy end node
-            return 0.0
-        return math.hypot(self.xs[a] - self.xs[b], self.ys[a] - self.ys[b])
+        self.neigh = np.zeros((self.n + 2, k), dtype=np.int64)  # the dummy end node (last row) has none
+        self.n_neigh = np.zeros(self.n + 2, dtype=np.int64)
+        for a, row in enumerate(idx.tolist()):
+            own = [c for c in row if c != a][:k]
+            self.neigh[a, :len(own)] = own
+            self.n_neigh[a] = len(own)
 
     def improve(self, order: np.ndarray, queue_nodes=None) -> np.ndarray:
-        """Local optimum reached from ``order`` (indices of waypoints)."""
-        t = [self.n] + [int(i) for i in order] + [self.n + 1]
-        self._search(t, queue_nodes)
-        return np.asarray(t[1:-1], dtype=int)
+        """Local optimum reached from ``order`` (indices of waypoints); ``queue_nodes``: examine
+        only these nodes (and those moves touch), without the closing full sweeps."""
+        from simulation.kernels import local_search  # numba: loaded only when planning
 
-    def _search(self, t: list[int], queue_nodes=None) -> None:
-        size = len(t)
-        pos = [0] * size
-        for i, node in enumerate(t):
-            pos[node] = i
-        queue = deque(t[:-1] if queue_nodes is None else queue_nodes)
-        queued = [False] * size
-        for a in queue:
-            queued[a] = True
-
-        def push(*nodes):
-            for node in nodes:
-                if node <= self.n and not queued[node]:
-                    queued[node] = True
-                    queue.append(node)
-
-        def reverse(i, j):  # reverse t[i..j] in place
-            t[i:j + 1] = t[i:j + 1][::-1]
-            for k in range(i, j + 1):
-                pos[t[k]] = k
-
-        while queue:
-            moved = False
-            while queue:
-                a = queue.popleft()
-                queued[a] = False
-                changed = self._two_opt(t, pos, a, reverse) or self._or_opt(t, pos, a, size)
-                if changed:
-                    moved = True
-                    push(a, *changed)
-            if moved and queue_nodes is None:
-                # Don't-look bits miss moves whose far edge changed: sweep all nodes again
-                # until a full sweep finds nothing.
-                push(*t[:-1])
-
-    def _two_opt(self, t, pos, a, reverse):
-        d, last = self.d, len(t) - 1
-        i = pos[a]
-        b = t[i + 1]
-        d_ab = d(a, b)
-        for c in self.neigh[a]:  # successor variant: new edges (a, c), (b, succ c)
-            d_ac = d(a, c)
-            if d_ac >= d_ab - _EPS:
-                break
-            j = pos[c]
-            e = t[j + 1]
-            if c == b or e == a:
-                continue
-            if d_ac + d(b, e) - d_ab - d(c, e) < -_EPS:
-                reverse(i + 1, j) if i < j else reverse(j + 1, i)
-                return (b, c, e)
-        if i == 0:  # the start has no removable predecessor edge
-            return None
-        p = t[i - 1]
-        d_pa = d(p, a)
-        for c in self.neigh[a]:  # predecessor variant: new edges (a, c), (p, pred c)
-            d_ac = d(a, c)
-            if d_ac >= d_pa - _EPS:
-                break
-            j = pos[c]
-            if j == 0 or j == last:
-                continue
-            e = t[j - 1]
-            if c == p or e == a:
-                continue
-            if d_ac + d(p, e) - d_pa - d(e, c) < -_EPS:
-                reverse(i, j - 1) if i < j else reverse(j, i - 1)
-                return (p, c, e)
-        return None
-
-    def _or_opt(self, t, pos, a, size):
-        d, last = self.d, size - 1
-        i = pos[a]
-        for length in (1, 2, 3):
-            if i < 1 or i + length - 1 > last - 1:
-                return None
-            s_first, s_last = a, t[i + length - 1]
-            p, q = t[i - 1], t[i + length]
-            gain = d(p, s_first) + d(s_last, q) - d(p, q)
-            if gain <= _EPS:
-                continue
-            for x in (s_first, s_last):
-                for c in self.neigh[x]:
-                    if d(x, c) >= gain:
-                        break
-                    jc = pos[c]
-                    if i <= jc < i + length:
-                        continue
-                    for ju in (jc - 1, jc):  # insertion edge (t[ju], t[ju + 1]) next to c
-                        if ju < 0 or ju >= last or i - 1 <= ju < i + length:
-                            continue
-                        u, v = t[ju], t[ju + 1]
-                        fwd = d(u, s_first) + d(s_last, v)
-                        rev = d(u, s_last) + d(s_first, v)
-                        if gain - (min(fwd, rev) - d(u, v)) > _EPS:
-                            segment = t[i:i + length]
-                            if rev < fwd:
-                                segment.reverse()
-                            del t[i:i + length]
-                            at = (ju if ju < i else ju - length) + 1
-                            t[at:at] = segment
-                            lo, hi = min(i, at), max(i, at) + length
-                            for k in range(lo, min(hi, size)):
-                                pos[t[k]] = k
-                            return (p, q, s_first, s_last, u, v)
-        return None
+        t = np.concatenate([[self.n], np.asarray(order, dtype=np.int64), [self.n + 1]])
+        first = t[:-1] if queue_nodes is None else np.asarray(queue_nodes, dtype=np.int64)
+        local_search(t, self.x_array, self.y_array, self.neigh, self.n_neigh, first, queue_nodes is None, _EPS)
+        return t[1:-1].astype(int)
 
     def kick(self, order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Iterated local search: ``N_KICKS`` local double-bridge moves, each kept if shorter."""
