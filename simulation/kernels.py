@@ -736,3 +736,4 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
                     queued[node] = True
                     queue[(head + count) % capacity] = node
                     count += 1
+
