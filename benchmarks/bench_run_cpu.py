@@ -76,7 +76,11 @@ def serve(specs_file: str) -> None:
             simplify_energy_curve(traj.t_s, traj.energy_wh)
         return t1 - t0, t2 - t1, t3 - t2, time.process_time() - t0
 
-    run(next(iter(cells.values()))[0])  # imports and first-call costs out of the figures
+    warmed = set()
+    for (planner, size), specs in cells.items():  # imports, kernel compilation or cache loads out of the figures
+        if (planner, size == "harbour") not in warmed:
+            warmed.add((planner, size == "harbour"))
+            run(specs[0])
     for line in sys.stdin:
         specs = cells[tuple(json.loads(line))]
         sums = [sum(stage) / len(specs) for stage in zip(*(run(spec) for spec in specs))]
