@@ -69,6 +69,19 @@ class NoGoZone:
 
 
 @dataclass(frozen=True)
+class MapOrigin:
+    """Where a map lies on Earth: map point (x, y) is (x + x_m, y + y_m) in the projected, metric
+    coordinate reference system ``crs`` (an authority code such as ``"EPSG:32632"``, or WKT).
+
+    The simulation never reads it (planners, executor and evaluator work in map metres); it lets
+    the design side write every output back in longitude/latitude (milpdesign.model.georef)."""
+
+    crs: str
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True)
 class MapSpec:
     """A workspace inside the box [0, width_m] x [0, height_m].
 
@@ -79,6 +92,11 @@ class MapSpec:
     without any of these is the rectangle and behaves exactly as before they existed.
 
     ``targets_xy`` are hidden target locations: only the evaluator reads them, never a planner.
+
+    ``origin`` (a :class:`MapOrigin`, or None for a map in plain metres) georeferences the map. It
+    is not part of the map's value: equality, hashing and run keys (simulation.run) ignore it, so
+    the same area read from longitude/latitude or from projected metres is the same map and shares
+    its stored runs.
     """
 
     name: str
@@ -89,6 +107,7 @@ class MapSpec:
     holes_xy: tuple[tuple[tuple[float, float], ...], ...] = ()
     no_go: tuple[NoGoZone, ...] = ()
     starts_xy: tuple[tuple[float, float], ...] = ()
+    origin: MapOrigin | None = field(default=None, compare=False)
 
     @property
     def is_rectangle(self) -> bool:
@@ -96,7 +115,8 @@ class MapSpec:
         return not (self.boundary_xy or self.holes_xy or self.no_go)
 
     def scaled(self, factor: float, name: str) -> MapSpec:
-        """This map with every coordinate multiplied by ``factor`` (area by factor^2), renamed."""
+        """This map with every coordinate multiplied by ``factor`` (area by factor^2), renamed; a
+        scaled map is no longer where the original lies, so it has no origin."""
         def pts(points):
             return tuple((x * factor, y * factor) for x, y in points)
         return MapSpec(name, self.width_m * factor, self.height_m * factor, pts(self.targets_xy),

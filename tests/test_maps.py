@@ -119,8 +119,7 @@ BAD_MAPS = [
      'polygon = [[0, 0], [10, 0], [10, 10]]\nblocks = ["boat"]', "maps[0].no_go[0].blocks", "unknown robot kind 'boat'"),
     ('geojson = "missing.geojson"', "maps[0].geojson", "cannot read"),
     ('geojson = "bad.geojson"', "maps[0].geojson", "not valid JSON"),
-    ('geojson = "degrees.geojson"', "maps[0].geojson", "metres"),
-    ('geojson = "lonlat.geojson"', "maps[0].geojson", "look like degrees"),
+    ('geojson = "degrees.geojson"', "maps[0].geojson", "is geographic (degrees) but coordinates lie outside"),
 ]
 
 
@@ -129,8 +128,6 @@ def test_bad_geometry_is_one_line_naming_map_and_field(tmp_path, body, field, wo
     (tmp_path / "bad.geojson").write_text("{not json")
     degrees = dict(GEOJSON, crs={"type": "name", "properties": {"name": "urn:ogc:def:crs:OGC:1.3:CRS84"}})
     (tmp_path / "degrees.geojson").write_text(json.dumps(degrees))
-    lonlat = {"type": "Polygon", "coordinates": [[[10.0, 53.5], [10.01, 53.5], [10.01, 53.51], [10.0, 53.5]]]}
-    (tmp_path / "lonlat.geojson").write_text(json.dumps(lonlat))
     with pytest.raises(InputError) as info:
         study_with(tmp_path, f'[[maps]]\nname = "harbour"\n{body}\n')
     message = str(info.value)

@@ -17,9 +17,13 @@ map may give ``geojson = "area.geojson"`` (relative to the study file): a Featur
 one Feature or geometry) in metres, whose Polygon (or one-part MultiPolygon) features without a
 ``no_go`` property form the area (exterior = boundary, interiors = holes); features whose
 properties hold ``"no_go": ["ground"]`` (a list of kinds) are no-go zones; Point features with
-``"depot": true`` are depots. GeoJSON coordinates are shifted so that the area's bounding box
-starts at (0, 0) (projected coordinates such as UTM would otherwise make the coverage raster
-start hundreds of kilometres away); a ``crs`` naming a geographic system (degrees) is refused.
+``"depot": true`` are depots. ``kml = "area.kml"`` gives the same in KML. Longitude/latitude
+(GeoJSON's and KML's WGS84) is projected to a local metric CRS, the map's ``crs = "EPSG:32632"``
+or else the area's UTM zone, and the map keeps that origin (``MapSpec.origin``) so outputs can be
+written back in longitude/latitude: :mod:`milpdesign.model.georef` (which CRS a file is in, the
+refused cases, the KML folders that mark no-go zones and depots). Coordinates are then shifted so
+that the area's bounding box starts at (0, 0) (projected coordinates such as UTM would otherwise
+make the coverage raster start hundreds of kilometres away).
 
 Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are drawn uniformly
 from, the free area (boundary minus holes). Every check fails with one line naming the map and
@@ -37,14 +41,14 @@ from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity
 
 from simulation.geometry import boundary_polygon, coverable_area, free_area
-from simulation.model import ROBOT_KINDS, MapSpec, NoGoZone
+from simulation.model import ROBOT_KINDS, MapOrigin, MapSpec, NoGoZone
 
+from milpdesign.model import georef
 from milpdesign.model.errors import InputError
 
-POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "geojson"}
-MAP_KEYS = {"name", "width_m", "height_m", "targets", "n_targets", "target_seed"} | POLYGON_KEYS
-_GEOGRAPHIC_CRS = ("4326", "CRS84", "4258", "4269")
-_MIN_EXTENT_M = 1.0  # a GeoJSON area narrower than this, with coordinates within +-180, is in degrees
+AREA_FILE_KEYS = ("geojson", "kml")
+POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", *AREA_FILE_KEYS}
+MAP_KEYS = {"name", "width_m", "height_m", "targets", "n_targets", "target_seed", "crs"} | POLYGON_KEYS
 
 
 def is_polygon_map(raw: dict) -> bool:
@@ -116,22 +120,28 @@ def _from_toml(w: _Where, raw: dict):
     return holes, tuple(zones), starts
 
 
-def _from_geojson(w: _Where, study_path, ref) -> tuple:
-    """(boundary, holes, zones, starts), shifted so the area's bounding box starts at the origin."""
+def _from_geojson(w: _Where, study_path, raw: dict, key: str) -> tuple:
+    """(boundary, holes, zones, starts, origin) of the area file at ``raw[key]`` (GeoJSON or KML),
+    in local metres (milpdesign.model.georef) shifted so the area's bounding box starts at (0, 0)."""
+    ref = raw[key]
     if not isinstance(ref, str):
-        raise w.error("geojson", f"geojson is a file path, got {ref!r}")
+        raise w.error(key, f"{key} is a file path, got {ref!r}")
     file = Path(study_path).parent / ref
     try:
-        data = json.loads(file.read_text())
+        text = file.read_text(encoding="utf-8-sig")
+        data = georef.kml_to_geojson(text) if key == "kml" else json.loads(text)
     except OSError as exc:
-        raise w.error("geojson", f"cannot read {file}: {exc.strerror}") from None
+        raise w.error(key, f"cannot read {file}: {exc.strerror}") from None
     except json.JSONDecodeError as exc:
-        raise w.error("geojson", f"{file} is not valid JSON: {exc}") from None
-    crs = json.dumps(data.get("crs", "")) if isinstance(data, dict) else ""
-    if any(code in crs for code in _GEOGRAPHIC_CRS):
-        raise w.error("geojson", f"{file}: coordinates must be in metres (a projected CRS), got crs {crs}")
+        raise w.error(key, f"{file} is not valid JSON: {exc}") from None
+    except georef.GeorefError as exc:
+        raise w.error(key, f"{file}: {exc}") from None
     if not isinstance(data, dict) or "type" not in data:
-        raise w.error("geojson", f"{file} is not a GeoJSON object")
+        raise w.error(key, f"{file} is not a GeoJSON object")
+    try:
+        data, crs = georef.project_geojson(data, raw.get("crs"))
+    except georef.GeorefError as exc:
+        raise w.error(exc.field or key, f"{file}: {exc}") from None
     if data["type"] == "FeatureCollection":
         features = data.get("features", [])
     elif data["type"] == "Feature":
@@ -140,11 +150,11 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
         features = [{"type": "Feature", "geometry": data, "properties": {}}]
     areas, zones, starts = [], [], []
     for i, feature in enumerate(features):
-        where = f"geojson feature {i}"
+        where = f"{key} feature {i}"
         try:
             geometry = shapely.geometry.shape(feature["geometry"])
         except Exception as exc:  # shapely raises several types on malformed geometry
-            raise w.error("geojson", f"{file}: {where} has invalid geometry ({exc})") from None
+            raise w.error(key, f"{file}: {where} has invalid geometry ({exc})") from None
         props = feature.get("properties") or {}
         if geometry.geom_type == "Point":
             if props.get("depot"):
@@ -153,32 +163,30 @@ def _from_geojson(w: _Where, study_path, ref) -> tuple:
         if geometry.geom_type == "MultiPolygon" and len(geometry.geoms) == 1:
             geometry = geometry.geoms[0]
         if geometry.geom_type != "Polygon":
-            raise w.error("geojson", f"{file}: {where} must be a Polygon (or one-part MultiPolygon), "
+            raise w.error(key, f"{file}: {where} must be a Polygon (or one-part MultiPolygon), "
                           f"got {geometry.geom_type} with {len(getattr(geometry, 'geoms', [0]))} parts")
         if "no_go" in props:
             zones.append((geometry, props["no_go"], i))
         else:
             areas.append(geometry)
     if len(areas) != 1:
-        raise w.error("geojson", f"{file}: need exactly one area polygon (a feature without no_go), got {len(areas)}")
+        raise w.error(key, f"{file}: need exactly one area polygon (a feature without no_go), got {len(areas)}")
     area = areas[0]
-    x0, y0, x1, y1 = area.bounds
-    if max(x1 - x0, y1 - y0) < _MIN_EXTENT_M and max(map(abs, area.bounds)) <= 180:
-        raise w.error("geojson", f"{file}: coordinates look like degrees (extent {max(x1 - x0, y1 - y0):.3g}); "
-                      "GeoJSON must be in metres (a projected CRS)")
+    x0, y0 = area.bounds[:2]
 
     def shift(coords):
         return [[x - x0, y - y0] for x, y in list(coords)[:-1]]
 
-    boundary = _ring(w, shift(area.exterior.coords), "geojson", "boundary")
-    holes = tuple(_ring(w, shift(r.coords), "geojson", f"hole {k}") for k, r in enumerate(area.interiors))
-    zone_specs = tuple(NoGoZone(_ring(w, shift(g.exterior.coords), "geojson", f"no-go zone (feature {i})"),
-                                _blocks(w, blocks, f"geojson.features[{i}].no_go")) for g, blocks, i in zones)
-    return boundary, holes, zone_specs, tuple((x - x0, y - y0) for x, y in starts)
+    boundary = _ring(w, shift(area.exterior.coords), key, "boundary")
+    holes = tuple(_ring(w, shift(r.coords), key, f"hole {k}") for k, r in enumerate(area.interiors))
+    zone_specs = tuple(NoGoZone(_ring(w, shift(g.exterior.coords), key, f"no-go zone (feature {i})"),
+                                _blocks(w, blocks, f"{key}.features[{i}].no_go")) for g, blocks, i in zones)
+    origin = None if crs is None else MapOrigin(crs, float(x0), float(y0))
+    return boundary, holes, zone_specs, tuple((x - x0, y - y0) for x, y in starts), origin
 
 
-def _check_geometry(w: _Where, world: MapSpec, from_geojson: bool) -> None:
-    field = (lambda f: "geojson") if from_geojson else (lambda f: f)
+def _check_geometry(w: _Where, world: MapSpec, area_key: str | None) -> None:
+    field = (lambda f: area_key) if area_key else (lambda f: f)
     outer = boundary_polygon(world)
     min_x, min_y = outer.bounds[:2]
     if min_x < 0 or min_y < 0:
@@ -252,13 +260,19 @@ def parse_polygon_map(path, raw: dict, where: str) -> MapSpec:
     if bad:
         raise w.error(sorted(bad)[0], f"unknown key; expected one of {', '.join(sorted(MAP_KEYS))}")
     has_rect = "width_m" in raw or "height_m" in raw
-    from_geojson = "geojson" in raw
-    if from_geojson and (set(raw) & {"boundary", "holes", "no_go", "starts"} or has_rect):
-        raise w.error("geojson", "give geojson or boundary/holes/no_go/starts/width_m/height_m, not both")
+    files = [k for k in AREA_FILE_KEYS if k in raw]
+    area_key = files[0] if files else None
+    if len(files) > 1:
+        raise w.error(files[1], "give geojson or kml, not both")
+    if area_key and (set(raw) & {"boundary", "holes", "no_go", "starts"} or has_rect):
+        raise w.error(area_key, f"give {area_key} or boundary/holes/no_go/starts/width_m/height_m, not both")
+    if "crs" in raw and not area_key:
+        raise w.error("crs", "crs names the local CRS of a geojson or kml area; TOML coordinates are plain metres")
     if "boundary" in raw and has_rect:
         raise w.error("boundary", "give either boundary or width_m/height_m, not both")
-    if from_geojson:
-        boundary, holes, zones, starts = _from_geojson(w, path, raw["geojson"])
+    origin = None
+    if area_key:
+        boundary, holes, zones, starts, origin = _from_geojson(w, path, raw, area_key)
     else:
         holes, zones, starts = _from_toml(w, raw)
         if "boundary" in raw:
@@ -273,8 +287,9 @@ def parse_polygon_map(path, raw: dict, where: str) -> MapSpec:
             boundary = ((0.0, 0.0), (sides[0], 0.0), (sides[0], sides[1]), (0.0, sides[1]))
     width_m = max(x for x, _ in boundary)
     height_m = max(y for _, y in boundary)
-    rectangle = "boundary" not in raw and not from_geojson
+    rectangle = "boundary" not in raw and not area_key
     world = MapSpec(name, width_m, height_m, (), () if rectangle and not (holes or zones) else boundary,
                     holes, zones, starts)
-    _check_geometry(w, world, from_geojson)
-    return MapSpec(name, width_m, height_m, _targets(w, world, raw), world.boundary_xy, holes, zones, starts)
+    _check_geometry(w, world, area_key)
+    return MapSpec(name, width_m, height_m, _targets(w, world, raw), world.boundary_xy, holes, zones, starts,
+                   origin)
