@@ -20,7 +20,7 @@ except PackageNotFoundError:  # a source tree on sys.path, never installed
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
     "load_study": "api", "load_catalog": "api", "simulate": "api", "tables": "api", "solve": "api",
-    "query": "api", "Fleet": "model.fleet", "Front": "model.front", "FrontPoint": "model.front",
+    "query": "api", "mission": "api", "Fleet": "model.fleet", "Front": "model.front", "FrontPoint": "model.front",
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
     "Design": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
     "NoDesignError": "model.errors",

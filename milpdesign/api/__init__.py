@@ -84,4 +84,34 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     return next(iter(designs.values()))
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query"]
+def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altitude_m=40.0, max_waypoints=500,
+            tolerance_m=0.5, catalog=None):
+    """Write the missions of one design into folder ``out``: per aerial robot a QGroundControl
+    ``.plan`` and a ``QGC WPL 110`` waypoint file, and for the fleet ``mission.geojson`` and
+    ``waypoints.csv`` (:mod:`milpdesign.report.mission_files`); returns the
+    :class:`~milpdesign.report.mission_files.MissionFiles` (``.mission``: the values, ``.paths``).
+
+    The design is ``planner`` + ``fleet`` (a Fleet or its label) or a front point (``point=front.knee()``),
+    flown on ``map`` (default: the first task map), which must be georeferenced (an area in
+    longitude/latitude). Each robot's executed path is thinned to at most ``max_waypoints``
+    waypoints, starting from ``tolerance_m`` (:mod:`milpdesign.decisions.mission`). Needs no
+    results store: the run is re-planned and re-executed (about a second)."""
+    from milpdesign.decisions.mission import plan_mission
+    from milpdesign.model.errors import InputError
+    from milpdesign.model.fleet import Fleet
+    from milpdesign.report.mission_files import write_mission
+    study, catalog = load_study(study), _catalog(catalog)
+    if point is not None:
+        planner, fleet = point.planner, point.fleet
+    if planner is None or fleet is None:
+        raise InputError(study.path, "a mission needs a design: planner and fleet, or point=")
+    if not isinstance(fleet, Fleet):
+        try:
+            fleet = Fleet.parse(fleet)
+        except ValueError as exc:
+            raise InputError(study.path, str(exc), field="fleet") from None
+    return write_mission(plan_mission(study, catalog, planner, fleet, map, altitude_m=altitude_m,
+                                      max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
+
+
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "mission"]

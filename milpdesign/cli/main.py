@@ -328,6 +328,19 @@ def cmd_trajectory(args) -> int:
     return 0
 
 
+def cmd_mission(args) -> int:
+    from milpdesign.api import mission
+    study, catalog = _study(args), _catalog(args)
+    written = mission(study, args.planner, _catalog_fleet(args, study, catalog), out=args.out, map=args.map,
+                      altitude_m=args.altitude_m, max_waypoints=args.max_waypoints, tolerance_m=args.tolerance_m,
+                      catalog=catalog)
+    for robot in written.mission.robots:
+        print(f"robot {robot.index} {robot.robot_type} {robot.variant}: {len(robot.keep)} waypoints, within "
+              f"{robot.max_deviation_m:.2f} m of the executed path ({len(robot.executed_xy)} samples)")
+    print(f"wrote {len(written.paths)} files to {args.out} (run {written.mission.run_key[:12]})")
+    return 0
+
+
 def cmd_phase(args) -> int:
     from milpdesign.decisions.phase import Axis, describe, phase
     from milpdesign.model.objectives import BUDGETS
@@ -474,6 +487,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data(p)
     _add_force(p)
     p.set_defaults(func=cmd_trajectory)
+
+    p = _command(sub, "mission", "one design's missions: QGroundControl .plan, QGC WPL 110, GeoJSON, CSV")
+    p.add_argument("study", help="a study whose map is georeferenced (an area in longitude/latitude)")
+    p.add_argument("--planner", type=cli_args.planner, required=True, help="one of the study's planners")
+    _add_fleet(p)
+    p.add_argument("--map", default=None, help="map name (default: the first task map)")
+    p.add_argument("--out", type=cli_args.output_dir, required=True, metavar="DIR", help="folder for the files")
+    p.add_argument("--altitude-m", type=cli_args.positive, default=40.0, help="flight altitude above home (aerial)")
+    p.add_argument("--max-waypoints", type=cli_args.waypoint_budget, default=500,
+                   help="waypoint budget per robot (default 500)")
+    p.add_argument("--tolerance-m", type=cli_args.positive, default=0.5,
+                   help="deviation from the executed path the thinning starts from (default 0.5 m)")
+    _add_data(p)
+    _add_force(p)
+    p.set_defaults(func=cmd_mission)
     return parser
 
 

@@ -5,7 +5,9 @@ and :func:`run_trajectories` / :func:`write_trajectory_csv`. The run is the stud
 map, starts, settings and seed as the one its design tables use, so the same run key). The
 results store keeps energy curves, not paths, so the trajectories are recomputed: planner and
 executor are deterministic for a spec, which gives the very trajectories the stored run was
-scored on (:func:`simulation.run.execute_plan`).
+scored on (:func:`simulation.run.execute_plan`). The spec is the design table's
+(:func:`milpdesign.tables.design_table.run_spec`), so a planner that stops at a coverage target
+(MRTA) stops where the study's tables say it does.
 
 Columns: ``robot`` (index in fleet order), ``robot_type``, ``t_s``, ``x_m``, ``y_m``,
 ``heading_rad`` (unwrapped), ``speed_mps`` (signed: negative while reversing), ``energy_wh``
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import csv
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from simulation.model import Trajectory
@@ -26,6 +28,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
+from milpdesign.tables.design_table import required_coverage, run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
@@ -33,12 +36,15 @@ _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
 
 @dataclass
 class RunTrajectories:
-    """One run's spec and its robots' trajectories (fleet order)."""
+    """One run's spec and its robots' trajectories (fleet order), with the planner's regions (shapely
+    geometry per robot, empty when the planner assigns none) and where each robot launched."""
 
     spec: RunSpec
     robot_types: list[str]
     trajectories: list[Trajectory]
     notes: str = ""
+    regions: list = field(default_factory=list)
+    launch_xy: list = field(default_factory=list)
 
     def rows(self):
         """One tuple per sample, columns as :data:`COLUMNS`."""
@@ -58,12 +64,11 @@ def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
     map_name = map_name or study.task_maps()[0]
     if map_name not in study.maps:
         raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
-    sim = study.simulation
     robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    spec = RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
-                         seed=sim.seed)
+    spec = run_spec(study, planner, robots, map_name, required_coverage(study))
     plan = plan_run(spec)
-    return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes)
+    return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes,
+                           list(plan.regions), plan.launch_points(spec.starts_xy))
 
 
 def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:

@@ -93,7 +93,7 @@ def utm_zone(lon: float) -> int:
 
 def utm_crs(lon: float, lat: float) -> str:
     """The WGS84 / UTM CRS of a point: EPSG:326zz north of the equator, EPSG:327zz south."""
-    return f"EPSG:{32600 if lat >= 0 else 32700}{utm_zone(lon):02d}"
+    return f"EPSG:{(32600 if lat >= 0 else 32700) + utm_zone(lon)}"
 
 
 def to_lonlat(origin: MapOrigin, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
