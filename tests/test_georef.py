@@ -8,8 +8,6 @@ from pathlib import Path
 import numpy as np
 import pyproj
 import pytest
-import shapely
-from shapely.geometry import Polygon
 
 from simulation.geometry import free_area
 from simulation.run import RunSpec
@@ -112,7 +110,7 @@ def test_the_same_area_in_projected_metres_is_the_same_map_and_run_key(tmp_path)
     del bare["crs"]
     plain = study_with(tmp_path, f'geojson = "{write(tmp_path, "c.geojson", bare)}"', "c.toml").maps["site"]
     assert plain == geo and plain.origin is None
-    named = study_with(tmp_path, f'geojson = "c.geojson"\ncrs = "EPSG:32618"', "d.toml").maps["site"]
+    named = study_with(tmp_path, 'geojson = "c.geojson"\ncrs = "EPSG:32618"', "d.toml").maps["site"]
     assert named.origin == utm.origin
 
 
