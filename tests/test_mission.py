@@ -175,3 +175,39 @@ def test_api_from_a_front_point_and_cli(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["mission", str(SITE), "--planner", "DARP", "--out", str(tmp_path), "--max-waypoints", "1"])
     assert info.value.code == 2 and "at least 2" in capsys.readouterr().err
+
+
+def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
+    from milpdesign.model.study import load_study
+    from milpdesign.report.mission_files import report_mission_lines
+    from milpdesign.report.text_checks import check_report_text
+    study = load_study(SITE)
+    point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
+    lines = report_mission_lines(study, md.load_catalog(), point, "great-lawn", tmp_path, "the knee")
+    assert sorted(p.name for p in (tmp_path / "mission").iterdir()) == [
+        "mission.geojson", "robot0_aerial_m.plan", "robot0_aerial_m.waypoints", "waypoints.csv"]
+    text = "\n".join(lines) + "\n"
+    assert "EPSG:32618" in text and "| 1 | ground V1 (ground) |" in text and "never cut into a hole" in text
+    assert check_report_text(text) == []
+
+
+def test_map_figure_degree_ticks_sit_where_the_graticule_meets_the_edges():
+    import matplotlib.pyplot as plt
+
+    from milpdesign.model.georef import to_lonlat
+    from milpdesign.model.study import load_study
+    from milpdesign.report.map_figure import _lonlat_axes
+    world = load_study(SITE).maps["great-lawn"]
+    fig, ax = plt.subplots()
+    ax.set_xlim(0, world.width_m)
+    ax.set_ylim(0, world.height_m)
+    _lonlat_axes(ax, world)
+    xt, yt = ax.get_xticks(), ax.get_yticks()
+    labels = [t.get_text() for t in ax.get_xticklabels()], [t.get_text() for t in ax.get_yticklabels()]
+    plt.close(fig)
+    assert len(xt) >= 2 and len(yt) >= 2 and all(s.endswith("\N{DEGREE SIGN}W") for s in labels[0])
+    assert all(s.endswith("\N{DEGREE SIGN}N") for s in labels[1])
+    lon = to_lonlat(world.origin, xt, np.zeros_like(xt))[0]
+    lat = to_lonlat(world.origin, np.zeros_like(yt), yt)[1]
+    assert np.allclose(-lon, [float(s[:-2]) for s in labels[0]], atol=1e-7)
+    assert np.allclose(lat, [float(s[:-2]) for s in labels[1]], atol=1e-7)

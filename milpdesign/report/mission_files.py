@@ -18,6 +18,9 @@
   arrival time, leg speed and a reverse flag (ground robots: the waypoint list a navigation
   stack takes).
 
+:func:`report_mission_lines` writes the missions of a study report's design into ``mission/``
+beside the report and returns the README section describing them.
+
 Longitudes and latitudes are written with 8 decimals (about 1 mm; autopilots store 1e-7 degree,
 about 1 cm).
 """
@@ -34,7 +37,10 @@ from shapely.geometry import Polygon, mapping
 
 from simulation.geometry import boundary_polygon
 
-from milpdesign.decisions.mission import Mission, MissionItem, RobotMission
+from milpdesign.decisions.mission import Mission, MissionItem, RobotMission, plan_mission
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.front import FrontPoint
+from milpdesign.model.study import Study
 
 MAV_AUTOPILOT_PX4 = 12
 MAV_TYPE_QUADROTOR = 2
@@ -199,3 +205,35 @@ def write_mission(mission: Mission, out_dir: Path | str) -> MissionFiles:
         writer.writerow(CSV_COLUMNS)
         writer.writerows(csv_rows(mission))
     return MissionFiles(mission, plans, wpls, geojson, table)
+
+
+MISSION_FOLDER = "mission"
+
+
+def report_mission_lines(study: Study, catalog: Catalog, design: FrontPoint, map_name: str, out_dir: Path,
+                         role: str) -> list[str]:
+    """Write ``design``'s missions on ``map_name`` into ``out_dir/mission`` (regenerated with the
+    report) and return the README section: what was written and each robot's waypoints and deviation."""
+    mission = plan_mission(study, catalog, design.planner, design.fleet, map_name)
+    files = write_mission(mission, Path(out_dir) / MISSION_FOLDER)
+    origin = mission.world.origin
+    rows = ["| robot | type | waypoints | executed samples | within (m) of the executed path | files |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for robot in mission.robots:
+        own = [f"`{robot_stem(robot)}.plan`", f"`{robot_stem(robot)}.waypoints`"] if robot.aerial else []
+        rows.append(f"| {robot.index} | {robot.robot_type} {robot.variant} ({robot.kind}) | {len(robot.keep)} | "
+                    f"{len(robot.executed_xy):,} | {robot.max_deviation_m:.2f} | {', '.join(own) or 'GeoJSON, CSV'} |")
+    return [f"## Mission files ({MISSION_FOLDER}/)", "",
+            f"{role[0].upper() + role[1:]} is {design.fleet_label} with {design.planner}. Its missions on map "
+            f"{map_name} (an area given in longitude/latitude, projected to {origin.crs}) are in `{MISSION_FOLDER}/`. "
+            "Each aerial robot has a QGroundControl plan (`.plan`) and the same mission as a MAVLink waypoint file "
+            f"(`.waypoints`, `QGC WPL 110`), with a takeoff to {mission.altitude_m:g} m above home, the planned "
+            "speed, the waypoints and a return to launch. For the whole fleet, `mission.geojson` holds the paths, "
+            "regions, area, zones and depots in WGS84, and `waypoints.csv` the waypoints with longitude/latitude "
+            "beside the map's x/y metres, arrival times and leg speeds. Each path is the executed one (waypoints "
+            "joined by Reeds-Shepp curves, detours round what blocks the robot) thinned to at most "
+            f"{mission.max_waypoints} waypoints"
+            + ("; ground robots' legs never cut into a hole or a zone that blocks them"
+               if any(not r.aerial for r in mission.robots) else "")
+            + ". The climb and the return leg are not part of the simulated run.", "", *rows, "",
+            f"Run {mission.run_key[:12]}; {len(files.paths)} files."]

@@ -25,6 +25,7 @@ from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.map_figure import plot_study_map
+from milpdesign.report.mission_files import report_mission_lines
 from milpdesign.report.tables import markdown_table, robot_capabilities_frame
 
 SOLVER_NAMES = {"milp": "MILP sweep", "antichain": "antichain solver", "enumerate": "exact enumeration"}
@@ -137,6 +138,9 @@ def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     if _detection_task(study) is not None:
         lines += ["", *_section_detections(result, catalog, out_dir)]
     lines += ["", *_section_example(result, catalog, out_dir)]
+    if study.maps[an.example_map(study)].origin is not None:  # an area in longitude/latitude: fly the knee
+        lines += ["", *report_mission_lines(study, catalog, main.knee(), an.example_map(study), out_dir,
+                                            "the knee of the time-cost trade-off")]
     lines += ["", "## Files", "", "- `front.csv`, `front.json`: the co-design front"
               + (f" for {first_task}" if len(study.tasks) > 1 else "")
               + " (one row per nondominated design; the JSON adds per-robot cost and mass breakdowns)."]
@@ -473,7 +477,8 @@ def _section_example(result, catalog: Catalog, out_dir: Path) -> list[str]:
     if not world.is_rectangle:  # polygon map: area, zones, depots, regions
         map_png = plot_study_map(study, catalog, out_dir / "map.png", fleet)
         lines += [_figure_block([(map_png.name, "The map: boundary, holes (grey), no-go zones (hatched), depots "
-                                                "(stars) and each planner's regions.")]), ""]
+                                                "(stars) and each planner's regions"
+                                  + (", in longitude/latitude." if world.origin is not None else "."))]), ""]
     return lines + [
             f"The example is {fleet.label} with {design.planner}: of the co-design front's designs mixing the "
             f"most robot types ({kinds}), the one with the fewest robots.", "",
