@@ -23,7 +23,7 @@ latitudes (80 S to 84 N) with no ``crs`` named, and a polygon crossing the antim
 The map keeps its origin (:class:`simulation.model.MapOrigin`: the CRS and the offset that moved
 the area's bounding box to (0, 0)), so :func:`to_lonlat` writes any map point back in
 longitude/latitude and :func:`from_lonlat` goes the other way; the round trip is exact to well
-under a millimetre (PROJ's transverse Mercator, measured below 1e-9 m near the site).
+under a millimetre (PROJ's transverse Mercator: at most 4e-9 m, measured at six sites within 0.01 degree).
 
 KML (a real reader of the format: Document / Folder / Placemark with Polygon, MultiGeometry,
 Point and ExtendedData): a Polygon placemark outside any no-go folder is the area (outer
