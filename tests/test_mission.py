@@ -25,7 +25,7 @@ from milpdesign.decisions.mission import (
     fit_budget,
     thin_path,
 )
-from milpdesign.model.front import FrontPoint, TypeDesign
+from milpdesign.model.front import Front, FrontPoint, TypeDesign
 from milpdesign.model.georef import from_lonlat
 from milpdesign.report.mission_files import CSV_COLUMNS
 
@@ -160,8 +160,17 @@ def test_a_tight_budget_raises_the_tolerance_and_states_it():
 
 
 def test_api_from_a_front_point_and_cli(tmp_path, capsys):
-    point = FrontPoint(0.0, 0.0, 0.0, "DARP", {"aerial_m": TypeDesign(1, "V2"), "ground": TypeDesign(0)})
-    written = md.mission(SITE, point=point, out=tmp_path / "api", altitude_m=25.0, max_waypoints=40)
+    points = [FrontPoint(1000.0, 0.0, 900.0, "DARP", {"aerial_m": TypeDesign(1, "V2"), "ground": TypeDesign(0)}),
+              FrontPoint(1500.0, 0.0, 800.0, "AGD", {"aerial_m": TypeDesign(1, "V2"), "ground": TypeDesign(0)})]
+    front = Front(("cost_usd", "time_s"), points)
+    assert front.point("1 aerial_m V2", "AGD") is points[1]
+    with pytest.raises(ValueError, match="2 designs"):
+        front.point("1 aerial_m V2")
+    with pytest.raises(ValueError, match="no design with 1 ground V1"):
+        front.point("1 ground V1")
+    written = md.mission(SITE, point=front.point("1 aerial_m V2", "DARP"), out=tmp_path / "api", altitude_m=25.0,
+                         max_waypoints=40)
+    assert written.mission.planner == "DARP" and written.mission.robots[0].items[0].params[6] == 25.0
     assert [r.robot_type for r in written.mission.robots] == ["aerial_m"] and len(written.mission.robots[0].keep) <= 40
     assert main(["mission", str(SITE), "--planner", "DARP", "--fleet", "1 ground V1", "--out",
                  str(tmp_path / "cli")]) == 0

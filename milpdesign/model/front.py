@@ -155,6 +155,19 @@ class Front:
         gain = np.where(nondominated_mask(values), 1.0 - z.sum(axis=1), -np.inf)
         return self.points[int(np.argmax(gain))]
 
+    def point(self, fleet, planner: str | None = None) -> FrontPoint:
+        """The front's design with this fleet (a Fleet or its label) and, when given, planner, e.g. to
+        fly it: ``md.mission(study, point=front.point("2 aerial_m V2", "DARP"), out=...)``.
+        ValueError naming the front's designs when it has none such (or several, planner not given)."""
+        fleet = fleet if isinstance(fleet, Fleet) else Fleet.parse(fleet)
+        found = [p for p in self.points if p.fleet == fleet and planner in (None, p.planner)]
+        if len(found) != 1:
+            designs = ", ".join(f"{p.fleet_label} ({p.planner})" for p in self.points[:10])
+            what = "no design" if not found else f"{len(found)} designs (name the planner)"
+            raise ValueError(f"the front has {what} with {fleet.label}" + (f" and {planner}" if planner else "")
+                             + f"; its designs: {designs}" + (", ..." if len(self.points) > 10 else ""))
+        return found[0]
+
 
 
 def point_json(point: FrontPoint, catalog: Catalog | None = None) -> dict:
