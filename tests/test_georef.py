@@ -159,6 +159,19 @@ def test_kml_with_a_no_go_folder_and_depots_is_the_geojson_map(tmp_path):
     assert both.no_go[0].blocks == ("aerial", "ground")
 
 
+def test_kml_extended_data_marks_zones_and_depots(tmp_path):
+    """The same map when the zone and the depot carry ExtendedData instead of sitting in folders."""
+    text = kml_text().replace("<Folder><name>no_go: ground</name>", "<Folder><name>zones</name>")
+    text = text.replace("<Folder><name>Depots</name>", "<Folder><name>points</name>")
+    text = text.replace("<Placemark><name>theatre</name>", '<Placemark><name>theatre</name><ExtendedData>'
+                        '<Data name="no_go"><value>ground</value></Data></ExtendedData>')
+    text = text.replace("<Placemark><name>east drive</name>", '<Placemark><name>east drive</name><ExtendedData>'
+                        '<Data name="depot"><value>true</value></Data></ExtendedData>')
+    geo = study_with(tmp_path, f'geojson = "{write(tmp_path, "a.geojson", SITE)}"', "a.toml").maps["site"]
+    kml = study_with(tmp_path, f'kml = "{write(tmp_path, "a.kml", text)}"', "b.toml").maps["site"]
+    assert kml == geo and kml.starts_xy == geo.starts_xy
+
+
 def _mixed():
     data = json.loads(json.dumps(SITE))
     data["features"][1]["crs"] = {"type": "name", "properties": {"name": "EPSG:32618"}}
