@@ -84,6 +84,17 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     return next(iter(designs.values()))
 
 
+def maximize(study, measure="coverage", *, max_cost_usd=None, max_time_s=None, max_energy_wh=None, task=None, catalog=None,
+             cache=None):
+    """The dual query on one task (default: the first): the design reaching the most ``measure``
+    (coverage or targets) within the cost and time budgets (and optionally energy), read from the
+    store: a :class:`~milpdesign.decisions.dual_query.DualAnswer`. NoBudgetDesign when none fits."""
+    from milpdesign.decisions.dual_query import maximize_study
+    budgets = {"max_cost_usd": max_cost_usd, "max_time_s": max_time_s, "max_energy_wh": max_energy_wh}
+    return maximize_study(load_study(study), _catalog(catalog), measure=measure, cache_dir=cache, task=task,
+                          budgets={k: v for k, v in budgets.items() if v is not None})
+
+
 def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altitude_m=40.0, max_waypoints=500,
             tolerance_m=0.5, catalog=None):
     """Write the missions of one design into folder ``out``: per aerial robot a QGroundControl
@@ -114,4 +125,4 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
                                       max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "mission"]
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "mission"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -59,19 +60,30 @@ def _catalog_fleet(args, study, catalog):
     return fleet
 
 
+def _study_help(default: str = "") -> str:
+    """The study argument's help: every bundled study by name, or a file."""
+    from milpdesign.model.bundled import STUDY_DIR
+    names = ", ".join(sorted(p.stem for p in STUDY_DIR.glob("*.toml")))
+    return f"a bundled study ({names}) or a study TOML file" + (f" ({default})" if default else "")
+
+
+def _add_json(p, what: str):
+    p.add_argument("--json", action="store_true", help=f"print {what} as one JSON document on stdout")
+
+
 def _add_data(p):
     p.add_argument("--data", type=cli_args.input_dir, default=None, metavar="DIR",
                    help="catalog folder with battery.csv, actuation.csv, sensing.csv (default: the paper's)")
 
 
 def _add_cache(p):
-    p.add_argument("--cache", type=Path, default=None, metavar="DIR",
+    p.add_argument("--cache", type=cli_args.cache_dir, default=None, metavar="DIR",
                    help="results store folder (default: $MILPDESIGN_CACHE, else ./.cache/milpdesign)")
 
 
 def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--task", default=None, help="task name or 1-based index (default: every task)")
     p.add_argument("--coverage", type=cli_args.fraction, default=None,
                    help="override every coverage threshold (e.g. 0.90) and re-query the store")
@@ -82,15 +94,17 @@ def _add_query(p):
 
 def _add_objective_and_budgets(p):
     """--minimize and one --max-<objective> option per budget (objectives.BUDGETS)."""
-    from milpdesign.model.objectives import BUDGETS, OBJECTIVES
-    p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd")
-    for name in BUDGETS.values():
-        p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None)
+    from milpdesign.model.objectives import BUDGETS, OBJECTIVES, UNITS
+    p.add_argument("--minimize", choices=OBJECTIVES, default="cost_usd",
+                   help="the objective to minimise (default: cost_usd)")
+    for objective, name in BUDGETS.items():
+        p.add_argument("--" + name.replace("_", "-"), type=cli_args.finite_non_negative, default=None,
+                       metavar=UNITS[objective], help=f"budget: {objective} at most this ({UNITS[objective]})")
 
 
 def _add_sim(p):
     p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", type=cli_args.scheduler, default=None, metavar="ADDRESS",
                    help="send runs to an existing Dask distributed scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--retry-failed", action="store_true", help="re-run runs recorded as failed")
     _add_force(p)
@@ -106,16 +120,34 @@ def _progress(args) -> bool:
 
 
 def _add_force(p):
+    """The options of every command that reads a study file: --force (size limits) and --geojson-dir."""
     p.add_argument("--force", action="store_true",
-                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells)")
+                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells, geometry)")
+    p.add_argument("--geojson-dir", type=cli_args.input_dir, default=None, metavar="DIR",
+                   help="a folder the study's geojson files may lie in (default: only the study file's folder)")
 
 
 def _study(args, name=None):
     """The study checked against the catalog and, unless --force, the size limits."""
     from milpdesign.model.study import load_study
-    study = load_study(name or args.study)
+    study = load_study(name or args.study, geojson_dir=getattr(args, "geojson_dir", None))
     study.check_size(_catalog(args), force=args.force)
     return study
+
+
+def _guard(args, study, files=(), trees=(), option="--out") -> None:
+    """Refuse outputs that would replace an input of this command (milpdesign.model.outputs)."""
+    from simulation.store import default_store_path
+
+    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
+    from milpdesign.model.outputs import check_outputs
+    from milpdesign.tables.store_access import cache_path
+    store = default_store_path(cache_path(getattr(args, "cache", None)))
+    catalog = Path(getattr(args, "data", None) or DEFAULT_CATALOG_DIR)
+    inputs = [(Path(study.path), "the study file"), *((Path(g), "the GeoJSON file") for g in study.sources),
+              *((catalog / n, "the catalog file") for n in ("battery.csv", "actuation.csv", "sensing.csv")),
+              *((store.with_name(store.name + s), "the results store") for s in ("", "-wal", "-shm"))]
+    check_outputs(inputs, files=[f for f in files if f is not None], trees=trees, option=option)
 
 
 def cmd_catalog(args) -> int:
@@ -147,18 +179,29 @@ def cmd_simulate(args) -> int:
     from milpdesign.api import simulate
     summary = simulate(_study(args), _catalog(args), cache=args.cache, workers=args.workers, scheduler=args.scheduler,
                        retry_failed=args.retry_failed, progress=_progress(args))
-    print(summary.report())
+    print(json.dumps(summary.to_json(), indent=2) if args.json else summary.report())
     return 0 if summary.failed == 0 else 1
 
 
 def cmd_table(args) -> int:
     from milpdesign.api import tables
-    from milpdesign.report import slug
-    found = tables(_study(args), _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    from milpdesign.model.text import csv_safe_frame, unique_slugs
+    from milpdesign.tables.store_access import select_tasks
+    study = _study(args)
+    names = [t.name for t in select_tasks(study, args.task)]
+    words = unique_slugs(names)
+    outs = {name: args.out if len(names) == 1 else args.out.with_name(f"{args.out.stem}_{words[name]}.csv")
+            for name in names} if args.out else {}
+    _guard(args, study, files=outs.values())
+    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    if args.json:  # pandas writes NaN as null: strict JSON
+        print(json.dumps({"study": study.name, "tables": {name: json.loads(table.to_json(orient="records"))
+                                                          for name, table in found.items()}}, indent=2))
+        return 0
     for name, table in found.items():
         if args.out:
-            out = args.out if len(found) == 1 else args.out.with_name(f"{args.out.stem}_{slug(name)}.csv")
-            table.to_csv(out, index=False)
+            out = outs[name]
+            csv_safe_frame(table).to_csv(out, index=False)
             print(f"{name}: {len(table)} rows, {int(table['feasible'].sum())} feasible -> {out}")
         else:
             print(f"# {name}\n{table.to_string(index=False)}")
@@ -167,14 +210,18 @@ def cmd_table(args) -> int:
 
 def cmd_solve(args) -> int:
     from milpdesign.api import solve
-    from milpdesign.report import slug
+    from milpdesign.model.text import unique_slugs
     catalog = _catalog(args)
-    result = solve(_study(args), catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+    study = _study(args)
+    result = solve(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
                    cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
     fronts = result.all_fronts
     if args.out is not None:
+        words = unique_slugs(fronts)
+        targets = {label: args.out if len(fronts) == 1 else args.out / words[label] for label in fronts}
+        _guard(args, study, files=[t / n for t in targets.values() for n in ("front.csv", "front.json")])
         for label, front in fronts.items():
-            target = args.out if len(fronts) == 1 else args.out / slug(label)
+            target = targets[label]
             front.write(target, catalog)
             log.info("wrote %s and front.json", target / "front.csv")
     if args.json:
@@ -228,10 +275,10 @@ def _run_summary(outcome) -> str:
 
 def _query_maximize(args, study, catalog, budgets) -> int:
     """The dual query (``query --maximize``): most coverage / targets within the budgets."""
-    from milpdesign.decisions.dual_query import NoBudgetDesign, maximize_study
+    from milpdesign.api import maximize
+    from milpdesign.decisions.dual_query import NoBudgetDesign
     try:
-        answer = maximize_study(study, catalog, measure=args.maximize, budgets=budgets, cache_dir=args.cache,
-                                task=args.task)
+        answer = maximize(study, args.maximize, catalog=catalog, cache=args.cache, task=args.task, **budgets)
     except NoBudgetDesign as exc:
         print(f"no design meets the budgets: {exc}", file=sys.stderr)
         return 1
@@ -241,9 +288,16 @@ def _query_maximize(args, study, catalog, budgets) -> int:
 
 def cmd_run(args) -> int:
     from milpdesign.api.jobs import run_study
-    outcome = run_study(_study(args), _catalog(args), cache_dir=args.cache, workers=args.workers,
+    study = _study(args)
+    _guard_reports(args, study)
+    outcome = run_study(study, _catalog(args), cache_dir=args.cache, workers=args.workers,
                         scheduler=args.scheduler, retry_failed=args.retry_failed, reports_dir=args.reports,
                         progress=_progress(args))
+    if args.json:
+        print(json.dumps({"report": str(outcome.report), "wall_s": outcome.wall_s,
+                          "simulation": outcome.simulation.to_json(), **outcome.result.to_json(_catalog(args))},
+                         indent=2))
+        return 0
     print(_run_summary(outcome))
     return 0
 
@@ -251,16 +305,23 @@ def cmd_run(args) -> int:
 def cmd_report(args) -> int:
     from milpdesign.api.jobs import ALL_STUDIES, report_studies
     for name in ALL_STUDIES if args.study == "all" else (args.study,):
-        _study(args, name)
+        _guard_reports(args, _study(args, name))
     outcomes, index = report_studies(args.study, _catalog(args), cache_dir=args.cache, reports_dir=args.reports,
                                      workers=args.workers, progress=_progress(args))
     print("\n\n".join([_run_summary(o) for o in outcomes] + ([f"index: {index}"] if index else [])))
     return 0
 
 
+def _guard_reports(args, study) -> None:
+    from milpdesign.report.study_report import PLOTLY_JS
+    _guard(args, study, files=[args.reports / PLOTLY_JS, args.reports / "index.md"],
+           trees=[args.reports / study.name], option="--reports")
+
+
 def cmd_plot_trajectory(args) -> int:
     from milpdesign.report.examples import plot_example_trajectory
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.out])
     out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
@@ -269,6 +330,7 @@ def cmd_plot_trajectory(args) -> int:
 def cmd_plot_plan(args) -> int:
     from milpdesign.report.examples import plot_planner_comparison
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.out])
     out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
     print(f"wrote {out}")
     return 0
@@ -312,7 +374,9 @@ def cmd_store(args) -> int:
 
 def cmd_explore(args) -> int:
     from milpdesign.report.explore import explore
-    out = explore(_study(args), _catalog(args), cache_dir=args.cache, task=args.task,
+    study = _study(args)
+    _guard(args, study, files=[args.out, args.plotly_js])
+    out = explore(study, _catalog(args), cache_dir=args.cache, task=args.task,
                   coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
     print(f"wrote {out}")
     return 0
@@ -321,6 +385,7 @@ def cmd_explore(args) -> int:
 def cmd_trajectory(args) -> int:
     from milpdesign.decisions.trajectory import run_trajectories, write_trajectory_csv
     study, catalog = _study(args), _catalog(args)
+    _guard(args, study, files=[args.csv], option="--csv")
     run = run_trajectories(study, catalog, args.planner, _catalog_fleet(args, study, catalog), args.map)
     out = write_trajectory_csv(run, args.csv)
     print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
@@ -331,7 +396,10 @@ def cmd_trajectory(args) -> int:
 def cmd_mission(args) -> int:
     from milpdesign.api import mission
     study, catalog = _study(args), _catalog(args)
-    written = mission(study, args.planner, _catalog_fleet(args, study, catalog), out=args.out, map=args.map,
+    fleet = _catalog_fleet(args, study, catalog)
+    robots = [f"robot{i}_{t}.{ext}" for i, (t, _) in enumerate(fleet.robots()) for ext in ("plan", "waypoints")]
+    _guard(args, study, files=[args.out / n for n in ("mission.geojson", "waypoints.csv", *robots)])
+    written = mission(study, args.planner, fleet, out=args.out, map=args.map,
                       altitude_m=args.altitude_m, max_waypoints=args.max_waypoints, tolerance_m=args.tolerance_m,
                       catalog=catalog)
     for robot in written.mission.robots:
@@ -347,12 +415,18 @@ def cmd_phase(args) -> int:
     from milpdesign.report.phase_report import write_phase_diagram
     from milpdesign.tables.store_access import select_task
     study = _study(args)
+    _guard(args, study, files=[args.out / n for n in ("phase.csv", "phase.png", "README.md")])
     budgets = {b: getattr(args, b) for b in BUDGETS.values() if getattr(args, b) is not None}
     diagram = phase(study, _catalog(args), axes=[Axis.parse(v) for v in args.vary],
                     task=select_task(study, args.task), minimize=args.minimize, budgets=budgets,
                     classify=args.classify, cache_dir=args.cache, workers=args.workers, scheduler=args.scheduler,
                     progress=_progress(args))
     paths = write_phase_diagram(diagram, args.out)
+    if args.json:
+        print(json.dumps({"study": diagram.study, "summary": describe(diagram),
+                          "files": {k: str(v) for k, v in paths.items()},
+                          "cells": json.loads(diagram.to_frame().to_json(orient="records"))}, indent=2))
+        return 0
     print(describe(diagram))
     print(f"wrote {paths['csv']}, {paths['figure']} and {paths['summary']}")
     return 0
@@ -375,12 +449,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("variant", help="actuation variant, e.g. V1")
     p.add_argument("--energy-wh", type=cli_args.finite_non_negative, required=True,
                    help="energy the robot must carry (Wh)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    _add_json(p, "the battery, cost and mass")
     _add_data(p)
     p.set_defaults(func=cmd_robot)
 
     p = _command(sub, "simulate", "tabulate every planner x fleet x map of a study into the results store")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
+    _add_json(p, "the tabulation summary")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -390,39 +465,42 @@ def build_parser() -> argparse.ArgumentParser:
     _add_query(p)
     p.add_argument("--out", type=cli_args.output_file, default=None, metavar="FILE.csv",
                    help="write CSV instead of printing")
+    _add_json(p, "the design table(s)")
     p.set_defaults(func=cmd_table)
 
     p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
     _add_query(p)
-    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp")
+    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp",
+                   help="milp (epsilon-constraint sweep, default), antichain or enumerate: the same exact front")
     p.add_argument("--objectives", type=_objectives, default="cost_usd,energy_wh,time_s",
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
                    help="also solve with the antichain solver and report any difference point by point")
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
-    p.add_argument("--json", action="store_true", help="print every front as one JSON document")
+    _add_json(p, "every front")
     p.set_defaults(func=cmd_solve)
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     _add_objective_and_budgets(p)
-    p.add_argument("--json", action="store_true", help="print the design(s) as one JSON document")
+    _add_json(p, "the design(s)")
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
                         "--max-time-s (and --max-energy-wh), read from the stored runs")
     p.set_defaults(func=cmd_query)
 
     p = _command(sub, "run", "the main job: simulate, tabulate, solve, cross-check and write the report")
-    p.add_argument("study", nargs="?", default="cs1", help="cs1..cs4 or a study TOML file (default: cs1)")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
     p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
+    _add_json(p, "the fronts, the simulation summary and the report's path")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
     p.set_defaults(func=cmd_run)
 
     p = _command(sub, "report", "regenerate reports (runs what is missing from the store)")
-    p.add_argument("study", help="'all' or cs1..cs4 or a study TOML file")
+    p.add_argument("study", help="'all' (every bundled study and the phase diagrams) or " + _study_help())
     p.add_argument("--reports", type=cli_args.output_dir, default="reports", metavar="DIR", help="reports folder")
     p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
     _add_cache(p)
@@ -432,21 +510,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "explore", "interactive offline HTML page of a study's fronts (hover, filters, layers)")
     _add_query(p)
-    p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html")
-    p.add_argument("--plotly-js", type=Path, default=None, metavar="FILE.js",
+    p.add_argument("--out", type=cli_args.output_file, default="explore.html", metavar="FILE.html",
+                   help="the page (default: ./explore.html)")
+    p.add_argument("--plotly-js", type=cli_args.output_file, default=None, metavar="FILE.js",
                    help="write plotly.js here once and reference it (default: inline it in the page)")
     p.set_defaults(func=cmd_explore)
 
     p = _command(sub, "phase", "phase diagram: the optimal design's class over a grid of task parameters")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--vary", action="append", required=True, metavar="PARAM=START:STOP:N",
                    help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
                         "max_time_s, max_cost_usd, max_energy_wh")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
     _add_objective_and_budgets(p)
-    p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix")
+    p.add_argument("--classify", choices=("fleet-mix", "planner", "design"), default="fleet-mix",
+                   help="what colours a cell: the optimal design's fleet mix (default), planner or whole design")
     p.add_argument("--out", type=cli_args.output_dir, default="phase", metavar="DIR",
                    help="folder for phase.csv, phase.png and README.md (default: ./phase)")
+    _add_json(p, "the cells and the summary")
     _add_sim(p)
     _add_cache(p)
     _add_data(p)
@@ -456,30 +537,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("check", "salvage"),
                    help="check: full integrity check and decode of every record (read-only); "
                         "salvage: copy every readable run into a new store (--out)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="salvage: new store folder (default: the cache folder's name + '-salvaged')")
     _add_cache(p)
     p.set_defaults(func=cmd_store)
 
     p = _command(sub, "plot-trajectory", "one executed trajectory coloured by speed, and coverage(t)")
-    p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--planner", type=cli_args.planner, default="DARP")
-    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
+    p.add_argument("--planner", type=cli_args.planner, default="DARP", help="one of the study's planners (default: DARP)")
+    p.add_argument("--out", type=cli_args.figure_file, default="trajectory.png", metavar="FILE.png",
+                   help="figure file (default: ./trajectory.png)")
     _add_fleet(p)
     _add_data(p)
     _add_force(p)
     p.set_defaults(func=cmd_plot_trajectory)
 
     p = _command(sub, "plot-plan", "waypoints of the three planners for one heterogeneous fleet")
-    p.add_argument("study", nargs="?", default="cs1")
-    p.add_argument("--out", type=cli_args.figure_file, default="planners.png")
+    p.add_argument("study", nargs="?", default="cs1", help=_study_help("default: cs1"))
+    p.add_argument("--out", type=cli_args.figure_file, default="planners.png", metavar="FILE.png",
+                   help="figure file (default: ./planners.png)")
     _add_fleet(p)
     _add_data(p)
     _add_force(p)
     p.set_defaults(func=cmd_plot_plan)
 
     p = _command(sub, "trajectory", "every trajectory sample of one run as CSV")
-    p.add_argument("study", help="cs1..cs4 or a study TOML file")
+    p.add_argument("study", help=_study_help())
     p.add_argument("--planner", type=cli_args.planner, required=True, help="one of the study's planners")
     _add_fleet(p)
     p.add_argument("--map", default=None, help="map name (default: the first task map)")
@@ -545,4 +628,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted: finished runs are in the store; re-run the same command to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `milpdesign ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 

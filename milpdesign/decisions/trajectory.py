@@ -5,9 +5,7 @@ and :func:`run_trajectories` / :func:`write_trajectory_csv`. The run is the stud
 map, starts, settings and seed as the one its design tables use, so the same run key). The
 results store keeps energy curves, not paths, so the trajectories are recomputed: planner and
 executor are deterministic for a spec, which gives the very trajectories the stored run was
-scored on (:func:`simulation.run.execute_plan`). The spec is the design table's
-(:func:`milpdesign.tables.design_table.run_spec`), so a planner that stops at a coverage target
-(MRTA) stops where the study's tables say it does.
+scored on (:func:`simulation.run.execute_plan`).
 
 Columns: ``robot`` (index in fleet order), ``robot_type``, ``t_s``, ``x_m``, ``y_m``,
 ``heading_rad`` (unwrapped), ``speed_mps`` (signed: negative while reversing), ``energy_wh``
@@ -25,10 +23,10 @@ from simulation.model import Trajectory
 from simulation.run import RunSpec, execute_plan, plan_run
 
 from milpdesign.model.catalog import Catalog
-from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
-from milpdesign.tables.design_table import required_coverage, run_spec
+from milpdesign.model.text import csv_cell
+from milpdesign.tables.design_table import study_run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
@@ -56,18 +54,12 @@ class RunTrajectories:
 def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
                      map_name: str | None = None) -> RunTrajectories:
     """Plan and execute the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the
-    first task map). Raises InputError for a planner or map the study does not have; a planner
+    first task map): the spec of :func:`~milpdesign.tables.design_table.study_run_spec`, so the run its
+    design tables read. Raises InputError for a planner or map the study does not have; a planner
     or executor failure (e.g. a robot that cannot avoid a blocked zone) propagates as ValueError."""
-    if planner not in study.planners:
-        raise InputError(study.path, f"planner {planner!r} is not among the study's planners "
-                         f"({', '.join(study.planners)})", field="--planner")
-    map_name = map_name or study.task_maps()[0]
-    if map_name not in study.maps:
-        raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
-    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    spec = run_spec(study, planner, robots, map_name, required_coverage(study))
+    spec = study_run_spec(study, catalog, planner, fleet, map_name)
     plan = plan_run(spec)
-    return RunTrajectories(spec, [r.robot_type for r in robots], execute_plan(spec, plan), plan.notes,
+    return RunTrajectories(spec, [r.robot_type for r in spec.robots], execute_plan(spec, plan), plan.notes,
                            list(plan.regions), plan.launch_points(spec.starts_xy))
 
 
@@ -77,5 +69,5 @@ def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(COLUMNS)
-        writer.writerows(run.rows())
+        writer.writerows([csv_cell(v) for v in row] for row in run.rows())
     return path

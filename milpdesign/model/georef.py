@@ -135,6 +135,8 @@ def _geometries(data):
         features = [data]
     else:
         features = [{"geometry": data}]
+    if not isinstance(features, list):
+        return  # malformed: milpdesign.model.maps refuses it with its own message
     for i, feature in enumerate(features):
         geometry = feature.get("geometry") if isinstance(feature, dict) else None
         if isinstance(geometry, dict):
@@ -249,7 +251,9 @@ def project_geojson(data: dict, named: str | None = None) -> tuple[dict, str | N
     try:
         xy = np.array([p[:2] for p in positions], float).reshape(-1, 2)
     except (TypeError, ValueError):
-        raise GeorefError("a coordinate is not a pair of numbers") from None
+        xy = None
+    if xy is None or not np.all(np.isfinite(xy)):
+        return data, None  # malformed coordinates: milpdesign.model.maps refuses them with its own message
     source = _source_crs(data, xy, named)
     if source is None:
         return data, None

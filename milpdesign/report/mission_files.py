@@ -41,6 +41,7 @@ from milpdesign.decisions.mission import Mission, MissionItem, RobotMission, pla
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.front import FrontPoint
 from milpdesign.model.study import Study
+from milpdesign.model.text import csv_cell, md
 
 MAV_AUTOPILOT_PX4 = 12
 MAV_TYPE_QUADROTOR = 2
@@ -174,8 +175,8 @@ def csv_rows(mission: Mission):
         alt = mission.altitude_m if robot.aerial else 0.0
         for seq, (k, (lon, lat)) in enumerate(zip(robot.keep, robot.lonlat)):
             x, y = robot.executed_xy[k]
-            yield (robot.index, robot.robot_type, robot.kind, seq, f"{robot.t_s[seq]:.3f}", f"{x:.4f}", f"{y:.4f}",
-                   f"{lon:.{_DEG}f}", f"{lat:.{_DEG}f}", f"{alt:g}", f"{robot.leg_speed_mps[seq]:.3f}",
+            yield (robot.index, csv_cell(robot.robot_type), robot.kind, seq, f"{robot.t_s[seq]:.3f}", f"{x:.4f}",
+                   f"{y:.4f}", f"{lon:.{_DEG}f}", f"{lat:.{_DEG}f}", f"{alt:g}", f"{robot.leg_speed_mps[seq]:.3f}",
                    int(robot.reverse[seq]))
 
 
@@ -221,11 +222,13 @@ def report_mission_lines(study: Study, catalog: Catalog, design: FrontPoint, map
             "| --- | --- | --- | --- | --- | --- |"]
     for robot in mission.robots:
         own = [f"`{robot_stem(robot)}.plan`", f"`{robot_stem(robot)}.waypoints`"] if robot.aerial else []
-        rows.append(f"| {robot.index} | {robot.robot_type} {robot.variant} ({robot.kind}) | {len(robot.keep)} | "
+        rows.append(f"| {robot.index} | {md(robot.robot_type)} {md(robot.variant)} ({robot.kind}) | "
+                    f"{len(robot.keep)} | "
                     f"{len(robot.executed_xy):,} | {robot.max_deviation_m:.2f} | {', '.join(own) or 'GeoJSON, CSV'} |")
     return [f"## Mission files ({MISSION_FOLDER}/)", "",
-            f"{role[0].upper() + role[1:]} is {design.fleet_label} with {design.planner}. Its missions on map "
-            f"{map_name} (an area given in longitude/latitude, projected to {origin.crs}) are in `{MISSION_FOLDER}/`. "
+            f"{role[0].upper() + role[1:]} is {md(design.fleet_label)} with {design.planner}. Its missions on "
+            f"map {md(map_name)} (an area given in longitude/latitude, projected to {origin.crs}) are in "
+            f"`{MISSION_FOLDER}/`. "
             "Each aerial robot has a QGroundControl plan (`.plan`) and the same mission as a MAVLink waypoint file "
             f"(`.waypoints`, `QGC WPL 110`), with a takeoff to {mission.altitude_m:g} m above home, the planned "
             "speed, the waypoints and a return to launch. For the whole fleet, `mission.geojson` holds the paths, "
