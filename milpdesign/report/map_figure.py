@@ -83,8 +83,8 @@ def _lonlat_axes(ax, world) -> None:
     ax.set_yticks([p for p, _ in left], [_degree_label(v, lat_step, "N", "S") for _, v in left], fontsize=7)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
-    ax.set_xlabel(f"longitude (WGS84; map in {world.origin.crs}, grey: graticule)")
-    ax.set_ylabel("latitude")
+    ax.set_xlabel("longitude (WGS84)")
+    ax.set_ylabel("latitude (WGS84)")
 
 
 def draw_area(ax, world) -> None:
