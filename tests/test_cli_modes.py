@@ -7,6 +7,7 @@ something; ``--json``, where a command has it, prints exactly one valid JSON doc
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,7 @@ from milpdesign.cli import main
 from milpdesign.cli.main import build_parser
 
 QUICK = "quick"
+SITE = str(Path(__file__).resolve().parent.parent / "data" / "studies" / "great-lawn.toml")  # georeferenced
 
 
 def commands(tmp: str) -> dict[str, list[str]]:
@@ -34,6 +36,7 @@ def commands(tmp: str) -> dict[str, list[str]]:
         "plot-trajectory": [QUICK, "--out", f"{tmp}/trajectory.png", "--planner", "AGD"],
         "plot-plan": [QUICK, "--out", f"{tmp}/planners.png"],
         "trajectory": [QUICK, "--planner", "MRTA", "--fleet", "1 aerial_m V1 + 1 ground V2", "--csv", f"{tmp}/t.csv"],
+        "mission": [SITE, "--planner", "DARP", "--fleet", "1 aerial_m V1 + 1 ground V2", "--out", f"{tmp}/mission"],
     }
 
 
@@ -73,7 +76,7 @@ def test_command_in_output_mode(command, mode, cache, out_dir, capsys):
         pytest.skip("figures are drawn in the -q and --json runs")
     args = commands(str(out_dir))[command]
     argv = [command.split()[0], *args]
-    if command.split()[0] not in ("catalog", "robot", "plot-trajectory", "plot-plan", "trajectory"):
+    if command.split()[0] not in ("catalog", "robot", "plot-trajectory", "plot-plan", "trajectory", "mission"):
         argv += ["--cache", str(cache)]
     if mode != "plain":
         argv.append(mode)
