@@ -81,6 +81,12 @@ def _add_cache(p):
                    help="results store folder (default: $MILPDESIGN_CACHE, else ./.cache/milpdesign)")
 
 
+def _add_risk(p):
+    p.add_argument("--risk", type=cli_args.fraction, default=None, metavar="Q",
+                   help="meet each task in at least this fraction of the study's sampled missions "
+                        "([uncertainty]; default: a task's own risk, else the nominal run)")
+
+
 def _add_query(p):
     """A study, which of its tasks, and a coverage override: what store queries take."""
     p.add_argument("study", help=_study_help())
@@ -211,10 +217,17 @@ def cmd_table(args) -> int:
 def cmd_solve(args) -> int:
     from milpdesign.api import solve
     from milpdesign.model.text import unique_slugs
+    from milpdesign.report.robust import risk_lines
     catalog = _catalog(args)
     study = _study(args)
+    if args.write_model is not None:
+        from milpdesign.api import write_model
+        for path in write_model(study, args.write_model, catalog, cache=args.cache, task=args.task,
+                                coverage=args.coverage):
+            log.info("wrote the structured model to %s", path)
     result = solve(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
-                   cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args))
+                   cross_check=args.cross_check, task=args.task, coverage=args.coverage, progress=_progress(args),
+                   risk=args.risk)
     fronts = result.all_fronts
     if args.out is not None:
         words = unique_slugs(fronts)
@@ -227,13 +240,15 @@ def cmd_solve(args) -> int:
     if args.json:
         print(json.dumps(result.to_json(catalog), indent=2))
         return 0
-    other = "antichain" if args.solver != "antichain" else "milp"
     for label, front in fronts.items():
         print(f"# {label}: {len(front.points)} nondominated designs ({args.solver}, {result.solve_s[label]:.2f} s)\n"
               f"{front.to_frame().to_string(index=False)}")
         if label in result.cross_check:
             diffs = result.cross_check[label]
+            other = result.cross_checked_by[label]
             print(f"cross-check {args.solver} vs {other}: " + ("identical" if not diffs else "\n  ".join(diffs)))
+        if label in result.risk:
+            print(risk_lines(result.risk[label], front))
     return 0
 
 
@@ -247,7 +262,7 @@ def cmd_query(args) -> int:
         return _query_maximize(args, study, catalog, budgets)
     tasks = [args.task] if args.task is not None else [t.name for t in study.tasks]
     designs = [query(study, args.minimize, task=t, catalog=catalog, cache=args.cache, coverage=args.coverage,
-                     **budgets) for t in tasks]
+                     risk=args.risk, **budgets) for t in tasks]
     if args.json:
         print(json.dumps({"study": study.name, "designs": [d.to_json(catalog) for d in designs]}, indent=2))
         return 0
@@ -269,7 +284,8 @@ def _run_summary(outcome) -> str:
             f"; {k}: {len(f.points)}" for k, f in result.all_fronts.items() if f is not main),
         f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
         f"({sim.wall_s:,.0f} s wall now)",
-        f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and antichain fronts {agree}",
+        f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and "
+        f"{' and '.join(sorted(set(result.cross_checked_by.values()) or {'antichain'}))} fronts {agree}",
         f"  total wall: {outcome.wall_s:,.0f} s"])
 
 
@@ -470,21 +486,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "solve", "Pareto front(s) of a study from its design tables")
     _add_query(p)
-    p.add_argument("--solver", choices=("milp", "antichain", "enumerate"), default="milp",
-                   help="milp (epsilon-constraint sweep, default), antichain or enumerate: the same exact front")
+    p.add_argument("--solver", type=cli_args.solver_name, default="milp",
+                   help="milp (default: the exact model for the constraints), pyomo (the structured model; "
+                        "pyomo:cbc etc. for another Pyomo solver), antichain or enumerate")
     p.add_argument("--objectives", type=_objectives, default="cost_usd,energy_wh,time_s",
                    help="comma-separated subset of cost_usd,energy_wh,time_s (default: all three)")
     p.add_argument("--cross-check", action="store_true",
-                   help="also solve with the antichain solver and report any difference point by point")
+                   help="also solve with an independent solver (antichain, or enumerate under side constraints "
+                        "it does not take) and report any difference point by point")
+    p.add_argument("--write-model", type=cli_args.model_file, default=None, metavar="FILE.lp|FILE.mps",
+                   help="also write the structured (Pyomo) model for other tools")
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
     _add_json(p, "every front")
+    _add_risk(p)
     p.set_defaults(func=cmd_solve)
 
     p = _command(sub, "query", "one design: least cost, energy or time under budgets (MILP)")
     _add_query(p)
     _add_objective_and_budgets(p)
     _add_json(p, "the design(s)")
+    _add_risk(p)
     p.add_argument("--maximize", choices=("coverage", "targets"), default=None,
                    help="the dual query: most coverage (or targets detected) within --max-cost-usd and "
                         "--max-time-s (and --max-energy-wh), read from the stored runs")
@@ -519,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "phase", "phase diagram: the optimal design's class over a grid of task parameters")
     p.add_argument("study", help=_study_help())
     p.add_argument("--vary", action="append", required=True, metavar="PARAM=START:STOP:N",
-                   help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, "
+                   help="parameter grid (1 or 2 of them): area_km2, coverage, targets_required, delta, risk, "
                         "max_time_s, max_cost_usd, max_energy_wh")
     p.add_argument("--task", default=None, help="task name or 1-based index (default: the first)")
     _add_objective_and_budgets(p)

@@ -32,7 +32,7 @@ from re import Pattern
 from simulation.model import ROBOT_KINDS
 from simulation.planners import PLANNER_MODULES
 
-from milpdesign.model import limits as L
+from milpdesign.model import limits as L, side_constraints as C, uncertainty as U
 from milpdesign.model.validation import Range, Table, show
 
 
@@ -213,6 +213,21 @@ def _path(t: Table, f: Field, value) -> None:
         t.fail(f.name, "a path has no NUL character")
 
 
+def _interval(t: Table, f: Field, value) -> None:
+    if not (isinstance(value, list) and len(value) == 2):
+        t.fail(f.name, f"a range is [low, high], got {show(value)}")
+    for v in value:
+        _number(t, Field(f.name, "number", "", range=f.range), v)
+    if value[0] > value[1]:
+        t.fail(f.name, f"low {value[0]:g} above high {value[1]:g}")
+
+
+def _number_table(t: Table, f: Field, value) -> None:
+    table = _table_value(t, f, value)
+    for name, v in table.data.items():
+        _number(table, Field(name, "integer" if f.range and f.range.integer else "number", "", range=f.range), v)
+
+
 def _table_value(t: Table, f: Field, value) -> Table:
     if not isinstance(value, dict):
         t.fail(f.name, f"must be a table (e.g. {f.name} = {{ key = value }}), got {show(value)}")
@@ -234,6 +249,7 @@ def _tables(t: Table, f: Field, value) -> None:
 
 KINDS: dict[str, tuple[str, Callable]] = {  # kind -> (as documented, checker)
     "number": ("number", _number), "integer": ("integer", _number), "string": ("string", _string),
+    "interval": ("[low, high]", _interval), "numbers": ("table name -> number", _number_table),
     "name": ("name", _string), "text": ("text", _text), "boolean": ("true / false", _boolean),
     "strings": ("array of strings", _strings), "kinds": ("robot kind or array of them", _kinds),
     "point": ("[x_m, y_m]", _point), "points": ("array of [x_m, y_m]", _points),
@@ -303,6 +319,7 @@ declare(TableSchema("fleet", "the main design space", _FLEET_FIELDS, parent="stu
                             "{ aerial_m = 3, aerial_l = 3, ground = 3 } and/or max_total = 9"))
 declare(TableSchema("tasks", "one front per task", (
     Field("name", "text", "task name"),
+    Field("risk", "number", "meet the task in at least this fraction of the sampled missions", range=U.RISK),
 ), parent="study", array=True, required=True, missing="no [[tasks]] defined"))
 declare(TableSchema("requirements", "what one deployment on one map must achieve", (
     Field("map", "string", "a map name", required=True),
@@ -319,6 +336,36 @@ declare(TableSchema("simulation", "simulation settings", (
     Field("ds_m", "number", "path sampling step", range=L.DS),
     Field("seed", "integer", "planner seed", range=L.SEED),
 ), parent="study"))
+declare(TableSchema("uncertainty", "sampled missions around every run (robust co-design)", (
+    Field("scenarios", "integer", "missions sampled per run (0: the deterministic run only)", range=U.SCENARIOS),
+    Field("seed", "integer", "seed of the sampling", range=U.SEED),
+    Field("start_jitter_m", "number", "starts displaced uniformly within this radius", range=U.JITTER),
+    Field("resample_targets", "boolean", "maps with targets: new placements per mission"),
+), parent="study"))
+for _name, _doc in (("speed_factor", "speed factor per robot, uniform in [low, high] (wind, terrain)"),
+                    ("power_factor", "power draw factor per robot at the same speed")):
+    declare(TableSchema(_name, _doc, tuple(Field(k, "interval", f"{k} robots", range=U.FACTOR) for k in ROBOT_KINDS),
+                        parent="uncertainty"))
+declare(TableSchema("dropout_per_hour", "rate at which a robot stops at a random time", tuple(
+    Field(k, "number", f"{k} robots", range=U.DROPOUT) for k in ROBOT_KINDS), parent="uncertainty"))
+_SIDE = C.RANGES
+declare(TableSchema("constraints", "side constraints on the whole fleet (milpdesign.model.side_constraints)", (
+    Field("same_battery_technology", "boolean", "one battery technology for the whole fleet"),
+    Field("max_battery_wh", "numbers", "per battery, by technology (e.g. LiPo = 100)", range=_SIDE["max_battery_wh"]),
+    Field("max_battery_kg", "number", "per battery", range=_SIDE["max_battery_kg"]),
+    Field("max_fleet_mass_kg", "number", "all robots with their batteries", range=_SIDE["max_fleet_mass_kg"]),
+    Field("max_total_battery_wh", "number", "battery energy on site", range=_SIDE["max_total_battery_wh"]),
+    Field("max_robot_types", "integer", "distinct robot types in a fleet", range=_SIDE["max_robot_types"]),
+    Field("min_robots", "numbers", "at least this many robots of a type or kind", range=_SIDE["min_robots"]),
+    Field("stock", "numbers", "at most this many robots of a type and variant (\"aerial_m V2\" = 2)",
+          range=_SIDE["stock"]),
+), parent="study"))
+declare(TableSchema("linear", "a linear combination of robot counts within bounds", (
+    Field("counts", "numbers", "coefficient per robot type, kind or \"type variant\"", range=_SIDE["coefficient"],
+          required=True),
+    Field("min", "number", "lower bound", range=_SIDE["bound"]),
+    Field("max", "number", "upper bound", range=_SIDE["bound"]),
+), parent="constraints", array=True))
 
 
 # --- docs/limits.md ------------------------------------------------------------------------------

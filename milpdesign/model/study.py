@@ -35,7 +35,10 @@ Example (see data/studies/cs1.toml..cs4.toml)::
     ds_m = 1.0                         # path sampling step
     seed = 0                           # planner seed
 
-Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps.
+Polygon maps (boundary, holes, no-go zones, depots, GeoJSON): see milpdesign.model.maps. Sampled
+missions (``[uncertainty]``) and a task's ``risk`` level: see milpdesign.model.uncertainty.
+Side constraints (``[constraints]``: battery technology, per-battery and fleet mass and energy
+limits, count limits): see milpdesign.model.side_constraints.
 
 Robots start at the map's depots (round robin in fleet order) or else evenly spaced along the
 bottom edge (y = 0) of every map, in fleet order (types in ``milpdesign.model.fleet.type_order``:
@@ -75,6 +78,7 @@ import numpy as np
 from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
+from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.budget import check_geometry_budget
 from milpdesign.model.bundled import STUDY_DIR
@@ -103,7 +107,9 @@ from milpdesign.model.limits import (
 from milpdesign.model.maps import area_file_key, geojson_source, is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
+from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
+from milpdesign.model.uncertainty import RISK, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -123,6 +129,7 @@ class Task:
 
     name: str
     requirements: tuple[Requirement, ...]
+    risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
 
 
 @dataclass(frozen=True)
@@ -147,7 +154,7 @@ class SimulationSettings:
 class StudySize:
     """What a study costs, known before any simulation (:meth:`Study.size`)."""
 
-    runs: int  # planner x fleet x task map (a lower bound when not ``exact``)
+    runs: int  # planner x fleet x task map x (1 + scenarios) (a lower bound when not ``exact``)
     fleets: int
     robots_per_fleet: int  # the largest fleet any front may use
     raster_cells: dict  # task map name -> coverage raster cells
@@ -166,6 +173,7 @@ class Study:
     comparisons: tuple[Comparison, ...] = ()
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     sources: tuple[str, ...] = ()  # other files the study read (its maps' GeoJSON), resolved
+    uncertainty: UncertaintyModel = field(default_factory=UncertaintyModel)  # [uncertainty]; 0 scenarios: none
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -182,6 +190,7 @@ class Study:
         def fail(where, field, message):
             raise InputError(self.path, message, key=where, field=field)
 
+        self.constraints.side.check(catalog, self.path)
         known = catalog.robot_types
         missing = f"is not in the catalog {catalog.source} (it has {', '.join(known)})"
         for key, c in self.design_spaces():
@@ -212,7 +221,7 @@ class Study:
         alone), so that a runaway design space is never enumerated.
         """
         self.check(catalog)
-        per_fleet = len(self.planners) * len(self.task_maps())
+        per_fleet = len(self.planners) * len(self.task_maps()) * (1 + self.uncertainty.scenarios)
         largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
         exact = largest * per_fleet <= MAX_RUNS
         fleets = len(self.fleets(catalog)) if exact else largest
@@ -247,7 +256,9 @@ class Study:
         if size.runs > MAX_RUNS:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
-                             f"{len(self.task_maps())} task map(s)) exceed the limit of {MAX_RUNS:,} runs; narrow "
+                             f"{len(self.task_maps())} task map(s)"
+                             f"{f' x {1 + self.uncertainty.scenarios} missions' if self.uncertainty.scenarios else ''}"
+                             f") exceed the limit of {MAX_RUNS:,} runs; narrow "
                              "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
 
@@ -479,6 +490,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
                  "{ aerial_m = 3, aerial_l = 3, ground = 3 } and/or max_total = 9")
     fleet = top.table("fleet")
     constraints = _parse_constraints(fleet, None, planners)
+    if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
+        constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
         task_name = _name(t, "name", f"task{i + 1}")
@@ -487,7 +500,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs))
+        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
@@ -500,6 +513,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     sim = top.table("simulation", {})
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
+    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
-                 sources=tuple(sources))
+                 sources=tuple(sources), uncertainty=uncertainty)
