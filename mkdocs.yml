@@ -17,6 +17,7 @@ nav:
   - Command line: cli.md
   - Python API: api.md
   - Reports and decisions: reports.md
+  - Areas in lon/lat and missions: missions.md
   - Robust co-design: robust.md
   - Side constraints: constraints.md
   - Architecture: architecture.md

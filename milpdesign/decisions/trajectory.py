@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import csv
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from simulation.model import Trajectory
@@ -34,12 +34,15 @@ _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
 
 @dataclass
 class RunTrajectories:
-    """One run's spec and its robots' trajectories (fleet order)."""
+    """One run's spec and its robots' trajectories (fleet order), with the planner's regions (shapely
+    geometry per robot, empty when the planner assigns none) and where each robot launched."""
 
     spec: RunSpec
     robot_types: list[str]
     trajectories: list[Trajectory]
     notes: str = ""
+    regions: list = field(default_factory=list)
+    launch_xy: list = field(default_factory=list)
 
     def rows(self):
         """One tuple per sample, columns as :data:`COLUMNS`."""
@@ -56,7 +59,8 @@ def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
     or executor failure (e.g. a robot that cannot avoid a blocked zone) propagates as ValueError."""
     spec = study_run_spec(study, catalog, planner, fleet, map_name)
     plan = plan_run(spec)
-    return RunTrajectories(spec, [r.robot_type for r in spec.robots], execute_plan(spec, plan), plan.notes)
+    return RunTrajectories(spec, [r.robot_type for r in spec.robots], execute_plan(spec, plan), plan.notes,
+                           list(plan.regions), plan.launch_points(spec.starts_xy))
 
 
 def write_trajectory_csv(run: RunTrajectories, path: Path | str) -> Path:

@@ -4,8 +4,12 @@ Every panel shows the map as it is: the boundary, holes in grey, no-go zones hat
 ground robots, blue: blocks aerial robots, purple: both), depots as black stars, axes in metres.
 Robots keep one colour per fleet index in every panel (``palette.ROBOT_COLOURS``) and are named in
 the legend (``R1 aerial_m V1``); legends sit outside the panels, so they never cover the map.
-Each function writes one PNG and returns its path (see ``figures`` for the inputs digest that
-spares redrawing an unchanged figure).
+A georeferenced map (an area given in longitude/latitude: ``MapSpec.origin``) is labelled in
+degrees instead: longitude ticks where the meridians cross the bottom edge, latitude ticks where the
+parallels cross the left edge, and the graticule drawn faintly (in a UTM projection meridians lean
+by the grid convergence, so the ticks are where each line meets the edge). Each function writes
+one PNG and returns its path (see ``figures`` for the inputs digest that spares redrawing an
+unchanged figure).
 """
 from __future__ import annotations
 
@@ -22,6 +26,7 @@ from milpdesign.report.palette import ROBOT_COLOURS
 
 ZONE_COLOURS = {("ground",): "tab:red", ("aerial",): "tab:blue", ("aerial", "ground"): "tab:purple"}
 PANEL_IN = 4.2  # width of one map panel (inches)
+_DEGREE_STEPS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 
 
 def _polygons(geometry) -> list[Polygon]:
@@ -40,8 +45,51 @@ def robot_label(index: int, robot) -> str:
     return f"R{index + 1} {robot.robot_type} {robot.variant}"
 
 
+def _degree_label(value: float, step: float, positive: str, negative: str) -> str:
+    decimals = max(0, -int(np.floor(np.log10(step) + 1e-9)))
+    return f"{abs(value):.{decimals}f}\N{DEGREE SIGN}{positive if value >= 0 else negative}"
+
+
+def _nice_values(low: float, high: float, max_ticks: int = 6) -> tuple[np.ndarray, float]:
+    step = next((s for s in _DEGREE_STEPS if (high - low) / s <= max_ticks), _DEGREE_STEPS[-1])
+    return np.arange(np.ceil(low / step) * step, high + 1e-12, step), step
+
+
+def _crossings(along: np.ndarray, values_deg: np.ndarray, targets: np.ndarray) -> list[tuple[float, float]]:
+    """(position, target) where the monotone degree values along one edge reach each target."""
+    order = np.argsort(values_deg)
+    return [(float(np.interp(t, values_deg[order], along[order])), float(t)) for t in targets
+            if values_deg.min() <= t <= values_deg.max()]
+
+
+def _lonlat_axes(ax, world) -> None:
+    """Degree ticks on the bottom and left edges and a faint graticule (see the module docstring)."""
+    from milpdesign.model.georef import from_lonlat, to_lonlat
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    xs, ys = np.linspace(x0, x1, 200), np.linspace(y0, y1, 200)
+    corners_lon, corners_lat = to_lonlat(world.origin, [x0, x1, x1, x0], [y0, y0, y1, y1])
+    lons, lon_step = _nice_values(corners_lon.min(), corners_lon.max())
+    lats, lat_step = _nice_values(corners_lat.min(), corners_lat.max())
+    lat_span = np.linspace(corners_lat.min(), corners_lat.max(), 50)
+    lon_span = np.linspace(corners_lon.min(), corners_lon.max(), 50)
+    for lon in lons:
+        ax.plot(*from_lonlat(world.origin, np.full_like(lat_span, lon), lat_span), color="0.6", lw=0.4, zorder=0)
+    for lat in lats:
+        ax.plot(*from_lonlat(world.origin, lon_span, np.full_like(lon_span, lat)), color="0.6", lw=0.4, zorder=0)
+    bottom = _crossings(xs, to_lonlat(world.origin, xs, np.full_like(xs, y0))[0], lons)
+    left = _crossings(ys, to_lonlat(world.origin, np.full_like(ys, x0), ys)[1], lats)
+    ax.set_xticks([p for p, _ in bottom], [_degree_label(v, lon_step, "E", "W") for _, v in bottom], fontsize=7)
+    ax.set_yticks([p for p, _ in left], [_degree_label(v, lat_step, "N", "S") for _, v in left], fontsize=7)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_xlabel("longitude (WGS84)")
+    ax.set_ylabel("latitude (WGS84)")
+
+
 def draw_area(ax, world) -> None:
-    """Boundary, holes, no-go zones and depots of ``world`` on ``ax``, with axis labels in metres."""
+    """Boundary, holes, no-go zones and depots of ``world`` on ``ax``, with axis labels in metres
+    (in degrees for a georeferenced map)."""
     xs, ys = boundary_polygon(world).exterior.xy
     ax.plot(xs, ys, color="black", lw=1.2)
     for k, hole in enumerate(world.holes_xy):
@@ -60,8 +108,11 @@ def draw_area(ax, world) -> None:
     ax.set_xlim(-0.02 * world.width_m, 1.02 * world.width_m)
     ax.set_ylim(-0.02 * world.height_m, 1.02 * world.height_m)
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    if world.origin is None:
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    else:
+        _lonlat_axes(ax, world)
 
 
 def _legend_below(fig, axes, ncol: int = 4) -> None:

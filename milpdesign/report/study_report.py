@@ -26,6 +26,7 @@ from milpdesign.report.examples import plot_example_trajectory, plot_planner_com
 from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
+from milpdesign.report.mission_files import report_mission_lines
 from milpdesign.report.robust import render_robust_section
 from milpdesign.report.side_constraints_section import render_side_constraints_section
 from milpdesign.report.tables import markdown_table, robot_capabilities_frame
@@ -164,6 +165,9 @@ def _write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
     if _detection_task(study) is not None:
         lines += ["", *_section_detections(result, catalog, out_dir)]
     lines += ["", *_section_example(result, catalog, out_dir)]
+    if study.maps[an.example_map(study)].origin is not None:  # an area in longitude/latitude: fly the knee
+        lines += ["", *report_mission_lines(study, catalog, main.knee(), an.example_map(study), out_dir,
+                                            "the knee of the time-cost trade-off")]
     lines += ["", "## Files", "", "- `front.csv`, `front.json`: the co-design front"
               + (f" for {md(first_task)}" if len(study.tasks) > 1 else "")
               + " (one row per nondominated design; the JSON adds per-robot cost and mass breakdowns)."]
@@ -503,7 +507,7 @@ def _section_example(result, catalog: Catalog, out_dir: Path) -> list[str]:
             _figure_block([
                 (plan_png.name, f"Waypoints of every planner for {fleet.label} on the map (regions shaded per robot"
                                 + ("" if world.is_rectangle else "; holes grey, no-go zones hatched, depots as stars")
-                                + ")."),
+                                + ("; axes in longitude/latitude" if world.origin is not None else "") + ")."),
                 (traj_png.name, f"The {design.planner} plan executed: Reeds-Shepp paths with a time-optimal speed "
                                 "profile, coloured by speed, and the fleet's coverage over time"
                                 + (f" (dashed: the task's {target:.0%} threshold)." if target is not None else "."))])]
