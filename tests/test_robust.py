@@ -32,8 +32,14 @@ from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
 from milpdesign.model.uncertainty import min_scenarios
 from milpdesign.solvers import solve
-from milpdesign.solvers.risk import (_pareto_minimal, chance_candidates, design_row, needed_successes,
-                                     risk_design_table, wilson_interval)
+from milpdesign.solvers.risk import (
+    _pareto_minimal,
+    chance_candidates,
+    design_row,
+    needed_successes,
+    risk_design_table,
+    wilson_interval,
+)
 from milpdesign.tables.design_table import requirement_time_s, study_runs
 from milpdesign.tables.risk_table import scenario_runs, scenario_spec, study_specs
 from milpdesign.tables.store_access import simulate_study

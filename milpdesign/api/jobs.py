@@ -18,7 +18,7 @@ from milpdesign.tables.store_access import simulate_study
 
 log = logging.getLogger(__name__)
 
-ALL_STUDIES = ("cs1", "cs1-hetero", "cs1-robust", "cs2", "cs3", "cs4", "harbour", "great-lawn")
+ALL_STUDIES = ("cs1", "cs1-hetero", "cs1-logistics", "cs1-robust", "cs2", "cs3", "cs4", "harbour", "great-lawn")
 
 
 @dataclass
