@@ -18,9 +18,14 @@ followed, inside its folder or the folder named by ``--geojson-dir``): a Feature
 one Feature or geometry) in metres, whose Polygon (or one-part MultiPolygon) features without a
 ``no_go`` property form the area (exterior = boundary, interiors = holes); features whose
 properties hold ``"no_go": ["ground"]`` (a list of kinds) are no-go zones; Point features with
-``"depot": true`` are depots. GeoJSON coordinates are shifted so that the area's bounding box
-starts at (0, 0) (projected coordinates such as UTM would otherwise make the coverage raster
-start hundreds of kilometres away); a ``crs`` naming a geographic system (degrees) is refused.
+``"depot": true`` are depots. ``kml = "area.kml"`` gives the same in KML (the same folder rule).
+Longitude/latitude (GeoJSON's and KML's WGS84) is projected to a local metric CRS, the map's
+``crs = "EPSG:32632"`` or else the area's UTM zone, and the map keeps that origin
+(``MapSpec.origin``) so outputs can be written back in longitude/latitude:
+:mod:`milpdesign.model.georef` (which CRS a file is in, the refused cases, the KML folders that
+mark no-go zones and depots). Coordinates are then shifted so that the area's bounding box starts
+at (0, 0) (projected coordinates such as UTM would otherwise make the coverage raster start
+hundreds of kilometres away).
 
 Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are drawn uniformly
 from, the free area (boundary minus holes): :func:`draw_targets`, which cannot loop. Types, ranges
@@ -41,20 +46,20 @@ from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity
 
 from simulation.geometry import boundary_polygon, coverable_area, free_area
-from simulation.model import ROBOT_KINDS, MapSpec, NoGoZone
+from simulation.model import ROBOT_KINDS, MapOrigin, MapSpec, NoGoZone
 
+from milpdesign.model import georef
 from milpdesign.model.errors import InputError
 from milpdesign.model.limits import COORDINATE, MAP_SIDE, MAX_GEOJSON_BYTES, MAX_TARGETS
 from milpdesign.model.schema import SCHEMAS, check_table
 from milpdesign.model.validation import Table, read_bytes, show
 
-POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "geojson"}
+AREA_FILE_KEYS = ("geojson", "kml")  # an area file: GeoJSON or KML (milpdesign.model.georef)
+POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", *AREA_FILE_KEYS}
 MAP_KEYS = set(SCHEMAS["maps"].keys())
 # Bounding-box rejection draws kept for the first batches (the draws of earlier versions, so the
 # run keys of stored polygon maps stay put); whatever is still missing comes from the triangulation.
 REJECTION_BATCHES = 8
-_GEOGRAPHIC_CRS = ("4326", "CRS84", "4258", "4269")
-_MIN_EXTENT_M = 1.0  # a GeoJSON area narrower than this, with coordinates within +-180, is in degrees
 
 
 def is_polygon_map(raw: dict) -> bool:
@@ -132,32 +137,38 @@ def _from_toml(w: _Where, raw: dict):
     return holes, tuple(zones), starts
 
 
-def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None) -> Path:
-    """The GeoJSON file ``ref`` names, relative to the study file's folder; it must resolve
-    (symbolic links followed) inside that folder, or inside ``geojson_dir`` when given."""
+def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None, key: str = "geojson") -> Path:
+    """The GeoJSON (or KML: ``key``) file ``ref`` names, relative to the study file's folder; it must
+    resolve (symbolic links followed) inside that folder, or inside ``geojson_dir`` when given."""
     folder = Path(study_path).parent
     root = (Path(geojson_dir) if geojson_dir is not None else folder).resolve()
     file = folder / ref
     try:
         resolved = file.resolve()
     except (OSError, RuntimeError) as exc:  # a symlink loop
-        raise w.error("geojson", f"cannot resolve {file}: {exc}") from None
+        raise w.error(key, f"cannot resolve {file}: {exc}") from None
     if not resolved.is_relative_to(root):
         where = "the --geojson-dir folder" if geojson_dir is not None else "the study file's folder"
-        raise w.error("geojson", f"{ref!r} resolves to {resolved}, outside {where} {root}: move the file there, or "
+        raise w.error(key, f"{ref!r} resolves to {resolved}, outside {where} {root}: move the file there, or "
                       "name its folder with --geojson-dir")
     return resolved
 
 
+def area_file_key(raw: dict) -> str | None:
+    """``"geojson"`` or ``"kml"``: the key naming a ``[[maps]]`` table's area file (None: none)."""
+    return next((k for k in AREA_FILE_KEYS if k in raw), None)
+
+
 def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Path:
-    """The resolved GeoJSON file of a (valid) ``[[maps]]`` table with a ``geojson`` key."""
-    return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw["geojson"], geojson_dir)
+    """The resolved area file of a (valid) ``[[maps]]`` table with a ``geojson`` or ``kml`` key."""
+    key = area_file_key(raw)
+    return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw[key], geojson_dir, key)
 
 
-def _geojson_polygon(w: _Where, file, where: str, geometry: dict):
+def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "geojson"):
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
-        raise w.error("geojson", f"{file}: {where} has no geometry object, got {show(geometry)}")
+        raise w.error(key, f"{file}: {where} has no geometry object, got {show(geometry)}")
 
     def finite(value, depth=0):
         if depth > 4:
@@ -168,45 +179,51 @@ def _geojson_polygon(w: _Where, file, where: str, geometry: dict):
 
     if "coordinates" in geometry and not (isinstance(geometry["coordinates"], list)
                                           and finite(geometry["coordinates"])):
-        raise w.error("geojson", f"{file}: {where} coordinates must be nested arrays of finite numbers")
+        raise w.error(key, f"{file}: {where} coordinates must be nested arrays of finite numbers")
     try:
         return shapely.geometry.shape(geometry)
     except Exception as exc:  # shapely raises several types on malformed geometry
-        raise w.error("geojson", f"{file}: {where} has invalid geometry ({type(exc).__name__}: {exc})") from None
+        raise w.error(key, f"{file}: {where} has invalid geometry ({type(exc).__name__}: {exc})") from None
 
 
-def _from_geojson(w: _Where, file: Path) -> tuple:
-    """(boundary, holes, zones, starts), shifted so the area's bounding box starts at the origin."""
+def _from_geojson(w: _Where, file: Path, key: str = "geojson", named_crs: str | None = None) -> tuple:
+    """(boundary, holes, zones, starts, origin) of the area file (GeoJSON, or KML for ``key`` "kml")
+    in local metres (milpdesign.model.georef: projected from longitude/latitude, to ``named_crs``
+    when given), shifted so the area's bounding box starts at (0, 0); origin None for plain metres."""
     try:
-        data = json.loads(read_bytes(file, "a GeoJSON file", MAX_GEOJSON_BYTES).decode("utf-8-sig"))
+        text = read_bytes(file, f"a {'KML' if key == 'kml' else 'GeoJSON'} file", MAX_GEOJSON_BYTES).decode("utf-8-sig")
+        data = georef.kml_to_geojson(text) if key == "kml" else json.loads(text)
     except InputError as exc:
-        raise w.error("geojson", f"cannot read {exc}") from None
+        raise w.error(key, f"cannot read {exc}") from None
     except UnicodeDecodeError as exc:
-        raise w.error("geojson", f"{file} is not UTF-8 text (byte offset {exc.start})") from None
+        raise w.error(key, f"{file} is not UTF-8 text (byte offset {exc.start})") from None
     except (json.JSONDecodeError, RecursionError) as exc:
         raise w.error("geojson", f"{file} is not valid JSON: {str(exc) or 'nested too deeply'}") from None
-    crs = json.dumps(data.get("crs", "")) if isinstance(data, dict) else ""
-    if any(code in crs for code in _GEOGRAPHIC_CRS):
-        raise w.error("geojson", f"{file}: coordinates must be in metres (a projected CRS), got crs {crs}")
+    except georef.GeorefError as exc:
+        raise w.error(key, f"{file}: {exc}") from None
     if not isinstance(data, dict) or not isinstance(data.get("type"), str):
         raise w.error("geojson", f"{file} is not a GeoJSON object")
+    try:
+        data, crs = georef.project_geojson(data, named_crs)
+    except georef.GeorefError as exc:
+        raise w.error(exc.field or key, f"{file}: {exc}") from None
     if data["type"] == "FeatureCollection":
         features = data.get("features", [])
         if not isinstance(features, list):
-            raise w.error("geojson", f"{file}: features must be an array, got {show(features)}")
+            raise w.error(key, f"{file}: features must be an array, got {show(features)}")
     elif data["type"] == "Feature":
         features = [data]
     else:
         features = [{"type": "Feature", "geometry": data, "properties": {}}]
     areas, zones, starts = [], [], []
     for i, feature in enumerate(features):
-        where = f"geojson feature {i}"
+        where = f"{key} feature {i}"
         if not isinstance(feature, dict):
-            raise w.error("geojson", f"{file}: {where} must be an object, got {show(feature)}")
+            raise w.error(key, f"{file}: {where} must be an object, got {show(feature)}")
         props = feature.get("properties") or {}
         if not isinstance(props, dict):
-            raise w.error("geojson", f"{file}: {where} properties must be an object, got {show(props)}")
-        geometry = _geojson_polygon(w, file, where, feature.get("geometry"))
+            raise w.error(key, f"{file}: {where} properties must be an object, got {show(props)}")
+        geometry = _geojson_polygon(w, file, where, feature.get("geometry"), key)
         if geometry.geom_type == "Point":
             if props.get("depot") is True:
                 starts.append((geometry.x, geometry.y))
@@ -214,34 +231,32 @@ def _from_geojson(w: _Where, file: Path) -> tuple:
         if geometry.geom_type == "MultiPolygon" and len(geometry.geoms) == 1:
             geometry = geometry.geoms[0]
         if geometry.geom_type != "Polygon":
-            raise w.error("geojson", f"{file}: {where} must be a Polygon (or one-part MultiPolygon), "
+            raise w.error(key, f"{file}: {where} must be a Polygon (or one-part MultiPolygon), "
                           f"got {geometry.geom_type} with {len(getattr(geometry, 'geoms', [0]))} parts")
         if geometry.is_empty:
-            raise w.error("geojson", f"{file}: {where} is an empty polygon")
+            raise w.error(key, f"{file}: {where} is an empty polygon")
         if "no_go" in props:
             zones.append((geometry, props["no_go"], i))
         else:
             areas.append(geometry)
     if len(areas) != 1:
-        raise w.error("geojson", f"{file}: need exactly one area polygon (a feature without no_go), got {len(areas)}")
+        raise w.error(key, f"{file}: need exactly one area polygon (a feature without no_go), got {len(areas)}")
     area = areas[0]
-    x0, y0, x1, y1 = area.bounds
-    if max(x1 - x0, y1 - y0) < _MIN_EXTENT_M and max(map(abs, area.bounds)) <= 180:
-        raise w.error("geojson", f"{file}: coordinates look like degrees (extent {max(x1 - x0, y1 - y0):.3g}); "
-                      "GeoJSON must be in metres (a projected CRS)")
+    x0, y0 = area.bounds[:2]
 
     def shift(coords):
         return [[x - x0, y - y0] for x, y, *_ in list(coords)[:-1]]
 
-    boundary = _ring(w, shift(area.exterior.coords), "geojson", "boundary")
-    holes = tuple(_ring(w, shift(r.coords), "geojson", f"hole {k}") for k, r in enumerate(area.interiors))
-    zone_specs = tuple(NoGoZone(_ring(w, shift(g.exterior.coords), "geojson", f"no-go zone (feature {i})"),
-                                _blocks(w, blocks, f"geojson.features[{i}].no_go")) for g, blocks, i in zones)
-    return boundary, holes, zone_specs, tuple((x - x0, y - y0) for x, y in starts)
+    boundary = _ring(w, shift(area.exterior.coords), key, "boundary")
+    holes = tuple(_ring(w, shift(r.coords), key, f"hole {k}") for k, r in enumerate(area.interiors))
+    zone_specs = tuple(NoGoZone(_ring(w, shift(g.exterior.coords), key, f"no-go zone (feature {i})"),
+                                _blocks(w, blocks, f"{key}.features[{i}].no_go")) for g, blocks, i in zones)
+    origin = None if crs is None else MapOrigin(crs, float(x0), float(y0))
+    return boundary, holes, zone_specs, tuple((x - x0, y - y0) for x, y in starts), origin
 
 
-def _check_geometry(w: _Where, world: MapSpec, from_geojson: bool) -> None:
-    field = (lambda f: "geojson") if from_geojson else (lambda f: f)
+def _check_geometry(w: _Where, world: MapSpec, area_key: str | None) -> None:
+    field = (lambda f: area_key) if area_key else (lambda f: f)
     outer = boundary_polygon(world)
     min_x, min_y, max_x, max_y = outer.bounds
     if min_x < 0 or min_y < 0:
@@ -351,13 +366,19 @@ def parse_polygon_map(path, raw: dict, where: str, *, geojson_dir: Path | None =
     check_table(Table(Path(path), where, raw, f"map {name!r}"), SCHEMAS["maps"])  # keys, kinds, ranges
     w = _Where(path, where, name)
     has_rect = "width_m" in raw or "height_m" in raw
-    from_geojson = "geojson" in raw
-    if from_geojson and (set(raw) & {"boundary", "holes", "no_go", "starts"} or has_rect):
-        raise w.error("geojson", "give geojson or boundary/holes/no_go/starts/width_m/height_m, not both")
+    area_key = area_file_key(raw)
+    if "geojson" in raw and "kml" in raw:
+        raise w.error("kml", "give geojson or kml, not both")
+    if area_key and (set(raw) & {"boundary", "holes", "no_go", "starts"} or has_rect):
+        raise w.error(area_key, f"give {area_key} or boundary/holes/no_go/starts/width_m/height_m, not both")
+    if "crs" in raw and not area_key:
+        raise w.error("crs", "crs names the local CRS of a geojson or kml area; TOML coordinates are plain metres")
     if "boundary" in raw and has_rect:
         raise w.error("boundary", "give either boundary or width_m/height_m, not both")
-    if from_geojson:
-        boundary, holes, zones, starts = _from_geojson(w, geojson_file(w, path, raw["geojson"], geojson_dir))
+    origin = None
+    if area_key:
+        boundary, holes, zones, starts, origin = _from_geojson(
+            w, geojson_file(w, path, raw[area_key], geojson_dir, area_key), area_key, raw.get("crs"))
     else:
         holes, zones, starts = _from_toml(w, raw)
         if "boundary" in raw:
@@ -372,8 +393,9 @@ def parse_polygon_map(path, raw: dict, where: str, *, geojson_dir: Path | None =
             boundary = ((0.0, 0.0), (sides[0], 0.0), (sides[0], sides[1]), (0.0, sides[1]))
     width_m = max(x for x, _ in boundary)
     height_m = max(y for _, y in boundary)
-    rectangle = "boundary" not in raw and not from_geojson
+    rectangle = "boundary" not in raw and not area_key
     world = MapSpec(name, width_m, height_m, (), () if rectangle and not (holes or zones) else boundary,
                     holes, zones, starts)
-    _check_geometry(w, world, from_geojson)
-    return MapSpec(name, width_m, height_m, _targets(w, world, raw), world.boundary_xy, holes, zones, starts)
+    _check_geometry(w, world, area_key)
+    return MapSpec(name, width_m, height_m, _targets(w, world, raw), world.boundary_xy, holes, zones, starts,
+                   origin)

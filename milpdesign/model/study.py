@@ -104,7 +104,7 @@ from milpdesign.model.limits import (
     STUDY_NAME,
     TARGET_COUNT,
 )
-from milpdesign.model.maps import geojson_source, is_polygon_map, parse_polygon_map
+from milpdesign.model.maps import area_file_key, geojson_source, is_polygon_map, parse_polygon_map
 from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.side_constraints import parse_side_constraints
@@ -481,7 +481,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
             m.fail("name", f"map names {clash!r} and {spec.name!r} give the same file name "
                    f"({slug(spec.name)!r}): rename one")
         maps[spec.name] = spec
-        if "geojson" in m.data:
+        if area_file_key(m.data):
             sources.append(str(geojson_source(path, m.data, None if geojson_dir is None else Path(geojson_dir))))
     if not maps:
         top.fail("maps", "no [[maps]] defined")
