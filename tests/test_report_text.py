@@ -170,7 +170,8 @@ def test_cut_lists_say_how_many_they_list(tmp_path):
     assert check_report_text(text) == []
 
 
-@pytest.mark.parametrize("readme", sorted((ROOT / "reports").glob("*/README.md")), ids=lambda p: p.parent.name)
+@pytest.mark.parametrize("readme", sorted(p for p in (ROOT / "reports").glob("*/README.md") if not p.parent.name.startswith(".")),
+                         ids=lambda p: p.parent.name)  # not a report folder being written (.name.tmp-*)
 def test_committed_reports_satisfy_the_invariants(readme):
     assert check_report_text(readme.read_text()) == []
 
