@@ -81,13 +81,16 @@ def _front_table(analysis: RobustAnalysis) -> list[str]:
     return lines
 
 
+FAIL_ROWS = 15  # failing nominal designs listed (the report says 'the first 15 of N')
+
+
 def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> list[str]:
     """The README section "Robustness" (markdown lines) and its figure in ``out_dir``, from the
     analysis :func:`milpdesign.decisions.robust.robust_analysis` computed."""
     u = study.uncertainty
     lines = ["## Robustness: fronts that hold in a fraction q of the missions", "",
-             f"Every run was also flown in {a.n_scenarios} sampled missions (seed {u.seed}): "
-             + "; ".join(filter(None, [
+             f"Every run was also flown in {a.n_scenarios} sampled missions (seed {u.seed}). "
+             "What the missions vary: " + "; ".join(filter(None, [
                  f"starts displaced up to {u.start_jitter_m:g} m (known to the planner)" if u.start_jitter_m else "",
                  "speed factors " + ", ".join(f"{k} {lo:g}-{hi:g}" for k, (lo, hi) in u.speed_factor.items())
                  if u.speed_factor else "",
@@ -106,23 +109,24 @@ def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> lis
     for level, assessment in a.assessments.items():
         rates = [s / assessment.n_scenarios for s in assessment.successes]
         lo = min(i[0] for i in assessment.intervals)
+        spread = (f"success rate {rates[0]:.2f} for every design" if f"{min(rates):.2f}" == f"{max(rates):.2f}"
+                  else f"success rates {min(rates):.2f}-{max(rates):.2f}")
         lines.append(f"- q = {level:g}: every design meets at least {assessment.needed} of {assessment.n_scenarios} "
-                     f"missions (success rates {min(rates):.2f}-{max(rates):.2f}; the lowest {CONFIDENCE:.0%} "
+                     f"missions ({spread}; the lowest {CONFIDENCE:.0%} "
                      f"Wilson bound {lo:.2f})." + (f" Warning: {assessment.warning}." if assessment.warning else ""))
     failing = [v for v in a.verdicts if v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9)]
     lines += ["", f"### Nominal designs that fail at q = {FAIL_LEVEL:g}", "",
               f"{len(failing)} of the {len(a.verdicts)} nominal-front designs meet fewer than "
               f"{math.ceil(FAIL_LEVEL * a.n_scenarios - 1e-9)} of the {a.n_scenarios} missions with their own time "
               "budget and batteries (a failed mission is put down to dropout when a robot stopped before the "
-              "mission would have ended, otherwise to wind and power draw):", ""]
+              "mission would have ended, otherwise to wind and power draw)"
+              + (f"; the first {FAIL_ROWS} of {len(failing)}, cheapest first:" if len(failing) > FAIL_ROWS else ":"), ""]
     if failing:
         lines += ["| design | cost (USD) | time budget (s) | missions met | failed: dropout | failed: wind/power |",
                   "|---|---|---|---|---|---|"]
-        for v in sorted(failing, key=lambda v: v.cost_usd)[:15]:
+        for v in sorted(failing, key=lambda v: v.cost_usd)[:FAIL_ROWS]:
             lines.append(f"| {v.label} | {v.cost_usd:,.0f} | {v.time_s:,.1f} | {v.met}/{v.n} | {v.failed_dropout} | "
                          f"{v.failed_wind} |")
-        if len(failing) > 15:
-            lines.append(f"| ... and {len(failing) - 15} more | | | | | |")
         lines.append("")
     figure = plot_time_spread(a, out_dir / SPREAD_FIGURE)
     if figure is not None:
