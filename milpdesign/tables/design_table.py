@@ -49,6 +49,7 @@ Example
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import pandas as pd
@@ -82,8 +83,18 @@ def required_coverage(study: Study) -> dict[str, float]:
 def run_spec(study: Study, planner: str, robots, map_name: str, required: dict[str, float]) -> RunSpec:
     """The spec of one run of the study: its map, settings and the planner's coverage target."""
     sim = study.simulation
-    return RunSpec.build(study.maps[map_name], planner, robots, cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m,
-                         seed=sim.seed, coverage_target=coverage_target(planner, required.get(map_name)))
+    world = study.maps[map_name]
+    return _shared_spec(world, world.origin, planner, tuple(robots), sim.cell_m, sim.dt_s, sim.ds_m, sim.seed,
+                        coverage_target(planner, required.get(map_name)))
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _shared_spec(world, origin, planner, robots, cell_m, dt_s, ds_m, seed, target) -> RunSpec:
+    """One RunSpec value per distinct run in this process, so that the tables, sensitivity
+    re-queries and figures of a study hash each run key once (a warm run built 1026 keys six
+    times). ``origin`` is part of the cache key because maps compare equal without it."""
+    return RunSpec.build(world, planner, list(robots), cell_m=cell_m, dt_s=dt_s, ds_m=ds_m, seed=seed,
+                         coverage_target=target)
 
 
 def study_run_spec(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str | None = None) -> RunSpec:
