@@ -23,13 +23,10 @@ from __future__ import annotations
 
 import math
 
-from simulation.model import ROBOT_KINDS
 from simulation.scenarios import UncertaintyModel
 
-from milpdesign.model.validation import Range, Table, show
+from milpdesign.model.validation import Range, Table
 
-UNCERTAINTY_KEYS = {"scenarios", "seed", "start_jitter_m", "speed_factor", "power_factor", "dropout_per_hour",
-                    "resample_targets"}
 SCENARIOS = Range(0, 1000, integer=True)
 SEED = Range(0, 2**63 - 1, integer=True)
 JITTER = Range(0, 10_000, "m")
@@ -39,37 +36,20 @@ RISK = Range(0, 1, low_open=True)
 CONFIDENCE = 0.95  # of the success-rate intervals and of the sample-size warning
 
 
-def _factors(t: Table, field: str) -> dict:
-    out = {}
-    if field not in t:
-        return out
-    table = t.table(field)
-    for kind, pair in table.data.items():
-        if kind not in ROBOT_KINDS:
-            table.fail(kind, f"unknown robot kind {kind!r}; expected one of {', '.join(ROBOT_KINDS)}")
-        if not (isinstance(pair, list) and len(pair) == 2):
-            table.fail(kind, f"a factor range is [low, high], got {show(pair)}")
-        low, high = (table.number(kind, FACTOR, value=v) for v in pair)
-        if low > high:
-            table.fail(kind, f"low {low:g} above high {high:g}")
-        out[kind] = (low, high)
-    return out
+def _ranges(d: dict, field: str) -> dict:
+    return {kind: (float(lo), float(hi)) for kind, (lo, hi) in d.get(field, {}).items()}
 
 
 def parse_uncertainty(t: Table) -> UncertaintyModel:
-    """The ``[uncertainty]`` table as a :class:`simulation.scenarios.UncertaintyModel`."""
-    t.check_keys(UNCERTAINTY_KEYS)
-    rates = {}
-    if "dropout_per_hour" in t:
-        table = t.table("dropout_per_hour")
-        for kind in table.data:
-            if kind not in ROBOT_KINDS:
-                table.fail(kind, f"unknown robot kind {kind!r}; expected one of {', '.join(ROBOT_KINDS)}")
-            rates[kind] = table.number(kind, DROPOUT)
-    return UncertaintyModel(scenarios=t.number("scenarios", SCENARIOS, 0), seed=t.number("seed", SEED, 0),
-                            start_jitter_m=t.number("start_jitter_m", JITTER, 0.0),
-                            speed_factor=_factors(t, "speed_factor"), power_factor=_factors(t, "power_factor"),
-                            dropout_per_hour=rates, resample_targets=t.boolean("resample_targets", False))
+    """The ``[uncertainty]`` table as a :class:`simulation.scenarios.UncertaintyModel`. The study
+    schema (:mod:`milpdesign.model.schema`, which declares the table with the ranges above) has
+    checked every key, kind, range and ``low <= high`` before this reads it."""
+    d = t.data
+    return UncertaintyModel(scenarios=d.get("scenarios", 0), seed=d.get("seed", 0),
+                            start_jitter_m=float(d.get("start_jitter_m", 0.0)),
+                            speed_factor=_ranges(d, "speed_factor"), power_factor=_ranges(d, "power_factor"),
+                            dropout_per_hour={k: float(r) for k, r in d.get("dropout_per_hour", {}).items()},
+                            resample_targets=bool(d.get("resample_targets", False)))
 
 
 def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> int:
