@@ -128,7 +128,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
     the first entry time is solved exactly on the chord where the centre first enters
     (``|p0 + s (p1 - p0) - c| = r``, time linear in ``s``).
 
-    The sweep is the compiled kernel :func:`simulation.kernels.robot_first_visit` (crescents of
+    The sweep is the compiled kernel :func:`simulation.kernels.raster.robot_first_visit` (crescents of
     consecutive disks, row by row, then the entry time on the chord; about 1 ms per 10^4 samples).
     Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
@@ -141,7 +141,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
            [ 0.,  0.,  0.],
            [inf,  0., inf]])
     """
-    from simulation.kernels import resample_path, robot_first_visit  # numba: loaded only by runs that score coverage
+    from simulation.kernels.raster import resample_path, robot_first_visit  # numba: loaded only by runs that score coverage
 
     radii = _validate_radii(trajectories, sensing_radii_m)
     n_rows, n_cols, ch, cw = raster_shape(world, cell_m)

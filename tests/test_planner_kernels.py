@@ -13,7 +13,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial.distance import cdist
 
-from simulation import kernels
+from simulation.kernels import darp as darp_kernels
+from simulation.kernels.numeric import python_hypot
 from simulation.planners import partition, tour
 
 
@@ -94,7 +95,7 @@ def test_python_hypot_is_cpythons():
     values = np.concatenate([rng.uniform(-1e4, 1e4, 20000), rng.uniform(-1.0, 1.0, 20000),
                              np.arange(-400.0, 400.0, 16.970562748477143), [0.0, 3.0, 4.0, 1e-300, 1e300]])
     pairs = rng.choice(values, size=(40000, 2))
-    assert all(kernels.python_hypot(x, y) == math.hypot(x, y) for x, y in pairs.tolist())
+    assert all(python_hypot(x, y) == math.hypot(x, y) for x, y in pairs.tolist())
 
 
 @pytest.mark.parametrize("case", range(8))
@@ -136,7 +137,7 @@ def test_darp_gap_is_the_distance_transforms_difference(case):
     start = rng.choice(n_cells, size=3, replace=False)
     assignment[start] = [0, 1, 2]
     log_eval = (assignment[None, :] != np.arange(3)[:, None]).astype(float)  # argmin: the assignment
-    got_assignment, _, component, n_components, anchored = kernels.darp_regions(
+    got_assignment, _, component, n_components, anchored = darp_kernels.darp_regions(
         log_eval, start, free, *link, restricted, n_cols, polygon)
     assert np.array_equal(got_assignment, assignment)
     own = assignment == 0
@@ -146,7 +147,7 @@ def test_darp_gap_is_the_distance_transforms_difference(case):
     stray = own & ~home
     expected = (distance_transform_edt(~home.reshape(n_rows, n_cols))
                 - distance_transform_edt(~stray.reshape(n_rows, n_cols))).ravel()
-    got = kernels.darp_gap(assignment, component, anchored, start, 0, n_cols, polygon)
+    got = darp_kernels.darp_gap(assignment, component, anchored, start, 0, n_cols, polygon)
     assert np.array_equal(got, expected)
 
 
@@ -167,7 +168,7 @@ def test_darp_regions_are_the_argmin_and_connected_components(case):
     start = rng.choice(n_rows * n_cols, size=min(n_robots, n_rows * n_cols), replace=False)
     if len(start) < n_robots:
         pytest.skip("grid smaller than the fleet")
-    assignment, counts, got, n_components, anchored = kernels.darp_regions(
+    assignment, counts, got, n_components, anchored = darp_kernels.darp_regions(
         log_eval, start, free.ravel(), *linkable, np.zeros(n_rows * n_cols), n_cols, bool(case % 2))
     expected_assignment = np.argmin(log_eval, axis=0)
     expected_assignment[start] = np.arange(n_robots)

@@ -212,8 +212,8 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     ``max_iter`` iterations, the snake fallback is returned. ``balance_gain`` is c,
     ``connectivity_variation`` cc, ``random_level`` rl. Each iteration is
     O(n N) for n robots and N cells (argmin, counts and one connected-components pass over all
-    regions: the compiled :func:`simulation.kernels.darp_regions`), plus O(N x region) per
-    disconnected region (exact distances to its home and stray parts, :func:`~simulation.kernels.darp_gap`);
+    regions: the compiled :func:`simulation.kernels.darp.darp_regions`), plus O(N x region) per
+    disconnected region (exact distances to its home and stray parts, :func:`~simulation.kernels.darp.darp_gap`);
     the logarithms stay numpy's, so the evaluations are the bits the array version computed.
     At most ``max_iter`` iterations.
 
@@ -231,7 +231,7 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     >>> p.assignment.tolist(), p.converged
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
     """
-    from simulation.kernels import darp_gap, darp_regions  # numba: loaded only when planning
+    from simulation.kernels.darp import darp_gap, darp_regions  # numba: loaded only when planning
 
     n_rows, n_cols = shape
     n_cells = n_rows * n_cols

@@ -159,7 +159,8 @@ def smc_coverage(
     ``speeds_mps`` until the stop criterion of the module docstring holds. Deterministic for a
     fixed ``seed``. Raises ValueError on empty teams, mismatched lengths or degenerate input.
     """
-    from simulation.kernels import cos_sin, mean_cosines, smc_steps  # numba: loaded only when planning
+    from simulation.kernels.ergodic import mean_cosines, smc_steps  # numba: loaded only when planning
+    from simulation.kernels.numeric import cos_sin
 
     x0, y0, x1, y1 = (float(b) for b in bounds_m)
     if not (x1 > x0 and y1 > y0):

@@ -323,7 +323,7 @@ class _LocalSearch:
 
     Tour layout: t[0] is the start node (id n), t[-1] the dummy end node (id n + 1) at distance
     0 from every node; waypoint ids are 0..n-1. Moves never cut the dummy-start edge, so both
-    stay pinned. The search itself is the compiled :func:`simulation.kernels.local_search`
+    stay pinned. The search itself is the compiled :func:`simulation.kernels.tour.local_search`
     (distances by CPython's own hypot algorithm, so the tours are those of the former Python
     search, node for node).
     """
@@ -345,7 +345,7 @@ class _LocalSearch:
     def improve(self, order: np.ndarray, queue_nodes=None) -> np.ndarray:
         """Local optimum reached from ``order`` (indices of waypoints); ``queue_nodes``: examine
         only these nodes (and those moves touch), without the closing full sweeps."""
-        from simulation.kernels import local_search  # numba: loaded only when planning
+        from simulation.kernels.tour import local_search  # numba: loaded only when planning
 
         t = np.concatenate([[self.n], np.asarray(order, dtype=np.int64), [self.n + 1]])
         first = t[:-1] if queue_nodes is None else np.asarray(queue_nodes, dtype=np.int64)

@@ -1,0 +1,132 @@
+"""DARP: the regions an assignment makes (argmin, counts, 4-connected components) and their gaps."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from simulation.kernels import JIT
+
+
+@njit(**JIT)
+def darp_regions(log_eval, start_flat, free, link_h, link_v, restricted, n_cols, polygon):
+    """One DARP iteration's analysis of the current evaluations ``log_eval`` (robots, cells).
+
+    Returns ``(assignment, counts, component, n_components)``: each cell's robot (the first
+    minimum over robots, as ``numpy.argmin``; start cells forced to their robot; cells not
+    ``free`` get -1), each robot's free-cell count, each cell's 4-connected component label
+    (neighbours joined when they share a robot and ``link_h`` / ``link_v`` allow; labels in
+    row-major order of first cell), each robot's number of components and which components
+    are anchored (hold a start or, on a ``polygon`` map, a ``restricted`` cell); on a polygon
+    map a robot's count is ``1 + its unanchored components`` (see
+    ``simulation.planners.darp.darp_partition``). Integer work and comparisons only.
+    O(robots x cells).
+    """
+    n_robots, n_cells = log_eval.shape
+    assignment = np.empty(n_cells, dtype=np.int64)
+    for c in range(n_cells):
+        best = 0
+        value = log_eval[0, c]
+        for r in range(1, n_robots):
+            if log_eval[r, c] < value:  # strict: the first minimum, as numpy.argmin (no NaN here)
+                value = log_eval[r, c]
+                best = r
+        assignment[c] = best
+    for r in range(n_robots):
+        assignment[start_flat[r]] = r
+    counts = np.zeros(n_robots, dtype=np.int64)
+    for c in range(n_cells):
+        if not free[c]:
+            assignment[c] = -1
+        else:
+            counts[assignment[c]] += 1
+    component = np.full(n_cells, -1, dtype=np.int64)
+    stack = np.empty(n_cells, dtype=np.int64)
+    n_labels = 0
+    for seed in range(n_cells):
+        if component[seed] >= 0:
+            continue
+        component[seed] = n_labels
+        stack[0] = seed
+        top = 1
+        while top:
+            top -= 1
+            c = stack[top]
+            row, col = c // n_cols, c % n_cols
+            a = assignment[c]
+            if col > 0 and link_h[row, col - 1] and component[c - 1] < 0 and assignment[c - 1] == a:
+                component[c - 1] = n_labels
+                stack[top] = c - 1
+                top += 1
+            if col + 1 < n_cols and link_h[row, col] and component[c + 1] < 0 and assignment[c + 1] == a:
+                component[c + 1] = n_labels
+                stack[top] = c + 1
+                top += 1
+            if row > 0 and link_v[row - 1, col] and component[c - n_cols] < 0 and assignment[c - n_cols] == a:
+                component[c - n_cols] = n_labels
+                stack[top] = c - n_cols
+                top += 1
+            if c + n_cols < n_cells and link_v[row, col] and component[c + n_cols] < 0 and assignment[c + n_cols] == a:
+                component[c + n_cols] = n_labels
+                stack[top] = c + n_cols
+                top += 1
+        n_labels += 1
+    owner = np.full(n_labels, -1, dtype=np.int64)
+    anchored = np.zeros(n_labels, dtype=np.bool_)
+    for c in range(n_cells):
+        owner[component[c]] = assignment[c]
+        if restricted[c]:
+            anchored[component[c]] = True
+    for r in range(n_robots):
+        anchored[component[start_flat[r]]] = True
+    n_components = np.zeros(n_robots, dtype=np.int64)
+    for k in range(n_labels):
+        if owner[k] < 0:
+            continue
+        if not polygon or not anchored[k]:  # on a polygon map anchored ones are the home
+            n_components[owner[k]] += 1
+    if polygon:
+        n_components += 1
+    return assignment, counts, component, n_components, anchored
+
+
+@njit(**JIT)
+def darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon):
+    """The connectivity term's distance gap of a disconnected region: for every cell,
+    ``d(cell, home) - d(cell, stray)`` in cell units, each distance the square root of the exact
+    integer squared distance to the nearest such cell (as the Euclidean distance transform
+    computes it). Home is the robot's start component (on a polygon map: its anchored
+    components), stray the rest of its region. O(cells x region cells).
+    """
+    n_cells = len(assignment)
+    home_component = component[start_flat[robot]]
+    n_home = 0
+    n_stray = 0
+    home = np.empty(n_cells, dtype=np.int64)
+    stray = np.empty(n_cells, dtype=np.int64)
+    for c in range(n_cells):
+        if assignment[c] != robot:
+            continue
+        is_home = anchored[component[c]] if polygon else component[c] == home_component
+        if is_home:
+            home[n_home] = c
+            n_home += 1
+        else:
+            stray[n_stray] = c
+            n_stray += 1
+    gap = np.empty(n_cells)
+    for c in range(n_cells):
+        row, col = c // n_cols, c % n_cols
+        d_home = np.iinfo(np.int64).max
+        for k in range(n_home):
+            dr = home[k] // n_cols - row
+            dc = home[k] % n_cols - col
+            d_home = min(d_home, dr * dr + dc * dc)
+        d_stray = np.iinfo(np.int64).max
+        for k in range(n_stray):
+            dr = stray[k] // n_cols - row
+            dc = stray[k] % n_cols - col
+            d_stray = min(d_stray, dr * dr + dc * dc)
+        gap[c] = math.sqrt(float(d_home)) - math.sqrt(float(d_stray))
+    return gap

@@ -1,0 +1,181 @@
+"""Coverage raster: first sample whose disk contains each cell centre, then the entry time."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from simulation.kernels import JIT
+
+
+@njit(**JIT)
+def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
+    """The path as the coverage raster samples it: densified, then thinned (both O(n)).
+
+    Densify: each chord of length ``seg`` is cut into ``max(1, ceil(seg / max_step_m - 1e-12))``
+    equal pieces, time linear in distance along it. Thin: every odd sample i goes if it lies
+    within ``tol_m`` of the chord (i-1, i+1), that chord is at most ``max_step_m`` long, and its
+    time is within ``time_tol_s`` of linear-in-distance timing along the chord; only odd samples
+    are candidates, so two neighbours are never both dropped and each dropped point's deviation
+    is measured against the chord that replaces it. The operations are those of the array
+    version this replaced (``hypot`` from the C library, as numpy's), results bit-identical.
+    """
+    n = len(t_s)
+    pieces = np.empty(max(n - 1, 0), dtype=np.int64)
+    total = 1
+    for i in range(n - 1):
+        seg_m = math.hypot(x_m[i + 1] - x_m[i], y_m[i + 1] - y_m[i])
+        pieces[i] = max(1, math.ceil(seg_m / max_step_m - 1e-12))
+        total += pieces[i]
+    dt = np.empty(total)
+    dx = np.empty(total)
+    dy = np.empty(total)
+    j = 0
+    for i in range(n - 1):
+        p = pieces[i]
+        for f in range(p):
+            frac = f / p
+            dt[j] = t_s[i] + frac * (t_s[i + 1] - t_s[i])
+            dx[j] = x_m[i] + frac * (x_m[i + 1] - x_m[i])
+            dy[j] = y_m[i] + frac * (y_m[i + 1] - y_m[i])
+            j += 1
+    dt[j], dx[j], dy[j] = t_s[n - 1], x_m[n - 1], y_m[n - 1]
+    if total < 3:
+        return dt, dx, dy
+    keep = np.ones(total, dtype=np.bool_)
+    for m in range(1, total - 1, 2):
+        cx, cy = dx[m + 1] - dx[m - 1], dy[m + 1] - dy[m - 1]
+        px, py = dx[m] - dx[m - 1], dy[m] - dy[m - 1]
+        chord_m = math.hypot(cx, cy)
+        step_m = math.hypot(px, py)
+        deviation_m = abs(cx * py - cy * px) / chord_m if chord_m > 0 else step_m
+        along = step_m / (chord_m if chord_m > 0 else 1.0)
+        lag_s = abs(dt[m] - dt[m - 1] - along * (dt[m + 1] - dt[m - 1]))
+        if chord_m <= max_step_m and deviation_m <= tol_m and lag_s <= time_tol_s:
+            keep[m] = False
+    return dt[keep], dx[keep], dy[keep]
+
+
+@njit(**JIT)
+def _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
+    """Sample k's base row (its clipped row index, as a float), its offset within that row and
+    its centre, both in column units, clipped as in ``simulation.evaluator``'s array version."""
+    base = min(max(math.floor(y_m[k] / ch), 0.0), n_rows - 1.0)
+    sample_cw = min(max((y_m[k] - base * ch) / cw, -reach_cw), reach_cw)
+    centre = min(max(x_m[k] / cw - 0.5, -radius_cw - 2.0), n_cols + radius_cw + 2.0)
+    return base, sample_cw, centre
+
+
+@njit(**JIT)
+def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
+    """Columns [lo, hi] of raster row ``row`` whose centres lie in a sample's disk (lo > hi: none).
+
+    The same operations, in the same order, as the array version: ``row_cw``, the row's offset
+    from the sample's base row in column units ``((row - base) + 0.5) ch / cw``, the half chord
+    ``copysign(sqrt(|r^2 - dy^2|), r^2 - dy^2)``, then ``ceil``/``floor`` of the centre -+ it.
+    """
+    dy_cw = row_cw - sample_cw
+    half2 = radius2_cw - dy_cw * dy_cw
+    half = math.copysign(math.sqrt(abs(half2)), half2)
+    lo = max(math.ceil(centre - half), 0)
+    hi = min(math.floor(centre + half), n_cols - 1)
+    return lo, hi
+
+
+@njit(**JIT)
+def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best, first, claimed):
+    """Lower ``best`` (flat, row-major raster of first-visit times) with one robot's samples.
+
+    ``first`` (int32, the raster's size) and ``claimed`` (int64, twice its size) are workspaces
+    the caller allocates once for all robots: ``first`` must hold -1 everywhere and is left so.
+
+    First, for every cell, the first sample k whose disk contains its centre: sample k adds only
+    the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of two column
+    intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
+    ``[max(lo, phi + 1), hi]`` (see :func:`_row_interval`; each sample's intervals are computed
+    once and kept for its successor), and cells are claimed in increasing k, so the first claim
+    is the minimum. Then each claimed cell whose chord start ``t_{k-1}`` is earlier than
+    ``best`` gets its entry time on the chord (k-1, k): the smaller root s of
+    ``|w - s d| = r``, ``t = t_{k-1} + s (t_k - t_{k-1})``. Samples must be at most
+    ``max_step_m`` apart. Same operations as ``simulation.evaluator``'s former array version
+    (results bit-identical). O(n r / ch + cells claimed).
+    """
+    n = len(x_m)
+    half_rows = math.floor(radius_m / ch + 0.5)
+    margin = math.ceil(max_step_m / ch)
+    pad = half_rows + margin
+    ch_over_cw = ch / cw
+    radius_cw = radius_m / cw
+    radius2_cw = radius_cw * radius_cw
+    reach_cw = radius_cw + (pad + 2) * ch / cw
+    width = 2 * half_rows + 1
+    offsets_cw = np.empty(width)  # ((row - base) + 0.5) ch / cw for the disk's rows
+    for i in range(width):
+        offsets_cw[i] = ((i - half_rows) + 0.5) * ch_over_cw
+    n_claimed = 0
+    cur_lo = np.empty(width, dtype=np.int64)
+    cur_hi = np.empty(width, dtype=np.int64)
+    prev_lo = np.zeros(width, dtype=np.int64)
+    prev_hi = np.full(width, -1, dtype=np.int64)  # sample 0 has no predecessor: an empty one
+    prev_row0 = 0
+    p_base, p_sample, p_centre = 0.0, 0.0, 0.0
+    for k in range(n):
+        base, sample_cw, centre = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols)
+        row0 = int(base) - half_rows
+        for i in range(width):
+            lo, hi = _row_interval(offsets_cw[i], sample_cw, centre, radius2_cw, n_cols)
+            cur_lo[i] = lo
+            cur_hi[i] = hi
+        for i in range(width):
+            row = row0 + i
+            lo, hi = cur_lo[i], cur_hi[i]
+            if row < 0 or row >= n_rows or lo > hi:
+                continue
+            j = row - prev_row0
+            if k == 0:
+                plo, phi = 0, -1
+            elif 0 <= j < width:
+                plo, phi = prev_lo[j], prev_hi[j]
+            else:  # a row beyond the predecessor's disk rows (the disk moved by a row or more)
+                plo, phi = _row_interval(((row - p_base) + 0.5) * ch_over_cw, p_sample, p_centre, radius2_cw, n_cols)
+            offset = row * n_cols
+            for cell in range(offset + lo, offset + min(hi, plo - 1) + 1):
+                if first[cell] < 0:
+                    first[cell] = k
+                    claimed[2 * n_claimed] = cell
+                    claimed[2 * n_claimed + 1] = row  # kept: an integer division per cell costs more
+                    n_claimed += 1
+            for cell in range(offset + max(lo, phi + 1), offset + hi + 1):
+                if first[cell] < 0:
+                    first[cell] = k
+                    claimed[2 * n_claimed] = cell
+                    claimed[2 * n_claimed + 1] = row  # kept: an integer division per cell costs more
+                    n_claimed += 1
+        cur_lo, prev_lo = prev_lo, cur_lo
+        cur_hi, prev_hi = prev_hi, cur_hi
+        prev_row0 = row0
+        p_base, p_sample, p_centre = base, sample_cw, centre
+    r2 = radius_m * radius_m
+    for c in range(n_claimed):
+        cell = claimed[2 * c]
+        row = claimed[2 * c + 1]
+        k1 = int(first[cell])
+        k0 = max(k1 - 1, 0)
+        if not t_s[k0] < best[cell]:
+            continue
+        if k1 == 0:
+            time_s = t_s[0]
+        else:
+            wx = ((cell - row * n_cols) + 0.5) * cw - x_m[k0]
+            wy = (row + 0.5) * ch - y_m[k0]
+            dx = x_m[k1] - x_m[k0]
+            dy = y_m[k1] - y_m[k0]
+            dd = dx * dx + dy * dy
+            wd = wx * dx + wy * dy
+            disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
+            s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
+            time_s = t_s[k0] + s * (t_s[k1] - t_s[k0])
+        best[cell] = min(best[cell], time_s)
+    for c in range(n_claimed):
+        first[claimed[2 * c]] = -1

@@ -1,0 +1,176 @@
+"""Open-path local search (2-opt + Or-opt with neighbour lists), as simulation.planners.tour."""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from simulation.kernels import JIT
+from simulation.kernels.numeric import python_hypot
+
+
+@njit(**JIT)
+def _tour_d(xs, ys, n, a, b):
+    """Distance between tour nodes a and b (0 to or from the dummy end node n + 1)."""
+    if a > n or b > n:
+        return 0.0
+    return python_hypot(xs[a] - xs[b], ys[a] - ys[b])
+
+
+@njit(**JIT)
+def _reverse(t, pos, i, j):
+    while i < j:
+        t[i], t[j] = t[j], t[i]
+        pos[t[i]] = i
+        pos[t[j]] = j
+        i += 1
+        j -= 1
+    if i == j:
+        pos[t[i]] = i
+
+
+@njit(**JIT)
+def _two_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed):
+    last = len(t) - 1
+    i = pos[a]
+    b = t[i + 1]
+    d_ab = _tour_d(xs, ys, n, a, b)
+    for k in range(n_neigh[a]):  # successor variant: new edges (a, c), (b, succ c)
+        c = neigh[a, k]
+        d_ac = _tour_d(xs, ys, n, a, c)
+        if d_ac >= d_ab - eps:
+            break
+        j = pos[c]
+        e = t[j + 1]
+        if c == b or e == a:
+            continue
+        if d_ac + _tour_d(xs, ys, n, b, e) - d_ab - _tour_d(xs, ys, n, c, e) < -eps:
+            if i < j:
+                _reverse(t, pos, i + 1, j)
+            else:
+                _reverse(t, pos, j + 1, i)
+            changed[0], changed[1], changed[2] = b, c, e
+            return 3
+    if i == 0:  # the start has no removable predecessor edge
+        return 0
+    p = t[i - 1]
+    d_pa = _tour_d(xs, ys, n, p, a)
+    for k in range(n_neigh[a]):  # predecessor variant: new edges (a, c), (p, pred c)
+        c = neigh[a, k]
+        d_ac = _tour_d(xs, ys, n, a, c)
+        if d_ac >= d_pa - eps:
+            break
+        j = pos[c]
+        if j == 0 or j == last:
+            continue
+        e = t[j - 1]
+        if c == p or e == a:
+            continue
+        if d_ac + _tour_d(xs, ys, n, p, e) - d_pa - _tour_d(xs, ys, n, e, c) < -eps:
+            if i < j:
+                _reverse(t, pos, i, j - 1)
+            else:
+                _reverse(t, pos, j, i - 1)
+            changed[0], changed[1], changed[2] = p, c, e
+            return 3
+    return 0
+
+
+@njit(**JIT)
+def _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment):
+    size = len(t)
+    last = size - 1
+    i = pos[a]
+    for length in (1, 2, 3):
+        if i < 1 or i + length - 1 > last - 1:
+            return 0
+        s_first, s_last = a, t[i + length - 1]
+        p, q = t[i - 1], t[i + length]
+        gain = _tour_d(xs, ys, n, p, s_first) + _tour_d(xs, ys, n, s_last, q) - _tour_d(xs, ys, n, p, q)
+        if gain <= eps:
+            continue
+        for x in (s_first, s_last):
+            for k in range(n_neigh[x]):
+                c = neigh[x, k]
+                if _tour_d(xs, ys, n, x, c) >= gain:
+                    break
+                jc = pos[c]
+                if i <= jc < i + length:
+                    continue
+                for ju in (jc - 1, jc):  # insertion edge (t[ju], t[ju + 1]) next to c
+                    if ju < 0 or ju >= last or i - 1 <= ju < i + length:
+                        continue
+                    u, v = t[ju], t[ju + 1]
+                    fwd = _tour_d(xs, ys, n, u, s_first) + _tour_d(xs, ys, n, s_last, v)
+                    rev = _tour_d(xs, ys, n, u, s_last) + _tour_d(xs, ys, n, s_first, v)
+                    if gain - (min(fwd, rev) - _tour_d(xs, ys, n, u, v)) > eps:
+                        for m in range(length):
+                            segment[m] = t[i + m] if not rev < fwd else t[i + length - 1 - m]
+                        for m in range(i, size - length):  # del t[i:i + length]
+                            t[m] = t[m + length]
+                        at = (ju if ju < i else ju - length) + 1
+                        for m in range(size - 1, at + length - 1, -1):  # t[at:at] = segment
+                            t[m] = t[m - length]
+                        for m in range(length):
+                            t[at + m] = segment[m]
+                        lo, hi = min(i, at), max(i, at) + length
+                        for m in range(lo, min(hi, size)):
+                            pos[t[m]] = m
+                        changed[0], changed[1], changed[2] = p, q, s_first
+                        changed[3], changed[4], changed[5] = s_last, u, v
+                        return 6
+    return 0
+
+
+@njit(**JIT)
+def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
+    """2-opt + Or-opt to a local optimum of the tour ``t`` (node ids, in place): the start node
+    ``n`` first, the dummy end node ``n + 1`` last, waypoints 0..n-1 between; ``xs``/``ys`` the
+    coordinates of nodes 0..n, ``neigh[a, :n_neigh[a]]`` node a's nearest nodes in order.
+
+    The same moves, in the same order, with the same distances (:func:`python_hypot`) and the
+    same first-in first-out queue of nodes to examine (``queue_nodes`` first; with ``sweep``, all
+    nodes again after any pass that moved, until a pass finds nothing) as
+    ``simulation.planners.tour._LocalSearch``'s Python version, so the tours are identical.
+    O(nodes x neighbours) per pass, O(nodes) per move.
+    """
+    size = len(t)
+    n = size - 2
+    pos = np.empty(size, dtype=np.int64)
+    for k in range(size):
+        pos[t[k]] = k
+    capacity = size + 1
+    queue = np.empty(capacity, dtype=np.int64)
+    queued = np.zeros(size, dtype=np.bool_)
+    head = 0
+    count = 0
+    for a in queue_nodes:  # the caller's nodes are distinct
+        queue[(head + count) % capacity] = a
+        count += 1
+        queued[a] = True
+    changed = np.empty(6, dtype=np.int64)
+    segment = np.empty(3, dtype=np.int64)
+    while count:
+        moved = False
+        while count:
+            a = queue[head]
+            head = (head + 1) % capacity
+            count -= 1
+            queued[a] = False
+            n_changed = _two_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed)
+            if n_changed == 0:
+                n_changed = _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment)
+            if n_changed:
+                moved = True
+                for m in range(-1, n_changed):
+                    node = a if m < 0 else changed[m]
+                    if node <= n and not queued[node]:
+                        queued[node] = True
+                        queue[(head + count) % capacity] = node
+                        count += 1
+        if moved and sweep:
+            for k in range(size - 1):
+                node = t[k]
+                if node <= n and not queued[node]:
+                    queued[node] = True
+                    queue[(head + count) % capacity] = node
+                    count += 1
