@@ -228,9 +228,10 @@ def simplify_energy_curve(t_s, energy_wh, *, rtol: float = ENERGY_RTOL,
     Dyadic refinement: start from the two end samples; while some sample is off its
     interpolant by more than its tolerance, split every knot interval holding such a sample at
     its middle sample. An interval of adjacent samples reproduces the original exactly, so this
-    terminates, and the bound holds on exit by construction. Each round is one vectorised pass:
-    O(n log n) for n samples in O(log n) numpy calls (~5-15 ms for 10^4-4 x 10^4 samples). The
-    knots are within ~1.5x of a greedy maximal-chord simplification at ~20x less time.
+    terminates, and the bound holds on exit by construction. O(n log n) per round for n samples,
+    O(log n) rounds, in the compiled :func:`simulation.kernels.energy_curve.dyadic_knots` (about
+    0.1 ms for 10^4 samples; the array version it replaced, one ``numpy.interp`` per round, took
+    ~5-15 ms). The knots are within ~1.5x of a greedy maximal-chord simplification.
 
     >>> t = np.arange(0.0, 101.0); e = 2.0 * t   # constant power: two knots suffice
     >>> [a.tolist() for a in simplify_energy_curve(t, e)]
@@ -240,20 +241,14 @@ def simplify_energy_curve(t_s, energy_wh, *, rtol: float = ENERGY_RTOL,
     e = np.asarray(energy_wh, float)
     if t.shape != e.shape or t.ndim != 1:
         raise ValueError(f"time and energy arrays must be 1-D of one length, got {t.shape} and {e.shape}")
-    n = len(t)
-    if n <= 2:
+    if len(t) <= 2:
         return t.copy(), e.copy()
-    tol = rtol * np.abs(e) + atol_wh
-    keep = np.zeros(n, bool)
-    keep[[0, n - 1]] = True
-    while True:
-        knots = np.flatnonzero(keep)
-        off = np.flatnonzero(np.abs(np.interp(t, t[knots], e[knots]) - e) > tol)
-        if not len(off):
-            return t[knots], e[knots]
-        # side="right" - 1: a sample sitting on a knot belongs to the interval it starts
-        interval = np.unique(np.searchsorted(knots, off, side="right") - 1)
-        keep[(knots[interval] + knots[interval + 1]) // 2] = True
+    if np.any(t[1:] < t[:-1]):  # the kernel walks the knots forward in time
+        raise ValueError("time must be non-decreasing")
+    from simulation.kernels.energy_curve import dyadic_knots  # numba: loaded only when simulating
+
+    knots = dyadic_knots(np.ascontiguousarray(t), np.ascontiguousarray(e), rtol * np.abs(e) + atol_wh)
+    return t[knots], e[knots]
 
 
 @dataclass(eq=False)
