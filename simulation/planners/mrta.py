@@ -70,6 +70,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, box
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, free_area_m2, move_inside, reachable_area
@@ -109,12 +110,15 @@ def _cut(rect: Rect, fraction: float, across_y: bool, area=None) -> tuple[Rect, 
     the rectangle, or with ``area`` of the part of ``area`` inside it: found by bisection)."""
     x0, y0, x1, y1 = rect
     if area is not None:
-        inside = area.intersection(box(*rect)).area
+        # shapely's vectorised functions, not the geometry classes: the same GEOS operations on the
+        # same vertices (shapely.box lists them as shapely.geometry.box does), without the Python
+        # object per bisection step that cost more than GEOS's intersection itself
+        inside = shapely.area(shapely.intersection(area, shapely.box(*rect)))
         lo, hi = (y0, y1) if across_y else (x0, x1)
         for _ in range(_CUT_BISECTIONS):
             mid = 0.5 * (lo + hi)
-            part = box(x0, y0, x1, mid) if across_y else box(x0, y0, mid, y1)
-            lo, hi = (mid, hi) if area.intersection(part).area < fraction * inside else (lo, mid)
+            part = shapely.box(x0, y0, x1, mid) if across_y else shapely.box(x0, y0, mid, y1)
+            lo, hi = (mid, hi) if shapely.area(shapely.intersection(area, part)) < fraction * inside else (lo, mid)
         cut = 0.5 * (lo + hi)
         return ((x0, y0, x1, cut), (x0, cut, x1, y1)) if across_y else ((x0, y0, cut, y1), (cut, y0, x1, y1))
     if across_y:
