@@ -146,8 +146,6 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
     radii = _validate_radii(trajectories, sensing_radii_m)
     n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
     best = np.full(n_rows * n_cols, np.inf)
-    first = np.full(n_rows * n_cols, -1, dtype=np.int32)  # the kernel's workspaces, shared by the robots
-    claimed = np.empty(2 * n_rows * n_cols, dtype=np.int64)
     for traj, radius_m in zip(trajectories, radii):
         if radius_m == 0:  # a point sensor sweeps a set of zero area: it covers no cell
             continue
@@ -157,7 +155,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
         tol_m = _SWATH_TOLERANCE_CELLS * min(ch, cw)
         max_step_m = math.sqrt(8.0 * radius_m * tol_m)  # sagitta step^2 / (8 r) <= tol
         t_s, x_m, y_m = resample_path(t_s, x_m, y_m, max_step_m, tol_m, _THIN_TIME_TOLERANCE_S)
-        robot_first_visit(t_s, x_m, y_m, float(radius_m), max_step_m, n_rows, n_cols, ch, cw, best, first, claimed)
+        robot_first_visit(t_s, x_m, y_m, float(radius_m), max_step_m, n_rows, n_cols, ch, cw, best)
     return best.reshape(n_rows, n_cols)
 
 

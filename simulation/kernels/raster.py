@@ -84,22 +84,20 @@ def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
 
 
 @njit(**JIT)
-def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best, first, claimed):
+def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best):
     """Lower ``best`` (flat, row-major raster of first-visit times) with one robot's samples.
 
-    ``first`` (int32, the raster's size) and ``claimed`` (int64, twice its size) are workspaces
-    the caller allocates once for all robots: ``first`` must hold -1 everywhere and is left so.
-
-    First, for every cell, the first sample k whose disk contains its centre: sample k adds only
-    the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of two column
-    intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
-    ``[max(lo, phi + 1), hi]`` (see :func:`_row_interval`; each sample's intervals are computed
-    once and kept for its successor), and cells are claimed in increasing k, so the first claim
-    is the minimum. Then each claimed cell whose chord start ``t_{k-1}`` is earlier than
-    ``best`` gets its entry time on the chord (k-1, k): the smaller root s of
-    ``|w - s d| = r``, ``t = t_{k-1} + s (t_k - t_{k-1})``. Samples must be at most
-    ``max_step_m`` apart. Same operations as ``simulation.evaluator``'s former array version
-    (results bit-identical). O(n r / ch + cells claimed).
+    For every cell, the first sample k whose disk contains its centre gives the entry time on the
+    chord (k-1, k): the smaller root s of ``|w - s d| = r``, ``t = t_{k-1} + s (t_k - t_{k-1})``.
+    Sample k adds only the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of
+    two column intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
+    ``[max(lo, phi + 1), hi]`` (each sample's intervals are computed once and kept for its
+    successor). A crescent cell is scored only if ``t_{k-1} < best``: a cell this robot reached
+    at an earlier sample k' already holds a time <= ``t_{k'} <= t_{k-1}`` (times never
+    decrease), so the test that skips cells other robots reached earlier also skips the robot's
+    own later visits, and each cell keeps its first sample's time without a claim table.
+    Samples must be at most ``max_step_m`` apart. Same operations as ``simulation.evaluator``'s
+    former array version (results bit-identical). O(n r / ch + crescent cells).
     """
     n = len(x_m)
     half_rows = math.floor(radius_m / ch + 0.5)
@@ -109,11 +107,11 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     radius_cw = radius_m / cw
     radius2_cw = radius_cw * radius_cw
     reach_cw = radius_cw + (pad + 2) * ch / cw
+    r2 = radius_m * radius_m
     width = 2 * half_rows + 1
     offsets_cw = np.empty(width)  # ((row - base) + 0.5) ch / cw for the disk's rows
     for i in range(width):
         offsets_cw[i] = ((i - half_rows) + 0.5) * ch_over_cw
-    n_claimed = 0
     cur_lo = np.empty(width, dtype=np.int64)
     cur_hi = np.empty(width, dtype=np.int64)
     prev_lo = np.zeros(width, dtype=np.int64)
@@ -123,10 +121,14 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     for k in range(n):
         base, sample_cw, centre = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols)
         row0 = int(base) - half_rows
-        for i in range(width):
+        for i in range(width):  # a loop of its own, without branches: the compiler can vectorise it
             lo, hi = _row_interval(offsets_cw[i], sample_cw, centre, radius2_cw, n_cols)
             cur_lo[i] = lo
             cur_hi[i] = hi
+        k0 = max(k - 1, 0)  # the chord (k0, k) on which the crescent's cells are entered
+        t0, x0, y0 = t_s[k0], x_m[k0], y_m[k0]
+        dx, dy, dt = x_m[k] - x0, y_m[k] - y0, t_s[k] - t0
+        dd = dx * dx + dy * dy
         for i in range(width):
             row = row0 + i
             lo, hi = cur_lo[i], cur_hi[i]
@@ -140,42 +142,24 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
             else:  # a row beyond the predecessor's disk rows (the disk moved by a row or more)
                 plo, phi = _row_interval(((row - p_base) + 0.5) * ch_over_cw, p_sample, p_centre, radius2_cw, n_cols)
             offset = row * n_cols
-            for cell in range(offset + lo, offset + min(hi, plo - 1) + 1):
-                if first[cell] < 0:
-                    first[cell] = k
-                    claimed[2 * n_claimed] = cell
-                    claimed[2 * n_claimed + 1] = row  # kept: an integer division per cell costs more
-                    n_claimed += 1
-            for cell in range(offset + max(lo, phi + 1), offset + hi + 1):
-                if first[cell] < 0:
-                    first[cell] = k
-                    claimed[2 * n_claimed] = cell
-                    claimed[2 * n_claimed + 1] = row  # kept: an integer division per cell costs more
-                    n_claimed += 1
+            wy = (row + 0.5) * ch - y0
+            for side in range(2):
+                first_col = lo if side == 0 else max(lo, phi + 1)
+                last_col = min(hi, plo - 1) if side == 0 else hi
+                for col in range(first_col, last_col + 1):
+                    cell = offset + col
+                    if not t0 < best[cell]:
+                        continue
+                    if k == 0:
+                        time_s = t0
+                    else:
+                        wx = (col + 0.5) * cw - x0
+                        wd = wx * dx + wy * dy
+                        disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
+                        s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
+                        time_s = t0 + s * dt
+                    best[cell] = min(best[cell], time_s)
         cur_lo, prev_lo = prev_lo, cur_lo
         cur_hi, prev_hi = prev_hi, cur_hi
         prev_row0 = row0
         p_base, p_sample, p_centre = base, sample_cw, centre
-    r2 = radius_m * radius_m
-    for c in range(n_claimed):
-        cell = claimed[2 * c]
-        row = claimed[2 * c + 1]
-        k1 = int(first[cell])
-        k0 = max(k1 - 1, 0)
-        if not t_s[k0] < best[cell]:
-            continue
-        if k1 == 0:
-            time_s = t_s[0]
-        else:
-            wx = ((cell - row * n_cols) + 0.5) * cw - x_m[k0]
-            wy = (row + 0.5) * ch - y_m[k0]
-            dx = x_m[k1] - x_m[k0]
-            dy = y_m[k1] - y_m[k0]
-            dd = dx * dx + dy * dy
-            wd = wx * dx + wy * dy
-            disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
-            s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
-            time_s = t_s[k0] + s * (t_s[k1] - t_s[k0])
-        best[cell] = min(best[cell], time_s)
-    for c in range(n_claimed):
-        first[claimed[2 * c]] = -1
