@@ -98,10 +98,10 @@ def _validate_trajectory(traj: Trajectory, index: int) -> None:
     for name in ("x_m", "y_m", "v_mps"):
         if len(getattr(traj, name)) != n:
             raise ValueError(f"trajectory {index}: {name} has length {len(getattr(traj, name))}, t_s has {n}")
-    t_s = np.asarray(traj.t_s, float)
-    if not (np.all(np.isfinite(t_s)) and np.all(np.isfinite(traj.x_m)) and np.all(np.isfinite(traj.y_m))):
+    t_s = np.asarray(traj.t_s, float)  # array methods, not np.all/np.any: this runs twice per robot and run
+    if not (np.isfinite(t_s).all() and np.isfinite(traj.x_m).all() and np.isfinite(traj.y_m).all()):
         raise ValueError(f"trajectory {index} has non-finite times or positions")
-    if np.any(np.diff(t_s) < 0):
+    if (t_s[1:] < t_s[:-1]).any():
         raise ValueError(f"trajectory {index}: t_s is not non-decreasing")
 
 
