@@ -2,11 +2,14 @@
 with a baseline checkout (e.g. main), for the paper's planners AGD, DARP and MRTA.
 
     python benchmarks/bench_run_cpu.py --baseline ../main [--sizes 2,6,9,14] [--runs 8] [--rounds 2] [--polygon]
+        [--population 24]
 
 Runs: for each fleet size, a seeded sample of ``--runs`` fleets of that size from a Case Study I
 variant with up to 5 robots per type (15 in all; k <= 9 robots are Case Study I fleets), on M1;
 with ``--polygon`` (default on) also a seeded sample of ``--runs`` runs of the harbour study (the
-holed, zoned L-shaped polygon map of ``data/studies/harbour.toml``), the row "harbour".
+holed, zoned L-shaped polygon map of ``data/studies/harbour.toml``), the row "harbour"; and a
+seeded sample of ``--population`` runs of Case Study I itself (its own fleets of 1-9 robots, in the
+proportions of its 1026 runs: the issue's "CPU per run on Case Study I's population"), the row "cs1".
 Each side (this checkout, the baseline) runs in its own process: plan
 (``simulation.run.plan_run``), execute (``execute_plan``), evaluate, as ``simulate`` does, timing
 each stage with ``time.process_time``. The two processes take turns cell by cell (which goes
@@ -28,9 +31,9 @@ PLANNERS = ("AGD", "DARP", "MRTA")
 STAGES = ("planner", "executor", "evaluator", "total")
 
 
-def sample(sizes: list[int], runs: int, seed: int, polygon: bool) -> dict:
-    """(planner, size or "harbour") -> run specs, the same on both sides (built from this checkout's
-    studies)."""
+def sample(sizes: list[int], runs: int, seed: int, polygon: bool, population: int = 0) -> dict:
+    """(planner, size or "harbour" or "cs1") -> run specs, the same on both sides (built from this
+    checkout's studies)."""
     import numpy as np
 
     from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
@@ -50,6 +53,11 @@ def sample(sizes: list[int], runs: int, seed: int, polygon: bool) -> dict:
         for planner in PLANNERS:
             pool = [s for s in harbour if s.planner == planner]
             out[(planner, "harbour")] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
+    if population:  # drawn last: the other rows' samples stay those of earlier versions of this script
+        cs1 = [s for *_, s in study_runs(base, load_catalog())]
+        for planner in PLANNERS:
+            pool = [s for s in cs1 if s.planner == planner]
+            out[(planner, "cs1")] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(population, len(pool)), replace=False))]
     return out
 
 
@@ -79,7 +87,7 @@ def serve(specs_file: str) -> None:
     warmed = set()
     for (planner, size), specs in cells.items():  # imports, kernel compilation or cache loads out of the figures
         if (planner, size == "harbour") not in warmed:
-            warmed.add((planner, size == "harbour"))
+            warmed.add((planner, size == "harbour"))  # the cs1 row shares the rectangle's warm-up
             run(specs[0])
     for line in sys.stdin:
         specs = cells[tuple(json.loads(line))]
@@ -96,6 +104,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--polygon", action=argparse.BooleanOptionalAction, default=True,
                         help="also the harbour study's polygon map (row 'harbour')")
+    parser.add_argument("--population", type=int, default=24,
+                        help="runs per planner sampled from Case Study I itself (row 'cs1'; 0: none)")
     parser.add_argument("--serve", help=argparse.SUPPRESS)  # child mode
     args = parser.parse_args()
     if args.serve:
@@ -105,7 +115,7 @@ def main() -> None:
     import tempfile
     sys.path.insert(0, str(ROOT))
     sizes = [int(s) for s in args.sizes.split(",")]
-    cells = sample(sizes, args.runs, args.seed, args.polygon)
+    cells = sample(sizes, args.runs, args.seed, args.polygon, args.population)
     best = {"this": {}, "baseline": {}}
     with tempfile.TemporaryDirectory() as tmp:
         specs_file = str(Path(tmp) / "specs.pkl")
@@ -129,10 +139,11 @@ def main() -> None:
             for worker in workers.values():
                 worker.stdin.close()
                 worker.wait()
-    print(f"CPU-s per run, mean of {args.runs} fleets per cell, best of {args.rounds} rounds; ratio = baseline / this")
+    print(f"CPU-s per run, mean of {args.runs} fleets per cell ({args.population} in the cs1 row), best of {args.rounds} rounds;"
+          " ratio = baseline / this")
     print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
     for planner in PLANNERS:
-        for size in sizes + (["harbour"] if args.polygon else []):
+        for size in sizes + (["harbour"] if args.polygon else []) + (["cs1"] if args.population else []):
             a, b = best["baseline"][(planner, size)], best["this"][(planner, size)]
             row = " ".join(f"{a[s]:14.4f} {b[s]:14.4f}" for s in STAGES)
             print(f"{planner:8} {size:>6} {row} {a['total'] / b['total']:6.2f}")
