@@ -20,7 +20,7 @@ from simulation.run import execute_plan, plan_run
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
-from milpdesign.report.figures import _save, plt
+from milpdesign.report.figures import _save, pyplot
 from milpdesign.report.map_figure import draw_area, robot_colour, robot_label
 from milpdesign.tables.design_table import study_run_spec
 
@@ -84,7 +84,7 @@ def plot_simulated_detections(simulated: tuple, planner: str, fleet: Fleet, delt
     """:func:`plot_detections` from the value of :func:`simulate_detections` (what the report uses, so
     its sentence and the figure read one simulation)."""
     world, robots, trajectories, t_grid, p_hit, detections = simulated
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1, 1.15]})
+    fig, (ax, ax2) = pyplot().subplots(1, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1, 1.15]})
     for i, (robot, traj) in enumerate(zip(robots, trajectories)):
         ax.plot(traj.x_m, traj.y_m, color=robot_colour(i), lw=0.8, alpha=0.8, label=robot_label(i, robot))
         ax.plot(traj.x_m[0], traj.y_m[0], "o", color=robot_colour(i), ms=5)

@@ -12,14 +12,19 @@ from pathlib import Path
 from milpdesign.decisions.dual_query import TIME_BUDGETS_S, ReachableCoverage, reachable_coverage
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.study import Study
-from milpdesign.report.figures import _save, plt
+from milpdesign.report.figures import _save, drawn_from, inputs_digest, pyplot
 from milpdesign.report.palette import FRONT_COLOURS
 from milpdesign.tables.store_access import open_store
 
 
 def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
-    """Coverage reachable vs cost budget, one curve per time budget; writes ``out`` (PNG)."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    """Coverage reachable vs cost budget, one curve per time budget; writes ``out`` (PNG), unless
+    it was drawn from the same curves (``figures.drawn_from``)."""
+    digest = inputs_digest("reachable coverage", reach.task, list(reach.maps), reach.required,
+                           [[t, costs.tolist(), values.tolist()] for t, (costs, values) in reach.curves.items()])
+    if drawn_from(out, digest):
+        return Path(out)
+    fig, ax = pyplot().subplots(figsize=(6.4, 4.0))
     right = max((float(costs[-1]) for costs, _ in reach.curves.values() if len(costs)), default=0.0)
     for i, (time_s, (costs, values)) in enumerate(reach.curves.items()):
         if not len(costs):
@@ -38,7 +43,7 @@ def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
     ax.legend(fontsize=8, loc="lower right")
     ax.set_title(f"Most coverage of {', '.join(reach.maps)} reachable within a cost and a time budget", fontsize=9)
     fig.tight_layout()
-    return _save(fig, out)
+    return _save(fig, out, digest)
 
 
 def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, time_budgets_s=TIME_BUDGETS_S,

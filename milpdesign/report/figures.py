@@ -1,7 +1,9 @@
 """Front figures for the reports (pairwise projections), and what every figure shares: saving,
 and the inputs digest that spares redrawing an unchanged figure (maps: ``map_figure``).
 
-Every function writes one PNG and returns its path. Matplotlib runs headless (Agg).
+Every function writes one PNG and returns its path. Matplotlib runs headless (Agg) and is imported
+only when a figure is drawn (:func:`pyplot`), so a report whose figures are all unchanged never
+loads it (about 0.7 CPU-s of a warm ``milpdesign run``).
 
 Unchanged figures are not redrawn. A figure whose inputs are expensive to recompute or to draw
 (the worked example re-plans and executes its runs, the projections draw hundreds of markers)
@@ -15,21 +17,37 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import struct
+import zlib
+from importlib.metadata import version
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from milpdesign.model.front import Front, FrontPoint, point_json  # noqa: E402
-from milpdesign.model.objectives import nondominated_mask  # noqa: E402
-from milpdesign.report.palette import FRONT_COLOURS, mix_markers, planner_colours  # noqa: E402
+from milpdesign.model.front import Front, FrontPoint, point_json
+from milpdesign.model.objectives import nondominated_mask
+from milpdesign.report.palette import FRONT_COLOURS, mix_markers, planner_colours
 
 AXIS_LABELS = {"cost_usd": "total cost (USD)", "energy_wh": "total energy (Wh)", "time_s": "mission time (s)"}
 LEGEND_ROW_IN = 0.24  # height of one legend row under the panels
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
+
+
+@functools.cache
+def pyplot():
+    """``matplotlib.pyplot`` on the headless Agg backend, imported on the first figure drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def __getattr__(name: str):
+    if name == "plt":  # ``figures.plt``: pyplot, loaded on first use
+        return pyplot()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def fleet_mix(point: FrontPoint) -> tuple[str, ...]:
@@ -58,6 +76,7 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
                            projections, title)
     if drawn_from(path, digest):
         return Path(path)
+    plt = pyplot()
     single = len(fronts) == 1 and colour_by_planner
     planners = sorted({p.planner for f in fronts.values() for p in f.points})
     colour_of = planner_colours(planners)
@@ -106,12 +125,14 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
 
 
 DIGEST_KEY = "milpdesign-inputs"  # the PNG text chunk holding a figure's inputs digest
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @functools.lru_cache(maxsize=1)
 def _code_digest() -> str:
-    """The report package's source and matplotlib's version: what draws the figures."""
-    h = hashlib.sha256(matplotlib.__version__.encode())
+    """The report package's source and matplotlib's version: what draws the figures (the version
+    from the package metadata, so checking a digest does not import matplotlib)."""
+    h = hashlib.sha256(version("matplotlib").encode())
     for source in sorted(Path(__file__).parent.glob("*.py")):
         h.update(source.read_bytes())
     return h.hexdigest()
@@ -125,13 +146,23 @@ def inputs_digest(kind: str, *inputs) -> str:
 
 
 def drawn_from(path: Path | str, digest: str) -> bool:
-    """True when the PNG at ``path`` was drawn from inputs with this digest (reads its header only)."""
-    from PIL import Image, UnidentifiedImageError
-
+    """True when the PNG at ``path`` was drawn from inputs with this digest: its ``tEXt`` chunk
+    ``DIGEST_KEY`` (what :func:`_save` writes) holds it. Reads the chunks before the image data,
+    each checked against its CRC; a missing, truncated or damaged file is not drawn from anything."""
     try:
-        with Image.open(path) as image:
-            return getattr(image, "text", {}).get(DIGEST_KEY) == digest
-    except (OSError, UnidentifiedImageError, SyntaxError, ValueError):
+        with open(path, "rb") as f:
+            if f.read(8) != PNG_SIGNATURE:
+                return False
+            while True:
+                length, kind = struct.unpack(">I4s", f.read(8))
+                if kind == b"IDAT" or kind == b"IEND":
+                    return False
+                data, (crc,) = f.read(length), struct.unpack(">I", f.read(4))
+                if len(data) != length or zlib.crc32(kind + data) != crc:
+                    return False
+                if kind == b"tEXt" and data.partition(b"\0")[0] == DIGEST_KEY.encode("latin-1"):
+                    return data.partition(b"\0")[2] == digest.encode("latin-1")
+    except (OSError, struct.error):
         return False
 
 
@@ -143,5 +174,5 @@ def _save(fig, path: Path, digest: str | None = None) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, metadata={DIGEST_KEY: digest} if digest else None)
-    plt.close(fig)
+    pyplot().close(fig)
     return path

@@ -16,12 +16,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.collections import LineCollection
 from shapely.geometry import Polygon
 
 from simulation.geometry import boundary_polygon
 
-from milpdesign.report.figures import _save, plt
+from milpdesign.report.figures import _save, pyplot
 from milpdesign.report.palette import ROBOT_COLOURS
 
 ZONE_COLOURS = {("ground",): "tab:red", ("aerial",): "tab:blue", ("aerial", "ground"): "tab:purple"}
@@ -128,7 +127,7 @@ def _legend_below(fig, axes, ncol: int = 4) -> None:
 def _figure(n_panels: int, world, extra_width_in: float = 0.0, legend_rows: int = 2):
     aspect = world.height_m / world.width_m
     height = min(PANEL_IN * aspect, 7.0) + 0.9 + 0.22 * legend_rows
-    fig, axes = plt.subplots(1, n_panels, figsize=(PANEL_IN * n_panels + extra_width_in, height), squeeze=False)
+    fig, axes = pyplot().subplots(1, n_panels, figsize=(PANEL_IN * n_panels + extra_width_in, height), squeeze=False)
     return fig, axes[0], 0.22 * legend_rows / height + 0.03
 
 
@@ -160,6 +159,9 @@ def plot_trajectory(world, robots, trajectories, coverage_t_s, coverage_fraction
     """Left: the map and every executed trajectory coloured by speed, each robot's start (circle)
     and end (square) in its colour; right: the fleet's coverage over time, with the task's
     coverage threshold dashed when it has one (``digest``: see ``figures.drawn_from``)."""
+    from matplotlib.collections import LineCollection
+
+    plt = pyplot()
     legend_rows = -(-(len(robots) + 3) // 4)
     fig, (ax, ax2), bottom = _figure(2, world, extra_width_in=1.2, legend_rows=legend_rows)
     v_max = max(float(np.max(np.abs(t.v_mps))) for t in trajectories) or 1.0
