@@ -36,7 +36,7 @@ from simulation.store import RunSummary
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
-from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design, point_json
+from milpdesign.model.front import FrontPoint, TypeDesign, designed_point, point_json
 from milpdesign.model.problem import Constraints, row_admissible
 from milpdesign.model.resources import InfeasibleRobot, design_robot
 from milpdesign.model.study import Requirement, Study, Task
@@ -119,28 +119,46 @@ class DesignRuns:
     designs: list  # (planner, fleet, [RunSummary per requirement])
     curves: dict  # key -> RunResult: the energy curves of runs read between coverage levels (targets)
 
-    def candidates(self, catalog: Catalog, time_s: float) -> list[Candidate]:
-        """Every design that can run within ``time_s``, with its value and sized batteries."""
+    def candidates(self, catalog: Catalog, time_s: float, sized: dict | None = None) -> list[Candidate]:
+        """Every design that can run within ``time_s``, with its value and sized batteries.
+
+        A design's candidate depends on its value only (the deployments stop once they hold it),
+        so ``sized`` (a dict kept across calls with the same catalog, e.g. one per time budget)
+        remembers it per (design, value) and a design whose value is the same at another budget
+        is not sized again."""
         out = []
-        for planner, fleet, results in self.designs:
+        for i, (planner, fleet, results) in enumerate(self.designs):
             if not all(r.ok for r in results):
                 continue
             value = min(_value_at(r, self.measure, q, time_s) for r, q in zip(results, self.requirements))
-            # each deployment stops once it holds the fleet's value on its map
-            taus = [_time_to(r, self.measure, q, value) for r, q in zip(results, self.requirements)]
-            energy = {t: 0.0 for t, _, _ in fleet.groups}
-            for result, tau_s in zip(results, taus):
-                for t, e in energy_by_type_at(result, tau_s, self.curves).items():
-                    energy[t] = max(energy[t], e)
-            tau_s = max(taus)
-            types = {t: TypeDesign(0) for t in catalog.robot_types}
-            try:  # C = E with the least-cost battery, then the one design -> objectives rule
-                for t, v, n in fleet.groups:
-                    types[t] = TypeDesign(n, v, design_robot(catalog, t, v, energy[t]).battery, energy[t])
-            except InfeasibleRobot:
-                continue
-            out.append(Candidate(value, evaluate_design(catalog, planner, types, tau_s)))
+            if sized is None:
+                candidate = self._sized(catalog, planner, fleet, results, value)
+            elif (i, value) in sized:
+                candidate = sized[(i, value)]
+            else:
+                candidate = sized[(i, value)] = self._sized(catalog, planner, fleet, results, value)
+            if candidate is not None:
+                out.append(candidate)
         return out
+
+    def _sized(self, catalog: Catalog, planner: str, fleet: Fleet, results: list, value: float) -> Candidate | None:
+        """The design holding ``value``: each deployment stops once it holds it on its map; None when
+        a robot's battery is too heavy."""
+        taus = [_time_to(r, self.measure, q, value) for r, q in zip(results, self.requirements)]
+        energy = {t: 0.0 for t, _, _ in fleet.groups}
+        for result, tau_s in zip(results, taus):
+            for t, e in energy_by_type_at(result, tau_s, self.curves).items():
+                energy[t] = max(energy[t], e)
+        tau_s = max(taus)
+        types = {t: TypeDesign(0) for t in catalog.robot_types}
+        robots = {}
+        try:  # C = E with the least-cost battery, then the one design -> objectives rule
+            for t, v, n in fleet.groups:
+                robots[t] = design_robot(catalog, t, v, energy[t])
+                types[t] = TypeDesign(n, v, robots[t].battery, energy[t])
+        except InfeasibleRobot:
+            return None
+        return Candidate(value, designed_point(planner, types, robots, tau_s))
 
 
 def _time_to(result: RunSummary, measure: str, requirement: Requirement, value: float) -> float:
@@ -207,10 +225,12 @@ def best_design(runs: DesignRuns, catalog: Catalog, *, max_cost_usd: float, max_
     return DualAnswer(runs.measure, runs.task, budgets, best, len(within))
 
 
-def reachable_curve(runs: DesignRuns, catalog: Catalog, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+def reachable_curve(runs: DesignRuns, catalog: Catalog, time_s: float,
+                    sized: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(cost budgets, best value reachable within each) at time budget ``time_s``: an exact step
-    function, one step per cost at which the best value rises. O(designs log designs)."""
-    cands = sorted(runs.candidates(catalog, time_s), key=lambda c: (c.point.cost_usd, -c.value))
+    function, one step per cost at which the best value rises. O(designs log designs).
+    ``sized``: see :meth:`DesignRuns.candidates`."""
+    cands = sorted(runs.candidates(catalog, time_s, sized), key=lambda c: (c.point.cost_usd, -c.value))
     costs, values, best = [], [], -math.inf
     for c in cands:
         if c.value > best:
@@ -261,5 +281,6 @@ def reachable_coverage(study: Study, catalog: Catalog, store, *, time_budgets_s=
     task = task or study.tasks[0]
     runs = load_design_runs(study, catalog, store, "coverage", task)
     required = max(r.coverage for r in task.requirements if r.coverage is not None)
+    sized = {}  # designs whose coverage is the same at several budgets are sized once
     return ReachableCoverage(task.name, tuple(dict.fromkeys(q.map for q in runs.requirements)), required,
-                             {float(t): reachable_curve(runs, catalog, t) for t in time_budgets_s})
+                             {float(t): reachable_curve(runs, catalog, t, sized) for t in time_budgets_s})

@@ -180,7 +180,8 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
             result.coverage_stops.setdefault(planner, {})[map_name] = spec.coverage_target
     with open_store(cache_dir) as store:
         cpu_s = store.cpu_seconds(spec.key for spec in specs)
-        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name])
+        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name],
+                                                  result.fronts[first.name])
         if any(r.coverage is not None for r in first.requirements):
             result.reachable = reachable_coverage(study, catalog, store, task=first)
     result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
@@ -220,12 +221,15 @@ class CoverageRequery:
     feasible_by_planner: dict  # planner -> feasible rows
 
 
-def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, task_table: pd.DataFrame) -> dict:
+def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, task_table: pd.DataFrame,
+                         task_front: Front | None = None) -> dict:
     """The first task's front at other coverage thresholds: a store re-query, no simulation.
 
-    ``task_table`` is the first task's own design table, reused for the threshold it already has.
-    Fronts by the MILP sweep (the main front is the one cross-checked against the antichain solver).
-    Empty when the task has no coverage requirement.
+    ``task_table`` is the first task's own design table, reused for the threshold it already has,
+    and ``task_front`` (when given) its MILP front under the study's constraints, the one
+    :func:`solve_study` solved: that problem is not solved twice. Fronts by the MILP sweep (the
+    main front is the one cross-checked against the antichain solver). Empty when the task has no
+    coverage requirement.
     """
     task = study.tasks[0]
     if not any(r.coverage is not None for r in task.requirements):
@@ -233,12 +237,11 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
     out = {}
     own = {r.coverage for r in task.requirements if r.coverage is not None}
     for coverage in COVERAGE_SENSITIVITY:
-        if own == {coverage}:
-            table = task_table
-        else:
-            table = build_design_table(study, with_coverage(task, coverage), catalog, store)
+        reuse = own == {coverage}
+        table = task_table if reuse else build_design_table(study, with_coverage(task, coverage), catalog, store)
         try:
-            front = solve(DesignProblem(table, catalog, study.constraints), "milp")
+            front = task_front if reuse and task_front is not None else solve(
+                DesignProblem(table, catalog, study.constraints), "milp")
         except NoDesignError:
             front = None
         by_planner = table.groupby("planner", sort=False)["feasible"]

@@ -205,13 +205,21 @@ def read_front(csv_path: Path | str, objectives=OBJECTIVES) -> Front:
 
 def evaluate_design(catalog: Catalog, planner: str, types: dict, time_s: float) -> FrontPoint:
     """The point a design realises: cost and energy recomputed from the catalog."""
+    robots = {t: design_robot(catalog, t, d.actuation, d.capacity_wh, battery=d.battery)
+              for t, d in types.items() if d.count}
+    return designed_point(planner, types, robots, time_s)
+
+
+def designed_point(planner: str, types: dict, robots: dict, time_s: float) -> FrontPoint:
+    """The point of a design whose robots are already sized (``robots``: type -> RobotDesign of
+    ``types``' battery and capacity, as ``evaluate_design`` recomputes them): the same sums in the
+    same order."""
     cost_usd = 0.0
     energy_wh = 0.0
     for t, d in types.items():
         if d.count == 0:
             continue
-        r = design_robot(catalog, t, d.actuation, d.capacity_wh, battery=d.battery)
-        cost_usd += d.count * r.cost_usd
+        cost_usd += d.count * robots[t].cost_usd
         energy_wh += d.count * d.capacity_wh
     return FrontPoint(cost_usd, energy_wh, time_s, planner, dict(types))
 
