@@ -75,7 +75,7 @@ def design_space_mask(table: pd.DataFrame, study: Study, catalog: Catalog) -> pd
     planners = set(study.constraints.planners or study.planners)
     if study.constraints.fixed_planner is not None:
         planners = {study.constraints.fixed_planner}
-    return pd.Series([r["planner"] in planners and Fleet.from_row(r) in fleets for _, r in table.iterrows()],
+    return pd.Series([r["planner"] in planners and Fleet.from_row(r) in fleets for r in table.to_dict("records")],
                      index=table.index, dtype=bool)
 
 

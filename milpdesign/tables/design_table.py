@@ -111,10 +111,27 @@ def study_run_spec(study: Study, catalog: Catalog, planner: str, fleet: Fleet, m
     return run_spec(study, planner, robots, map_name, required_coverage(study))
 
 
+# (id(study), id(catalog), maps) -> (study, catalog, runs). The entry holds the study and catalog,
+# so their ids cannot be reused by other objects while it lives; both are frozen values.
+_RUNS: dict = {}
+_RUNS_MAX = 64
+
+
 def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[tuple[Fleet, str, str, RunSpec]]:
     """Every (fleet, planner, map name, RunSpec) the study's tables need, in planner, fleet, map
-    order; ``maps`` defaults to the maps of the study's tasks. O(fleets x planners x maps)."""
-    maps = study.task_maps() if maps is None else maps
+    order; ``maps`` defaults to the maps of the study's tasks. O(fleets x planners x maps), once
+    per study, catalog and maps in a process (a warm ``milpdesign run`` asks seven times)."""
+    maps = tuple(study.task_maps() if maps is None else maps)
+    key = (id(study), id(catalog), maps)
+    hit = _RUNS.get(key)
+    if hit is None or hit[0] is not study or hit[1] is not catalog:
+        if len(_RUNS) >= _RUNS_MAX:
+            _RUNS.clear()
+        hit = _RUNS[key] = (study, catalog, _study_runs(study, catalog, maps))
+    return list(hit[2])
+
+
+def _study_runs(study: Study, catalog: Catalog, maps: tuple[str, ...]) -> list[tuple[Fleet, str, str, RunSpec]]:
     required = required_coverage(study)
     specs = {}
     fleets = study.fleets(catalog)
