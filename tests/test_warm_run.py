@@ -108,7 +108,7 @@ print(json.dumps({m: m in sys.modules for m in ("matplotlib", "PIL")}))
 def _report(study_path: Path, out: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT)] + [p for p in sys.path if p]))
     proc = subprocess.run([sys.executable, "-c", REPORT, str(study_path), str(out)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
