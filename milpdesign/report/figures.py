@@ -155,7 +155,7 @@ def drawn_from(path: Path | str, digest: str) -> bool:
                 return False
             while True:
                 length, kind = struct.unpack(">I4s", f.read(8))
-                if kind == b"IDAT" or kind == b"IEND":
+                if kind in (b"IDAT", b"IEND"):  # the text chunks matplotlib writes come first
                     return False
                 data, (crc,) = f.read(length), struct.unpack(">I", f.read(4))
                 if len(data) != length or zlib.crc32(kind + data) != crc:
