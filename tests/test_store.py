@@ -224,6 +224,33 @@ def test_store_roundtrip(tmp_path):
         assert mode == "wal"
 
 
+def test_lean_summary_from_a_full_one_is_the_decoded_lean_summary(tmp_path):
+    """summaries(exposure=False) after summaries(exposure=True) (a batch's integrity check, then a
+    coverage-only design table) derives the lean summaries instead of decoding them again: they
+    must equal freshly decoded ones, array for array."""
+    from simulation.store import results
+
+    specs = tiny_specs(4)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        for spec in specs:
+            store.put(fake_run(spec), spec)
+        keys = [s.key for s in specs]
+        results._DECODED.clear()
+        fresh = store.summaries(keys, exposure=False)
+        results._DECODED.clear()
+        full = store.summaries(keys)
+        derived = store.summaries(keys, exposure=False)
+    for key in keys:
+        a, b = fresh[key].evaluation, derived[key].evaluation
+        assert full[key].evaluation.exposure.size > 0 and b.exposure.size == 0
+        for name in ("coverage_fractions", "coverage_times_s", "exposure_t_s", "exposure"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)) and getattr(a, name).shape == getattr(b, name).shape
+        assert a.final_coverage == b.final_coverage
+        assert fresh[key].final_energy_wh == derived[key].final_energy_wh
+        assert all(np.array_equal(fresh[key].level_energy_wh[t], derived[key].level_energy_wh[t])
+                   for t in fresh[key].level_energy_wh)
+
+
 def test_failed_record_is_replaced_by_retry(tmp_path):
     spec = tiny_specs(1)[0]
     with ResultStore(tmp_path / "r.sqlite") as store:

@@ -13,7 +13,6 @@ distinct objectives (``check_objectives``).
 """
 from __future__ import annotations
 
-import moocore
 import numpy as np
 
 OBJECTIVES = ("cost_usd", "energy_wh", "time_s")
@@ -55,4 +54,6 @@ def nondominated_mask(values) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     if len(values) == 0:
         return np.zeros(0, dtype=bool)
+    import moocore  # here, not at the top: the CLI's parser reads this module's names, and moocore loads ssl
+
     return np.asarray(moocore.is_nondominated(values, keep_weakly=True), dtype=bool)

@@ -209,6 +209,17 @@ def _evaluation(info: dict, times: np.ndarray, fractions: np.ndarray | None, exp
                       info["final_coverage"], exposure["exposure_t_s"], exposure["exposure"])
 
 
+def without_exposure(summary: RunSummary) -> RunSummary:
+    """The summary ``decode_summary`` gives without the exposure blob, from one decoded with it
+    (the same coverage arrays, shared; no detection data)."""
+    ev = summary.evaluation
+    if ev is None:
+        return summary
+    lean = Evaluation(ev.coverage_fractions, ev.coverage_times_s, ev.final_coverage,
+                      _NO_EXPOSURE["exposure_t_s"], _NO_EXPOSURE["exposure"])
+    return RunSummary(summary.key, summary.status, summary.error, lean, summary.level_energy_wh, summary.final_energy_wh)
+
+
 def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
     """A :class:`RunSummary`; without ``exposure_blob`` its evaluation has no targets. One inflate
     of ~20 KB and a cumulative sum (~70 us) plus the exposure's inflate."""

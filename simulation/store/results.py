@@ -60,6 +60,7 @@ from simulation.store.codec import (
     decode_summary,
     encode_result,
     unpack_arrays,
+    without_exposure,
 )
 from simulation.store.leases import owner_alive
 
@@ -466,10 +467,15 @@ class ResultStore:
     def summaries(self, keys: Iterable[str], *, exposure: bool = True) -> dict:
         """key -> :class:`RunSummary` for the given keys that are stored (no energy curve read;
         ``exposure=False``: no detection data either, for coverage-only queries). Summaries of
-        successful runs decoded earlier in this process are reused (``_DECODED``)."""
+        successful runs decoded earlier in this process are reused (``_DECODED``; a lean request is
+        also answered from a summary decoded with exposure, e.g. by the check before a batch)."""
         keys = list(keys)
         where = str(self.path.resolve())
         out = {k: hit for k in keys if (hit := _DECODED.get((where, k, exposure))) is not None}
+        if not exposure:
+            for k in keys:
+                if k not in out and (full := _DECODED.get((where, k, True))) is not None:
+                    out[k] = without_exposure(full)
         column = "exposure" if exposure else "NULL"
         for key, status, error, blob, exposure_blob in self._rows(
                 f"SELECT key, status, error, summary, {column} FROM runs WHERE key IN ({{marks}})",
