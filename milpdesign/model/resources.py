@@ -53,8 +53,10 @@ class InfeasibleRobot(ValueError):
 
 def battery_mass_budget_kg(catalog: Catalog, robot_type: str, variant: str) -> float:
     """Mass left for the battery once actuation and sensing modules are mounted."""
-    a = catalog.actuation_module(robot_type, variant)
-    s = catalog.sensing_module(robot_type)
+    return _mass_left_kg(catalog.actuation_module(robot_type, variant), catalog.sensing_module(robot_type))
+
+
+def _mass_left_kg(a, s) -> float:
     return a.m_max_kg - a.mass_kg - s.mass_kg
 
 
@@ -70,7 +72,7 @@ def design_robot(catalog: Catalog, robot_type: str, variant: str, energy_wh: flo
         raise ValueError(f"energy_wh must be >= 0, got {energy_wh}")
     a = catalog.actuation_module(robot_type, variant)
     s = catalog.sensing_module(robot_type)
-    budget_kg = battery_mass_budget_kg(catalog, robot_type, variant)
+    budget_kg = _mass_left_kg(a, s)  # the modules looked up once: the dual query sizes ~10^4 robots per report
     best = None
     for order, tech in enumerate(catalog.batteries):
         if battery is not None and tech.technology != battery:
