@@ -38,7 +38,6 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
@@ -256,25 +255,18 @@ def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, in
     return pairs
 
 
-def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> set:
+def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]]:
     """networkx's minimum-weight perfect matching of the complete graph on ``odd``, built as
-    christofides builds it (the odd nodes' subgraph of the complete graph, in index order)."""
-    pairs = [(u, v) for a, u in enumerate(odd) for v in odd[a + 1:]]
-    weights = [float(dist[u, v]) for u, v in pairs]
-    # min_weight_matching's own transformation, into a graph with plain-dict lookups (its blossom
-    # algorithm reads G[v][w] ~10^4 times): the same edges in the same order, so the same result.
-    top = 1 + max(weights)
-    graph = _PlainLookupGraph()
-    graph.add_weighted_edges_from((u, v, top - w) for (u, v), w in zip(pairs, weights))
-    return nx.max_weight_matching(graph, maxcardinality=True, weight="weight")
+    christofides builds it (the odd nodes' subgraph of the complete graph, in index order):
+    min_weight_matching's own transformation (weights ``1 + max - w``) and its max-weight
+    matching, by the compiled :func:`simulation.kernels.matching.max_weight_matching`, which makes
+    networkx's choices step for step (the tests compare it with networkx)."""
+    from simulation.kernels.matching import max_weight_matching  # numba: loaded only when planning
 
-
-class _PlainLookupGraph(nx.Graph):
-    """A networkx Graph whose ``G[u]`` is the adjacency dict itself instead of a read-only view
-    (a read-only caller sees the same data, several Python calls cheaper per lookup)."""
-
-    def __getitem__(self, node):
-        return self._adj[node]
+    w = dist[np.ix_(odd, odd)]
+    top = 1 + float(w[np.triu_indices(len(odd), k=1)].max())  # min_weight_matching's 1 + max(weights)
+    mate = max_weight_matching(top - w)
+    return [(odd[a], odd[b]) for a, b in enumerate(mate.tolist()) if a < b]
 
 
 def _nearest_neighbour_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
