@@ -174,3 +174,67 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
                     queued[node] = True
                     queue[(head + count) % capacity] = node
                     count += 1
+
+
+@njit(**JIT)
+def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
+    """The double-bridge kicks ``cuts[first:]`` of ``simulation.planners.tour._LocalSearch.kick``
+    on the path ``best`` (waypoint ids), each followed by :func:`local_search` from the nodes at
+    its cuts, up to the first whose local optimum differs from ``best``: returns that kick's
+    index and path, or ``(len(cuts), best)``. A kick that the search undoes is never kept (its
+    length equals best's), so only differing paths go back to the caller, whose numpy length
+    decides (the same float sums as before).
+
+    ``cuts[m]`` are three distinct positions c1 < c2 < c3 (any order here, sorted first); the
+    trial path is best[:c1] + best[c2:c3] + best[c1:c2] + best[c3:]. O(kicks x search).
+    """
+    n = len(best)
+    t = np.empty(n + 2, dtype=np.int64)
+    touched = np.empty(6, dtype=np.int64)
+    for m in range(first, len(cuts)):
+        c1, c2, c3 = np.sort(cuts[m])
+        t[0] = n
+        at = 1
+        for lo, hi in ((0, c1), (c2, c3), (c1, c2), (c3, n)):
+            for k in range(lo, hi):
+                t[at] = best[k]
+                at += 1
+        t[n + 1] = n + 1
+        for k, position in enumerate((c1 - 1, c1, c2 - 1, c2, c3 - 1, min(c3, n - 1))):
+            touched[k] = best[position]
+        touched.sort()
+        n_queue = 1
+        for k in range(1, 6):  # distinct nodes, in increasing order (as sorted(set(...)))
+            if touched[k] != touched[n_queue - 1]:
+                touched[n_queue] = touched[k]
+                n_queue += 1
+        local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
+        for k in range(n):
+            if t[k + 1] != best[k]:
+                return m, t[1:n + 1].copy()
+    return len(cuts), best
+
+
+@njit(**JIT)
+def nearest_neighbour_path(xs, ys, start_x, start_y):
+    """Greedy nearest-neighbour order from the start, as ``tour._nearest_neighbour_path``: squared
+    distances dx * dx + dy * dy (numpy's square and two-term sum), the first minimum among the
+    points not yet visited. O(n^2)."""
+    n = len(xs)
+    left = np.ones(n, dtype=np.bool_)
+    order = np.empty(n, dtype=np.int64)
+    hx, hy = start_x, start_y
+    for k in range(n):
+        best = -1
+        best_d2 = np.inf
+        for i in range(n):
+            if left[i]:
+                dx = xs[i] - hx
+                dy = ys[i] - hy
+                d2 = dx * dx + dy * dy
+                if best == -1 or d2 < best_d2:
+                    best, best_d2 = i, d2
+        order[k] = best
+        left[best] = False
+        hx, hy = xs[best], ys[best]
+    return order

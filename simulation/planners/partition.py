@@ -45,8 +45,6 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.polygon import orient
 
 AREA_REL_TOL = 1e-6  # required areas must sum to the polygon's area within this
-_N_SAMPLES = 9  # chord candidates scored per feasible run before refinement
-_N_GOLDEN = 40  # golden-section steps refining the chosen chord
 
 
 class _ConvexBoundary:
@@ -93,49 +91,6 @@ class _ConvexBoundary:
         pts.append(self.point(b))
         return _dedupe(pts, 1e-12 * self.perimeter)
 
-    def arc_area(self, a: float, b: float) -> float:
-        return _shoelace(self.arc_polygon(a, b))
-
-    def solve_forward(self, a: float, area_m2: float) -> float:
-        """The b >= a at which the arc piece from a to b holds ``area_m2`` (closed form)."""
-        n = len(self.xy)
-        k_a, off_a = self._edge_at(a)
-        origin = self.point(a)
-        walked = self.edge_len[k_a] - off_a
-        k = (k_a + 1) % n
-        done = 0.0
-        for _ in range(n - 1):
-            k_next = (k + 1) % n
-            tri = abs(_tri(origin, self.xy[k], self.xy[k_next]))
-            if done + tri >= area_m2 and tri > 0.0:
-                return a + walked + (area_m2 - done) / tri * self.edge_len[k]
-            done += tri
-            walked += self.edge_len[k]
-            k = k_next
-        return a + self.perimeter
-
-    def solve_backward(self, b: float, area_m2: float) -> float:
-        """The a <= b at which the arc piece from a to b holds ``area_m2`` (closed form)."""
-        n = len(self.xy)
-        k_b, off_b = self._edge_at(b)
-        origin = self.point(b)
-        walked = off_b  # arc length from vertex k_b back... to b
-        k = k_b
-        done = 0.0
-        for _ in range(n - 1):
-            k_prev = (k - 1) % n
-            tri = abs(_tri(origin, self.xy[k], self.xy[k_prev]))
-            if done + tri >= area_m2 and tri > 0.0:
-                return b - walked - (area_m2 - done) / tri * self.edge_len[k_prev]
-            done += tri
-            walked += self.edge_len[k_prev]
-            k = k_prev
-        return b - self.perimeter
-
-
-def _tri(p, q, r) -> float:
-    return 0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
-
 
 def _shoelace(pts: Sequence[tuple[float, float]]) -> float:
     total = 0.0
@@ -165,57 +120,19 @@ def _boundary_param(boundary: _ConvexBoundary, xy: tuple[float, float]) -> float
 
 
 def _best_cut(boundary: _ConvexBoundary, s_sites: list[float], areas: list[float]):
-    """The fattest feasible cut: (score, first site index, group size, a, b)."""
-    k = len(s_sites)
-    per = boundary.perimeter
-    best = None
-    for i in range(k):
-        unwrapped = [s_sites[(i + m) % k] + per * ((i + m) // k) for m in range(-1, k)]
-        for g in range(1, k):
-            alpha0, alpha1 = unwrapped[0], unwrapped[1]  # gap before site i
-            beta0, beta1 = unwrapped[g], unwrapped[g + 1]  # gap after site i+g-1
-            need = sum(areas[(i + m) % k] for m in range(g))
-            if not boundary.arc_area(alpha1, beta0) <= need <= boundary.arc_area(alpha0, beta1) + 1e-12 * boundary.area:
-                continue
-            a_lo = alpha0 if boundary.solve_forward(alpha0, need) >= beta0 else boundary.solve_backward(beta0, need)
-            a_hi = alpha1 if boundary.solve_forward(alpha1, need) <= beta1 else boundary.solve_backward(beta1, need)
-            a_lo, a_hi = min(a_lo, a_hi), max(a_lo, a_hi)
-            smaller = min(need, boundary.area - need)
+    """The fattest feasible cut (first site index, group size, chord ends a, b): every run of
+    consecutive sites whose required area a chord between its gaps can hold, 9 chord positions
+    each scored by chord length / sqrt(smaller side's area), the best refined by 40
+    golden-section steps (kept only if no worse). The compiled
+    :func:`simulation.kernels.partition.best_cut` (the former Python loops, operation for operation)."""
+    from simulation.kernels.partition import best_cut  # numba: loaded only when planning
 
-            def score(a: float, need=need, beta0=beta0, beta1=beta1, smaller=smaller) -> float:
-                b = min(max(boundary.solve_forward(a, need), beta0), beta1)
-                return math.dist(boundary.point(a), boundary.point(b)) / math.sqrt(smaller)
-
-            grid = np.linspace(a_lo, a_hi, _N_SAMPLES)
-            scores = [score(a) for a in grid]
-            m_best = int(np.argmin(scores))
-            if best is None or scores[m_best] < best[0] - 1e-12:
-                bracket = (grid[max(m_best - 1, 0)], grid[min(m_best + 1, _N_SAMPLES - 1)])
-                best = (scores[m_best], i, g, float(grid[m_best]), bracket, need, beta0, beta1, score)
-    if best is None:  # cannot happen for positive areas summing to the polygon's (see module doc)
+    xs, ys = (np.array(c, dtype=float) for c in zip(*boundary.xy))
+    i, g, a, b = best_cut(xs, ys, np.array(boundary.s_vertex), np.array(boundary.edge_len), boundary.perimeter,
+                          boundary.area, np.array(s_sites, dtype=float), np.array(areas, dtype=float))
+    if g == 0:  # cannot happen for positive areas summing to the polygon's (see module doc)
         raise RuntimeError("no feasible anchored cut found")
-    _, i, g, a, (lo, hi), need, beta0, beta1, score = best
-    a = _golden_min(score, lo, hi, a)
-    b = min(max(boundary.solve_forward(a, need), beta0), beta1)
     return i, g, a, b
-
-
-def _golden_min(f, lo: float, hi: float, incumbent: float) -> float:
-    """Golden-section minimum of f on [lo, hi]; never worse than ``incumbent``."""
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    f1, f2 = f(x1), f(x2)
-    for _ in range(_N_GOLDEN):
-        if f1 <= f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - ratio * (hi - lo)
-            f1 = f(x1)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + ratio * (hi - lo)
-            f2 = f(x2)
-    x = x1 if f1 <= f2 else x2
-    return x if f(x) <= f(incumbent) else incumbent
 
 
 def _rebase(s_sites: list[float], origin: float, span: float, per: float) -> list[float]:

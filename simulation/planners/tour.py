@@ -270,18 +270,11 @@ def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, 
 
 
 def _nearest_neighbour_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """Greedy nearest-neighbour order from the start, O(n^2) vectorised."""
-    n = len(pts)
-    left = np.ones(n, dtype=bool)
-    order = np.empty(n, dtype=int)
-    here = start
-    for k in range(n):
-        d2 = np.where(left, np.sum((pts - here) ** 2, axis=1), np.inf)
-        nxt = int(np.argmin(d2))
-        order[k] = nxt
-        left[nxt] = False
-        here = pts[nxt]
-    return order
+    """Greedy nearest-neighbour order from the start (first minimum of the squared distances on
+    ties), O(n^2): the compiled :func:`simulation.kernels.tour.nearest_neighbour_path`."""
+    from simulation.kernels.tour import nearest_neighbour_path  # numba: loaded only when planning
+
+    return nearest_neighbour_path(pts[:, 0].copy(), pts[:, 1].copy(), float(start[0]), float(start[1]))
 
 
 def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
@@ -345,23 +338,34 @@ class _LocalSearch:
         return t[1:-1].astype(int)
 
     def kick(self, order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Iterated local search: ``N_KICKS`` local double-bridge moves, each kept if shorter."""
+        """Iterated local search: ``N_KICKS`` local double-bridge moves, each kept if shorter.
+
+        The kicks' positions do not depend on the search, so all are drawn first (the same draws
+        in the same order); the compiled :func:`simulation.kernels.tour.kick_search` runs kicks
+        until one ends in a different path, whose length numpy compares here."""
+        from simulation.kernels.tour import kick_search  # numba: loaded only when planning
+
         n = len(order)
         if n < 8:
             return order
+        span = min(KICK_SPAN, n)
+        cuts = np.empty((N_KICKS, 3), dtype=np.int64)
+        for m in range(N_KICKS):
+            lo = int(rng.integers(0, n - span + 1))
+            # choice(k) draws what choice(arange(lo + 1, lo + 1 + k)) draws, as indices into it
+            cuts[m] = lo + 1 + rng.choice(span - 1, size=3, replace=False)
         best = order
         best_len = self._length(best)
-        for _ in range(N_KICKS):
-            span = min(KICK_SPAN, n)
-            lo = int(rng.integers(0, n - span + 1))
-            c1, c2, c3 = np.sort(rng.choice(np.arange(lo + 1, lo + span), size=3, replace=False))
-            trial = np.concatenate([best[:c1], best[c2:c3], best[c1:c2], best[c3:]])
-            touched = {int(best[k]) for k in (c1 - 1, c1, c2 - 1, c2, c3 - 1, min(c3, n - 1))}
-            trial = self.improve(trial, queue_nodes=sorted(touched))
+        m = 0
+        while True:
+            m, trial = kick_search(np.asarray(best, dtype=np.int64), cuts, m, self.x_array, self.y_array,
+                                   self.neigh, self.n_neigh, _EPS)
+            if m == N_KICKS:
+                return best
             trial_len = self._length(trial)
             if trial_len < best_len - _EPS:
                 best, best_len = trial, trial_len
-        return best
+            m += 1
 
     def _length(self, order: np.ndarray) -> float:
         seq = np.concatenate([[self.n], order])
