@@ -418,8 +418,7 @@ def max_weight_matching(weight):
     max_w = 0.0
     for u in range(k):
         for v in range(u + 1, k):
-            if weight[u, v] > max_w:
-                max_w = weight[u, v]
+            max_w = max(max_w, weight[u, v])  # networkx: if wt > maxweight
     label = np.zeros(n_ids, dtype=np.int64)
     le_v = np.full(n_ids, -1, dtype=np.int64)
     le_w = np.full(n_ids, -1, dtype=np.int64)
@@ -502,10 +501,9 @@ def max_weight_matching(weight):
                         if be_v[bv] == -1 or kslack < _slack(dualvar, weight, be_v[bv], be_w[bv]):
                             be_v[bv] = v
                             be_w[bv] = w
-                    elif label[w] == 0:
-                        if be_v[w] == -1 or kslack < _slack(dualvar, weight, be_v[w], be_w[w]):
-                            be_v[w] = v
-                            be_w[w] = w
+                    elif label[w] == 0 and (be_v[w] == -1 or kslack < _slack(dualvar, weight, be_v[w], be_w[w])):
+                        be_v[w] = v
+                        be_w[w] = w
             if augmented:
                 break
             deltatype = -1

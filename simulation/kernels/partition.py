@@ -127,13 +127,9 @@ def _solve_backward(xs, ys, s_vertex, edge_len, perimeter, b, area_m2):
 
 @njit(**JIT)
 def _chord_end(xs, ys, s_vertex, edge_len, perimeter, a, need, beta0, beta1):
-    """min(max(solve_forward(a, need), beta0), beta1) with Python's min/max."""
+    """The chord end for chord start a: the sweep's stop clamped to the gap [beta0, beta1]."""
     b = _solve_forward(xs, ys, s_vertex, edge_len, perimeter, a, need)
-    if beta0 > b:
-        b = beta0
-    if beta1 < b:
-        b = beta1
-    return b
+    return min(max(b, beta0), beta1)  # numba's min/max keep Python's argument order on ties
 
 
 @njit(**JIT)
