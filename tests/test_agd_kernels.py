@@ -236,3 +236,37 @@ def test_nearest_neighbour_path_is_the_numpy_path(case):
     start = pts[0] if case % 5 == 0 else rng.uniform(-10.0, 50.0, size=2)
     got = tour._nearest_neighbour_path(pts, start)
     assert got.tolist() == _reference_nearest_neighbour_path(pts, start).tolist()
+
+
+@pytest.mark.parametrize("case", range(20))
+def test_path_lengths_are_single_path_lengths(case):
+    rng = np.random.default_rng(2100 + case)
+    pts = _points(case, rng) * (1.0 if case % 2 else 1e4)
+    start = rng.uniform(-10.0, 50.0, size=2)
+    orders = [rng.permutation(len(pts)) for _ in range(int(rng.integers(1, 20)))]
+    want = [float(np.sum(np.hypot(*np.diff(np.vstack([start[None, :], pts[o]]), axis=0).T))) for o in orders]
+    assert tour.path_lengths_m(pts, start, orders) == want
+
+
+@pytest.mark.parametrize("case", range(30))
+def test_neighbour_lists_drop_each_node_itself(case):
+    rng = np.random.default_rng(2300 + case)
+    pts = _points(case, rng)  # coincident points: a node need not be its own first neighbour
+    start = pts[1] if case % 3 == 0 else rng.uniform(-10.0, 50.0, size=2)
+    search = tour._LocalSearch(pts, start)
+    nodes = np.vstack([pts, start[None, :]])
+    k = min(tour.N_NEIGHBOURS, len(pts))
+    idx = tour.cKDTree(nodes).query(nodes, k=k + 1)[1]
+    for a, row in enumerate(idx.tolist()):
+        assert search.neigh[a].tolist() == [c for c in row if c != a][:k]
+        assert search.n_neigh[a] == k
+    assert search.n_neigh[-1] == 0 and not search.neigh[-1].any()
+
+
+@pytest.mark.parametrize("case", range(42))
+def test_christofides_cycle_is_networkx_tour_on_tie_heavy_points(case):
+    dist = cdist(*[_points(case, np.random.default_rng(2500 + case))] * 2)
+    graph = nx.Graph()
+    iu, ju = np.triu_indices(len(dist), k=1)
+    graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
+    assert tour.christofides_cycle(dist) == nx.approximation.christofides(graph, weight="weight")

@@ -238,3 +238,51 @@ def nearest_neighbour_path(xs, ys, start_x, start_y):
         left[best] = False
         hx, hy = xs[best], ys[best]
     return order
+
+
+@njit(**JIT)
+def spanning_tree(dist):
+    """Kruskal's minimum spanning tree as ``tour.christofides_cycle`` (networkx) builds it: edges
+    (u < v, row order) stably sorted by ``dist`` (a stable sort's permutation is unique), each
+    joining two components taken. Returns the tree edges in networkx's EdgeView order (node by
+    node, a node's neighbours in the order they joined it, each edge once from its lower end)
+    and the odd-degree nodes, ascending. O(m^2 log m)."""
+    m = len(dist)
+    n_edges = m * (m - 1) // 2
+    iu = np.empty(n_edges, dtype=np.int64)
+    ju = np.empty(n_edges, dtype=np.int64)
+    weights = np.empty(n_edges)
+    e = 0
+    for u in range(m):
+        for v in range(u + 1, m):
+            iu[e], ju[e], weights[e] = u, v, dist[u, v]
+            e += 1
+    parent = np.arange(m)
+    adjacency = np.empty((m, m), dtype=np.int64)
+    degree = np.zeros(m, dtype=np.int64)
+    n_tree = 0
+    for e in np.argsort(weights, kind="mergesort"):
+        if n_tree == m - 1:
+            break
+        u, v = iu[e], ju[e]
+        ru = u
+        while parent[ru] != ru:
+            ru = parent[ru]
+        rv = v
+        while parent[rv] != rv:
+            rv = parent[rv]
+        if ru != rv:
+            parent[ru] = rv
+            adjacency[u, degree[u]] = v
+            degree[u] += 1
+            adjacency[v, degree[v]] = u
+            degree[v] += 1
+            n_tree += 1
+    tree = np.empty((n_tree, 2), dtype=np.int64)
+    t = 0
+    for u in range(m):
+        for k in range(degree[u]):
+            if adjacency[u, k] > u:
+                tree[t, 0], tree[t, 1] = u, adjacency[u, k]
+                t += 1
+    return tree, np.flatnonzero(degree % 2 == 1)

@@ -54,7 +54,7 @@ from simulation.planners import check_plan_inputs
 from simulation.planners.lanes import sweep_angles
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
-from simulation.planners.tour import order_tour
+from simulation.planners.tour import order_tour, path_lengths_m
 
 ANCHOR_GAP_FACTOR = 0.1  # sliver guard: min anchor gap = this x mean sqrt(area) of the two neighbours (see plan)
 _TOL = 1e-9  # relative slack in ceil() so exact multiples of the cell size do not gain a cell
@@ -151,22 +151,17 @@ def agd_cells(region: Polygon, sensing_radius_m: float) -> AgdCells:
 
 def boustrophedon_order(cells: AgdCells, start_xy: Sequence[float]) -> np.ndarray:
     """Lawnmower order over the channels (alternating sense), of the four variants (channel
-    order up/down, first sense forward/backward) the one with the shortest path from the start."""
-    start = np.asarray(start_xy, dtype=float)
-    best, best_len = None, math.inf
+    order up/down, first sense forward/backward) the one with the shortest path from the start
+    (the first of them on a tie)."""
     n_channels = int(cells.channel.max()) + 1
+    members = [np.flatnonzero(cells.channel == ch) for ch in range(n_channels)]
+    orders = []
     for channels in (range(n_channels), range(n_channels - 1, -1, -1)):
         for first_forward in (True, False):
-            parts = []
-            for rank, ch in enumerate(channels):
-                idx = np.flatnonzero(cells.channel == ch)
-                parts.append(idx if (rank % 2 == 0) == first_forward else idx[::-1])
-            order = np.concatenate(parts)
-            seq = np.vstack([start[None, :], cells.centres_xy[order]])
-            length = float(np.sum(np.hypot(*np.diff(seq, axis=0).T)))
-            if length < best_len:
-                best, best_len = order, length
-    return best
+            orders.append(np.concatenate([members[ch] if (rank % 2 == 0) == first_forward else members[ch][::-1]
+                                          for rank, ch in enumerate(channels)]))
+    lengths = path_lengths_m(cells.centres_xy, start_xy, orders)
+    return orders[lengths.index(min(lengths))]
 
 
 def area_shares(fleet: Sequence[RobotSpec]) -> np.ndarray:

@@ -48,15 +48,26 @@ N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
 _MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
-_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
+_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes the blossom matching is faster
 
 
 def path_length_m(points_xy: np.ndarray, start_xy: Sequence[float], order: np.ndarray) -> float:
     """Length of the open path start -> points[order[0]] -> ... -> points[order[-1]]."""
     if len(order) == 0:
         return 0.0
-    seq = np.vstack([np.asarray(start_xy, dtype=float)[None, :], np.asarray(points_xy, float)[order]])
-    return float(np.sum(np.hypot(*np.diff(seq, axis=0).T)))
+    return path_lengths_m(points_xy, start_xy, [order])[0]
+
+
+def path_lengths_m(points_xy: np.ndarray, start_xy: Sequence[float], orders: Sequence[np.ndarray]) -> list[float]:
+    """:func:`path_length_m` of each of several orders of the same (nonzero) length, in one pass:
+    the same numpy operations on the same values (hypot of the coordinate differences, strided
+    as in a single path's, then each path's own sum), so the same floats."""
+    pts = np.asarray(points_xy, dtype=float)
+    seq = np.empty((len(orders), len(orders[0]) + 1, 2))
+    seq[:, 0] = np.asarray(start_xy, dtype=float)
+    seq[:, 1:] = pts[np.stack(orders)]
+    steps = seq[:, 1:] - seq[:, :-1]
+    return [float(np.sum(row)) for row in np.hypot(steps[..., 0], steps[..., 1])]
 
 
 def order_tour(points_xy, start_xy: Sequence[float], seed: int,
@@ -89,20 +100,26 @@ def order_tour(points_xy, start_xy: Sequence[float], seed: int,
             raise ValueError("initial_order must be a permutation of range(len(points_xy))")
     if n <= 2:
         orders = [np.arange(n), np.arange(n)[::-1]]
-        return min(orders, key=lambda o: path_length_m(pts, start, o)).copy()
+        return _shortest(pts, start, orders).copy()
 
     seeds = _strip_seeds(pts, start)
     if initial_order is not None:
         seeds.append(initial_order)
-    best_seed = min(seeds, key=lambda o: path_length_m(pts, start, o))
+    best_seed = _shortest(pts, start, seeds)
     search = _LocalSearch(pts, start)
     # Strip seeds suit grid-like waypoints; on scattered points 2-opt from them stalls in a
     # poor optimum, where a nearest-neighbour construction does better: improve both.
     candidates = [search.improve(best_seed), search.improve(_nearest_neighbour_path(pts, start))]
     if n <= CHRISTOFIDES_MAX_POINTS:
         candidates.append(search.improve(_christofides_path(pts, start)))
-    best = min(candidates, key=lambda o: path_length_m(pts, start, o))
+    best = _shortest(pts, start, candidates)
     return search.kick(best, np.random.default_rng(seed))
+
+
+def _shortest(pts: np.ndarray, start: np.ndarray, orders: list[np.ndarray]) -> np.ndarray:
+    """The first of the shortest of ``orders`` (as ``min`` by :func:`path_length_m`)."""
+    lengths = path_lengths_m(pts, start, orders)
+    return orders[lengths.index(min(lengths))]
 
 
 def _christofides_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -125,40 +142,22 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
     without building that graph: the same tour, node for node, several times faster.
 
     Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
-    stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
-    minimum-weight perfect matching, the Eulerian circuit of tree + matching that networkx's
-    ``eulerian_circuit`` walks on the multigraph christofides builds (:func:`_euler_circuit_nodes`;
-    it depends on the matching's edges, not on their order) and the shortcut to first visits.
-    The matching is :func:`_unique_min_matching` when that certifies it as the only optimum
-    (then networkx's exact blossom algorithm returns it too); otherwise networkx's own blossom
-    algorithm decides, on the graph min_weight_matching would give it (near-ties, which grid-like
-    cell centres make common, are settled by its floating-point path, which only it reproduces). O(m^2 log m) plus the matching; the tests compare it with networkx.
+    stably sorted by weight in (u < v) row order (networkx's edge order; the compiled
+    :func:`simulation.kernels.tour.spanning_tree`), the odd-degree nodes' minimum-weight perfect
+    matching, the Eulerian circuit of tree + matching that networkx's ``eulerian_circuit`` walks
+    on the multigraph christofides builds (:func:`_euler_circuit_nodes`; it depends on the
+    matching's edges, not on their order) and the shortcut to first visits. The matching is
+    :func:`_unique_min_matching` when that certifies it as the only optimum (then networkx's exact
+    blossom algorithm returns it too); otherwise networkx's blossom algorithm decides, on the graph
+    min_weight_matching would give it (near-ties, which grid-like cell centres make common, are
+    settled by its floating-point path), as reproduced step for step by
+    :func:`_networkx_min_matching`. O(m^2 log m) plus the matching; the tests compare it with networkx.
     """
-    m = len(dist)
-    iu, ju = np.triu_indices(m, k=1)
-    weights = dist[iu, ju]
-    parent = list(range(m))
+    from simulation.kernels.tour import spanning_tree  # numba: loaded only when planning
 
-    def root(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    adjacency = [[] for _ in range(m)]  # tree neighbours in Kruskal order, as networkx stores them
-    n_tree = 0
-    for e in np.argsort(weights, kind="stable").tolist():
-        u, v = int(iu[e]), int(ju[e])
-        ru, rv = root(u), root(v)
-        if ru != rv:
-            parent[ru] = rv
-            adjacency[u].append(v)
-            adjacency[v].append(u)
-            n_tree += 1
-            if n_tree == m - 1:
-                break
-    tree_edges = [(u, v) for u in range(m) for v in adjacency[u] if v > u]  # networkx's EdgeView order
-    odd = [u for u in range(m) if len(adjacency[u]) % 2]
+    tree, odd = spanning_tree(np.ascontiguousarray(dist, dtype=float))
+    tree_edges = [tuple(e) for e in tree.tolist()]
+    odd = odd.tolist()
     matching = _unique_min_matching(dist, odd)
     if matching is None:
         matching = _networkx_min_matching(dist, odd)
@@ -319,13 +318,14 @@ class _LocalSearch:
         self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()
         k = min(N_NEIGHBOURS, self.n)
         idx = cKDTree(nodes).query(nodes, k=k + 1)[1]
-        # Drop each node itself explicitly: with coincident points it need not come first.
+        # Drop each node itself explicitly (with coincident points it need not come first), or
+        # the farthest of the k + 1 where it is missing: the k nearest others, in query order.
+        keep = idx != np.arange(len(nodes))[:, None]
+        keep[keep.all(axis=1), -1] = False
         self.neigh = np.zeros((self.n + 2, k), dtype=np.int64)  # the dummy end node (last row) has none
-        self.n_neigh = np.zeros(self.n + 2, dtype=np.int64)
-        for a, row in enumerate(idx.tolist()):
-            own = [c for c in row if c != a][:k]
-            self.neigh[a, :len(own)] = own
-            self.n_neigh[a] = len(own)
+        self.neigh[:-1] = idx[keep].reshape(len(nodes), k)
+        self.n_neigh = np.full(self.n + 2, k, dtype=np.int64)
+        self.n_neigh[-1] = 0
 
     def improve(self, order: np.ndarray, queue_nodes=None) -> np.ndarray:
         """Local optimum reached from ``order`` (indices of waypoints); ``queue_nodes``: examine
