@@ -270,3 +270,34 @@ def test_christofides_cycle_is_networkx_tour_on_tie_heavy_points(case):
     iu, ju = np.triu_indices(len(dist), k=1)
     graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
     assert tour.christofides_cycle(dist) == nx.approximation.christofides(graph, weight="weight")
+
+
+@pytest.mark.parametrize("case", range(80))
+def test_channel_extents_are_numpys(case):
+    from simulation.kernels.agd import channel_extents
+    from simulation.planners import agd
+
+    rng = np.random.default_rng(2700 + case)
+    vertices = np.array(_convex_polygon(case, rng))
+    if case % 4 == 1:  # vertices and crossings at u = 0 and v on band lines: zeros and ties
+        vertices = vertices - vertices[0]
+    angle = [0.0, np.pi / 2, rng.uniform(0.0, np.pi)][case % 3]
+    uv = vertices @ np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    m = int(rng.integers(1, 12))
+    v_edges = uv[:, 1].min() + (uv[:, 1].max() - uv[:, 1].min()) * np.arange(m + 1) / m
+    want = agd._channel_extents_numpy(uv, v_edges)
+    lo, hi, ok = channel_extents(uv[:, 0].copy(), uv[:, 1].copy(), v_edges)
+    got = agd._channel_extents(uv, v_edges)
+    for a, b in zip(got, want):
+        assert a.tobytes() == b.tobytes()  # bit for bit, the sign of zero included
+    if ok:
+        assert lo.tobytes() == want[0].tobytes() and hi.tobytes() == want[1].tobytes()
+
+
+def test_channel_extents_defer_signed_zero_ties_to_numpy():
+    from simulation.kernels.agd import channel_extents
+
+    u = np.array([0.0, 2.0, 2.0, -0.0])  # a unit square whose left side is at u = +0 and -0
+    v = np.array([0.0, 0.0, 1.0, 1.0])
+    assert not channel_extents(u, v, np.array([0.0, 1.0]))[2]
+    assert channel_extents(np.abs(u), v, np.array([0.0, 1.0]))[2]

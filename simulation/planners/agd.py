@@ -41,8 +41,8 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -80,7 +80,17 @@ class AgdCells:
 
 
 def _channel_extents(uv: np.ndarray, v_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Min and max u of a convex polygon (vertices uv) within each band v_edges[k]..v_edges[k+1]."""
+    """Min and max u of a convex polygon (vertices uv) within each band v_edges[k]..v_edges[k+1]:
+    the compiled :func:`simulation.kernels.agd.channel_extents`, or :func:`_channel_extents_numpy`
+    on the signed-zero ties whose zero only numpy's order of comparisons decides."""
+    from simulation.kernels.agd import channel_extents  # numba: loaded only when planning
+
+    lo, hi, ok = channel_extents(np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]), v_edges)
+    return (lo, hi) if ok else _channel_extents_numpy(uv, v_edges)
+
+
+def _channel_extents_numpy(uv: np.ndarray, v_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_channel_extents` as numpy array operations."""
     p, q = uv, np.roll(uv, -1, axis=0)
     lo = np.full(len(v_edges) - 1, np.inf)
     hi = np.full(len(v_edges) - 1, -np.inf)
