@@ -286,3 +286,30 @@ def spanning_tree(dist):
                 tree[t, 0], tree[t, 1] = u, adjacency[u, k]
                 t += 1
     return tree, np.flatnonzero(degree % 2 == 1)
+
+
+@njit(**JIT)
+def strip_orders(across, along, width):
+    """The serpentine strip orders of ``tour._strip_seeds`` for one axis and strip width: strips
+    ``floor((across - min) / width + 0.5)`` renumbered consecutively, swept along ``along``
+    alternately forward and back (``flip`` +1 then -1), each order and its reverse: rows
+    (flip +1, reversed, flip -1, reversed). numpy's ``lexsort((key, strip))`` is the stable sort
+    by key followed by the stable sort by strip (a stable sort's permutation is unique).
+    O(n log n)."""
+    n = len(across)
+    low = across.min()
+    strip = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        strip[i] = int(np.floor((across[i] - low) / width + 0.5))
+    rank = np.searchsorted(np.unique(strip), strip)  # np.unique(strip, return_inverse=True)[1]
+    orders = np.empty((4, n), dtype=np.int64)
+    key = np.empty(n)
+    for f in range(2):
+        flip = 1.0 if f == 0 else -1.0
+        for i in range(n):
+            key[i] = (along[i] if rank[i] % 2 == 0 else -along[i]) * flip
+        by_key = np.argsort(key, kind="mergesort")
+        order = by_key[np.argsort(rank[by_key], kind="mergesort")]
+        orders[2 * f] = order
+        orders[2 * f + 1] = order[::-1]
+    return orders

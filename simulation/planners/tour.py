@@ -287,18 +287,14 @@ def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
         widths.append(math.sqrt(3.0 * extent[0] * extent[1] / n))
     if not widths:  # all points coincide
         return [np.arange(n)]
+    from simulation.kernels.tour import strip_orders  # numba: loaded only when planning
+
     seeds = []
     for axis in (0, 1):
-        across, along = pts[:, axis], pts[:, 1 - axis]
+        across, along = pts[:, axis].copy(), pts[:, 1 - axis].copy()
         for width in widths:
-            strip = np.floor((across - across.min()) / width + 0.5).astype(int)
-            # Renumber occupied strips consecutively so that the serpentine alternates.
-            strip = np.unique(strip, return_inverse=True)[1]
-            for flip in (1.0, -1.0):
-                key_along = np.where(strip % 2 == 0, along, -along) * flip
-                order = np.lexsort((key_along, strip))
-                seeds.append(order)
-                seeds.append(order[::-1].copy())
+            # Occupied strips renumbered consecutively, so that the serpentine alternates.
+            seeds.extend(strip_orders(across, along, width))
     return seeds
 
 
