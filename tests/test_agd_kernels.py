@@ -324,3 +324,13 @@ def test_strip_orders_are_numpys(case):
     for axis in (0, 1):
         got = strip_orders(pts[:, axis].copy(), pts[:, 1 - axis].copy(), width)
         assert [o.tolist() for o in got] == [o.tolist() for o in _reference_strip_orders(pts, width, axis)]
+
+
+def test_boundary_params_are_shapely_projections():
+    rng = np.random.default_rng(3100)
+    for case in range(20):
+        boundary = partition._ConvexBoundary(_convex_polygon(case, rng))
+        ring = shapely.Polygon(boundary.xy).exterior
+        anchors = [tuple(p) for p in rng.uniform(-20.0, 120.0, size=(5, 2))] + [boundary.xy[0]]
+        want = [float(ring.project(shapely.Point(xy))) % boundary.perimeter for xy in anchors]
+        assert partition._boundary_params(boundary, anchors) == want

@@ -196,8 +196,9 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         return _plan_polygon(fleet, world, starts, seed)
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
     areas = area_shares(fleet) * world_box.area
-    anchors = [tuple(world_box.exterior.interpolate(world_box.exterior.project(shapely.Point(s))).coords[0])
-               for s in starts]
+    ring = world_box.exterior  # anchors: the starts' nearest boundary points (GEOS project, interpolate)
+    anchors = [tuple(xy) for xy in shapely.get_coordinates(shapely.line_interpolate_point(
+        ring, shapely.line_locate_point(ring, shapely.points([tuple(map(float, s)) for s in starts])))).tolist()]
     notes = ""
     spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
     moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))

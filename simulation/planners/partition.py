@@ -41,7 +41,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from shapely.geometry import Point, Polygon
+import shapely
+from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 AREA_REL_TOL = 1e-6  # required areas must sum to the polygon's area within this
@@ -114,9 +115,11 @@ def _ccw_vertices(polygon: Polygon) -> list[tuple[float, float]]:
     return _dedupe([(float(x), float(y)) for x, y in coords], 1e-12 * polygon.length)
 
 
-def _boundary_param(boundary: _ConvexBoundary, xy: tuple[float, float]) -> float:
+def _boundary_params(boundary: _ConvexBoundary, anchors_xy: Sequence[tuple[float, float]]) -> list[float]:
+    """Boundary parameter of each anchor's nearest boundary point (GEOS's project, all at once)."""
     ring = Polygon(boundary.xy).exterior  # shapely keeps our vertex order and start vertex
-    return float(ring.project(Point(xy))) % boundary.perimeter
+    points = shapely.points([(float(x), float(y)) for x, y in anchors_xy])
+    return [float(s) % boundary.perimeter for s in shapely.line_locate_point(ring, points)]
 
 
 def _best_cut(boundary: _ConvexBoundary, s_sites: list[float], areas: list[float]):
@@ -196,7 +199,7 @@ def anchored_area_partition(polygon: Polygon, anchors_xy: Sequence[tuple[float, 
     areas = [x * polygon.area / sum(areas) for x in areas]  # remove the tolerated mismatch
     vertices = _ccw_vertices(polygon)
     boundary = _ConvexBoundary(vertices)
-    s_sites = [_boundary_param(boundary, (float(x), float(y))) for x, y in anchors_xy]
+    s_sites = _boundary_params(boundary, anchors_xy)
     out: dict[int, list] = {}
     _divide(vertices, s_sites, areas, list(range(len(areas))), out)
     return [Polygon(out[m]) for m in range(len(areas))]
@@ -223,7 +226,7 @@ def spread_anchors(polygon: Polygon, anchors_xy: Sequence[tuple[float, float]],
         raise ValueError("need one area per anchor")
     boundary = _ConvexBoundary(_ccw_vertices(polygon))
     per = boundary.perimeter
-    s = [_boundary_param(boundary, (float(x), float(y))) for x, y in anchors_xy]
+    s = _boundary_params(boundary, anchors_xy)
     if n == 1:
         return [boundary.point(s[0])]
     order = sorted(range(n), key=lambda m: (s[m], m))
