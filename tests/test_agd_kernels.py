@@ -334,3 +334,44 @@ def test_boundary_params_are_shapely_projections():
         anchors = [tuple(p) for p in rng.uniform(-20.0, 120.0, size=(5, 2))] + [boundary.xy[0]]
         want = [float(ring.project(shapely.Point(xy))) % boundary.perimeter for xy in anchors]
         assert partition._boundary_params(boundary, anchors) == want
+
+
+def _reference_unique_min_matching(dist, odd):
+    """The numpy dynamic programme the kernel replaces."""
+    k = len(odd)
+    w = dist[np.ix_(odd, odd)]
+    best = np.full(1 << k, np.inf)
+    second = np.full(1 << k, np.inf)
+    best[0] = 0.0
+    for i in range(k - 2, -1, -1):
+        rest = np.arange(1 << (k - 1 - i)) << (i + 1)
+        j = np.arange(i + 1, k)[:, None]
+        has = (rest[None, :] >> j) & 1 == 1
+        without = np.where(has, rest[None, :] ^ (1 << j), 0)
+        first = np.where(has, w[i, i + 1:, None] + best[without], np.inf)
+        other = np.where(has, w[i, i + 1:, None] + second[without], np.inf)
+        lowest = np.argmin(first, axis=0)
+        columns = np.arange(len(rest))
+        runner_up = np.partition(first, 1, axis=0)[1] if k - 1 - i > 1 else np.full(len(rest), np.inf)
+        best[rest | (1 << i)] = first[lowest, columns]
+        second[rest | (1 << i)] = np.minimum(runner_up, other[lowest, columns])
+    full = (1 << k) - 1
+    if not second[full] > best[full] + tour._MATCHING_GAP_M:
+        return None
+    pairs, mask = [], full
+    while mask:
+        i = (mask & -mask).bit_length() - 1
+        j = min((j for j in range(i + 1, k) if mask >> j & 1), key=lambda j: w[i, j] + best[mask ^ (1 << i) ^ (1 << j)])
+        pairs.append((odd[i], odd[j]))
+        mask ^= (1 << i) | (1 << j)
+    return pairs
+
+
+@pytest.mark.parametrize("case", range(140))
+def test_unique_min_matching_is_the_numpy_programme(case):
+    rng = np.random.default_rng(3300 + case)
+    pts = _points(case, rng)
+    dist = cdist(pts, pts)
+    m = len(pts)
+    odd = sorted(rng.choice(m, size=min(2 * int(rng.integers(1, 7)), m - m % 2), replace=False).tolist())
+    assert tour._unique_min_matching(dist, odd) == _reference_unique_min_matching(dist, odd)

@@ -554,3 +554,50 @@ def max_weight_matching(weight):
                 _expand_blossom(b, True, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, parent, bdual,
                                 mate, childs, nchild, ed_v, ed_w, allow, free_ids, order, queue, stk_b, stk_i)
     return mate
+
+
+@njit(**JIT)
+def unique_min_matching(w, gap):
+    """The dynamic programme of ``tour._unique_min_matching`` on the k x k weights ``w``: over
+    node subsets (bit masks), the best and second-best weight of a perfect matching of subset S
+    pair S's lowest node i with each j in S over the best and second-best of S - {i, j}; the
+    same sums, the first minimum over j (numpy's argmin), the second smallest (numpy's
+    partition). Returns ``(unique, mate_of)``: whether the second-best exceeds the best by more
+    than ``gap``, and then each node's partner. O(k 2^k)."""
+    k = len(w)
+    n_sets = 1 << k
+    best = np.full(n_sets, np.inf)
+    second = np.full(n_sets, np.inf)
+    best[0] = 0.0
+    for i in range(k - 2, -1, -1):
+        for r in range(1 << (k - 1 - i)):
+            rest = r << (i + 1)  # a subset of the nodes above i
+            lowest_value, lowest_j, runner_up = np.inf, i + 1, np.inf
+            for j in range(i + 1, k):
+                value = w[i, j] + best[rest ^ (1 << j)] if (rest >> j) & 1 else np.inf
+                if value < lowest_value:
+                    runner_up = lowest_value
+                    lowest_value, lowest_j = value, j
+                elif value < runner_up:
+                    runner_up = value
+            other = w[i, lowest_j] + second[rest ^ (1 << lowest_j)] if (rest >> lowest_j) & 1 else np.inf
+            best[rest | (1 << i)] = lowest_value
+            second[rest | (1 << i)] = min(runner_up, other)
+    mate_of = np.full(k, -1, dtype=np.int64)
+    full = n_sets - 1
+    if not second[full] > best[full] + gap:
+        return False, mate_of
+    mask = full
+    while mask:
+        i = 0
+        while not (mask >> i) & 1:
+            i += 1
+        pick, pick_value = -1, 0.0
+        for j in range(i + 1, k):
+            if (mask >> j) & 1:
+                value = w[i, j] + best[mask ^ (1 << i) ^ (1 << j)]
+                if pick == -1 or value < pick_value:
+                    pick, pick_value = j, value
+        mate_of[i], mate_of[pick] = pick, i
+        mask ^= (1 << i) | (1 << pick)
+    return True, mate_of

@@ -218,40 +218,19 @@ def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, in
 
     Exact dynamic programme over node subsets: the best and second-best weight of a perfect
     matching of subset S pair S's lowest node i with each j in S, over the best and second-best
-    of S - {i, j} (distinct j or distinct rest give distinct matchings). One vectorised pass per
-    lowest node i, O(k 2^k). When the second-best weight exceeds the best by more than the gap
-    the optimum is unique, so any exact algorithm (networkx's blossom one included) returns it.
+    of S - {i, j} (distinct j or distinct rest give distinct matchings), O(k 2^k): the compiled
+    :func:`simulation.kernels.matching.unique_min_matching`. When the second-best weight exceeds
+    the best by more than the gap the optimum is unique, so any exact algorithm (networkx's
+    blossom one included) returns it.
     """
-    k = len(odd)
-    if k > _MATCHING_DP_MAX_NODES:
+    from simulation.kernels.matching import unique_min_matching  # numba: loaded only when planning
+
+    if len(odd) > _MATCHING_DP_MAX_NODES:
         return None
-    w = dist[np.ix_(odd, odd)]
-    best = np.full(1 << k, np.inf)
-    second = np.full(1 << k, np.inf)
-    best[0] = 0.0
-    for i in range(k - 2, -1, -1):
-        rest = np.arange(1 << (k - 1 - i)) << (i + 1)  # every subset of the nodes above i
-        j = np.arange(i + 1, k)[:, None]
-        has = (rest[None, :] >> j) & 1 == 1
-        without = np.where(has, rest[None, :] ^ (1 << j), 0)
-        first = np.where(has, w[i, i + 1:, None] + best[without], np.inf)  # (j, subset)
-        other = np.where(has, w[i, i + 1:, None] + second[without], np.inf)
-        lowest = np.argmin(first, axis=0)
-        columns = np.arange(len(rest))
-        runner_up = np.partition(first, 1, axis=0)[1] if k - 1 - i > 1 else np.full(len(rest), np.inf)
-        best[rest | (1 << i)] = first[lowest, columns]
-        second[rest | (1 << i)] = np.minimum(runner_up, other[lowest, columns])
-    full = (1 << k) - 1
-    if not second[full] > best[full] + _MATCHING_GAP_M:
+    unique, mate_of = unique_min_matching(np.ascontiguousarray(dist[np.ix_(odd, odd)]), _MATCHING_GAP_M)
+    if not unique:
         return None
-    pairs, mask = [], full
-    while mask:
-        i = (mask & -mask).bit_length() - 1
-        j = min((j for j in range(i + 1, k) if mask >> j & 1),
-                key=lambda j: w[i, j] + best[mask ^ (1 << i) ^ (1 << j)])
-        pairs.append((odd[i], odd[j]))
-        mask ^= (1 << i) | (1 << j)
-    return pairs
+    return [(odd[i], odd[j]) for i, j in enumerate(mate_of.tolist()) if i < j]
 
 
 def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]]:
