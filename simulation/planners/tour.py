@@ -11,8 +11,10 @@ orientation) with neighbour lists and don't-look bits improve the open path, fol
 seeded double-bridge kicks (iterated local search; a kick is kept only if it shortens the path).
 
 Deviations, and why:
-- Christofides' matching step is ~O(n^3) in networkx (about 0.3 s at 200 nodes), too slow for
-  the ~1000 waypoints of a small-footprint robot under a per-run budget of about a second. Above
+- Christofides' matching step is ~O(n^3) (about 0.3 s at 200 nodes in networkx; the compiled
+  port :mod:`simulation.kernels.matching` that now runs it is several times faster, but the limit
+  stays, as it shapes the plans), too slow for the ~1000 waypoints of a small-footprint robot
+  under a per-run budget of about a second. Above
   ``CHRISTOFIDES_MAX_POINTS`` waypoints the construction is a boustrophedon (strip) seed instead:
   points binned into strips along x or y and swept in serpentine order, the shortest of several
   strip widths, axes and sweep senses; a caller that knows its lawnmower order (AGD's channels)
