@@ -1,6 +1,8 @@
 """AGD's compiled kernels against the Python code they replace (kept here as the reference):
-networkx's blossom matching (Christofides' matching step) and the tour's kick loop must give the
-very same matchings and paths, on random, grid-like and tie-heavy inputs."""
+networkx's blossom matching and the subset programme (Christofides' matching step), Kruskal's
+tree, the tour's kick loop, nearest-neighbour path, strip seeds, neighbour lists and path
+lengths, the partition's cut search and boundary parameters, and the cells' band extents must
+give the very same matchings, paths and floats, on random, grid-like and tie-heavy inputs."""
 from __future__ import annotations
 
 import math
