@@ -174,3 +174,142 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
                     queued[node] = True
                     queue[(head + count) % capacity] = node
                     count += 1
+
+
+@njit(**JIT)
+def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
+    """The double-bridge kicks ``cuts[first:]`` of ``simulation.planners.tour._LocalSearch.kick``
+    on the path ``best`` (waypoint ids), each followed by :func:`local_search` from the nodes at
+    its cuts, up to the first whose local optimum differs from ``best``: returns that kick's
+    index and path, or ``(len(cuts), best)``. A kick that the search undoes is never kept (its
+    length equals best's), so only differing paths go back to the caller, whose numpy length
+    decides (the same float sums as before).
+
+    ``cuts[m]`` are three distinct positions c1 < c2 < c3 (any order here, sorted first); the
+    trial path is best[:c1] + best[c2:c3] + best[c1:c2] + best[c3:]. O(kicks x search).
+    """
+    n = len(best)
+    t = np.empty(n + 2, dtype=np.int64)
+    touched = np.empty(6, dtype=np.int64)
+    for m in range(first, len(cuts)):
+        c1, c2, c3 = np.sort(cuts[m])
+        t[0] = n
+        at = 1
+        for lo, hi in ((0, c1), (c2, c3), (c1, c2), (c3, n)):
+            for k in range(lo, hi):
+                t[at] = best[k]
+                at += 1
+        t[n + 1] = n + 1
+        for k, position in enumerate((c1 - 1, c1, c2 - 1, c2, c3 - 1, min(c3, n - 1))):
+            touched[k] = best[position]
+        touched.sort()
+        n_queue = 1
+        for k in range(1, 6):  # distinct nodes, in increasing order (as sorted(set(...)))
+            if touched[k] != touched[n_queue - 1]:
+                touched[n_queue] = touched[k]
+                n_queue += 1
+        local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
+        for k in range(n):
+            if t[k + 1] != best[k]:
+                return m, t[1:n + 1].copy()
+    return len(cuts), best
+
+
+@njit(**JIT)
+def nearest_neighbour_path(xs, ys, start_x, start_y):
+    """Greedy nearest-neighbour order from the start, as ``tour._nearest_neighbour_path``: squared
+    distances dx * dx + dy * dy (numpy's square and two-term sum), the first minimum among the
+    points not yet visited. O(n^2)."""
+    n = len(xs)
+    left = np.ones(n, dtype=np.bool_)
+    order = np.empty(n, dtype=np.int64)
+    hx, hy = start_x, start_y
+    for k in range(n):
+        best = -1
+        best_d2 = np.inf
+        for i in range(n):
+            if left[i]:
+                dx = xs[i] - hx
+                dy = ys[i] - hy
+                d2 = dx * dx + dy * dy
+                if best == -1 or d2 < best_d2:
+                    best, best_d2 = i, d2
+        order[k] = best
+        left[best] = False
+        hx, hy = xs[best], ys[best]
+    return order
+
+
+@njit(**JIT)
+def spanning_tree(dist):
+    """Kruskal's minimum spanning tree as ``tour.christofides_cycle`` (networkx) builds it: edges
+    (u < v, row order) stably sorted by ``dist`` (a stable sort's permutation is unique), each
+    joining two components taken. Returns the tree edges in networkx's EdgeView order (node by
+    node, a node's neighbours in the order they joined it, each edge once from its lower end)
+    and the odd-degree nodes, ascending. O(m^2 log m)."""
+    m = len(dist)
+    n_edges = m * (m - 1) // 2
+    iu = np.empty(n_edges, dtype=np.int64)
+    ju = np.empty(n_edges, dtype=np.int64)
+    weights = np.empty(n_edges)
+    e = 0
+    for u in range(m):
+        for v in range(u + 1, m):
+            iu[e], ju[e], weights[e] = u, v, dist[u, v]
+            e += 1
+    parent = np.arange(m)
+    adjacency = np.empty((m, m), dtype=np.int64)
+    degree = np.zeros(m, dtype=np.int64)
+    n_tree = 0
+    for e in np.argsort(weights, kind="mergesort"):
+        if n_tree == m - 1:
+            break
+        u, v = iu[e], ju[e]
+        ru = u
+        while parent[ru] != ru:
+            ru = parent[ru]
+        rv = v
+        while parent[rv] != rv:
+            rv = parent[rv]
+        if ru != rv:
+            parent[ru] = rv
+            adjacency[u, degree[u]] = v
+            degree[u] += 1
+            adjacency[v, degree[v]] = u
+            degree[v] += 1
+            n_tree += 1
+    tree = np.empty((n_tree, 2), dtype=np.int64)
+    t = 0
+    for u in range(m):
+        for k in range(degree[u]):
+            if adjacency[u, k] > u:
+                tree[t, 0], tree[t, 1] = u, adjacency[u, k]
+                t += 1
+    return tree, np.flatnonzero(degree % 2 == 1)
+
+
+@njit(**JIT)
+def strip_orders(across, along, width):
+    """The serpentine strip orders of ``tour._strip_seeds`` for one axis and strip width: strips
+    ``floor((across - min) / width + 0.5)`` renumbered consecutively, swept along ``along``
+    alternately forward and back (``flip`` +1 then -1), each order and its reverse: rows
+    (flip +1, reversed, flip -1, reversed). numpy's ``lexsort((key, strip))`` is the stable sort
+    by key followed by the stable sort by strip (a stable sort's permutation is unique).
+    O(n log n)."""
+    n = len(across)
+    low = across.min()
+    strip = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        strip[i] = int(np.floor((across[i] - low) / width + 0.5))
+    rank = np.searchsorted(np.unique(strip), strip)  # np.unique(strip, return_inverse=True)[1]
+    orders = np.empty((4, n), dtype=np.int64)
+    key = np.empty(n)
+    for f in range(2):
+        flip = 1.0 if f == 0 else -1.0
+        for i in range(n):
+            key[i] = (along[i] if rank[i] % 2 == 0 else -along[i]) * flip
+        by_key = np.argsort(key, kind="mergesort")
+        order = by_key[np.argsort(rank[by_key], kind="mergesort")]
+        orders[2 * f] = order
+        orders[2 * f + 1] = order[::-1]
+    return orders

@@ -41,8 +41,8 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import shapely
@@ -54,7 +54,7 @@ from simulation.planners import check_plan_inputs
 from simulation.planners.lanes import sweep_angles
 from simulation.planners.partition import anchored_area_partition, spread_anchors
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
-from simulation.planners.tour import order_tour
+from simulation.planners.tour import order_tour, path_lengths_m
 
 ANCHOR_GAP_FACTOR = 0.1  # sliver guard: min anchor gap = this x mean sqrt(area) of the two neighbours (see plan)
 _TOL = 1e-9  # relative slack in ceil() so exact multiples of the cell size do not gain a cell
@@ -80,7 +80,17 @@ class AgdCells:
 
 
 def _channel_extents(uv: np.ndarray, v_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Min and max u of a convex polygon (vertices uv) within each band v_edges[k]..v_edges[k+1]."""
+    """Min and max u of a convex polygon (vertices uv) within each band v_edges[k]..v_edges[k+1]:
+    the compiled :func:`simulation.kernels.agd.channel_extents`, or :func:`_channel_extents_numpy`
+    on the signed-zero ties whose zero only numpy's order of comparisons decides."""
+    from simulation.kernels.agd import channel_extents  # numba: loaded only when planning
+
+    lo, hi, ok = channel_extents(np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]), v_edges)
+    return (lo, hi) if ok else _channel_extents_numpy(uv, v_edges)
+
+
+def _channel_extents_numpy(uv: np.ndarray, v_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_channel_extents` as numpy array operations."""
     p, q = uv, np.roll(uv, -1, axis=0)
     lo = np.full(len(v_edges) - 1, np.inf)
     hi = np.full(len(v_edges) - 1, -np.inf)
@@ -151,22 +161,17 @@ def agd_cells(region: Polygon, sensing_radius_m: float) -> AgdCells:
 
 def boustrophedon_order(cells: AgdCells, start_xy: Sequence[float]) -> np.ndarray:
     """Lawnmower order over the channels (alternating sense), of the four variants (channel
-    order up/down, first sense forward/backward) the one with the shortest path from the start."""
-    start = np.asarray(start_xy, dtype=float)
-    best, best_len = None, math.inf
+    order up/down, first sense forward/backward) the one with the shortest path from the start
+    (the first of them on a tie)."""
     n_channels = int(cells.channel.max()) + 1
+    members = [np.flatnonzero(cells.channel == ch) for ch in range(n_channels)]
+    orders = []
     for channels in (range(n_channels), range(n_channels - 1, -1, -1)):
         for first_forward in (True, False):
-            parts = []
-            for rank, ch in enumerate(channels):
-                idx = np.flatnonzero(cells.channel == ch)
-                parts.append(idx if (rank % 2 == 0) == first_forward else idx[::-1])
-            order = np.concatenate(parts)
-            seq = np.vstack([start[None, :], cells.centres_xy[order]])
-            length = float(np.sum(np.hypot(*np.diff(seq, axis=0).T)))
-            if length < best_len:
-                best, best_len = order, length
-    return best
+            orders.append(np.concatenate([members[ch] if (rank % 2 == 0) == first_forward else members[ch][::-1]
+                                          for rank, ch in enumerate(channels)]))
+    lengths = path_lengths_m(cells.centres_xy, start_xy, orders)
+    return orders[lengths.index(min(lengths))]
 
 
 def area_shares(fleet: Sequence[RobotSpec]) -> np.ndarray:
@@ -191,8 +196,9 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         return _plan_polygon(fleet, world, starts, seed)
     world_box = box(0.0, 0.0, world.width_m, world.height_m)
     areas = area_shares(fleet) * world_box.area
-    anchors = [tuple(world_box.exterior.interpolate(world_box.exterior.project(shapely.Point(s))).coords[0])
-               for s in starts]
+    ring = world_box.exterior  # anchors: the starts' nearest boundary points (GEOS project, interpolate)
+    anchors = [tuple(xy) for xy in shapely.get_coordinates(shapely.line_interpolate_point(
+        ring, shapely.line_locate_point(ring, shapely.points([tuple(map(float, s)) for s in starts])))).tolist()]
     notes = ""
     spread = spread_anchors(world_box, anchors, areas, ANCHOR_GAP_FACTOR)
     moved = sum(math.dist(a, b) > 1e-9 * world_box.length for a, b in zip(anchors, spread))

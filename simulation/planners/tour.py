@@ -11,8 +11,10 @@ orientation) with neighbour lists and don't-look bits improve the open path, fol
 seeded double-bridge kicks (iterated local search; a kick is kept only if it shortens the path).
 
 Deviations, and why:
-- Christofides' matching step is ~O(n^3) in networkx (about 0.3 s at 200 nodes), too slow for
-  the ~1000 waypoints of a small-footprint robot under a per-run budget of about a second. Above
+- Christofides' matching step is ~O(n^3) (about 0.3 s at 200 nodes in networkx; the compiled
+  port :mod:`simulation.kernels.matching` that now runs it is several times faster, but the limit
+  stays, as it shapes the plans), too slow for the ~1000 waypoints of a small-footprint robot
+  under a per-run budget of about a second. Above
   ``CHRISTOFIDES_MAX_POINTS`` waypoints the construction is a boustrophedon (strip) seed instead:
   points binned into strips along x or y and swept in serpentine order, the shortest of several
   strip widths, axes and sweep senses; a caller that knows its lawnmower order (AGD's channels)
@@ -36,9 +38,8 @@ Example:
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
-import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
@@ -49,15 +50,26 @@ N_KICKS = 20  # double-bridge kicks of the iterated local search
 KICK_SPAN = 30  # a kick permutes three segments within this many consecutive tour positions
 _EPS = 1e-9  # minimal accepted improvement, metres
 _MATCHING_GAP_M = 1e-6  # a matching is certified unique only if every other is this much longer
-_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes networkx's blossom matching is faster
+_MATCHING_DP_MAX_NODES = 12  # above this many odd-degree nodes the blossom matching is faster
 
 
 def path_length_m(points_xy: np.ndarray, start_xy: Sequence[float], order: np.ndarray) -> float:
     """Length of the open path start -> points[order[0]] -> ... -> points[order[-1]]."""
     if len(order) == 0:
         return 0.0
-    seq = np.vstack([np.asarray(start_xy, dtype=float)[None, :], np.asarray(points_xy, float)[order]])
-    return float(np.sum(np.hypot(*np.diff(seq, axis=0).T)))
+    return path_lengths_m(points_xy, start_xy, [order])[0]
+
+
+def path_lengths_m(points_xy: np.ndarray, start_xy: Sequence[float], orders: Sequence[np.ndarray]) -> list[float]:
+    """:func:`path_length_m` of each of several orders of the same (nonzero) length, in one pass:
+    the same numpy operations on the same values (hypot of the coordinate differences, strided
+    as in a single path's, then each path's own sum), so the same floats."""
+    pts = np.asarray(points_xy, dtype=float)
+    seq = np.empty((len(orders), len(orders[0]) + 1, 2))
+    seq[:, 0] = np.asarray(start_xy, dtype=float)
+    seq[:, 1:] = pts[np.stack(orders)]
+    steps = seq[:, 1:] - seq[:, :-1]
+    return [float(np.sum(row)) for row in np.hypot(steps[..., 0], steps[..., 1])]
 
 
 def order_tour(points_xy, start_xy: Sequence[float], seed: int,
@@ -90,20 +102,26 @@ def order_tour(points_xy, start_xy: Sequence[float], seed: int,
             raise ValueError("initial_order must be a permutation of range(len(points_xy))")
     if n <= 2:
         orders = [np.arange(n), np.arange(n)[::-1]]
-        return min(orders, key=lambda o: path_length_m(pts, start, o)).copy()
+        return _shortest(pts, start, orders).copy()
 
     seeds = _strip_seeds(pts, start)
     if initial_order is not None:
         seeds.append(initial_order)
-    best_seed = min(seeds, key=lambda o: path_length_m(pts, start, o))
+    best_seed = _shortest(pts, start, seeds)
     search = _LocalSearch(pts, start)
     # Strip seeds suit grid-like waypoints; on scattered points 2-opt from them stalls in a
     # poor optimum, where a nearest-neighbour construction does better: improve both.
     candidates = [search.improve(best_seed), search.improve(_nearest_neighbour_path(pts, start))]
     if n <= CHRISTOFIDES_MAX_POINTS:
         candidates.append(search.improve(_christofides_path(pts, start)))
-    best = min(candidates, key=lambda o: path_length_m(pts, start, o))
+    best = _shortest(pts, start, candidates)
     return search.kick(best, np.random.default_rng(seed))
+
+
+def _shortest(pts: np.ndarray, start: np.ndarray, orders: list[np.ndarray]) -> np.ndarray:
+    """The first of the shortest of ``orders`` (as ``min`` by :func:`path_length_m`)."""
+    lengths = path_lengths_m(pts, start, orders)
+    return orders[lengths.index(min(lengths))]
 
 
 def _christofides_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -126,40 +144,22 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
     without building that graph: the same tour, node for node, several times faster.
 
     Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
-    stably sorted by weight in (u < v) row order (networkx's edge order), the odd-degree nodes'
-    minimum-weight perfect matching, the Eulerian circuit of tree + matching that networkx's
-    ``eulerian_circuit`` walks on the multigraph christofides builds (:func:`_euler_circuit_nodes`;
-    it depends on the matching's edges, not on their order) and the shortcut to first visits.
-    The matching is :func:`_unique_min_matching` when that certifies it as the only optimum
-    (then networkx's exact blossom algorithm returns it too); otherwise networkx's own blossom
-    algorithm decides, on the graph min_weight_matching would give it (near-ties, which grid-like
-    cell centres make common, are settled by its floating-point path, which only it reproduces). O(m^2 log m) plus the matching; the tests compare it with networkx.
+    stably sorted by weight in (u < v) row order (networkx's edge order; the compiled
+    :func:`simulation.kernels.tour.spanning_tree`), the odd-degree nodes' minimum-weight perfect
+    matching, the Eulerian circuit of tree + matching that networkx's ``eulerian_circuit`` walks
+    on the multigraph christofides builds (:func:`_euler_circuit_nodes`; it depends on the
+    matching's edges, not on their order) and the shortcut to first visits. The matching is
+    :func:`_unique_min_matching` when that certifies it as the only optimum (then networkx's exact
+    blossom algorithm returns it too); otherwise networkx's blossom algorithm decides, on the graph
+    min_weight_matching would give it (near-ties, which grid-like cell centres make common, are
+    settled by its floating-point path), as reproduced step for step by
+    :func:`_networkx_min_matching`. O(m^2 log m) plus the matching; the tests compare it with networkx.
     """
-    m = len(dist)
-    iu, ju = np.triu_indices(m, k=1)
-    weights = dist[iu, ju]
-    parent = list(range(m))
+    from simulation.kernels.tour import spanning_tree  # numba: loaded only when planning
 
-    def root(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    adjacency = [[] for _ in range(m)]  # tree neighbours in Kruskal order, as networkx stores them
-    n_tree = 0
-    for e in np.argsort(weights, kind="stable").tolist():
-        u, v = int(iu[e]), int(ju[e])
-        ru, rv = root(u), root(v)
-        if ru != rv:
-            parent[ru] = rv
-            adjacency[u].append(v)
-            adjacency[v].append(u)
-            n_tree += 1
-            if n_tree == m - 1:
-                break
-    tree_edges = [(u, v) for u in range(m) for v in adjacency[u] if v > u]  # networkx's EdgeView order
-    odd = [u for u in range(m) if len(adjacency[u]) % 2]
+    tree, odd = spanning_tree(np.ascontiguousarray(dist, dtype=float))
+    tree_edges = [tuple(e) for e in tree.tolist()]
+    odd = odd.tolist()
     matching = _unique_min_matching(dist, odd)
     if matching is None:
         matching = _networkx_min_matching(dist, odd)
@@ -220,76 +220,41 @@ def _unique_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, in
 
     Exact dynamic programme over node subsets: the best and second-best weight of a perfect
     matching of subset S pair S's lowest node i with each j in S, over the best and second-best
-    of S - {i, j} (distinct j or distinct rest give distinct matchings). One vectorised pass per
-    lowest node i, O(k 2^k). When the second-best weight exceeds the best by more than the gap
-    the optimum is unique, so any exact algorithm (networkx's blossom one included) returns it.
+    of S - {i, j} (distinct j or distinct rest give distinct matchings), O(k 2^k): the compiled
+    :func:`simulation.kernels.matching.unique_min_matching`. When the second-best weight exceeds
+    the best by more than the gap the optimum is unique, so any exact algorithm (networkx's
+    blossom one included) returns it.
     """
-    k = len(odd)
-    if k > _MATCHING_DP_MAX_NODES:
+    from simulation.kernels.matching import unique_min_matching  # numba: loaded only when planning
+
+    if len(odd) > _MATCHING_DP_MAX_NODES:
         return None
-    w = dist[np.ix_(odd, odd)]
-    best = np.full(1 << k, np.inf)
-    second = np.full(1 << k, np.inf)
-    best[0] = 0.0
-    for i in range(k - 2, -1, -1):
-        rest = np.arange(1 << (k - 1 - i)) << (i + 1)  # every subset of the nodes above i
-        j = np.arange(i + 1, k)[:, None]
-        has = (rest[None, :] >> j) & 1 == 1
-        without = np.where(has, rest[None, :] ^ (1 << j), 0)
-        first = np.where(has, w[i, i + 1:, None] + best[without], np.inf)  # (j, subset)
-        other = np.where(has, w[i, i + 1:, None] + second[without], np.inf)
-        lowest = np.argmin(first, axis=0)
-        columns = np.arange(len(rest))
-        runner_up = np.partition(first, 1, axis=0)[1] if k - 1 - i > 1 else np.full(len(rest), np.inf)
-        best[rest | (1 << i)] = first[lowest, columns]
-        second[rest | (1 << i)] = np.minimum(runner_up, other[lowest, columns])
-    full = (1 << k) - 1
-    if not second[full] > best[full] + _MATCHING_GAP_M:
+    unique, mate_of = unique_min_matching(np.ascontiguousarray(dist[np.ix_(odd, odd)]), _MATCHING_GAP_M)
+    if not unique:
         return None
-    pairs, mask = [], full
-    while mask:
-        i = (mask & -mask).bit_length() - 1
-        j = min((j for j in range(i + 1, k) if mask >> j & 1),
-                key=lambda j: w[i, j] + best[mask ^ (1 << i) ^ (1 << j)])
-        pairs.append((odd[i], odd[j]))
-        mask ^= (1 << i) | (1 << j)
-    return pairs
+    return [(odd[i], odd[j]) for i, j in enumerate(mate_of.tolist()) if i < j]
 
 
-def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> set:
+def _networkx_min_matching(dist: np.ndarray, odd: list[int]) -> list[tuple[int, int]]:
     """networkx's minimum-weight perfect matching of the complete graph on ``odd``, built as
-    christofides builds it (the odd nodes' subgraph of the complete graph, in index order)."""
-    pairs = [(u, v) for a, u in enumerate(odd) for v in odd[a + 1:]]
-    weights = [float(dist[u, v]) for u, v in pairs]
-    # min_weight_matching's own transformation, into a graph with plain-dict lookups (its blossom
-    # algorithm reads G[v][w] ~10^4 times): the same edges in the same order, so the same result.
-    top = 1 + max(weights)
-    graph = _PlainLookupGraph()
-    graph.add_weighted_edges_from((u, v, top - w) for (u, v), w in zip(pairs, weights))
-    return nx.max_weight_matching(graph, maxcardinality=True, weight="weight")
+    christofides builds it (the odd nodes' subgraph of the complete graph, in index order):
+    min_weight_matching's own transformation (weights ``1 + max - w``) and its max-weight
+    matching, by the compiled :func:`simulation.kernels.matching.max_weight_matching`, which makes
+    networkx's choices step for step (the tests compare it with networkx)."""
+    from simulation.kernels.matching import max_weight_matching  # numba: loaded only when planning
 
-
-class _PlainLookupGraph(nx.Graph):
-    """A networkx Graph whose ``G[u]`` is the adjacency dict itself instead of a read-only view
-    (a read-only caller sees the same data, several Python calls cheaper per lookup)."""
-
-    def __getitem__(self, node):
-        return self._adj[node]
+    w = dist[np.ix_(odd, odd)]
+    top = 1 + float(w[np.triu_indices(len(odd), k=1)].max())  # min_weight_matching's 1 + max(weights)
+    mate = max_weight_matching(top - w)
+    return [(odd[a], odd[b]) for a, b in enumerate(mate.tolist()) if a < b]
 
 
 def _nearest_neighbour_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """Greedy nearest-neighbour order from the start, O(n^2) vectorised."""
-    n = len(pts)
-    left = np.ones(n, dtype=bool)
-    order = np.empty(n, dtype=int)
-    here = start
-    for k in range(n):
-        d2 = np.where(left, np.sum((pts - here) ** 2, axis=1), np.inf)
-        nxt = int(np.argmin(d2))
-        order[k] = nxt
-        left[nxt] = False
-        here = pts[nxt]
-    return order
+    """Greedy nearest-neighbour order from the start (first minimum of the squared distances on
+    ties), O(n^2): the compiled :func:`simulation.kernels.tour.nearest_neighbour_path`."""
+    from simulation.kernels.tour import nearest_neighbour_path  # numba: loaded only when planning
+
+    return nearest_neighbour_path(pts[:, 0].copy(), pts[:, 1].copy(), float(start[0]), float(start[1]))
 
 
 def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
@@ -303,18 +268,14 @@ def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
         widths.append(math.sqrt(3.0 * extent[0] * extent[1] / n))
     if not widths:  # all points coincide
         return [np.arange(n)]
+    from simulation.kernels.tour import strip_orders  # numba: loaded only when planning
+
     seeds = []
     for axis in (0, 1):
-        across, along = pts[:, axis], pts[:, 1 - axis]
+        across, along = pts[:, axis].copy(), pts[:, 1 - axis].copy()
         for width in widths:
-            strip = np.floor((across - across.min()) / width + 0.5).astype(int)
-            # Renumber occupied strips consecutively so that the serpentine alternates.
-            strip = np.unique(strip, return_inverse=True)[1]
-            for flip in (1.0, -1.0):
-                key_along = np.where(strip % 2 == 0, along, -along) * flip
-                order = np.lexsort((key_along, strip))
-                seeds.append(order)
-                seeds.append(order[::-1].copy())
+            # Occupied strips renumbered consecutively, so that the serpentine alternates.
+            seeds.extend(strip_orders(across, along, width))
     return seeds
 
 
@@ -334,13 +295,14 @@ class _LocalSearch:
         self.x_array, self.y_array = nodes[:, 0].copy(), nodes[:, 1].copy()
         k = min(N_NEIGHBOURS, self.n)
         idx = cKDTree(nodes).query(nodes, k=k + 1)[1]
-        # Drop each node itself explicitly: with coincident points it need not come first.
+        # Drop each node itself explicitly (with coincident points it need not come first), or
+        # the farthest of the k + 1 where it is missing: the k nearest others, in query order.
+        keep = idx != np.arange(len(nodes))[:, None]
+        keep[keep.all(axis=1), -1] = False
         self.neigh = np.zeros((self.n + 2, k), dtype=np.int64)  # the dummy end node (last row) has none
-        self.n_neigh = np.zeros(self.n + 2, dtype=np.int64)
-        for a, row in enumerate(idx.tolist()):
-            own = [c for c in row if c != a][:k]
-            self.neigh[a, :len(own)] = own
-            self.n_neigh[a] = len(own)
+        self.neigh[:-1] = idx[keep].reshape(len(nodes), k)
+        self.n_neigh = np.full(self.n + 2, k, dtype=np.int64)
+        self.n_neigh[-1] = 0
 
     def improve(self, order: np.ndarray, queue_nodes=None) -> np.ndarray:
         """Local optimum reached from ``order`` (indices of waypoints); ``queue_nodes``: examine
@@ -353,23 +315,34 @@ class _LocalSearch:
         return t[1:-1].astype(int)
 
     def kick(self, order: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Iterated local search: ``N_KICKS`` local double-bridge moves, each kept if shorter."""
+        """Iterated local search: ``N_KICKS`` local double-bridge moves, each kept if shorter.
+
+        The kicks' positions do not depend on the search, so all are drawn first (the same draws
+        in the same order); the compiled :func:`simulation.kernels.tour.kick_search` runs kicks
+        until one ends in a different path, whose length numpy compares here."""
+        from simulation.kernels.tour import kick_search  # numba: loaded only when planning
+
         n = len(order)
         if n < 8:
             return order
+        span = min(KICK_SPAN, n)
+        cuts = np.empty((N_KICKS, 3), dtype=np.int64)
+        for m in range(N_KICKS):
+            lo = int(rng.integers(0, n - span + 1))
+            # choice(k) draws what choice(arange(lo + 1, lo + 1 + k)) draws, as indices into it
+            cuts[m] = lo + 1 + rng.choice(span - 1, size=3, replace=False)
         best = order
         best_len = self._length(best)
-        for _ in range(N_KICKS):
-            span = min(KICK_SPAN, n)
-            lo = int(rng.integers(0, n - span + 1))
-            c1, c2, c3 = np.sort(rng.choice(np.arange(lo + 1, lo + span), size=3, replace=False))
-            trial = np.concatenate([best[:c1], best[c2:c3], best[c1:c2], best[c3:]])
-            touched = {int(best[k]) for k in (c1 - 1, c1, c2 - 1, c2, c3 - 1, min(c3, n - 1))}
-            trial = self.improve(trial, queue_nodes=sorted(touched))
+        m = 0
+        while True:
+            m, trial = kick_search(np.asarray(best, dtype=np.int64), cuts, m, self.x_array, self.y_array,
+                                   self.neigh, self.n_neigh, _EPS)
+            if m == N_KICKS:
+                return best
             trial_len = self._length(trial)
             if trial_len < best_len - _EPS:
                 best, best_len = trial, trial_len
-        return best
+            m += 1
 
     def _length(self, order: np.ndarray) -> float:
         seq = np.concatenate([[self.n], order])
