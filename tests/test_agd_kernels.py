@@ -305,29 +305,6 @@ def test_channel_extents_defer_signed_zero_ties_to_numpy():
     assert channel_extents(np.abs(u), v, np.array([0.0, 1.0]))[2]
 
 
-def _reference_strip_orders(pts, width, axis):
-    across, along = pts[:, axis], pts[:, 1 - axis]
-    strip = np.floor((across - across.min()) / width + 0.5).astype(int)
-    strip = np.unique(strip, return_inverse=True)[1]
-    out = []
-    for flip in (1.0, -1.0):
-        order = np.lexsort((np.where(strip % 2 == 0, along, -along) * flip, strip))
-        out += [order, order[::-1]]
-    return out
-
-
-@pytest.mark.parametrize("case", range(60))
-def test_strip_orders_are_numpys(case):
-    from simulation.kernels.tour import strip_orders
-
-    rng = np.random.default_rng(2900 + case)
-    pts = _points(case, rng) - (0.0 if case % 2 else 5.0)  # negative and zero coordinates too
-    width = float(rng.choice([0.1, 1.0, 7.3, 10.0, 16.97, 1e3]))
-    for axis in (0, 1):
-        got = strip_orders(pts[:, axis].copy(), pts[:, 1 - axis].copy(), width)
-        assert [o.tolist() for o in got] == [o.tolist() for o in _reference_strip_orders(pts, width, axis)]
-
-
 def test_boundary_params_are_shapely_projections():
     rng = np.random.default_rng(3100)
     for case in range(20):

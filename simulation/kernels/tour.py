@@ -177,6 +177,17 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
 
 
 @njit(**JIT)
+def _sorted3(a, b, c):
+    if a > b:
+        a, b = b, a
+    if b > c:
+        b, c = c, b
+    if a > b:
+        a, b = b, a
+    return a, b, c
+
+
+@njit(**JIT)
 def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
     """The double-bridge kicks ``cuts[first:]`` of ``simulation.planners.tour._LocalSearch.kick``
     on the path ``best`` (waypoint ids), each followed by :func:`local_search` from the nodes at
@@ -192,7 +203,7 @@ def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
     t = np.empty(n + 2, dtype=np.int64)
     touched = np.empty(6, dtype=np.int64)
     for m in range(first, len(cuts)):
-        c1, c2, c3 = np.sort(cuts[m])
+        c1, c2, c3 = _sorted3(cuts[m, 0], cuts[m, 1], cuts[m, 2])
         t[0] = n
         at = 1
         for lo, hi in ((0, c1), (c2, c3), (c1, c2), (c3, n)):
@@ -202,7 +213,12 @@ def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
         t[n + 1] = n + 1
         for k, position in enumerate((c1 - 1, c1, c2 - 1, c2, c3 - 1, min(c3, n - 1))):
             touched[k] = best[position]
-        touched.sort()
+        for k in range(1, 6):  # insertion sort (numba's general sort costs seconds of compilation)
+            node, at_k = touched[k], k
+            while at_k > 0 and touched[at_k - 1] > node:
+                touched[at_k] = touched[at_k - 1]
+                at_k -= 1
+            touched[at_k] = node
         n_queue = 1
         for k in range(1, 6):  # distinct nodes, in increasing order (as sorted(set(...)))
             if touched[k] != touched[n_queue - 1]:
@@ -241,27 +257,18 @@ def nearest_neighbour_path(xs, ys, start_x, start_y):
 
 
 @njit(**JIT)
-def spanning_tree(dist):
-    """Kruskal's minimum spanning tree as ``tour.christofides_cycle`` (networkx) builds it: edges
-    (u < v, row order) stably sorted by ``dist`` (a stable sort's permutation is unique), each
-    joining two components taken. Returns the tree edges in networkx's EdgeView order (node by
-    node, a node's neighbours in the order they joined it, each edge once from its lower end)
-    and the odd-degree nodes, ascending. O(m^2 log m)."""
-    m = len(dist)
-    n_edges = m * (m - 1) // 2
-    iu = np.empty(n_edges, dtype=np.int64)
-    ju = np.empty(n_edges, dtype=np.int64)
-    weights = np.empty(n_edges)
-    e = 0
-    for u in range(m):
-        for v in range(u + 1, m):
-            iu[e], ju[e], weights[e] = u, v, dist[u, v]
-            e += 1
+def spanning_tree(iu, ju, by_weight, m):
+    """Kruskal's minimum spanning tree as ``tour.christofides_cycle`` (networkx) builds it over the
+    m nodes' edges (iu[e] < ju[e], row order) taken in the order ``by_weight`` (their stable sort by
+    weight, done by numpy: a stable sort's permutation is unique), each joining two components.
+    Returns the tree edges in networkx's EdgeView order (node by node, a node's neighbours in the
+    order they joined it, each edge once from its lower end) and the odd-degree nodes, ascending.
+    O(m^2) after the sort."""
     parent = np.arange(m)
     adjacency = np.empty((m, m), dtype=np.int64)
     degree = np.zeros(m, dtype=np.int64)
     n_tree = 0
-    for e in np.argsort(weights, kind="mergesort"):
+    for e in by_weight:
         if n_tree == m - 1:
             break
         u, v = iu[e], ju[e]
@@ -286,30 +293,3 @@ def spanning_tree(dist):
                 tree[t, 0], tree[t, 1] = u, adjacency[u, k]
                 t += 1
     return tree, np.flatnonzero(degree % 2 == 1)
-
-
-@njit(**JIT)
-def strip_orders(across, along, width):
-    """The serpentine strip orders of ``tour._strip_seeds`` for one axis and strip width: strips
-    ``floor((across - min) / width + 0.5)`` renumbered consecutively, swept along ``along``
-    alternately forward and back (``flip`` +1 then -1), each order and its reverse: rows
-    (flip +1, reversed, flip -1, reversed). numpy's ``lexsort((key, strip))`` is the stable sort
-    by key followed by the stable sort by strip (a stable sort's permutation is unique).
-    O(n log n)."""
-    n = len(across)
-    low = across.min()
-    strip = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        strip[i] = int(np.floor((across[i] - low) / width + 0.5))
-    rank = np.searchsorted(np.unique(strip), strip)  # np.unique(strip, return_inverse=True)[1]
-    orders = np.empty((4, n), dtype=np.int64)
-    key = np.empty(n)
-    for f in range(2):
-        flip = 1.0 if f == 0 else -1.0
-        for i in range(n):
-            key[i] = (along[i] if rank[i] % 2 == 0 else -along[i]) * flip
-        by_key = np.argsort(key, kind="mergesort")
-        order = by_key[np.argsort(rank[by_key], kind="mergesort")]
-        orders[2 * f] = order
-        orders[2 * f + 1] = order[::-1]
-    return orders

@@ -157,7 +157,8 @@ def christofides_cycle(dist: np.ndarray) -> list[int]:
     """
     from simulation.kernels.tour import spanning_tree  # numba: loaded only when planning
 
-    tree, odd = spanning_tree(np.ascontiguousarray(dist, dtype=float))
+    iu, ju = np.triu_indices(len(dist), k=1)  # networkx's edge order; the stable sort stays numpy's (see _strip_seeds)
+    tree, odd = spanning_tree(iu, ju, np.argsort(dist[iu, ju], kind="stable"), len(dist))
     tree_edges = [tuple(e) for e in tree.tolist()]
     odd = odd.tolist()
     matching = _unique_min_matching(dist, odd)
@@ -268,14 +269,20 @@ def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
         widths.append(math.sqrt(3.0 * extent[0] * extent[1] / n))
     if not widths:  # all points coincide
         return [np.arange(n)]
-    from simulation.kernels.tour import strip_orders  # numba: loaded only when planning
-
+    # numpy's sorts, not a kernel: a compiled stable sort costs ~20 s of compilation per machine
+    # for well under a millisecond per tour
     seeds = []
     for axis in (0, 1):
-        across, along = pts[:, axis].copy(), pts[:, 1 - axis].copy()
+        across, along = pts[:, axis], pts[:, 1 - axis]
         for width in widths:
-            # Occupied strips renumbered consecutively, so that the serpentine alternates.
-            seeds.extend(strip_orders(across, along, width))
+            strip = np.floor((across - across.min()) / width + 0.5).astype(int)
+            # Renumber occupied strips consecutively so that the serpentine alternates.
+            strip = np.unique(strip, return_inverse=True)[1]
+            for flip in (1.0, -1.0):
+                key_along = np.where(strip % 2 == 0, along, -along) * flip
+                order = np.lexsort((key_along, strip))
+                seeds.append(order)
+                seeds.append(order[::-1].copy())
     return seeds
 
 
