@@ -164,11 +164,16 @@ class RunSpec:
 
     def canonical(self) -> dict:
         """The JSON-ready content the key hashes: numbers as floats, robots as field dicts."""
+        content = self._scalar_content()
+        content["map"] = dict(_canonical_map(self.world))
+        content["robots"] = [dict(_robot_canonical(r)) for r in self.robots]
+        return content
+
+    def _scalar_content(self) -> dict:
+        """:meth:`canonical` without the map and the robots."""
         content = {
             "simulation_version": SIMULATION_VERSION,
-            "map": dict(_canonical_map(self.world)),
             "planner": self.planner,
-            "robots": [dict(_robot_canonical(r)) for r in self.robots],
             "starts_xy": [_floats(xy) for xy in self.starts_xy],
             "cell_m": float(self.cell_m), "dt_s": float(self.dt_s), "ds_m": float(self.ds_m),
             "seed": int(self.seed),
@@ -188,18 +193,12 @@ class RunSpec:
 
         Equal to ``json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))``, built
         from fragments cached per RobotSpec and MapSpec (a study repeats a few robots and maps
-        thousands of times; ~15 us instead of ~350 us per spec)."""
-        content = self.canonical()
-        pieces = []
-        for name in sorted(content):
-            if name == "robots":
-                value = "[" + ",".join(_robot_json(r) for r in self.robots) + "]"
-            elif name == "map":
-                value = _map_json(self.world)
-            else:
-                value = _dumps(content[name])
-            pieces.append(f"{_dumps(name)}:{value}")
-        return "{" + ",".join(pieces) + "}"
+        thousands of times; the map and robot dicts are not rebuilt for it)."""
+        content = self._scalar_content()
+        content["map"] = _map_json(self.world)
+        content["robots"] = "[" + ",".join(_robot_json(r) for r in self.robots) + "]"
+        return "{" + ",".join(f"{_dumps(name)}:{content[name] if name in ('map', 'robots') else _dumps(content[name])}"
+                              for name in sorted(content)) + "}"
 
     @functools.cached_property
     def key(self) -> str:
