@@ -1,4 +1,5 @@
-"""DARP: the regions an assignment makes (argmin, counts, 4-connected components) and their gaps."""
+"""DARP: the whole iteration (:func:`darp_iterate`), the regions an assignment makes (argmin,
+counts, 4-connected components) and their gaps."""
 from __future__ import annotations
 
 import math
@@ -130,3 +131,79 @@ def darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon
             d_stray = min(d_stray, dr * dr + dc * dc)
         gap[c] = math.sqrt(float(d_home)) - math.sqrt(float(d_stray))
     return gap
+
+
+@njit(**JIT)
+def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted, n_cols, polygon, targets,
+                 max_iter, relax_every, max_threshold, balance_gain, connectivity_variation, random_level, rng):
+    """The DARP iteration of ``simulation.planners.darp.darp_partition`` on the log evaluations
+    ``log_eval`` (robots, cells; updated in place), ``allowed`` (robots, cells) the pairs the
+    renormalising maximum runs over, ``rng`` the numpy Generator the noise is drawn from.
+
+    Returns ``(converged, iteration, threshold, assignment)``: the most balanced all-connected
+    assignment (flat) when converged, else the iteration and threshold the loop stopped at.
+
+    Same operations as the array program it replaces, element by element and in its order:
+    the updates are elementwise (``+``, ``*``, ``/``, ``log1p``: glibc's, which numpy's float64
+    ufunc calls on CPUs without AVX-512), the noise is drawn in C order with numpy's own
+    ``uniform`` (``low + range * next_double``, advancing ``rng``'s state as the array call
+    would), and the reductions are maxima and minima, whose result does not depend on order.
+    O(iterations x robots x cells), plus ``darp_gap`` per disconnected region.
+    """
+    n_robots, n_cells = log_eval.shape
+    threshold = 1.0
+    best_imbalance = np.inf
+    best_assignment = np.full(n_cells, -1, dtype=np.int64)
+    gain = np.full(n_robots, balance_gain)
+    previous_error = np.zeros(n_robots)
+    iteration = 0
+    for iteration in range(max_iter + 1):
+        assignment, counts, component, n_components, anchored = darp_regions(
+            log_eval, start_flat, free, link_h, link_v, restricted, n_cols, polygon)
+        imbalance = 0.0
+        connected = True
+        for r in range(n_robots):
+            imbalance = max(imbalance, abs(counts[r] - targets[r]))
+            connected = connected and n_components[r] == 1
+        if connected and imbalance < best_imbalance:
+            best_imbalance = imbalance
+            best_assignment[:] = assignment
+        if iteration > 0 and iteration % relax_every == 0:
+            if threshold + 1.0 > max_threshold:
+                break
+            threshold += 1.0
+        if best_imbalance <= threshold:
+            return True, iteration, threshold, best_assignment
+        if iteration == max_iter:
+            break
+        for r in range(n_robots):  # balance term m_i, Rprop-style gain
+            error = (counts[r] - targets[r]) / targets[r]
+            if error * previous_error[r] < 0:
+                gain[r] = 0.5 * gain[r]
+            else:
+                gain[r] = min(1.2 * gain[r], balance_gain)
+            previous_error[r] = error
+            step = math.log1p(gain[r] * error)
+            for c in range(n_cells):
+                log_eval[r, c] += step
+        for r in range(n_robots):  # connectivity term C_i of each disconnected region
+            if n_components[r] <= 1:
+                continue
+            gap = darp_gap(assignment, component, anchored, start_flat, r, n_cols, polygon)
+            low = gap.min()
+            span = gap.max() - low
+            if span > 0:
+                for c in range(n_cells):
+                    log_eval[r, c] += math.log1p(connectivity_variation * (2.0 * (gap[c] - low) / span - 1.0))
+        for r in range(n_robots):  # random term R_i, drawn in C order
+            for c in range(n_cells):
+                log_eval[r, c] += math.log1p(rng.uniform(-random_level, random_level))
+        top = -np.inf
+        for r in range(n_robots):
+            for c in range(n_cells):
+                if allowed[r, c] and log_eval[r, c] > top:
+                    top = log_eval[r, c]
+        for r in range(n_robots):
+            for c in range(n_cells):
+                log_eval[r, c] -= top
+    return False, iteration, threshold, best_assignment

@@ -231,13 +231,15 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     >>> p.assignment.tolist(), p.converged
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
     """
-    from simulation.kernels.darp import darp_gap, darp_regions  # numba: loaded only when planning
+    from simulation.kernels.darp import darp_iterate  # numba: loaded only when planning
 
     n_rows, n_cols = shape
     n_cells = n_rows * n_cols
     n_robots = len(start_cells)
     if n_robots == 0:
         raise ValueError("DARP needs at least one robot")
+    if max_iter < 0 or relax_every < 1:
+        raise ValueError(f"need max_iter >= 0 and relax_every >= 1, got {max_iter} and {relax_every}")
     free = None if allowed is None else allowed.any(axis=0)
     restricted = None if allowed is None else (free & ~allowed.all(axis=0)).astype(float)
     n_free = n_cells if free is None else int(free.sum())
@@ -260,41 +262,13 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     free_flat = free_grid.ravel()
     restricted_flat = np.zeros(n_cells) if restricted is None else restricted
     polygon = allowed is not None
-    threshold = 1.0
     max_threshold = max(2.0, max_imbalance_fraction * float(targets.min()))
-    best_imbalance, best_assignment = np.inf, None
-    gain = np.full(n_robots, balance_gain)
-    previous_error = np.zeros(n_robots)
-    for iteration in range(max_iter + 1):
-        assignment, counts, component, n_components, anchored = darp_regions(
-            log_eval, start_flat, free_flat, link_h, link_v, restricted_flat, n_cols, polygon)
-        imbalance = float(np.max(np.abs(counts - targets)))
-        if np.all(n_components == 1) and imbalance < best_imbalance:
-            best_imbalance, best_assignment = imbalance, assignment.reshape(shape)
-        if iteration > 0 and iteration % relax_every == 0:
-            if threshold + 1.0 > max_threshold:
-                break
-            threshold += 1.0
-        if best_imbalance <= threshold:
-            return DarpPartition(best_assignment, start_cells_used, iteration, threshold, True, False, targets)
-        if iteration == max_iter:
-            break
-        error = (counts - targets) / targets
-        gain = np.where(error * previous_error < 0, 0.5 * gain, np.minimum(1.2 * gain, balance_gain))
-        previous_error = error
-        log_eval += np.log1p(gain * error)[:, None]
-        split = np.flatnonzero(n_components > 1)
-        if len(split):  # each disconnected region: favour cells near its home part
-            gap = np.array([darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon)
-                            for robot in split])
-            low = gap.min(axis=1)
-            span = gap.max(axis=1) - low
-            keep = span > 0
-            log_eval[split[keep]] += np.log1p(connectivity_variation * (
-                2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
-        log_eval += np.log1p(rng.uniform(-random_level, random_level, size=log_eval.shape))
-        # one common factor for every robot: the argmin is unchanged
-        log_eval -= log_eval.max() if allowed is None else log_eval[allowed].max()
+    converged, iteration, threshold, assignment = darp_iterate(
+        log_eval, np.ones_like(log_eval, dtype=bool) if allowed is None else allowed, start_flat, free_flat,
+        link_h, link_v, restricted_flat, n_cols, polygon, targets, max_iter, relax_every, max_threshold,
+        balance_gain, connectivity_variation, random_level, rng)
+    if converged:
+        return DarpPartition(assignment.reshape(shape), start_cells_used, iteration, threshold, True, False, targets)
     assignment = _snake_partition(shape, start_flat, targets, free)
     if allowed is not None:
         assignment = _respect_allowed(assignment, allowed, n_cols)
