@@ -104,30 +104,30 @@ def darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon
     home_component = component[start_flat[robot]]
     n_home = 0
     n_stray = 0
-    home = np.empty(n_cells, dtype=np.int64)
-    stray = np.empty(n_cells, dtype=np.int64)
+    home_rc = np.empty((n_cells, 2), dtype=np.int64)
+    stray_rc = np.empty((n_cells, 2), dtype=np.int64)
     for c in range(n_cells):
         if assignment[c] != robot:
             continue
         is_home = anchored[component[c]] if polygon else component[c] == home_component
         if is_home:
-            home[n_home] = c
+            home_rc[n_home, 0], home_rc[n_home, 1] = c // n_cols, c % n_cols
             n_home += 1
         else:
-            stray[n_stray] = c
+            stray_rc[n_stray, 0], stray_rc[n_stray, 1] = c // n_cols, c % n_cols
             n_stray += 1
     gap = np.empty(n_cells)
     for c in range(n_cells):
         row, col = c // n_cols, c % n_cols
         d_home = np.iinfo(np.int64).max
         for k in range(n_home):
-            dr = home[k] // n_cols - row
-            dc = home[k] % n_cols - col
+            dr = home_rc[k, 0] - row
+            dc = home_rc[k, 1] - col
             d_home = min(d_home, dr * dr + dc * dc)
         d_stray = np.iinfo(np.int64).max
         for k in range(n_stray):
-            dr = stray[k] // n_cols - row
-            dc = stray[k] % n_cols - col
+            dr = stray_rc[k, 0] - row
+            dc = stray_rc[k, 1] - col
             d_stray = min(d_stray, dr * dr + dc * dc)
         gap[c] = math.sqrt(float(d_home)) - math.sqrt(float(d_stray))
     return gap
@@ -176,7 +176,10 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
             return True, iteration, threshold, best_assignment
         if iteration == max_iter:
             break
-        for r in range(n_robots):  # balance term m_i, Rprop-style gain
+        # The balance term m_i, the connectivity term C_i (disconnected regions) and the random
+        # term R_i, added to each element in that order; R_i is drawn in C order.
+        top = -np.inf
+        for r in range(n_robots):
             error = (counts[r] - targets[r]) / targets[r]
             if error * previous_error[r] < 0:
                 gain[r] = 0.5 * gain[r]
@@ -184,26 +187,21 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
                 gain[r] = min(1.2 * gain[r], balance_gain)
             previous_error[r] = error
             step = math.log1p(gain[r] * error)
+            connect = n_components[r] > 1
+            if connect:
+                gap = darp_gap(assignment, component, anchored, start_flat, r, n_cols, polygon)
+                low = gap.min()
+                span = gap.max() - low
+                connect = span > 0
             for c in range(n_cells):
-                log_eval[r, c] += step
-        for r in range(n_robots):  # connectivity term C_i of each disconnected region
-            if n_components[r] <= 1:
-                continue
-            gap = darp_gap(assignment, component, anchored, start_flat, r, n_cols, polygon)
-            low = gap.min()
-            span = gap.max() - low
-            if span > 0:
-                for c in range(n_cells):
-                    log_eval[r, c] += math.log1p(connectivity_variation * (2.0 * (gap[c] - low) / span - 1.0))
-        for r in range(n_robots):  # random term R_i, drawn in C order
-            for c in range(n_cells):
-                log_eval[r, c] += math.log1p(rng.uniform(-random_level, random_level))
-        top = -np.inf
-        for r in range(n_robots):
-            for c in range(n_cells):
-                if allowed[r, c] and log_eval[r, c] > top:
-                    top = log_eval[r, c]
-        for r in range(n_robots):
+                value = log_eval[r, c] + step
+                if connect:
+                    value += math.log1p(connectivity_variation * (2.0 * (gap[c] - low) / span - 1.0))
+                value += math.log1p(rng.uniform(-random_level, random_level))
+                log_eval[r, c] = value
+                if allowed[r, c] and value > top:
+                    top = value
+        for r in range(n_robots):  # one common factor for every robot: the argmin is unchanged
             for c in range(n_cells):
                 log_eval[r, c] -= top
     return False, iteration, threshold, best_assignment
