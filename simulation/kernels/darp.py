@@ -205,3 +205,66 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
             for c in range(n_cells):
                 log_eval[r, c] -= top
     return False, iteration, threshold, best_assignment
+
+
+@njit(**JIT)
+def kruskal_tree(n_nodes, u, v, weight):
+    """Kruskal's minimum spanning forest of the graph with edges ``(u[k], v[k])`` of ``weight[k]``.
+
+    Returns ``(edges, tied)``: the forest's edges as (k, 2) rows ``(u, v)`` in ascending (u, v)
+    order, the order of ``scipy.sparse.csgraph.minimum_spanning_tree(...).tocoo()`` for edges
+    given once each, and whether two weights are equal. With distinct weights the minimum
+    spanning forest is unique, so it is scipy's; with ties scipy's sort order picks among them
+    and the caller must ask scipy. Comparisons only. O(E log E).
+    """
+    n_edges = len(weight)
+    order = np.argsort(weight)
+    tied = False
+    for k in range(1, n_edges):
+        tied = tied or weight[order[k]] == weight[order[k - 1]]
+    parent = np.arange(n_nodes)
+    chosen = np.zeros(n_edges, dtype=np.bool_)
+    for k in order:
+        a, b = u[k], v[k]
+        while parent[a] != a:  # path halving
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+            chosen[k] = True
+    picked = np.flatnonzero(chosen)
+    picked = picked[np.argsort(u[picked] * n_nodes + v[picked])]
+    edges = np.empty((len(picked), 2), dtype=np.int64)
+    for k in range(len(picked)):
+        edges[k, 0], edges[k, 1] = u[picked[k]], v[picked[k]]
+    return edges, tied
+
+
+@njit(**JIT)
+def walk_cycle(n_nodes, links):
+    """The node sequence of the walk from node 0 along the undirected ``links`` (k, 2), each node's
+    neighbours taken in the order of ``links``: first step to node 0's first neighbour, then
+    always the neighbour not just left (as ``simulation.planners.stc.circumnavigation_loop``).
+    Returns an empty array when a node lacks the neighbour to go on to. O(n_nodes + k).
+    """
+    first = np.full(n_nodes, -1, dtype=np.int64)
+    second = np.full(n_nodes, -1, dtype=np.int64)
+    for k in range(len(links)):
+        for p, q in ((links[k, 0], links[k, 1]), (links[k, 1], links[k, 0])):
+            if first[p] < 0:
+                first[p] = q
+            elif second[p] < 0:
+                second[p] = q
+    walk = np.empty(n_nodes, dtype=np.int64)
+    walk[0] = 0
+    previous, current = -1, 0
+    for k in range(1, n_nodes):
+        nxt = first[current] if first[current] != previous else second[current]
+        if nxt < 0:
+            return np.empty(0, dtype=np.int64)
+        previous, current = current, nxt
+        walk[k] = current
+    return walk

@@ -295,14 +295,14 @@ def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -
 
 
 def _region_geometry(grid: DarpGrid, cells_rc: np.ndarray, world: MapSpec):
-    """Union of the region's cells (row runs merged first), clipped to the map's free area."""
-    boxes = []
-    for row in np.unique(cells_rc[:, 0]):
-        cols = np.sort(cells_rc[cells_rc[:, 0] == row, 1])
-        breaks = np.flatnonzero(np.diff(cols) != 1)
-        for lo, hi in zip(np.r_[cols[0], cols[breaks + 1]], np.r_[cols[breaks], cols[-1]]):
-            boxes.append(box(lo * grid.cell_width_m, row * grid.cell_height_m,
-                             (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m))
+    """Union of the region's cells (row runs merged first, in row-major order), clipped to the
+    map's free area."""
+    rows, cols = cells_rc[np.lexsort((cells_rc[:, 1], cells_rc[:, 0]))].T
+    first = np.flatnonzero(np.r_[True, (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1] + 1)])
+    last = np.r_[first[1:], len(rows)] - 1  # each run's last cell
+    row, lo, hi = rows[first], cols[first], cols[last]
+    boxes = shapely.box(lo * grid.cell_width_m, row * grid.cell_height_m,
+                        (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m)
     if world.is_rectangle:
         return union_all(boxes).intersection(box(0.0, 0.0, world.width_m, world.height_m))
     return union_all(boxes).intersection(free_area(world))

@@ -16,9 +16,11 @@ Coordinates: a cell is (row, col) with row along y and col along x; its sub-cell
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
+from scipy.sparse.csgraph import minimum_spanning_tree
 
 # Weight of a tree edge across the preferred axis relative to one along it: Kruskal then takes
 # every edge along the long axis before any across it, which gives long straight lanes (few
@@ -65,11 +67,14 @@ def spanning_tree_edges(cells_rc: np.ndarray, rng: np.random.Generator) -> np.nd
     v = np.concatenate([h_v, v_v])
     w = np.concatenate([np.full(len(h_u), h_w), np.full(len(v_u), v_w)])
     w = w + _JITTER * rng.random(len(w))
-    graph = coo_matrix((w, (u, v)), shape=(m, m)).tocsr()
-    if connected_components(graph, directed=False)[0] != 1:
+    from simulation.kernels.darp import kruskal_tree  # numba: loaded only when planning
+    tree, tied = kruskal_tree(m, u, v, w)
+    if len(tree) != m - 1:
         raise ValueError("region cells are not 4-connected")
-    tree = minimum_spanning_tree(graph).tocoo()
-    return np.column_stack([tree.row, tree.col]).astype(np.int64)
+    if tied:  # equal weights (about 1e-10 per region): which tree scipy's sort order picks
+        tree = minimum_spanning_tree(coo_matrix((w, (u, v)), shape=(m, m)).tocsr()).tocoo()
+        tree = np.column_stack([tree.row, tree.col]).astype(np.int64)
+    return tree
 
 
 def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.ndarray:
@@ -86,38 +91,34 @@ def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.nd
     tree_edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     if len(tree_edges) != m - 1:
         raise ValueError(f"a spanning tree of {m} cells has {m - 1} edges, got {len(tree_edges)}")
+    from simulation.kernels.darp import walk_cycle  # numba: loaded only when planning
     # Sub-cell ids: 4 * cell + corner, corners 0=(0,0) 1=(0,1) 2=(1,1) 3=(1,0) counter-clockwise.
     # Sides of a cell as corner pairs: bottom (0,1), right (1,2), top (2,3), left (3,0).
-    side_corners = {"bottom": (0, 1), "right": (1, 2), "top": (2, 3), "left": (3, 0)}
-    present = {(4 * c + a, 4 * c + b) for c in range(m) for a, b in side_corners.values()}
+    a, b = tree_edges.T
+    step = cells_rc[b] - cells_rc[a]
+    if np.any(np.abs(step).sum(axis=1) != 1):
+        raise ValueError("tree edge joins cells that are not 4-adjacent")
+    flip = (step < 0).any(axis=1)  # orient every edge from the lower-left cell to its neighbour
+    a, b = np.where(flip, b, a), np.where(flip, a, b)
+    east = np.abs(step[:, 1]) == 1
+    # b east of a: drop a's right side and b's left side, join across; b north of a: drop a's
+    # top and b's bottom. Columns: the two dropped sides, the two joins, as (p, q) pairs.
+    moves = np.where(east[:, None],
+                     np.column_stack([4 * a + 1, 4 * a + 2, 4 * b + 3, 4 * b + 0,
+                                      4 * a + 1, 4 * b + 0, 4 * a + 2, 4 * b + 3]),
+                     np.column_stack([4 * a + 2, 4 * a + 3, 4 * b + 0, 4 * b + 1,
+                                      4 * a + 3, 4 * b + 0, 4 * a + 2, 4 * b + 1])).tolist()
+    # The walk's direction is node 0's first neighbour in the iteration order of this set of
+    # sides, which CPython's hash table fixes: the set is built as it always was.
+    side_corners = ((0, 1), (1, 2), (2, 3), (3, 0))
+    present = {(4 * c + p, 4 * c + q) for c in range(m) for p, q in side_corners}
     edges = set(present)
-    for a, b in tree_edges:
-        dr, dc = cells_rc[b] - cells_rc[a]
-        if (abs(dr) + abs(dc)) != 1:
-            raise ValueError("tree edge joins cells that are not 4-adjacent")
-        if dr < 0 or dc < 0:  # orient every edge from the lower-left cell to its neighbour
-            a, b, dr, dc = b, a, -dr, -dc
-        if dc == 1:  # b is east of a: drop a's right side and b's left side
-            ra, rb = side_corners["right"], side_corners["left"]
-            joins = ((4 * a + 1, 4 * b + 0), (4 * a + 2, 4 * b + 3))
-        else:  # b is north of a: drop a's top side and b's bottom side
-            ra, rb = side_corners["top"], side_corners["bottom"]
-            joins = ((4 * a + 3, 4 * b + 0), (4 * a + 2, 4 * b + 1))
-        edges.discard((4 * a + ra[0], 4 * a + ra[1]))
-        edges.discard((4 * b + rb[0], 4 * b + rb[1]))
-        edges.update(joins)
-    neighbours: list[list[int]] = [[] for _ in range(4 * m)]
-    for p, q in edges:
-        neighbours[p].append(q)
-        neighbours[q].append(p)
-    loop = [0]
-    previous, current = -1, 0
-    for _ in range(4 * m - 1):
-        nxt = neighbours[current][0] if neighbours[current][0] != previous else neighbours[current][1]
-        previous, current = current, nxt
-        loop.append(current)
-    ids = np.asarray(loop, dtype=np.int64)
-    if len(np.unique(ids)) != 4 * m:
+    for p1, q1, p2, q2, p3, q3, p4, q4 in moves:
+        edges.discard((p1, q1))
+        edges.discard((p2, q2))
+        edges.update(((p3, q3), (p4, q4)))
+    ids = walk_cycle(4 * m, np.fromiter(itertools.chain.from_iterable(edges), np.int64, 2 * len(edges)).reshape(-1, 2))
+    if len(ids) != 4 * m or len(np.unique(ids)) != 4 * m:
         raise ValueError("tree edges do not form a spanning tree of the cells")
     corner_offsets = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], dtype=np.int64)
     return 2 * cells_rc[ids // 4] + corner_offsets[ids % 4]
