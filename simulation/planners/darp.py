@@ -58,6 +58,7 @@ Deterministic for a given seed (numpy ``default_rng(seed)`` drives R_i and the S
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -324,14 +325,24 @@ def allowed_cells(grid: DarpGrid, world: MapSpec, fleet: Sequence[RobotSpec]) ->
     """
     if world.is_rectangle:
         return None
+    return np.array([_allowed_for_kind(grid, world, r.kind) for r in fleet])
+
+
+@functools.lru_cache(maxsize=128)
+def _allowed_for_kind(grid: DarpGrid, world: MapSpec, kind: str) -> np.ndarray:
+    """The cells of ``grid`` a robot of ``kind`` may take (read-only: shared by the runs on one
+    map). Only the cells the coverable area partly covers need their share measured (an
+    intersection each): a cell inside it has share 1, a cell apart from it share 0, whatever
+    the threshold, and the prepared predicates that tell them apart cost far less."""
     boxes = cell_boxes(grid)
+    area = coverable_area(world, kind)
+    shapely.prepare(area)
+    allowed = shapely.contains(area, boxes)
+    edge = shapely.intersects(area, boxes) & ~allowed
     cell_area = grid.cell_width_m * grid.cell_height_m
-    by_kind = {}
-    for kind in {r.kind for r in fleet}:
-        area = coverable_area(world, kind)
-        shapely.prepare(area)
-        by_kind[kind] = shapely.area(shapely.intersection(area, boxes)) >= MIN_CELL_SHARE * cell_area
-    return np.array([by_kind[r.kind] for r in fleet])
+    allowed[edge] = shapely.area(shapely.intersection(area, boxes[edge])) >= MIN_CELL_SHARE * cell_area
+    allowed.flags.writeable = False
+    return allowed
 
 
 def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
