@@ -60,8 +60,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import shapely
@@ -94,8 +94,8 @@ class DarpGrid:
     def cell_of(self, xy: tuple[float, float]) -> tuple[int, int]:
         """(row, col) of the cell holding point ``xy`` (points on the far edges belong to the last
         row/column)."""
-        col = min(max(int(math.floor(xy[0] / self.cell_width_m)), 0), self.n_cols - 1)
-        row = min(max(int(math.floor(xy[1] / self.cell_height_m)), 0), self.n_rows - 1)
+        col = min(max(math.floor(xy[0] / self.cell_width_m), 0), self.n_cols - 1)
+        row = min(max(math.floor(xy[1] / self.cell_height_m), 0), self.n_rows - 1)
         return row, col
 
 
