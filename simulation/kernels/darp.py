@@ -244,27 +244,112 @@ def kruskal_tree(n_nodes, u, v, weight):
 
 
 @njit(**JIT)
-def walk_cycle(n_nodes, links):
-    """The node sequence of the walk from node 0 along the undirected ``links`` (k, 2), each node's
-    neighbours taken in the order of ``links``: first step to node 0's first neighbour, then
-    always the neighbour not just left (as ``simulation.planners.stc.circumnavigation_loop``).
-    Returns an empty array when a node lacks the neighbour to go on to. O(n_nodes + k).
+def stc_tree_candidates(cells_rc):
+    """The 4-neighbour cell pairs of a region, for its spanning tree: ``(u, v, weight, distinct)``,
+    pairs ``(u[k], v[k])`` of indices into ``cells_rc`` (horizontal pairs first, then vertical,
+    each row-major over the region's bounding box), their weight before the jitter (1 along the
+    longer side of the box, 2 across it) and whether the cells are distinct. O(box cells).
     """
-    first = np.full(n_nodes, -1, dtype=np.int64)
-    second = np.full(n_nodes, -1, dtype=np.int64)
-    for k in range(len(links)):
-        for p, q in ((links[k, 0], links[k, 1]), (links[k, 1], links[k, 0])):
-            if first[p] < 0:
-                first[p] = q
-            elif second[p] < 0:
-                second[p] = q
-    walk = np.empty(n_nodes, dtype=np.int64)
-    walk[0] = 0
-    previous, current = -1, 0
-    for k in range(1, n_nodes):
-        nxt = first[current] if first[current] != previous else second[current]
-        if nxt < 0:
-            return np.empty(0, dtype=np.int64)
+    m = len(cells_rc)
+    row_lo, col_lo = cells_rc[:, 0].min(), cells_rc[:, 1].min()
+    n_rows = cells_rc[:, 0].max() - row_lo + 1
+    n_cols = cells_rc[:, 1].max() - col_lo + 1
+    index = np.full((n_rows, n_cols), -1, dtype=np.int64)
+    distinct = True
+    for k in range(m):
+        r, c = cells_rc[k, 0] - row_lo, cells_rc[k, 1] - col_lo
+        distinct = distinct and index[r, c] < 0
+        index[r, c] = k
+    horizontal_preferred = n_cols >= n_rows
+    u = np.empty(2 * m, dtype=np.int64)
+    v = np.empty(2 * m, dtype=np.int64)
+    weight = np.empty(2 * m)
+    n = 0
+    for r in range(n_rows):
+        for c in range(n_cols - 1):
+            if index[r, c] >= 0 and index[r, c + 1] >= 0:
+                u[n], v[n], weight[n] = index[r, c], index[r, c + 1], 1.0 if horizontal_preferred else 2.0
+                n += 1
+    for r in range(n_rows - 1):
+        for c in range(n_cols):
+            if index[r, c] >= 0 and index[r + 1, c] >= 0:
+                u[n], v[n], weight[n] = index[r, c], index[r + 1, c], 2.0 if horizontal_preferred else 1.0
+                n += 1
+    return u[:n], v[:n], weight[:n], distinct
+
+
+@njit(**JIT)
+def stc_moves(cells_rc, tree_edges):
+    """What each tree edge does to the cells' sub-cell 4-cycles: ``(moves, adjacent)``, row k the
+    two sides dropped and the two links added by edge k as sub-cell pairs ``(p1, q1, ..., p4, q4)``
+    (``simulation.planners.stc.circumnavigation_loop``), and whether every edge joins two
+    4-adjacent cells of the region. O(edges).
+    """
+    m = len(cells_rc)
+    moves = np.empty((len(tree_edges), 8), dtype=np.int64)
+    for k in range(len(tree_edges)):
+        a, b = tree_edges[k, 0], tree_edges[k, 1]
+        if not (0 <= a < m and 0 <= b < m):
+            return moves, False
+        dr, dc = cells_rc[b, 0] - cells_rc[a, 0], cells_rc[b, 1] - cells_rc[a, 1]
+        if abs(dr) + abs(dc) != 1:
+            return moves, False
+        if dr < 0 or dc < 0:  # from the lower-left cell to its neighbour
+            a, b, dr, dc = b, a, -dr, -dc
+        if dc == 1:  # b east of a: a's right side and b's left side go, the facing corners join
+            moves[k, 0], moves[k, 1], moves[k, 2], moves[k, 3] = 4 * a + 1, 4 * a + 2, 4 * b + 3, 4 * b + 0
+            moves[k, 4], moves[k, 5], moves[k, 6], moves[k, 7] = 4 * a + 1, 4 * b + 0, 4 * a + 2, 4 * b + 3
+        else:  # b north of a: a's top side and b's bottom side go
+            moves[k, 0], moves[k, 1], moves[k, 2], moves[k, 3] = 4 * a + 2, 4 * a + 3, 4 * b + 0, 4 * b + 1
+            moves[k, 4], moves[k, 5], moves[k, 6], moves[k, 7] = 4 * a + 3, 4 * b + 0, 4 * a + 2, 4 * b + 1
+    return moves, True
+
+
+@njit(**JIT)
+def stc_walk(cells_rc, moves, first):
+    """The sub-cells (row, col) of the circumnavigation loop: the cells' 4-cycles of sub-cells
+    with the ``moves`` (:func:`stc_moves`) applied, walked from sub-cell 0 (corner 0 of cell 0)
+    to its neighbour ``first``, then always on to the neighbour not just left. Sub-cell ids are
+    ``4 * cell + corner``, side s of a cell joins corners s and s + 1 (mod 4). Returns an empty
+    array when the result is not one cycle through all 4m sub-cells (not a spanning tree). O(m).
+    """
+    n = 4 * len(cells_rc)
+    side = np.ones(n, dtype=np.bool_)  # side s of cell c, at 4 c + s
+    for k in range(len(moves)):
+        side[moves[k, 0]] = False  # a dropped side starts at its first corner
+        side[moves[k, 2]] = False
+    neighbour = np.full((n, 2), -1, dtype=np.int64)
+    degree = np.zeros(n, dtype=np.int64)
+    failed = np.empty((0, 2), dtype=np.int64)
+    for k in range(n + 2 * len(moves)):
+        if k < n:
+            if not side[k]:
+                continue
+            p, q = k, k - k % 4 + (k + 1) % 4
+        else:
+            j = k - n
+            p, q = moves[j // 2, 4 + 2 * (j % 2)], moves[j // 2, 5 + 2 * (j % 2)]
+            if neighbour[p, 0] == q or neighbour[p, 1] == q:
+                continue  # the same link again (an edge given twice): a set holds it once
+        if degree[p] == 2 or degree[q] == 2:
+            return failed
+        neighbour[p, degree[p]] = q
+        neighbour[q, degree[q]] = p
+        degree[p] += 1
+        degree[q] += 1
+    if neighbour[0, 0] != first and neighbour[0, 1] != first:
+        return failed
+    seen = np.zeros(n, dtype=np.bool_)
+    out = np.empty((n, 2), dtype=np.int64)
+    previous = neighbour[0, 1] if neighbour[0, 0] == first else neighbour[0, 0]  # so the first step is to first
+    current = 0
+    for k in range(n):
+        if seen[current] or degree[current] != 2:
+            return failed
+        seen[current] = True
+        cell, corner = current // 4, current % 4
+        out[k, 0] = 2 * cells_rc[cell, 0] + (corner == 2 or corner == 3)
+        out[k, 1] = 2 * cells_rc[cell, 1] + (corner == 1 or corner == 2)
+        nxt = neighbour[current, 0] if neighbour[current, 0] != previous else neighbour[current, 1]
         previous, current = current, nxt
-        walk[k] = current
-    return walk
+    return out

@@ -16,8 +16,6 @@ Coordinates: a cell is (row, col) with row along y and col along x; its sub-cell
 """
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
@@ -35,39 +33,22 @@ def spanning_tree_edges(cells_rc: np.ndarray, rng: np.random.Generator) -> np.nd
     ``cells_rc`` is an (m, 2) int array of distinct (row, col) cells forming one 4-connected
     region. Returns an (m - 1, 2) array of indices into ``cells_rc``, one row per tree edge.
     Edge weight 1 along the longer side of the region's bounding box, 2 across it, plus a
-    uniform jitter in [0, 0.01) drawn from ``rng``. O(m log m) (scipy's Kruskal).
+    uniform jitter in [0, 0.01) drawn from ``rng``. O(m log m) (Kruskal, compiled).
 
     >>> spanning_tree_edges(np.array([[0, 0], [0, 1]]), np.random.default_rng(0)).tolist()
     [[0, 1]]
     """
+    from simulation.kernels.darp import kruskal_tree, stc_tree_candidates  # numba: loaded only when planning
     cells_rc = np.asarray(cells_rc, dtype=np.int64)
     m = len(cells_rc)
     if m == 0:
         raise ValueError("a region needs at least one cell")
-    lo = cells_rc.min(axis=0)
-    rows, cols = (cells_rc - lo).T
-    n_rows, n_cols = rows.max() + 1, cols.max() + 1
-    index = np.full((n_rows, n_cols), -1, dtype=np.int64)
-    index[rows, cols] = np.arange(m)
-    if np.count_nonzero(index >= 0) != m:
+    u, v, w, distinct = stc_tree_candidates(cells_rc)
+    if not distinct:
         raise ValueError("cells must be distinct")
     if m == 1:
         return np.empty((0, 2), dtype=np.int64)
-    # Horizontal (along x) and vertical (along y) neighbour pairs inside the region.
-    h_u, h_v = index[:, :-1].ravel(), index[:, 1:].ravel()
-    keep = (h_u >= 0) & (h_v >= 0)
-    h_u, h_v = h_u[keep], h_v[keep]
-    v_u, v_v = index[:-1, :].ravel(), index[1:, :].ravel()
-    keep = (v_u >= 0) & (v_v >= 0)
-    v_u, v_v = v_u[keep], v_v[keep]
-    horizontal_preferred = n_cols >= n_rows
-    h_w = 1.0 if horizontal_preferred else _CROSS_AXIS_WEIGHT
-    v_w = _CROSS_AXIS_WEIGHT if horizontal_preferred else 1.0
-    u = np.concatenate([h_u, v_u])
-    v = np.concatenate([h_v, v_v])
-    w = np.concatenate([np.full(len(h_u), h_w), np.full(len(v_u), v_w)])
     w = w + _JITTER * rng.random(len(w))
-    from simulation.kernels.darp import kruskal_tree  # numba: loaded only when planning
     tree, tied = kruskal_tree(m, u, v, w)
     if len(tree) != m - 1:
         raise ValueError("region cells are not 4-connected")
@@ -91,37 +72,31 @@ def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.nd
     tree_edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     if len(tree_edges) != m - 1:
         raise ValueError(f"a spanning tree of {m} cells has {m - 1} edges, got {len(tree_edges)}")
-    from simulation.kernels.darp import walk_cycle  # numba: loaded only when planning
-    # Sub-cell ids: 4 * cell + corner, corners 0=(0,0) 1=(0,1) 2=(1,1) 3=(1,0) counter-clockwise.
-    # Sides of a cell as corner pairs: bottom (0,1), right (1,2), top (2,3), left (3,0).
-    a, b = tree_edges.T
-    step = cells_rc[b] - cells_rc[a]
-    if np.any(np.abs(step).sum(axis=1) != 1):
+    from simulation.kernels.darp import stc_moves, stc_walk  # numba: loaded only when planning
+    # Sub-cell ids: 4 * cell + corner, corners 0=(0,0) 1=(0,1) 2=(1,1) 3=(1,0) counter-clockwise;
+    # side s of a cell joins corners s and s + 1 (mod 4). Each tree edge drops the two facing
+    # sides of its cells and links their corners across (stc_moves).
+    moves, adjacent = stc_moves(cells_rc, tree_edges)
+    if not adjacent:
         raise ValueError("tree edge joins cells that are not 4-adjacent")
-    flip = (step < 0).any(axis=1)  # orient every edge from the lower-left cell to its neighbour
-    a, b = np.where(flip, b, a), np.where(flip, a, b)
-    east = np.abs(step[:, 1]) == 1
-    # b east of a: drop a's right side and b's left side, join across; b north of a: drop a's
-    # top and b's bottom. Columns: the two dropped sides, the two joins, as (p, q) pairs.
-    moves = np.where(east[:, None],
-                     np.column_stack([4 * a + 1, 4 * a + 2, 4 * b + 3, 4 * b + 0,
-                                      4 * a + 1, 4 * b + 0, 4 * a + 2, 4 * b + 3]),
-                     np.column_stack([4 * a + 2, 4 * a + 3, 4 * b + 0, 4 * b + 1,
-                                      4 * a + 3, 4 * b + 0, 4 * a + 2, 4 * b + 1])).tolist()
-    # The walk's direction is node 0's first neighbour in the iteration order of this set of
-    # sides, which CPython's hash table fixes: the set is built as it always was.
-    side_corners = ((0, 1), (1, 2), (2, 3), (3, 0))
-    present = {(4 * c + p, 4 * c + q) for c in range(m) for p, q in side_corners}
-    edges = set(present)
-    for p1, q1, p2, q2, p3, q3, p4, q4 in moves:
-        edges.discard((p1, q1))
-        edges.discard((p2, q2))
-        edges.update(((p3, q3), (p4, q4)))
-    ids = walk_cycle(4 * m, np.fromiter(itertools.chain.from_iterable(edges), np.int64, 2 * len(edges)).reshape(-1, 2))
-    if len(ids) != 4 * m or len(np.unique(ids)) != 4 * m:
+    # Which way the loop runs is sub-cell 0's first neighbour in the iteration order of the set
+    # of sides and links below, which CPython's hash table fixes: the set is built by the same
+    # insertions and removals, in the same order, as always (the kernel does the rest).
+    corners = np.arange(4 * m)
+    sides = set(zip(corners.tolist(), (corners - corners % 4 + (corners + 1) % 4).tolist()))  # cell by cell
+    edges = set(sides)  # a copy: re-hashed into a table sized for it
+    discard, add = edges.discard, edges.add
+    p1, q1, p2, q2, p3, q3, p4, q4 = moves.T.tolist()
+    for drop_a, drop_b, link_a, link_b in zip(zip(p1, q1), zip(p2, q2), zip(p3, q3), zip(p4, q4)):
+        discard(drop_a)
+        discard(drop_b)
+        add(link_a)
+        add(link_b)
+    first = next((q if p == 0 else p for p, q in edges if p == 0 or q == 0), -1)
+    loop = stc_walk(cells_rc, moves, first)
+    if len(loop) != 4 * m:
         raise ValueError("tree edges do not form a spanning tree of the cells")
-    corner_offsets = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], dtype=np.int64)
-    return 2 * cells_rc[ids // 4] + corner_offsets[ids % 4]
+    return loop
 
 
 def rotate_to_nearest(loop_rc: np.ndarray, subcell_size_m: tuple[float, float],
