@@ -245,3 +245,29 @@ def test_allowed_cells_are_the_measured_shares(shape):
         share = shapely.area(shapely.intersection(darp.coverable_area(world, kind), boxes))
         expected = share >= darp.MIN_CELL_SHARE * grid.cell_width_m * grid.cell_height_m
         assert np.array_equal(darp._allowed_for_kind(grid, world, kind), expected)
+
+
+def _reference_components(cells_rc):
+    """darp._components before the kernel: scipy's labels over a sparse adjacency graph."""
+    index = {tuple(c): k for k, c in enumerate(cells_rc.tolist())}
+    u, v = [], []
+    for k, (r, c) in enumerate(cells_rc.tolist()):
+        for nb in ((r + 1, c), (r, c + 1)):
+            if nb in index:
+                u.append(k)
+                v.append(index[nb])
+    graph = coo_matrix((np.ones(len(u)), (u, v)), shape=(len(cells_rc), len(cells_rc)))
+    n, label = connected_components(graph, directed=False)
+    return [cells_rc[label == k] for k in range(n)]
+
+
+@pytest.mark.parametrize("case", range(30))
+def test_components_are_scipys_in_its_order(case):
+    rng = np.random.default_rng(600 + case)
+    mask = rng.random(tuple(int(v) for v in rng.integers(1, 25, size=2))) < rng.uniform(0.1, 0.7)
+    mask.flat[rng.integers(mask.size)] = True
+    cells = np.argwhere(mask) + rng.integers(0, 5, size=2)
+    if case % 2:
+        cells = cells[rng.permutation(len(cells))]
+    got, expected = darp._components(cells), _reference_components(cells)
+    assert len(got) == len(expected) and all(np.array_equal(a, b) for a, b in zip(got, expected))

@@ -353,3 +353,38 @@ def stc_walk(cells_rc, moves, first):
         nxt = neighbour[current, 0] if neighbour[current, 0] != previous else neighbour[current, 1]
         previous, current = current, nxt
     return out
+
+
+@njit(**JIT)
+def cell_components(cells_rc):
+    """4-connected component label of each of the cells ``cells_rc`` (k, 2), labels numbered in
+    the order of each component's first cell (as ``scipy.sparse.csgraph.connected_components``
+    numbers them). Returns ``(labels, n_components)``. O(k + box cells)."""
+    m = len(cells_rc)
+    row_lo, col_lo = cells_rc[:, 0].min(), cells_rc[:, 1].min()
+    n_rows = cells_rc[:, 0].max() - row_lo + 1
+    n_cols = cells_rc[:, 1].max() - col_lo + 1
+    index = np.full((n_rows, n_cols), -1, dtype=np.int64)
+    for k in range(m):
+        index[cells_rc[k, 0] - row_lo, cells_rc[k, 1] - col_lo] = k
+    labels = np.full(m, -1, dtype=np.int64)
+    stack = np.empty(m, dtype=np.int64)
+    n_labels = 0
+    for seed in range(m):
+        if labels[seed] >= 0:
+            continue
+        labels[seed] = n_labels
+        stack[0] = seed
+        top = 1
+        while top:
+            top -= 1
+            k = stack[top]
+            r, c = cells_rc[k, 0] - row_lo, cells_rc[k, 1] - col_lo
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < n_rows and 0 <= cc < n_cols and index[rr, cc] >= 0 and labels[index[rr, cc]] < 0:
+                    labels[index[rr, cc]] = n_labels
+                    stack[top] = index[rr, cc]
+                    top += 1
+        n_labels += 1
+    return labels, n_labels

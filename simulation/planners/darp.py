@@ -65,8 +65,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from shapely import box, union_all
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
@@ -211,12 +209,12 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     ``target_shares`` (positive, any scale) default to equal shares. The threshold is relaxed up to
     max(2 cells, ``max_imbalance_fraction`` x the smallest target); beyond that, or after
     ``max_iter`` iterations, the snake fallback is returned. ``balance_gain`` is c,
-    ``connectivity_variation`` cc, ``random_level`` rl. Each iteration is
-    O(n N) for n robots and N cells (argmin, counts and one connected-components pass over all
-    regions: the compiled :func:`simulation.kernels.darp.darp_regions`), plus O(N x region) per
-    disconnected region (exact distances to its home and stray parts, :func:`~simulation.kernels.darp.darp_gap`);
-    the logarithms stay numpy's, so the evaluations are the bits the array version computed.
-    At most ``max_iter`` iterations.
+    ``connectivity_variation`` cc, ``random_level`` rl. The iteration runs compiled
+    (:func:`simulation.kernels.darp.darp_iterate`, the array program's operations element by
+    element, the noise drawn from ``rng`` as ``rng.uniform`` would). Each iteration is O(n N) for
+    n robots and N cells (argmin, counts, one connected-components pass over all regions, the
+    three terms' ``log1p`` per pair), plus O(N x region) per disconnected region (exact distances
+    to its home and stray parts). At most ``max_iter`` iterations.
 
     Obstacles: ``allowed`` (n_robots, n_rows * n_cols) bool marks the cells each robot may take
     (its kind's obstacles are False); a cell no robot may take is an obstacle, assigned -1, and
@@ -346,16 +344,10 @@ def _allowed_for_kind(grid: DarpGrid, world: MapSpec, kind: str) -> np.ndarray:
 
 
 def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
-    """The 4-connected components of a set of cells (one, unless the fallback split a region)."""
-    index = {tuple(c): k for k, c in enumerate(cells_rc.tolist())}
-    u, v = [], []
-    for k, (r, c) in enumerate(cells_rc.tolist()):
-        for nb in ((r + 1, c), (r, c + 1)):
-            if nb in index:
-                u.append(k)
-                v.append(index[nb])
-    graph = coo_matrix((np.ones(len(u)), (u, v)), shape=(len(cells_rc), len(cells_rc)))
-    n, label = connected_components(graph, directed=False)
+    """The 4-connected components of a set of cells (one, unless the fallback split a region),
+    in the order of their first cell."""
+    from simulation.kernels.darp import cell_components  # numba: loaded only when planning
+    label, n = cell_components(cells_rc)
     return [cells_rc[label == k] for k in range(n)]
 
 
