@@ -271,3 +271,24 @@ def test_components_are_scipys_in_its_order(case):
         cells = cells[rng.permutation(len(cells))]
     got, expected = darp._components(cells), _reference_components(cells)
     assert len(got) == len(expected) and all(np.array_equal(a, b) for a, b in zip(got, expected))
+
+
+@pytest.mark.parametrize("case", range(20))
+def test_rotation_and_compression_are_the_array_versions(case):
+    rng = np.random.default_rng(500 + case)
+    path = rng.integers(0, 6, size=(int(rng.integers(1, 80)), 2))  # repeats, ties, zero steps
+    if case % 3 == 0:
+        path = np.cumsum(rng.integers(-1, 2, size=(len(path), 2)), axis=0)
+    size = (float(rng.uniform(1, 40)), float(rng.uniform(1, 40)))
+    start = (float(rng.integers(0, 6)) * size[0], float(rng.integers(0, 6)) * size[1])  # on cell corners: ties
+    centres = np.asarray(path, float)
+    first = int(np.argmin(np.hypot((centres[:, 1] + 0.5) * size[0] - start[0], (centres[:, 0] + 0.5) * size[1] - start[1])))
+    assert np.array_equal(stc.rotate_to_nearest(path, size, start), np.roll(path, -first, axis=0))
+    if len(path) >= 3:
+        steps = np.diff(path, axis=0)
+        keep = np.concatenate([[True], np.any(steps[1:] != steps[:-1], axis=1), [True]])
+        expected = path[keep]
+    else:
+        expected = path
+    got = stc.compress_collinear(path)
+    assert got.dtype == expected.dtype and np.array_equal(got, expected)

@@ -388,3 +388,28 @@ def cell_components(cells_rc):
                     top += 1
         n_labels += 1
     return labels, n_labels
+
+
+@njit(**JIT)
+def nearest_subcell(subcells_rc, width_m, height_m, x_m, y_m):
+    """Index of the first sub-cell (row, col) whose centre ``((col + 0.5) width, (row + 0.5)
+    height)`` is nearest to ``(x_m, y_m)``: ``numpy.argmin`` of ``numpy.hypot`` of the offsets,
+    the same libm ``hypot`` on the same operands. O(k)."""
+    best, best_d = 0, np.inf
+    for k in range(len(subcells_rc)):
+        d = math.hypot((subcells_rc[k, 1] + 0.5) * width_m - x_m, (subcells_rc[k, 0] + 0.5) * height_m - y_m)
+        if d < best_d:
+            best, best_d = k, d
+    return best
+
+
+@njit(**JIT)
+def turn_mask(path_rc):
+    """Which points of a (k >= 2, 2) grid path start or end a straight run: the two ends and every
+    point where the step changes. Integer comparisons only. O(k)."""
+    k = len(path_rc)
+    keep = np.ones(k, dtype=np.bool_)
+    for i in range(1, k - 1):
+        keep[i] = (path_rc[i, 0] - path_rc[i - 1, 0] != path_rc[i + 1, 0] - path_rc[i, 0]
+                   or path_rc[i, 1] - path_rc[i - 1, 1] != path_rc[i + 1, 1] - path_rc[i, 1])
+    return keep

@@ -103,8 +103,10 @@ def rotate_to_nearest(loop_rc: np.ndarray, subcell_size_m: tuple[float, float],
                       start_xy: tuple[float, float]) -> np.ndarray:
     """Rotate a closed sub-cell loop so it begins at the sub-cell whose centre is nearest to
     ``start_xy``. ``subcell_size_m`` is (width along x, height along y). O(len(loop))."""
-    centres = subcell_centres_xy(loop_rc, subcell_size_m)
-    first = int(np.argmin(np.hypot(centres[:, 0] - start_xy[0], centres[:, 1] - start_xy[1])))
+    from simulation.kernels.darp import nearest_subcell  # numba: loaded only when planning
+    loop_rc = np.asarray(loop_rc)
+    first = nearest_subcell(loop_rc, float(subcell_size_m[0]), float(subcell_size_m[1]),
+                            float(start_xy[0]), float(start_xy[1]))
     return np.roll(loop_rc, -first, axis=0)
 
 
@@ -126,13 +128,11 @@ def compress_collinear(path_rc: np.ndarray) -> np.ndarray:
     >>> compress_collinear(np.array([[0, 0], [0, 1], [0, 2], [1, 2]])).tolist()
     [[0, 0], [0, 2], [1, 2]]
     """
+    from simulation.kernels.darp import turn_mask  # numba: loaded only when planning
     path_rc = np.asarray(path_rc)
     if len(path_rc) < 3:
         return path_rc.copy()
-    steps = np.diff(path_rc, axis=0)
-    turns = np.any(steps[1:] != steps[:-1], axis=1)
-    keep = np.concatenate([[True], turns, [True]])
-    return path_rc[keep]
+    return path_rc[turn_mask(path_rc)]
 
 
 def stc_path(cells_rc: np.ndarray, subcell_size_m: tuple[float, float], start_xy: tuple[float, float],
