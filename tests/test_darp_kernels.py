@@ -10,7 +10,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from shapely import box, union_all
 
-from simulation.kernels.darp import darp_gap, darp_iterate, darp_regions
+from simulation.kernels.darp import darp_gap, darp_iterate, darp_regions, squared_distances
 from simulation.model import MapSpec
 from simulation.planners import darp, stc
 from tests.cpu_repro import MAPS
@@ -292,3 +292,14 @@ def test_rotation_and_compression_are_the_array_versions(case):
         expected = path
     got = stc.compress_collinear(path)
     assert got.dtype == expected.dtype and np.array_equal(got, expected)
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_squared_distances_are_the_brute_force_minimum(case):
+    rng = np.random.default_rng(300 + case)
+    n_rows, n_cols = (int(v) for v in rng.integers(1, 30, size=2))
+    mask = rng.random(n_rows * n_cols) < [0.003, 0.03, 0.3, 0.97][case % 4]  # empty columns and rows, dense
+    mask[rng.integers(mask.size)] = True
+    rows, cols = np.divmod(np.arange(mask.size), n_cols)
+    expected = ((rows[:, None] - rows[mask]) ** 2 + (cols[:, None] - cols[mask]) ** 2).min(axis=1)
+    assert np.array_equal(squared_distances(mask, n_cols), expected)

@@ -93,43 +93,74 @@ def darp_regions(log_eval, start_flat, free, link_h, link_v, restricted, n_cols,
 
 
 @njit(**JIT)
+def squared_distances(mask, n_cols):
+    """Exact squared Euclidean distance (cell units, int64) of every cell of a flat row-major grid
+    ``n_cols`` wide to the nearest cell of ``mask``, which holds one or more: Meijster, Roerdink
+    and Hesselink's two-pass transform, integer arithmetic throughout (a column pass of vertical
+    distances, then per row the lower envelope of the parabolas they define). O(cells).
+    """
+    n_cells = len(mask)
+    n_rows = n_cells // n_cols
+    far = n_rows + n_cols  # a column without a mask cell: farther than any cell of the grid
+    vertical = np.empty(n_cells, dtype=np.int64)
+    for col in range(n_cols):
+        run = far
+        for row in range(n_rows):
+            run = 0 if mask[row * n_cols + col] else min(run + 1, far)
+            vertical[row * n_cols + col] = run
+        for row in range(n_rows - 2, -1, -1):
+            below = vertical[(row + 1) * n_cols + col] + 1
+            vertical[row * n_cols + col] = min(vertical[row * n_cols + col], below)
+    out = np.empty(n_cells, dtype=np.int64)
+    apex = np.empty(n_cols, dtype=np.int64)  # columns whose parabolas form the lower envelope
+    start = np.empty(n_cols, dtype=np.int64)  # where each takes over
+    for row in range(n_rows):
+        g = vertical[row * n_cols:(row + 1) * n_cols]
+        q = 0
+        apex[0], start[0] = 0, 0
+        for u in range(1, n_cols):
+            while q >= 0 and ((start[q] - apex[q]) ** 2 + g[apex[q]] ** 2
+                              > (start[q] - u) ** 2 + g[u] ** 2):
+                q -= 1
+            if q < 0:
+                q = 0
+                apex[0], start[0] = u, 0
+            else:
+                i = apex[q]
+                w = 1 + (u * u - i * i + g[u] ** 2 - g[i] ** 2) // (2 * (u - i))
+                if w < n_cols:
+                    q += 1
+                    apex[q], start[q] = u, w
+        for u in range(n_cols - 1, -1, -1):
+            out[row * n_cols + u] = (u - apex[q]) ** 2 + g[apex[q]] ** 2
+            if u == start[q]:
+                q -= 1
+    return out
+
+
+@njit(**JIT)
 def darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon):
     """The connectivity term's distance gap of a disconnected region: for every cell,
     ``d(cell, home) - d(cell, stray)`` in cell units, each distance the square root of the exact
-    integer squared distance to the nearest such cell (as the Euclidean distance transform
-    computes it). Home is the robot's start component (on a polygon map: its anchored
-    components), stray the rest of its region. O(cells x region cells).
+    integer squared distance to the nearest such cell (:func:`squared_distances`, as the
+    Euclidean distance transform computes it). Home is the robot's start component (on a polygon
+    map: its anchored components), stray the rest of its region. O(cells).
     """
     n_cells = len(assignment)
     home_component = component[start_flat[robot]]
-    n_home = 0
-    n_stray = 0
-    home_rc = np.empty((n_cells, 2), dtype=np.int64)
-    stray_rc = np.empty((n_cells, 2), dtype=np.int64)
+    home = np.zeros(n_cells, dtype=np.bool_)
+    stray = np.zeros(n_cells, dtype=np.bool_)
     for c in range(n_cells):
         if assignment[c] != robot:
             continue
         is_home = anchored[component[c]] if polygon else component[c] == home_component
-        if is_home:
-            home_rc[n_home, 0], home_rc[n_home, 1] = c // n_cols, c % n_cols
-            n_home += 1
-        else:
-            stray_rc[n_stray, 0], stray_rc[n_stray, 1] = c // n_cols, c % n_cols
-            n_stray += 1
+        home[c] = is_home
+        stray[c] = not is_home
+    d_home = squared_distances(home, n_cols)
+    d_stray = squared_distances(stray, n_cols)
     gap = np.empty(n_cells)
     for c in range(n_cells):
-        row, col = c // n_cols, c % n_cols
-        d_home = np.iinfo(np.int64).max
-        for k in range(n_home):
-            dr = home_rc[k, 0] - row
-            dc = home_rc[k, 1] - col
-            d_home = min(d_home, dr * dr + dc * dc)
-        d_stray = np.iinfo(np.int64).max
-        for k in range(n_stray):
-            dr = stray_rc[k, 0] - row
-            dc = stray_rc[k, 1] - col
-            d_stray = min(d_stray, dr * dr + dc * dc)
-        gap[c] = math.sqrt(float(d_home)) - math.sqrt(float(d_stray))
+        gap[c] = math.sqrt(float(d_home[c])) - math.sqrt(float(d_stray[c]))
     return gap
 
 
