@@ -58,14 +58,13 @@ Deterministic for a given seed (numpy ``default_rng(seed)`` drives R_i and the S
 """
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from shapely import box, union_all
 
 from simulation.geometry import INSIDE_MARGIN_M, coverable_area, free_area, move_inside, reachable_area
@@ -93,8 +92,8 @@ class DarpGrid:
     def cell_of(self, xy: tuple[float, float]) -> tuple[int, int]:
         """(row, col) of the cell holding point ``xy`` (points on the far edges belong to the last
         row/column)."""
-        col = min(max(int(math.floor(xy[0] / self.cell_width_m)), 0), self.n_cols - 1)
-        row = min(max(int(math.floor(xy[1] / self.cell_height_m)), 0), self.n_rows - 1)
+        col = min(max(math.floor(xy[0] / self.cell_width_m), 0), self.n_cols - 1)
+        row = min(max(math.floor(xy[1] / self.cell_height_m), 0), self.n_rows - 1)
         return row, col
 
 
@@ -210,12 +209,12 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     ``target_shares`` (positive, any scale) default to equal shares. The threshold is relaxed up to
     max(2 cells, ``max_imbalance_fraction`` x the smallest target); beyond that, or after
     ``max_iter`` iterations, the snake fallback is returned. ``balance_gain`` is c,
-    ``connectivity_variation`` cc, ``random_level`` rl. Each iteration is
-    O(n N) for n robots and N cells (argmin, counts and one connected-components pass over all
-    regions: the compiled :func:`simulation.kernels.darp.darp_regions`), plus O(N x region) per
-    disconnected region (exact distances to its home and stray parts, :func:`~simulation.kernels.darp.darp_gap`);
-    the logarithms stay numpy's, so the evaluations are the bits the array version computed.
-    At most ``max_iter`` iterations.
+    ``connectivity_variation`` cc, ``random_level`` rl. The iteration runs compiled
+    (:func:`simulation.kernels.darp.darp_iterate`, the array program's operations element by
+    element, the noise drawn from ``rng`` as ``rng.uniform`` would). Each iteration is O(n N) for
+    n robots and N cells (argmin, counts, one connected-components pass over all regions, the
+    three terms' ``log1p`` per pair), plus O(N x region) per disconnected region (exact distances
+    to its home and stray parts). At most ``max_iter`` iterations.
 
     Obstacles: ``allowed`` (n_robots, n_rows * n_cols) bool marks the cells each robot may take
     (its kind's obstacles are False); a cell no robot may take is an obstacle, assigned -1, and
@@ -231,13 +230,15 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     >>> p.assignment.tolist(), p.converged
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
     """
-    from simulation.kernels.darp import darp_gap, darp_regions  # numba: loaded only when planning
+    from simulation.kernels.darp import darp_iterate  # numba: loaded only when planning
 
     n_rows, n_cols = shape
     n_cells = n_rows * n_cols
     n_robots = len(start_cells)
     if n_robots == 0:
         raise ValueError("DARP needs at least one robot")
+    if max_iter < 0 or relax_every < 1:
+        raise ValueError(f"need max_iter >= 0 and relax_every >= 1, got {max_iter} and {relax_every}")
     free = None if allowed is None else allowed.any(axis=0)
     restricted = None if allowed is None else (free & ~allowed.all(axis=0)).astype(float)
     n_free = n_cells if free is None else int(free.sum())
@@ -260,41 +261,13 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     free_flat = free_grid.ravel()
     restricted_flat = np.zeros(n_cells) if restricted is None else restricted
     polygon = allowed is not None
-    threshold = 1.0
     max_threshold = max(2.0, max_imbalance_fraction * float(targets.min()))
-    best_imbalance, best_assignment = np.inf, None
-    gain = np.full(n_robots, balance_gain)
-    previous_error = np.zeros(n_robots)
-    for iteration in range(max_iter + 1):
-        assignment, counts, component, n_components, anchored = darp_regions(
-            log_eval, start_flat, free_flat, link_h, link_v, restricted_flat, n_cols, polygon)
-        imbalance = float(np.max(np.abs(counts - targets)))
-        if np.all(n_components == 1) and imbalance < best_imbalance:
-            best_imbalance, best_assignment = imbalance, assignment.reshape(shape)
-        if iteration > 0 and iteration % relax_every == 0:
-            if threshold + 1.0 > max_threshold:
-                break
-            threshold += 1.0
-        if best_imbalance <= threshold:
-            return DarpPartition(best_assignment, start_cells_used, iteration, threshold, True, False, targets)
-        if iteration == max_iter:
-            break
-        error = (counts - targets) / targets
-        gain = np.where(error * previous_error < 0, 0.5 * gain, np.minimum(1.2 * gain, balance_gain))
-        previous_error = error
-        log_eval += np.log1p(gain * error)[:, None]
-        split = np.flatnonzero(n_components > 1)
-        if len(split):  # each disconnected region: favour cells near its home part
-            gap = np.array([darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon)
-                            for robot in split])
-            low = gap.min(axis=1)
-            span = gap.max(axis=1) - low
-            keep = span > 0
-            log_eval[split[keep]] += np.log1p(connectivity_variation * (
-                2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
-        log_eval += np.log1p(rng.uniform(-random_level, random_level, size=log_eval.shape))
-        # one common factor for every robot: the argmin is unchanged
-        log_eval -= log_eval.max() if allowed is None else log_eval[allowed].max()
+    converged, iteration, threshold, assignment = darp_iterate(
+        log_eval, np.ones_like(log_eval, dtype=bool) if allowed is None else allowed, start_flat, free_flat,
+        link_h, link_v, restricted_flat, n_cols, polygon, targets, max_iter, relax_every, max_threshold,
+        balance_gain, connectivity_variation, random_level, rng)
+    if converged:
+        return DarpPartition(assignment.reshape(shape), start_cells_used, iteration, threshold, True, False, targets)
     assignment = _snake_partition(shape, start_flat, targets, free)
     if allowed is not None:
         assignment = _respect_allowed(assignment, allowed, n_cols)
@@ -321,14 +294,14 @@ def _respect_allowed(assignment: np.ndarray, allowed: np.ndarray, n_cols: int) -
 
 
 def _region_geometry(grid: DarpGrid, cells_rc: np.ndarray, world: MapSpec):
-    """Union of the region's cells (row runs merged first), clipped to the map's free area."""
-    boxes = []
-    for row in np.unique(cells_rc[:, 0]):
-        cols = np.sort(cells_rc[cells_rc[:, 0] == row, 1])
-        breaks = np.flatnonzero(np.diff(cols) != 1)
-        for lo, hi in zip(np.r_[cols[0], cols[breaks + 1]], np.r_[cols[breaks], cols[-1]]):
-            boxes.append(box(lo * grid.cell_width_m, row * grid.cell_height_m,
-                             (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m))
+    """Union of the region's cells (row runs merged first, in row-major order), clipped to the
+    map's free area."""
+    rows, cols = cells_rc[np.lexsort((cells_rc[:, 1], cells_rc[:, 0]))].T
+    first = np.flatnonzero(np.r_[True, (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1] + 1)])
+    last = np.r_[first[1:], len(rows)] - 1  # each run's last cell
+    row, lo, hi = rows[first], cols[first], cols[last]
+    boxes = shapely.box(lo * grid.cell_width_m, row * grid.cell_height_m,
+                        (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m)
     if world.is_rectangle:
         return union_all(boxes).intersection(box(0.0, 0.0, world.width_m, world.height_m))
     return union_all(boxes).intersection(free_area(world))
@@ -350,27 +323,31 @@ def allowed_cells(grid: DarpGrid, world: MapSpec, fleet: Sequence[RobotSpec]) ->
     """
     if world.is_rectangle:
         return None
+    return np.array([_allowed_for_kind(grid, world, r.kind) for r in fleet])
+
+
+@functools.lru_cache(maxsize=128)
+def _allowed_for_kind(grid: DarpGrid, world: MapSpec, kind: str) -> np.ndarray:
+    """The cells of ``grid`` a robot of ``kind`` may take (read-only: shared by the runs on one
+    map). Only the cells the coverable area partly covers need their share measured (an
+    intersection each): a cell inside it has share 1, a cell apart from it share 0, whatever
+    the threshold, and the prepared predicates that tell them apart cost far less."""
     boxes = cell_boxes(grid)
+    area = coverable_area(world, kind)
+    shapely.prepare(area)
+    allowed = shapely.contains(area, boxes)
+    edge = shapely.intersects(area, boxes) & ~allowed
     cell_area = grid.cell_width_m * grid.cell_height_m
-    by_kind = {}
-    for kind in {r.kind for r in fleet}:
-        area = coverable_area(world, kind)
-        shapely.prepare(area)
-        by_kind[kind] = shapely.area(shapely.intersection(area, boxes)) >= MIN_CELL_SHARE * cell_area
-    return np.array([by_kind[r.kind] for r in fleet])
+    allowed[edge] = shapely.area(shapely.intersection(area, boxes[edge])) >= MIN_CELL_SHARE * cell_area
+    allowed.flags.writeable = False
+    return allowed
 
 
 def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
-    """The 4-connected components of a set of cells (one, unless the fallback split a region)."""
-    index = {tuple(c): k for k, c in enumerate(cells_rc.tolist())}
-    u, v = [], []
-    for k, (r, c) in enumerate(cells_rc.tolist()):
-        for nb in ((r + 1, c), (r, c + 1)):
-            if nb in index:
-                u.append(k)
-                v.append(index[nb])
-    graph = coo_matrix((np.ones(len(u)), (u, v)), shape=(len(cells_rc), len(cells_rc)))
-    n, label = connected_components(graph, directed=False)
+    """The 4-connected components of a set of cells (one, unless the fallback split a region),
+    in the order of their first cell."""
+    from simulation.kernels.darp import cell_components  # numba: loaded only when planning
+    label, n = cell_components(cells_rc)
     return [cells_rc[label == k] for k in range(n)]
 
 
@@ -397,8 +374,10 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     Waypoints are sub-cell centres in STC loop order from the sub-cell nearest the robot's start,
     with straight runs compressed to their endpoints (coverage unchanged). The start position
     itself is not a waypoint. Regions are shapely (Multi)Polygons of each robot's cells.
-    Measured: 4-20 ms for 1-6 robots, ~150 ms for 9, on 400 m x 800 m with an aerial_m
-    (r_s = 12 m: 288 cells, 1152 sub-cells); the DARP iteration dominates.
+    Measured (CPU, benchmarks/bench_run_cpu.py): 2 ms for 2 robots, 6 ms for 6, 22 ms for 9,
+    36 ms for 14 on 400 m x 800 m with an aerial_m (r_s = 12 m: 288 cells, 1152 sub-cells); the
+    DARP iteration (a ``log1p`` of fresh noise per robot, cell and iteration) and GEOS's union of
+    each region's cells dominate.
 
     Polygon maps: the grid spans the map's box and carries obstacle cells per robot kind
     (:func:`allowed_cells`); a sub-cell centre a robot may not reach (in a hole for a ground

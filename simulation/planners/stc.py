@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
+from scipy.sparse.csgraph import minimum_spanning_tree
 
 # Weight of a tree edge across the preferred axis relative to one along it: Kruskal then takes
 # every edge along the long axis before any across it, which gives long straight lanes (few
@@ -33,43 +33,29 @@ def spanning_tree_edges(cells_rc: np.ndarray, rng: np.random.Generator) -> np.nd
     ``cells_rc`` is an (m, 2) int array of distinct (row, col) cells forming one 4-connected
     region. Returns an (m - 1, 2) array of indices into ``cells_rc``, one row per tree edge.
     Edge weight 1 along the longer side of the region's bounding box, 2 across it, plus a
-    uniform jitter in [0, 0.01) drawn from ``rng``. O(m log m) (scipy's Kruskal).
+    uniform jitter in [0, 0.01) drawn from ``rng``. O(m log m) (Kruskal, compiled).
 
     >>> spanning_tree_edges(np.array([[0, 0], [0, 1]]), np.random.default_rng(0)).tolist()
     [[0, 1]]
     """
+    from simulation.kernels.darp import kruskal_tree, stc_tree_candidates  # numba: loaded only when planning
     cells_rc = np.asarray(cells_rc, dtype=np.int64)
     m = len(cells_rc)
     if m == 0:
         raise ValueError("a region needs at least one cell")
-    lo = cells_rc.min(axis=0)
-    rows, cols = (cells_rc - lo).T
-    n_rows, n_cols = rows.max() + 1, cols.max() + 1
-    index = np.full((n_rows, n_cols), -1, dtype=np.int64)
-    index[rows, cols] = np.arange(m)
-    if np.count_nonzero(index >= 0) != m:
+    u, v, w, distinct = stc_tree_candidates(cells_rc)
+    if not distinct:
         raise ValueError("cells must be distinct")
     if m == 1:
         return np.empty((0, 2), dtype=np.int64)
-    # Horizontal (along x) and vertical (along y) neighbour pairs inside the region.
-    h_u, h_v = index[:, :-1].ravel(), index[:, 1:].ravel()
-    keep = (h_u >= 0) & (h_v >= 0)
-    h_u, h_v = h_u[keep], h_v[keep]
-    v_u, v_v = index[:-1, :].ravel(), index[1:, :].ravel()
-    keep = (v_u >= 0) & (v_v >= 0)
-    v_u, v_v = v_u[keep], v_v[keep]
-    horizontal_preferred = n_cols >= n_rows
-    h_w = 1.0 if horizontal_preferred else _CROSS_AXIS_WEIGHT
-    v_w = _CROSS_AXIS_WEIGHT if horizontal_preferred else 1.0
-    u = np.concatenate([h_u, v_u])
-    v = np.concatenate([h_v, v_v])
-    w = np.concatenate([np.full(len(h_u), h_w), np.full(len(v_u), v_w)])
     w = w + _JITTER * rng.random(len(w))
-    graph = coo_matrix((w, (u, v)), shape=(m, m)).tocsr()
-    if connected_components(graph, directed=False)[0] != 1:
+    tree, tied = kruskal_tree(m, u, v, w)
+    if len(tree) != m - 1:
         raise ValueError("region cells are not 4-connected")
-    tree = minimum_spanning_tree(graph).tocoo()
-    return np.column_stack([tree.row, tree.col]).astype(np.int64)
+    if tied:  # equal weights (about 1e-10 per region): which tree scipy's sort order picks
+        tree = minimum_spanning_tree(coo_matrix((w, (u, v)), shape=(m, m)).tocsr()).tocoo()
+        tree = np.column_stack([tree.row, tree.col]).astype(np.int64)
+    return tree
 
 
 def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.ndarray:
@@ -86,49 +72,41 @@ def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.nd
     tree_edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     if len(tree_edges) != m - 1:
         raise ValueError(f"a spanning tree of {m} cells has {m - 1} edges, got {len(tree_edges)}")
-    # Sub-cell ids: 4 * cell + corner, corners 0=(0,0) 1=(0,1) 2=(1,1) 3=(1,0) counter-clockwise.
-    # Sides of a cell as corner pairs: bottom (0,1), right (1,2), top (2,3), left (3,0).
-    side_corners = {"bottom": (0, 1), "right": (1, 2), "top": (2, 3), "left": (3, 0)}
-    present = {(4 * c + a, 4 * c + b) for c in range(m) for a, b in side_corners.values()}
-    edges = set(present)
-    for a, b in tree_edges:
-        dr, dc = cells_rc[b] - cells_rc[a]
-        if (abs(dr) + abs(dc)) != 1:
-            raise ValueError("tree edge joins cells that are not 4-adjacent")
-        if dr < 0 or dc < 0:  # orient every edge from the lower-left cell to its neighbour
-            a, b, dr, dc = b, a, -dr, -dc
-        if dc == 1:  # b is east of a: drop a's right side and b's left side
-            ra, rb = side_corners["right"], side_corners["left"]
-            joins = ((4 * a + 1, 4 * b + 0), (4 * a + 2, 4 * b + 3))
-        else:  # b is north of a: drop a's top side and b's bottom side
-            ra, rb = side_corners["top"], side_corners["bottom"]
-            joins = ((4 * a + 3, 4 * b + 0), (4 * a + 2, 4 * b + 1))
-        edges.discard((4 * a + ra[0], 4 * a + ra[1]))
-        edges.discard((4 * b + rb[0], 4 * b + rb[1]))
-        edges.update(joins)
-    neighbours: list[list[int]] = [[] for _ in range(4 * m)]
-    for p, q in edges:
-        neighbours[p].append(q)
-        neighbours[q].append(p)
-    loop = [0]
-    previous, current = -1, 0
-    for _ in range(4 * m - 1):
-        nxt = neighbours[current][0] if neighbours[current][0] != previous else neighbours[current][1]
-        previous, current = current, nxt
-        loop.append(current)
-    ids = np.asarray(loop, dtype=np.int64)
-    if len(np.unique(ids)) != 4 * m:
+    from simulation.kernels.darp import stc_moves, stc_walk  # numba: loaded only when planning
+    # Sub-cell ids: 4 * cell + corner, corners 0=(0,0) 1=(0,1) 2=(1,1) 3=(1,0) counter-clockwise;
+    # side s of a cell joins corners s and s + 1 (mod 4). Each tree edge drops the two facing
+    # sides of its cells and links their corners across (stc_moves).
+    moves, adjacent = stc_moves(cells_rc, tree_edges)
+    if not adjacent:
+        raise ValueError("tree edge joins cells that are not 4-adjacent")
+    # Which way the loop runs is sub-cell 0's first neighbour in the iteration order of the set
+    # of sides and links below, which CPython's hash table fixes: the set is built by the same
+    # insertions and removals, in the same order, as always (the kernel does the rest).
+    corners = np.arange(4 * m)
+    sides = set(zip(corners.tolist(), (corners - corners % 4 + (corners + 1) % 4).tolist()))  # cell by cell
+    edges = set(sides)  # a copy: re-hashed into a table sized for it
+    discard, add = edges.discard, edges.add
+    p1, q1, p2, q2, p3, q3, p4, q4 = moves.T.tolist()
+    for drop_a, drop_b, link_a, link_b in zip(zip(p1, q1), zip(p2, q2), zip(p3, q3), zip(p4, q4)):
+        discard(drop_a)
+        discard(drop_b)
+        add(link_a)
+        add(link_b)
+    first = next((q if p == 0 else p for p, q in edges if p == 0 or q == 0), -1)
+    loop = stc_walk(cells_rc, moves, first)
+    if len(loop) != 4 * m:
         raise ValueError("tree edges do not form a spanning tree of the cells")
-    corner_offsets = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], dtype=np.int64)
-    return 2 * cells_rc[ids // 4] + corner_offsets[ids % 4]
+    return loop
 
 
 def rotate_to_nearest(loop_rc: np.ndarray, subcell_size_m: tuple[float, float],
                       start_xy: tuple[float, float]) -> np.ndarray:
     """Rotate a closed sub-cell loop so it begins at the sub-cell whose centre is nearest to
     ``start_xy``. ``subcell_size_m`` is (width along x, height along y). O(len(loop))."""
-    centres = subcell_centres_xy(loop_rc, subcell_size_m)
-    first = int(np.argmin(np.hypot(centres[:, 0] - start_xy[0], centres[:, 1] - start_xy[1])))
+    from simulation.kernels.darp import nearest_subcell  # numba: loaded only when planning
+    loop_rc = np.asarray(loop_rc)
+    first = nearest_subcell(loop_rc, float(subcell_size_m[0]), float(subcell_size_m[1]),
+                            float(start_xy[0]), float(start_xy[1]))
     return np.roll(loop_rc, -first, axis=0)
 
 
@@ -150,13 +128,11 @@ def compress_collinear(path_rc: np.ndarray) -> np.ndarray:
     >>> compress_collinear(np.array([[0, 0], [0, 1], [0, 2], [1, 2]])).tolist()
     [[0, 0], [0, 2], [1, 2]]
     """
+    from simulation.kernels.darp import turn_mask  # numba: loaded only when planning
     path_rc = np.asarray(path_rc)
     if len(path_rc) < 3:
         return path_rc.copy()
-    steps = np.diff(path_rc, axis=0)
-    turns = np.any(steps[1:] != steps[:-1], axis=1)
-    keep = np.concatenate([[True], turns, [True]])
-    return path_rc[keep]
+    return path_rc[turn_mask(path_rc)]
 
 
 def stc_path(cells_rc: np.ndarray, subcell_size_m: tuple[float, float], start_xy: tuple[float, float],
