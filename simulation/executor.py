@@ -102,7 +102,8 @@ def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolera
     every skipped point stays within the tolerance. Turns of 90 degrees or more (a lane end, a
     path doubling back on itself) are always kept, so revisits and cusps survive, which plain
     Douglas-Peucker would drop when the return leg lies on the outgoing one. The start and the last
-    waypoint stay. O(k m) for k waypoints and runs of m merged points.
+    waypoint stay. O(k m) for k waypoints and runs of m merged points, compiled
+    (simulation.kernels.executor), with :func:`_within_sleeve` judging the windows too close to call.
 
     >>> merge_collinear((0.0, 0.0), np.array([[5.0, 0.01], [10.0, 0.0], [10.0, 10.0]]), 0.1).tolist()
     [[10.0, 0.0], [10.0, 10.0]]
@@ -115,14 +116,14 @@ def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolera
     step = np.diff(points, axis=0)
     sharp = np.zeros(len(points), dtype=bool)
     sharp[1:-1] = np.einsum("ij,ij->i", step[:-1], step[1:]) <= 0.0  # turns of >= 90 degrees
-    kept, anchor, n = [], 0, len(points)
-    while anchor < n - 1:
-        end = anchor + 1
-        while end + 1 < n and not sharp[end] and _within_sleeve(points[anchor:end + 2], tolerance_m):
-            end += 1
-        kept.append(end)
-        anchor = end
-    return points[kept]
+    from simulation.kernels.executor import merge_collinear as kernel
+    kept = np.empty(len(points), dtype=np.int64)
+    n_kept, anchor, end, verdict = 0, 0, -1, -1
+    while True:  # the kernel asks for _within_sleeve's verdict on the windows it cannot call itself
+        n_kept, anchor, end, done = kernel(points, sharp, float(tolerance_m), kept, n_kept, anchor, end, verdict)
+        if done:
+            return points[kept[:n_kept]]
+        verdict = int(_within_sleeve(points[anchor:end + 2], tolerance_m))
 
 
 def _within_sleeve(points: np.ndarray, tolerance_m: float) -> bool:

@@ -164,23 +164,7 @@ def insert_samples(path: PathSamples, interval_index: np.ndarray, offset_m: np.n
     offset_m = np.asarray(offset_m, dtype=float)
     if len(interval_index) == 0:
         return path
-    at = interval_index + 1
-    start = np.column_stack([path.x_m[interval_index], path.y_m[interval_index],
-                             path.heading_rad[interval_index]])
-    curvature = path.curvature_per_m[interval_index]
-    new = advance(start, curvature, path.gear[interval_index] * offset_m)
-    # Offsets within the owning interval, measured locally (not from cumulative arc length,
-    # which would lose short intervals far along the path to round-off).
-    local_m = np.insert(np.zeros(len(path.x_m)), at, offset_m)
-    owner = np.insert(np.arange(len(path.x_m)), at, interval_index)[:-1]
-    next_is_new = np.insert(np.zeros(len(path.x_m), dtype=bool), at, True)[1:]
-    end_m = np.where(next_is_new, local_m[1:], path.interval_m[owner])
-    return PathSamples(
-        x_m=np.insert(path.x_m, at, new[:, 0]), y_m=np.insert(path.y_m, at, new[:, 1]),
-        heading_rad=np.insert(path.heading_rad, at, new[:, 2]),
-        kappa_abs_per_m=np.insert(path.kappa_abs_per_m, at, np.abs(curvature)),
-        interval_m=end_m - local_m[:-1],
-        curvature_per_m=np.insert(path.curvature_per_m, at, curvature),
-        gear=np.insert(path.gear, at, path.gear[interval_index]),
-        stop=np.insert(path.stop, at, False),
-    )
+    from simulation.kernels.reeds_shepp import insert_samples as kernel
+    arrays = kernel(path.x_m, path.y_m, path.heading_rad, path.kappa_abs_per_m, path.interval_m, path.curvature_per_m,
+                    path.gear, path.stop, np.ascontiguousarray(interval_index), np.ascontiguousarray(offset_m))
+    return PathSamples(*arrays)

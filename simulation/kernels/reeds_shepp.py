@@ -290,3 +290,37 @@ def sample_chain(poses, radius_m, ds_m):
     x_out[at], y_out[at], h_out[at] = _advance(seg_x[last], seg_y[last], seg_h[last], seg_curv[last], seg_len[last])
     kappa[at] = abs(seg_curv[last])
     return x_out, y_out, h_out, kappa, interval, curv_out, gear, stop, 0
+
+
+@njit(**JIT)
+def insert_samples(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvature_per_m, gear, stop,
+                   interval_index, offset_m):
+    """The sample arrays with extra samples at ``offset_m`` into the intervals ``interval_index``
+    (sorted along the path), as reeds_shepp.insert_samples documents; the new intervals are the
+    differences of the local offsets, as the reference computed them."""
+    n, m = x_m.shape[0], interval_index.shape[0]
+    total = n + m
+    x_out, y_out, h_out, kappa_out = np.empty(total), np.empty(total), np.empty(total), np.empty(total)
+    interval_out, curv_out = np.empty(total - 1), np.empty(total - 1)
+    gear_out = np.empty(total - 1, np.int8)
+    stop_out = np.zeros(total, np.bool_)
+    j = 0
+    at = 0
+    for i in range(n):
+        x_out[at], y_out[at], h_out[at] = x_m[i], y_m[i], heading_rad[i]
+        kappa_out[at] = kappa_abs_per_m[i]
+        stop_out[at] = stop[i]
+        if i == n - 1:
+            break
+        curv, g = curvature_per_m[i], gear[i]
+        local_m = 0.0
+        while j < m and interval_index[j] == i:
+            interval_out[at], curv_out[at], gear_out[at] = offset_m[j] - local_m, curv, g
+            at += 1
+            x_out[at], y_out[at], h_out[at] = _advance(x_m[i], y_m[i], heading_rad[i], curv, g * offset_m[j])
+            kappa_out[at] = abs(curv)
+            local_m = offset_m[j]
+            j += 1
+        interval_out[at], curv_out[at], gear_out[at] = interval_m[i] - local_m, curv, g
+        at += 1
+    return x_out, y_out, h_out, kappa_out, interval_out, curv_out, gear_out, stop_out
