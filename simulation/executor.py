@@ -55,15 +55,14 @@ import numpy as np
 from simulation.avoidance import first_blocked_sample, route_waypoints
 from simulation.geometry import blocked_area
 from simulation.model import MapSpec, RobotSpec, Trajectory
-from simulation.reeds_shepp import insert_samples, sample_chain
-from simulation.speed_profile import BACKENDS, interior_kinks, interval_times_s, max_speed_sq_profile, speed_limit_sq
+from simulation.reeds_shepp import sample_chain
+from simulation.speed_profile import BACKENDS, max_speed_sq_profile, speed_limit_sq
 
 HEADING_RULES = ("bisector", "towards_next")
 MERGE_TOLERANCE_FRACTION = 0.02  # of the sensing radius: the default waypoint-merge tolerance
 CLEARANCE_TURNS = 2.0  # initial detour clearance around blocked areas, in turning radii (+ 1 m)
 CLEARANCE_RETRIES = 3  # clearance doublings before a run that still enters a blocked area fails
 _SAME_POINT_M = 1e-9
-_J_PER_WH = 3600.0
 
 
 def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
@@ -192,28 +191,18 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
         return Trajectory(one(0.0), one(x), one(y), one(poses[0, 2]), one(0.0), one(0.0), one(0.0))
 
     path = sample_chain(poses, robot.r_turn_m, ds_m)
-    limits = (robot.v_max_mps, robot.a_lat_max_mps2, robot.turn_rate_max_radps)
-    b_max = speed_limit_sq(path.kappa_abs_per_m, *limits)
-    b_max[path.stop] = 0.0
-    b = max_speed_sq_profile(path.interval_m, b_max, robot.a_lon_max_mps2, backend)
-    b_cap = speed_limit_sq(np.abs(path.curvature_per_m), *limits)
-    index, offset_m, b_kink = interior_kinks(path.interval_m, b, b_cap, robot.a_lon_max_mps2)
-    path = insert_samples(path, index, offset_m)
-    speed = np.sqrt(np.insert(b, index + 1, b_kink))
-    dt = interval_times_s(path.interval_m, speed)
-
-    v0, v1 = speed[:-1], speed[1:]
-    power_base_w = robot.p_idle_w + robot.p_req_w
-    energy_j = (power_base_w * dt + robot.c_vel_ws2_per_m2 * dt * (v0 * v0 + v0 * v1 + v1 * v1) / 3.0
-                + robot.c_acc_ws2_per_m * np.abs(v1 - v0))
-    signed = speed * np.append(path.gear, path.gear[-1])
-    return Trajectory(
-        t_s=np.concatenate([[0.0], np.cumsum(dt)]),
-        x_m=path.x_m, y_m=path.y_m, heading_rad=path.heading_rad,
-        v_mps=signed,
-        a_mps2=np.append(np.diff(signed) / dt, 0.0),
-        energy_wh=np.concatenate([[0.0], np.cumsum(energy_j)]) / _J_PER_WH,
-    )
+    from simulation.kernels.executor import max_speed_sq, timed_trajectory
+    limits = (float(robot.v_max_mps ** 2), float(robot.a_lat_max_mps2), float(robot.turn_rate_max_radps))
+    if backend == "forward_backward":
+        b = max_speed_sq(path.kappa_abs_per_m, path.interval_m, path.stop, *limits, float(robot.a_lon_max_mps2))
+    else:
+        b_max = speed_limit_sq(path.kappa_abs_per_m, robot.v_max_mps, *limits[1:])
+        b_max[path.stop] = 0.0
+        b = max_speed_sq_profile(path.interval_m, b_max, robot.a_lon_max_mps2, backend)
+    return Trajectory(*timed_trajectory(
+        path.x_m, path.y_m, path.heading_rad, path.kappa_abs_per_m, path.interval_m, path.curvature_per_m, path.gear,
+        path.stop, np.ascontiguousarray(b, dtype=float), *limits, float(robot.a_lon_max_mps2),
+        float(robot.p_idle_w + robot.p_req_w), float(robot.c_vel_ws2_per_m2), float(robot.c_acc_ws2_per_m)))
 
 
 def _execute_avoiding(robot: RobotSpec, start_xy, waypoints: np.ndarray, world: MapSpec, **options) -> Trajectory:

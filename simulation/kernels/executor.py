@@ -15,8 +15,10 @@ import numpy as np
 from numba import njit
 
 from simulation.kernels import JIT
+from simulation.kernels.reeds_shepp import insert_samples
 
 _EPS = float(np.finfo(np.float64).eps)
+_J_PER_WH = 3600.0
 INSIDE, OUTSIDE, UNSURE = 1, 0, -1
 
 
@@ -78,3 +80,115 @@ def merge_collinear(points, sharp, tolerance_m, kept, n_kept, anchor, end, verdi
         anchor = end
         end = -1
     return n_kept, anchor, end, True
+
+
+@njit(**JIT)
+def _limit_sq(kappa_abs_per_m, v_max_sq, a_lat_max_mps2, turn_rate_max_radps):
+    """speed_profile.speed_limit_sq of one curvature, operation for operation."""
+    inverse = 1.0 / max(kappa_abs_per_m, 1e-300) if kappa_abs_per_m > 0.0 else np.inf
+    lateral = a_lat_max_mps2 * inverse
+    turn = turn_rate_max_radps * inverse
+    turn = turn * turn
+    inner = lateral if lateral < turn else turn
+    return v_max_sq if v_max_sq < inner else inner
+
+
+@njit(**JIT)
+def max_speed_sq(kappa_abs_per_m, interval_m, stop, v_max_sq, a_lat_max_mps2, turn_rate_max_radps, a_lon_max_mps2):
+    """The executor's default speed profile: b = v^2 at the samples from the curvature limits
+    (0 at stops), by speed_profile.forward_backward's passes (its running sums and minima in the
+    same order, np.clip's comparisons)."""
+    n = kappa_abs_per_m.shape[0]
+    b_max = np.empty(n)
+    for i in range(n):
+        b_max[i] = 0.0 if stop[i] else _limit_sq(kappa_abs_per_m[i], v_max_sq, a_lat_max_mps2, turn_rate_max_radps)
+    two_a = 2.0 * a_lon_max_mps2
+    forward_sum = np.empty(n)
+    forward_sum[0] = 0.0
+    for i in range(n - 1):
+        reach = two_a * interval_m[i]
+        forward_sum[i + 1] = reach if i == 0 else forward_sum[i] + reach
+    forward = np.empty(n)
+    running = np.inf
+    for i in range(n):
+        slack = b_max[i] - forward_sum[i]
+        running = slack if i == 0 or slack < running else running
+        forward[i] = forward_sum[i] + running
+    b = np.empty(n)
+    total = forward_sum[n - 1]
+    for i in range(n - 1, -1, -1):
+        backward_sum = total - forward_sum[i]
+        slack = b_max[i] - backward_sum
+        running = slack if i == n - 1 or slack < running else running
+        value = backward_sum + running
+        value = forward[i] if forward[i] < value else value
+        value = value if value > 0.0 else 0.0
+        b[i] = value if value < b_max[i] else b_max[i]
+    return b
+
+
+@njit(**JIT)
+def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvature_per_m, gear, stop, b,
+                     v_max_sq, a_lat_max_mps2, turn_rate_max_radps, a_lon_max_mps2, power_base_w, c_vel, c_acc):
+    """The executor's trajectory from the samples and the speed profile b = v^2 at them: the
+    acceleration switches inside intervals inserted as samples (speed_profile.interior_kinks, in
+    path order), then times, signed speeds, accelerations and energy, with the expressions and
+    running sums of executor.execute. Returns (t_s, x_m, y_m, heading_rad, v_mps, a_mps2, energy_wh)."""
+    n_int = interval_m.shape[0]
+    two_a = 2.0 * a_lon_max_mps2
+    kink_index = np.empty(2 * n_int, np.int64)
+    kink_offset = np.empty(2 * n_int)
+    kink_b = np.empty(2 * n_int)
+    m = 0
+    for i in range(n_int):
+        length = interval_m[i]
+        b_cap = _limit_sq(abs(curvature_per_m[i]), v_max_sq, a_lat_max_mps2, turn_rate_max_radps)
+        rise = 0.5 * (b[i] + b[i + 1] + two_a * length)
+        peak = b_cap if b_cap < rise else rise
+        x_up = (peak - b[i]) / two_a
+        x_down = length - (peak - b[i + 1]) / two_a
+        margin = 1e-6 * length
+        margin = margin if margin > 1e-9 else 1e-9
+        up = (x_up > margin) and (x_up < length - margin)
+        down = (x_down > margin) and (x_down < length - margin) and ((not up) or (x_down > x_up + margin))
+        if up:  # an up-switch precedes a down-switch in the same interval (x_down > x_up + margin)
+            kink_index[m], kink_offset[m], kink_b[m] = i, x_up, peak
+            m += 1
+        if down:
+            kink_index[m], kink_offset[m], kink_b[m] = i, x_down, peak
+            m += 1
+    if m > 0:
+        x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvature_per_m, gear, stop = insert_samples(
+            x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvature_per_m, gear, stop,
+            kink_index[:m], kink_offset[:m])
+    n = x_m.shape[0]
+    speed = np.empty(n)
+    k = 0
+    at = 0
+    for i in range(b.shape[0]):
+        speed[at] = np.sqrt(b[i])
+        at += 1
+        while k < m and kink_index[k] == i:
+            speed[at] = np.sqrt(kink_b[k])
+            at += 1
+            k += 1
+    t_s, v_mps, a_mps2, energy_wh = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    t_s[0] = 0.0
+    energy_wh[0] = 0.0
+    v_mps[0] = speed[0] * gear[0]
+    a_mps2[n - 1] = 0.0
+    time_s, energy_j = 0.0, 0.0
+    for i in range(n - 1):
+        v0, v1 = speed[i], speed[i + 1]
+        dt = 2.0 * interval_m[i] / (v0 + v1)
+        step_j = (power_base_w * dt + c_vel * dt * (v0 * v0 + v0 * v1 + v1 * v1) / 3.0
+                  + c_acc * abs(v1 - v0))
+        time_s = dt if i == 0 else time_s + dt
+        energy_j = step_j if i == 0 else energy_j + step_j
+        t_s[i + 1] = time_s
+        energy_wh[i + 1] = energy_j
+        v_mps[i + 1] = v1 * gear[min(i + 1, n - 2)]
+        a_mps2[i] = (v_mps[i + 1] - v_mps[i]) / dt
+    for i in range(n):
+        energy_wh[i] = energy_wh[i] / _J_PER_WH
+    return t_s, x_m, y_m, heading_rad, v_mps, a_mps2, energy_wh
