@@ -133,35 +133,6 @@ def max_speed_sq_profile(interval_m: np.ndarray, b_max: np.ndarray, a_lon_max_mp
     raise ValueError(f"unknown speed-profile backend {backend!r}; known: {', '.join(BACKENDS)}")
 
 
-def interior_kinks(interval_m: np.ndarray, b: np.ndarray, b_cap: np.ndarray,
-                   a_lon_max_mps2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where the exact continuous profile changes acceleration strictly inside an interval.
-
-    Given the optimal values at the samples, the fastest motion over interval i (length ds_i,
-    interior limit ``b_cap`` (n-1,), the segment's own limit) is
-    b(x) = min(b_cap_i, b_i + 2 a x, b_{i+1} + 2 a (ds_i - x)): accelerate, cruise, decelerate.
-    The sampled solution alone interpolates b linearly between samples, which is feasible but
-    slower wherever a switch falls between samples (~0.01 % on a straight line at ds = 1 m).
-    Inserting these kinks as samples makes the trajectory the exact optimum of the continuous
-    problem on the sampled geometry. Returns (interval index, offset_m, b there), in path order.
-    The forward-backward sample values are exact for the continuous problem too, because the
-    limit at each join is the stricter of its two segments.
-    """
-    b0, b1 = b[:-1], b[1:]
-    two_a = 2.0 * a_lon_max_mps2
-    peak = np.minimum(b_cap, 0.5 * (b0 + b1 + two_a * interval_m))
-    x_up = (peak - b0) / two_a
-    x_down = interval_m - (peak - b1) / two_a
-    margin = np.maximum(1e-6 * interval_m, 1e-9)  # skip kinks that would leave near-empty intervals
-    up = (x_up > margin) & (x_up < interval_m - margin)
-    down = (x_down > margin) & (x_down < interval_m - margin) & (~up | (x_down > x_up + margin))
-    index = np.concatenate([np.flatnonzero(up), np.flatnonzero(down)])
-    offset = np.concatenate([x_up[up], x_down[down]])
-    value = np.concatenate([peak[up], peak[down]])
-    order = np.lexsort((offset, index))
-    return index[order], offset[order], value[order]
-
-
 def interval_times_s(interval_m: np.ndarray, speed_mps: np.ndarray) -> np.ndarray:
     """Duration of each interval at constant acceleration: 2 ds / (v_i + v_{i+1})."""
     return 2.0 * interval_m / (speed_mps[:-1] + speed_mps[1:])

@@ -1,4 +1,5 @@
-"""The executor's waypoint merge (greedy sleeve of executor.merge_collinear), compiled.
+"""The executor's loops, compiled: the waypoint merge (greedy sleeve of executor.merge_collinear),
+the default speed profile, and the timing and energy of the trajectory.
 
 The sleeve test of the array program projects points with ``@``, which numpy hands to BLAS; how
 BLAS rounds (fused multiply-add or not) depends on the CPU. So this kernel does not try to
@@ -8,6 +9,10 @@ any rounding of the same formula could make (a few hundred ulps of the coordinat
 what fused or unfused evaluation changes). Otherwise it stops and asks the caller for the array
 program's verdict on that window, so the kept waypoints are the ones the array program keeps on
 every CPU.
+
+The speed-profile kernels spell numpy's minimum, maximum and clip as the comparisons numpy's
+loops make (``a < b ? a : b``), not as Python's ``min``/``max``, which differ from them on signed
+zeros and NaN.
 """
 from __future__ import annotations
 
@@ -89,8 +94,8 @@ def _limit_sq(kappa_abs_per_m, v_max_sq, a_lat_max_mps2, turn_rate_max_radps):
     lateral = a_lat_max_mps2 * inverse
     turn = turn_rate_max_radps * inverse
     turn = turn * turn
-    inner = lateral if lateral < turn else turn
-    return v_max_sq if v_max_sq < inner else inner
+    inner = lateral if lateral < turn else turn  # noqa: FURB136 (numpy's comparison, see module docstring)
+    return v_max_sq if v_max_sq < inner else inner  # noqa: FURB136 (numpy's comparison, see module docstring)
 
 
 @njit(**JIT)
@@ -121,19 +126,28 @@ def max_speed_sq(kappa_abs_per_m, interval_m, stop, v_max_sq, a_lat_max_mps2, tu
         slack = b_max[i] - backward_sum
         running = slack if i == n - 1 or slack < running else running
         value = backward_sum + running
-        value = forward[i] if forward[i] < value else value
-        value = value if value > 0.0 else 0.0
-        b[i] = value if value < b_max[i] else b_max[i]
+        value = forward[i] if forward[i] < value else value  # noqa: FURB136 (numpy's comparison, see module docstring)
+        value = value if value > 0.0 else 0.0  # noqa: FURB136 (numpy's comparison, see module docstring)
+        b[i] = value if value < b_max[i] else b_max[i]  # noqa: FURB136 (numpy's comparison, see module docstring)
     return b
 
 
 @njit(**JIT)
 def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvature_per_m, gear, stop, b,
                      v_max_sq, a_lat_max_mps2, turn_rate_max_radps, a_lon_max_mps2, power_base_w, c_vel, c_acc):
-    """The executor's trajectory from the samples and the speed profile b = v^2 at them: the
-    acceleration switches inside intervals inserted as samples (speed_profile.interior_kinks, in
-    path order), then times, signed speeds, accelerations and energy, with the expressions and
-    running sums of executor.execute. Returns (t_s, x_m, y_m, heading_rad, v_mps, a_mps2, energy_wh)."""
+    """The executor's trajectory from the samples and the optimal b = v^2 at them.
+
+    Over interval i (length ds_i, the segment's own limit b_cap_i) the fastest motion is
+    b(x) = min(b_cap_i, b_i + 2 a x, b_{i+1} + 2 a (ds_i - x)): accelerate, cruise, decelerate.
+    Interpolating b linearly between samples would be feasible but slower wherever a switch falls
+    inside an interval (~0.01 % on a straight line at ds = 1 m), so the switches are inserted as
+    samples (skipping those within max(1e-6 ds_i, 1e-9 m) of an interval end), which makes the
+    trajectory the exact optimum of the continuous problem on the sampled geometry (the
+    forward-backward values at the samples are exact for it too, the limit at each join being the
+    stricter of its two segments). Then times dt = 2 ds / (v_i + v_{i+1}), signed speeds,
+    accelerations and the energy integral, with the expressions and running sums of the numpy
+    pipeline (tests/test_executor_kernel.py). Returns (t_s, x_m, y_m, heading_rad, v_mps, a_mps2,
+    energy_wh)."""
     n_int = interval_m.shape[0]
     two_a = 2.0 * a_lon_max_mps2
     kink_index = np.empty(2 * n_int, np.int64)
@@ -144,11 +158,11 @@ def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvatu
         length = interval_m[i]
         b_cap = _limit_sq(abs(curvature_per_m[i]), v_max_sq, a_lat_max_mps2, turn_rate_max_radps)
         rise = 0.5 * (b[i] + b[i + 1] + two_a * length)
-        peak = b_cap if b_cap < rise else rise
+        peak = b_cap if b_cap < rise else rise  # noqa: FURB136 (numpy's comparison, see module docstring)
         x_up = (peak - b[i]) / two_a
         x_down = length - (peak - b[i + 1]) / two_a
         margin = 1e-6 * length
-        margin = margin if margin > 1e-9 else 1e-9
+        margin = margin if margin > 1e-9 else 1e-9  # noqa: FURB136 (numpy's comparison, see module docstring)
         up = (x_up > margin) and (x_up < length - margin)
         down = (x_down > margin) and (x_down < length - margin) and ((not up) or (x_down > x_up + margin))
         if up:  # an up-switch precedes a down-switch in the same interval (x_down > x_up + margin)
