@@ -53,93 +53,124 @@ def mod2pi(angle):
 
 @njit(**JIT)
 def _tau_omega(u, v, xi, eta, phi):
+    """Auxiliary angles of the C C|C C words (Reeds-Shepp 8.7, 8.8)."""
     delta = mod2pi(u - v)
-    a = math.sin(u) - math.sin(delta)
-    b = math.cos(u) - math.cos(delta) - 1.0
+    sin_u, cos_u, cos_delta = math.sin(u), math.cos(u), math.cos(delta)
+    a = sin_u - math.sin(delta)
+    b = cos_u - cos_delta - 1.0
     t1 = math.atan2(eta * a - xi * b, xi * a + eta * b)
-    t2 = 2.0 * (math.cos(delta) - math.cos(v) - math.cos(u)) + 3.0
+    t2 = 2.0 * (cos_delta - math.cos(v) - cos_u) + 3.0
     tau = mod2pi(t1 + _PI) if t2 < 0.0 else mod2pi(t1)
     omega = mod2pi(tau - u + v - phi)
     return tau, omega
 
 
 @njit(**JIT)
-def _base_word(base, x, y, phi, out):
-    """Signed slot lengths of base word ``base`` (units of r) into ``out`` (5,); whether it is valid."""
+def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
+    """Signed slot lengths of base word ``base`` (units of r) into ``out`` (5,) and whether it is
+    valid, for the goal (x, y, phi) given by its two circle-centre offsets: A = (x - sin phi,
+    y - 1 + cos phi) with its polar form (rho_a, theta_a), and B = (x + sin phi, y - 1 - cos phi)
+    with its length rho_b (NaN where no word of this reading needs it). A word whose validity
+    fails on its first condition returns early, leaving ``out`` unset (it cannot be chosen)."""
     tol = _SIGN_TOL
     out[3] = 0.0
     out[4] = 0.0
     if base == 0:  # 8.1 L+ S+ L+
-        gx, gy = x - math.sin(phi), y - 1.0 + math.cos(phi)
-        u, t = math.hypot(gx, gy), math.atan2(gy, gx)
+        u, t = rho_a, theta_a
         v = mod2pi(phi - t)
         out[0], out[1], out[2] = t, u, v
         return (t >= -tol) and (v >= -tol)
     if base == 1:  # 8.2 L+ S+ R+
-        gx, gy = x + math.sin(phi), y - 1.0 - math.cos(phi)
-        rho, t1 = math.hypot(gx, gy), math.atan2(gy, gx)
-        rho_sq = rho * rho
+        rho_sq = rho_b * rho_b
+        if not rho_sq >= 4.0:
+            return False
         u = math.sqrt(max(rho_sq - 4.0, 0.0))
-        t = mod2pi(t1 + math.atan2(2.0, u))
+        t = mod2pi(math.atan2(by, bx) + math.atan2(2.0, u))
         v = mod2pi(t - phi)
         out[0], out[1], out[2] = t, u, v
-        return (rho_sq >= 4.0) and (t >= -tol) and (v >= -tol)
+        return (t >= -tol) and (v >= -tol)
     if base == 2:  # 8.3 L+ R- L
-        gx, gy = x - math.sin(phi), y - 1.0 + math.cos(phi)
-        rho, theta = math.hypot(gx, gy), math.atan2(gy, gx)
-        u = -2.0 * math.asin(min(rho / 4.0, 1.0))
-        t = mod2pi(theta + 0.5 * u + _PI)
+        if not rho_a <= 4.0:
+            return False
+        u = -2.0 * math.asin(min(rho_a / 4.0, 1.0))
+        t = mod2pi(theta_a + 0.5 * u + _PI)
         v = mod2pi(phi - t + u)
         out[0], out[1], out[2] = t, u, v
-        return (rho <= 4.0) and (t >= -tol) and (u <= tol)
+        return (t >= -tol) and (u <= tol)
     if base == 3:  # 8.7 L+ R+ L- R-
-        xi, eta = x + math.sin(phi), y - 1.0 - math.cos(phi)
-        rho = 0.25 * (2.0 + math.hypot(xi, eta))
+        rho = 0.25 * (2.0 + rho_b)
+        if not rho <= 1.0:
+            return False
         u = math.acos(min(rho, 1.0))
-        t, v = _tau_omega(u, -u, xi, eta, phi)
+        t, v = _tau_omega(u, -u, bx, by, phi)
         out[0], out[1], out[2], out[3] = t, u, -u, v
-        return (rho <= 1.0) and (t >= -tol) and (v <= tol)
+        return (t >= -tol) and (v <= tol)
     if base == 4:  # 8.8 L+ R- L- R+
-        xi, eta = x + math.sin(phi), y - 1.0 - math.cos(phi)
-        rho = (20.0 - xi * xi - eta * eta) / 16.0
+        rho = (20.0 - bx * bx - by * by) / 16.0
+        if not ((rho >= 0.0) and (rho <= 1.0)):
+            return False
         u = -math.acos(min(max(rho, -1.0), 1.0))
-        t, v = _tau_omega(u, u, xi, eta, phi)
+        t, v = _tau_omega(u, u, bx, by, phi)
         out[0], out[1], out[2], out[3] = t, u, u, v
-        return (rho >= 0.0) and (rho <= 1.0) and (u >= -_HALF_PI) and (t >= -tol) and (v >= -tol)
+        return (u >= -_HALF_PI) and (t >= -tol) and (v >= -tol)
     if base == 5:  # 8.9 L+ R-(pi/2) S- L-
-        gx, gy = x - math.sin(phi), y - 1.0 + math.cos(phi)
-        rho, theta = math.hypot(gx, gy), math.atan2(gy, gx)
-        r = math.sqrt(max(rho * rho - 4.0, 0.0))
+        if not rho_a >= 2.0:
+            return False
+        r = math.sqrt(max(rho_a * rho_a - 4.0, 0.0))
         u = 2.0 - r
-        t = mod2pi(theta + math.atan2(r, -2.0))
+        t = mod2pi(theta_a + math.atan2(r, -2.0))
         v = mod2pi(phi - _HALF_PI - t)
         out[0], out[1], out[2], out[3] = t, -_HALF_PI, u, v
-        return (rho >= 2.0) and (t >= -tol) and (u <= tol) and (v <= tol)
+        return (t >= -tol) and (u <= tol) and (v <= tol)
     if base == 6:  # 8.10 L+ R-(pi/2) S- R-
-        gx, gy = -(y - 1.0 - math.cos(phi)), x + math.sin(phi)
-        rho, theta = math.hypot(gx, gy), math.atan2(gy, gx)
-        t = theta
+        gx, gy = -by, bx
+        rho = math.hypot(gx, gy)
+        if not rho >= 2.0:
+            return False
+        t = math.atan2(gy, gx)
         u = 2.0 - rho
         v = mod2pi(t + _HALF_PI - phi)
         out[0], out[1], out[2], out[3] = t, -_HALF_PI, u, v
-        return (rho >= 2.0) and (t >= -tol) and (u <= tol) and (v <= tol)
+        return (t >= -tol) and (u <= tol) and (v <= tol)
     # 8.11 L+ R-(pi/2) S- L-(pi/2) R+
-    xi, eta = x + math.sin(phi), y - 1.0 - math.cos(phi)
-    rho = math.hypot(xi, eta)
-    u = 4.0 - math.sqrt(max(rho * rho - 4.0, 0.0))
-    t = mod2pi(math.atan2((4.0 - u) * xi - 2.0 * eta, -2.0 * xi + (u - 4.0) * eta))
+    if not rho_b >= 2.0:
+        return False
+    u = 4.0 - math.sqrt(max(rho_b * rho_b - 4.0, 0.0))
+    t = mod2pi(math.atan2((4.0 - u) * bx - 2.0 * by, -2.0 * bx + (u - 4.0) * by))
     v = mod2pi(t - phi)
     out[0], out[1], out[2], out[3], out[4] = t, -_HALF_PI, u, -_HALF_PI, v
-    return (rho >= 2.0) and (u <= tol) and (t >= -tol) and (v >= -tol)
+    return (u <= tol) and (t >= -tol) and (v >= -tol)
 
 
 @njit(**JIT)
 def _shortest_word(x, y, phi, steer_out, length_out):
     """Shortest of the 44 candidate words for the relative goal (x, y, phi) (units of r) into the
-    (5,) rows ``steer_out`` / ``length_out``; False when no word is valid."""
-    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
+    (5,) rows ``steer_out`` / ``length_out``; False when no word is valid.
+
+    The goal of each of the 8 symmetry transforms (reading, timeflip, reflect) and its circle-centre
+    offsets are computed once and shared by the words (the reference recomputed them per word
+    from the same inputs, so the values are the same)."""
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    sin_neg, cos_neg = math.sin(-phi), math.cos(-phi)
     x_back = x * cos_phi + y * sin_phi
     y_back = x * sin_phi - y * cos_phi
+    # per transform k = 4 reading + 2 timeflip + reflect
+    t_phi, t_ax, t_ay, t_rho_a, t_theta_a = np.empty(8), np.empty(8), np.empty(8), np.empty(8), np.empty(8)
+    t_bx, t_by, t_rho_b = np.empty(8), np.empty(8), np.empty(8)
+    for k in range(8):
+        gx, gy = (x_back, y_back) if k >= 4 else (x, y)
+        timeflip, reflect = (k >> 1) & 1 == 1, k & 1 == 1
+        sx = -gx if timeflip else gx
+        sy = -gy if reflect else gy
+        same = timeflip == reflect
+        sphi = phi if same else -phi
+        s, c = (sin_phi, cos_phi) if same else (sin_neg, cos_neg)
+        ax, ay = sx - s, sy - 1.0 + c
+        t_phi[k], t_ax[k], t_ay[k] = sphi, ax, ay
+        t_rho_a[k], t_theta_a[k] = math.hypot(ax, ay), math.atan2(ay, ax)
+        bx, by = sx + s, sy - 1.0 - c
+        t_bx[k], t_by[k] = bx, by
+        t_rho_b[k] = math.hypot(bx, by) if k < 4 else np.nan  # words read backwards never use it
     raw = np.empty(MAX_SEGMENTS)
     slot = np.empty(MAX_SEGMENTS)
     best = np.inf
@@ -148,30 +179,29 @@ def _shortest_word(x, y, phi, steer_out, length_out):
         n_seg = _BASE_SEGMENTS[base]
         for reading in range(2 if _BASE_BACKWARDS[base] else 1):
             backwards = reading == 1
-            gx, gy = (x_back, y_back) if backwards else (x, y)
             for timeflip in (False, True):
                 for reflect in (False, True):
-                    sx = -gx if timeflip else gx
-                    sy = -gy if reflect else gy
-                    sphi = phi if timeflip == reflect else -phi
-                    valid = _base_word(base, sx, sy, sphi, raw)
-                    for k in range(MAX_SEGMENTS):
-                        slot[k] = 0.0
-                    for k in range(n_seg):
-                        value = -raw[k] if timeflip else raw[k]
-                        slot[n_seg - 1 - k if backwards else k] = value
+                    k = 4 * reading + 2 * timeflip + reflect
+                    if not _base_word(base, t_phi[k], t_ax[k], t_ay[k], t_rho_a[k], t_theta_a[k], t_bx[k], t_by[k],
+                                      t_rho_b[k], raw):
+                        continue
+                    for q in range(MAX_SEGMENTS):
+                        slot[q] = 0.0
+                    for q in range(n_seg):
+                        value = -raw[q] if timeflip else raw[q]
+                        slot[n_seg - 1 - q if backwards else q] = value
                     total = 0.0
-                    for k in range(MAX_SEGMENTS):
-                        total += abs(slot[k])
-                    if valid and total < best:
+                    for q in range(MAX_SEGMENTS):
+                        total += abs(slot[q])
+                    if total < best:
                         best = total
                         found = True
-                        for k in range(MAX_SEGMENTS):
-                            length_out[k] = slot[k]
-                            steer_out[k] = 0
-                        for k in range(n_seg):
-                            s = -_BASE_STEER[base, k] if reflect else _BASE_STEER[base, k]
-                            steer_out[n_seg - 1 - k if backwards else k] = s
+                        for q in range(MAX_SEGMENTS):
+                            length_out[q] = slot[q]
+                            steer_out[q] = 0
+                        for q in range(n_seg):
+                            steer = -_BASE_STEER[base, q] if reflect else _BASE_STEER[base, q]
+                            steer_out[n_seg - 1 - q if backwards else q] = steer
     return found
 
 
@@ -274,9 +304,18 @@ def sample_chain(poses, radius_m, ds_m):
         step_m = abs(length) / n_int
         g = 1 if length > 0.0 else -1
         kappa_abs = abs(curv)
+        straight = curv == 0.0 and seg_h[j] != 0.0
+        if straight:  # dtheta is +-0, so mid = heading exactly and sinc = sin(eps) / eps: one cos, sin
+            cos_h, sin_h = math.cos(seg_h[j]), math.sin(seg_h[j])
+            sinc_zero = math.sin(_SINC_EPS) / _SINC_EPS
         for q in range(n_int):
-            x_out[at + q], y_out[at + q], h_out[at + q] = _advance(seg_x[j], seg_y[j], seg_h[j], curv,
-                                                                   (q / n_int) * length)
+            d = (q / n_int) * length
+            if straight:
+                chord = d * sinc_zero
+                x_out[at + q], y_out[at + q], h_out[at + q] = (seg_x[j] + chord * cos_h, seg_y[j] + chord * sin_h,
+                                                               seg_h[j] + curv * d)
+            else:
+                x_out[at + q], y_out[at + q], h_out[at + q] = _advance(seg_x[j], seg_y[j], seg_h[j], curv, d)
             kappa[at + q] = kappa_abs
             interval[at + q] = step_m
             curv_out[at + q] = curv
