@@ -62,7 +62,6 @@ HEADING_RULES = ("bisector", "towards_next")
 MERGE_TOLERANCE_FRACTION = 0.02  # of the sensing radius: the default waypoint-merge tolerance
 CLEARANCE_TURNS = 2.0  # initial detour clearance around blocked areas, in turning radii (+ 1 m)
 CLEARANCE_RETRIES = 3  # clearance doublings before a run that still enters a blocked area fails
-_SAME_POINT_M = 1e-9
 
 
 def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
@@ -74,23 +73,9 @@ def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
     """
     if heading_rule not in HEADING_RULES:
         raise ValueError(f"unknown heading rule {heading_rule!r}; known: {', '.join(HEADING_RULES)}")
-    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), waypoints])
-    step = np.diff(points, axis=0)
-    step_len = np.hypot(step[:, 0], step[:, 1])
-    points = points[np.concatenate([[True], step_len > _SAME_POINT_M])]
-    if len(points) == 1:
-        return np.array([[points[0, 0], points[0, 1], 0.0]])
-    step = np.diff(points, axis=0)
-    direction = step / np.hypot(step[:, 0], step[:, 1])[:, None]
-    incoming = np.vstack([direction[:1], direction])  # the start "arrives" along its first leg
-    outgoing = np.vstack([direction, direction[-1:]])
-    if heading_rule == "towards_next":
-        chosen = outgoing
-    else:
-        chosen = incoming + outgoing
-        reversal = np.hypot(chosen[:, 0], chosen[:, 1]) < 1e-9
-        chosen[reversal] = incoming[reversal]
-    return np.column_stack([points, np.arctan2(chosen[:, 1], chosen[:, 0])])
+    from simulation.kernels.executor import waypoint_poses as kernel
+    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    return kernel(points, heading_rule == "towards_next")
 
 
 def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolerance_m: float) -> np.ndarray:

@@ -141,3 +141,41 @@ def test_trajectory_matches_the_numpy_pipeline():
                 for field in ("t_s", "x_m", "y_m", "heading_rad", "v_mps", "a_mps2", "energy_wh"):
                     a, b = np.asarray(getattr(got, field)), np.asarray(getattr(ref, field))
                     assert a.shape == b.shape and a.tobytes() == np.ascontiguousarray(b).tobytes(), (spec.label, field)
+
+
+def reference_waypoint_poses(start_xy, waypoints: np.ndarray, heading_rule: str = "bisector") -> np.ndarray:
+    """executor.waypoint_poses as an array program, before the kernel."""
+    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), waypoints])
+    step = np.diff(points, axis=0)
+    step_len = np.hypot(step[:, 0], step[:, 1])
+    points = points[np.concatenate([[True], step_len > 1e-9])]
+    if len(points) == 1:
+        return np.array([[points[0, 0], points[0, 1], 0.0]])
+    step = np.diff(points, axis=0)
+    direction = step / np.hypot(step[:, 0], step[:, 1])[:, None]
+    incoming = np.vstack([direction[:1], direction])
+    outgoing = np.vstack([direction, direction[-1:]])
+    if heading_rule == "towards_next":
+        chosen = outgoing
+    else:
+        chosen = incoming + outgoing
+        reversal = np.hypot(chosen[:, 0], chosen[:, 1]) < 1e-9
+        chosen[reversal] = incoming[reversal]
+    return np.column_stack([points, np.arctan2(chosen[:, 1], chosen[:, 0])])
+
+
+@pytest.mark.parametrize("heading_rule", ["bisector", "towards_next"])
+def test_waypoint_poses_match_the_array_program(heading_rule):
+    rng = np.random.default_rng(23)
+    cases = [rng.uniform(-50, 50, (200, 2)), np.repeat(rng.integers(0, 4, (40, 2)).astype(float), 3, axis=0),
+             np.array([[5.0, 0.0], [0.0, 0.0], [5.0, 0.0]]),  # exact reversals, back through the start
+             np.array([[0.0, 0.0], [1e-10, 0.0], [0.0, 1.0]]), np.zeros((3, 2)), np.empty((0, 2)),
+             np.array([[3.0, 4.0]]), lawnmower_points()]
+    for waypoints in cases:
+        got = waypoint_poses((0.0, 0.0), waypoints, heading_rule)
+        ref = reference_waypoint_poses((0.0, 0.0), waypoints, heading_rule)
+        assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
+
+
+def lawnmower_points() -> np.ndarray:
+    return np.array([(x, 2.5 * k) for k in range(6) for x in ((0.0, 40.0) if k % 2 == 0 else (40.0, 0.0))])

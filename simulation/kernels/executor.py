@@ -1,5 +1,5 @@
-"""The executor's loops, compiled: the waypoint merge (greedy sleeve of executor.merge_collinear),
-the default speed profile, and the timing and energy of the trajectory.
+"""The executor's loops, compiled: the waypoint poses, the waypoint merge (greedy sleeve of
+executor.merge_collinear), the default speed profile, and the timing and energy of the trajectory.
 
 The sleeve test of the array program projects points with ``@``, which numpy hands to BLAS; how
 BLAS rounds (fused multiply-add or not) depends on the CPU. So this kernel does not try to
@@ -16,6 +16,8 @@ zeros and NaN.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -24,6 +26,7 @@ from simulation.kernels.reeds_shepp import insert_samples
 
 _EPS = float(np.finfo(np.float64).eps)
 _J_PER_WH = 3600.0
+_SAME_POINT_M = 1e-9
 INSIDE, OUTSIDE, UNSURE = 1, 0, -1
 
 
@@ -206,3 +209,37 @@ def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvatu
     for i in range(n):
         energy_wh[i] = energy_wh[i] / _J_PER_WH
     return t_s, x_m, y_m, heading_rad, v_mps, a_mps2, energy_wh
+
+
+@njit(**JIT)
+def waypoint_poses(points, towards_next):
+    """executor.waypoint_poses on the points (k, 2) (start first), element for element: consecutive
+    points closer than 1e-9 m dropped, then the heading of each (bisector, or towards the next)."""
+    n = points.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    for i in range(1, n):
+        keep[i] = math.hypot(points[i, 0] - points[i - 1, 0], points[i, 1] - points[i - 1, 1]) > _SAME_POINT_M
+    kept = points[keep]
+    k = kept.shape[0]
+    poses = np.empty((k, 3))
+    poses[:, :2] = kept
+    if k == 1:
+        poses[0, 2] = 0.0
+        return poses
+    dx, dy = np.empty(k - 1), np.empty(k - 1)
+    for i in range(k - 1):
+        sx, sy = kept[i + 1, 0] - kept[i, 0], kept[i + 1, 1] - kept[i, 1]
+        length = math.hypot(sx, sy)
+        dx[i], dy[i] = sx / length, sy / length
+    for i in range(k):
+        in_x, in_y = (dx[0], dy[0]) if i == 0 else (dx[i - 1], dy[i - 1])  # the start arrives along its first leg
+        out_x, out_y = (dx[k - 2], dy[k - 2]) if i == k - 1 else (dx[i], dy[i])
+        if towards_next:
+            cx, cy = out_x, out_y
+        else:
+            cx, cy = in_x + out_x, in_y + out_y
+            if math.hypot(cx, cy) < 1e-9:  # exact reversal: keep the incoming direction
+                cx, cy = in_x, in_y
+        poses[i, 2] = math.atan2(cy, cx)
+    return poses
