@@ -14,7 +14,8 @@ the grown obstacles (tested against them shrunk by ``_EPS_M``, so edges along an
 count). Vertex-to-vertex visibility is computed once per (map, kind, clearance); each blocked
 link adds its two ends and runs Dijkstra. An end lying inside the grown obstacle (a waypoint
 closer than the clearance to a zone) is first moved to its nearest point on the grown boundary.
-Complexity: O(V^2) segment tests once, then O(V log V + V) per blocked link.
+Complexity: O(V^2) segment tests once, then O(V^2) per blocked link (a plain Dijkstra; the
+graphs have a dozen nodes).
 """
 from __future__ import annotations
 
@@ -81,18 +82,81 @@ class _Obstacles:
             v.append(dst)
         u, v = np.asarray(u, int), np.asarray(v, int)
         weight = np.hypot(*(points[u] - points[v]).T) + 1e-12  # csgraph drops zero weights
-        graph = csr_matrix((weight, (u, v)), shape=(n + 2, n + 2))
+        chain = _shortest_chain(n + 2, u, v, weight, src, dst)
+        if chain is None:
+            return None
+        interior = [points[k] for k in chain]
+        extra = [a_out] if not np.array_equal(a_out, a) else []
+        extra_end = [b_out] if not np.array_equal(b_out, b) else []
+        return np.array(extra + interior + extra_end).reshape(-1, 2)
+
+
+class _Tie(Exception):
+    """The shortest-path tree is not unique in floating point (equal lengths)."""
+
+
+def _shortest_chain(n_nodes: int, u: np.ndarray, v: np.ndarray, weight: np.ndarray, src: int, dst: int) -> list | None:
+    """Nodes strictly between ``src`` and ``dst`` on the shortest path of the undirected graph with
+    edges (u, v, weight), None if dst is unreachable: the path scipy's Dijkstra returns.
+
+    The graphs here have a dozen nodes, on which scipy's sparse-matrix set-up costs ~0.5 ms and a
+    plain Dijkstra a few microseconds. Both add edge weights to settled distances the same way, so
+    they give the same distances and the same tree whenever that tree is unique: every reached node
+    has exactly one neighbour attaining its distance, and lies strictly farther than it. Otherwise
+    (a tie of lengths, where the answer depends on the order scipy's heap settles nodes) scipy
+    decides.
+    """
+    try:
+        return _plain_dijkstra_chain(n_nodes, u.tolist(), v.tolist(), weight.tolist(), src, dst)
+    except _Tie:
+        graph = csr_matrix((weight, (u, v)), shape=(n_nodes, n_nodes))
         dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
         if not np.isfinite(dist[dst]):
             return None
         chain, k = [], pred[dst]
         while k != src:
-            chain.append(k)
+            chain.append(int(k))
             k = pred[k]
-        interior = [points[k] for k in reversed(chain)]
-        extra = [a_out] if not np.array_equal(a_out, a) else []
-        extra_end = [b_out] if not np.array_equal(b_out, b) else []
-        return np.array(extra + interior + extra_end).reshape(-1, 2)
+        return chain[::-1]
+
+
+def _plain_dijkstra_chain(n_nodes: int, u: list, v: list, weight: list, src: int, dst: int) -> list | None:
+    """_shortest_chain by an O(V^2) Dijkstra; raises _Tie when the tree is not unique."""
+    neighbours = [[] for _ in range(n_nodes)]
+    for a, b, w in zip(u, v, weight):
+        neighbours[a].append((b, w))
+        neighbours[b].append((a, w))
+    inf = float("inf")
+    dist = [inf] * n_nodes
+    dist[src] = 0.0
+    settled = [False] * n_nodes
+    for _ in range(n_nodes):
+        k, best = -1, inf
+        for node in range(n_nodes):
+            if not settled[node] and dist[node] < best:
+                k, best = node, dist[node]
+        if k < 0:
+            break
+        settled[k] = True
+        for node, w in neighbours[k]:
+            if not settled[node] and best + w < dist[node]:
+                dist[node] = best + w
+    pred = [-1] * n_nodes
+    for node in range(n_nodes):
+        if node == src or dist[node] == inf:
+            continue
+        attaining = [k for k, w in neighbours[node] if dist[k] + w == dist[node]]
+        if len(attaining) != 1 or not dist[attaining[0]] < dist[node] or any(
+                dist[k] + w < dist[node] for k, w in neighbours[node]):
+            raise _Tie
+        pred[node] = attaining[0]
+    if dist[dst] == inf:
+        return None
+    chain, k = [], pred[dst]
+    while k != src:
+        chain.append(k)
+        k = pred[k]
+    return chain[::-1]
 
 
 @functools.lru_cache(maxsize=32)
