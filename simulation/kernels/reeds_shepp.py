@@ -66,12 +66,14 @@ def _tau_omega(u, v, xi, eta, phi):
 
 
 @njit(**JIT)
-def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
+def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, best, out):
     """Signed slot lengths of base word ``base`` (units of r) into ``out`` (5,) and whether it is
     valid, for the goal (x, y, phi) given by its two circle-centre offsets: A = (x - sin phi,
     y - 1 + cos phi) with its polar form (rho_a, theta_a), and B = (x + sin phi, y - 1 - cos phi)
-    with its length rho_b (NaN where no word of this reading needs it). A word whose validity
-    fails on its first condition returns early, leaving ``out`` unset (it cannot be chosen)."""
+    with its length rho_b (NaN where no word of this reading needs it). A word returns early,
+    leaving ``out`` unset, when its first validity condition fails or when it cannot be shorter
+    than ``best``: its total (a float sum of non-negative slots, monotone in each) is at least the
+    same sum with the slots not yet computed set to 0."""
     tol = _SIGN_TOL
     out[3] = 0.0
     out[4] = 0.0
@@ -85,6 +87,8 @@ def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
         if not rho_sq >= 4.0:
             return False
         u = math.sqrt(max(rho_sq - 4.0, 0.0))
+        if u >= best:
+            return False
         t = mod2pi(math.atan2(by, bx) + math.atan2(2.0, u))
         v = mod2pi(t - phi)
         out[0], out[1], out[2] = t, u, v
@@ -118,6 +122,8 @@ def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
             return False
         r = math.sqrt(max(rho_a * rho_a - 4.0, 0.0))
         u = 2.0 - r
+        if _HALF_PI + abs(u) >= best:
+            return False
         t = mod2pi(theta_a + math.atan2(r, -2.0))
         v = mod2pi(phi - _HALF_PI - t)
         out[0], out[1], out[2], out[3] = t, -_HALF_PI, u, v
@@ -127,8 +133,10 @@ def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
         rho = math.hypot(gx, gy)
         if not rho >= 2.0:
             return False
-        t = math.atan2(gy, gx)
         u = 2.0 - rho
+        if _HALF_PI + abs(u) >= best:
+            return False
+        t = math.atan2(gy, gx)
         v = mod2pi(t + _HALF_PI - phi)
         out[0], out[1], out[2], out[3] = t, -_HALF_PI, u, v
         return (t >= -tol) and (u <= tol) and (v <= tol)
@@ -136,6 +144,8 @@ def _base_word(base, phi, ax, ay, rho_a, theta_a, bx, by, rho_b, out):
     if not rho_b >= 2.0:
         return False
     u = 4.0 - math.sqrt(max(rho_b * rho_b - 4.0, 0.0))
+    if _HALF_PI + abs(u) + _HALF_PI >= best:
+        return False
     t = mod2pi(math.atan2((4.0 - u) * bx - 2.0 * by, -2.0 * bx + (u - 4.0) * by))
     v = mod2pi(t - phi)
     out[0], out[1], out[2], out[3], out[4] = t, -_HALF_PI, u, -_HALF_PI, v
@@ -183,7 +193,7 @@ def _shortest_word(x, y, phi, steer_out, length_out):
                 for reflect in (False, True):
                     k = 4 * reading + 2 * timeflip + reflect
                     if not _base_word(base, t_phi[k], t_ax[k], t_ay[k], t_rho_a[k], t_theta_a[k], t_bx[k], t_by[k],
-                                      t_rho_b[k], raw):
+                                      t_rho_b[k], best, raw):
                         continue
                     for q in range(MAX_SEGMENTS):
                         slot[q] = 0.0
