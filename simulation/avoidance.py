@@ -59,28 +59,28 @@ class _Obstacles:
         lines = shapely.linestrings(np.stack([a, b], axis=1))
         return ~shapely.intersects(self.shrunk, lines)
 
-    def escape(self, xy: np.ndarray) -> np.ndarray:
-        """A point inside the grown obstacle moved to its nearest point on the grown boundary."""
-        if not self.shrunk.intersects(shapely.Point(xy)):
+    def escape(self, xy: np.ndarray, inside: bool) -> np.ndarray:
+        """``xy`` if not ``inside`` the grown obstacle (shrunk by _EPS_M), else moved to its nearest
+        point on the grown boundary."""
+        if not inside:
             return xy
         q = shapely.ops.nearest_points(self.grown.boundary, shapely.Point(xy))[0]
         return np.array([q.x, q.y])
 
     def shortest_path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """Interior vertices of the shortest obstacle-free polyline a -> b (None if none)."""
-        a_out, b_out = self.escape(a), self.escape(b)
+        inside = shapely.intersects_xy(self.shrunk, [a[0], b[0]], [a[1], b[1]])
+        a_out, b_out = self.escape(a, inside[0]), self.escape(b, inside[1])
         n = len(self.nodes)
         src, dst = n, n + 1
         points = np.vstack([self.nodes, a_out, b_out])
-        u, v = list(self.pairs[0]), list(self.pairs[1])
-        for end, index in ((a_out, src), (b_out, dst)):
-            seen = np.flatnonzero(self.visible(np.repeat(end[None, :], n, axis=0), self.nodes))
-            u.extend(seen.tolist())
-            v.extend([index] * len(seen))
-        if self.visible(a_out[None, :], b_out[None, :])[0]:
-            u.append(src)
-            v.append(dst)
-        u, v = np.asarray(u, int), np.asarray(v, int)
+        # one predicate call for the lines a -> nodes, b -> nodes and a -> b
+        seen = self.visible(np.vstack([np.repeat(a_out[None, :], n, axis=0), np.repeat(b_out[None, :], n, axis=0),
+                                       a_out[None, :]]), np.vstack([self.nodes, self.nodes, b_out[None, :]]))
+        from_a, from_b = np.flatnonzero(seen[:n]), np.flatnonzero(seen[n:2 * n])
+        u = np.concatenate([self.pairs[0], from_a, from_b, [src] if seen[2 * n] else []]).astype(int)
+        v = np.concatenate([self.pairs[1], np.full(len(from_a), src), np.full(len(from_b), dst),
+                            [dst] if seen[2 * n] else []]).astype(int)
         weight = np.hypot(*(points[u] - points[v]).T) + 1e-12  # csgraph drops zero weights
         chain = _shortest_chain(n + 2, u, v, weight, src, dst)
         if chain is None:
