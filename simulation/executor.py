@@ -160,8 +160,8 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
     zero duration and energy. ``backend``: "forward_backward" (default, exact, fastest) or
     "casadi" (IPOPT reference). ``heading_rule``: see waypoint_poses. ``merge_tolerance_m``: see
     merge_collinear (None: MERGE_TOLERANCE_FRACTION of the sensing radius; 0: keep all). Complexity O(k + L / ds_m)
-    for a path of length L; measured 8-16 ms for 1 105 waypoints / 13.6 km
-    (benchmarks/bench_executor.py).
+    for a path of length L; measured 0.8 ms for 1 105 waypoints / 13.6 km
+    (benchmarks/bench_executor.py; compiled loops in simulation.kernels.executor and .reeds_shepp).
     """
     waypoints = _check_inputs(robot, waypoints, backend, ds_m)
     if world is not None and not world.is_rectangle and not blocked_area(world, robot.kind).is_empty:
