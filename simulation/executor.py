@@ -55,15 +55,13 @@ import numpy as np
 from simulation.avoidance import first_blocked_sample, route_waypoints
 from simulation.geometry import blocked_area
 from simulation.model import MapSpec, RobotSpec, Trajectory
-from simulation.reeds_shepp import insert_samples, sample_chain
-from simulation.speed_profile import BACKENDS, interior_kinks, interval_times_s, max_speed_sq_profile, speed_limit_sq
+from simulation.reeds_shepp import sample_chain
+from simulation.speed_profile import BACKENDS, max_speed_sq_profile, speed_limit_sq
 
 HEADING_RULES = ("bisector", "towards_next")
 MERGE_TOLERANCE_FRACTION = 0.02  # of the sensing radius: the default waypoint-merge tolerance
 CLEARANCE_TURNS = 2.0  # initial detour clearance around blocked areas, in turning radii (+ 1 m)
 CLEARANCE_RETRIES = 3  # clearance doublings before a run that still enters a blocked area fails
-_SAME_POINT_M = 1e-9
-_J_PER_WH = 3600.0
 
 
 def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
@@ -75,23 +73,9 @@ def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
     """
     if heading_rule not in HEADING_RULES:
         raise ValueError(f"unknown heading rule {heading_rule!r}; known: {', '.join(HEADING_RULES)}")
-    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), waypoints])
-    step = np.diff(points, axis=0)
-    step_len = np.hypot(step[:, 0], step[:, 1])
-    points = points[np.concatenate([[True], step_len > _SAME_POINT_M])]
-    if len(points) == 1:
-        return np.array([[points[0, 0], points[0, 1], 0.0]])
-    step = np.diff(points, axis=0)
-    direction = step / np.hypot(step[:, 0], step[:, 1])[:, None]
-    incoming = np.vstack([direction[:1], direction])  # the start "arrives" along its first leg
-    outgoing = np.vstack([direction, direction[-1:]])
-    if heading_rule == "towards_next":
-        chosen = outgoing
-    else:
-        chosen = incoming + outgoing
-        reversal = np.hypot(chosen[:, 0], chosen[:, 1]) < 1e-9
-        chosen[reversal] = incoming[reversal]
-    return np.column_stack([points, np.arctan2(chosen[:, 1], chosen[:, 0])])
+    from simulation.kernels.executor import waypoint_poses as kernel
+    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    return kernel(points, heading_rule == "towards_next")
 
 
 def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolerance_m: float) -> np.ndarray:
@@ -102,7 +86,8 @@ def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolera
     every skipped point stays within the tolerance. Turns of 90 degrees or more (a lane end, a
     path doubling back on itself) are always kept, so revisits and cusps survive, which plain
     Douglas-Peucker would drop when the return leg lies on the outgoing one. The start and the last
-    waypoint stay. O(k m) for k waypoints and runs of m merged points.
+    waypoint stay. O(k m) for k waypoints and runs of m merged points, compiled
+    (simulation.kernels.executor), with :func:`_within_sleeve` judging the windows too close to call.
 
     >>> merge_collinear((0.0, 0.0), np.array([[5.0, 0.01], [10.0, 0.0], [10.0, 10.0]]), 0.1).tolist()
     [[10.0, 0.0], [10.0, 10.0]]
@@ -115,14 +100,14 @@ def merge_collinear(start_xy: tuple[float, float], waypoints: np.ndarray, tolera
     step = np.diff(points, axis=0)
     sharp = np.zeros(len(points), dtype=bool)
     sharp[1:-1] = np.einsum("ij,ij->i", step[:-1], step[1:]) <= 0.0  # turns of >= 90 degrees
-    kept, anchor, n = [], 0, len(points)
-    while anchor < n - 1:
-        end = anchor + 1
-        while end + 1 < n and not sharp[end] and _within_sleeve(points[anchor:end + 2], tolerance_m):
-            end += 1
-        kept.append(end)
-        anchor = end
-    return points[kept]
+    from simulation.kernels.executor import merge_collinear as kernel
+    kept = np.empty(len(points), dtype=np.int64)
+    n_kept, anchor, end, verdict = 0, 0, -1, -1
+    while True:  # the kernel asks for _within_sleeve's verdict on the windows it cannot call itself
+        n_kept, anchor, end, done = kernel(points, sharp, float(tolerance_m), kept, n_kept, anchor, end, verdict)
+        if done:
+            return points[kept[:n_kept]]
+        verdict = int(_within_sleeve(points[anchor:end + 2], tolerance_m))
 
 
 def _within_sleeve(points: np.ndarray, tolerance_m: float) -> bool:
@@ -175,8 +160,8 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
     zero duration and energy. ``backend``: "forward_backward" (default, exact, fastest) or
     "casadi" (IPOPT reference). ``heading_rule``: see waypoint_poses. ``merge_tolerance_m``: see
     merge_collinear (None: MERGE_TOLERANCE_FRACTION of the sensing radius; 0: keep all). Complexity O(k + L / ds_m)
-    for a path of length L; measured 8-16 ms for 1 105 waypoints / 13.6 km
-    (benchmarks/bench_executor.py).
+    for a path of length L; measured 0.8 ms for 1 105 waypoints / 13.6 km
+    (benchmarks/bench_executor.py; compiled loops in simulation.kernels.executor and .reeds_shepp).
     """
     waypoints = _check_inputs(robot, waypoints, backend, ds_m)
     if world is not None and not world.is_rectangle and not blocked_area(world, robot.kind).is_empty:
@@ -191,28 +176,18 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
         return Trajectory(one(0.0), one(x), one(y), one(poses[0, 2]), one(0.0), one(0.0), one(0.0))
 
     path = sample_chain(poses, robot.r_turn_m, ds_m)
-    limits = (robot.v_max_mps, robot.a_lat_max_mps2, robot.turn_rate_max_radps)
-    b_max = speed_limit_sq(path.kappa_abs_per_m, *limits)
-    b_max[path.stop] = 0.0
-    b = max_speed_sq_profile(path.interval_m, b_max, robot.a_lon_max_mps2, backend)
-    b_cap = speed_limit_sq(np.abs(path.curvature_per_m), *limits)
-    index, offset_m, b_kink = interior_kinks(path.interval_m, b, b_cap, robot.a_lon_max_mps2)
-    path = insert_samples(path, index, offset_m)
-    speed = np.sqrt(np.insert(b, index + 1, b_kink))
-    dt = interval_times_s(path.interval_m, speed)
-
-    v0, v1 = speed[:-1], speed[1:]
-    power_base_w = robot.p_idle_w + robot.p_req_w
-    energy_j = (power_base_w * dt + robot.c_vel_ws2_per_m2 * dt * (v0 * v0 + v0 * v1 + v1 * v1) / 3.0
-                + robot.c_acc_ws2_per_m * np.abs(v1 - v0))
-    signed = speed * np.append(path.gear, path.gear[-1])
-    return Trajectory(
-        t_s=np.concatenate([[0.0], np.cumsum(dt)]),
-        x_m=path.x_m, y_m=path.y_m, heading_rad=path.heading_rad,
-        v_mps=signed,
-        a_mps2=np.append(np.diff(signed) / dt, 0.0),
-        energy_wh=np.concatenate([[0.0], np.cumsum(energy_j)]) / _J_PER_WH,
-    )
+    from simulation.kernels.executor import max_speed_sq, timed_trajectory
+    limits = (float(robot.v_max_mps ** 2), float(robot.a_lat_max_mps2), float(robot.turn_rate_max_radps))
+    if backend == "forward_backward":
+        b = max_speed_sq(path.kappa_abs_per_m, path.interval_m, path.stop, *limits, float(robot.a_lon_max_mps2))
+    else:
+        b_max = speed_limit_sq(path.kappa_abs_per_m, robot.v_max_mps, *limits[1:])
+        b_max[path.stop] = 0.0
+        b = max_speed_sq_profile(path.interval_m, b_max, robot.a_lon_max_mps2, backend)
+    return Trajectory(*timed_trajectory(
+        path.x_m, path.y_m, path.heading_rad, path.kappa_abs_per_m, path.interval_m, path.curvature_per_m, path.gear,
+        path.stop, np.ascontiguousarray(b, dtype=float), *limits, float(robot.a_lon_max_mps2),
+        float(robot.p_idle_w + robot.p_req_w), float(robot.c_vel_ws2_per_m2), float(robot.c_acc_ws2_per_m)))
 
 
 def _execute_avoiding(robot: RobotSpec, start_xy, waypoints: np.ndarray, world: MapSpec, **options) -> Trajectory:
