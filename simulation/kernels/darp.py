@@ -239,17 +239,17 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
 
 
 @njit(**JIT)
-def kruskal_tree(n_nodes, u, v, weight):
-    """Kruskal's minimum spanning forest of the graph with edges ``(u[k], v[k])`` of ``weight[k]``.
+def kruskal_tree(n_nodes, u, v, weight, order):
+    """Kruskal's minimum spanning forest of the graph with edges ``(u[k], v[k])`` of ``weight[k]``,
+    taking the edges in ``order`` (ascending weight; sorted by numpy, because a compiled sort costs
+    seconds of compilation per machine).
 
-    Returns ``(edges, tied)``: the forest's edges as (k, 2) rows ``(u, v)`` in ascending (u, v)
-    order, the order of ``scipy.sparse.csgraph.minimum_spanning_tree(...).tocoo()`` for edges
-    given once each, and whether two weights are equal. With distinct weights the minimum
-    spanning forest is unique, so it is scipy's; with ties scipy's sort order picks among them
-    and the caller must ask scipy. Comparisons only. O(E log E).
+    Returns ``(chosen, tied)``: a mask of the forest's edges, and whether two weights are equal.
+    With distinct weights the minimum spanning forest is unique, so it is scipy's
+    ``minimum_spanning_tree``; with ties scipy's sort order picks among them and the caller must
+    ask scipy. Comparisons only. O(E) after the sort.
     """
     n_edges = len(weight)
-    order = np.argsort(weight)
     tied = False
     for k in range(1, n_edges):
         tied = tied or weight[order[k]] == weight[order[k - 1]]
@@ -266,12 +266,7 @@ def kruskal_tree(n_nodes, u, v, weight):
         if a != b:
             parent[max(a, b)] = min(a, b)
             chosen[k] = True
-    picked = np.flatnonzero(chosen)
-    picked = picked[np.argsort(u[picked] * n_nodes + v[picked])]
-    edges = np.empty((len(picked), 2), dtype=np.int64)
-    for k in range(len(picked)):
-        edges[k, 0], edges[k, 1] = u[picked[k]], v[picked[k]]
-    return edges, tied
+    return chosen, tied
 
 
 @njit(**JIT)

@@ -49,7 +49,10 @@ def spanning_tree_edges(cells_rc: np.ndarray, rng: np.random.Generator) -> np.nd
     if m == 1:
         return np.empty((0, 2), dtype=np.int64)
     w = w + _JITTER * rng.random(len(w))
-    tree, tied = kruskal_tree(m, u, v, w)
+    chosen, tied = kruskal_tree(m, u, v, w, np.argsort(w))
+    picked = np.flatnonzero(chosen)
+    picked = picked[np.argsort(u[picked] * m + v[picked])]  # scipy's (row, col) order of the tree's edges
+    tree = np.column_stack([u[picked], v[picked]]).astype(np.int64)
     if len(tree) != m - 1:
         raise ValueError("region cells are not 4-connected")
     if tied:  # equal weights (about 1e-10 per region): which tree scipy's sort order picks
