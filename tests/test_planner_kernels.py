@@ -79,7 +79,7 @@ def test_unique_min_matching_declines_the_square():
 
 
 @pytest.mark.parametrize("case", range(6))
-def test_networkx_min_matching_on_plain_lookup_graph_is_networkx_matching(case):
+def test_min_matching_is_networkx_min_weight_matching(case):
     rng = np.random.default_rng(200 + case)
     pts = rng.uniform(0, 100, size=(40, 2))
     dist = cdist(pts, pts)

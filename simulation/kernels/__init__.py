@@ -1,27 +1,46 @@
 """Compiled inner loops of the simulation (numba, ahead of use, cached on disk).
 
-Why compiled: the stages these serve (the coverage raster's first-visit times, the ergodic
-planner's steps) are loops over a few cells or basis functions per sample, repeated 10^4-10^5
-times per run; as numpy array programs they pay for temporaries and index arrays many times the
-work itself. Each kernel here does the same floating-point operations as the array program it
-replaces (documented per kernel), in a fixed order, so its results do not depend on the CPU.
+Why compiled: the stages these serve (planners, executor, coverage raster) are loops over a few
+cells, edges or samples, repeated 10^4-10^6 times per run; as numpy array programs or Python loops
+they pay for temporaries, index arrays and interpreter steps many times the work itself. Each
+kernel does the same floating-point operations as the code it replaced (documented per kernel,
+and each test compares a kernel with that code, kept in the tests as the reference), in the same
+order, so runs are bit-identical to those before the kernels and their run keys stay valid.
 
 Reproducibility rules kept by every kernel:
 
 * ``fastmath`` is off: no reassociation, no fused multiply-add contraction (LLVM fuses only
   when asked), so every operation is the IEEE one the source names, on any x86-64 or ARM CPU.
 * No ``parallel``: reductions run in source order, the same on every run.
-* No libm transcendental call (``exp``, ``sin``, ``cos``, ...) whose last bit depends on the CPU's
-  instruction set (glibc and numpy pick SIMD/FMA variants at run time): only ``+ - * /``,
-  ``sqrt`` (correctly rounded by IEEE 754), ``floor``/``ceil``, comparisons; the ergodic kernel
-  evaluates its cosines with :func:`cos_sin`, a fixed polynomial.
+* ``+ - * /``, ``sqrt`` (correctly rounded by IEEE 754), ``floor``/``ceil`` and comparisons are
+  the same bits everywhere. Transcendental functions come from the C library (glibc's ``sin``,
+  ``cos``, ``atan2``, ``asin``, ``acos``, ``hypot``, ``log1p``) only where the code a
+  kernel replaced called the same function through numpy or ``math`` (checked on millions of
+  samples: numpy's float64 ufuncs call glibc on this build), so a kernel changes nothing across
+  CPUs that was not already there; on AVX-512 CPUs, where numpy dispatches some ufuncs to its own
+  SIMD code, the kernels keep glibc's results. The ergodic kernel's cosines are :func:`cos_sin`, a
+  fixed polynomial, and ``python_hypot`` reproduces CPython's ``math.hypot`` (which differs from
+  libm's ``hypot`` in about 1 of 160 cases) where the replaced code used that.
+* Matrix products (``@``, BLAS: fused multiply-adds on some CPUs) and numpy's pairwise sums are
+  not reproduced: a kernel that needs one either decides only when the result is certain under
+  any rounding and hands the rest to numpy (the executor's waypoint merge) or leaves it in numpy.
+* Sorting stays in numpy (a stable sort's permutation is unique): a compiled sort costs seconds of
+  compilation for each element type.
 
-One module per stage: :mod:`~simulation.kernels.raster` (the evaluator's first-visit sweep),
-:mod:`~simulation.kernels.ergodic` (MRTA), :mod:`~simulation.kernels.darp`, :mod:`~simulation.kernels.tour`
-(AGD's tour improvement) and :mod:`~simulation.kernels.numeric` (the shared same-bits arithmetic).
+Modules, one per stage: :mod:`~simulation.kernels.raster` (the evaluator's first-visit sweep),
+:mod:`~simulation.kernels.energy_curve` (energy-curve knots), :mod:`~simulation.kernels.reeds_shepp`
+and :mod:`~simulation.kernels.executor` (the executor: words, sampling, waypoint merge, speed
+profile), :mod:`~simulation.kernels.ergodic` (MRTA), :mod:`~simulation.kernels.darp` (DARP and its
+spanning-tree coverage), :mod:`~simulation.kernels.partition`, :mod:`~simulation.kernels.agd`,
+:mod:`~simulation.kernels.tour` and :mod:`~simulation.kernels.matching` (AGD: area partition, cell
+layout, tour construction and improvement, Christofides' blossom matching as networkx computes
+it), and :mod:`~simulation.kernels.numeric` (the shared same-bits arithmetic).
+
 Numba compiles each kernel once per machine (``cache=True`` writes the machine code beside its
-file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only) and the kernel modules are
-imported only by the functions that run a kernel, so commands that do not simulate never load numba.
+file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only): the first simulation on a
+machine spends about a minute of CPU compiling (most of it AGD's matching and partition kernels),
+later processes load the compiled code in about a second. The kernel modules are imported only by
+the functions that run a kernel, so commands that do not simulate never load numba.
 """
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ PLANNER_VERSIONS = {"DARP-W": 9, "AGD-W": 9}
 # a change there re-simulates those runs and leaves the rectangle keys (cs1-hetero) as they are.
 # 1: the kind-aware division of issue 23 (simulation.planners.weighted_polygon).
 POLYGON_PLANNER_VERSIONS = {"DARP-W": 1, "AGD-W": 1}
-# MRTA 2: the ergodic steps in simulation.kernels (fixed summation order, own cosines): the same bits
+# MRTA 2: the ergodic steps in simulation.kernels.ergodic (fixed summation order, own cosines): the same bits
 # on every CPU; trajectories differ from version 1 (numpy/BLAS) in the last bits, amplified by the feedback.
 PLANNER_VERSIONS["MRTA"] = 2
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
