@@ -36,6 +36,7 @@ Example
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -78,16 +79,20 @@ def raster_shape(world: MapSpec, cell_m: float) -> tuple[int, int, float, float]
     return n_rows, n_cols, world.height_m / n_rows, world.width_m / n_cols
 
 
+@functools.lru_cache(maxsize=32)
 def free_cell_mask(world: MapSpec, cell_m: float) -> np.ndarray:
     """Boolean raster (see :func:`raster_shape`): True where the cell centre lies in the map's
     free area (boundary minus holes). Coverage on a polygon map is the covered share of these
-    cells; on a rectangle every cell is free."""
+    cells; on a rectangle every cell is free. Cached per map and cell size, read-only: a polygon
+    map's 80,000 point-in-polygon tests cost more than the rest of an evaluation."""
     n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
     if world.is_rectangle:
-        return np.ones((n_rows, n_cols), bool)
-    mask = cell_centre_mask(free_area(world), n_rows, n_cols, ch, cw)
-    if not mask.any():
-        raise ValueError(f"map {world.name!r}: no raster cell centre of {cell_m} m lies in the free area")
+        mask = np.ones((n_rows, n_cols), bool)
+    else:
+        mask = cell_centre_mask(free_area(world), n_rows, n_cols, ch, cw)
+        if not mask.any():
+            raise ValueError(f"map {world.name!r}: no raster cell centre of {cell_m} m lies in the free area")
+    mask.flags.writeable = False
     return mask
 
 
