@@ -143,3 +143,19 @@ def test_coverage_budget_figure(store, tmp_path):
     png = plot_reachable_coverage(study, CATALOG, tmp_path / "reach.png", time_budgets_s=(30, 120), cache_dir=cache)
     assert png == tmp_path / "reach.png" and png.stat().st_size > 10_000
     assert Path(png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_coverage_reached_by_a_time_is_the_last_level_at_or_before_it():
+    """_value_at's binary search over the (non-decreasing) level times against the definition:
+    the last level whose time is <= the budget, with repeated times, unreached (inf) levels, a
+    budget exactly on a level time and one before every level."""
+    from types import SimpleNamespace
+
+    from milpdesign.decisions.dual_query import _value_at
+
+    times = np.array([0.0, 0.0, 5.0, 5.0, 5.0, 9.5, 12.0, math.inf, math.inf])
+    run = SimpleNamespace(evaluation=SimpleNamespace(coverage_times_s=times))
+    for budget in (-1.0, 0.0, 4.9, 5.0, 9.5, 11.0, 12.0, 1e9, math.inf):
+        last = np.flatnonzero(times <= budget)
+        want = int(last[-1]) / (len(times) - 1) if len(last) else 0.0
+        assert _value_at(run, "coverage", None, budget) == want, budget

@@ -86,9 +86,9 @@ class NoBudgetDesign(Exception):
 def _value_at(result: RunSummary, measure: str, requirement: Requirement, time_s: float) -> float:
     """The value one run has reached by ``time_s``: coverage on the stored grid, or targets detected."""
     ev = result.evaluation
-    if measure == "coverage":
-        reached = np.flatnonzero(np.asarray(ev.coverage_times_s) <= time_s)
-        return int(reached[-1]) / (len(ev.coverage_times_s) - 1) if len(reached) else 0.0
+    if measure == "coverage":  # the times never decrease: the levels reached are a prefix
+        reached = int(np.searchsorted(ev.coverage_times_s, time_s, side="right"))
+        return (reached - 1) / (len(ev.coverage_times_s) - 1) if reached else 0.0
     delta = requirement.detect_delta
     k = 0
     while k < len(ev.exposure) and ev.time_to_detect_s(k + 1, delta) <= time_s:
