@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import pickle
-import subprocess
 import sys
 import tempfile
 import time
@@ -53,33 +52,23 @@ def main() -> None:
         return
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from bench_run_cpu import sample
+    from bench_run_cpu import ask, sample, side_by_side
 
     from simulation.run import execute_plan, plan_run
     cells = {}
     for (planner, size), specs in sample([int(s) for s in args.sizes.split(",")], args.runs, 0, True).items():
-        cells[f"{planner} {size}"] = [(s.world, execute_plan(s, plan_run(s)), [r.sensing_radius_m for r in s.robots], s.cell_m)
-                                      for s in specs]
+        cells[f"{planner} {size}"] = [(s.world, execute_plan(s, plan_run(s)), [r.sensing_radius_m for r in s.robots],
+                                       s.cell_m) for s in specs]
     best = {"baseline": {}, "this": {}}
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "trajectories.pkl")
         with open(path, "wb") as f:
             pickle.dump(cells, f)
-        workers = {side: subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--baseline", str(root),
-                                           "--serve", path], cwd=root, text=True, stdin=subprocess.PIPE,
-                                          stdout=subprocess.PIPE, env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
-                   for side, root in (("baseline", args.baseline.resolve()), ("this", ROOT))}
-        try:
+        with side_by_side(Path(__file__), args.baseline, path) as workers:
             for round_ in range(args.rounds):
                 for side in (("baseline", "this") if round_ % 2 == 0 else ("this", "baseline")):
-                    workers[side].stdin.write("go\n")
-                    workers[side].stdin.flush()
-                    for name, cpu_s in json.loads(workers[side].stdout.readline()).items():
+                    for name, cpu_s in ask(workers[side], "go").items():
                         best[side][name] = min(best[side].get(name, cpu_s), cpu_s)
-        finally:
-            for worker in workers.values():
-                worker.stdin.close()
-                worker.wait()
     print(f"first-visit raster, CPU-ms per run, best of {args.rounds} rounds; ratio = baseline / this")
     print(f"{'cell':14} {'baseline':>9} {'this':>9} {'ratio':>6}")
     for name in cells:

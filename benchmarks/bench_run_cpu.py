@@ -20,6 +20,7 @@ energy-curve simplification, i.e. a whole simulate) and the ratio baseline / thi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import subprocess
@@ -43,21 +44,25 @@ def sample(sizes: list[int], runs: int, seed: int, polygon: bool, population: in
     constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
     specs = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), load_catalog())]
     rng = np.random.default_rng(seed)
+
+    def draw(pool: list, k: int) -> list:
+        return [pool[i] for i in sorted(rng.choice(len(pool), size=min(k, len(pool)), replace=False))]
+
     out = {}
     for planner in PLANNERS:
         for size in sizes:
             pool = [s for s in specs if s.planner == planner and len(s.robots) == size]
-            out[(planner, size)] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
+            out[(planner, size)] = draw(pool, runs)
     if polygon:
         harbour = [s for *_, s in study_runs(load_study("harbour"), load_catalog())]
         for planner in PLANNERS:
             pool = [s for s in harbour if s.planner == planner]
-            out[(planner, "harbour")] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(runs, len(pool)), replace=False))]
+            out[(planner, "harbour")] = draw(pool, runs)
     if population:  # drawn last: the other rows' samples stay those of earlier versions of this script
         cs1 = [s for *_, s in study_runs(base, load_catalog())]
         for planner in PLANNERS:
             pool = [s for s in cs1 if s.planner == planner]
-            out[(planner, "cs1")] = [pool[i] for i in sorted(rng.choice(len(pool), size=min(population, len(pool)), replace=False))]
+            out[(planner, "cs1")] = draw(pool, population)
     return out
 
 
@@ -95,6 +100,31 @@ def serve(specs_file: str) -> None:
         print(json.dumps(dict(zip(STAGES, sums))), flush=True)
 
 
+@contextlib.contextmanager
+def side_by_side(script: Path, baseline: Path, data_file: str):
+    """{"baseline": process, "this": process}: ``script --serve data_file`` run with each checkout's
+    code (its folder first on PYTHONPATH, nothing else inherited), ended when the block ends."""
+    def start(root: Path) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, str(script.resolve()), "--baseline", str(root), "--serve", data_file],
+                                cwd=root, text=True, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
+
+    workers = {"baseline": start(baseline.resolve()), "this": start(ROOT)}
+    try:
+        yield workers
+    finally:
+        for worker in workers.values():
+            worker.stdin.close()
+            worker.wait()
+
+
+def ask(worker: subprocess.Popen, request: str) -> dict:
+    """One request line to a serving child, its one JSON line back."""
+    worker.stdin.write(request + "\n")
+    worker.stdin.flush()
+    return json.loads(worker.stdout.readline())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", required=True, type=Path, help="checkout whose code is the baseline")
@@ -121,26 +151,16 @@ def main() -> None:
         specs_file = str(Path(tmp) / "specs.pkl")
         with open(specs_file, "wb") as f:
             pickle.dump(cells, f)
-        workers = {side: subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--baseline", str(root),
-                                           "--serve", specs_file], cwd=root, text=True, stdin=subprocess.PIPE,
-                                          stdout=subprocess.PIPE, env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
-                   for side, root in (("baseline", args.baseline.resolve()), ("this", ROOT))}
-        try:
+        with side_by_side(Path(__file__), args.baseline, specs_file) as workers:
             for round_ in range(args.rounds):
                 for n, cell in enumerate(cells):
                     # alternate which side goes first, so neither always meets the same load
                     for side in (("baseline", "this") if (n + round_) % 2 == 0 else ("this", "baseline")):
-                        workers[side].stdin.write(json.dumps(list(cell)) + "\n")
-                        workers[side].stdin.flush()
-                        figures = json.loads(workers[side].stdout.readline())
+                        figures = ask(workers[side], json.dumps(list(cell)))
                         old = best[side].get(cell)
                         best[side][cell] = figures if old is None or figures["total"] < old["total"] else old
-        finally:
-            for worker in workers.values():
-                worker.stdin.close()
-                worker.wait()
-    print(f"CPU-s per run, mean of {args.runs} fleets per cell ({args.population} in the cs1 row), best of {args.rounds} rounds;"
-          " ratio = baseline / this")
+    print(f"CPU-s per run, mean of {args.runs} fleets per cell ({args.population} in the cs1 row), "
+          f"best of {args.rounds} rounds; ratio = baseline / this")
     print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
     for planner in PLANNERS:
         for size in sizes + (["harbour"] if args.polygon else []) + (["cs1"] if args.population else []):
