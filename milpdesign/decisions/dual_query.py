@@ -126,17 +126,15 @@ class DesignRuns:
         so ``sized`` (a dict kept across calls with the same catalog, e.g. one per time budget)
         remembers it per (design, value) and a design whose value is the same at another budget
         is not sized again."""
+        sized = {} if sized is None else sized
         out = []
         for i, (planner, fleet, results) in enumerate(self.designs):
             if not all(r.ok for r in results):
                 continue
             value = min(_value_at(r, self.measure, q, time_s) for r, q in zip(results, self.requirements))
-            if sized is None:
-                candidate = self._sized(catalog, planner, fleet, results, value)
-            elif (i, value) in sized:
-                candidate = sized[(i, value)]
-            else:
-                candidate = sized[(i, value)] = self._sized(catalog, planner, fleet, results, value)
+            if (i, value) not in sized:
+                sized[(i, value)] = self._sized(catalog, planner, fleet, results, value)
+            candidate = sized[(i, value)]
             if candidate is not None:
                 out.append(candidate)
         return out
