@@ -10,12 +10,6 @@ cheap: it imports neither pandas, Pyomo nor matplotlib.
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("milpdesign")
-except PackageNotFoundError:  # a source tree on sys.path, never installed
-    __version__ = "0+unknown"
 
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
@@ -30,6 +24,14 @@ __all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str):
+    if name == "__version__":  # importlib.metadata costs a warm run ~30 ms: read on first use
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            globals()[name] = version("milpdesign")
+        except PackageNotFoundError:  # a source tree on sys.path, never installed
+            globals()[name] = "0+unknown"
+        return globals()[name]
     if name in _LAZY:
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value
@@ -38,4 +40,4 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})

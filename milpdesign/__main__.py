@@ -1,7 +1,5 @@
 """``python -m milpdesign``: the command line."""
-import sys
-
-from milpdesign.cli import main
+from milpdesign.cli import console
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

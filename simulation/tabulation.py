@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -38,6 +37,7 @@ from dataclasses import dataclass, field
 
 from simulation.errors import SetupError, StoreError
 from simulation.optional import require
+from simulation.progress import progress_bar
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
 from simulation.store.results import recovery_hint
@@ -132,8 +132,6 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     Complexity: one run_fn call per pending spec, one SQLite transaction per result and per claim
     batch.
     """
-    from tqdm.auto import tqdm
-
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     wall_start, started_at = time.perf_counter(), time.time()
@@ -154,8 +152,7 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
                                 backend=backend)
     client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
-    bar = tqdm(total=len(todo), unit="run", disable=not (progress and todo), file=sys.stderr, dynamic_ncols=True,
-               desc="simulating")
+    bar = progress_bar(total=len(todo), unit="run", disable=not (progress and todo), desc="simulating")
     claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
 
     def commit(result: RunResult) -> None:

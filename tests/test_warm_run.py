@@ -195,6 +195,29 @@ def test_candidates_remembered_per_value_equal_the_fresh_ones_bit_for_bit(seed):
     assert any(v is None for v in sized.values()) and any(v is not None for v in sized.values())
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_reachable_curve_skipping_dominated_designs_is_the_running_best_over_every_candidate(seed):
+    runs = _design_runs(seed)
+    skipped = 0
+    for time_s in (0.0, 120.0, 300.0, 600.0, 1200.0, math.inf):
+        every = sorted(runs.candidates(CATALOG, time_s), key=lambda c: (c.point.cost_usd, -c.value))
+        costs, values, best = [], [], -math.inf
+        for c in every:  # the definition: a step wherever the best value so far rises
+            if c.value > best:
+                best = c.value
+                costs.append(c.point.cost_usd)
+                values.append(c.value)
+        sized = {}
+        curve = reachable_curve(runs, CATALOG, time_s, sized)
+        assert curve[0].tolist() == costs and curve[1].tolist() == values
+        skipped += len(runs.values(time_s)) - len(sized)
+    floors = runs.floors_usd(CATALOG)
+    for i, value in runs.values(math.inf):  # a floor never exceeds the cost, in floating point too
+        c = runs.candidate(CATALOG, i, value, {})
+        assert c is None or floors[i] <= c.point.cost_usd
+    assert skipped > 0
+
+
 # --- a study's runs ----------------------------------------------------------------------------
 
 def test_study_runs_are_listed_once_and_each_caller_gets_its_own_list():

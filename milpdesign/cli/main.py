@@ -10,6 +10,7 @@ in :func:`build_parser` (start it with ``_command``, which adds the shared ``-q`
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import logging
 import os
@@ -631,6 +632,20 @@ def _configure_logging(args) -> None:
     log.handlers[:] = [handler]
     log.setLevel(level)
     log.propagate = False
+
+
+def console() -> None:
+    """The ``milpdesign`` console script: :func:`main`, then a fast exit. The exit handlers run and
+    the streams are flushed as on a normal exit; only the interpreter's teardown of every module
+    and object is skipped (about 0.1 s after a warm ``run``; the OS frees the memory anyway)."""
+    code = main()
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader left while the last output was buffered
+        code = 141
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def main(argv=None) -> int:

@@ -127,17 +127,35 @@ class DesignRuns:
         remembers it per (design, value) and a design whose value is the same at another budget
         is not sized again."""
         sized = {} if sized is None else sized
-        out = []
-        for i, (planner, fleet, results) in enumerate(self.designs):
-            if not all(r.ok for r in results):
-                continue
-            value = min(_value_at(r, self.measure, q, time_s) for r, q in zip(results, self.requirements))
-            if (i, value) not in sized:
-                sized[(i, value)] = self._sized(catalog, planner, fleet, results, value)
-            candidate = sized[(i, value)]
-            if candidate is not None:
-                out.append(candidate)
-        return out
+        return [c for i, value in self.values(time_s) if (c := self.candidate(catalog, i, value, sized)) is not None]
+
+    def values(self, time_s: float) -> list[tuple[int, float]]:
+        """(design index, value reached by ``time_s``) of every design whose runs all succeeded."""
+        return [(i, min(_value_at(r, self.measure, q, time_s) for r, q in zip(results, self.requirements)))
+                for i, (_, _, results) in enumerate(self.designs) if all(r.ok for r in results)]
+
+    def floors_usd(self, catalog: Catalog) -> list[float]:
+        """Per design, its cost with empty batteries: a lower bound on its cost at any value, summed
+        in the order ``designed_point`` sums (so it is <= that cost in floating point too)."""
+        floors = []
+        for _, fleet, _ in self.designs:
+            counts = {t: n for t, _, n in fleet.groups}
+            variants = {t: v for t, v, _ in fleet.groups}
+            floor = 0.0
+            for t in catalog.robot_types:
+                if counts.get(t):
+                    floor += counts[t] * (catalog.actuation_module(t, variants[t]).cost_usd
+                                          + catalog.sensing_module(t).cost_usd)
+            floors.append(floor)
+        return floors
+
+    def candidate(self, catalog: Catalog, i: int, value: float, sized: dict) -> Candidate | None:
+        """Design ``i`` holding ``value`` (None when a robot's battery is too heavy), remembered in
+        ``sized`` (see :meth:`candidates`)."""
+        if (i, value) not in sized:
+            planner, fleet, results = self.designs[i]
+            sized[(i, value)] = self._sized(catalog, planner, fleet, results, value)
+        return sized[(i, value)]
 
     def _sized(self, catalog: Catalog, planner: str, fleet: Fleet, results: list, value: float) -> Candidate | None:
         """The design holding ``value``: each deployment stops once it holds it on its map; None when
@@ -227,8 +245,22 @@ def reachable_curve(runs: DesignRuns, catalog: Catalog, time_s: float,
                     sized: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(cost budgets, best value reachable within each) at time budget ``time_s``: an exact step
     function, one step per cost at which the best value rises. O(designs log designs).
-    ``sized``: see :meth:`DesignRuns.candidates`."""
-    cands = sorted(runs.candidates(catalog, time_s, sized), key=lambda c: (c.point.cost_usd, -c.value))
+    ``sized``: see :meth:`DesignRuns.candidates`.
+
+    Designs are sized in decreasing value, and one is skipped when its floor (cost with empty
+    batteries) is no less than the least cost of a sized design of at least its value: it costs
+    at least as much for no more value, so it is no step (or the same step) of the curve."""
+    sized = {} if sized is None else sized
+    floors = runs.floors_usd(catalog)
+    kept, least_usd = [], math.inf
+    for i, value in sorted(runs.values(time_s), key=lambda iv: (-iv[1], floors[iv[0]])):
+        if floors[i] >= least_usd:
+            continue
+        c = runs.candidate(catalog, i, value, sized)
+        if c is not None:
+            kept.append(c)
+            least_usd = min(least_usd, c.point.cost_usd)
+    cands = sorted(kept, key=lambda c: (c.point.cost_usd, -c.value))
     costs, values, best = [], [], -math.inf
     for c in cands:
         if c.value > best:

@@ -5,26 +5,24 @@ reachable coverage, the heterogeneity comparison). Values only: the report layer
 from __future__ import annotations
 
 import logging
-import sys
-import time
 from dataclasses import dataclass, field
 
 import pandas as pd
-from tqdm.auto import tqdm
 
+from simulation.progress import progress_bar
 from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
-from milpdesign.decisions import cross_check_memo
+from milpdesign.decisions import solve_memo
 from milpdesign.decisions.dual_query import reachable_coverage
 from milpdesign.decisions.robust import assess, robust_analysis, tables_at_risk
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
-from milpdesign.model.front import Front, FrontPoint, fronts_equal, point_json
+from milpdesign.model.front import Front, FrontPoint, point_json
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_names, check_objectives
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
-from milpdesign.solvers import cross_check_solver, solve
+from milpdesign.solvers import cross_check_solver
 from milpdesign.tables.design_table import build_design_table, study_runs
 from milpdesign.tables.risk_table import study_specs
 from milpdesign.tables.store_access import cache_path, open_store, select_tasks, with_coverage
@@ -100,22 +98,18 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
     if comparisons_posed:
         jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
     result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
-    for i, (label, table, constraints) in enumerate(tqdm(jobs, desc="solving fronts" + (" + cross-check" if cross_check else ""), unit="front",
-                                                         disable=not progress, file=sys.stderr, dynamic_ncols=True)):
+    folder = cache_path(cache_dir)
+    desc = "solving fronts" + (" + cross-check" if cross_check else "")
+    for i, (label, table, constraints) in enumerate(progress_bar(jobs, desc=desc, unit="front", disable=not progress)):
         problem = DesignProblem(table, catalog, constraints)
-        t0 = time.perf_counter()
-        front = solve(problem, solver, objectives)
-        result.solve_s[label] = time.perf_counter() - t0
+        digest = solve_memo.problem_digest(problem)  # fronts and verdicts are remembered while it is unchanged
+        front, result.solve_s[label] = solve_memo.solve(folder, problem, solver, objectives, digest)
         log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
-        if cross_check:  # remembered beside the run records while problem and solver code are unchanged
+        if cross_check:
             other = cross_check_solver(problem, solver)
             result.cross_checked_by[label] = other
-            key = cross_check_memo.problem_key(problem, objectives, solver, other)
-            verdict = cross_check_memo.recall(cache_path(cache_dir), key)
-            if verdict is None:
-                verdict = fronts_equal(front, solve(problem, other, objectives))
-                cross_check_memo.remember(cache_path(cache_dir), key, verdict)
-            result.cross_check[label] = verdict
+            result.cross_check[label] = solve_memo.cross_check(folder, problem, front, solver, other, objectives,
+                                                               digest)
         (result.fronts if i < len(tables) else result.comparisons)[label] = front
         level = at_risk.get(label if i < len(tables) else next(iter(tables)))
         if level is not None:
@@ -240,8 +234,8 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
         reuse = own == {coverage}
         table = task_table if reuse else build_design_table(study, with_coverage(task, coverage), catalog, store)
         try:
-            front = task_front if reuse and task_front is not None else solve(
-                DesignProblem(table, catalog, study.constraints), "milp")
+            front = task_front if reuse and task_front is not None else solve_memo.solve(
+                store.path.parent, DesignProblem(table, catalog, study.constraints), "milp", OBJECTIVES)[0]
         except NoDesignError:
             front = None
         by_planner = table.groupby("planner", sort=False)["feasible"]
