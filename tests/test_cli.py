@@ -47,3 +47,35 @@ def test_bad_arguments_exit_2(argv, message, capsys):
         raise SystemExit(code)
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
+
+
+# --- the console script's fast exit ------------------------------------------------------------
+
+def _console(*argv: str, before: str = "pass"):
+    """``milpdesign ARGV`` through the console entry point (``cli.console``) in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = (f"import sys; {before}; sys.argv = ['milpdesign', *{list(argv)!r}]; "
+            "from milpdesign.cli import console; console()")
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def test_console_output_and_exit_codes_are_main_s(capsys):
+    assert main(["catalog"]) == 0
+    expected = capsys.readouterr().out
+    proc = _console("catalog", before="import atexit; atexit.register(lambda: print('exit handler ran'))")
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and out == expected + "exit handler ran\n" and err == ""
+    proc = _console("robot", "aerial_m", "V1", "--energy-wh", "3000")
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1 and "exceeds m_max = 5 kg" in err and "Traceback" not in err
+
+
+def test_console_reader_leaving_early_ends_quietly():
+    proc = _console("catalog", "--help", before="sys.stdout = open(sys.stdout.fileno(), 'w', buffering=1 << 20)")
+    proc.stdout.close()  # the reader left before the (buffered) output was flushed
+    proc.wait(timeout=60)
+    err = proc.stderr.read()
+    assert proc.returncode == 141 and "Traceback" not in err and "BrokenPipe" not in err

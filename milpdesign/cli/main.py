@@ -638,7 +638,12 @@ def console() -> None:
     """The ``milpdesign`` console script: :func:`main`, then a fast exit. The exit handlers run and
     the streams are flushed as on a normal exit; only the interpreter's teardown of every module
     and object is skipped (about 0.1 s after a warm ``run``; the OS frees the memory anyway)."""
-    code = main()
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse's --help, --version and usage errors
+        code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+        if not isinstance(exc.code, int | None):
+            print(exc.code, file=sys.stderr)
     atexit._run_exitfuncs()
     try:
         sys.stdout.flush()
