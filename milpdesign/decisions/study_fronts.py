@@ -46,7 +46,7 @@ class StudyResult:
     comparisons: dict  # comparison name -> Front (first task, extra constraints)
     cross_check: dict  # front label -> list of differences against the cross-check solver (when asked)
     population: dict = field(default_factory=dict)  # runs, cpu_s, wall_s, simulated_now, failed
-    query_s: float = 0.0  # wall seconds of the main solver over every front
+    query_s: float = 0.0  # wall seconds of the main solver over every front (sum of solve_s)
     # coverage threshold -> CoverageRequery for the first task, re-queried from the store
     sensitivity: dict = field(default_factory=dict)
     # planner -> {map: coverage its runs stop at} for planners that stop at a target (MRTA)
@@ -55,7 +55,8 @@ class StudyResult:
     heterogeneity: object = None  # heterogeneity.HeterogeneityComparison when the study has non-paper planners
     solver: str = "milp"
     objectives: tuple = OBJECTIVES
-    solve_s: dict = field(default_factory=dict)  # front label -> wall seconds of the main solver
+    # front label -> wall seconds of the main solver; a remembered front (decisions.solve_memo) keeps its solve's
+    solve_s: dict = field(default_factory=dict)
     risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
     robust: object = None  # robust.RobustAnalysis of the first task when the study samples missions
     cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
