@@ -89,6 +89,13 @@ def test_the_file_keeps_the_newest_entries(tmp_path, monkeypatch):
     assert list(json.loads((tmp_path / solve_memo.FILE_NAME).read_text())) == ["k2", "k3", "k4"]
     solve_memo._remember(tmp_path, "k2", ["again"])  # re-remembered: now the newest
     assert list(json.loads((tmp_path / solve_memo.FILE_NAME).read_text())) == ["k3", "k4", "k2"]
+    monkeypatch.setattr(solve_memo, "MAX_ENTRIES", 100)
+    monkeypatch.setattr(solve_memo, "MAX_BYTES", 2000)
+    for i in range(40):
+        solve_memo._remember(tmp_path, f"big{i}", ["x" * 100])
+    kept = json.loads((tmp_path / solve_memo.FILE_NAME).read_text())
+    assert (tmp_path / solve_memo.FILE_NAME).stat().st_size <= 2000 and 1 < len(kept) < 40 and "big39" in kept
+    assert list(kept) == [f"big{i}" for i in range(40 - len(kept), 40)]  # the newest, in order
 
 
 def test_an_unwritable_folder_remembers_nothing(tmp_path):

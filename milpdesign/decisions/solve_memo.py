@@ -10,7 +10,7 @@ problem's content once; the entries' keys add the rest, so any change of an inpu
 is a miss (honestly, if sometimes needlessly).
 
 Entries live in one JSON file, ``solved.json``, in the results store's folder, newest last and at
-most ``MAX_ENTRIES`` (the oldest go when one is added). A front keeps the wall seconds its solve
+most ``MAX_ENTRIES`` and ``MAX_BYTES`` (the oldest go when one is added). A front keeps the wall seconds its solve
 took, which the report quotes. A missing, unreadable or foreign file or entry is a miss; a folder
 that cannot be written remembers nothing.
 """
@@ -28,7 +28,8 @@ from pathlib import Path
 from milpdesign.model.front import Front, FrontPoint, TypeDesign, fronts_equal
 
 FILE_NAME = "solved.json"
-MAX_ENTRIES = 512  # about 20 studies' fronts, cross-checks and coverage re-queries
+MAX_ENTRIES = 512  # about 60 studies' fronts, cross-checks and coverage re-queries
+MAX_BYTES = 4 << 20  # and at most 4 MiB (a warm run reads the whole file: ~10 ms per MiB)
 LIBRARIES = ("highspy", "pyomo", "numpy", "pandas")  # what the solvers compute with
 
 
@@ -155,17 +156,23 @@ def _entries(folder: Path) -> dict:
 
 
 def _remember(folder: Path, key: str, value) -> None:
-    """Add an entry (atomically: a temporary file, then a rename; the oldest beyond MAX_ENTRIES go)."""
+    """Add an entry (atomically: a temporary file, then a rename; the oldest beyond MAX_ENTRIES or
+    MAX_BYTES go)."""
     folder = Path(folder)
     data = dict(_entries(folder))
     data.pop(key, None)
     data[key] = value
     for old in list(data)[:max(len(data) - MAX_ENTRIES, 0)]:
         del data[old]
+    text = json.dumps(data)
+    while len(text) > MAX_BYTES and len(data) > 1:  # drop the oldest quarter until it fits
+        for old in list(data)[:max(len(data) // 4, 1)]:
+            del data[old]
+        text = json.dumps(data)
     tmp = folder / f"{FILE_NAME}.{os.getpid()}.tmp"
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(json.dumps(data, allow_nan=True))
+        tmp.write_text(text)
         os.replace(tmp, folder / FILE_NAME)
     except OSError:  # a read-only store folder: nothing is remembered
         with contextlib.suppress(OSError):
