@@ -110,12 +110,17 @@ def _validate_trajectory(traj: Trajectory, index: int) -> None:
         raise ValueError(f"trajectory {index}: t_s is not non-decreasing")
 
 
-def _validate_radii(trajectories: Sequence[Trajectory], sensing_radii_m: Sequence[float]) -> np.ndarray:
+def _radii_array(trajectories: Sequence[Trajectory], sensing_radii_m: Sequence[float]) -> np.ndarray:
     radii = np.asarray(sensing_radii_m, float).reshape(-1)
     if len(radii) != len(trajectories):
         raise ValueError(f"{len(radii)} sensing radii for {len(trajectories)} trajectories")
     if np.any(~np.isfinite(radii)) or np.any(radii < 0):
         raise ValueError(f"sensing radii must be finite and >= 0, got {radii.tolist()}")
+    return radii
+
+
+def _validate_radii(trajectories: Sequence[Trajectory], sensing_radii_m: Sequence[float]) -> np.ndarray:
+    radii = _radii_array(trajectories, sensing_radii_m)
     for index, traj in enumerate(trajectories):
         _validate_trajectory(traj, index)
     return radii
@@ -133,8 +138,9 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
     the first entry time is solved exactly on the chord where the centre first enters
     (``|p0 + s (p1 - p0) - c| = r``, time linear in ``s``).
 
-    The sweep is the compiled kernel :func:`simulation.kernels.raster.robot_first_visit` (crescents of
-    consecutive disks, row by row, then the entry time on the chord; about 1 ms per 10^4 samples).
+    One compiled kernel, :func:`simulation.kernels.raster.fleet_first_visit`, checks, resamples and
+    sweeps every robot (crescents of consecutive disks, row by row, then the entry time on the
+    chord; about 1 ms per 4 * 10^4 samples).
     Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
     >>> from simulation.model import MapSpec, Trajectory
@@ -146,21 +152,24 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
            [ 0.,  0.,  0.],
            [inf,  0., inf]])
     """
-    from simulation.kernels.raster import resample_path, robot_first_visit  # numba: loaded only by runs that score coverage
+    from simulation.kernels.raster import fleet_first_visit  # numba: loaded only by runs that score coverage
 
-    radii = _validate_radii(trajectories, sensing_radii_m)
+    radii = _radii_array(trajectories, sensing_radii_m)
     n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
-    best = np.full(n_rows * n_cols, np.inf)
-    for traj, radius_m in zip(trajectories, radii):
-        if radius_m == 0:  # a point sensor sweeps a set of zero area: it covers no cell
-            continue
-        t_s = np.asarray(traj.t_s, float)
-        x_m = np.asarray(traj.x_m, float)
-        y_m = np.asarray(traj.y_m, float)
-        tol_m = _SWATH_TOLERANCE_CELLS * min(ch, cw)
-        max_step_m = math.sqrt(8.0 * radius_m * tol_m)  # sagitta step^2 / (8 r) <= tol
-        t_s, x_m, y_m = resample_path(t_s, x_m, y_m, max_step_m, tol_m, _THIN_TIME_TOLERANCE_S)
-        robot_first_visit(t_s, x_m, y_m, float(radius_m), max_step_m, n_rows, n_cols, ch, cw, best)
+    lengths = [len(traj.t_s) for traj in trajectories]
+    bad = 0 in lengths or any(len(traj.x_m) != n or len(traj.y_m) != n or len(traj.v_mps) != n
+                              for traj, n in zip(trajectories, lengths))
+    if not bad:  # one kernel call per run: it checks the samples, resamples and sweeps every robot
+        starts = np.zeros(len(trajectories) + 1, np.int64)
+        np.cumsum(lengths, out=starts[1:])
+        t_s, x_m, y_m = (np.concatenate([np.empty(0)] + [np.asarray(getattr(traj, name), float) for traj in trajectories])
+                         for name in ("t_s", "x_m", "y_m"))
+        best, bad_index = fleet_first_visit(t_s, x_m, y_m, starts, radii, _SWATH_TOLERANCE_CELLS * min(ch, cw),
+                                            _THIN_TIME_TOLERANCE_S, n_rows, n_cols, ch, cw)
+    if bad or bad_index >= 0:
+        for index, traj in enumerate(trajectories):  # raises the error of the first invalid one
+            _validate_trajectory(traj, index)
+        raise AssertionError("the raster kernel rejected trajectories that _validate_trajectory accepts")
     return best.reshape(n_rows, n_cols)
 
 

@@ -8,6 +8,60 @@ from numba import njit
 
 from simulation.kernels import JIT
 
+# Relative margin of the cheap tests in ``resample_path``: a squared length or a ratio computed
+# without ``hypot`` differs from the ``hypot`` one by a few units in the last place (~1e-15
+# relative), so a decision taken at least this far from its threshold is the one ``hypot`` takes.
+_CERTAIN = 1e-9
+# Squared lengths below this are decided with ``hypot`` (underflow makes x*x + y*y inexact there).
+_TINY_M2 = 1e-200
+
+
+@njit(**JIT)
+def _pieces(seg_dx, seg_dy, max_step_m, sure_one_m2):
+    """``max(1, ceil(hypot(seg_dx, seg_dy) / max_step_m - 1e-12))``; without ``hypot`` when the
+    squared length is surely below ``max_step_m^2`` (then the answer is 1)."""
+    if seg_dx * seg_dx + seg_dy * seg_dy <= sure_one_m2:
+        return 1
+    return max(1, math.ceil(math.hypot(seg_dx, seg_dy) / max_step_m - 1e-12))
+
+
+@njit(**JIT)
+def _thin_exact(cx, cy, px, py, lead_s, span_s, max_step_m, tol_m, time_tol_s):
+    """Whether the odd sample goes, with the operations of the array version (``hypot``)."""
+    chord_m = math.hypot(cx, cy)
+    step_m = math.hypot(px, py)
+    deviation_m = abs(cx * py - cy * px) / chord_m if chord_m > 0 else step_m
+    along = step_m / (chord_m if chord_m > 0 else 1.0)
+    lag_s = abs(lead_s - along * span_s)
+    return chord_m <= max_step_m and deviation_m <= tol_m and lag_s <= time_tol_s
+
+
+@njit(**JIT)
+def _thin(cx, cy, px, py, lead_s, span_s, max_step_m, tol_m, time_tol_s, cheap):
+    """:func:`_thin_exact`, decided from ``sqrt`` of the squared lengths where every test is at
+    least ``_CERTAIN`` (relative) from its threshold (if ``cheap``), else by :func:`_thin_exact`."""
+    if not cheap:
+        return _thin_exact(cx, cy, px, py, lead_s, span_s, max_step_m, tol_m, time_tol_s)
+    chord2_m2 = cx * cx + cy * cy
+    if chord2_m2 >= max_step_m * max_step_m * (1.0 + _CERTAIN):  # surely longer than max_step_m
+        return False
+    step2_m2 = px * px + py * py
+    if chord2_m2 < _TINY_M2 or step2_m2 < _TINY_M2:
+        return _thin_exact(cx, cy, px, py, lead_s, span_s, max_step_m, tol_m, time_tol_s)
+    chord_m = math.sqrt(chord2_m2)
+    deviation_m = abs(cx * py - cy * px) / chord_m
+    if deviation_m > tol_m * (1.0 + _CERTAIN):
+        return False
+    along = math.sqrt(step2_m2) / chord_m
+    slack_s = _CERTAIN * (abs(lead_s) + abs(along * span_s))
+    lag_s = abs(lead_s - along * span_s)
+    if lag_s > time_tol_s + slack_s:
+        return False
+    if (chord2_m2 <= max_step_m * max_step_m * (1.0 - _CERTAIN) and deviation_m <= tol_m * (1.0 - _CERTAIN)
+            and lag_s + slack_s <= time_tol_s):
+        return True
+    return _thin_exact(cx, cy, px, py, lead_s, span_s, max_step_m, tol_m, time_tol_s)
+
 
 @njit(**JIT)
 def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
@@ -18,15 +72,21 @@ def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
     within ``tol_m`` of the chord (i-1, i+1), that chord is at most ``max_step_m`` long, and its
     time is within ``time_tol_s`` of linear-in-distance timing along the chord; only odd samples
     are candidates, so two neighbours are never both dropped and each dropped point's deviation
-    is measured against the chord that replaces it. The operations are those of the array
-    version this replaced (``hypot`` from the C library, as numpy's), results bit-identical.
+    is measured against the chord that replaces it. Every position and time is computed with the
+    operations of the array version this replaced; the integer and keep/drop decisions, which
+    that version took from ``hypot`` lengths (the C library's, as numpy's), are taken here from
+    squared lengths wherever those decide them with certainty (most samples: ``hypot`` was most
+    of the cost), else from ``hypot`` as before. Results bit-identical.
     """
     n = len(t_s)
+    sure_one_m2 = max_step_m * max_step_m * (1.0 - _CERTAIN)  # 1 piece for shorter chords
+    cheap = _TINY_M2 <= sure_one_m2 < math.inf  # else squares under- or overflow: all by hypot
+    if not cheap:
+        sure_one_m2 = -1.0
     pieces = np.empty(max(n - 1, 0), dtype=np.int64)
     total = 1
     for i in range(n - 1):
-        seg_m = math.hypot(x_m[i + 1] - x_m[i], y_m[i + 1] - y_m[i])
-        pieces[i] = max(1, math.ceil(seg_m / max_step_m - 1e-12))
+        pieces[i] = _pieces(x_m[i + 1] - x_m[i], y_m[i + 1] - y_m[i], max_step_m, sure_one_m2)
         total += pieces[i]
     dt = np.empty(total)
     dx = np.empty(total)
@@ -43,18 +103,17 @@ def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
     dt[j], dx[j], dy[j] = t_s[n - 1], x_m[n - 1], y_m[n - 1]
     if total < 3:
         return dt, dx, dy
-    keep = np.ones(total, dtype=np.bool_)
-    for m in range(1, total - 1, 2):
-        cx, cy = dx[m + 1] - dx[m - 1], dy[m + 1] - dy[m - 1]
-        px, py = dx[m] - dx[m - 1], dy[m] - dy[m - 1]
-        chord_m = math.hypot(cx, cy)
-        step_m = math.hypot(px, py)
-        deviation_m = abs(cx * py - cy * px) / chord_m if chord_m > 0 else step_m
-        along = step_m / (chord_m if chord_m > 0 else 1.0)
-        lag_s = abs(dt[m] - dt[m - 1] - along * (dt[m + 1] - dt[m - 1]))
-        if chord_m <= max_step_m and deviation_m <= tol_m and lag_s <= time_tol_s:
-            keep[m] = False
-    return dt[keep], dx[keep], dy[keep]
+    # Thin in place: sample m is written to slot kept <= m, after its own and its successor's
+    # test have read it (each test reads only samples m-1, m, m+1, none yet overwritten).
+    kept = 1
+    for m in range(1, total):
+        if m % 2 == 1 and m < total - 1 and _thin(
+                dx[m + 1] - dx[m - 1], dy[m + 1] - dy[m - 1], dx[m] - dx[m - 1], dy[m] - dy[m - 1],
+                dt[m] - dt[m - 1], dt[m + 1] - dt[m - 1], max_step_m, tol_m, time_tol_s, cheap):
+            continue
+        dt[kept], dx[kept], dy[kept] = dt[m], dx[m], dy[m]
+        kept += 1
+    return dt[:kept], dx[:kept], dy[:kept]
 
 
 @njit(**JIT)
@@ -69,7 +128,8 @@ def _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
 
 @njit(**JIT)
 def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
-    """Columns [lo, hi] of raster row ``row`` whose centres lie in a sample's disk (lo > hi: none).
+    """Columns [lo, hi] of raster row ``row`` whose centres lie in a sample's disk (lo > hi: none),
+    as floats with integer values (so that the loop over a disk's rows vectorises).
 
     The same operations, in the same order, as the array version: ``row_cw``, the row's offset
     from the sample's base row in column units ``((row - base) + 0.5) ch / cw``, the half chord
@@ -78,8 +138,8 @@ def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
     dy_cw = row_cw - sample_cw
     half2 = radius2_cw - dy_cw * dy_cw
     half = math.copysign(math.sqrt(abs(half2)), half2)
-    lo = max(math.ceil(centre - half), 0)
-    hi = min(math.floor(centre + half), n_cols - 1)
+    lo = max(np.ceil(centre - half), 0.0)
+    hi = min(np.floor(centre + half), n_cols - 1.0)
     return lo, hi
 
 
@@ -91,11 +151,13 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     chord (k-1, k): the smaller root s of ``|w - s d| = r``, ``t = t_{k-1} + s (t_k - t_{k-1})``.
     Sample k adds only the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of
     two column intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
-    ``[max(lo, phi + 1), hi]`` (each sample's intervals are computed once and kept for its
-    successor). A crescent cell is scored only if ``t_{k-1} < best``: a cell this robot reached
+    ``[max(lo, phi + 1), hi]`` (each sample's intervals are computed once, for the disk's rows
+    inside the raster, and kept for its successor; rows whose interval did not grow are
+    skipped). A crescent cell is scored only if ``t_{k-1} < best``: a cell this robot reached
     at an earlier sample k' already holds a time <= ``t_{k'} <= t_{k-1}`` (times never
     decrease), so the test that skips cells other robots reached earlier also skips the robot's
-    own later visits, and each cell keeps its first sample's time without a claim table.
+    own later visits, and each cell keeps its first sample's time without a claim table (a
+    skipped cell's time would be >= ``t_{k-1}``, so skipping never changes ``best``).
     Samples must be at most ``max_step_m`` apart. Same operations as ``simulation.evaluator``'s
     former array version (results bit-identical). O(n r / ch + crescent cells).
     """
@@ -112,16 +174,18 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     offsets_cw = np.empty(width)  # ((row - base) + 0.5) ch / cw for the disk's rows
     for i in range(width):
         offsets_cw[i] = ((i - half_rows) + 0.5) * ch_over_cw
-    cur_lo = np.empty(width, dtype=np.int64)
-    cur_hi = np.empty(width, dtype=np.int64)
-    prev_lo = np.zeros(width, dtype=np.int64)
-    prev_hi = np.full(width, -1, dtype=np.int64)  # sample 0 has no predecessor: an empty one
+    cur_lo = np.empty(width)
+    cur_hi = np.empty(width)
+    prev_lo = np.empty(width)
+    prev_hi = np.empty(width)
     prev_row0 = 0
     p_base, p_sample, p_centre = 0.0, 0.0, 0.0
     for k in range(n):
         base, sample_cw, centre = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols)
         row0 = int(base) - half_rows
-        for i in range(width):  # a loop of its own, without branches: the compiler can vectorise it
+        i_first = max(0, -row0)  # the disk's rows inside the raster: i_first <= i < i_end
+        i_end = min(width, n_rows - row0)
+        for i in range(i_first, i_end):  # a loop of its own, without branches: it vectorises
             lo, hi = _row_interval(offsets_cw[i], sample_cw, centre, radius2_cw, n_cols)
             cur_lo[i] = lo
             cur_hi[i] = hi
@@ -129,23 +193,31 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
         t0, x0, y0 = t_s[k0], x_m[k0], y_m[k0]
         dx, dy, dt = x_m[k] - x0, y_m[k] - y0, t_s[k] - t0
         dd = dx * dx + dy * dy
-        for i in range(width):
-            row = row0 + i
-            lo, hi = cur_lo[i], cur_hi[i]
-            if row < 0 or row >= n_rows or lo > hi:
+        shift = row0 - prev_row0
+        for i in range(i_first, i_end):
+            lo, hi = int(cur_lo[i]), int(cur_hi[i])
+            if lo > hi:
                 continue
-            j = row - prev_row0
-            if k == 0:
+            row = row0 + i
+            j = i + shift
+            if k == 0:  # sample 0 has no predecessor: an empty one
                 plo, phi = 0, -1
-            elif 0 <= j < width:
-                plo, phi = prev_lo[j], prev_hi[j]
+            elif 0 <= j < width:  # a row of the predecessor's disk (inside the raster: computed)
+                plo, phi = int(prev_lo[j]), int(prev_hi[j])
             else:  # a row beyond the predecessor's disk rows (the disk moved by a row or more)
-                plo, phi = _row_interval(((row - p_base) + 0.5) * ch_over_cw, p_sample, p_centre, radius2_cw, n_cols)
+                p_lo, p_hi = _row_interval(((row - p_base) + 0.5) * ch_over_cw, p_sample, p_centre, radius2_cw, n_cols)
+                plo, phi = int(p_lo), int(p_hi)
+            if plo > phi:  # the whole row interval is new
+                first_left, last_left, first_right, last_right = lo, hi, 1, 0
+            elif plo <= lo and hi <= phi:  # nothing new on this row
+                continue
+            else:
+                first_left, last_left, first_right, last_right = lo, min(hi, plo - 1), max(lo, phi + 1), hi
             offset = row * n_cols
             wy = (row + 0.5) * ch - y0
             for side in range(2):
-                first_col = lo if side == 0 else max(lo, phi + 1)
-                last_col = min(hi, plo - 1) if side == 0 else hi
+                first_col = first_left if side == 0 else first_right
+                last_col = last_left if side == 0 else last_right
                 for col in range(first_col, last_col + 1):
                     cell = offset + col
                     if not t0 < best[cell]:
@@ -163,3 +235,32 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
         cur_hi, prev_hi = prev_hi, cur_hi
         prev_row0 = row0
         p_base, p_sample, p_centre = base, sample_cw, centre
+
+
+@njit(**JIT)
+def fleet_first_visit(t_s, x_m, y_m, starts, radii_m, tol_m, time_tol_s, n_rows, n_cols, ch, cw):
+    """(first-visit raster, flat, row-major; -1) for a fleet, or (empty, r) when robot r's times or
+    positions are not finite or its times decrease (robots checked in order, none rasterised).
+
+    Robot r's samples are ``[starts[r], starts[r + 1])`` of the concatenated arrays (one call per
+    run instead of one per robot and stage). Each robot with a sensing radius is resampled
+    (:func:`resample_path`, steps of at most ``sqrt(8 r tol_m)``) and swept
+    (:func:`robot_first_visit`); a point sensor (radius 0) covers no cell.
+    """
+    n_robots = len(starts) - 1
+    for r in range(n_robots):
+        for k in range(starts[r], starts[r + 1]):
+            if not (math.isfinite(t_s[k]) and math.isfinite(x_m[k]) and math.isfinite(y_m[k])):
+                return np.empty(0), r
+            if k > starts[r] and t_s[k] < t_s[k - 1]:
+                return np.empty(0), r
+    best = np.full(n_rows * n_cols, np.inf)
+    for r in range(n_robots):
+        radius_m = radii_m[r]
+        if radius_m == 0:
+            continue
+        a, b = starts[r], starts[r + 1]
+        max_step_m = math.sqrt(8.0 * radius_m * tol_m)  # sagitta step^2 / (8 r) <= tol
+        rt_s, rx_m, ry_m = resample_path(t_s[a:b], x_m[a:b], y_m[a:b], max_step_m, tol_m, time_tol_s)
+        robot_first_visit(rt_s, rx_m, ry_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best)
+    return best, -1
