@@ -15,9 +15,6 @@ _CERTAIN = 1e-9
 # Squared lengths below this are decided with ``hypot`` (underflow makes x*x + y*y inexact there).
 _TINY_M2 = 1e-200
 
-# Slices of a run's duration in which the fleet is swept robot after robot (see fleet_first_visit).
-_TIME_BLOCKS = 64
-
 
 @njit(**JIT)
 def _pieces(seg_dx, seg_dy, max_step_m, sure_one_m2):
@@ -147,8 +144,7 @@ def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
 
 
 @njit(**JIT)
-def robot_first_visit(t_s, x_m, y_m, k_first, k_end, radius_m, max_step_m, n_rows, n_cols, ch, cw, best, state, frame,
-                      new_rows):
+def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best):
     """Lower ``best`` (flat, row-major raster of first-visit times) with one robot's samples.
 
     For every cell, the first sample k whose disk contains its centre gives the entry time on the
@@ -156,15 +152,15 @@ def robot_first_visit(t_s, x_m, y_m, k_first, k_end, radius_m, max_step_m, n_row
     Sample k adds only the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of
     two column intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
     ``[max(lo, phi + 1), hi]`` (each sample's intervals are computed once, for the disk's rows
-    inside the raster, and kept for its successor; rows whose interval did not grow are
-    skipped). A crescent cell is scored only if ``t_{k-1} < best``: a cell this robot reached
-    at an earlier sample k' already holds a time <= ``t_{k'} <= t_{k-1}`` (times never
-    decrease), so the test that skips cells other robots reached earlier also skips the robot's
-    own later visits, and each cell keeps its first sample's time without a claim table (a
-    skipped cell's time would be >= ``t_{k-1}``, so skipping never changes ``best``).
-    Samples must be at most ``max_step_m`` apart. Same operations as ``simulation.evaluator``'s
-    former array version (results bit-identical). O(n r / ch + crescent cells).
+    inside the raster, and kept for its successor). A crescent cell is scored only if
+    ``t_{k-1} < best``: a cell this robot reached at an earlier sample k' already holds a time
+    <= ``t_{k'} <= t_{k-1}`` (times never decrease), so the test that skips cells other robots
+    reached earlier also skips the robot's own later visits, and each cell keeps its first
+    sample's time without a claim table. Samples must be at most ``max_step_m`` apart. Same
+    operations as ``simulation.evaluator``'s former array version (results bit-identical).
+    O(n r / ch + crescent cells).
     """
+    n = len(x_m)
     half_rows = math.floor(radius_m / ch + 0.5)
     margin = math.ceil(max_step_m / ch)
     pad = half_rows + margin
@@ -174,16 +170,27 @@ def robot_first_visit(t_s, x_m, y_m, k_first, k_end, radius_m, max_step_m, n_row
     reach_cw = radius_cw + (pad + 2) * ch / cw
     r2 = radius_m * radius_m
     width = 2 * half_rows + 1
-    offsets_cw = state[4]
-    prev_lo, prev_hi, cur_lo, cur_hi = state[0], state[1], state[2], state[3]
-    prev_row0 = int(frame[0])
-    p_base, p_sample, p_centre = frame[1], frame[2], frame[3]
-    for k in range(k_first, k_end):
-        base, sample_cw, centre = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols)
+    frames = np.empty((3, n))  # a loop of its own: the samples' divisions overlap instead of queueing
+    for k in range(n):
+        frames[0, k], frames[1, k], frames[2, k] = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows,
+                                                                 n_cols)
+    # rows: 0-1 the intervals [lo, hi] of the disk's rows at one sample, 2-3 at the next (the two
+    # pairs swap roles each sample), 4 the rows' offsets ((row - base) + 0.5) ch / cw; one array,
+    # measured faster than five
+    rows = np.empty((5, width))
+    for i in range(width):
+        rows[4, i] = ((i - half_rows) + 0.5) * ch_over_cw
+    offsets_cw = rows[4]
+    cur_lo, cur_hi, prev_lo, prev_hi = rows[0], rows[1], rows[2], rows[3]
+    new_rows = np.empty(width, dtype=np.int64)
+    prev_row0 = 0
+    p_base, p_sample, p_centre = 0.0, 0.0, 0.0
+    for k in range(n):
+        base, sample_cw, centre = frames[0, k], frames[1, k], frames[2, k]
         row0 = int(base) - half_rows
         i_first = max(0, -row0)  # the disk's rows inside the raster: i_first <= i < i_end
         i_end = min(width, n_rows - row0)
-        for i in range(i_first, i_end):  # a loop of its own, without branches: it vectorises
+        for i in range(i_first, i_end):
             lo, hi = _row_interval(offsets_cw[i], sample_cw, centre, radius2_cw, n_cols)
             cur_lo[i] = lo
             cur_hi[i] = hi
@@ -193,7 +200,7 @@ def robot_first_visit(t_s, x_m, y_m, k_first, k_end, radius_m, max_step_m, n_row
         dd = dx * dx + dy * dy
         shift = row0 - prev_row0
         # The rows with new cells, listed without a branch per row: about two thirds of a disk's
-        # rows gain none from one sample to the next, and a branch on it would be mispredicted.
+        # rows gain none from one sample to the next, and a branch on that is often mispredicted.
         j_first = max(i_first, -shift)  # rows of the predecessor's disk: 0 <= i + shift < width
         j_end = min(i_end, width - shift)
         if k == 0 or j_first >= j_end:
@@ -249,24 +256,6 @@ def robot_first_visit(t_s, x_m, y_m, k_first, k_end, radius_m, max_step_m, n_row
         cur_hi, prev_hi = prev_hi, cur_hi
         prev_row0 = row0
         p_base, p_sample, p_centre = base, sample_cw, centre
-    if (k_end - k_first) % 2 == 1:  # the last sample's intervals are in the scratch rows
-        state[0:2] = state[2:4]
-    frame[0], frame[1], frame[2], frame[3] = prev_row0, p_base, p_sample, p_centre
-
-
-@njit(**JIT)
-def robot_state(radius_m, ch, cw):
-    """The sweep state of one robot for :func:`robot_first_visit` (before its first sample):
-    rows 0-1 of ``state`` the column intervals ``[lo, hi]`` of the last sample's disk rows, 2-3
-    scratch, 4 the rows' offsets ``((row - base) + 0.5) ch / cw``; ``frame`` the last sample's
-    first row, base row, offset and centre."""
-    half_rows = math.floor(radius_m / ch + 0.5)
-    width = 2 * half_rows + 1
-    state = np.zeros((5, width))
-    ch_over_cw = ch / cw
-    for i in range(width):
-        state[4, i] = ((i - half_rows) + 0.5) * ch_over_cw
-    return state, np.zeros(4)
 
 
 @njit(**JIT)
@@ -275,15 +264,9 @@ def fleet_first_visit(t_s, x_m, y_m, starts, radii_m, tol_m, time_tol_s, n_rows,
     positions are not finite or its times decrease (robots checked in order, none rasterised).
 
     Robot r's samples are ``[starts[r], starts[r + 1])`` of the concatenated arrays (one call per
-    run instead of one per robot and stage). Each robot with a sensing radius is resampled
-    (:func:`resample_path`, steps of at most ``sqrt(8 r tol_m)``), then all are swept
-    (:func:`robot_first_visit`) together in ``_TIME_BLOCKS`` slices of the run's duration, robot
-    after robot in each: a cell is then mostly first reached by the robot that reaches it first,
-    and the later robots' visits fail the sweep's cheap test ``t_{k-1} < best`` instead of
-    solving their entry times (about half of the solves in a 14-robot run). The raster does not
-    depend on the order (each cell gets the minimum over all robots' first entries: a visit the
-    test skips would not lower it), so this is the same raster as robot after robot.
-    A point sensor (radius 0) covers no cell.
+    run instead of two per robot). Each robot with a sensing radius is resampled
+    (:func:`resample_path`, steps of at most ``sqrt(8 r tol_m)``) and swept
+    (:func:`robot_first_visit`); a point sensor (radius 0) covers no cell.
     """
     n_robots = len(starts) - 1
     for r in range(n_robots):
@@ -293,9 +276,6 @@ def fleet_first_visit(t_s, x_m, y_m, starts, radii_m, tol_m, time_tol_s, n_rows,
             if k > starts[r] and t_s[k] < t_s[k - 1]:
                 return np.empty(0), r
     best = np.full(n_rows * n_cols, np.inf)
-    paths = []
-    end_s = -math.inf
-    widest = 1
     for r in range(n_robots):
         radius_m = radii_m[r]
         if radius_m == 0:
@@ -303,20 +283,5 @@ def fleet_first_visit(t_s, x_m, y_m, starts, radii_m, tol_m, time_tol_s, n_rows,
         a, b = starts[r], starts[r + 1]
         max_step_m = math.sqrt(8.0 * radius_m * tol_m)  # sagitta step^2 / (8 r) <= tol
         rt_s, rx_m, ry_m = resample_path(t_s[a:b], x_m[a:b], y_m[a:b], max_step_m, tol_m, time_tol_s)
-        state, frame = robot_state(radius_m, ch, cw)
-        paths.append((rt_s, rx_m, ry_m, radius_m, max_step_m, state, frame))
-        end_s = max(end_s, rt_s[-1])
-        widest = max(widest, state.shape[1])
-    new_rows = np.empty(widest, dtype=np.int64)
-    next_k = np.zeros(len(paths), dtype=np.int64)
-    for block in range(1, _TIME_BLOCKS + 1):
-        until_s = end_s * (block / _TIME_BLOCKS) if block < _TIME_BLOCKS else math.inf
-        for p in range(len(paths)):
-            rt_s, rx_m, ry_m, radius_m, max_step_m, state, frame = paths[p]
-            k_first = k_end = next_k[p]
-            while k_end < len(rt_s) and rt_s[max(k_end - 1, 0)] < until_s:  # chords (k-1, k) starting before
-                k_end += 1
-            robot_first_visit(rt_s, rx_m, ry_m, k_first, k_end, radius_m, max_step_m, n_rows, n_cols, ch, cw, best,
-                              state, frame, new_rows)
-            next_k[p] = k_end
+        robot_first_visit(rt_s, rx_m, ry_m, radius_m, max_step_m, n_rows, n_cols, ch, cw, best)
     return best, -1
