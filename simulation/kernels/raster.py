@@ -236,6 +236,22 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
                 first_left, last_left, first_right, last_right = lo, min(hi, plo - 1), max(lo, phi + 1), hi
             offset = row * n_cols
             wy = (row + 0.5) * ch - y0
+            n_left = last_left - first_left + 1
+            n_right = last_right - first_right + 1
+            if k > 0 and n_left <= 1 and n_right <= 1:
+                # at most one new cell at each end (most rows): both scored without branches
+                for side in range(2):
+                    valid = (n_left if side == 0 else n_right) == 1
+                    col = (first_left if side == 0 else first_right) if valid else lo
+                    cell = offset + col
+                    b = best[cell]
+                    wx = (col + 0.5) * cw - x0
+                    wd = wx * dx + wy * dy
+                    disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
+                    s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
+                    time_s = t0 + s * dt
+                    best[cell] = min(b, time_s) if valid & (t0 < b) else b
+                continue
             for side in range(2):
                 first_col = first_left if side == 0 else first_right
                 last_col = last_left if side == 0 else last_right
