@@ -3,8 +3,9 @@ Detection Models", ``subsec:coverage_detection_models``).
 
 Coverage ``m_c``: the fraction of the map covered by the union of sensing disks swept along
 all trajectories; on a polygon map, of its free area (boundary minus holes: the raster cells
-whose centres lie there; no-go zones still count, they are area to cover). We score it for every time at once through a *first-visit-time raster*: for
-each cell centre, the earliest time any robot's disk contains it (inf if never). The covered
+whose centres lie there; no-go zones still count, they are area to cover). We score it for
+every time at once through a *first-visit-time raster*: for each cell centre, the earliest
+time any robot's disk contains it (inf if never). The covered
 fraction at time t is then the share of cells whose first visit is <= t.
 
 Detection ``m_delta``: a robot at distance d with speed |v| from a target has the rate
@@ -140,7 +141,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
 
     One compiled kernel, :func:`simulation.kernels.raster.fleet_first_visit`, checks, resamples and
     sweeps every robot (crescents of consecutive disks, row by row, then the entry time on the
-    chord; about 1 ms per 4 * 10^4 samples).
+    chord; about 1 ms per 3,000 resampled samples of disks 6-20 cells in radius).
     Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
     >>> from simulation.model import MapSpec, Trajectory
@@ -162,7 +163,8 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
     if not bad:  # one kernel call per run: it checks the samples, resamples and sweeps every robot
         starts = np.zeros(len(trajectories) + 1, np.int64)
         np.cumsum(lengths, out=starts[1:])
-        t_s, x_m, y_m = (np.concatenate([np.empty(0)] + [np.asarray(getattr(traj, name), float) for traj in trajectories])
+        t_s, x_m, y_m = (np.concatenate([np.empty(0)] + [np.asarray(getattr(traj, name), float)
+                                                         for traj in trajectories])
                          for name in ("t_s", "x_m", "y_m"))
         best, bad_index = fleet_first_visit(t_s, x_m, y_m, starts, radii, _SWATH_TOLERANCE_CELLS * min(ch, cw),
                                             _THIN_TIME_TOLERANCE_S, n_rows, n_cols, ch, cw)

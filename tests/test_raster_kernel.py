@@ -192,7 +192,8 @@ def adversarial_paths(world, cw, ch):
     yield traj(t, np.linspace(0.0, w, n), np.full(n, 3 * ch))  # along a row boundary
     yield traj(t, np.full(n, 4 * cw), np.linspace(0.0, h, n))  # along a column boundary
     yield traj(t, np.linspace(0.5 * cw, w - 0.5 * cw, n), np.full(n, 2.5 * ch))  # through cell centres
-    yield traj(t, np.repeat(np.linspace(0.2 * w, 0.8 * w, n // 4), 4), np.repeat(np.linspace(0.2 * h, 0.7 * h, n // 4), 4))
+    yield traj(t, np.repeat(np.linspace(0.2 * w, 0.8 * w, n // 4), 4),  # repeated samples
+               np.repeat(np.linspace(0.2 * h, 0.7 * h, n // 4), 4))
     yield traj(t, np.linspace(-3 * w, 4 * w, n), np.linspace(-2 * h, 3 * h, n))  # in, across, out
     yield traj(t, np.linspace(-50.0, -20.0, n), np.linspace(0.0, h, n))  # beside the raster
     yield traj(t, np.linspace(0.0, w, n), np.full(n, h + 30.0))  # above it

@@ -129,7 +129,7 @@ def _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
 @njit(**JIT)
 def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
     """Columns [lo, hi] of raster row ``row`` whose centres lie in a sample's disk (lo > hi: none),
-    as floats with integer values (so that the loop over a disk's rows vectorises).
+    as floats with integer values (kept in a float array: measured faster than int64 ones).
 
     The same operations, in the same order, as the array version: ``row_cw``, the row's offset
     from the sample's base row in column units ``((row - base) + 0.5) ch / cw``, the half chord
@@ -152,7 +152,8 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     Sample k adds only the crescent ``disk_k minus disk_{k-1}``, row by row as the difference of
     two column intervals ``[lo, hi] minus [plo, phi]`` = ``[lo, min(hi, plo - 1)]`` and
     ``[max(lo, phi + 1), hi]`` (each sample's intervals are computed once, for the disk's rows
-    inside the raster, and kept for its successor). A crescent cell is scored only if
+    inside the raster, and kept for its successor; only the rows whose interval grew are then
+    visited). A crescent cell is scored only if
     ``t_{k-1} < best``: a cell this robot reached at an earlier sample k' already holds a time
     <= ``t_{k'} <= t_{k-1}`` (times never decrease), so the test that skips cells other robots
     reached earlier also skips the robot's own later visits, and each cell keeps its first
