@@ -176,25 +176,29 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
         frames[0, k], frames[1, k], frames[2, k] = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows,
                                                                  n_cols)
     # rows: 0-1 the intervals [lo, hi] of the disk's rows at one sample, 2-3 at the next (the two
-    # pairs swap roles each sample), 4 the rows' offsets ((row - base) + 0.5) ch / cw; one array,
-    # measured faster than five
+    # pairs swap roles each sample), 4 the rows' offsets ((row - base) + 0.5) ch / cw
     rows = np.empty((5, width))
     for i in range(width):
         rows[4, i] = ((i - half_rows) + 0.5) * ch_over_cw
     offsets_cw = rows[4]
     cur_lo, cur_hi, prev_lo, prev_hi = rows[0], rows[1], rows[2], rows[3]
     new_rows = np.empty(width, dtype=np.int64)
+    grown = np.empty(width, dtype=np.int64)
+    # Indices that are never negative are cast to np.uint64 in the hot loops: numba then drops its
+    # negative-index wraparound, which kept the row loops from vectorising (measured: the sweep
+    # about 1.3x faster).
     prev_row0 = 0
     p_base, p_sample, p_centre = 0.0, 0.0, 0.0
     for k in range(n):
-        base, sample_cw, centre = frames[0, k], frames[1, k], frames[2, k]
+        base, sample_cw, centre = frames[0, np.uint64(k)], frames[1, np.uint64(k)], frames[2, np.uint64(k)]
         row0 = int(base) - half_rows
         i_first = max(0, -row0)  # the disk's rows inside the raster: i_first <= i < i_end
         i_end = min(width, n_rows - row0)
         for i in range(i_first, i_end):
-            lo, hi = _row_interval(offsets_cw[i], sample_cw, centre, radius2_cw, n_cols)
-            cur_lo[i] = lo
-            cur_hi[i] = hi
+            u = np.uint64(i)
+            lo, hi = _row_interval(offsets_cw[u], sample_cw, centre, radius2_cw, n_cols)
+            cur_lo[u] = lo
+            cur_hi[u] = hi
         k0 = max(k - 1, 0)  # the chord (k0, k) on which the crescent's cells are entered
         t0, x0, y0 = t_s[k0], x_m[k0], y_m[k0]
         dx, dy, dt = x_m[k] - x0, y_m[k] - y0, t_s[k] - t0
@@ -202,24 +206,29 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
         shift = row0 - prev_row0
         # The rows with new cells, listed without a branch per row: about two thirds of a disk's
         # rows gain none from one sample to the next, and a branch on that is often mispredicted.
+        # Rows outside the predecessor's disk rows are listed unconditionally.
         j_first = max(i_first, -shift)  # rows of the predecessor's disk: 0 <= i + shift < width
         j_end = min(i_end, width - shift)
         if k == 0 or j_first >= j_end:
             j_first = j_end = i_first
+        for i in range(j_first, j_end):  # which rows grew: without branches, it vectorises
+            u = np.uint64(i)
+            v = np.uint64(i + shift)
+            lo, hi = cur_lo[u], cur_hi[u]
+            grown[u] = (lo <= hi) & ((lo < prev_lo[v]) | (hi > prev_hi[v]))
         n_new = 0
         for i in range(i_first, j_first):
             new_rows[n_new] = i
             n_new += 1
         for i in range(j_first, j_end):
-            lo, hi = cur_lo[i], cur_hi[i]
-            new_rows[n_new] = i
-            n_new += (lo <= hi) & ((lo < prev_lo[i + shift]) | (hi > prev_hi[i + shift]))
+            new_rows[np.uint64(n_new)] = i
+            n_new += grown[np.uint64(i)]
         for i in range(max(j_end, i_first), i_end):
             new_rows[n_new] = i
             n_new += 1
         for e in range(n_new):
-            i = new_rows[e]
-            lo, hi = int(cur_lo[i]), int(cur_hi[i])
+            i = new_rows[np.uint64(e)]
+            lo, hi = int(cur_lo[np.uint64(i)]), int(cur_hi[np.uint64(i)])
             if lo > hi:
                 continue
             row = row0 + i
@@ -227,7 +236,7 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
             if k == 0:  # sample 0 has no predecessor: an empty one
                 plo, phi = 0, -1
             elif 0 <= j < width:  # a row of the predecessor's disk (inside the raster: computed)
-                plo, phi = int(prev_lo[j]), int(prev_hi[j])
+                plo, phi = int(prev_lo[np.uint64(j)]), int(prev_hi[np.uint64(j)])
             else:  # a row beyond the predecessor's disk rows (the disk moved by a row or more)
                 p_lo, p_hi = _row_interval(((row - p_base) + 0.5) * ch_over_cw, p_sample, p_centre, radius2_cw, n_cols)
                 plo, phi = int(p_lo), int(p_hi)
@@ -244,7 +253,7 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
                 for side in range(2):
                     valid = (n_left if side == 0 else n_right) == 1
                     col = (first_left if side == 0 else first_right) if valid else lo
-                    cell = offset + col
+                    cell = np.uint64(offset + col)
                     b = best[cell]
                     wx = (col + 0.5) * cw - x0
                     wd = wx * dx + wy * dy
@@ -257,7 +266,7 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
                 first_col = first_left if side == 0 else first_right
                 last_col = last_left if side == 0 else last_right
                 for col in range(first_col, last_col + 1):
-                    cell = offset + col
+                    cell = np.uint64(offset + col)
                     if not t0 < best[cell]:
                         continue
                     if k == 0:
