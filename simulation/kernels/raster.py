@@ -157,7 +157,9 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     ``t_{k-1} < best``: a cell this robot reached at an earlier sample k' already holds a time
     <= ``t_{k'} <= t_{k-1}`` (times never decrease), so the test that skips cells other robots
     reached earlier also skips the robot's own later visits, and each cell keeps its first
-    sample's time without a claim table. Samples must be at most ``max_step_m`` apart. Same
+    sample's time without a claim table. A sample's crescent cells are distinct, so they are all
+    tested first and the entry times of those that pass are solved in one loop without branches
+    (it vectorises). Samples must be at most ``max_step_m`` apart. Same
     operations as ``simulation.evaluator``'s former array version (results bit-identical).
     O(n r / ch + crescent cells).
     """
@@ -183,6 +185,11 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     offsets_cw = rows[4]
     cur_lo, cur_hi, prev_lo, prev_hi = rows[0], rows[1], rows[2], rows[3]
     new_rows = np.empty(width, dtype=np.int64)
+    cap = min(width, n_rows) * min(n_cols, 2 * math.ceil(radius_cw) + 3) + 1  # >= a disk's cells
+    cell_buf = np.empty(cap, dtype=np.uint64)
+    col_buf = np.empty(cap)
+    wy_buf = np.empty(cap)
+    time_buf = np.empty(cap)
     grown = np.empty(width, dtype=np.int64)
     # Indices that are never negative are cast to np.uint64 in the hot loops: numba then drops its
     # negative-index wraparound, which kept the row loops from vectorising (measured: the sweep
@@ -217,6 +224,7 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
             lo, hi = cur_lo[u], cur_hi[u]
             grown[u] = (lo <= hi) & ((lo < prev_lo[v]) | (hi > prev_hi[v]))
         n_new = 0
+        m = 0
         for i in range(i_first, j_first):
             new_rows[n_new] = i
             n_new += 1
@@ -246,38 +254,33 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
                 first_left, last_left, first_right, last_right = lo, min(hi, plo - 1), max(lo, phi + 1), hi
             offset = row * n_cols
             wy = (row + 0.5) * ch - y0
-            n_left = last_left - first_left + 1
-            n_right = last_right - first_right + 1
-            if k > 0 and n_left <= 1 and n_right <= 1:
-                # at most one new cell at each end (most rows): both scored without branches
-                for side in range(2):
-                    valid = (n_left if side == 0 else n_right) == 1
-                    col = (first_left if side == 0 else first_right) if valid else lo
-                    cell = np.uint64(offset + col)
-                    b = best[cell]
-                    wx = (col + 0.5) * cw - x0
-                    wd = wx * dx + wy * dy
-                    disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
-                    s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
-                    time_s = t0 + s * dt
-                    best[cell] = min(b, time_s) if valid & (t0 < b) else b
-                continue
-            for side in range(2):
+            for side in range(2):  # collect the cells to score; solved below, all at once
                 first_col = first_left if side == 0 else first_right
                 last_col = last_left if side == 0 else last_right
                 for col in range(first_col, last_col + 1):
                     cell = np.uint64(offset + col)
-                    if not t0 < best[cell]:
-                        continue
-                    if k == 0:
-                        time_s = t0
-                    else:
-                        wx = (col + 0.5) * cw - x0
-                        wd = wx * dx + wy * dy
-                        disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
-                        s = min(max((wd - math.sqrt(disc)) / (dd if dd > 0 else 1.0), 0.0), 1.0)
-                        time_s = t0 + s * dt
-                    best[cell] = min(best[cell], time_s)
+                    w = np.uint64(m)  # written always, kept if t0 < best: no branch
+                    cell_buf[w] = cell
+                    col_buf[w] = col
+                    wy_buf[w] = wy
+                    m += t0 < best[cell]
+        if k == 0:
+            for e in range(m):
+                time_buf[np.uint64(e)] = t0
+        else:
+            denom = dd if dd > 0 else 1.0
+            for e in range(m):  # without branches: it vectorises
+                u = np.uint64(e)
+                wx = (col_buf[u] + 0.5) * cw - x0
+                wy = wy_buf[u]
+                wd = wx * dx + wy * dy
+                disc = max(wd * wd - dd * (wx * wx + wy * wy - r2), 0.0)
+                s = min(max((wd - math.sqrt(disc)) / denom, 0.0), 1.0)
+                time_buf[u] = t0 + s * dt
+        for e in range(m):
+            u = np.uint64(e)
+            cell = cell_buf[u]
+            best[cell] = min(best[cell], time_buf[u])
         cur_lo, prev_lo = prev_lo, cur_lo
         cur_hi, prev_hi = prev_hi, cur_hi
         prev_row0 = row0
