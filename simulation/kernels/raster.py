@@ -177,13 +177,12 @@ def robot_first_visit(t_s, x_m, y_m, radius_m, max_step_m, n_rows, n_cols, ch, c
     for k in range(n):
         frames[0, k], frames[1, k], frames[2, k] = _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows,
                                                                  n_cols)
-    # rows: 0-1 the intervals [lo, hi] of the disk's rows at one sample, 2-3 at the next (the two
-    # pairs swap roles each sample), 4 the rows' offsets ((row - base) + 0.5) ch / cw
-    rows = np.empty((5, width))
+    # the column intervals [lo, hi] of the disk's rows at this sample and the previous one (the
+    # pairs swap roles each sample), and the rows' offsets ((row - base) + 0.5) ch / cw
+    offsets_cw = np.empty(width)
     for i in range(width):
-        rows[4, i] = ((i - half_rows) + 0.5) * ch_over_cw
-    offsets_cw = rows[4]
-    cur_lo, cur_hi, prev_lo, prev_hi = rows[0], rows[1], rows[2], rows[3]
+        offsets_cw[i] = ((i - half_rows) + 0.5) * ch_over_cw
+    cur_lo, cur_hi, prev_lo, prev_hi = np.empty(width), np.empty(width), np.empty(width), np.empty(width)
     new_rows = np.empty(width, dtype=np.int64)
     cap = min(width, n_rows) * min(n_cols, 2 * math.ceil(radius_cw) + 3) + 1  # >= a disk's cells
     cell_buf = np.empty(cap, dtype=np.uint64)
