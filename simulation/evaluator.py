@@ -141,7 +141,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
 
     One compiled kernel, :func:`simulation.kernels.raster.fleet_first_visit`, checks, resamples and
     sweeps every robot (crescents of consecutive disks, row by row, then the entry time on the
-    chord; about 1 ms per 3,000 resampled samples of disks 6-20 cells in radius).
+    chord; about 1 ms per 5,000 resampled samples of disks 6-20 cells in radius).
     Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
     >>> from simulation.model import MapSpec, Trajectory
