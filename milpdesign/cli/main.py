@@ -453,7 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = cli_args.OneLineParser(prog="milpdesign", description=(
         "Exact Pareto fronts of cost, energy and mission time for heterogeneous robot fleets: robots, "
         "modules, batteries and planner chosen together."))
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action=_Version)
     _add_verbosity(parser, False)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -611,9 +611,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _version() -> str:
-    from milpdesign import __version__
-    return __version__
+class _Version(argparse.Action):
+    """``--version``: argparse's version action, with the version read only when asked for (reading
+    the installed metadata costs every other command ~30 ms)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="show program's version number and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from milpdesign import __version__
+
+        print(f"{parser.prog} {__version__}")
+        parser.exit()
 
 
 def _simulate_hint(args) -> str:
