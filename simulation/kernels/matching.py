@@ -7,13 +7,19 @@ networkx code spent ~40% of the AGD planner's CPU on Python dicts and generators
 the same algorithm (networkx 3.x's ``max_weight_matching(G, maxcardinality=True)``), loop for
 loop and floating-point operation for operation, on arrays; the tests compare the two.
 
-State layout: vertices are 0..k-1, non-trivial blossoms ids k..2k-1 (reused from a free list;
-``order`` lists the live ones in creation order, the order networkx's dicts iterate them in).
-Per id: ``label`` (0 none, 1 S, 2 T, 5 S with scanBlossom's breadcrumb), the label edge
-``le_v/le_w`` and best edge ``be_v/be_w`` (-1: None), ``parent`` (-1: top level), ``base``.
-Per blossom: children ``childs[b, :nchild[b]]`` from the base around, connecting edges
-``ed_v/ed_w`` (``b.edges``), least-slack edges to neighbouring S-blossoms ``mb_v/mb_w[b, :nmb[b]]``
-(``nmb`` -1: None) and the dual ``bdual``.
+State layout (preallocated integer arrays with index arithmetic, no lists: numba compiles list
+code slowly, and every structure here has a bound): vertices are 0..k-1, non-trivial blossoms
+ids k..2k-1 (reused from a free list; the ``order`` row lists the live ones in creation order, the
+order networkx's dicts iterate them in). ``st[row, id]`` per vertex or blossom: ``_LABEL`` (0
+none, 1 S, 2 T, 5 S with scanBlossom's breadcrumb), the label edge ``_LE_V/_LE_W`` and best edge
+``_BE_V/_BE_W`` (-1: None), ``_PARENT`` (-1: top level), ``_BASE``, ``_NCHILD``, ``_NMB`` (the
+number of least-slack edges to neighbouring S-blossoms, -1: None), and per vertex ``_INB`` (its
+top-level blossom) and ``_MATE``. ``bl[row, b, i]``: blossom b's children from the base around
+(``_CHILDS``) and connecting edges (``_ED_V/_ED_W``, networkx's ``b.edges``); ``mb[0/1, b, m]``
+the least-slack edges themselves. ``sc[row, :]`` holds the lists (queue, free ids, order, leaves,
+paths, stacks; each at most 2k + 1 long: a vertex enters the queue only when it becomes S, at
+most once per stage, plus one entry per dual update, which runs on an empty queue), ``cnt`` their
+lengths.
 """
 from __future__ import annotations
 
@@ -22,285 +28,321 @@ from numba import njit
 
 from simulation.kernels import JIT
 
+_LABEL, _LE_V, _LE_W, _BE_V, _BE_W, _PARENT, _BASE, _NCHILD, _NMB, _INB, _MATE = range(11)  # rows of st
+_CHILDS, _ED_V, _ED_W = range(3)  # rows of bl
+# rows of sc: leaves and their stack, the S-vertex queue, free blossom ids, live blossoms in
+# creation order (and a copy, and a live flag per id), scanBlossom's path, bestedgeto's slots,
+# keys and edges, expandBlossom's stack, a rotation buffer
+_LEAF, _LSTACK, _QUEUE, _FREE, _ORDER, _SNAP, _LIVE, _PATH, _TO_KEY, _KEYS, _KV, _KW, _STK_B, _STK_I, _TMP = range(15)
+_NQ, _NFREE, _NORDER = range(3)  # entries of cnt: lengths of the queue, free and order rows
+# The helpers compile once, when this module is imported, for the one signature each is given:
+# called with constant arguments (the label 1 or 2, endstage True or False) numba would compile
+# a separate copy per literal value.
+_I1, _I2, _I3, _F1, _F2, _B2 = "int64[::1]", "int64[:, ::1]", "int64[:, :, ::1]", "float64[::1]", "float64[:, ::1]", "boolean[:, ::1]"
 
-@njit(**JIT)
-def _leaves(b, k, childs, nchild):
-    """The vertices of blossom (or vertex) ``b`` in the order networkx's ``Blossom.leaves``
-    yields them: a stack of the children popped from the end, a sub-blossom's children pushed."""
-    out = [b]
+
+@njit(f"int64(int64, int64, {_I2}, {_I3}, {_I2})", **JIT)
+def _leaves(b, k, st, bl, sc):
+    """Writes the vertices of blossom (or vertex) ``b`` to ``sc[_LEAF]`` in the order networkx's
+    ``Blossom.leaves`` yields them (a stack of the children popped from the end, a sub-blossom's
+    children pushed) and returns their number."""
     if b < k:
-        return out
-    out.pop()
-    stack = [childs[b, i] for i in range(nchild[b])]
-    while len(stack):
-        t = stack.pop()
+        sc[_LEAF, 0] = b
+        return 1
+    n_out = 0
+    top = 0
+    for i in range(st[_NCHILD, b]):
+        sc[_LSTACK, top] = bl[_CHILDS, b, i]
+        top += 1
+    while top:
+        top -= 1
+        t = sc[_LSTACK, top]
         if t >= k:
-            for i in range(nchild[t]):
-                stack.append(childs[t, i])
+            for i in range(st[_NCHILD, t]):
+                sc[_LSTACK, top] = bl[_CHILDS, t, i]
+                top += 1
         else:
-            out.append(t)
-    return out
+            sc[_LEAF, n_out] = t
+            n_out += 1
+    return n_out
 
 
-@njit(**JIT)
+@njit(f"void({_I2}, {_I1}, int64)", **JIT)
+def _push(sc, cnt, v):
+    """queue.append(v)."""
+    sc[_QUEUE, cnt[_NQ]] = v
+    cnt[_NQ] += 1
+
+
+@njit("int64(int64, int64)", **JIT)
 def _wrap(j, n):
     """Python's list index j (negative from the end) into a list of length n."""
     return j + n if j < 0 else j
 
 
-@njit(**JIT)
+@njit(f"float64({_F1}, {_F2}, int64, int64)", **JIT)
 def _slack(dualvar, weight, v, w):
     return dualvar[v] + dualvar[w] - 2 * weight[v, w]
 
 
-@njit(**JIT)
-def _assign_label(w, t, v, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate, childs, nchild, queue):
+@njit(f"void(int64, int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I1})", **JIT)
+def _assign_label(w, t, v, k, st, bl, sc, cnt):
     """networkx's assignLabel (its tail recursion for T labels as a loop)."""
     while True:
-        b = inblossom[w]
-        label[w] = t
-        label[b] = t
-        le_v[w] = v
-        le_v[b] = v
-        le_w[w] = w if v >= 0 else -1
-        le_w[b] = le_w[w]
-        be_v[w] = -1
-        be_v[b] = -1
-        be_w[w] = -1
-        be_w[b] = -1
+        b = st[_INB, w]
+        st[_LABEL, w] = t
+        st[_LABEL, b] = t
+        st[_LE_V, w] = v
+        st[_LE_V, b] = v
+        st[_LE_W, w] = w if v >= 0 else -1
+        st[_LE_W, b] = st[_LE_W, w]
+        st[_BE_V, w] = -1
+        st[_BE_V, b] = -1
+        st[_BE_W, w] = -1
+        st[_BE_W, b] = -1
         if t == 1:
-            for leaf in _leaves(b, k, childs, nchild):
-                queue.append(leaf)
+            for i in range(_leaves(b, k, st, bl, sc)):
+                _push(sc, cnt, sc[_LEAF, i])
             return
-        base = base_of[b]
-        w, t, v = mate[base], 1, base
+        base = st[_BASE, b]
+        w, t, v = st[_MATE, base], 1, base
 
 
-@njit(**JIT)
-def _scan_blossom(v, w, inblossom, label, le_v, base_of):
+@njit(f"int64(int64, int64, {_I2}, {_I2})", **JIT)
+def _scan_blossom(v, w, st, sc):
     """networkx's scanBlossom: the base of the new blossom v-w closes, or -1 for an augmenting path."""
-    path = [0 for _ in range(0)]
+    n_path = 0
     base = -1
     while v != -1:
-        b = inblossom[v]
-        if label[b] & 4:
-            base = base_of[b]
+        b = st[_INB, v]
+        if st[_LABEL, b] & 4:
+            base = st[_BASE, b]
             break
-        path.append(b)
-        label[b] = 5
-        if le_v[b] == -1:
+        sc[_PATH, n_path] = b
+        n_path += 1
+        st[_LABEL, b] = 5
+        if st[_LE_V, b] == -1:
             v = -1
         else:
-            v = le_v[b]
-            b = inblossom[v]
-            v = le_v[b]
+            v = st[_LE_V, b]
+            b = st[_INB, v]
+            v = st[_LE_V, b]
         if w != -1:
             v, w = w, v
-    for b in path:
-        label[b] = 1
+    for i in range(n_path):
+        st[_LABEL, sc[_PATH, i]] = 1
     return base
 
 
-@njit(**JIT)
-def _add_blossom(base, v, w, k, weight, dualvar, inblossom, label, le_v, le_w, be_v, be_w, base_of,
-                 parent, bdual, childs, nchild, ed_v, ed_w, mb_v, mb_w, nmb, free_ids, order, queue,
-                 to_key, keys, kv, kw):
+@njit(f"void(int64, int64, int64, int64, {_F2}, {_F1}, {_I2}, {_I3}, {_F1}, {_I3}, {_I2}, {_I1})", **JIT)
+def _add_blossom(base, v, w, k, weight, dualvar, st, bl, bdual, mb, sc, cnt):
     """networkx's addBlossom: a new S-blossom on the cycle closed by edge (v, w)."""
-    bb = inblossom[base]
-    bv = inblossom[v]
-    bw = inblossom[w]
-    b = free_ids.pop()
-    order.append(b)
-    base_of[b] = base
-    parent[b] = -1
-    parent[bb] = b
-    path = [0 for _ in range(0)]
-    pv = [v]
-    pw = [w]
+    bb = st[_INB, base]
+    bv = st[_INB, v]
+    bw = st[_INB, w]
+    cnt[_NFREE] -= 1
+    b = sc[_FREE, cnt[_NFREE]]
+    sc[_ORDER, cnt[_NORDER]] = b
+    cnt[_NORDER] += 1
+    sc[_LIVE, b] = 1
+    st[_BASE, b] = base
+    st[_PARENT, b] = -1
+    st[_PARENT, bb] = b
+    # networkx's path, edgs lists, built in place as b's children and edges: v's side (then
+    # reversed, base child last before the reversal), then w's side
+    n = 0
+    bl[_ED_V, b, 0] = v
+    bl[_ED_W, b, 0] = w
     while bv != bb:
-        parent[bv] = b
-        path.append(bv)
-        pv.append(le_v[bv])
-        pw.append(le_w[bv])
-        v = le_v[bv]
-        bv = inblossom[v]
-    path.append(bb)
-    path.reverse()
-    pv.reverse()
-    pw.reverse()
+        st[_PARENT, bv] = b
+        bl[_CHILDS, b, n] = bv
+        n += 1
+        bl[_ED_V, b, n] = st[_LE_V, bv]
+        bl[_ED_W, b, n] = st[_LE_W, bv]
+        v = st[_LE_V, bv]
+        bv = st[_INB, v]
+    bl[_CHILDS, b, n] = bb
+    n += 1
+    for i in range(n // 2):
+        j = n - 1 - i
+        for row in range(3):
+            bl[row, b, i], bl[row, b, j] = bl[row, b, j], bl[row, b, i]
     while bw != bb:
-        parent[bw] = b
-        path.append(bw)
-        pv.append(le_w[bw])
-        pw.append(le_v[bw])
-        w = le_v[bw]
-        bw = inblossom[w]
-    nchild[b] = len(path)
-    for i in range(len(path)):
-        childs[b, i] = path[i]
-        ed_v[b, i] = pv[i]
-        ed_w[b, i] = pw[i]
-    label[b] = 1
-    le_v[b] = le_v[bb]
-    le_w[b] = le_w[bb]
+        st[_PARENT, bw] = b
+        bl[_CHILDS, b, n] = bw
+        bl[_ED_V, b, n] = st[_LE_W, bw]
+        bl[_ED_W, b, n] = st[_LE_V, bw]
+        n += 1
+        w = st[_LE_V, bw]
+        bw = st[_INB, w]
+    st[_NCHILD, b] = n
+    st[_LABEL, b] = 1
+    st[_LE_V, b] = st[_LE_V, bb]
+    st[_LE_W, b] = st[_LE_W, bb]
     bdual[b] = 0.0
-    for leaf in _leaves(b, k, childs, nchild):
-        if label[inblossom[leaf]] == 2:
-            queue.append(leaf)
-        inblossom[leaf] = b
-    # bestedgeto: per neighbouring S-blossom bj its least-slack edge, keys in first-seen order.
+    for i in range(_leaves(b, k, st, bl, sc)):
+        leaf = sc[_LEAF, i]
+        if st[_LABEL, st[_INB, leaf]] == 2:
+            _push(sc, cnt, leaf)
+        st[_INB, leaf] = b
+    # bestedgeto: per neighbouring S-blossom bj its least-slack edge, keys in first-seen order;
+    # a child's candidate edges are its own least-slack list, else every (leaf, other vertex)
+    # pair, leaf by leaf, the other vertex in index order (G.neighbors)
     n_keys = 0
-    for bv in path:
-        ni = [0 for _ in range(0)]
-        nj = [0 for _ in range(0)]
-        if bv >= k and nmb[bv] >= 0:
-            for m in range(nmb[bv]):
-                ni.append(mb_v[bv, m])
-                nj.append(mb_w[bv, m])
-            nmb[bv] = -1
+    for c in range(n):
+        bv = bl[_CHILDS, b, c]
+        from_list = bv >= k and st[_NMB, bv] >= 0
+        if from_list:
+            n_edges = st[_NMB, bv]
+            st[_NMB, bv] = -1
         else:
-            for leaf in _leaves(bv, k, childs, nchild):
-                for u in range(k):  # G.neighbors(leaf): every other vertex, in index order
-                    if u != leaf:
-                        ni.append(leaf)
-                        nj.append(u)
-        for m in range(len(ni)):
-            i, j = ni[m], nj[m]
-            if inblossom[j] == b:
+            n_edges = _leaves(bv, k, st, bl, sc) * (k - 1)
+        for m in range(n_edges):
+            if from_list:
+                i0, j0 = mb[0, bv, m], mb[1, bv, m]
+            else:
+                i0, j0 = sc[_LEAF, m // (k - 1)], m % (k - 1)
+                if j0 >= i0:
+                    j0 += 1
+            i, j = i0, j0
+            if st[_INB, j] == b:
                 i, j = j, i
-            bj = inblossom[j]
-            if bj != b and label[bj] == 1:
-                slot = to_key[bj]
+            bj = st[_INB, j]
+            if bj != b and st[_LABEL, bj] == 1:
+                slot = sc[_TO_KEY, bj]
                 if slot < 0:
-                    to_key[bj] = n_keys
-                    keys[n_keys] = bj
-                    kv[n_keys] = ni[m]
-                    kw[n_keys] = nj[m]
+                    sc[_TO_KEY, bj] = n_keys
+                    sc[_KEYS, n_keys] = bj
+                    sc[_KV, n_keys] = i0
+                    sc[_KW, n_keys] = j0
                     n_keys += 1
-                elif _slack(dualvar, weight, i, j) < _slack(dualvar, weight, kv[slot], kw[slot]):
-                    kv[slot] = ni[m]
-                    kw[slot] = nj[m]
-        be_v[bv] = -1
-        be_w[bv] = -1
-    nmb[b] = n_keys
+                elif _slack(dualvar, weight, i, j) < _slack(dualvar, weight, sc[_KV, slot], sc[_KW, slot]):
+                    sc[_KV, slot] = i0
+                    sc[_KW, slot] = j0
+        st[_BE_V, bv] = -1
+        st[_BE_W, bv] = -1
+    st[_NMB, b] = n_keys
     best_v, best_w, best_slack = -1, -1, 0.0
     for m in range(n_keys):
-        mb_v[b, m] = kv[m]
-        mb_w[b, m] = kw[m]
-        to_key[keys[m]] = -1
-        s = _slack(dualvar, weight, kv[m], kw[m])
+        mb[0, b, m] = sc[_KV, m]
+        mb[1, b, m] = sc[_KW, m]
+        sc[_TO_KEY, sc[_KEYS, m]] = -1
+        s = _slack(dualvar, weight, sc[_KV, m], sc[_KW, m])
         if best_v == -1 or s < best_slack:
-            best_v, best_w, best_slack = kv[m], kw[m], s
-    be_v[b] = best_v
-    be_w[b] = best_w
+            best_v, best_w, best_slack = sc[_KV, m], sc[_KW, m], s
+    st[_BE_V, b] = best_v
+    st[_BE_W, b] = best_w
 
 
-@njit(**JIT)
-def _relabel_expanded(b, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate, childs, nchild,
-                      ed_v, ed_w, allow, queue):
+@njit(f"void(int64, int64, {_I2}, {_I3}, {_B2}, {_I2}, {_I1})", **JIT)
+def _relabel_expanded(b, k, st, bl, allow, sc, cnt):
     """The T-blossom case of networkx's expandBlossom (not at the end of a stage): relabel the
     children on the even path from the entry child to the base."""
-    n = nchild[b]
-    entry = inblossom[le_w[b]]
+    n = st[_NCHILD, b]
+    entry = st[_INB, st[_LE_W, b]]
     j = 0
-    while childs[b, j] != entry:
+    while bl[_CHILDS, b, j] != entry:
         j += 1
     if j & 1:
         j -= n
         jstep = 1
     else:
         jstep = -1
-    v, w = le_v[b], le_w[b]
+    v, w = st[_LE_V, b], st[_LE_W, b]
     while j != 0:
         if jstep == 1:
-            p, q = ed_v[b, _wrap(j, n)], ed_w[b, _wrap(j, n)]
+            p, q = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
         else:
-            q, p = ed_v[b, _wrap(j - 1, n)], ed_w[b, _wrap(j - 1, n)]
-        label[w] = 0
-        label[q] = 0
-        _assign_label(w, 2, v, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate, childs, nchild, queue)
+            q, p = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
+        st[_LABEL, w] = 0
+        st[_LABEL, q] = 0
+        _assign_label(w, 2, v, k, st, bl, sc, cnt)
         allow[p, q] = True
         allow[q, p] = True
         j += jstep
         if jstep == 1:
-            v, w = ed_v[b, _wrap(j, n)], ed_w[b, _wrap(j, n)]
+            v, w = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
         else:
-            w, v = ed_v[b, _wrap(j - 1, n)], ed_w[b, _wrap(j - 1, n)]
+            w, v = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
         allow[v, w] = True
         allow[w, v] = True
         j += jstep
-    bw = childs[b, _wrap(j, n)]
-    label[w] = 2
-    label[bw] = 2
-    le_v[w] = v
-    le_v[bw] = v
-    le_w[w] = w
-    le_w[bw] = w
-    be_v[bw] = -1
-    be_w[bw] = -1
+    bw = bl[_CHILDS, b, _wrap(j, n)]
+    st[_LABEL, w] = 2
+    st[_LABEL, bw] = 2
+    st[_LE_V, w] = v
+    st[_LE_V, bw] = v
+    st[_LE_W, w] = w
+    st[_LE_W, bw] = w
+    st[_BE_V, bw] = -1
+    st[_BE_W, bw] = -1
     j += jstep
-    while childs[b, _wrap(j, n)] != entry:
-        bv = childs[b, _wrap(j, n)]
-        if label[bv] == 1:
+    while bl[_CHILDS, b, _wrap(j, n)] != entry:
+        bv = bl[_CHILDS, b, _wrap(j, n)]
+        if st[_LABEL, bv] == 1:
             j += jstep
             continue
         if bv >= k:
             v = -1
-            for leaf in _leaves(bv, k, childs, nchild):
-                v = leaf  # as networkx's for-loop variable: the last leaf if none is labelled
-                if label[leaf]:
+            for i in range(_leaves(bv, k, st, bl, sc)):
+                v = sc[_LEAF, i]  # as networkx's for-loop variable: the last leaf if none is labelled
+                if st[_LABEL, v]:
                     break
         else:
             v = bv
-        if label[v]:
-            label[v] = 0
-            label[mate[base_of[bv]]] = 0
-            _assign_label(v, 2, le_v[v], k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate,
-                          childs, nchild, queue)
+        if st[_LABEL, v]:
+            st[_LABEL, v] = 0
+            st[_LABEL, st[_MATE, st[_BASE, bv]]] = 0
+            _assign_label(v, 2, st[_LE_V, v], k, st, bl, sc, cnt)
         j += jstep
 
 
-@njit(**JIT)
-def _expand_blossom(b, endstage, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, parent, bdual,
-                    mate, childs, nchild, ed_v, ed_w, allow, free_ids, order, queue, stk_b, stk_i):
+@njit(f"void(int64, boolean, int64, {_I2}, {_I3}, {_F1}, {_B2}, {_I2}, {_I1})", **JIT)
+def _expand_blossom(b, endstage, k, st, bl, bdual, allow, sc, cnt):
     """networkx's expandBlossom: its generator recursion (into zero-dual sub-blossoms at the end
     of a stage) as an explicit stack of (blossom, next child)."""
     top = 0
-    stk_b[0] = b
-    stk_i[0] = 0
+    sc[_STK_B, 0] = b
+    sc[_STK_I, 0] = 0
     while top >= 0:
-        x, i = stk_b[top], stk_i[top]
-        if i < nchild[x]:
-            stk_i[top] = i + 1
-            s = childs[x, i]
-            parent[s] = -1
+        x, i = sc[_STK_B, top], sc[_STK_I, top]
+        if i < st[_NCHILD, x]:
+            sc[_STK_I, top] = i + 1
+            s = bl[_CHILDS, x, i]
+            st[_PARENT, s] = -1
             if s >= k:
                 if endstage and bdual[s] == 0:
                     top += 1
-                    stk_b[top] = s
-                    stk_i[top] = 0
+                    sc[_STK_B, top] = s
+                    sc[_STK_I, top] = 0
                 else:
-                    for leaf in _leaves(s, k, childs, nchild):
-                        inblossom[leaf] = s
+                    for m in range(_leaves(s, k, st, bl, sc)):
+                        st[_INB, sc[_LEAF, m]] = s
             else:
-                inblossom[s] = s
+                st[_INB, s] = s
             continue
-        if not endstage and label[x] == 2:
-            _relabel_expanded(x, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate, childs,
-                              nchild, ed_v, ed_w, allow, queue)
-        label[x] = 0
-        le_v[x] = -1
-        le_w[x] = -1
-        be_v[x] = -1
-        be_w[x] = -1
-        parent[x] = -1
-        order.remove(x)
-        free_ids.append(x)
+        if not endstage and st[_LABEL, x] == 2:
+            _relabel_expanded(x, k, st, bl, allow, sc, cnt)
+        st[_LABEL, x] = 0
+        st[_LE_V, x] = -1
+        st[_LE_W, x] = -1
+        st[_BE_V, x] = -1
+        st[_BE_W, x] = -1
+        st[_PARENT, x] = -1
+        at = 0  # order.remove(x)
+        while sc[_ORDER, at] != x:
+            at += 1
+        cnt[_NORDER] -= 1
+        for m in range(at, cnt[_NORDER]):
+            sc[_ORDER, m] = sc[_ORDER, m + 1]
+        sc[_LIVE, x] = 0
+        sc[_FREE, cnt[_NFREE]] = x
+        cnt[_NFREE] += 1
         top -= 1
 
 
-@njit(**JIT)
-def _augment_blossom(b, v, k, parent, base_of, mate, childs, nchild, ed_v, ed_w, frames):
+@njit(f"void(int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I2})", **JIT)
+def _augment_blossom(b, v, k, st, bl, sc, frames):
     """networkx's augmentBlossom: its generator recursion as an explicit stack of frames
     (blossom, vertex, stage, i, j, jstep, w, x), stages: 0 enter, 1 loop head, 2 second child,
     3 mate (w, x)."""
@@ -311,13 +353,13 @@ def _augment_blossom(b, v, k, parent, base_of, mate, childs, nchild, ed_v, ed_w,
     while top >= 0:
         f = frames[top]
         b = f[0]
-        n = nchild[b]
+        n = st[_NCHILD, b]
         if f[2] == 0:
             t = f[1]
-            while parent[t] != b:
-                t = parent[t]
+            while st[_PARENT, t] != b:
+                t = st[_PARENT, t]
             i = 0
-            while childs[b, i] != t:
+            while bl[_CHILDS, b, i] != t:
                 i += 1
             f[3] = i
             f[4] = i
@@ -336,26 +378,21 @@ def _augment_blossom(b, v, k, parent, base_of, mate, childs, nchild, ed_v, ed_w,
         if f[2] == 1:
             if f[4] == 0:  # rotate the children (and edges) so that the new base child comes first
                 i = f[3]
-                rc = np.empty(n, dtype=np.int64)
-                rv = np.empty(n, dtype=np.int64)
-                rw = np.empty(n, dtype=np.int64)
-                for m in range(n):
-                    rc[m] = childs[b, (i + m) % n]
-                    rv[m] = ed_v[b, (i + m) % n]
-                    rw[m] = ed_w[b, (i + m) % n]
-                childs[b, :n] = rc
-                ed_v[b, :n] = rv
-                ed_w[b, :n] = rw
-                base_of[b] = base_of[childs[b, 0]]
+                for row in range(3):
+                    for m in range(n):
+                        sc[_TMP, m] = bl[row, b, (i + m) % n]
+                    for m in range(n):
+                        bl[row, b, m] = sc[_TMP, m]
+                st[_BASE, b] = st[_BASE, bl[_CHILDS, b, 0]]
                 top -= 1
                 continue
             f[4] += f[5]
             j = f[4]
-            t = childs[b, _wrap(j, n)]
+            t = bl[_CHILDS, b, _wrap(j, n)]
             if f[5] == 1:
-                f[6], f[7] = ed_v[b, _wrap(j, n)], ed_w[b, _wrap(j, n)]
+                f[6], f[7] = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
             else:
-                f[7], f[6] = ed_v[b, _wrap(j - 1, n)], ed_w[b, _wrap(j - 1, n)]
+                f[7], f[6] = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
             f[2] = 2
             if t >= k:
                 top += 1
@@ -365,7 +402,7 @@ def _augment_blossom(b, v, k, parent, base_of, mate, childs, nchild, ed_v, ed_w,
             continue
         if f[2] == 2:
             f[4] += f[5]
-            t = childs[b, _wrap(f[4], n)]
+            t = bl[_CHILDS, b, _wrap(f[4], n)]
             f[2] = 3
             if t >= k:
                 top += 1
@@ -373,36 +410,35 @@ def _augment_blossom(b, v, k, parent, base_of, mate, childs, nchild, ed_v, ed_w,
                 frames[top, 1] = f[7]
                 frames[top, 2] = 0
             continue
-        mate[f[6]] = f[7]
-        mate[f[7]] = f[6]
+        st[_MATE, f[6]] = f[7]
+        st[_MATE, f[7]] = f[6]
         f[2] = 1
 
 
-@njit(**JIT)
-def _augment_matching(v, w, k, inblossom, le_v, le_w, parent, base_of, mate, childs, nchild, ed_v, ed_w,
-                      frames):
+@njit(f"void(int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I2})", **JIT)
+def _augment_matching(v, w, k, st, bl, sc, frames):
     """networkx's augmentMatching along the path through edge (v, w)."""
     for side in range(2):
         s, j = (v, w) if side == 0 else (w, v)
         while True:
-            bs = inblossom[s]
+            bs = st[_INB, s]
             if bs >= k:
-                _augment_blossom(bs, s, k, parent, base_of, mate, childs, nchild, ed_v, ed_w, frames)
-            mate[s] = j
-            if le_v[bs] == -1:
+                _augment_blossom(bs, s, k, st, bl, sc, frames)
+            st[_MATE, s] = j
+            if st[_LE_V, bs] == -1:
                 break
-            t = le_v[bs]
-            bt = inblossom[t]
-            s, j = le_v[bt], le_w[bt]
+            t = st[_LE_V, bs]
+            bt = st[_INB, t]
+            s, j = st[_LE_V, bt], st[_LE_W, bt]
             if bt >= k:
-                _augment_blossom(bt, j, k, parent, base_of, mate, childs, nchild, ed_v, ed_w, frames)
-            mate[j] = s
+                _augment_blossom(bt, j, k, st, bl, sc, frames)
+            st[_MATE, j] = s
 
 
 @njit(**JIT)
 def max_weight_matching(weight):
     """Maximum-cardinality maximum-weight matching of the complete graph on vertices 0..k-1 with
-    float edge weights ``weight`` (symmetric k x k, diagonal unused): ``mate[v]`` (-1 unmatched).
+    float edge weights ``weight`` (symmetric k x k, C-contiguous, diagonal unused): ``mate[v]`` (-1 unmatched).
 
     networkx's ``max_weight_matching(G, maxcardinality=True)`` run on that graph built with
     edges (u, v), u < v, in row order (so a vertex's neighbours come in index order): every
@@ -419,57 +455,51 @@ def max_weight_matching(weight):
     for u in range(k):
         for v in range(u + 1, k):
             max_w = max(max_w, weight[u, v])  # networkx: if wt > maxweight
-    label = np.zeros(n_ids, dtype=np.int64)
-    le_v = np.full(n_ids, -1, dtype=np.int64)
-    le_w = np.full(n_ids, -1, dtype=np.int64)
-    be_v = np.full(n_ids, -1, dtype=np.int64)
-    be_w = np.full(n_ids, -1, dtype=np.int64)
-    inblossom = np.arange(k)
-    parent = np.full(n_ids, -1, dtype=np.int64)
-    base_of = np.arange(n_ids)
+    st = np.full((11, n_ids), -1, dtype=np.int64)
+    for b in range(n_ids):
+        st[_BASE, b] = b
+        st[_NCHILD, b] = 0
+    for v in range(k):
+        st[_INB, v] = v
     dualvar = np.full(k, max_w)
     bdual = np.zeros(n_ids)
-    childs = np.zeros((n_ids, k + 1), dtype=np.int64)
-    nchild = np.zeros(n_ids, dtype=np.int64)
-    ed_v = np.zeros((n_ids, k + 1), dtype=np.int64)
-    ed_w = np.zeros((n_ids, k + 1), dtype=np.int64)
-    mb_v = np.zeros((n_ids, n_ids), dtype=np.int64)
-    mb_w = np.zeros((n_ids, n_ids), dtype=np.int64)
-    nmb = np.full(n_ids, -1, dtype=np.int64)
+    bl = np.zeros((3, n_ids, k + 1), dtype=np.int64)
+    mb = np.zeros((2, n_ids, n_ids), dtype=np.int64)
     allow = np.zeros((k, k), dtype=np.bool_)
-    free_ids = [n_ids - 1 - i for i in range(k)]
-    order = [0 for _ in range(0)]
-    queue = [0 for _ in range(0)]
-    to_key = np.full(n_ids, -1, dtype=np.int64)
-    keys = np.zeros(n_ids, dtype=np.int64)
-    kv = np.zeros(n_ids, dtype=np.int64)
-    kw = np.zeros(n_ids, dtype=np.int64)
+    sc = np.zeros((15, n_ids + 2), dtype=np.int64)
+    cnt = np.zeros(3, dtype=np.int64)
+    for m in range(n_ids):
+        sc[_TO_KEY, m] = -1
+    for i in range(k):
+        sc[_FREE, i] = n_ids - 1 - i
+    cnt[_NFREE] = k
     frames = np.zeros((n_ids + 1, 8), dtype=np.int64)
-    stk_b = np.zeros(n_ids + 1, dtype=np.int64)
-    stk_i = np.zeros(n_ids + 1, dtype=np.int64)
     while True:  # one stage per augmentation
-        label[:] = 0
-        le_v[:] = -1
-        le_w[:] = -1
-        be_v[:] = -1
-        be_w[:] = -1
-        for b in order:
-            nmb[b] = -1
-        allow[:, :] = False
-        queue.clear()
+        for b in range(n_ids):
+            st[_LABEL, b] = 0
+            st[_LE_V, b] = -1
+            st[_LE_W, b] = -1
+            st[_BE_V, b] = -1
+            st[_BE_W, b] = -1
+        for m in range(cnt[_NORDER]):
+            st[_NMB, sc[_ORDER, m]] = -1
+        for u in range(k):
+            for v in range(k):
+                allow[u, v] = False
+        cnt[_NQ] = 0
         for v in range(k):
-            if mate[v] == -1 and label[inblossom[v]] == 0:
-                _assign_label(v, 1, -1, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate, childs,
-                              nchild, queue)
+            if st[_MATE, v] == -1 and st[_LABEL, st[_INB, v]] == 0:
+                _assign_label(v, 1, -1, k, st, bl, sc, cnt)
         augmented = False
         while True:
-            while len(queue) and not augmented:
-                v = queue.pop()
+            while cnt[_NQ] and not augmented:
+                cnt[_NQ] -= 1
+                v = sc[_QUEUE, cnt[_NQ]]
                 for w in range(k):
                     if w == v:
                         continue
-                    bv = inblossom[v]
-                    bw = inblossom[w]
+                    bv = st[_INB, v]
+                    bw = st[_INB, w]
                     if bv == bw:
                         continue
                     kslack = 0.0
@@ -479,80 +509,85 @@ def max_weight_matching(weight):
                             allow[v, w] = True
                             allow[w, v] = True
                     if allow[v, w]:
-                        if label[bw] == 0:
-                            _assign_label(w, 2, v, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, mate,
-                                          childs, nchild, queue)
-                        elif label[bw] == 1:
-                            base = _scan_blossom(v, w, inblossom, label, le_v, base_of)
+                        if st[_LABEL, bw] == 0:
+                            _assign_label(w, 2, v, k, st, bl, sc, cnt)
+                        elif st[_LABEL, bw] == 1:
+                            base = _scan_blossom(v, w, st, sc)
                             if base != -1:
-                                _add_blossom(base, v, w, k, weight, dualvar, inblossom, label, le_v, le_w, be_v,
-                                             be_w, base_of, parent, bdual, childs, nchild, ed_v, ed_w, mb_v,
-                                             mb_w, nmb, free_ids, order, queue, to_key, keys, kv, kw)
+                                _add_blossom(base, v, w, k, weight, dualvar, st, bl, bdual, mb, sc, cnt)
                             else:
-                                _augment_matching(v, w, k, inblossom, le_v, le_w, parent, base_of, mate, childs,
-                                                  nchild, ed_v, ed_w, frames)
+                                _augment_matching(v, w, k, st, bl, sc, frames)
                                 augmented = True
                                 break
-                        elif label[w] == 0:
-                            label[w] = 2
-                            le_v[w] = v
-                            le_w[w] = w
-                    elif label[bw] == 1:
-                        if be_v[bv] == -1 or kslack < _slack(dualvar, weight, be_v[bv], be_w[bv]):
-                            be_v[bv] = v
-                            be_w[bv] = w
-                    elif label[w] == 0 and (be_v[w] == -1 or kslack < _slack(dualvar, weight, be_v[w], be_w[w])):
-                        be_v[w] = v
-                        be_w[w] = w
+                        elif st[_LABEL, w] == 0:
+                            st[_LABEL, w] = 2
+                            st[_LE_V, w] = v
+                            st[_LE_W, w] = w
+                    elif st[_LABEL, bw] == 1:
+                        if st[_BE_V, bv] == -1 or kslack < _slack(dualvar, weight, st[_BE_V, bv], st[_BE_W, bv]):
+                            st[_BE_V, bv] = v
+                            st[_BE_W, bv] = w
+                    elif st[_LABEL, w] == 0 and (st[_BE_V, w] == -1
+                                                 or kslack < _slack(dualvar, weight, st[_BE_V, w], st[_BE_W, w])):
+                        st[_BE_V, w] = v
+                        st[_BE_W, w] = w
             if augmented:
                 break
             deltatype = -1
             delta = 0.0
             d_v, d_w, d_b = -1, -1, -1
             for v in range(k):
-                if label[inblossom[v]] == 0 and be_v[v] != -1:
-                    d = _slack(dualvar, weight, be_v[v], be_w[v])
+                if st[_LABEL, st[_INB, v]] == 0 and st[_BE_V, v] != -1:
+                    d = _slack(dualvar, weight, st[_BE_V, v], st[_BE_W, v])
                     if deltatype == -1 or d < delta:
-                        delta, deltatype, d_v, d_w = d, 2, be_v[v], be_w[v]
-            for m in range(k + len(order)):  # networkx's blossomparent: vertices, then blossoms
-                b = m if m < k else order[m - k]
-                if parent[b] == -1 and label[b] == 1 and be_v[b] != -1:
-                    d = _slack(dualvar, weight, be_v[b], be_w[b]) / 2.0
+                        delta, deltatype, d_v, d_w = d, 2, st[_BE_V, v], st[_BE_W, v]
+            for m in range(k + cnt[_NORDER]):  # networkx's blossomparent: vertices, then blossoms
+                b = m if m < k else sc[_ORDER, m - k]
+                if st[_PARENT, b] == -1 and st[_LABEL, b] == 1 and st[_BE_V, b] != -1:
+                    d = _slack(dualvar, weight, st[_BE_V, b], st[_BE_W, b]) / 2.0
                     if deltatype == -1 or d < delta:
-                        delta, deltatype, d_v, d_w = d, 3, be_v[b], be_w[b]
-            for b in order:
-                if parent[b] == -1 and label[b] == 2 and (deltatype == -1 or bdual[b] < delta):
+                        delta, deltatype, d_v, d_w = d, 3, st[_BE_V, b], st[_BE_W, b]
+            for m in range(cnt[_NORDER]):
+                b = sc[_ORDER, m]
+                if st[_PARENT, b] == -1 and st[_LABEL, b] == 2 and (deltatype == -1 or bdual[b] < delta):
                     delta, deltatype, d_b = bdual[b], 4, b
             if deltatype == -1:
                 deltatype = 1
-                lowest = dualvar.min()
+                lowest = dualvar[0]  # min(dualvar): its value, whichever of equal entries
+                for v in range(1, k):
+                    lowest = min(lowest, dualvar[v])
                 delta = lowest if lowest > 0 else 0.0  # Python's max(0, lowest)
             for v in range(k):
-                if label[inblossom[v]] == 1:
+                if st[_LABEL, st[_INB, v]] == 1:
                     dualvar[v] -= delta
-                elif label[inblossom[v]] == 2:
+                elif st[_LABEL, st[_INB, v]] == 2:
                     dualvar[v] += delta
-            for b in order:
-                if parent[b] == -1:
-                    if label[b] == 1:
+            for m in range(cnt[_NORDER]):
+                b = sc[_ORDER, m]
+                if st[_PARENT, b] == -1:
+                    if st[_LABEL, b] == 1:
                         bdual[b] += delta
-                    elif label[b] == 2:
+                    elif st[_LABEL, b] == 2:
                         bdual[b] -= delta
             if deltatype == 1:
                 break
             if deltatype == 2 or deltatype == 3:
                 allow[d_v, d_w] = True
                 allow[d_w, d_v] = True
-                queue.append(d_v)
+                _push(sc, cnt, d_v)
             else:
-                _expand_blossom(d_b, False, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, parent, bdual,
-                                mate, childs, nchild, ed_v, ed_w, allow, free_ids, order, queue, stk_b, stk_i)
+                _expand_blossom(d_b, False, k, st, bl, bdual, allow, sc, cnt)
         if not augmented:
             break
-        for b in list(order):
-            if b in order and parent[b] == -1 and label[b] == 1 and bdual[b] == 0:
-                _expand_blossom(b, True, k, inblossom, label, le_v, le_w, be_v, be_w, base_of, parent, bdual,
-                                mate, childs, nchild, ed_v, ed_w, allow, free_ids, order, queue, stk_b, stk_i)
+        n_snap = cnt[_NORDER]  # for b in list(order): if b in order ...
+        for m in range(n_snap):
+            sc[_SNAP, m] = sc[_ORDER, m]
+        for m in range(n_snap):
+            b = sc[_SNAP, m]
+            if sc[_LIVE, b] and st[_PARENT, b] == -1 and st[_LABEL, b] == 1 and bdual[b] == 0:
+                _expand_blossom(b, True, k, st, bl, bdual, allow, sc, cnt)
+    for v in range(k):
+        mate[v] = st[_MATE, v]
     return mate
 
 
