@@ -119,20 +119,23 @@ def squared_distances(mask, n_cols):
         q = 0
         apex[0], start[0] = 0, 0
         for u in range(1, n_cols):
-            while q >= 0 and ((start[q] - apex[q]) ** 2 + g[apex[q]] ** 2
-                              > (start[q] - u) ** 2 + g[u] ** 2):
+            while q >= 0:  # squares as products: numba's integer power costs seconds of compilation
+                rise, run, g_apex = start[q] - apex[q], start[q] - u, g[apex[q]]
+                if not rise * rise + g_apex * g_apex > run * run + g[u] * g[u]:
+                    break
                 q -= 1
             if q < 0:
                 q = 0
                 apex[0], start[0] = u, 0
             else:
                 i = apex[q]
-                w = 1 + (u * u - i * i + g[u] ** 2 - g[i] ** 2) // (2 * (u - i))
+                w = 1 + (u * u - i * i + g[u] * g[u] - g[i] * g[i]) // (2 * (u - i))
                 if w < n_cols:
                     q += 1
                     apex[q], start[q] = u, w
         for u in range(n_cols - 1, -1, -1):
-            out[row * n_cols + u] = (u - apex[q]) ** 2 + g[apex[q]] ** 2
+            run, g_apex = u - apex[q], g[apex[q]]
+            out[row * n_cols + u] = run * run + g_apex * g_apex
             if u == start[q]:
                 q -= 1
     return out
@@ -198,7 +201,8 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
             connected = connected and n_components[r] == 1
         if connected and imbalance < best_imbalance:
             best_imbalance = imbalance
-            best_assignment[:] = assignment
+            for c in range(n_cells):
+                best_assignment[c] = assignment[c]
         if iteration > 0 and iteration % relax_every == 0:
             if threshold + 1.0 > max_threshold:
                 break
@@ -221,8 +225,11 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
             connect = n_components[r] > 1
             if connect:
                 gap = darp_gap(assignment, component, anchored, start_flat, r, n_cols, polygon)
-                low = gap.min()
-                span = gap.max() - low
+                low, high = gap[0], gap[0]  # min and max (no NaN, no -0.0: any order gives these)
+                for c in range(1, n_cells):
+                    low = min(low, gap[c])
+                    high = max(high, gap[c])
+                span = high - low
                 connect = span > 0
             for c in range(n_cells):
                 value = log_eval[r, c] + step
@@ -270,6 +277,16 @@ def kruskal_tree(n_nodes, u, v, weight, order):
 
 
 @njit(**JIT)
+def _bounding_box(cells_rc):
+    """Lowest row and column of the cells (k >= 1, 2) and the box's numbers of rows and columns."""
+    row_lo, row_hi, col_lo, col_hi = cells_rc[0, 0], cells_rc[0, 0], cells_rc[0, 1], cells_rc[0, 1]
+    for k in range(1, len(cells_rc)):
+        row_lo, row_hi = min(row_lo, cells_rc[k, 0]), max(row_hi, cells_rc[k, 0])
+        col_lo, col_hi = min(col_lo, cells_rc[k, 1]), max(col_hi, cells_rc[k, 1])
+    return row_lo, col_lo, row_hi - row_lo + 1, col_hi - col_lo + 1
+
+
+@njit(**JIT)
 def stc_tree_candidates(cells_rc):
     """The 4-neighbour cell pairs of a region, for its spanning tree: ``(u, v, weight, distinct)``,
     pairs ``(u[k], v[k])`` of indices into ``cells_rc`` (horizontal pairs first, then vertical,
@@ -277,9 +294,7 @@ def stc_tree_candidates(cells_rc):
     longer side of the box, 2 across it) and whether the cells are distinct. O(box cells).
     """
     m = len(cells_rc)
-    row_lo, col_lo = cells_rc[:, 0].min(), cells_rc[:, 1].min()
-    n_rows = cells_rc[:, 0].max() - row_lo + 1
-    n_cols = cells_rc[:, 1].max() - col_lo + 1
+    row_lo, col_lo, n_rows, n_cols = _bounding_box(cells_rc)
     index = np.full((n_rows, n_cols), -1, dtype=np.int64)
     distinct = True
     for k in range(m):
@@ -387,9 +402,7 @@ def cell_components(cells_rc):
     the order of each component's first cell (as ``scipy.sparse.csgraph.connected_components``
     numbers them). Returns ``(labels, n_components)``. O(k + box cells)."""
     m = len(cells_rc)
-    row_lo, col_lo = cells_rc[:, 0].min(), cells_rc[:, 1].min()
-    n_rows = cells_rc[:, 0].max() - row_lo + 1
-    n_cols = cells_rc[:, 1].max() - col_lo + 1
+    row_lo, col_lo, n_rows, n_cols = _bounding_box(cells_rc)
     index = np.full((n_rows, n_cols), -1, dtype=np.int64)
     for k in range(m):
         index[cells_rc[k, 0] - row_lo, cells_rc[k, 1] - col_lo] = k

@@ -9,7 +9,7 @@ from numba import njit
 from simulation.kernels import JIT
 
 
-@njit(**JIT)
+@njit("float64(float64, float64[::1], float64[::1], int64[::1], int64, int64)", **JIT)  # one copy, not one per literal
 def _interp(x, t_s, e_wh, knots, n_knots, j):
     """``numpy.interp(x, t_s[knots], e_wh[knots])`` operation for operation (numpy's
     ``arr_interp``), given j, the last knot at or before ``x``: the knot's own value at a knot or

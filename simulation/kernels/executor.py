@@ -218,18 +218,22 @@ def waypoint_poses(points, towards_next):
     n = points.shape[0]
     keep = np.zeros(n, np.bool_)
     keep[0] = True
+    k = 1
     for i in range(1, n):
         keep[i] = math.hypot(points[i, 0] - points[i - 1, 0], points[i, 1] - points[i - 1, 1]) > _SAME_POINT_M
-    kept = points[keep]
-    k = kept.shape[0]
-    poses = np.empty((k, 3))
-    poses[:, :2] = kept
+        k += keep[i]
+    poses = np.empty((k, 3))  # the kept points copied by a loop (a mask gather and a slice
+    j = 0                     # assignment would each compile numba's shape-error formatting)
+    for i in range(n):
+        if keep[i]:
+            poses[j, 0], poses[j, 1] = points[i, 0], points[i, 1]
+            j += 1
     if k == 1:
         poses[0, 2] = 0.0
         return poses
     dx, dy = np.empty(k - 1), np.empty(k - 1)
     for i in range(k - 1):
-        sx, sy = kept[i + 1, 0] - kept[i, 0], kept[i + 1, 1] - kept[i, 1]
+        sx, sy = poses[i + 1, 0] - poses[i, 0], poses[i + 1, 1] - poses[i, 1]
         length = math.hypot(sx, sy)
         dx[i], dy[i] = sx / length, sy / length
     for i in range(k):

@@ -133,6 +133,13 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
     ``simulation.planners.tour._LocalSearch``'s Python version, so the tours are identical.
     O(nodes x neighbours) per pass, O(nodes) per move.
     """
+    _local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps)
+
+
+@njit("void(int64[::1], float64[::1], float64[::1], int64[:, ::1], int64[::1], int64[:], boolean, float64)", **JIT)
+def _local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
+    """:func:`local_search`, compiled once for this signature (kick_search's constant ``sweep``
+    would otherwise compile a second copy for the literal)."""
     size = len(t)
     n = size - 2
     pos = np.empty(size, dtype=np.int64)
@@ -224,7 +231,7 @@ def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
             if touched[k] != touched[n_queue - 1]:
                 touched[n_queue] = touched[k]
                 n_queue += 1
-        local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
+        _local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
         for k in range(n):
             if t[k + 1] != best[k]:
                 return m, t[1:n + 1].copy()
@@ -292,4 +299,13 @@ def spanning_tree(iu, ju, by_weight, m):
             if adjacency[u, k] > u:
                 tree[t, 0], tree[t, 1] = u, adjacency[u, k]
                 t += 1
-    return tree, np.flatnonzero(degree % 2 == 1)
+    n_odd = 0
+    for u in range(m):
+        n_odd += degree[u] % 2
+    odd = np.empty(n_odd, dtype=np.int64)
+    n_odd = 0
+    for u in range(m):
+        if degree[u] % 2:
+            odd[n_odd] = u
+            n_odd += 1
+    return tree, odd

@@ -39,7 +39,7 @@ def spanning_tree_edges(cells_rc: np.ndarray, rng: np.random.Generator) -> np.nd
     [[0, 1]]
     """
     from simulation.kernels.darp import kruskal_tree, stc_tree_candidates  # numba: loaded only when planning
-    cells_rc = np.asarray(cells_rc, dtype=np.int64)
+    cells_rc = np.ascontiguousarray(cells_rc, dtype=np.int64)  # one layout: the kernels compile once
     m = len(cells_rc)
     if m == 0:
         raise ValueError("a region needs at least one cell")
@@ -70,7 +70,7 @@ def circumnavigation_loop(cells_rc: np.ndarray, tree_edges: np.ndarray) -> np.nd
     >>> circumnavigation_loop(np.array([[0, 0]]), np.empty((0, 2), int)).tolist()
     [[0, 0], [0, 1], [1, 1], [1, 0]]
     """
-    cells_rc = np.asarray(cells_rc, dtype=np.int64)
+    cells_rc = np.ascontiguousarray(cells_rc, dtype=np.int64)  # one layout: the kernels compile once
     m = len(cells_rc)
     tree_edges = np.asarray(tree_edges, dtype=np.int64).reshape(-1, 2)
     if len(tree_edges) != m - 1:
