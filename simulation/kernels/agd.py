@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from simulation.kernels import JIT
+from simulation.kernels.numeric import searchsorted_right
 
 
 @njit(**JIT)
@@ -56,9 +57,8 @@ def channel_extents(u, v, v_edges):
             ok = False
         lo[k] = min(line_lo[k], line_lo[k + 1])
         hi[k] = max(line_hi[k], line_hi[k + 1])
-    band = np.searchsorted(v_edges, v, side="right") - 1
     for i in range(n):
-        k = min(max(band[i], 0), n_lines - 2)
+        k = min(max(searchsorted_right(v_edges, v[i]) - 1, 0), n_lines - 2)
         if _signed_zero_tie(u[i], lo[k]) or _signed_zero_tie(u[i], hi[k]):
             ok = False
         lo[k] = min(lo[k], u[i])

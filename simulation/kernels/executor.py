@@ -183,10 +183,10 @@ def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvatu
     k = 0
     at = 0
     for i in range(b.shape[0]):
-        speed[at] = np.sqrt(b[i])
+        speed[at] = math.sqrt(b[i])  # correctly rounded, as numpy's
         at += 1
         while k < m and kink_index[k] == i:
-            speed[at] = np.sqrt(kink_b[k])
+            speed[at] = math.sqrt(kink_b[k])
             at += 1
             k += 1
     t_s, v_mps, a_mps2, energy_wh = np.empty(n), np.empty(n), np.empty(n), np.empty(n)

@@ -1,4 +1,5 @@
-"""Arithmetic with the same bits on every CPU: CPython's hypot, and cosine and sine from + - * / only."""
+"""Arithmetic with the same bits on every CPU: CPython's hypot, and cosine and sine from + - * / only;
+and numpy's sorted-array search as a plain loop."""
 from __future__ import annotations
 
 import math
@@ -99,3 +100,19 @@ def cos_sin(angle):
     if quadrant == 2:
         return -c, -s
     return s, -c
+
+
+@njit(**JIT)
+def searchsorted_right(a, x):
+    """``numpy.searchsorted(a, x, side="right")`` for a sorted float array ``a`` without NaN: the
+    first index whose entry is above x (a NaN x is above every entry, as numpy orders it). A
+    binary search on numpy's predicate, so the same index (a monotone predicate has one
+    boundary); numba's own searchsorted costs most of a second of compilation. O(log n)."""
+    lo, hi = 0, len(a)
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo

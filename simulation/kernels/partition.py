@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from simulation.kernels import JIT
-from simulation.kernels.numeric import python_hypot
+from simulation.kernels.numeric import python_hypot, searchsorted_right
 
 _N_SAMPLES = 9  # as simulation.planners.partition
 _N_GOLDEN = 40
@@ -27,7 +27,7 @@ _N_GOLDEN = 40
 @njit(**JIT)
 def _edge_at(s_vertex, edge_len, perimeter, s):
     s = s % perimeter
-    k = np.searchsorted(s_vertex, s, side="right") - 1  # bisect_right
+    k = searchsorted_right(s_vertex, s) - 1  # bisect_right
     off = s - s_vertex[k]
     return k, off if not edge_len[k] < off else edge_len[k]  # Python's min(off, edge_len)
 

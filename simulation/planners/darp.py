@@ -347,7 +347,7 @@ def _components(cells_rc: np.ndarray) -> list[np.ndarray]:
     """The 4-connected components of a set of cells (one, unless the fallback split a region),
     in the order of their first cell."""
     from simulation.kernels.darp import cell_components  # numba: loaded only when planning
-    label, n = cell_components(cells_rc)
+    label, n = cell_components(np.ascontiguousarray(cells_rc))  # C layout, as the STC kernels get: one compiled copy
     return [cells_rc[label == k] for k in range(n)]
 
 
