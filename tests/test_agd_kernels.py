@@ -59,6 +59,21 @@ def test_matching_is_networkx_matching(case):
     assert got == _networkx_matching(dist, odd)
 
 
+@pytest.mark.parametrize("case", range(60))
+def test_matching_kernel_is_networkx_on_integer_ties(case):
+    """Small integer weights on complete graphs (ties at every step, blossoms nested and
+    expanded): the kernel's mates are networkx's max_weight_matching(maxcardinality=True) pairs."""
+    rng = np.random.default_rng(700 + case)
+    k = int(rng.integers(2, 31))
+    w = rng.integers(0, int(rng.choice([2, 3, 6])), size=(k, k)).astype(float)
+    w = w + w.T
+    graph = nx.Graph()
+    graph.add_weighted_edges_from((u, v, float(w[u, v])) for u in range(k) for v in range(u + 1, k))
+    mate = max_weight_matching(w)
+    got = {frozenset((a, int(b))) for a, b in enumerate(mate) if b >= 0}
+    assert got == {frozenset(e) for e in nx.max_weight_matching(graph, maxcardinality=True)}
+
+
 def test_matching_kernel_small_and_tied():
     assert max_weight_matching(np.zeros((1, 1))).tolist() == [-1]
     assert max_weight_matching(np.array([[0.0, 2.0], [2.0, 0.0]])).tolist() == [1, 0]

@@ -217,3 +217,18 @@ def test_euler_circuit_nodes_are_networkx_circuit(case):
     graph.add_edges_from(edges)
     circuit = list(nx.eulerian_circuit(graph))
     assert tour._euler_circuit_nodes(edges) == [circuit[0][0]] + [v for _, v in circuit]
+
+
+@pytest.mark.parametrize("case", range(60))
+def test_searchsorted_right_is_numpys(case):
+    """The kernels' binary search against numpy's on sorted arrays with repeated entries, keys
+    on, between and beyond the entries, signed zeros, infinities and NaN."""
+    from simulation.kernels.numeric import searchsorted_right
+
+    rng = np.random.default_rng(900 + case)
+    a = np.sort(rng.integers(-3, 4, size=int(rng.integers(1, 12))).astype(float) * rng.choice([1.0, 0.5, 1e-300]))
+    if case % 4 == 0:
+        a[a == 0.0] = -0.0
+    keys = np.concatenate([a, a + 0.25, a - 0.25, [0.0, -0.0, np.inf, -np.inf, np.nan], rng.uniform(-4, 4, 20)])
+    for x in keys:
+        assert searchsorted_right(a, float(x)) == np.searchsorted(a, x, side="right")
