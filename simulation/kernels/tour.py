@@ -121,7 +121,7 @@ def _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment):
     return 0
 
 
-@njit(**JIT)
+@njit("void(int64[::1], float64[::1], float64[::1], int64[:, ::1], int64[::1], int64[:], boolean, float64)", **JIT)
 def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
     """2-opt + Or-opt to a local optimum of the tour ``t`` (node ids, in place): the start node
     ``n`` first, the dummy end node ``n + 1`` last, waypoints 0..n-1 between; ``xs``/``ys`` the
@@ -131,15 +131,10 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
     same first-in first-out queue of nodes to examine (``queue_nodes`` first; with ``sweep``, all
     nodes again after any pass that moved, until a pass finds nothing) as
     ``simulation.planners.tour._LocalSearch``'s Python version, so the tours are identical.
-    O(nodes x neighbours) per pass, O(nodes) per move.
+    O(nodes x neighbours) per pass, O(nodes) per move. Compiled once, for this signature (what
+    ``_LocalSearch.improve`` passes), when the module is imported: kick_search's constant
+    ``sweep`` would otherwise compile a second copy for the literal.
     """
-    _local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps)
-
-
-@njit("void(int64[::1], float64[::1], float64[::1], int64[:, ::1], int64[::1], int64[:], boolean, float64)", **JIT)
-def _local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
-    """:func:`local_search`, compiled once for this signature (kick_search's constant ``sweep``
-    would otherwise compile a second copy for the literal)."""
     size = len(t)
     n = size - 2
     pos = np.empty(size, dtype=np.int64)
@@ -231,7 +226,7 @@ def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
             if touched[k] != touched[n_queue - 1]:
                 touched[n_queue] = touched[k]
                 n_queue += 1
-        _local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
+        local_search(t, xs, ys, neigh, n_neigh, touched[:n_queue], False, eps)
         for k in range(n):
             if t[k + 1] != best[k]:
                 return m, t[1:n + 1].copy()
