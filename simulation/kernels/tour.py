@@ -121,7 +121,7 @@ def _or_opt(t, pos, a, xs, ys, n, neigh, n_neigh, eps, changed, segment):
     return 0
 
 
-@njit(**JIT)
+@njit("void(int64[::1], float64[::1], float64[::1], int64[:, ::1], int64[::1], int64[:], boolean, float64)", **JIT)
 def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
     """2-opt + Or-opt to a local optimum of the tour ``t`` (node ids, in place): the start node
     ``n`` first, the dummy end node ``n + 1`` last, waypoints 0..n-1 between; ``xs``/``ys`` the
@@ -131,7 +131,9 @@ def local_search(t, xs, ys, neigh, n_neigh, queue_nodes, sweep, eps):
     same first-in first-out queue of nodes to examine (``queue_nodes`` first; with ``sweep``, all
     nodes again after any pass that moved, until a pass finds nothing) as
     ``simulation.planners.tour._LocalSearch``'s Python version, so the tours are identical.
-    O(nodes x neighbours) per pass, O(nodes) per move.
+    O(nodes x neighbours) per pass, O(nodes) per move. Compiled once, for this signature (what
+    ``_LocalSearch.improve`` passes), when the module is imported: kick_search's constant
+    ``sweep`` would otherwise compile a second copy for the literal.
     """
     size = len(t)
     n = size - 2
@@ -292,4 +294,13 @@ def spanning_tree(iu, ju, by_weight, m):
             if adjacency[u, k] > u:
                 tree[t, 0], tree[t, 1] = u, adjacency[u, k]
                 t += 1
-    return tree, np.flatnonzero(degree % 2 == 1)
+    n_odd = 0
+    for u in range(m):
+        n_odd += degree[u] % 2
+    odd = np.empty(n_odd, dtype=np.int64)
+    n_odd = 0
+    for u in range(m):
+        if degree[u] % 2:
+            odd[n_odd] = u
+            n_odd += 1
+    return tree, odd
