@@ -38,8 +38,11 @@ it), and :mod:`~simulation.kernels.numeric` (the shared same-bits arithmetic).
 
 Numba compiles each kernel once per machine (``cache=True`` writes the machine code beside its
 file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only): the first simulation on a
-machine spends about a minute of CPU compiling (most of it AGD's matching and partition kernels),
-later processes load the compiled code in about a second. The kernel modules are imported only by
+machine spends about 50 CPU-s compiling per process (AGD's matching kernel the most, about 11),
+later processes load the compiled code in about 3 CPU-s. Compile time is kept down by giving each
+kernel one signature (callers pass one dtype and layout; no constant arguments that numba would
+specialise on) and by avoiding numba features that compile slowly (typed lists, array slice
+assignment, its sorts). The kernel modules are imported only by
 the functions that run a kernel, so commands that do not simulate never load numba.
 """
 from __future__ import annotations
