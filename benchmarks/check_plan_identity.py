@@ -105,7 +105,12 @@ def main() -> None:
     import numpy as np
     sys.path.insert(0, str(ROOT))
     planners = set(args.planners.split(","))
-    specs = [s for s in sample_specs(args.per_study, args.scaled, args.polygon, args.seed) if s.planner in planners]
+    sampled = sample_specs(args.per_study, args.scaled, args.polygon, args.seed)
+    unknown = sorted(planners - {s.planner for s in sampled})
+    if unknown:  # e.g. lower-case names: nothing of theirs would be compared, and the check would pass
+        sys.exit(f"--planners: no sampled spec has planner {', '.join(unknown)}; "
+                 f"sampled: {', '.join(sorted({s.planner for s in sampled}))}")
+    specs = [s for s in sampled if s.planner in planners]
     # Simulate a sample spread over the list: put it first so both children agree on which.
     pick = set(np.random.default_rng(args.seed + 1).choice(len(specs), size=min(args.simulate, len(specs)), replace=False).tolist())
     specs = [specs[i] for i in sorted(pick)] + [s for i, s in enumerate(specs) if i not in pick]
