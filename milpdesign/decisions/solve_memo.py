@@ -9,10 +9,10 @@ independent solver) depends on the same and on the second solver. :func:`problem
 problem's content once; the entries' keys add the rest, so any change of an input or of that code
 is a miss (honestly, if sometimes needlessly).
 
-Entries live in one JSON file, ``solved.json``, in the results store's folder, newest last and at
-most ``MAX_ENTRIES`` and ``MAX_BYTES`` (the oldest go when one is added). A front keeps the wall seconds its solve
-took, which the report quotes. A missing, unreadable or foreign file or entry is a miss; a folder
-that cannot be written remembers nothing.
+Entries live in one JSON file, ``solved.json``, in the results store's folder, newest last and
+within ``MAX_ENTRIES`` and ``MAX_BYTES`` (the oldest go when one is added). A front keeps the wall
+seconds its solve took, which the report quotes. A missing, unreadable or foreign file or entry is
+a miss; a folder that cannot be written remembers nothing.
 """
 from __future__ import annotations
 
