@@ -228,17 +228,19 @@ def _robot_cumulative_exposure(targets_xy: np.ndarray, robot: RobotSpec, traj: T
     part, up to the crossing point (solved on the chord, where ``lambda`` takes its edge value),
     rather than averaging across the jump.
     """
+    from simulation.kernels.numeric import exp  # the C library's exp on every CPU (numba: loaded only here)
+
     t_s = np.asarray(traj.t_s, float)
     x_m = np.asarray(traj.x_m, float)
     y_m = np.asarray(traj.y_m, float)
-    g = np.exp(-robot.beta_v_s_per_m * np.abs(np.asarray(traj.v_mps, float)))
+    g = exp(np.ascontiguousarray(-robot.beta_v_s_per_m * np.abs(np.asarray(traj.v_mps, float))))
     r_s, sigma = robot.sensing_radius_m, robot.sigma_d_m
     wx = x_m[None, :] - targets_xy[:, :1]
     wy = y_m[None, :] - targets_xy[:, 1:]
     d2 = wx * wx + wy * wy
     inside = d2 <= r_s * r_s
     lam = np.zeros_like(d2)
-    lam[inside] = robot.lambda_base_per_s * np.exp(-d2[inside] / (2 * sigma * sigma)) * g[np.nonzero(inside)[1]]
+    lam[inside] = robot.lambda_base_per_s * exp(-d2[inside] / (2 * sigma * sigma)) * g[np.nonzero(inside)[1]]
     dt = np.diff(t_s)[None, :]
     steps = 0.5 * (lam[:, :-1] + lam[:, 1:]) * dt
     a_in, b_in = inside[:, :-1], inside[:, 1:]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from tests import libm
 import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
@@ -41,7 +43,7 @@ def _reference_iterate(log_eval, allowed, start_flat, free, link_h, link_v, rest
         error = (counts - targets) / targets
         gain = np.where(error * previous_error < 0, 0.5 * gain, np.minimum(1.2 * gain, balance_gain))
         previous_error = error
-        log_eval += np.log1p(gain * error)[:, None]
+        log_eval += libm.log1p(gain * error)[:, None]
         split = np.flatnonzero(n_components > 1)
         if len(split):
             gap = np.array([darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon)
@@ -49,8 +51,8 @@ def _reference_iterate(log_eval, allowed, start_flat, free, link_h, link_v, rest
             low = gap.min(axis=1)
             span = gap.max(axis=1) - low
             keep = span > 0
-            log_eval[split[keep]] += np.log1p(cc * (2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
-        log_eval += np.log1p(rng.uniform(-rl, rl, size=log_eval.shape))
+            log_eval[split[keep]] += libm.log1p(cc * (2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
+        log_eval += libm.log1p(rng.uniform(-rl, rl, size=log_eval.shape))
         log_eval -= log_eval[allowed].max()
     return False, iteration, threshold, None
 
@@ -78,7 +80,7 @@ def _darp_inputs(case: int):
     targets = shares / shares.sum() * free.sum()
     rows, cols = np.divmod(np.arange(n_cells), n_cols)
     distance = np.hypot(rows[None, :] - rows[start][:, None], cols[None, :] - cols[start][:, None])
-    log_eval = np.log(np.maximum(distance, 1e-3))
+    log_eval = libm.log(np.maximum(distance, 1e-3))
     log_eval[~allowed] = np.inf
     grid = free.reshape(n_rows, n_cols)
     links = np.ascontiguousarray(grid[:, :-1] & grid[:, 1:]), np.ascontiguousarray(grid[:-1, :] & grid[1:, :])

@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests import libm
+
 from simulation import executor
 from simulation.executor import _within_sleeve, execute, merge_collinear, waypoint_poses
 from simulation.model import Trajectory
@@ -161,7 +163,7 @@ def reference_waypoint_poses(start_xy, waypoints: np.ndarray, heading_rule: str 
         chosen = incoming + outgoing
         reversal = np.hypot(chosen[:, 0], chosen[:, 1]) < 1e-9
         chosen[reversal] = incoming[reversal]
-    return np.column_stack([points, np.arctan2(chosen[:, 1], chosen[:, 0])])
+    return np.column_stack([points, libm.arctan2(chosen[:, 1], chosen[:, 0])])
 
 
 @pytest.mark.parametrize("heading_rule", ["bisector", "towards_next"])

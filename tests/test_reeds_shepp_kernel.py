@@ -8,6 +8,8 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
+from tests import libm
+
 from simulation.reeds_shepp import (
     PathSamples,
     ReedsSheppPaths,
@@ -30,7 +32,7 @@ ZERO_LENGTH_M = 1e-6
 # ---------------------------------------------------------------------------------------------
 
 def _polar(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.hypot(x, y), np.arctan2(y, x)
+    return np.hypot(x, y), libm.arctan2(y, x)
 
 
 def _tau_omega(u, v, xi, eta, phi):
@@ -38,7 +40,7 @@ def _tau_omega(u, v, xi, eta, phi):
     delta = _mod2pi(u - v)
     a = np.sin(u) - np.sin(delta)
     b = np.cos(u) - np.cos(delta) - 1.0
-    t1 = np.arctan2(eta * a - xi * b, xi * a + eta * b)
+    t1 = libm.arctan2(eta * a - xi * b, xi * a + eta * b)
     t2 = 2.0 * (np.cos(delta) - np.cos(v) - np.cos(u)) + 3.0
     tau = np.where(t2 < 0.0, _mod2pi(t1 + np.pi), _mod2pi(t1))
     omega = _mod2pi(tau - u + v - phi)
@@ -60,7 +62,7 @@ def _lsr(x, y, phi) -> Word:  # 8.2  L+ S+ R+
     rho, t1 = _polar(x + np.sin(phi), y - 1.0 - np.cos(phi))
     rho_sq = rho * rho
     u = np.sqrt(np.maximum(rho_sq - 4.0, 0.0))
-    t = _mod2pi(t1 + np.arctan2(2.0, u))
+    t = _mod2pi(t1 + libm.arctan2(2.0, u))
     v = _mod2pi(t - phi)
     valid = (rho_sq >= 4.0) & (t >= -_SIGN_TOL) & (v >= -_SIGN_TOL)
     return valid, [t, u, v], (LEFT, STRAIGHT, RIGHT)
@@ -68,7 +70,7 @@ def _lsr(x, y, phi) -> Word:  # 8.2  L+ S+ R+
 
 def _lrl(x, y, phi) -> Word:  # 8.3  L+ R- L
     rho, theta = _polar(x - np.sin(phi), y - 1.0 + np.cos(phi))
-    u = -2.0 * np.arcsin(np.minimum(rho / 4.0, 1.0))
+    u = -2.0 * libm.arcsin(np.minimum(rho / 4.0, 1.0))
     t = _mod2pi(theta + 0.5 * u + np.pi)
     v = _mod2pi(phi - t + u)
     valid = (rho <= 4.0) & (t >= -_SIGN_TOL) & (u <= _SIGN_TOL)
@@ -78,7 +80,7 @@ def _lrl(x, y, phi) -> Word:  # 8.3  L+ R- L
 def _lrlr_cusp_middle(x, y, phi) -> Word:  # 8.7  L+ R+ L- R-
     xi, eta = x + np.sin(phi), y - 1.0 - np.cos(phi)
     rho = 0.25 * (2.0 + np.hypot(xi, eta))
-    u = np.arccos(np.minimum(rho, 1.0))
+    u = libm.arccos(np.minimum(rho, 1.0))
     t, v = _tau_omega(u, -u, xi, eta, phi)
     valid = (rho <= 1.0) & (t >= -_SIGN_TOL) & (v <= _SIGN_TOL)
     return valid, [t, u, -u, v], (LEFT, RIGHT, LEFT, RIGHT)
@@ -87,7 +89,7 @@ def _lrlr_cusp_middle(x, y, phi) -> Word:  # 8.7  L+ R+ L- R-
 def _lrlr_two_cusps(x, y, phi) -> Word:  # 8.8  L+ R- L- R+
     xi, eta = x + np.sin(phi), y - 1.0 - np.cos(phi)
     rho = (20.0 - xi * xi - eta * eta) / 16.0
-    u = -np.arccos(np.clip(rho, -1.0, 1.0))
+    u = -libm.arccos(np.clip(rho, -1.0, 1.0))
     t, v = _tau_omega(u, u, xi, eta, phi)
     valid = (rho >= 0.0) & (rho <= 1.0) & (u >= -_HALF_PI) & (t >= -_SIGN_TOL) & (v >= -_SIGN_TOL)
     return valid, [t, u, u, v], (LEFT, RIGHT, LEFT, RIGHT)
@@ -97,7 +99,7 @@ def _lrsl(x, y, phi) -> Word:  # 8.9  L+ R-(pi/2) S- L-
     rho, theta = _polar(x - np.sin(phi), y - 1.0 + np.cos(phi))
     r = np.sqrt(np.maximum(rho * rho - 4.0, 0.0))
     u = 2.0 - r
-    t = _mod2pi(theta + np.arctan2(r, -2.0))
+    t = _mod2pi(theta + libm.arctan2(r, -2.0))
     v = _mod2pi(phi - _HALF_PI - t)
     valid = (rho >= 2.0) & (t >= -_SIGN_TOL) & (u <= _SIGN_TOL) & (v <= _SIGN_TOL)
     return valid, [t, np.full_like(t, -_HALF_PI), u, v], (LEFT, RIGHT, STRAIGHT, LEFT)
@@ -116,7 +118,7 @@ def _lrslr(x, y, phi) -> Word:  # 8.11  L+ R-(pi/2) S- L-(pi/2) R+
     xi, eta = x + np.sin(phi), y - 1.0 - np.cos(phi)
     rho, _ = _polar(xi, eta)
     u = 4.0 - np.sqrt(np.maximum(rho * rho - 4.0, 0.0))
-    t = _mod2pi(np.arctan2((4.0 - u) * xi - 2.0 * eta, -2.0 * xi + (u - 4.0) * eta))
+    t = _mod2pi(libm.arctan2((4.0 - u) * xi - 2.0 * eta, -2.0 * xi + (u - 4.0) * eta))
     v = _mod2pi(t - phi)
     valid = (rho >= 2.0) & (u <= _SIGN_TOL) & (t >= -_SIGN_TOL) & (v >= -_SIGN_TOL)
     quarter = np.full_like(t, -_HALF_PI)

@@ -13,14 +13,17 @@ Reproducibility rules kept by every kernel:
   when asked), so every operation is the IEEE one the source names, on any x86-64 or ARM CPU.
 * No ``parallel``: reductions run in source order, the same on every run.
 * ``+ - * /``, ``sqrt`` (correctly rounded by IEEE 754), ``floor``/``ceil`` and comparisons are
-  the same bits everywhere. Transcendental functions come from the C library (glibc's ``sin``,
-  ``cos``, ``atan2``, ``asin``, ``acos``, ``hypot``, ``log1p``) only where the code a
-  kernel replaced called the same function through numpy or ``math`` (checked on millions of
-  samples: numpy's float64 ufuncs call glibc on this build), so a kernel changes nothing across
-  CPUs that was not already there; on AVX-512 CPUs, where numpy dispatches some ufuncs to its own
-  SIMD code, the kernels keep glibc's results. The ergodic kernel's cosines are :func:`cos_sin`, a
-  fixed polynomial, and ``python_hypot`` reproduces CPython's ``math.hypot`` (which differs from
-  libm's ``hypot`` in about 1 of 160 cases) where the replaced code used that.
+  the same bits everywhere. Transcendental functions are the C library's scalar ones (glibc's
+  ``sin``, ``cos``, ``atan2``, ``asin``, ``acos``, ``hypot``, ``log1p``, ``exp``, ``log``), never
+  numpy's: on AVX-512 CPUs numpy computes float64 ``exp``, ``log``, ``log1p``, ``arctan2``,
+  ``arccos`` and ``arcsin`` with its own SIMD code, whose last bit differs. Simulation code outside
+  the kernels takes ``exp`` and ``log`` of arrays from :mod:`~simulation.kernels.numeric` for the
+  same reason. Numba is kept from Intel's vector math library (``NUMBA_DISABLE_INTEL_SVML``), so
+  a loop over ``math.exp`` stays a loop of C-library calls. The ergodic kernel's cosines are
+  :func:`cos_sin`, a fixed polynomial, and ``python_hypot`` reproduces CPython's ``math.hypot``
+  (which differs from libm's ``hypot`` in about 1 of 160 cases) where the replaced code used that.
+  The C library itself picks FMA variants at run time: CPUs without FMA (before 2013) are the one
+  x86-64 family whose bits can differ (tests/test_cpu_reproducibility.py).
 * Matrix products (``@``, BLAS: fused multiply-adds on some CPUs) and numpy's pairwise sums are
   not reproduced: a kernel that needs one either decides only when the result is certain under
   any rounding and hands the rest to numpy (the executor's waypoint merge) or leaves it in numpy.
@@ -37,14 +40,18 @@ layout, tour construction and improvement, Christofides' blossom matching as net
 it), and :mod:`~simulation.kernels.numeric` (the shared same-bits arithmetic).
 
 Numba compiles each kernel once per machine (``cache=True`` writes the machine code beside its
-file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only): the first simulation on a
-machine spends about 50 CPU-s compiling per process (AGD's matching kernel the most, about 11),
-later processes load the compiled code in about 3 CPU-s. Compile time is kept down by giving each
+file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only); later processes load the
+compiled code (docs/performance.md has the costs). Compile time is kept down by giving each
 kernel one signature (callers pass one dtype and layout; no constant arguments that numba would
 specialise on) and by avoiding numba features that compile slowly (typed lists, array slice
 assignment, its sorts). The kernel modules are imported only by
 the functions that run a kernel, so commands that do not simulate never load numba.
 """
 from __future__ import annotations
+
+import os
+
+# Before numba is first imported (every kernel module imports this package first): no SVML.
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
 
 JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}  # the options every kernel compiles with (see above)

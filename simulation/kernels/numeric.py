@@ -1,9 +1,11 @@
-"""Arithmetic with the same bits on every CPU: CPython's hypot, and cosine and sine from + - * / only;
-and numpy's sorted-array search as a plain loop."""
+"""Arithmetic with the same bits on every CPU: CPython's hypot, cosine and sine from + - * / only,
+elementwise ``exp`` and ``log`` from the C library (numpy's own AVX-512 versions differ in the last
+bit), and numpy's sorted-array search as a plain loop."""
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from simulation.kernels import JIT
@@ -100,6 +102,35 @@ def cos_sin(angle):
     if quadrant == 2:
         return -c, -s
     return s, -c
+
+
+# --------------------------------------------------------------------------------------------
+# exp and log of float64 arrays, one C-library call per element
+# --------------------------------------------------------------------------------------------
+# Why not numpy: on CPUs with AVX-512 numpy computes float64 exp, log, log1p, arctan2, arccos (and
+# others) with its own SIMD code, whose last bit differs from the C library's, which it calls on
+# every other CPU. Compiled here without fastmath or a vector math library, each element is one
+# call of the C library's scalar function, whatever the CPU.
+
+
+@njit("float64[::1](float64[::1])", **JIT)
+def exp(x):
+    """``math.exp`` of every element of a contiguous float64 array (the C library's ``exp``)."""
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = math.exp(x[i])
+    return out
+
+
+@njit("float64[::1](float64[::1])", **JIT)
+def log(x):
+    """``math.log`` of every element of a contiguous float64 array (the C library's ``log``;
+    ``-inf`` at 0 and NaN below, as numpy's ``log`` without its warning)."""
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        v = x[i]
+        out[i] = math.log(v) if v > 0.0 else (-math.inf if v == 0.0 else math.nan)
+    return out
 
 
 @njit(**JIT)

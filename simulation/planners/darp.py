@@ -231,6 +231,7 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     ([[0, 0, 1, 1], [0, 0, 1, 1]], True)
     """
     from simulation.kernels.darp import darp_iterate  # numba: loaded only when planning
+    from simulation.kernels.numeric import log  # the C library's log on every CPU
 
     n_rows, n_cols = shape
     n_cells = n_rows * n_cols
@@ -251,7 +252,7 @@ def darp_partition(shape: tuple[int, int], start_cells: Sequence[tuple[int, int]
     start_rows, start_cols = np.divmod(start_flat, n_cols)
     distance = np.hypot(rows[None, :] - start_rows[:, None], cols[None, :] - start_cols[:, None])
     # log E_i; the own start cell (distance 0) is forced below, so flooring it is harmless.
-    log_eval = np.log(np.maximum(distance, 1e-3))
+    log_eval = log(np.maximum(distance, 1e-3).ravel()).reshape(distance.shape)
     if allowed is not None:
         log_eval[~allowed] = np.inf
     # Links between 4-neighbour cells that may join one region (both free).

@@ -49,6 +49,7 @@ Example:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -92,7 +93,9 @@ def basis_counts(width_m: float, height_m: float, sensing_radius_m: float) -> tu
 def sobolev_weights(n_x: int, n_y: int) -> np.ndarray:
     """Lambda_k = (1 + |k|^2)^(-3/2) on the (n_x, n_y) index grid (Mathew & Mezic, n = 2)."""
     k1, k2 = np.meshgrid(np.arange(n_x), np.arange(n_y), indexing="ij")
-    return (1.0 + k1**2 + k2**2) ** -1.5
+    base = (1.0 + k1**2 + k2**2).ravel()
+    # The C library's pow per element: numpy's own AVX-512 power differs in the last bit.
+    return np.array([math.pow(v, -1.5) for v in base.tolist()]).reshape(k1.shape)
 
 
 def basis_norms(n_x: int, n_y: int, width_m: float, height_m: float) -> np.ndarray:
