@@ -10,7 +10,7 @@ from tests.fleets import robot
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 WORLD = MapSpec("small", 120.0, 240.0)
 

@@ -18,7 +18,8 @@ from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.model.errors import MissingResultsError
 from milpdesign.model.problem import Constraints, design_table_columns
 from milpdesign.model.study import Requirement, SimulationSettings, Study, Task, load_study
-from milpdesign.tables.design_table import build_design_table, study_runs
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.study_runs import study_runs
 
 CATALOG = load_catalog()
 AREA_M2 = 320000.0  # both maps: the fake's time scale is T = AREA / (1000 n)

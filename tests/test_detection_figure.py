@@ -10,7 +10,8 @@ from simulation.run import RunSpec, simulate
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import load_study
-from milpdesign.report.detection_figure import detection_map, plot_detections, simulate_detections
+from milpdesign.decisions.examples import detection_map, simulate_detections
+from milpdesign.report.detection_figure import plot_simulated_detections
 
 STUDY = "tests/data/mini.toml"
 FLEET = Fleet.parse("1 aerial_m V1 + 1 ground V2")
@@ -20,8 +21,9 @@ def test_detection_times_match_the_run_evaluation(tmp_path):
     study, catalog = load_study(STUDY), load_catalog()
     map_name, delta = detection_map(study)
     assert (map_name, delta) == ("T", 0.9)
-    world, robots, trajectories, t_grid, p_hit, detections = simulate_detections(
-        study, catalog, "AGD", FLEET, map_name, delta)
+    simulated = simulate_detections(study, catalog, "AGD", FLEET, map_name, delta)
+    world, robots, trajectories = simulated.world, simulated.robots, simulated.trajectories
+    t_grid, p_hit, detections = simulated.t_grid, simulated.p_hit, simulated.detections
     sim = study.simulation
     spec = RunSpec.build(world, "AGD", [catalog.robot_spec(t, v) for t, v in FLEET.robots()],
                          cell_m=sim.cell_m, dt_s=sim.dt_s, ds_m=sim.ds_m, seed=sim.seed)
@@ -39,5 +41,5 @@ def test_detection_times_match_the_run_evaluation(tmp_path):
             assert math.dist((np.interp(d.time_s, tr.t_s, tr.x_m), np.interp(d.time_s, tr.t_s, tr.y_m)),
                              d.target_xy) == nearest <= max(r.sensing_radius_m for r in robots)
     assert sum(map(math.isfinite, times)) >= 1
-    png = plot_detections(study, catalog, tmp_path / "det.png", planner="AGD", fleet=FLEET)
+    png = plot_simulated_detections(simulated, "AGD", FLEET, delta, tmp_path / "det.png")
     assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 20_000

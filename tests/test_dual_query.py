@@ -138,9 +138,10 @@ def test_cli_maximize(store, capsys):
 
 
 def test_coverage_budget_figure(store, tmp_path):
-    from milpdesign.report.dual_figure import plot_reachable_coverage
-    study, _, cache = store
-    png = plot_reachable_coverage(study, CATALOG, tmp_path / "reach.png", time_budgets_s=(30, 120), cache_dir=cache)
+    from milpdesign.decisions.dual_query import reachable_coverage
+    from milpdesign.report.dual_figure import plot_reachable
+    study, s, _ = store
+    png = plot_reachable(reachable_coverage(study, CATALOG, s, time_budgets_s=(30, 120)), tmp_path / "reach.png")
     assert png == tmp_path / "reach.png" and png.stat().st_size > 10_000
     assert Path(png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -106,7 +106,7 @@ def test_mrta_stop_sentence_counts_the_requeried_table(report):
     from milpdesign.tables.store_access import study_tables
 
     root, study, summary = report
-    assert summary.result.coverage_stops == {"MRTA": {"S": 0.97}}  # 0.95 required on S, plus 0.02
+    assert summary.extras.coverage_stops == {"MRTA": {"S": 0.97}}  # 0.95 required on S, plus 0.02
     table = study_tables(study, load_catalog(), cache_dir=root / "cache", task="1", coverage=0.98)
     mrta = next(iter(table.values())).query("planner == 'MRTA'")
     text = (root / "reports" / study.name / "README.md").read_text()
@@ -120,7 +120,7 @@ def test_reachable_coverage_sentence_matches_the_dual_query(report):
     from milpdesign.decisions.dual_query import NoBudgetDesign, maximize_study
 
     root, study, summary = report
-    reach = summary.result.reachable
+    reach = summary.extras.reachable
     least = reach.least_cost_usd(600.0, reach.required)
     text = (root / "reports" / study.name / "README.md").read_text()
     assert f"{least:,.0f} USD within 600 s" in text

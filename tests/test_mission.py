@@ -187,12 +187,14 @@ def test_api_from_a_front_point_and_cli(tmp_path, capsys):
 
 
 def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
+    from milpdesign.decisions.mission import plan_mission
     from milpdesign.model.study import load_study
     from milpdesign.report.mission_files import report_mission_lines
     from milpdesign.report.text_checks import check_report_text
     study = load_study(SITE)
     point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
-    lines = report_mission_lines(study, md.load_catalog(), point, "great-lawn", tmp_path, "the knee")
+    mission = plan_mission(study, md.load_catalog(), point.planner, point.fleet, "great-lawn")
+    lines = report_mission_lines(mission, point, tmp_path, "the knee")
     assert sorted(p.name for p in (tmp_path / "mission").iterdir()) == [
         "mission.geojson", "robot0_aerial_m.plan", "robot0_aerial_m.waypoints", "waypoints.csv"]
     text = "\n".join(lines) + "\n"

@@ -1,4 +1,4 @@
-"""report.analysis on hand-made fronts and tables: every value a report states, checked by hand."""
+"""decisions.analysis on hand-made fronts and tables: every value a report states, checked by hand."""
 from __future__ import annotations
 
 import pandas as pd
@@ -9,7 +9,7 @@ from milpdesign.model.front import Front, FrontPoint, TypeDesign
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import Constraints, design_table_columns
 from milpdesign.model.study import Comparison, enumerate_fleets, load_study
-from milpdesign.report import analysis as an
+from milpdesign.decisions import analysis as an
 
 
 def pt(cost, energy, time, planner="AGD", **fleet) -> FrontPoint:

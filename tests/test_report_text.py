@@ -11,13 +11,15 @@ from tests.synthetic import synthetic_design_table
 from tests.test_report_analysis import pt
 
 from milpdesign.cli import main
-from milpdesign.decisions.study_fronts import CoverageRequery, StudyResult, heterogeneity_comparison
+from milpdesign.api.jobs import report_runs
+from milpdesign.decisions.study_fronts import (CoverageRequery, Population, ReportExtras, StudyResult,
+                                               heterogeneity_comparison)
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import Front
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
-from milpdesign.report import analysis as an
+from milpdesign.decisions import analysis as an
 from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
 from milpdesign.report.text_checks import check_report_text
 from milpdesign.solvers import solve
@@ -91,20 +93,27 @@ def _synthetic_result(study, catalog, sensitivity=False):
     requery = CoverageRequery(int(tables[first]["feasible"].sum()), fronts[first],
                               tables[first].groupby("planner").size().to_dict(),
                               tables[first].groupby("planner")["feasible"].sum().to_dict())
-    return StudyResult(study, tables, fronts, comparisons, {k: [] for k in [*fronts, *comparisons]},
-                       {"runs": 1, "cpu_s": 1.0, "wall_s": 1.0, "simulated_now": 1, "failed": 0}, 0.5,
-                       {0.95: requery} if sensitivity else {},
-                       heterogeneity=heterogeneity_comparison(study, catalog, tables[first]))
+    result = StudyResult(study, tables, fronts, comparisons, solve_s={k: 0.1 for k in [*fronts, *comparisons]},
+                         cross_check={k: [] for k in [*fronts, *comparisons]})
+    extras = ReportExtras(Population(1, 1.0, 1.0, 1, 0), {0.95: requery} if sensitivity else {}, {}, None,
+                          heterogeneity_comparison(study, catalog, tables[first]), None, None)
+    return result, extras
+
+
+def _write(synthetic, catalog, out):
+    """The report of a synthetic result, with the figures' simulations computed as the job does."""
+    result, extras = synthetic
+    return write_study_report(result, extras, report_runs(result, catalog, out), catalog, out)
 
 
 def test_regenerated_report_satisfies_the_invariants(tmp_path):
     catalog = load_catalog()
     study = load_study("tests/data/mini.toml")
-    result = _synthetic_result(study, catalog, sensitivity=True)
+    result, extras = synthetic = _synthetic_result(study, catalog, sensitivity=True)
     out = tmp_path / study.name
-    text = write_study_report(result, catalog, out).read_text()
+    text = _write(synthetic, catalog, out).read_text()
     assert check_report_text(text) == []
-    assert result.heterogeneity is None and "Heterogeneity-aware planners" not in text  # paper planners only
+    assert extras.heterogeneity is None and "Heterogeneity-aware planners" not in text  # paper planners only
     assert "MRTA runs are planned to stop" not in text  # no re-queried threshold above MRTA's stop
     first = study.tasks[0].name
     s = an.tradeoff_summary(result.fronts[first], result.tables[first], study, catalog)
@@ -128,7 +137,7 @@ def test_report_keeps_the_explorer_screenshot_and_shows_it(tmp_path):
     shot, stale = out / SCREENSHOT, out / "old_figure.png"
     shot.write_bytes(b"\x89PNG screenshot")
     stale.write_bytes(b"\x89PNG stale")
-    text = write_study_report(_synthetic_result(study, catalog), catalog, out).read_text()
+    text = _write(_synthetic_result(study, catalog), catalog, out).read_text()
     assert shot.read_bytes() == b"\x89PNG screenshot" and not stale.exists()
     assert f"]({SCREENSHOT})" in text and check_report_text(text) == []
 
@@ -141,14 +150,14 @@ def test_heterogeneity_section_only_with_new_planners(tmp_path):
     (tmp_path / "mini.toml").write_text(source.replace('planners = ["AGD", "DARP", "MRTA"]',
                                                        'planners = ["AGD", "DARP", "MRTA", "DARP-W"]'))
     study = load_study(tmp_path / "mini.toml")
-    result = _synthetic_result(study, catalog)
-    assert result.heterogeneity.new_planners == ("DARP-W",)
-    text = write_study_report(result, catalog, tmp_path / "reports" / study.name).read_text()
+    result, extras = synthetic = _synthetic_result(study, catalog)
+    assert extras.heterogeneity.new_planners == ("DARP-W",)
+    text = _write(synthetic, catalog, tmp_path / "reports" / study.name).read_text()
     assert "## Heterogeneity-aware planners (DARP-W) against the paper's (AGD, DARP, MRTA)" in text
     assert check_report_text(text) == []
     table = result.tables[study.tasks[0].name]
     robots = table[[c for c in table.columns if c.startswith("n_")]].sum(axis=1)
-    darp_w = next(s for s in result.heterogeneity.slower if s["planner"] == "DARP-W")
+    darp_w = next(s for s in extras.heterogeneity.slower if s["planner"] == "DARP-W")
     assert darp_w["rows"] == int(((table["planner"] == "DARP-W") & (robots >= 2)).sum())  # rows with a sub-fleet
     assert f"| DARP-W | {darp_w['slower']} / {darp_w['rows']} |" in text
 
@@ -220,18 +229,19 @@ def test_run_with_a_catalog_without_ground_v2(tmp_path, capsys):
 def test_unchanged_figures_are_not_redrawn_and_changed_ones_are(tmp_path, monkeypatch):
     """A second report from the same result re-plans nothing and rewrites none of the expensive
     figures (each PNG carries the digest of its inputs); a figure of other inputs is redrawn."""
-    import milpdesign.report.examples as examples
+    import milpdesign.decisions.examples as examples
     from milpdesign.report.figures import plot_front_projections
 
     catalog = load_catalog()
     study = load_study("tests/data/mini.toml")
-    result = _synthetic_result(study, catalog)
+    synthetic = _synthetic_result(study, catalog)
+    result = synthetic[0]
     out = tmp_path / study.name
-    write_study_report(result, catalog, out)
+    _write(synthetic, catalog, out)
     kept = ("planners.png", "trajectory.png", "front_projections.png")
     before = {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept}
-    monkeypatch.setattr(examples, "plan_run", lambda spec: pytest.fail("re-planned an unchanged example"))
-    write_study_report(result, catalog, out)
+    monkeypatch.setattr(examples, "plan_examples", lambda example: pytest.fail("re-planned an unchanged example"))
+    _write(synthetic, catalog, out)
     assert {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept} == before
     front = result.fronts[study.tasks[0].name]
     path = out / "front_projections.png"

@@ -23,7 +23,7 @@ from milpdesign.model.front import read_front
 from milpdesign.model.problem import design_table_columns
 from milpdesign.model.study import load_study
 from milpdesign.report.text_checks import check_report_text
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 # rover: slow and cheap, so the cheapest design is a rover and the front must hold one.
 ROVER = "rover,V1,3.0,1.0,1.0,1.0,1.0,1,2,60,40,300,8,reeds_shepp,ground"

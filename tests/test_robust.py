@@ -40,8 +40,9 @@ from milpdesign.solvers.risk import (
     risk_design_table,
     wilson_interval,
 )
-from milpdesign.tables.design_table import requirement_time_s, study_runs
-from milpdesign.tables.risk_table import scenario_runs, scenario_spec, study_specs
+from milpdesign.tables.design_table import requirement_time_s
+from milpdesign.tables.study_runs import study_runs
+from milpdesign.tables.study_runs import scenario_runs, scenario_spec, study_specs
 from milpdesign.tables.store_access import simulate_study
 
 ROOT = Path(__file__).resolve().parents[1]

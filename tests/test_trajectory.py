@@ -15,7 +15,7 @@ from milpdesign.decisions.trajectory import COLUMNS, run_trajectories
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 CATALOG = load_catalog()
 

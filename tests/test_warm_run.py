@@ -23,7 +23,7 @@ from milpdesign.model.fleet import Fleet
 from milpdesign.model.front import evaluate_design
 from milpdesign.model.study import Requirement, load_study
 from milpdesign.report import dual_figure, figures
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import StudyRuns
 
 ROOT = Path(__file__).resolve().parents[1]
 CATALOG = load_catalog()
@@ -95,12 +95,11 @@ import json, sys
 from pathlib import Path
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.report.study_report import write_study_report
-from tests.test_report_text import _synthetic_result
+from tests.test_report_text import _synthetic_result, _write
 
 catalog = load_catalog()
 study = load_study(sys.argv[1])
-write_study_report(_synthetic_result(study, catalog), catalog, Path(sys.argv[2]))
+_write(_synthetic_result(study, catalog), catalog, Path(sys.argv[2]))
 print(json.dumps({m: m in sys.modules for m in ("matplotlib", "PIL")}))
 """
 
@@ -220,14 +219,31 @@ def test_reachable_curve_skipping_dominated_designs_is_the_running_best_over_eve
 
 # --- a study's runs ----------------------------------------------------------------------------
 
-def test_study_runs_are_listed_once_and_each_caller_gets_its_own_list():
+def test_study_runs_list_every_fleet_planner_and_map_and_filter_by_map():
     study = load_study(ROOT / "tests" / "data" / "mini.toml")
-    first = study_runs(study, CATALOG)
-    first.clear()  # a caller's list is its own
-    again = study_runs(study, CATALOG)
-    assert len(again) == len(study.fleets(CATALOG)) * len(study.planners) * len(study.task_maps())
-    assert all(a is b for a, b in zip(again, study_runs(study, CATALOG)))  # the same entries, listed once
-    other = load_study(ROOT / "tests" / "data" / "mini.toml")  # an equal study: its own listing, equal
-    assert [(f, p, m, s.key) for f, p, m, s in study_runs(other, CATALOG)] == [
-        (f, p, m, s.key) for f, p, m, s in again]
-    assert [m for *_, m, _ in study_runs(study, CATALOG, ["S"])] == ["S"] * (len(again) // 2)
+    runs = StudyRuns.build(study, CATALOG)
+    assert len(runs.nominal) == len(study.fleets(CATALOG)) * len(study.planners) * len(study.task_maps())
+    assert len({s.key for *_, s in runs.nominal}) == len(runs.nominal)  # no run twice
+    other = StudyRuns.build(load_study(ROOT / "tests" / "data" / "mini.toml"), CATALOG)  # an equal study
+    assert [(f, p, m, s.key) for f, p, m, s in other.nominal] == [(f, p, m, s.key) for f, p, m, s in runs.nominal]
+    assert [m for *_, m, _ in runs.on_maps(["S"])] == ["S"] * (len(runs.nominal) // 2)
+    assert runs.specs() == [s for *_, s in runs.nominal]  # no sampled missions
+
+
+def test_a_warm_main_job_builds_the_runs_once_and_opens_the_store_once(tmp_path, monkeypatch):
+    """One value per job: the study's runs are built once and the store opened once, then passed down."""
+    import milpdesign.api.jobs as jobs
+    import milpdesign.tables.store_access as store_access
+    import milpdesign.tables.study_runs as study_runs_module
+
+    study = load_study(ROOT / "tests" / "data" / "mini.toml")
+    cache, reports = tmp_path / "cache", tmp_path / "reports"
+    jobs.run_study(study, CATALOG, cache_dir=cache, workers=1, reports_dir=reports, progress=False)
+    builds, opens = [], []
+    real_build, real_open = study_runs_module.StudyRuns.build.__func__, store_access.ResultStore.open.__func__
+    monkeypatch.setattr(study_runs_module.StudyRuns, "build",
+                        classmethod(lambda cls, *a: builds.append(1) or real_build(cls, *a)))
+    monkeypatch.setattr(store_access.ResultStore, "open",
+                        classmethod(lambda cls, *a, **k: opens.append(1) or real_open(cls, *a, **k)))
+    outcome = jobs.run_study(study, CATALOG, cache_dir=cache, workers=1, reports_dir=reports, progress=False)
+    assert outcome.simulation.done == 0 and (len(builds), len(opens)) == (1, 1)

@@ -163,4 +163,38 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
                                       max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission"]
+def explore(study, catalog=None, cache_dir=None, *, task=None, coverage=None, out="explore.html", plotly_js=None
+            ) -> Path:
+    """Solve the study's fronts from the results store (no simulation) and write its explorer page
+    to ``out`` (``plotly_js``: a shared plotly.min.js to reference instead of inlining it); returns
+    the page's path. The main front is ``task`` (default the first), its layers the comparisons
+    and the other tasks."""
+    from milpdesign.decisions.study_fronts import explorer_fronts
+    from milpdesign.report.explore import write_study_page
+    study, catalog = load_study(study), _catalog(catalog)
+    fronts = explorer_fronts(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
+    return write_study_page(study, catalog, fronts, out, plotly_js=plotly_js)
+
+
+def plot_planners(study, out, fleet=None, catalog=None) -> Path:
+    """Every planner's waypoints and regions for ``fleet`` (default: the study's example fleet)
+    on the example map, planned now; writes the PNG ``out`` and returns its path."""
+    from milpdesign.decisions.examples import example_runs, plan_examples
+    from milpdesign.report.examples import plot_planner_comparison
+    study, catalog = load_study(study), _catalog(catalog)
+    example = example_runs(study, catalog, study.planners[0], fleet)
+    return plot_planner_comparison(example, plan_examples(example), Path(out))
+
+
+def plot_trajectory(study, planner, out, fleet=None, catalog=None) -> Path:
+    """``planner``'s plan for ``fleet`` (default: the study's example fleet) executed on the
+    example map, with the fleet's coverage over time; writes the PNG ``out`` and returns its path."""
+    from milpdesign.decisions.examples import example_runs, plan_examples
+    from milpdesign.report.examples import plot_example_trajectory
+    study, catalog = load_study(study), _catalog(catalog)
+    example = example_runs(study, catalog, planner, fleet, planners=[planner])
+    return plot_example_trajectory(example, plan_examples(example), Path(out))
+
+
+__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission", "explore",
+           "plot_planners", "plot_trajectory"]

@@ -52,7 +52,7 @@ def _add_fleet(p):
 
 def _catalog_fleet(args, study, catalog):
     """``--fleet`` (or the study's example fleet), every module checked against ``catalog``."""
-    from milpdesign.report.analysis import example_fleet
+    from milpdesign.decisions.analysis import example_fleet
     fleet = args.fleet or example_fleet(study, catalog)
     for t, v, _ in fleet.groups:
         if t not in catalog.robot_types or v not in catalog.variants(t):
@@ -283,7 +283,7 @@ def _run_summary(outcome) -> str:
         f"{result.study.title}: report {outcome.report}",
         f"  front: {len(main.points)} nondominated designs" + "".join(
             f"; {k}: {len(f.points)}" for k, f in result.all_fronts.items() if f is not main),
-        f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
+        f"  population: {outcome.extras.population.cpu_s:,.0f} CPU-s stored for {outcome.extras.population.runs} runs "
         f"({sim.wall_s:,.0f} s wall now)",
         f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and "
         f"{' and '.join(sorted(set(result.cross_checked_by.values()) or {'antichain'}))} fronts {agree}",
@@ -336,19 +336,19 @@ def _guard_reports(args, study) -> None:
 
 
 def cmd_plot_trajectory(args) -> int:
-    from milpdesign.report.examples import plot_example_trajectory
+    from milpdesign.api import plot_trajectory
     study, catalog = _study(args), _catalog(args)
     _guard(args, study, files=[args.out])
-    out = plot_example_trajectory(study, catalog, args.planner, args.out, _catalog_fleet(args, study, catalog))
+    out = plot_trajectory(study, args.planner, args.out, _catalog_fleet(args, study, catalog), catalog)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_plot_plan(args) -> int:
-    from milpdesign.report.examples import plot_planner_comparison
+    from milpdesign.api import plot_planners
     study, catalog = _study(args), _catalog(args)
     _guard(args, study, files=[args.out])
-    out = plot_planner_comparison(study, catalog, args.out, _catalog_fleet(args, study, catalog))
+    out = plot_planners(study, args.out, _catalog_fleet(args, study, catalog), catalog)
     print(f"wrote {out}")
     return 0
 
@@ -390,7 +390,7 @@ def cmd_store(args) -> int:
 
 
 def cmd_explore(args) -> int:
-    from milpdesign.report.explore import explore
+    from milpdesign.api import explore
     study = _study(args)
     _guard(args, study, files=[args.out, args.plotly_js])
     out = explore(study, _catalog(args), cache_dir=args.cache, task=args.task,

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simulation.store import RunSummary
+from simulation.store import ResultStore, RunSummary
 
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
@@ -40,8 +40,9 @@ from milpdesign.model.front import FrontPoint, TypeDesign, designed_point, point
 from milpdesign.model.problem import Constraints, row_admissible
 from milpdesign.model.resources import InfeasibleRobot, design_robot
 from milpdesign.model.study import Requirement, Study, Task
-from milpdesign.tables.design_table import check_stored, energy_by_type_at, study_runs
-from milpdesign.tables.store_access import open_store, select_task
+from milpdesign.tables.design_table import check_stored, energy_by_type_at
+from milpdesign.tables.store_access import select_task, store_for
+from milpdesign.tables.study_runs import StudyRuns
 
 MEASURES = ("coverage", "targets")
 
@@ -188,13 +189,14 @@ def _time_to(result: RunSummary, measure: str, requirement: Requirement, value: 
 
 
 def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: Task | None = None,
-                     constraints: Constraints | None = None) -> DesignRuns:
-    """The stored runs the dual query reads (no simulation; MissingResultsError when absent)."""
+                     constraints: Constraints | None = None, *, runs: StudyRuns | None = None) -> DesignRuns:
+    """The stored runs the dual query reads (no simulation; MissingResultsError when absent).
+    ``runs``: the job's runs (None builds them)."""
     task = task or study.tasks[0]
     constraints = constraints or study.constraints
     requirements = _requirements(study, task, measure)
     maps = sorted({q.map for q in requirements})
-    runs = study_runs(study, catalog, maps)
+    runs = (runs or StudyRuns.build(study, catalog)).on_maps(maps)
     keys = [s.key for *_, s in runs]
     results = store.summaries(keys, exposure=measure == "targets")
     check_stored(results, runs, task, store)
@@ -271,7 +273,8 @@ def reachable_curve(runs: DesignRuns, catalog: Catalog, time_s: float,
 
 
 def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dict, cache_dir=None,
-                   task: str | None = None) -> DualAnswer:
+                   task: str | None = None, runs: StudyRuns | None = None, store: ResultStore | None = None
+                   ) -> DualAnswer:
     """The dual query on one task of a study (default the first task), read from the results store.
 
     ``budgets`` needs ``max_cost_usd`` and ``max_time_s``; ``max_energy_wh`` is optional.
@@ -280,9 +283,9 @@ def maximize_study(study: Study, catalog: Catalog, *, measure: str, budgets: dic
         if budgets.get(name) is None:
             raise InputError("--" + name.replace("_", "-"), f"required with --maximize {measure}")
     chosen = select_task(study, task)
-    with open_store(cache_dir) as store:
-        runs = load_design_runs(study, catalog, store, measure, chosen)
-    return best_design(runs, catalog, max_cost_usd=budgets["max_cost_usd"], max_time_s=budgets["max_time_s"],
+    with store_for(store, cache_dir) as store:
+        design_runs = load_design_runs(study, catalog, store, measure, chosen, runs=runs)
+    return best_design(design_runs, catalog, max_cost_usd=budgets["max_cost_usd"], max_time_s=budgets["max_time_s"],
                        max_energy_wh=budgets.get("max_energy_wh"))
 
 
@@ -306,10 +309,10 @@ class ReachableCoverage:
 
 
 def reachable_coverage(study: Study, catalog: Catalog, store, *, time_budgets_s=TIME_BUDGETS_S,
-                       task: Task | None = None) -> ReachableCoverage:
+                       task: Task | None = None, runs: StudyRuns | None = None) -> ReachableCoverage:
     """The curves of :func:`plot_reachable` for ``task`` (default the study's first), from ``store``."""
     task = task or study.tasks[0]
-    runs = load_design_runs(study, catalog, store, "coverage", task)
+    runs = load_design_runs(study, catalog, store, "coverage", task, runs=runs)
     required = max(r.coverage for r in task.requirements if r.coverage is not None)
     sized = {}  # designs whose coverage is the same at several budgets are sized once
     return ReachableCoverage(task.name, tuple(dict.fromkeys(q.map for q in runs.requirements)), required,

@@ -268,7 +268,7 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     """
     from milpdesign.decisions.robust import task_table
     from milpdesign.solvers.milp_model import DesignMILP
-    from milpdesign.tables.risk_table import study_specs
+    from milpdesign.tables.study_runs import study_specs
     from milpdesign.tables.store_access import open_store, simulate_study
 
     axes = tuple(axes)

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from simulation.store import ResultStore
+
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
@@ -29,7 +31,8 @@ from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
 from milpdesign.solvers import solve
 from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
-from milpdesign.tables.store_access import open_store, select_tasks, with_coverage
+from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
+from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
 RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
@@ -76,21 +79,24 @@ class TableAtRisk:
 
 
 def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None,
-                   risk: float | None = None) -> tuple[dict, dict]:
+                   risk: float | None = None, runs: StudyRuns | None = None, store: ResultStore | None = None
+                   ) -> tuple[dict[str, pd.DataFrame], dict[str, TableAtRisk]]:
     """(design table per task, TableAtRisk per task solved at a risk level) from the store: the
-    nominal table for tasks without a level (:func:`milpdesign.tables.store_access.study_tables`)."""
+    nominal table for tasks without a level (:func:`milpdesign.tables.store_access.study_tables`).
+    A job passes its ``runs`` and open ``store``."""
     from milpdesign.tables.design_table import build_design_table
 
     check_risk(risk)
     tables, at_risk = {}, {}
-    with open_store(cache_dir) as store:
+    runs = runs or StudyRuns.build(study, catalog)
+    with store_for(store, cache_dir) as store:
         for t in (with_coverage(t, coverage) for t in select_tasks(study, task)):
-            nominal = build_design_table(study, t, catalog, store)
+            nominal = build_design_table(study, t, catalog, store, runs=runs)
             level = task_risk(study, t, risk)
             if level is None:
                 tables[t.name] = nominal
                 continue
-            missions = scenario_tables(study, t, catalog, store, nominal)
+            missions = scenario_tables(study, t, catalog, store, nominal, runs=runs)
             table = risk_design_table(missions, level, catalog.robot_types)
             tables[t.name] = table
             at_risk[t.name] = TableAtRisk(level, table, missions)
@@ -100,15 +106,17 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
     return tables, at_risk
 
 
-def task_table(study: Study, task: Task, catalog: Catalog, store) -> pd.DataFrame:
+def task_table(study: Study, task: Task, catalog: Catalog, store, *, runs: StudyRuns | None = None) -> pd.DataFrame:
     """The design table of ``task`` at its own risk level (the nominal one without)."""
     from milpdesign.tables.design_table import build_design_table
 
-    nominal = build_design_table(study, task, catalog, store)
+    runs = runs or StudyRuns.build(study, catalog)
+    nominal = build_design_table(study, task, catalog, store, runs=runs)
     level = task_risk(study, task, None)
     if level is None:
         return nominal
-    return risk_design_table(scenario_tables(study, task, catalog, store, nominal), level, catalog.robot_types)
+    return risk_design_table(scenario_tables(study, task, catalog, store, nominal, runs=runs), level,
+                             catalog.robot_types)
 
 
 @dataclass(frozen=True)
@@ -168,7 +176,8 @@ def _label(point) -> str:
     return f"{point.planner}: {point.fleet_label}"
 
 
-def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None) -> RobustAnalysis:
+def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None,
+                    runs: StudyRuns | None = None, store: ResultStore | None = None) -> RobustAnalysis:
     """The first task's fronts at RISK_LEVELS (each rated by :func:`assess`), the nominal front's
     designs flown in the missions with their own time budgets and batteries, the mission-time
     spread of the q = FAIL_LEVEL front's designs, failures by fleet size, and the share of mixed
@@ -177,8 +186,10 @@ def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cac
 
     task = study.tasks[0]
     fronts, assessments, missions = {}, {}, None
+    runs = runs or StudyRuns.build(study, catalog)
     for level in RISK_LEVELS:
-        tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task.name, risk=level)
+        with store_for(store, cache_dir) as opened:
+            _, at_risk = tables_at_risk(study, catalog, task=task.name, risk=level, runs=runs, store=opened)
         entry = at_risk[task.name]
         missions = entry.scenarios
         try:

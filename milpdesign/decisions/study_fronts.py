@@ -1,11 +1,13 @@
-"""The fronts of a study: one per task and comparison, single-design queries, and the report's
-analyses around them (coverage sensitivity, the planners' coverage stops, the dual query's
-reachable coverage, the heterogeneity comparison). Values only: the report layer formats them.
+"""The fronts of a study (:class:`StudyResult`: one per task and comparison), single-design
+queries, and the report's extras around them (:class:`ReportExtras`: population, coverage
+sensitivity, the planners' coverage stops, the dual query's reachable coverage, the heterogeneity
+comparison, robustness, side-constraint costs). Values only: the report layer formats them.
 """
 from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
@@ -14,8 +16,8 @@ from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary
 
 from milpdesign.decisions import solve_memo
-from milpdesign.decisions.dual_query import reachable_coverage
-from milpdesign.decisions.robust import assess, robust_analysis, tables_at_risk
+from milpdesign.decisions.dual_query import ReachableCoverage, reachable_coverage
+from milpdesign.decisions.robust import RiskAssessment, RobustAnalysis, assess, robust_analysis, tables_at_risk
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
 from milpdesign.model.front import Front, FrontPoint, point_json
@@ -23,49 +25,49 @@ from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objective_nam
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
 from milpdesign.solvers import cross_check_solver
-from milpdesign.tables.design_table import build_design_table, study_runs
-from milpdesign.tables.risk_table import study_specs
-from milpdesign.tables.store_access import cache_path, open_store, select_tasks, with_coverage
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
+from milpdesign.tables.study_runs import StudyRuns
+
+if TYPE_CHECKING:  # imported where they are computed, only for studies that need them
+    from milpdesign.decisions.heterogeneity import HeterogeneityComparison
+    from milpdesign.decisions.side_costs import SideCosts
 
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(frozen=True)
 class StudyResult:
     """The fronts of a study and what they were computed from, as plain values.
 
-    ``fronts`` maps task name -> Front, ``comparisons`` comparison name -> Front (posed on the
-    first task). ``population``, ``sensitivity``, ``coverage_stops``, ``reachable`` and
-    ``heterogeneity`` are filled by :func:`solve_fronts` (the report's extras, read from the store)
-    and empty otherwise.
+    ``fronts``: task name -> Front; ``comparisons``: comparison name -> Front (posed on the first
+    task); ``tables``: task name -> design table. ``solve_s``: front label -> wall seconds of the
+    main solver (a remembered front, decisions.solve_memo, keeps its solve's); ``cross_check``:
+    front label -> differences against the cross-check solver named in ``cross_checked_by``
+    (empty: identical; both empty when no cross-check was asked); ``risk``: front label ->
+    RiskAssessment for fronts solved at a risk level.
     """
 
     study: Study
-    tables: dict  # task name -> design table
-    fronts: dict  # task name -> co-design Front
-    comparisons: dict  # comparison name -> Front (first task, extra constraints)
-    cross_check: dict  # front label -> list of differences against the cross-check solver (when asked)
-    population: dict = field(default_factory=dict)  # runs, cpu_s, wall_s, simulated_now, failed
-    query_s: float = 0.0  # wall seconds of the main solver over every front (sum of solve_s)
-    # coverage threshold -> CoverageRequery for the first task, re-queried from the store
-    sensitivity: dict = field(default_factory=dict)
-    # planner -> {map: coverage its runs stop at} for planners that stop at a target (MRTA)
-    coverage_stops: dict = field(default_factory=dict)
-    reachable: object = None  # report.dual_figure.ReachableCoverage of the first task (coverage tasks)
-    heterogeneity: object = None  # heterogeneity.HeterogeneityComparison when the study has non-paper planners
+    tables: dict[str, pd.DataFrame]
+    fronts: dict[str, Front]
+    comparisons: dict[str, Front]
     solver: str = "milp"
-    objectives: tuple = OBJECTIVES
-    # front label -> wall seconds of the main solver; a remembered front (decisions.solve_memo) keeps its solve's
-    solve_s: dict = field(default_factory=dict)
-    risk: dict = field(default_factory=dict)  # front label -> robust.RiskAssessment (fronts solved at a risk level)
-    robust: object = None  # robust.RobustAnalysis of the first task when the study samples missions
-    cross_checked_by: dict = field(default_factory=dict)  # front label -> the cross-check's solver
-    side_costs: object = None  # side_costs.SideCosts of the first task when the study has [constraints]
+    objectives: tuple[str, ...] = OBJECTIVES
+    solve_s: dict[str, float] = field(default_factory=dict)
+    cross_check: dict[str, list] = field(default_factory=dict)
+    cross_checked_by: dict[str, str] = field(default_factory=dict)
+    risk: dict[str, RiskAssessment] = field(default_factory=dict)
 
     @property
-    def all_fronts(self) -> dict:
+    def all_fronts(self) -> dict[str, Front]:
         """Task fronts then comparison fronts, by label."""
         return {**self.fronts, **self.comparisons}
+
+    @property
+    def query_s(self) -> float:
+        """Wall seconds of the main solver over every front (the sum of ``solve_s``)."""
+        return sum(self.solve_s.values())
 
     def to_json(self, catalog: Catalog | None = None) -> dict:
         """A JSON-ready dict: every front (``Front.to_json``) with its solve time and cross-check."""
@@ -82,7 +84,8 @@ class StudyResult:
 
 
 def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp", objectives=OBJECTIVES,
-                cross_check=False, task=None, coverage=None, progress=False, risk=None) -> StudyResult:
+                cross_check=False, task=None, coverage=None, progress=False, risk=None,
+                runs: StudyRuns | None = None, store: ResultStore | None = None) -> StudyResult:
     """Every front of the study: one per task and, when the first task is among them, one per comparison.
 
     ``risk`` (or a task's own ``risk``) solves on the study's sampled missions (decisions.robust);
@@ -91,32 +94,33 @@ def solve_study(study: Study, catalog: Catalog, *, cache_dir=None, solver="milp"
     antichain solver, or the MILP when ``solver`` is antichain, or the enumeration under side
     constraints the antichain solver does not take); ``StudyResult.cross_check`` lists the
     differences point by point (empty: identical), ``cross_checked_by`` the solver used.
+    A job passes its ``runs`` and open ``store``; without them they are built and opened here.
     """
     objectives = check_objectives(objectives)
-    tables, at_risk = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
+    with store_for(store, cache_dir) as store:
+        tables, at_risk = tables_at_risk(study, catalog, task=task, coverage=coverage, risk=risk, runs=runs,
+                                         store=store)
+        folder = store.path.parent
     jobs = [(name, table, study.constraints) for name, table in tables.items()]
     comparisons_posed = select_tasks(study, task)[0] is study.tasks[0]
     if comparisons_posed:
         jobs += [(c.name, next(iter(tables.values())), c.constraints) for c in study.comparisons]
-    result = StudyResult(study, tables, {}, {}, {}, solver=solver, objectives=objectives)
-    folder = cache_path(cache_dir)
+    fronts, comparisons, solve_s, checks, checked_by, rated = {}, {}, {}, {}, {}, {}
     desc = "solving fronts" + (" + cross-check" if cross_check else "")
     for i, (label, table, constraints) in enumerate(progress_bar(jobs, desc=desc, unit="front", disable=not progress)):
         problem = DesignProblem(table, catalog, constraints)
         digest = solve_memo.problem_digest(problem)  # fronts and verdicts are remembered while it is unchanged
-        front, result.solve_s[label] = solve_memo.solve(folder, problem, solver, objectives, digest)
-        log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, result.solve_s[label])
+        front, solve_s[label] = solve_memo.solve(folder, problem, solver, objectives, digest)
+        log.debug("%s: %d nondominated designs (%s, %.2f s)", label, len(front.points), solver, solve_s[label])
         if cross_check:
             other = cross_check_solver(problem, solver)
-            result.cross_checked_by[label] = other
-            result.cross_check[label] = solve_memo.cross_check(folder, problem, front, solver, other, objectives,
-                                                               digest)
-        (result.fronts if i < len(tables) else result.comparisons)[label] = front
+            checked_by[label] = other
+            checks[label] = solve_memo.cross_check(folder, problem, front, solver, other, objectives, digest)
+        (fronts if i < len(tables) else comparisons)[label] = front
         level = at_risk.get(label if i < len(tables) else next(iter(tables)))
         if level is not None:
-            result.risk[label] = assess(front, level, catalog.robot_types)
-    result.query_s = sum(result.solve_s.values())
-    return result
+            rated[label] = assess(front, level, catalog.robot_types)
+    return StudyResult(study, tables, fronts, comparisons, solver, objectives, solve_s, checks, checked_by, rated)
 
 
 @dataclass(frozen=True)
@@ -136,7 +140,8 @@ class Design:
 
 
 def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict, cache_dir=None, task=None,
-                coverage=None, risk=None) -> dict[str, Design]:
+                coverage=None, risk=None, runs: StudyRuns | None = None, store: ResultStore | None = None
+                ) -> dict[str, Design]:
     """Single MILP queries per task, e.g. the cheapest design with time_s <= 300.
 
     ``budgets`` maps budget names (``max_time_s``, ...) to bounds. Raises NoDesignError (with
@@ -149,7 +154,8 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
     if unknown:
         raise InputError("budgets", f"unknown budget {unknown[0]!r}; expected one of {', '.join(BUDGETS.values())}")
     designs = {}
-    tables, _ = tables_at_risk(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage, risk=risk)
+    with store_for(store, cache_dir) as store:
+        tables, _ = tables_at_risk(study, catalog, task=task, coverage=coverage, risk=risk, runs=runs, store=store)
     for name, table in tables.items():
         problem = DesignProblem(table, catalog, study.constraints.with_budgets(**budgets))
         point = DesignMILP(problem).minimize(minimize)
@@ -157,50 +163,6 @@ def query_study(study: Study, catalog: Catalog, *, minimize: str, budgets: dict,
             raise NoDesignError(f"{name}: {explain_infeasibility(problem)}")
         designs[name] = Design(study.name, name, minimize, dict(budgets), point)
     return designs
-
-
-def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: TabulationSummary,
-                 progress=True) -> StudyResult:
-    """Design tables, MILP fronts for every task and comparison, each cross-checked by the antichain
-    solver, plus the report's extras: population figures, coverage sensitivity and the planners'
-    coverage stops, the dual query's reachable coverage (first task with a coverage requirement),
-    the heterogeneity comparison (studies with planners beyond the paper's) and the robustness
-    analysis (studies with sampled missions)."""
-    result = solve_study(study, catalog, cache_dir=cache_dir, solver="milp", cross_check=True, progress=progress)
-    first = study.tasks[0]
-    runs = study_runs(study, catalog)
-    specs = study_specs(study, catalog)
-    for _, planner, map_name, spec in runs:
-        if spec.coverage_target is not None:
-            result.coverage_stops.setdefault(planner, {})[map_name] = spec.coverage_target
-    with open_store(cache_dir) as store:
-        cpu_s = store.cpu_seconds(spec.key for spec in specs)
-        result.sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name],
-                                                  result.fronts[first.name])
-        if any(r.coverage is not None for r in first.requirements):
-            result.reachable = reachable_coverage(study, catalog, store, task=first)
-    result.heterogeneity = heterogeneity_comparison(study, catalog, result.tables[first.name])
-    if study.uncertainty.scenarios:
-        result.robust = robust_analysis(study, catalog, result.fronts[first.name], cache_dir=cache_dir)
-    if study.constraints.side:
-        from milpdesign.decisions.side_costs import side_costs
-
-        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints)
-    result.population = {"runs": len(specs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
-                         "simulated_now": simulation.done, "failed": simulation.failed}
-    return result
-
-
-def heterogeneity_comparison(study: Study, catalog: Catalog, first_table: pd.DataFrame):
-    """``heterogeneity.compare`` of the paper's planners against the study's others on the first
-    task's design table (the table ``study_comparison`` would build); None when the study has only
-    the paper's planners."""
-    from simulation.planners import PAPER_PLANNERS
-
-    from milpdesign.decisions.heterogeneity import compare
-
-    new_planners = [p for p in study.planners if p not in PAPER_PLANNERS]
-    return compare(first_table, catalog, study.constraints, new_planners) if new_planners else None
 
 
 COVERAGE_SENSITIVITY = (0.90, 0.95, 0.98)
@@ -216,8 +178,84 @@ class CoverageRequery:
     feasible_by_planner: dict  # planner -> feasible rows
 
 
+@dataclass(frozen=True)
+class Population:
+    """The simulation a study's fronts rest on: its runs, their stored CPU time, what this job simulated."""
+
+    runs: int
+    cpu_s: float  # stored CPU seconds of every run (simulated now or before)
+    wall_s: float  # wall seconds of this job's simulation
+    simulated_now: int
+    failed: int
+
+
+@dataclass(frozen=True)
+class ReportExtras:
+    """What a study report says beyond the fronts, as values (each None or empty when it does not apply).
+
+    ``sensitivity``: coverage threshold -> CoverageRequery of the first task; ``coverage_stops``:
+    planner -> {map: coverage its runs stop at} for planners that stop at a target (MRTA);
+    ``reachable``: the dual query's reachable coverage of the first task (coverage tasks);
+    ``heterogeneity``: the comparison of the paper's planners with the study's others;
+    ``robust``: the robustness analysis (studies with sampled missions); ``side_costs``: what the
+    side constraints cost (studies with [constraints]).
+    """
+
+    population: Population
+    sensitivity: dict[float, CoverageRequery]
+    coverage_stops: dict[str, dict[str, float]]
+    reachable: ReachableCoverage | None
+    heterogeneity: HeterogeneityComparison | None
+    robust: RobustAnalysis | None
+    side_costs: SideCosts | None
+
+
+def report_extras(result: StudyResult, runs: StudyRuns, store: ResultStore, simulation: TabulationSummary
+                  ) -> ReportExtras:
+    """The report's extras of a solved study, from the job's runs and store: population figures,
+    coverage sensitivity and the planners' coverage stops, the dual query's reachable coverage
+    (first task with a coverage requirement), the heterogeneity comparison (studies with planners
+    beyond the paper's), the robustness analysis (studies with sampled missions) and the side
+    constraints' costs."""
+    study, catalog = result.study, runs.catalog
+    first = study.tasks[0]
+    stops: dict[str, dict[str, float]] = {}
+    for _, planner, map_name, spec in runs.nominal:
+        if spec.coverage_target is not None:
+            stops.setdefault(planner, {})[map_name] = spec.coverage_target
+    specs = runs.specs()
+    cpu_s = store.cpu_seconds(spec.key for spec in specs)
+    sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name], result.fronts[first.name],
+                                       runs=runs)
+    reachable = (reachable_coverage(study, catalog, store, task=first, runs=runs)
+                 if any(r.coverage is not None for r in first.requirements) else None)
+    robust = (robust_analysis(study, catalog, result.fronts[first.name], runs=runs, store=store)
+              if study.uncertainty.scenarios else None)
+    costs = None
+    if study.constraints.side:
+        from milpdesign.decisions.side_costs import side_costs
+
+        costs = side_costs(result.tables[first.name], catalog, study.constraints)
+    population = Population(len(specs), cpu_s, simulation.wall_s, simulation.done, simulation.failed)
+    return ReportExtras(population, sensitivity, stops, reachable,
+                        heterogeneity_comparison(study, catalog, result.tables[first.name]), robust, costs)
+
+
+def heterogeneity_comparison(study: Study, catalog: Catalog, first_table: pd.DataFrame):
+    """``heterogeneity.compare`` of the paper's planners against the study's others on the first
+    task's design table (the table ``study_comparison`` would build); None when the study has only
+    the paper's planners."""
+    from simulation.planners import PAPER_PLANNERS
+
+    from milpdesign.decisions.heterogeneity import compare
+
+    new_planners = [p for p in study.planners if p not in PAPER_PLANNERS]
+    return compare(first_table, catalog, study.constraints, new_planners) if new_planners else None
+
+
 def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, task_table: pd.DataFrame,
-                         task_front: Front | None = None) -> dict:
+                         task_front: Front | None = None, *, runs: StudyRuns | None = None
+                         ) -> dict[float, CoverageRequery]:
     """The first task's front at other coverage thresholds: a store re-query, no simulation.
 
     ``task_table`` is the first task's own design table, reused for the threshold it already has,
@@ -231,9 +269,11 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
         return {}
     out = {}
     own = {r.coverage for r in task.requirements if r.coverage is not None}
+    runs = runs or StudyRuns.build(study, catalog)
     for coverage in COVERAGE_SENSITIVITY:
         reuse = own == {coverage}
-        table = task_table if reuse else build_design_table(study, with_coverage(task, coverage), catalog, store)
+        table = task_table if reuse else build_design_table(study, with_coverage(task, coverage), catalog, store,
+                                                            runs=runs)
         try:
             front = task_front if reuse and task_front is not None else solve_memo.solve(
                 store.path.parent, DesignProblem(table, catalog, study.constraints), "milp", OBJECTIVES)[0]
@@ -244,3 +284,45 @@ def coverage_sensitivity(study: Study, catalog: Catalog, store: ResultStore, tas
                                         {p: int(n) for p, n in by_planner.size().items()},
                                         {p: int(n) for p, n in by_planner.sum().items()})
     return out
+
+
+@dataclass(frozen=True)
+class ExplorerFronts:
+    """What the explorer page shows: the main ``task``'s front and its layers (label -> Front)."""
+
+    task: str
+    front: Front
+    layers: dict[str, Front]
+
+
+def explorer_fronts(study: Study, catalog: Catalog, *, cache_dir=None, task: str | None = None,
+                    coverage: float | None = None) -> ExplorerFronts:
+    """The study's fronts for the explorer, from the results store (no simulation).
+
+    The main front is ``task`` (default the first task); the layers are the study's comparisons
+    (posed on the first task, so only when it is the main one) and its other tasks. Fronts by the
+    MILP sweep. NoDesignError when no design meets the main task.
+    """
+    from milpdesign.solvers import solve
+
+    main = select_tasks(study, task)[0]
+    tasks = [with_coverage(t, coverage) for t in study.tasks]
+    main_task = tasks[study.tasks.index(main)]
+    runs = StudyRuns.build(study, catalog)
+    with store_for(None, cache_dir) as store:
+        tables = {t.name: build_design_table(study, t, catalog, store, runs=runs) for t in tasks}
+
+    def front_of(table, constraints) -> Front:
+        try:
+            return solve(DesignProblem(table, catalog, constraints), "milp")
+        except NoDesignError:
+            return Front(OBJECTIVES, [])
+
+    front = front_of(tables[main_task.name], study.constraints)
+    if not front.points:
+        raise NoDesignError(f"{main_task.name}: no design meets the task, nothing to explore")
+    layers = {}
+    if main is study.tasks[0]:
+        layers.update({c.name: front_of(tables[main_task.name], c.constraints) for c in study.comparisons})
+    layers.update({f"task: {t.name}": front_of(tables[t.name], study.constraints) for t in tasks if t is not main_task})
+    return ExplorerFronts(main_task.name, front, layers)

@@ -26,7 +26,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.model.text import csv_cell
-from milpdesign.tables.design_table import study_run_spec
+from milpdesign.tables.study_runs import study_run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
 _TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")

@@ -9,12 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from milpdesign.decisions.dual_query import TIME_BUDGETS_S, ReachableCoverage, reachable_coverage
-from milpdesign.model.catalog import Catalog
-from milpdesign.model.study import Study
+from milpdesign.decisions.dual_query import ReachableCoverage
 from milpdesign.report.figures import _save, drawn_from, inputs_digest, pyplot
 from milpdesign.report.palette import FRONT_COLOURS
-from milpdesign.tables.store_access import open_store
 
 
 def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
@@ -44,11 +41,3 @@ def plot_reachable(reach: ReachableCoverage, out: Path | str) -> Path:
     ax.set_title(f"Most coverage of {', '.join(reach.maps)} reachable within a cost and a time budget", fontsize=9)
     fig.tight_layout()
     return _save(fig, out, digest)
-
-
-def plot_reachable_coverage(study: Study, catalog: Catalog, out: Path | str, *, time_budgets_s=TIME_BUDGETS_S,
-                            cache_dir=None, task=None) -> Path:
-    """:func:`reachable_coverage` from the store at ``cache_dir``, drawn to ``out``; returns its path."""
-    with open_store(cache_dir) as store:
-        reach = reachable_coverage(study, catalog, store, time_budgets_s=time_budgets_s, task=task)
-    return plot_reachable(reach, out)

@@ -1,8 +1,8 @@
 """The front explorer: one offline HTML page to look at, hover over and filter a study's fronts.
 
-``explore(study, catalog, ...)`` solves the study's fronts from the results store (no simulation)
-and writes the page; ``write_explorer(explorer_data(...), out)`` writes one from fronts already at
-hand (what the reports do). The page shows the 3-objective front as a 3-D scatter and its three
+``milpdesign.api.explore`` solves a study's fronts from the results store (no simulation) and
+writes the page with :func:`write_study_page`; ``write_explorer(explorer_data(...), out)`` writes
+one from fronts already at hand (what the reports do). The page shows the 3-objective front as a 3-D scatter and its three
 pairwise projections with the 2-D fronts as steps (colour = planner, marker = fleet mix), a hover
 card per design (planner, fleet, per-robot battery, cost and mass with its margin under m_max),
 budget sliders and planner / robot-type toggles that highlight the designs meeting them and list
@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from milpdesign.model.fleet import type_order
 from milpdesign.model.front import Front, FrontPoint, point_json
 from milpdesign.model.objectives import OBJECTIVES, UNITS, nondominated_mask
 from milpdesign.report.palette import PAPER_MIXES, mix_markers, planner_colours
+
+if TYPE_CHECKING:
+    from milpdesign.decisions.study_fronts import ExplorerFronts
 
 TEMPLATE = Path(__file__).resolve().parent / "assets" / "explore.html"
 PROJECTIONS = (("cost_usd", "time_s"), ("cost_usd", "energy_wh"), ("time_s", "energy_wh"))
@@ -145,40 +149,10 @@ def _attribute(text: str) -> str:
     return html.escape(text, quote=True)
 
 
-def explore(study, catalog: Catalog, *, cache_dir=None, task: str | None = None, coverage: float | None = None,
-            out: Path | str = "explore.html", plotly_js: Path | str | None = None) -> Path:
-    """Solve the study's fronts from the results store and write its explorer page.
-
-    The main front is ``task`` (default the first task); the layers are the study's comparisons
-    (posed on the first task, so only when it is the main one) and its other tasks. Fronts by the
-    MILP sweep (the reports cross-check it against the antichain solver).
-    """
-    from milpdesign.model.errors import NoDesignError
-    from milpdesign.model.problem import DesignProblem
-    from milpdesign.solvers import solve
-    from milpdesign.tables.design_table import build_design_table
-    from milpdesign.tables.store_access import open_store, select_task, with_coverage
-
-    main = select_task(study, task)
-    tasks = [with_coverage(t, coverage) for t in study.tasks]
-    main_task = tasks[study.tasks.index(main)]
-    with open_store(cache_dir) as store:
-        tables = {t.name: build_design_table(study, t, catalog, store) for t in tasks}
-
-    def front_of(table, constraints) -> Front:
-        try:
-            return solve(DesignProblem(table, catalog, constraints), "milp")
-        except NoDesignError:
-            return Front(OBJECTIVES, [])
-
-    front = front_of(tables[main_task.name], study.constraints)
-    if not front.points:
-        raise NoDesignError(f"{main_task.name}: no design meets the task, nothing to explore")
-    layers = {}
-    if main is study.tasks[0]:
-        layers.update({c.name: front_of(tables[main_task.name], c.constraints) for c in study.comparisons})
-    layers.update({f"task: {t.name}": front_of(tables[t.name], study.constraints) for t in tasks if t is not main_task})
-    return _write_study_page(study, catalog, main_task.name, front, layers, out, plotly_js, "MILP")
+def write_study_page(study, catalog: Catalog, fronts: ExplorerFronts, out: Path | str, *,
+                     plotly_js: Path | str | None = None) -> Path:
+    """The explorer page of fronts solved by :func:`milpdesign.decisions.study_fronts.explorer_fronts`."""
+    return _write_study_page(study, catalog, fronts.task, fronts.front, fronts.layers, out, plotly_js, "MILP")
 
 
 def write_study_explorer(result, catalog: Catalog, out: Path | str, *, plotly_js: Path | str | None = None) -> Path:

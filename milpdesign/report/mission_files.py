@@ -37,10 +37,8 @@ from shapely.geometry import Polygon, mapping
 
 from simulation.geometry import boundary_polygon
 
-from milpdesign.decisions.mission import Mission, MissionItem, RobotMission, plan_mission
-from milpdesign.model.catalog import Catalog
+from milpdesign.decisions.mission import Mission, MissionItem, RobotMission
 from milpdesign.model.front import FrontPoint
-from milpdesign.model.study import Study
 from milpdesign.model.text import csv_cell, md
 
 MAV_AUTOPILOT_PX4 = 12
@@ -211,11 +209,10 @@ def write_mission(mission: Mission, out_dir: Path | str) -> MissionFiles:
 MISSION_FOLDER = "mission"
 
 
-def report_mission_lines(study: Study, catalog: Catalog, design: FrontPoint, map_name: str, out_dir: Path,
-                         role: str) -> list[str]:
-    """Write ``design``'s missions on ``map_name`` into ``out_dir/mission`` (regenerated with the
-    report) and return the README section: what was written and each robot's waypoints and deviation."""
-    mission = plan_mission(study, catalog, design.planner, design.fleet, map_name)
+def report_mission_lines(mission: Mission, design: FrontPoint, out_dir: Path, role: str) -> list[str]:
+    """Write ``design``'s ``mission`` into ``out_dir/mission`` (regenerated with the report) and
+    return the README section: what was written and each robot's waypoints and deviation."""
+    map_name = mission.world.name
     files = write_mission(mission, Path(out_dir) / MISSION_FOLDER)
     origin = mission.world.origin
     rows = ["| robot | type | waypoints | executed samples | within (m) of the executed path | files |",

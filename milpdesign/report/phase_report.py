@@ -1,7 +1,7 @@
 """``reports/phase/README.md``: robotics phase diagrams on the case-study settings.
 
-Three diagrams, each one :func:`milpdesign.decisions.phase.phase` call (the figures and ``phase.csv`` go in
-a sub-folder per diagram):
+Three diagrams (DIAGRAMS), each one :func:`milpdesign.decisions.phase.phase` call made by the job
+(``milpdesign.api.jobs``); the figures and ``phase.csv`` go in a sub-folder per diagram:
 
 1. Case Study I: area x required coverage at a 900 s time budget, least cost;
 2. Case Study I: area x time budget at the task's 95 % coverage, least cost (same maps: no new runs);
@@ -11,12 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from milpdesign.decisions.phase import Axis, PhaseDiagram, describe, phase
-from milpdesign.model.catalog import Catalog
-from milpdesign.model.study import load_study
+from milpdesign.decisions.phase import PhaseDiagram, describe
 from milpdesign.model.text import csv_safe_frame, md
 from milpdesign.report.phase_figure import plot_phase
-from milpdesign.tables.store_access import select_task
 
 # (folder, title, study, task, axes, fixed budgets)
 DIAGRAMS = (
@@ -41,15 +38,12 @@ def write_phase_diagram(diagram: PhaseDiagram, out_dir) -> dict:
     return paths
 
 
-def write_phase_report(catalog: Catalog, reports_dir: Path | str, *, cache_dir=None, workers=None,
-                       progress=True) -> Path:
-    """Compute the diagrams (simulating what the store lacks) and write the report; returns its path."""
+def write_phase_report(diagrams: dict[str, PhaseDiagram], reports_dir: Path | str) -> Path:
+    """Write the report of the computed ``diagrams`` (folder of DIAGRAMS -> its diagram); returns its path."""
     out = Path(reports_dir) / "phase"
     sections = []
     for folder, title, study_name, task_name, specs, budgets in DIAGRAMS:
-        study = load_study(study_name)
-        diagram = phase(study, catalog, axes=[Axis.parse(s) for s in specs], task=select_task(study, task_name),
-                        budgets=budgets, cache_dir=cache_dir, workers=workers, progress=progress)
+        diagram = diagrams[folder]
         write_phase_diagram(diagram, out / folder)
         command = (f"milpdesign phase {study_name}" + (f" --task {task_name}" if task_name else "")
                    + "".join(f" --vary {s}" for s in specs)

@@ -1,6 +1,6 @@
 """The per-study report: README.md written from the computed fronts, figures and front files.
 
-Every number, list and design in the text comes from ``report.analysis``; this module only formats
+Every number, list and design in the text comes from ``decisions.analysis``; this module only formats
 those values (wording, singular/plural, tables, figure captions). ``report.text_checks`` states
 the invariants the text must satisfy.
 """
@@ -19,17 +19,17 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.front import FrontPoint
 from milpdesign.model.outputs import atomic_folder
 from milpdesign.model.text import csv_safe_frame, md, md_code, slug, unique_slugs
-from milpdesign.report import analysis as an
-from milpdesign.report.detection_figure import plot_simulated_detections, simulate_detections
+from milpdesign.decisions import analysis as an
+from milpdesign.report.detection_figure import plot_simulated_detections
 from milpdesign.report.dual_figure import plot_reachable
-from milpdesign.report.examples import plot_example_trajectory, plot_planner_comparison
+from milpdesign.report.examples import PLANNERS_PNG, TRAJECTORY_PNG, plot_example_trajectory, plot_planner_comparison
 from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.mission_files import report_mission_lines
 from milpdesign.report.robust import render_robust_section
 from milpdesign.report.side_constraints_section import render_side_constraints_section
-from milpdesign.report.tables import markdown_table, robot_capabilities_frame
+from milpdesign.report.tables import markdown_table
 
 SOLVER_NAMES = {"milp": "MILP sweep", "pyomo": "structured model (Pyomo)", "antichain": "antichain solver",
                 "enumerate": "exact enumeration"}
@@ -95,12 +95,12 @@ def design_frame(points, roles=None) -> pd.DataFrame:
 
 # --- the README --------------------------------------------------------------------------------
 
-def _summary_lines(result) -> list[str]:
-    pop = result.population
-    now = (f"; {pop['simulated_now']} of them simulated by this invocation in {pop['wall_s']:,.0f} s wall"
-           if pop["simulated_now"] else "")
-    return [f"- Population (simulation): {count(pop['runs'], 'run')} (planner x fleet x map), {pop['cpu_s']:,.0f} "
-            f"CPU-s ({pop['cpu_s'] / 60:,.1f} CPU-min) in the results store{now}; {pop['failed']} failed.",
+def _summary_lines(result, extras) -> list[str]:
+    pop = extras.population
+    now = (f"; {pop.simulated_now} of them simulated by this invocation in {pop.wall_s:,.0f} s wall"
+           if pop.simulated_now else "")
+    return [f"- Population (simulation): {count(pop.runs, 'run')} (planner x fleet x map), {pop.cpu_s:,.0f} "
+            f"CPU-s ({pop.cpu_s / 60:,.1f} CPU-min) in the results store{now}; {pop.failed} failed.",
             f"- Query (solvers): {result.query_s:,.2f} s wall for every front of this study (MILP sweep), "
             f"cross-checked against the "
             + " and ".join(sorted({SOLVER_NAMES[s] for s in result.cross_checked_by.values()} or {"antichain solver"}))
@@ -116,20 +116,22 @@ def report_folders(result) -> dict[str, str]:
     return unique_slugs([*(t for t in result.fronts if t != first_task), *result.comparisons])
 
 
-def write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
+def write_study_report(result, extras, runs, catalog: Catalog, out_dir: Path) -> Path:
     """Write README.md, figures, front files and the explorer page (``explore.html``, loading
-    ``plotly.min.js`` from ``out_dir``'s parent) for one study; return the README path.
+    ``plotly.min.js`` from ``out_dir``'s parent) for one study from its fronts (a
+    ``StudyResult``), the report's extras (``ReportExtras``) and the simulations its figures draw
+    (``decisions.examples.ReportRuns``); return the README path.
 
     The folder is written atomically: into a temporary sibling (a copy of the old folder, so figures
     drawn from unchanged inputs are kept), which then replaces ``out_dir`` by rename; an
     interrupted report leaves the previous one whole."""
     out_dir = Path(out_dir)
     with atomic_folder(out_dir) as scratch:
-        _write_study_report(result, catalog, scratch)
+        _write_study_report(result, extras, runs, catalog, scratch)
     return out_dir / "README.md"
 
 
-def _write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
+def _write_study_report(result, extras, runs, catalog: Catalog, out_dir: Path) -> Path:
     study = result.study
     first_task = study.tasks[0].name
     folders = report_folders(result)
@@ -148,26 +150,25 @@ def _write_study_report(result, catalog: Catalog, out_dir: Path) -> Path:
                  f"{md(m.name)} ({m.width_m:g} m x {m.height_m:g} m" + (f", {len(m.targets_xy)} hidden targets)"
                                                                    if m.targets_xy else ")")
                  for m in study.maps.values()) + ". Planners: " + ", ".join(study.planners) + ".",
-             "", *_summary_lines(result), "", *_explorer_lines(result, catalog, out_dir), ""]
-    lines += _section_tradeoffs(result, summary, catalog, out_dir)
-    if result.reachable is not None:
-        lines += ["", *_section_reachable(result, out_dir)]
-    if result.side_costs is not None:
-        lines += ["", *render_side_constraints_section(result.side_costs, out_dir)]
+             "", *_summary_lines(result, extras), "", *_explorer_lines(result, catalog, out_dir), ""]
+    lines += _section_tradeoffs(result, extras, summary, catalog, out_dir)
+    if extras.reachable is not None:
+        lines += ["", *_section_reachable(result, extras.reachable, out_dir)]
+    if extras.side_costs is not None:
+        lines += ["", *render_side_constraints_section(extras.side_costs, out_dir)]
     if result.comparisons:
         lines += ["", *_section_comparisons(result, catalog, out_dir)]
-    if result.heterogeneity is not None:
-        lines += ["", *render_heterogeneity_section(result.heterogeneity).rstrip("\n").splitlines()]
-    if result.robust is not None:
-        lines += ["", *render_robust_section(study, result.robust, out_dir)]
+    if extras.heterogeneity is not None:
+        lines += ["", *render_heterogeneity_section(extras.heterogeneity).rstrip("\n").splitlines()]
+    if extras.robust is not None:
+        lines += ["", *render_robust_section(study, extras.robust, out_dir)]
     if len(study.tasks) > 1:
         lines += ["", *_section_tasks(result, out_dir)]
-    if _detection_task(study) is not None:
-        lines += ["", *_section_detections(result, catalog, out_dir)]
-    lines += ["", *_section_example(result, catalog, out_dir)]
-    if study.maps[an.example_map(study)].origin is not None:  # an area in longitude/latitude: fly the knee
-        lines += ["", *report_mission_lines(study, catalog, main.knee(), an.example_map(study), out_dir,
-                                            "the knee of the time-cost trade-off")]
+    if detection_task(study) is not None:
+        lines += ["", *_section_detections(result, runs.detections, out_dir)]
+    lines += ["", *_section_example(result, runs, out_dir)]
+    if runs.mission is not None:  # an area in longitude/latitude: fly the knee
+        lines += ["", *report_mission_lines(runs.mission, main.knee(), out_dir, "the knee of the time-cost trade-off")]
     lines += ["", "## Files", "", "- `front.csv`, `front.json`: the co-design front"
               + (f" for {md(first_task)}" if len(study.tasks) > 1 else "")
               + " (one row per nondominated design; the JSON adds per-robot cost and mass breakdowns)."]
@@ -207,7 +208,7 @@ def _explorer_lines(result, catalog: Catalog, out_dir: Path) -> list[str]:
     return lines
 
 
-def _section_tradeoffs(result, s: an.TradeoffSummary, catalog: Catalog, out_dir: Path) -> list[str]:
+def _section_tradeoffs(result, extras, s: an.TradeoffSummary, catalog: Catalog, out_dir: Path) -> list[str]:
     task = result.study.tasks[0].name
     notable = s.picks.as_dict()
     png = plot_front_projections({task: result.fronts[task]}, out_dir / "front_projections.png", annotate=notable,
@@ -234,21 +235,21 @@ def _section_tradeoffs(result, s: an.TradeoffSummary, catalog: Catalog, out_dir:
             f"{100 * an.NEAR_FASTEST_SLACK:.0f} % of the fastest time is {q.fleet_label} ({q.planner}), "
             f"{q.time_s:,.0f} s for {q.cost_usd:,.0f} USD.")
     lines += ["", markdown_table(design_frame(list(notable.values()), list(notable))), ""]
-    if result.sensitivity:
-        lines += [*_sensitivity_lines(result), ""]
+    if extras.sensitivity:
+        lines += [*_sensitivity_lines(result, extras), ""]
     lines += ["What each robot brings at cruise speed (from the catalogs; the executor's turns and stops add to "
               "these ideal figures):", "",
-              markdown_table(robot_capabilities_frame(catalog)), "",
+              markdown_table(an.robot_capabilities_frame(catalog)), "",
               _figure_block([(png.name, "Pairwise projections of the 3-objective front; colour = planner, "
                                         "marker = fleet mix, grey steps = the 2-objective front of each plane.")])]
     return lines
 
 
-def _sensitivity_lines(result) -> list[str]:
-    if not result.sensitivity:
+def _sensitivity_lines(result, extras) -> list[str]:
+    if not extras.sensitivity:
         return []
     rows = []
-    for coverage, q in result.sensitivity.items():
+    for coverage, q in extras.sensitivity.items():
         if q.front is None or not q.front.points:
             rows.append({"coverage": f"{coverage:g}", "feasible rows": q.feasible_rows, "front points": 0})
             continue
@@ -256,22 +257,22 @@ def _sensitivity_lines(result) -> list[str]:
         rows.append({"coverage": f"{coverage:g}", "feasible rows": q.feasible_rows, "front points": len(q.front.points),
                      "cheapest (USD / s)": f"{p.cheapest.cost_usd:,.0f} / {p.cheapest.time_s:,.0f}",
                      "fastest (s / USD)": f"{p.fastest.time_s:,.0f} / {p.fastest.cost_usd:,.0f}"})
-    solvers = sorted({q.front.solver for q in result.sensitivity.values() if q.front is not None and q.front.solver})
+    solvers = sorted({q.front.solver for q in extras.sensitivity.values() if q.front is not None and q.front.solver})
     by = f"; fronts by the {' and '.join(SOLVER_NAMES.get(s, s) for s in solvers)}" if solvers else ""
     return ["How the front moves with the coverage threshold (the same simulations, re-queried from the store"
             f"{by}):", "", markdown_table(pd.DataFrame(rows).fillna("-")),
-            *(line for sentence in _coverage_stop_sentences(result) for line in ("", sentence))]
+            *(line for sentence in _coverage_stop_sentences(result, extras) for line in ("", sentence))]
 
 
-def _coverage_stop_sentences(result) -> list[str]:
+def _coverage_stop_sentences(result, extras) -> list[str]:
     """Per planner that stops at a coverage target (MRTA) below a re-queried threshold: the limit and
     how many of its rows still meet the threshold (runs that overshot their stop)."""
     maps = {r.map for r in result.study.tasks[0].requirements if r.coverage is not None}
     out = []
-    for planner, stops in result.coverage_stops.items():
+    for planner, stops in extras.coverage_stops.items():
         for map_name in sorted(maps & set(stops)):
             stop = stops[map_name]
-            above = [(c, q) for c, q in result.sensitivity.items() if c > stop + 1e-9 and planner in q.rows_by_planner]
+            above = [(c, q) for c, q in extras.sensitivity.items() if c > stop + 1e-9 and planner in q.rows_by_planner]
             if not any(q.feasible_by_planner[planner] < q.rows_by_planner[planner] for _, q in above):
                 continue  # the stop costs this planner no row: nothing to explain
             counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
@@ -283,9 +284,8 @@ def _coverage_stop_sentences(result) -> list[str]:
     return out
 
 
-def _section_reachable(result, out_dir: Path) -> list[str]:
+def _section_reachable(result, reach, out_dir: Path) -> list[str]:
     """The dual query (fix the budgets, maximise coverage) as a figure and the least cost per time budget."""
-    reach = result.reachable
     png = plot_reachable(reach, out_dir / "coverage_vs_budget.png")
     parts, never = [], []
     for time_s, (costs, values) in reach.curves.items():
@@ -322,7 +322,7 @@ def _section_reachable(result, out_dir: Path) -> list[str]:
     return lines
 
 
-def _detection_task(study):
+def detection_task(study):
     """(task, requirement) asking for detections on the study's first map with targets, or None."""
     maps = [m.name for m in study.maps.values() if m.targets_xy]
     for task in study.tasks:
@@ -332,18 +332,17 @@ def _detection_task(study):
     return None
 
 
-def _section_detections(result, catalog: Catalog, out_dir: Path) -> list[str]:
+def _section_detections(result, simulated, out_dir: Path) -> list[str]:
     """One design of the first detection task's front flown on its map: when each target is detected."""
-    task, req = _detection_task(result.study)
+    task, req = detection_task(result.study)
     front = result.fronts[task.name]
     design = front.knee()
-    if design is None:
+    if design is None or simulated is None:
         return [f"## Detections on map {req.map}", "", f"No design meets {task.name}, so no detection is shown."]
     map_name = req.map
-    simulated = simulate_detections(result.study, catalog, design.planner, design.fleet, map_name, req.detect_delta)
     png = plot_simulated_detections(simulated, design.planner, design.fleet, req.detect_delta,
                                     out_dir / f"detections_{slug(map_name)}.png")
-    detections = simulated[-1]
+    detections = simulated.detections
     times = sorted(d.time_s for d in detections if math.isfinite(d.time_s))
     n, k = len(times), req.detect_k
     items = "; ".join(f"T{j + 1} " + (f"at {d.time_s:,.0f} s" if math.isfinite(d.time_s) else "never")
@@ -491,14 +490,14 @@ def _section_tasks(result, out_dir: Path) -> list[str]:
     return lines
 
 
-def _section_example(result, catalog: Catalog, out_dir: Path) -> list[str]:
+def _section_example(result, runs, out_dir: Path) -> list[str]:
     """The planner and trajectory figures for one design of the main front."""
     study = result.study
     design: FrontPoint = an.example_design(result.fronts[study.tasks[0].name])
     fleet = design.fleet
     world = study.maps[an.example_map(study)]
-    plan_png = plot_planner_comparison(study, catalog, out_dir / "planners.png", fleet)
-    traj_png = plot_example_trajectory(study, catalog, design.planner, out_dir / "trajectory.png", fleet)
+    plan_png = plot_planner_comparison(runs.example, runs.plans, out_dir / PLANNERS_PNG)
+    traj_png = plot_example_trajectory(runs.example, runs.plans, out_dir / TRAJECTORY_PNG)
     kinds, target = len(fleet.groups), an.example_coverage_target(study)
     lines = [f"## Planners and executor on map {world.name}", ""]
     return lines + [

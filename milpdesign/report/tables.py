@@ -31,25 +31,3 @@ def markdown_table(frame: pd.DataFrame, float_format: str = "{:,.1f}") -> str:
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
     body = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join([header, rule, *body])
-
-
-def robot_capabilities_frame(catalog: Catalog) -> pd.DataFrame:
-    """What each (type, variant) brings at cruise: the numbers behind most trade-offs on a front.
-
-    Sweep rate 2 r_s v_max, cruise power P_idle + P_req + c_vel v_max^2, energy per hectare swept,
-    module cost per unit sweep rate, and the largest battery the mass limit allows (best rho).
-    """
-    from milpdesign.model.resources import battery_mass_budget_kg
-
-    best_rho = max(b.rho_wh_per_kg for b in catalog.batteries)
-    rows = []
-    for a in catalog.actuation:
-        s = catalog.sensing_module(a.robot_type)
-        sweep_m2ps = 2 * s.sensing_radius_m * a.v_max_mps
-        power_w = a.p_idle_w + s.p_req_w + a.c_vel_ws2_per_m2 * a.v_max_mps ** 2
-        rows.append({"robot": f"{a.robot_type} {a.variant}", "sweep (m²/s)": sweep_m2ps, "cruise power (W)": power_w,
-                     "Wh per ha": power_w / sweep_m2ps * 1e4 / 3600,
-                     "modules (USD)": a.cost_usd + s.cost_usd,
-                     "USD per m²/s": (a.cost_usd + s.cost_usd) / sweep_m2ps,
-                     "max battery (Wh)": battery_mass_budget_kg(catalog, a.robot_type, a.variant) * best_rho})
-    return pd.DataFrame(rows)

@@ -2,14 +2,9 @@
 task and the energy each robot type needs for it (paper Section 5, the design table of the
 co-design problem; columns: :func:`milpdesign.model.problem.design_table_columns`).
 
-Runs. :func:`study_runs` lists one run per fleet (``Study.fleets``: the main design space and every
-comparison) x planner x map used by any task of the study. Robots are in fleet order (types in
-``milpdesign.model.fleet.type_order``, as ``Fleet.robots``), starts by ``simulation.model.default_starts_xy``,
-cell / time step / path step / seed from the study's ``[simulation]`` table; a planner that stops at
-a coverage target (MRTA) gets the largest coverage the study's tasks require on that map plus a
-margin (``simulation.planners.coverage_target``). The tabulation
-(:func:`simulation.tabulation.tabulate`) simulates them once into the store; a table is then a
-pure query, so changing a threshold re-queries in about a second with no new simulation.
+Runs: :class:`milpdesign.tables.study_runs.StudyRuns`, simulated once into the store by the
+tabulation (:func:`simulation.tabulation.tabulate`); a table is then a pure query of the store,
+so changing a threshold re-queries with no new simulation.
 
 Columns (one row per planner x fleet, planners in study order, fleets in ``Study.fleets`` order)::
 
@@ -43,25 +38,22 @@ Example
 >>> from milpdesign.model.study import load_study
 >>> from simulation.store import ResultStore
 >>> study, catalog = load_study("cs1"), load_catalog()
->>> len(study_runs(study, catalog))          # 342 fleets x 3 planners x 1 map
-1026
 >>> table = build_design_table(study, study.tasks[0], catalog, ResultStore.open())  # doctest: +SKIP
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import pandas as pd
 
-from simulation.planners import coverage_target
-from simulation.run import RunResult, RunSpec
+from simulation.run import RunResult
 
 from milpdesign.model.catalog import Catalog
-from milpdesign.model.errors import InputError, MissingResultsError
+from milpdesign.model.errors import MissingResultsError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.problem import design_table_columns
 from milpdesign.model.study import Requirement, Study, Task
+from milpdesign.tables.study_runs import StudyRuns
 
 
 def check_stored(results: dict, runs, task: Task, store) -> None:
@@ -70,82 +62,6 @@ def check_stored(results: dict, runs, task: Task, store) -> None:
     if missing:
         raise MissingResultsError(f"{missing} of {len(runs)} runs for task {task.name!r} are not in the store "
                                   f"{getattr(store, 'path', '')}")
-
-
-def required_coverage(study: Study) -> dict[str, float]:
-    """Map -> the largest coverage any task of the study requires there (a targeted planner's stop)."""
-    required = {}
-    for requirement in (r for t in study.tasks for r in t.requirements if r.coverage is not None):
-        required[requirement.map] = max(required.get(requirement.map, 0.0), requirement.coverage)
-    return required
-
-
-def run_spec(study: Study, planner: str, robots, map_name: str, required: dict[str, float]) -> RunSpec:
-    """The spec of one run of the study: its map, settings and the planner's coverage target."""
-    sim = study.simulation
-    world = study.maps[map_name]
-    return _shared_spec(world, world.origin, planner, tuple(robots), sim.cell_m, sim.dt_s, sim.ds_m, sim.seed,
-                        coverage_target(planner, required.get(map_name)))
-
-
-@functools.lru_cache(maxsize=1 << 16)
-def _shared_spec(world, origin, planner, robots, cell_m, dt_s, ds_m, seed, target) -> RunSpec:
-    """One RunSpec value per distinct run in this process, so that the tables, sensitivity
-    re-queries and figures of a study hash each run key once (a warm run built 1026 keys six
-    times). ``origin`` is part of the cache key because maps compare equal without it."""
-    return RunSpec.build(world, planner, list(robots), cell_m=cell_m, dt_s=dt_s, ds_m=ds_m, seed=seed,
-                         coverage_target=target)
-
-
-def study_run_spec(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str | None = None) -> RunSpec:
-    """The spec of the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the first
-    task map): the very run its design tables read (same key), so what is exported or drawn from
-    it is the stored run. InputError for a planner or map the study does not have."""
-    if planner not in study.planners:
-        raise InputError(study.path, f"planner {planner!r} is not among the study's planners "
-                         f"({', '.join(study.planners)})", field="--planner")
-    map_name = map_name or study.task_maps()[0]
-    if map_name not in study.maps:
-        raise InputError(study.path, f"unknown map {map_name!r}; maps: {', '.join(study.maps)}", field="--map")
-    robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-    return run_spec(study, planner, robots, map_name, required_coverage(study))
-
-
-# (id(study), id(catalog), maps) -> (study, catalog, runs). The entry holds the study and catalog,
-# so their ids cannot be reused by other objects while it lives; both are frozen values.
-_RUNS: dict = {}
-_RUNS_MAX = 64
-
-
-def study_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[tuple[Fleet, str, str, RunSpec]]:
-    """Every (fleet, planner, map name, RunSpec) the study's tables need, in planner, fleet, map
-    order; ``maps`` defaults to the maps of the study's tasks. O(fleets x planners x maps), once
-    per study, catalog and maps in a process (a warm ``milpdesign run`` asks seven times)."""
-    maps = tuple(study.task_maps() if maps is None else maps)
-    key = (id(study), id(catalog), maps)
-    hit = _RUNS.get(key)
-    if hit is None or hit[0] is not study or hit[1] is not catalog:
-        if len(_RUNS) >= _RUNS_MAX:
-            _RUNS.clear()
-        hit = _RUNS[key] = (study, catalog, _study_runs(study, catalog, maps))
-    return list(hit[2])
-
-
-def _study_runs(study: Study, catalog: Catalog, maps: tuple[str, ...]) -> list[tuple[Fleet, str, str, RunSpec]]:
-    required = required_coverage(study)
-    specs = {}
-    fleets = study.fleets(catalog)
-    out = []
-    for planner in study.planners:
-        for fleet in fleets:
-            robots = []
-            for t, v in fleet.robots():
-                if (t, v) not in specs:
-                    specs[(t, v)] = catalog.robot_spec(t, v)
-                robots.append(specs[(t, v)])
-            for map_name in maps:
-                out.append((fleet, planner, map_name, run_spec(study, planner, robots, map_name, required)))
-    return out
 
 
 def requirement_time_s(result: RunResult, requirement: Requirement) -> tuple[float, str]:
@@ -196,26 +112,28 @@ def curves_needed(runs_at: list, store) -> dict:
 
 
 def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
-                       fleets: list[Fleet] | None = None, runs: list | None = None) -> pd.DataFrame:
+                       fleets: list[Fleet] | None = None, runs: StudyRuns | list | None = None) -> pd.DataFrame:
     """The design table of ``task`` from the runs in ``store`` (see the module docstring).
 
-    ``fleets`` restricts the rows to those fleets (default: all of ``Study.fleets``); ``runs`` are
-    the (fleet, planner, map, spec) to read (default :func:`study_runs`; one sampled mission's runs
-    give that mission's table, milpdesign.tables.risk_table). Raises
-    ValueError when a needed run is not in the store. Reads the runs' lean summaries
-    (:meth:`simulation.store.ResultStore.summaries`: coverage and exposure curves, per-type energies
-    at every coverage level) and decodes energy curves only for runs whose mission time is not a
-    coverage level's time (a detection requirement that finishes last); a store without summaries
-    (any object with ``get_many``) is read in full. Cost: ~0.1 ms per run plus O(rows x
-    requirements).
+    ``runs``: the job's :class:`~milpdesign.tables.study_runs.StudyRuns` (its nominal runs are
+    read), or a list of (fleet, planner, map, spec) (one sampled mission's runs give that
+    mission's table, milpdesign.tables.risk_table); None builds the study's runs. ``fleets``
+    restricts the rows to those fleets (default: all of ``Study.fleets``). Raises
+    MissingResultsError when a needed run is not in the store. Reads the runs' lean summaries
+    (:meth:`simulation.store.ResultStore.summaries`: coverage and exposure curves, per-type
+    energies at every coverage level) and decodes energy curves only for runs whose mission time
+    is not a coverage level's time (a detection requirement that finishes last); a store without
+    summaries (any object with ``get_many``) is read in full. O(runs + rows x requirements).
     """
     maps = {r.map for r in task.requirements}
     unknown = sorted(maps - set(study.maps))
     if unknown:
         raise ValueError(f"task {task.name!r} uses map(s) {', '.join(unknown)} not defined in study {study.name}")
     wanted = None if fleets is None else set(fleets)
-    runs = [(f, p, m, s) for f, p, m, s in (study_runs(study, catalog, sorted(maps)) if runs is None else runs)
-            if (wanted is None or f in wanted) and m in maps]
+    if runs is None:
+        runs = StudyRuns.build(study, catalog)
+    listed = runs.on_maps(maps) if isinstance(runs, StudyRuns) else runs
+    runs = [(f, p, m, s) for f, p, m, s in listed if (wanted is None or f in wanted) and m in maps]
     if wanted is not None and len({f for f, *_ in runs}) < len(wanted):
         raise ValueError(f"{len(wanted) - len({f for f, *_ in runs})} requested fleet(s) are not in study {study.name}")
     keys = [s.key for *_, s in runs]

@@ -1,10 +1,7 @@
 """Design tables over sampled missions: the runs of every scenario and one table per scenario.
 
 A study with ``[uncertainty] scenarios = N`` (milpdesign.model.uncertainty) simulates, for every
-(planner, fleet, map) of :func:`milpdesign.tables.design_table.study_runs`, the nominal run and N
-sampled missions (:func:`simulation.scenarios.sample_scenario` on the run's robots and nominal
-starts). :func:`study_specs` lists them nominal first, then its scenarios, so the runs that fly
-one plan arrive together and a worker plans once (``simulation.run.plan_run``).
+nominal run, N sampled missions (:class:`milpdesign.tables.study_runs.StudyRuns`).
 
 :func:`scenario_tables` reads the store back as a :class:`ScenarioTables`: the nominal design
 table and, per scenario, the design table of that mission (same columns and row order, built by
@@ -16,41 +13,15 @@ risk solver (milpdesign.solvers.risk) picks time budgets and batteries over thes
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from simulation.run import RunSpec
-from simulation.scenarios import sample_scenario
-
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.study import Study, Task
-from milpdesign.tables.design_table import build_design_table, study_runs
-
-
-def scenario_spec(study: Study, spec: RunSpec, index: int) -> RunSpec:
-    """Mission ``index`` of the nominal run ``spec``: its map (targets resampled when asked), the
-    starts the planner gets, and the execution perturbations."""
-    draw = sample_scenario(study.uncertainty, index, spec.world, [r.kind for r in spec.robots], spec.starts_xy)
-    return replace(spec, world=draw.world, starts_xy=draw.starts_xy, scenario=draw.scenario)
-
-
-def scenario_runs(study: Study, catalog: Catalog, maps: list[str] | None = None) -> list[list[tuple]]:
-    """Per scenario index, the (fleet, planner, map, spec) of that mission, in study_runs order."""
-    nominal = study_runs(study, catalog, maps)
-    return [[(f, p, m, scenario_spec(study, s, i)) for f, p, m, s in nominal]
-            for i in range(study.uncertainty.scenarios)]
-
-
-def study_specs(study: Study, catalog: Catalog) -> list[RunSpec]:
-    """Every run the study needs: each nominal run followed by its N missions (N = 0: exactly the
-    nominal runs, in today's order)."""
-    out = []
-    for *_, spec in study_runs(study, catalog):
-        out.append(spec)
-        out.extend(scenario_spec(study, spec, i) for i in range(study.uncertainty.scenarios))
-    return out
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.study_runs import StudyRuns
 
 
 @dataclass(frozen=True)
@@ -83,14 +54,16 @@ class ScenarioTables:
                          for t in self.tables], axis=1)
 
 
-def scenario_tables(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame | None = None
-                    ) -> ScenarioTables:
+def scenario_tables(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame | None = None, *,
+                    runs: StudyRuns | None = None) -> ScenarioTables:
     """The task's tables over every scenario of the study (no simulation: MissingResultsError
-    names what is missing). ``nominal`` reuses an already built nominal table."""
+    names what is missing). ``nominal`` reuses an already built nominal table; ``runs``: the
+    job's runs (None builds them)."""
     maps = sorted({r.map for r in task.requirements})
+    runs = runs or StudyRuns.build(study, catalog)
     if nominal is None:
-        nominal = build_design_table(study, task, catalog, store)
-    per_scenario = scenario_runs(study, catalog, maps)
+        nominal = build_design_table(study, task, catalog, store, runs=runs)
+    per_scenario = runs.missions_on_maps(maps)
     tables = tuple(build_design_table(study, task, catalog, store, runs=runs) for runs in per_scenario)
     row_of = {key: r for r, key in enumerate(dict.fromkeys((p, f) for f, p, _, _ in per_scenario[0]))} \
         if per_scenario else {}

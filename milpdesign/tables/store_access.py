@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,7 +22,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.study import Study, Task
 from milpdesign.tables.design_table import build_design_table
-from milpdesign.tables.risk_table import study_specs
+from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
 
@@ -40,13 +42,26 @@ def open_store(cache_dir=None) -> ResultStore:
     return ResultStore.open(path)
 
 
+@contextmanager
+def store_for(store: ResultStore | None, cache_dir=None) -> Iterator[ResultStore]:
+    """The job's open ``store``, or, for a call outside a job, the one at ``cache_dir`` opened
+    for the call and closed after it."""
+    if store is not None:
+        yield store
+        return
+    with open_store(cache_dir) as opened:
+        yield opened
+
+
 def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, scheduler=None,
-                   retry_failed=False, progress=True) -> TabulationSummary:
+                   retry_failed=False, progress=True, runs: StudyRuns | None = None, store: ResultStore | None = None
+                   ) -> TabulationSummary:
     """Every planner x fleet x map the study needs (and its sampled missions, when the study has
-    ``[uncertainty] scenarios``), simulated once into the results store."""
-    specs = study_specs(study, catalog)  # the nominal runs, each followed by its sampled missions
-    with open_store(cache_dir) as store:
-        return tabulate(specs, store, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
+    ``[uncertainty] scenarios``), simulated once into the results store. A job passes its
+    ``runs`` and open ``store``; without them they are built and opened here."""
+    specs = (runs or StudyRuns.build(study, catalog)).specs()  # each nominal run followed by its missions
+    with store_for(store, cache_dir) as opened:
+        return tabulate(specs, opened, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
                         progress=progress)
 
 
@@ -77,6 +92,7 @@ def with_coverage(task: Task, coverage: float | None) -> Task:
 
 def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None) -> dict[str, pd.DataFrame]:
     """Design table per task, read from the store (no simulation)."""
+    runs = StudyRuns.build(study, catalog)
     with open_store(cache_dir) as store:
-        return {t.name: build_design_table(study, t, catalog, store)
+        return {t.name: build_design_table(study, t, catalog, store, runs=runs)
                 for t in (with_coverage(t, coverage) for t in select_tasks(study, task))}

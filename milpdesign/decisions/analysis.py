@@ -1,8 +1,9 @@
-"""What a study report says, as values: picks on a front, counts, lists and contrasts.
+"""What a study report says, as values: picks on a front, counts, lists, contrasts and the
+catalog's capabilities.
 
-Every function here is pure (fronts, design tables, the study and the catalog in; numbers, lists
-and small frozen dataclasses out) so that each statement of a report can be unit-tested on
-hand-made fronts. ``study_report`` only formats these values into Markdown.
+Every function here is pure (fronts, design tables, the study and the catalog in; numbers, lists,
+frames and small frozen dataclasses out) so that each statement of a report can be unit-tested on
+hand-made fronts. ``milpdesign.report.study_report`` only formats these values into Markdown.
 """
 from __future__ import annotations
 
@@ -16,7 +17,6 @@ from milpdesign.model.fleet import Fleet
 from milpdesign.model.front import Front, FrontPoint
 from milpdesign.model.objectives import nondominated_mask
 from milpdesign.model.study import Comparison, Study, Task, enumerate_fleets
-from milpdesign.report.tables import robot_capabilities_frame
 
 NEAR_FASTEST_SLACK = 0.25  # "near-fastest": the cheapest design within 25 % of the fastest time
 
@@ -305,3 +305,27 @@ def example_fleet(study: Study, catalog: Catalog) -> Fleet:
     if not fleets:
         raise ValueError(f"{study.path}: the design space holds no fleet")
     return min(fleets, key=lambda f: (-len(f.groups), f.size))
+
+
+# --- the catalog ---------------------------------------------------------------------------------
+
+def robot_capabilities_frame(catalog: Catalog) -> pd.DataFrame:
+    """What each (type, variant) brings at cruise: the numbers behind most trade-offs on a front.
+
+    Sweep rate 2 r_s v_max, cruise power P_idle + P_req + c_vel v_max^2, energy per hectare swept,
+    module cost per unit sweep rate, and the largest battery the mass limit allows (best rho).
+    """
+    from milpdesign.model.resources import battery_mass_budget_kg
+
+    best_rho = max(b.rho_wh_per_kg for b in catalog.batteries)
+    rows = []
+    for a in catalog.actuation:
+        s = catalog.sensing_module(a.robot_type)
+        sweep_m2ps = 2 * s.sensing_radius_m * a.v_max_mps
+        power_w = a.p_idle_w + s.p_req_w + a.c_vel_ws2_per_m2 * a.v_max_mps ** 2
+        rows.append({"robot": f"{a.robot_type} {a.variant}", "sweep (m²/s)": sweep_m2ps, "cruise power (W)": power_w,
+                     "Wh per ha": power_w / sweep_m2ps * 1e4 / 3600,
+                     "modules (USD)": a.cost_usd + s.cost_usd,
+                     "USD per m²/s": (a.cost_usd + s.cost_usd) / sweep_m2ps,
+                     "max battery (Wh)": battery_mass_budget_kg(catalog, a.robot_type, a.variant) * best_rho})
+    return pd.DataFrame(rows)

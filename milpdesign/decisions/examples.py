@@ -1,0 +1,148 @@
+"""Worked examples for reports and figures, as values: one fleet planned by every planner on the
+example map and one plan executed (:class:`ExampleRuns`, :class:`ExamplePlans`), and a fleet flown
+on a map with targets, with when each target is detected (:class:`SimulatedDetections`).
+
+The runs are the study's own (same specs, hence the same keys as the stored runs): re-planning
+them gives exactly the stored runs' plans. No front depends on these values; they are what the
+planner, trajectory and detection figures draw.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulation.evaluator import Evaluation, coverage_curve, exposure_curves, first_visit_times_s, free_cell_mask
+from simulation.model import MapSpec, Plan, RobotSpec, Trajectory
+from simulation.run import RunSpec, execute_plan, plan_run
+
+from milpdesign.decisions.analysis import example_coverage_target, example_fleet, example_map
+from milpdesign.decisions.mission import Mission
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.study import Study
+from milpdesign.tables.study_runs import study_run_spec
+
+
+@dataclass(frozen=True)
+class ExampleRuns:
+    """The worked example: ``fleet`` on the example map, one stored run per planner (``specs``,
+    in the study's planner order), ``planner`` the one whose plan is executed, and the first
+    task's coverage threshold there (None: detection only)."""
+
+    fleet: Fleet
+    planner: str
+    specs: dict[str, RunSpec]
+    coverage_target: float | None
+
+    @property
+    def world(self) -> MapSpec:
+        return next(iter(self.specs.values())).world
+
+
+def example_runs(study: Study, catalog: Catalog, planner: str, fleet: Fleet | None = None,
+                 planners=None) -> ExampleRuns:
+    """The example runs of ``fleet`` (default: :func:`~milpdesign.decisions.analysis.example_fleet`)
+    for ``planners`` (default: the study's) with ``planner`` executed. O(planners)."""
+    fleet = fleet or example_fleet(study, catalog)
+    planners = list(study.planners if planners is None else planners)
+    specs = {p: study_run_spec(study, catalog, p, fleet, example_map(study)) for p in planners}
+    return ExampleRuns(fleet, planner, specs, example_coverage_target(study))
+
+
+@dataclass(frozen=True)
+class ExamplePlans:
+    """Every planner's plan of an :class:`ExampleRuns` and the executed plan of its ``planner``
+    with the fleet's coverage curve over the map's free area."""
+
+    plans: dict[str, Plan]
+    robots: tuple[RobotSpec, ...]
+    trajectories: tuple[Trajectory, ...]
+    coverage_t_s: np.ndarray
+    coverage_fraction: np.ndarray
+
+
+def plan_examples(example: ExampleRuns) -> ExamplePlans:
+    """Plan every run of ``example`` and execute its planner's plan (one simulation per planner)."""
+    plans = {p: plan_run(spec) for p, spec in example.specs.items()}
+    spec = example.specs[example.planner]
+    world, robots = spec.world, list(spec.robots)
+    trajectories = execute_plan(spec, plans[example.planner])
+    first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], spec.cell_m)
+    first_visit = first_visit[free_cell_mask(world, spec.cell_m)]  # a polygon map's area to cover
+    t_s, fraction = coverage_curve(first_visit)
+    return ExamplePlans(plans, tuple(robots), tuple(trajectories), t_s, fraction)
+
+
+@dataclass(frozen=True)
+class Detection:
+    """When and by whom one target is detected (``time_s`` inf: never)."""
+
+    target_xy: tuple[float, float]
+    time_s: float
+    robot: int | None  # index of the robot nearest the target at that moment (None: never detected)
+
+
+@dataclass(frozen=True)
+class SimulatedDetections:
+    """A fleet flown on a map with targets: trajectories, the time grid, each target's detection
+    probability over it (``p_hit``: targets x grid) and its :class:`Detection`."""
+
+    world: MapSpec
+    robots: tuple[RobotSpec, ...]
+    trajectories: tuple[Trajectory, ...]
+    t_grid: np.ndarray
+    p_hit: np.ndarray
+    detections: tuple[Detection, ...]
+
+
+def detection_map(study: Study, map_name: str | None = None) -> tuple[str, float]:
+    """(map, delta): the first map with targets (or ``map_name``) and the delta a task asks on it
+    (0.95 when no task asks for detection there)."""
+    if map_name is None:
+        map_name = next((m.name for m in study.maps.values() if m.targets_xy), None)
+        if map_name is None:
+            raise ValueError(f"study {study.name} has no map with targets")
+    deltas = [r.detect_delta for t in study.tasks for r in t.requirements
+              if r.map == map_name and r.detect_delta is not None]
+    return map_name, deltas[0] if deltas else 0.95
+
+
+def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str,
+                        delta: float) -> SimulatedDetections:
+    """Plan and execute ``fleet`` on the map. A target counts as detected when the fleet's
+    cumulative exposure reaches ``-ln(1 - delta)``, i.e. ``P_hit >= delta``, located exactly as
+    the design table does (``Evaluation.time_to_detect_s`` on that target alone)."""
+    from simulation.kernels.numeric import exp  # the C library's exp on every CPU
+
+    spec = study_run_spec(study, catalog, planner, fleet, map_name)
+    world, robots, sim = spec.world, list(spec.robots), study.simulation
+    trajectories = execute_plan(spec, plan_run(spec))
+    horizon_s = max(t.duration_s for t in trajectories)
+    t_grid = np.arange(math.ceil(horizon_s / sim.dt_s) + 1) * sim.dt_s
+    exposure = exposure_curves(world.targets_xy, robots, trajectories, t_grid)
+    detections = []
+    for i, xy in enumerate(world.targets_xy):
+        alone = Evaluation(np.zeros(1), np.zeros(1), 0.0, t_grid, exposure[i:i + 1])
+        time_s = alone.time_to_detect_s(1, delta)
+        robot = None
+        if math.isfinite(time_s):
+            where = [(np.interp(time_s, tr.t_s, tr.x_m), np.interp(time_s, tr.t_s, tr.y_m)) for tr in trajectories]
+            robot = int(np.argmin([math.dist(w, xy) for w in where]))
+        detections.append(Detection(tuple(xy), time_s, robot))
+    p_hit = 1.0 - exp(np.ascontiguousarray(-exposure, dtype=float).ravel()).reshape(exposure.shape)
+    return SimulatedDetections(world, tuple(robots), tuple(trajectories), t_grid, p_hit, tuple(detections))
+
+
+@dataclass(frozen=True)
+class ReportRuns:
+    """The simulations a study report's figures draw, computed by the job before the report is
+    written: the worked example (``plans`` None when its figures on disk are current), the
+    detections of the first detection task's knee design, and the knee's missions on a
+    georeferenced example map."""
+
+    example: ExampleRuns
+    plans: ExamplePlans | None
+    detections: SimulatedDetections | None
+    mission: Mission | None
