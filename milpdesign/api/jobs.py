@@ -79,8 +79,8 @@ def report_runs(result: StudyResult, catalog: Catalog, out_dir: Path) -> ReportR
             detections = simulate_detections(study, catalog, knee.planner, knee.fleet, requirement.map,
                                              requirement.detect_delta)
     mission = None
-    if study.maps[example_map(study)].origin is not None:
-        knee = main.knee()
+    knee = main.knee()
+    if study.maps[example_map(study)].origin is not None and knee is not None:
         mission = plan_mission(study, catalog, knee.planner, knee.fleet, example_map(study))
     return ReportRuns(example, plans, detections, mission)
 

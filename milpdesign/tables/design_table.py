@@ -71,6 +71,7 @@ def requirement_time_s(result: RunResult, requirement: Requirement) -> tuple[flo
     if not result.ok:
         return math.inf, f"run failed on {where}: {result.error}"
     ev = result.evaluation
+    assert ev is not None  # a run that succeeded is evaluated
     tau_s, reasons = 0.0, []
     if requirement.coverage is not None:
         t_cov = ev.time_to_coverage_s(requirement.coverage)
@@ -80,6 +81,7 @@ def requirement_time_s(result: RunResult, requirement: Requirement) -> tuple[flo
         tau_s = max(tau_s, t_cov)
     if requirement.detect_k is not None:
         k, delta = requirement.detect_k, requirement.detect_delta
+        assert delta is not None  # a detection requirement has its confidence (model.study validates)
         t_det = ev.time_to_detect_s(k, delta)
         if math.isinf(t_det):
             n_found = int(ev.detected_counts(delta)[-1]) if len(ev.exposure_t_s) and len(ev.exposure) else 0
@@ -97,7 +99,7 @@ def energy_by_type_at(run, tau_s: float, curves: dict) -> dict:
     by_type = run.energy_by_type_at(tau_s) if hasattr(run, "energy_by_type_at") else None
     if by_type is not None:
         return by_type
-    energy = {}
+    energy: dict[str, float] = {}
     for robot in curves.get(run.key, run).robots:
         energy[robot.robot_type] = max(energy.get(robot.robot_type, 0.0), robot.energy_at_wh(tau_s))
     return energy

@@ -70,13 +70,15 @@ def scenario_tables(study: Study, task: Task, catalog: Catalog, store, nominal: 
     shape = (len(nominal), len(tables))
     nominal_s = nominal["time_s"].to_numpy(float)
     dropped, speed_min = np.zeros(shape, int), np.ones(shape)
-    for i, (runs, table) in enumerate(zip(per_scenario, tables)):
+    for i, (mission, table) in enumerate(zip(per_scenario, tables)):
         times = table["time_s"].to_numpy(float)
-        for fleet, planner, _, spec in runs:
+        for fleet, planner, _, spec in mission:
+            assert spec.scenario is not None  # every run of a mission carries its perturbations
             r = row_of[(planner, fleet)]
             speed_min[r, i] = min(speed_min[r, i], min(spec.scenario.speed_factors))
-        for fleet, planner, _, spec in runs:
+        for fleet, planner, _, spec in mission:
             r = row_of[(planner, fleet)]
             end_s = times[r] if math.isfinite(times[r]) else nominal_s[r] / speed_min[r, i]
-            dropped[r, i] = max(dropped[r, i], sum(1 for d in spec.scenario.dropout_s if d < end_s))
+            assert spec.scenario is not None
+            dropped[r, i] = max(dropped[r, i], sum(d < end_s for d in spec.scenario.dropout_s))
     return ScenarioTables(task, nominal, tables, dropped, speed_min)

@@ -38,8 +38,10 @@ Run = tuple[Fleet, str, str, RunSpec]  # (fleet, planner, map name, spec)
 def required_coverage(study: Study) -> dict[str, float]:
     """Map -> the largest coverage any task of the study requires there (a targeted planner's stop)."""
     required: dict[str, float] = {}
-    for requirement in (r for t in study.tasks for r in t.requirements if r.coverage is not None):
-        required[requirement.map] = max(required.get(requirement.map, 0.0), requirement.coverage)
+    for t in study.tasks:
+        for r in t.requirements:
+            if r.coverage is not None:
+                required[r.map] = max(required.get(r.map, 0.0), r.coverage)
     return required
 
 
