@@ -24,7 +24,7 @@ __all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str):
-    if name == "__version__":  # importlib.metadata costs a warm run ~30 ms: read on first use
+    if name == "__version__":  # read on first use: a warm run never imports importlib.metadata
         from importlib.metadata import PackageNotFoundError, version
 
         try:

@@ -19,7 +19,7 @@ Pure functions of a design table (``milpdesign.tables.design_table``) and its fr
   the paper's planners (``simulation.planners.PAPER_PLANNERS``) with the study's other planners.
 
 Fronts are solved by exact enumeration (``milpdesign.solvers.enumeration``): identical to the MILP's
-(cross-validated in the test suite) and ~100x faster on these tables.
+(cross-validated in the test suite) and the fastest of the three solvers (docs/performance.md).
 """
 from __future__ import annotations
 

@@ -68,10 +68,10 @@ MAX_GEOJSON_BYTES = 32 * 2**20  # a GeoJSON area (harbour.geojson: 1.3 KB)
 MAX_CATALOG_BYTES = 4 * 2**20  # each catalog CSV (the paper's: < 1 KB)
 
 # --- size budget (lifted by --force) -------------------------------------------------------------
-# Measured on a 2-core machine (benchmarks/bench_size_limits.py prints the figures):
-MAX_RUNS = 20_000  # Case Study I: 1026 runs in 53 s wall; 20 000 such runs take about 17 min
-MAX_ROBOTS_PER_FLEET = 100  # a run costs ~linear in robots: 100 robots 0.6-1.9 s per run on 400 m x 800 m
-RASTER_BYTES_PER_CELL = 140  # peak memory of one run per coverage-raster cell (1.3 M - 20 M cells)
+# What each limit costs at its value: docs/performance.md, "Size limits" (benchmarks/bench_size_limits.py).
+MAX_RUNS = 20_000  # simulation time is linear in the runs (Case Study I has 1026)
+MAX_ROBOTS_PER_FLEET = 100  # a run's cost grows about linearly in its robots
+RASTER_BYTES_PER_CELL = 140  # peak memory of one run per coverage-raster cell (bench_size_limits.py: 1.3 M - 20 M cells)
 MAX_RASTER_CELLS = 10_000_000  # ~1.3 GiB per run and worker (Case Study I: 80 000 cells)
 # Planner and executor work grows with the vertices of every blocked area (avoidance detours test
 # each link against each edge): the harbour map has 18 vertices in all.

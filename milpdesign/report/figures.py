@@ -3,7 +3,7 @@ and the inputs digest that spares redrawing an unchanged figure (maps: ``map_fig
 
 Every function writes one PNG and returns its path. Matplotlib runs headless (Agg) and is imported
 only when a figure is drawn (:func:`pyplot`), so a report whose figures are all unchanged never
-loads it (about 0.7 CPU-s of a warm ``milpdesign run``).
+loads it.
 
 Unchanged figures are not redrawn. A figure whose inputs are expensive to recompute or to draw
 (the worked example re-plans and executes its runs, the projections draw hundreds of markers)

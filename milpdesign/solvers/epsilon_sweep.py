@@ -16,14 +16,13 @@ would weakly dominate B and have a smaller stage-2 sum) lies in the box, joins N
 (every u with D < u is split into (D_j, u_-j), redundant ones removed by pairwise comparison). Each
 box is either emptied or yields a new point, so the loop ends after |N| + (boxes emptied) stage-1
 queries, at most about 3|N| for three objectives. Complete: every nondominated point lies in
-some box until it is found. (The previous version cached stage-1 answers across boxes; with f1
-bounded too and empty boxes free, no cached answer was ever reused, so the cache is gone.)
+some box until it is found. Stage-1 answers are not cached across boxes: with f1 bounded too and
+empty boxes free of solves, no cached answer was reused on the tables tried.
 
 Seeding (not in the reference): before the box loop, N starts with the supported points of up
 to four weighted-sum queries (``_Sweep.seed``, each nondominated by construction). Any set of
 nondominated points is a valid N, so completeness and exactness are unchanged; the gain is that
-mid-front points weakly dominate many rows early (see Cost): on the 100x synthetic table the
-sweep's CPU time fell ~3x.
+mid-front points weakly dominate many rows early, so the search region (see Cost) shrinks sooner.
 
 Exactness. The strict bounds f_j < u_j are turned into closed epsilon-constraints f_j <= u_j -
 eps_j with eps_j chosen per query from the data (u_j minus the largest value of f_j below u_j),
@@ -41,9 +40,8 @@ HiGHS run of an integral relaxation, itself O(columns). Rows a found point weakl
 in no later box (the search region only shrinks), so once the HiGHS model holds twice as many
 columns as the region has rows it is rebuilt over the region (``DesignMILP.focus``, amortised
 O(R); ``stats["model_loads"]``). So a front of |N| points costs at most 2|N| runs over a
-shrinking model, O(|N| R) numpy work at most and the numpy bound updates. Measured
-(benchmarks/bench_milp.py): 5-6x the vectorised enumeration's CPU time from 1k to 100k rows;
-Case Study I (1026 rows, 64 points) ~0.03 s, against 14 s before these changes.
+shrinking model, O(|N| R) numpy work at most and the numpy bound updates (measured against the
+enumeration: docs/performance.md, benchmarks/bench_milp.py).
 
 Tie rule (shared with every solver): designs with exactly the same objective vector are one front
 point, carried by the design of smallest table row position: after stage 2, the admitted rows

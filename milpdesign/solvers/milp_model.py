@@ -19,8 +19,8 @@ grows with C, energy is n C, time does not depend on it). R binaries, 3 continuo
 Where this deviates from the design card's formulation (per type a one-hot over count x
 variant x technology with a continuous capacity and the count x capacity products linearised):
 those R + 2K binaries and K capacities are eliminated by the closed form above, which keeps the
-model exact. With them, the LP relaxation mixed batteries fractionally and HiGHS branched for
-~60 ms per solve on 1026 rows (Case Study I: 216 solves, 14 s per front).
+model exact. With them, the LP relaxation mixed batteries fractionally and HiGHS branched on
+almost every query.
 
 Each query (minimise sum w_j f_j subject to f_j <= b_j inclusive and f_j < u_j strict) is
 presolved exactly before HiGHS sees it ("fixing out"): a row whose exact values break a bound,
@@ -39,7 +39,7 @@ previous query's basis: the incumbent basis warm-starts the next solve) and the 
 returns is the MILP optimum; only if that answer were not integral would HiGHS's branch and
 bound run, warm-started from the query's incumbent row (``start``, setSolution; counted in
 ``n_branch_and_bound``, 0 on every table tried). Skipping the MIP machinery matters: HiGHS's MIP
-setup alone costs ~10-50 ms per run at 30-1000 columns even when the root LP is integral.
+setup is paid on every run even when the root LP is integral (its cost: docs/performance.md).
 The answer is finally certified in exact float arithmetic against every row left (O(R) numpy):
 if some row has a strictly smaller weighted objective (possible only within solver tolerances),
 the query is re-solved over those rows (counted in ``n_retries``). Bounds and optimality are
@@ -48,8 +48,8 @@ therefore exact; HiGHS chooses the row.
 Model size. The model starts with a column per design-table row; ``focus(rows)`` rebuilds it
 over fewer rows when the caller knows the others cannot meet any coming query (the sweep: rows
 outside the search region), because a HiGHS run costs O(columns) even when columns are fixed at
-0 (~0.4 us per column per run measured at 10k-100k columns). A query that needs a dropped row
-reloads the full model first, so focusing never changes an answer.
+0 (its cost per column: docs/performance.md). A query that needs a dropped row reloads the full
+model first, so focusing never changes an answer.
 
 Fixing a battery technology for one query (``minimize(fix={"battery_<t>": ...})``) swaps in the
 per-row values with that technology imposed (the model is reloaded with them) and restores them

@@ -20,8 +20,8 @@ missions under those thresholds. The k-th smallest is non-increasing in every th
 combination is Pareto-minimal iff raising any one threshold to it from the next smaller value
 strictly lowers the k-th smallest (otherwise the smaller threshold gives the same or a better
 vector); across T a final pairwise filter removes vectors a smaller T matches. O(N^m log N) for
-m types in the fleet (m <= 3 in the paper's catalog: about 3 ms per row at N = 32). The tests
-check it against enumerating every set of k missions.
+m types in the fleet (m <= 3 in the paper's catalog). The tests check it against enumerating
+every set of k missions.
 
 Confidence. The success rate of a design over N missions is a sample proportion:
 :func:`wilson_interval` gives its 95 % Wilson score interval, and

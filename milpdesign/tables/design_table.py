@@ -206,7 +206,7 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     (:meth:`simulation.store.ResultStore.summaries`: coverage and exposure curves, per-type energies
     at every coverage level) and decodes energy curves only for runs whose mission time is not a
     coverage level's time (a detection requirement that finishes last); a store without summaries
-    (any object with ``get_many``) is read in full. Cost: ~0.1 ms per run plus O(rows x
+    (any object with ``get_many``) is read in full. Cost: O(runs) summary decodes plus O(rows x
     requirements).
     """
     maps = {r.map for r in task.requirements}
