@@ -99,8 +99,8 @@ def _shortest_chain(n_nodes: int, u: np.ndarray, v: np.ndarray, weight: np.ndarr
     """Nodes strictly between ``src`` and ``dst`` on the shortest path of the undirected graph with
     edges (u, v, weight), None if dst is unreachable: the path scipy's Dijkstra returns.
 
-    The graphs here have a dozen nodes, on which scipy's sparse-matrix set-up costs ~0.5 ms and a
-    plain Dijkstra a few microseconds. Both add edge weights to settled distances the same way, so
+    The graphs here have a dozen nodes, on which scipy's sparse-matrix set-up costs far more than a
+    plain O(E log V) Dijkstra (docs/performance.md). Both add edge weights to settled distances the same way, so
     they give the same distances and the same tree whenever that tree is unique: every reached node
     has exactly one neighbour attaining its distance, and lies strictly farther than it. Otherwise
     (a tie of lengths, where the answer depends on the order scipy's heap settles nodes) scipy

@@ -141,8 +141,7 @@ def first_visit_times_s(world: MapSpec, trajectories: Sequence[Trajectory],
 
     One compiled kernel, :func:`simulation.kernels.raster.fleet_first_visit`, checks, resamples and
     sweeps every robot (crescents of consecutive disks, row by row, then the entry time on the
-    chord; about 1 ms per 5,000 resampled samples of disks 6-20 cells in radius).
-    Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
+    chord). Complexity: O(sum_r n_r * r / cell + cells) per run, n_r the samples of robot r.
 
     >>> from simulation.model import MapSpec, Trajectory
     >>> import numpy as np
@@ -413,9 +412,8 @@ def evaluate(world: MapSpec, robots: Sequence[RobotSpec], trajectories: Sequence
 
     ``robots[i]`` flew ``trajectories[i]``. The exposure grid is ``0, dt_s, 2 dt_s, ...`` up to
     the first grid point at or after the longest trajectory's end.
-    Cost: see :func:`first_visit_times_s` and :func:`exposure_curves`; about 0.02 s for a
-    3-robot lawnmower (8 km) over 400 m x 800 m and 0.2-0.25 s for 9 robots x 16 km
-    (benchmarks/bench_evaluator.py).
+    Cost: see :func:`first_visit_times_s` and :func:`exposure_curves` (measured per run:
+    docs/performance.md, benchmarks/bench_evaluator.py).
     """
     if len(robots) == 0:
         raise ValueError("the fleet has no robots")

@@ -8,10 +8,10 @@ Pipeline (paper Sec. 6, "Executor Details"; power model eq. (instant_power_calcu
    straight reverse out of the waypoint). Why the bisector: it splits each turn evenly before
    and after the waypoint, so the path hugs the waypoint polyline symmetrically and a reversed
    waypoint list gives the same path reversed. The alternative "towards the next waypoint"
-   rule puts the whole turn before the waypoint. Measured (benchmarks/bench_executor.py):
-   on the 1 105-waypoint lawnmower "towards_next" is 0.7 % faster, on 300 random waypoints
-   the bisector is 2.4 % faster; we keep the bisector for its symmetry and its larger gain on
-   irregular waypoint sets (MRTA tours). Consecutive duplicate points are dropped.
+   rule puts the whole turn before the waypoint; it flies a lawnmower slightly faster and random
+   waypoints slower than the bisector (docs/performance.md; benchmarks/bench_executor.py compares
+   the two), and we keep the bisector for its symmetry and its gain on irregular waypoint sets
+   (MRTA tours). Consecutive duplicate points are dropped.
    Before that, waypoints within ``merge_tolerance_m`` (default 2 % of the sensing radius) of the
    polyline through their neighbours are merged (Douglas-Peucker). Why: a shortest Reeds-Shepp
    path turns only at the minimum radius, so a heading change of even 0.1 degrees puts a
@@ -160,8 +160,8 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
     zero duration and energy. ``backend``: "forward_backward" (default, exact, fastest) or
     "casadi" (IPOPT reference). ``heading_rule``: see waypoint_poses. ``merge_tolerance_m``: see
     merge_collinear (None: MERGE_TOLERANCE_FRACTION of the sensing radius; 0: keep all). Complexity O(k + L / ds_m)
-    for a path of length L; measured 0.8 ms for 1 105 waypoints / 13.6 km
-    (benchmarks/bench_executor.py; compiled loops in simulation.kernels.executor and .reeds_shepp).
+    for a path of length L (compiled loops in simulation.kernels.executor and .reeds_shepp;
+    measured: benchmarks/bench_executor.py).
     """
     waypoints = _check_inputs(robot, waypoints, backend, ds_m)
     if world is not None and not world.is_rectangle and not blocked_area(world, robot.kind).is_empty:

@@ -1,5 +1,5 @@
 """Progress bars on stderr: tqdm's, or its widget in a notebook (tqdm.auto's choice, without the
-asyncio import tqdm.auto adds, which costs every command ~25 ms)."""
+asyncio import tqdm.auto adds to every command)."""
 from __future__ import annotations
 
 import sys

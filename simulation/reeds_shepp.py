@@ -13,10 +13,9 @@ L|R S L|R) and the three symmetries of the problem:
   families that are not palindromes (C|C|C and C C|S C).
 
 The search over the 44 candidates and the sampling of a chain run compiled, one pose pair at a
-time (simulation.kernels.reeds_shepp): about 2 us per pair at any N (benchmarks/bench_executor.py,
-1 105 pairs: 2.1 ms). The earlier array program (the candidates as numpy expressions over all
-pairs) cost as much per pair only at N ~ 1000 and paid ~0.3 ms of numpy call overhead per
-chain, which dominated the executor's typical chains of tens of waypoints.
+time (simulation.kernels.reeds_shepp): O(N) for N pairs with no per-call numpy overhead, so the
+executor's typical chains of tens of waypoints cost as much per pair as long ones (measured:
+docs/performance.md, benchmarks/bench_executor.py).
 
 Conventions: a pose is (x_m, y_m, heading_rad). A path is up to five segments, each a
 steering sign (+1 left, 0 straight, -1 right; the curvature is steer / r) and a signed length

@@ -228,9 +228,8 @@ def simplify_energy_curve(t_s, energy_wh, *, rtol: float = ENERGY_RTOL,
     interpolant by more than its tolerance, split every knot interval holding such a sample at
     its middle sample. An interval of adjacent samples reproduces the original exactly, so this
     terminates, and the bound holds on exit by construction. O(n log n) per round for n samples,
-    O(log n) rounds, in the compiled :func:`simulation.kernels.energy_curve.dyadic_knots` (about
-    0.1 ms for 10^4 samples; the array version it replaced, one ``numpy.interp`` per round, took
-    ~5-15 ms). The knots are within ~1.5x of a greedy maximal-chord simplification.
+    O(log n) rounds, in the compiled :func:`simulation.kernels.energy_curve.dyadic_knots`. The
+    knots are within ~1.5x of a greedy maximal-chord simplification.
 
     >>> t = np.arange(0.0, 101.0); e = 2.0 * t   # constant power: two knots suffice
     >>> [a.tolist() for a in simplify_energy_curve(t, e)]
@@ -410,8 +409,8 @@ def simulate(spec: RunSpec) -> RunResult:
     """Plan, execute every robot's waypoints, evaluate; time each stage. Never raises on a bad
     run: the result is then ``status="failed"`` with the error line and stage times so far.
 
-    Cost: the sum of the three stages (budget ~1.5 s for 1-9 robots on 400 m x 800 m) plus the
-    energy-curve simplification (a few ms per robot).
+    Cost: the sum of the three stages plus the energy-curve simplification (O(n log^2 n) per robot
+    for n samples, :func:`simplify_energy_curve`); measured per stage: docs/performance.md.
     """
     from simulation.evaluator import evaluate
 

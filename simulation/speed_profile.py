@@ -19,15 +19,14 @@ Two interchangeable backends solve it:
   largest element is the optimum (T decreases in every b_i), and the largest element is
   min(forward pass, backward pass). Each pass b_{i+1} = min(b_max_{i+1}, b_i + 2 a ds_i)
   unrolls to b_i = S_i + min_{j <= i}(b_max_j - S_j) with S the cumulative sum of 2 a ds,
-  i.e. one ``np.minimum.accumulate``: O(n), no Python loop. Measured: 0.2 ms for 13 800
-  samples (benchmarks/bench_executor.py).
+  i.e. one ``np.minimum.accumulate``: O(n), no Python loop.
 - ``casadi``: the convex program solved by IPOPT, the reference. Deviation from the reference
   form: the objective sum 2 ds / (sqrt(b_i) + sqrt(b_{i+1})) has an unbounded gradient at b = 0
   (every stop), so we add c_i with c_i^2 <= b_i (convex) and minimise sum 2 ds / (c_i + c_{i+1}),
   smooth for c > 0, which the interior-point iterates keep; at the optimum c_i = sqrt(b_i).
   The answer is then lowered to the nearest exactly feasible profile (IPOPT's tolerance).
-  Measured: 0.3-0.7 s for 2 000 samples, 7 500-17 000 times slower than forward_backward,
-  with the same traversal time to 1e-6 %; hence forward_backward is the default.
+  It gives the same traversal time as forward_backward to 1e-6 % at several thousand times its
+  cost (docs/performance.md, benchmarks/bench_executor.py); hence forward_backward is the default.
 
 - ``cvxpy``: the same convex program (same c_i^2 <= b_i lift) written in disciplined convex form,
   sum 2 ds inv_pos(c_i + c_{i+1}), solved by Clarabel: an independent second solver of the

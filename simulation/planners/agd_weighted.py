@@ -28,8 +28,8 @@ domains, each divided by the convex decomposition and walk of Hert & Lumelsky,
 :mod:`.polygon_partition`); lanes are clipped where they cross what blocks the robot
 (:func:`simulation.planners.weighted_polygon.inside_reach`).
 
-Complexity: the partition is O(n^3 V) per balancing round (about 10 ms for 9 robots); one
-executor call per active robot per round.
+Complexity: the partition is O(n^3 V) per balancing round for n robots and V polygon vertices;
+one executor call per active robot per round.
 
 Example:
     >>> from simulation.geometry import default_starts_xy

@@ -375,10 +375,10 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
     Waypoints are sub-cell centres in STC loop order from the sub-cell nearest the robot's start,
     with straight runs compressed to their endpoints (coverage unchanged). The start position
     itself is not a waypoint. Regions are shapely (Multi)Polygons of each robot's cells.
-    Measured (CPU, benchmarks/bench_run_cpu.py): 2 ms for 2 robots, 6 ms for 6, 22 ms for 9,
-    36 ms for 14 on 400 m x 800 m with an aerial_m (r_s = 12 m: 288 cells, 1152 sub-cells); the
-    DARP iteration (a ``log1p`` of fresh noise per robot, cell and iteration) and GEOS's union of
-    each region's cells dominate.
+    Cost: O(I n C) for I DARP iterations (at most ``max_iter`` of :func:`darp_partition`), n robots
+    and C cells, plus GEOS's union of each region's cells; the iteration (a ``log1p`` of fresh
+    noise per robot, cell and iteration) and the union dominate (measured per fleet size:
+    docs/performance.md, benchmarks/bench_run_cpu.py).
 
     Polygon maps: the grid spans the map's box and carries obstacle cells per robot kind
     (:func:`allowed_cells`); a sub-cell centre a robot may not reach (in a hole for a ground

@@ -27,7 +27,7 @@ and then the waypoints are clipped into it. On an axis-aligned rectangular map t
 always stay inside (every endpoint has u within the region's u-range, v within its v-range), so
 the coverage guarantee above holds for every region of such a map.
 
-Complexity: O(m) shapely intersections per candidate direction for m bands (~20 us each).
+Complexity: O(m) shapely intersections per candidate direction for m bands.
 
 Example:
     >>> from shapely.geometry import box

@@ -26,7 +26,7 @@ Deviations from the paper, and why:
   slivers; the second, :func:`spread_anchors`, separates clustered anchors before partitioning.
 
 Complexity: with n sites and V polygon vertices, each recursion level scores O(n^2) runs with a
-fixed number of O(V) sweeps, so O(n^3 V) overall; about 10 ms for 9 sites.
+fixed number of O(V) sweeps, so O(n^3 V) overall.
 
 Example:
     >>> from shapely.geometry import box

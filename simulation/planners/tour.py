@@ -11,10 +11,10 @@ orientation) with neighbour lists and don't-look bits improve the open path, fol
 seeded double-bridge kicks (iterated local search; a kick is kept only if it shortens the path).
 
 Deviations, and why:
-- Christofides' matching step is ~O(n^3) (about 0.3 s at 200 nodes in networkx; the compiled
-  port :mod:`simulation.kernels.matching` that now runs it is several times faster, but the limit
-  stays, as it shapes the plans), too slow for the ~1000 waypoints of a small-footprint robot
-  under a per-run budget of about a second. Above
+- Christofides' matching step is ~O(n^3) (run by the compiled port
+  :mod:`simulation.kernels.matching` of networkx's blossom matching; the limit below shapes the
+  plans, so it stays whatever the matching costs), too slow for the ~1000 waypoints of a
+  small-footprint robot under a per-run budget of about a second. Above
   ``CHRISTOFIDES_MAX_POINTS`` waypoints the construction is a boustrophedon (strip) seed instead:
   points binned into strips along x or y and swept in serpentine order, the shortest of several
   strip widths, axes and sweep senses; a caller that knows its lawnmower order (AGD's channels)
@@ -29,7 +29,7 @@ Deviations, and why:
   closed-tour move that never touches the edges at the start or at the dummy.
 
 Complexity: local search O(n k) per pass with k = 8 neighbours, moves O(n) each; Christofides
-O(n^3) below the limit. Measured (2-core machine): see the AGD report / benchmarks.
+O(n^3) below the limit (measured: docs/performance.md, benchmarks/bench_planners.py).
 
 Example:
     >>> order_tour([(0, 0), (2, 0), (1, 0)], start_xy=(-1, 0), seed=0).tolist()
@@ -141,7 +141,7 @@ def _christofides_path(pts: np.ndarray, start: np.ndarray) -> np.ndarray:
 def christofides_cycle(dist: np.ndarray) -> list[int]:
     """The closed tour ``networkx.approximation.christofides`` returns on the complete graph of
     the symmetric distance matrix ``dist`` (nodes 0..m-1 added in index order), computed
-    without building that graph: the same tour, node for node, several times faster.
+    without building that graph: the same tour, node for node.
 
     Each step reproduces networkx's (3.x) choices: Kruskal's minimum spanning tree over the edges
     stably sorted by weight in (u < v) row order (networkx's edge order; the compiled
@@ -269,8 +269,8 @@ def _strip_seeds(pts: np.ndarray, start: np.ndarray) -> list[np.ndarray]:
         widths.append(math.sqrt(3.0 * extent[0] * extent[1] / n))
     if not widths:  # all points coincide
         return [np.arange(n)]
-    # numpy's sorts, not a kernel: a compiled stable sort costs ~20 s of compilation per machine
-    # for well under a millisecond per tour
+    # numpy's sorts, not a kernel: compiling a stable sort costs far more than it saves per tour
+    # (docs/performance.md, compiled simulation)
     seeds = []
     for axis in (0, 1):
         across, along = pts[:, axis], pts[:, 1 - axis]

@@ -11,13 +11,13 @@ Everything else is common:
 1. **Effective rate** (:func:`effective_rate_m2ps`). A robot's coverage rate is measured, not
    assumed: its own lanes (:mod:`.lanes`) over a ``REFERENCE_STRIP_M`` rectangle, flown by the
    real executor (Reeds-Shepp turns, speed profile), give area / duration. Cached per robot
-   spec (one executor call, ~5 ms). The paper's v_max x r_s ignores turns and acceleration:
+   spec (one executor call). The paper's v_max x r_s ignores turns and acceleration:
    measured on the catalog's robots, the strip rate is 0.58 (aerial_l V1) to 0.71 (ground V1)
    of 2 r_s v_max, so weights by v_max r_s overload the fast aerial_l.
 2. **Score** (:func:`coverage_time_scorer`). A plan is judged by what the design table measures:
    the time at which the executed trajectories reach the run's coverage target (the task's
    required coverage, passed as ``coverage_target`` like MRTA's; ``simulation.planners``), by the
-   evaluator's own first-visit raster at ``SCORE_CELL_M`` (~15 ms for 9 robots); the makespan
+   evaluator's own first-visit raster at ``SCORE_CELL_M``; the makespan
    when the target is full coverage or not given. Why not the makespan: with lanes, the time to
    95 % and the makespan rank plans differently (measured, DARP-W on Case Study I, 1 aerial_l V2 +
    2 ground V1: makespans 314 s and 317 s, times to 95 % 222 s and 298 s).
@@ -81,8 +81,8 @@ Why the launch points may move. Without depots, the default starts are a convent
 spaced along the bottom edge for the whole fleet), not a constraint of the mission: an operator
 who fields 6 of 9 robots places those 6 where 6 robots would start. Flown from the larger
 fleet's starts instead, the sub-fleet's plan has other transits and no subset reproduces the
-smaller fleet's run (measured on cs1-hetero before this: DARP-W 59 and AGD-W 23 of 336 rows
-more than 1 % slower than a sub-fleet, against 10 and 3 with it). The paper's planners keep the
+smaller fleet's run (cs1-hetero's rows more than 1 % slower than a sub-fleet, launched either
+way: docs/performance.md, Heterogeneity). The paper's planners keep the
 run's starts. What remains (``benchmarks/bench_hetero.py``): the finalists are the best by the
 4 m search score, so a sub-fleet's best plan at the 2 m raster can be missed (within 4 %).
 """
