@@ -67,12 +67,6 @@ class UncertaintyModel:
         return hash((self.scenarios, self.seed, self.start_jitter_m, *(tuple(sorted(d.items())) for d in (
             self.speed_factor, self.power_factor, self.dropout_per_hour)), self.resample_targets))
 
-    @property
-    def replans(self) -> bool:
-        """True when the planner sees something new per scenario (jittered starts), so every
-        scenario needs its own plan; otherwise all scenarios fly the nominal plan."""
-        return self.start_jitter_m > 0.0
-
 
 @dataclass(frozen=True)
 class Scenario:

@@ -37,15 +37,6 @@ def check_objective_names(names) -> None:
             raise ValueError(f"unknown objective {name!r}; expected one of {', '.join(OBJECTIVES)}")
 
 
-def closed_bound(value: float) -> float:
-    """``value`` plus a float slack (1e-9 relative) far below any objective resolution.
-
-    Solvers bound with it so that a point exactly at ``value`` is not cut off by rounding; the exact
-    check on the recomputed point takes the slack back.
-    """
-    return value + 1e-9 * max(1.0, abs(value))
-
-
 def nondominated_mask(values) -> np.ndarray:
     """Mask of the rows of ``values`` (n x k, minimised) that no other row dominates.
 
