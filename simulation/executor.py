@@ -8,10 +8,9 @@ Pipeline (paper Sec. 6, "Executor Details"; power model eq. (instant_power_calcu
    straight reverse out of the waypoint). Why the bisector: it splits each turn evenly before
    and after the waypoint, so the path hugs the waypoint polyline symmetrically and a reversed
    waypoint list gives the same path reversed. The alternative "towards the next waypoint"
-   rule puts the whole turn before the waypoint; it flies a lawnmower slightly faster and random
-   waypoints slower than the bisector (docs/performance.md; benchmarks/bench_executor.py compares
-   the two), and we keep the bisector for its symmetry and its gain on irregular waypoint sets
-   (MRTA tours). Consecutive duplicate points are dropped.
+   rule puts the whole turn before the waypoint; on the benchmark's lawnmower and on random
+   waypoints the bisector gives the shorter mission (benchmarks/bench_executor.py compares the
+   two; docs/performance.md). Consecutive duplicate points are dropped.
    Before that, waypoints within ``merge_tolerance_m`` (default 2 % of the sensing radius) of the
    polyline through their neighbours are merged (Douglas-Peucker). Why: a shortest Reeds-Shepp
    path turns only at the minimum radius, so a heading change of even 0.1 degrees puts a
