@@ -7,13 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.text_checks import check_report_text
+
 from milpdesign.api.jobs import run_study
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import read_front
 from milpdesign.model.objectives import nondominated_mask
 from milpdesign.model.study import load_study
-from milpdesign.report.text_checks import check_report_text
 
 STUDY = "tests/data/mini.toml"
 

@@ -189,7 +189,7 @@ def test_api_from_a_front_point_and_cli(tmp_path, capsys):
 def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
     from milpdesign.model.study import load_study
     from milpdesign.report.mission_files import report_mission_lines
-    from milpdesign.report.text_checks import check_report_text
+    from tests.text_checks import check_report_text
     study = load_study(SITE)
     point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
     lines = report_mission_lines(study, md.load_catalog(), point, "great-lawn", tmp_path, "the knee")

@@ -9,6 +9,7 @@ import pytest
 
 from tests.synthetic import synthetic_design_table
 from tests.test_report_analysis import pt
+from tests.text_checks import check_report_text
 
 from milpdesign.cli import main
 from milpdesign.decisions.study_fronts import CoverageRequery, StudyResult, heterogeneity_comparison
@@ -19,7 +20,6 @@ from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
 from milpdesign.report import analysis as an
 from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
-from milpdesign.report.text_checks import check_report_text
 from milpdesign.solvers import solve
 
 ROOT = Path(__file__).resolve().parent.parent

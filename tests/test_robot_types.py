@@ -16,13 +16,14 @@ from simulation.executor import execute
 from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec
 
+from tests.text_checks import check_report_text
+
 from milpdesign.cli import main
 from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.front import read_front
 from milpdesign.model.problem import design_table_columns
 from milpdesign.model.study import load_study
-from milpdesign.report.text_checks import check_report_text
 from milpdesign.tables.design_table import study_runs
 
 # rover: slow and cheap, so the cheapest design is a rover and the front must hold one.

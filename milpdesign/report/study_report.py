@@ -1,8 +1,8 @@
 """The per-study report: README.md written from the computed fronts, figures and front files.
 
 Every number, list and design in the text comes from ``report.analysis``; this module only formats
-those values (wording, singular/plural, tables, figure captions). ``report.text_checks`` states
-the invariants the text must satisfy.
+those values (wording, singular/plural, tables, figure captions). The tests' ``text_checks``
+(tests/text_checks.py) states the invariants the text must satisfy.
 """
 from __future__ import annotations
 
