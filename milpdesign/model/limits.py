@@ -94,7 +94,7 @@ class Limit:
 
 SIZE_LIMITS = (
     Limit("runs of a study (planner x fleet x task map)", f"{MAX_RUNS:,}", True,
-          "about 17 min of simulation on 2 cores at Case Study I's cost per run"),
+          "about 6 min of simulation on 2 cores at Case Study I's cost per run"),
     Limit("robots in one fleet", f"{MAX_ROBOTS_PER_FLEET:,}", True, "a run's cost grows with its robots"),
     Limit("coverage-raster cells per map", f"{MAX_RASTER_CELLS:,}", True,
           f"~{RASTER_BYTES_PER_CELL} bytes per cell and run (1.3 GiB at the limit)"),
