@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--cache", default=None)
     args = parser.parse_args()
     study, catalog = md.load_study("cs1"), md.load_catalog()
-    table = next(iter(md.tables(study, catalog, cache=args.cache).values()))
+    table = next(iter(md.design_tables(study, catalog, cache=args.cache).values()))
     import pyomo.environ  # noqa: F401  (the import, ~1 s, is not the model's cost)
     print(f"Case Study I: {len(table)} rows")
     print("| constraints | solver | designs | CPU s | wall s | Pyomo solves | same as reference |")

@@ -13,7 +13,7 @@ import importlib
 
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
-    "load_study": "api", "load_catalog": "api", "simulate": "api", "tables": "api", "solve": "api",
+    "load_study": "api", "load_catalog": "api", "simulate": "api", "design_tables": "api", "solve": "api",
     "query": "api", "maximize": "api", "mission": "api", "Fleet": "model.fleet", "Front": "model.front",
     "FrontPoint": "model.front",
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",

@@ -140,3 +140,35 @@ def test_import_is_cheap_and_solving_leaves_matplotlib_alone(small, tmp_path):
     assert first == "[]"
     n, loaded = second.split(" ", 1)
     assert int(n) >= 2 and "matplotlib" not in loaded and "pandas" in loaded
+
+
+def test_public_names_survive_importing_every_subpackage():
+    """Importing a subpackage binds its name in the package namespace, replacing a function of that
+    name (``md.tables`` became the module ``milpdesign.tables`` once ``solve`` imported it). After
+    importing every module of milpdesign in a fresh interpreter, each name of ``milpdesign.__all__``
+    is still the object its defining module holds under that name, never a module."""
+    code = """if True:
+        import importlib, json, pkgutil, sys, types
+        import milpdesign as md
+        modules = [m.name for m in pkgutil.walk_packages(md.__path__, "milpdesign.")]
+        for name in modules:
+            importlib.import_module(name)
+        problems = []
+        for name in md.__all__:
+            value = getattr(md, name)
+            if name == "__version__":
+                ok = isinstance(value, str)
+            else:
+                home = sys.modules.get(getattr(value, "__module__", None) or "")
+                ok = not isinstance(value, types.ModuleType) and home is not None and getattr(home, name, None) is value
+            if not ok:
+                problems.append(f"{name}: {value!r}")
+        print(json.dumps({"modules": modules, "names": md.__all__, "problems": problems,
+                          "shadowing": sorted(set(md.__all__) & {m.split(".")[1] for m in modules})}))
+    """
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={"PATH": "", "PYTHONPATH": str(ROOT)},
+                         capture_output=True, text=True, check=True)
+    found = json.loads(out.stdout)
+    assert {"milpdesign.tables", "milpdesign.tables.design_table", "milpdesign.api", "milpdesign.cli.main"} <= set(found["modules"])
+    assert "design_tables" in found["names"] and len(found["names"]) > 10
+    assert found["shadowing"] == [] and found["problems"] == []

@@ -50,7 +50,7 @@ def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, prog
                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)
 
 
-def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
+def design_tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
     """Design table per task (pandas DataFrames) from the store; ``coverage`` overrides every threshold."""
     from milpdesign.tables.store_access import study_tables
     return study_tables(load_study(study), _catalog(catalog), cache_dir=cache, task=task, coverage=coverage)
@@ -163,4 +163,4 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
                                       max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission"]
+__all__ = ["load_study", "load_catalog", "simulate", "design_tables", "solve", "query", "maximize", "write_model", "mission"]

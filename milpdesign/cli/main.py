@@ -191,7 +191,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from milpdesign.api import tables
+    from milpdesign.api import design_tables
     from milpdesign.model.text import csv_safe_frame, unique_slugs
     from milpdesign.tables.store_access import select_tasks
     study = _study(args)
@@ -200,7 +200,7 @@ def cmd_table(args) -> int:
     outs = {name: args.out if len(names) == 1 else args.out.with_name(f"{args.out.stem}_{words[name]}.csv")
             for name in names} if args.out else {}
     _guard(args, study, files=outs.values())
-    found = tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
+    found = design_tables(study, _catalog(args), cache=args.cache, task=args.task, coverage=args.coverage)
     if args.json:  # pandas writes NaN as null: strict JSON
         print(json.dumps({"study": study.name, "tables": {name: json.loads(table.to_json(orient="records"))
                                                           for name, table in found.items()}}, indent=2))
