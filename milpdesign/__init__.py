@@ -13,7 +13,7 @@ import importlib
 
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
-    "load_study": "api", "load_catalog": "api", "simulate": "api", "tables": "api", "solve": "api",
+    "load_study": "api", "load_catalog": "api", "simulate": "api", "design_tables": "api", "solve": "api",
     "query": "api", "maximize": "api", "mission": "api", "Fleet": "model.fleet", "Front": "model.front",
     "FrontPoint": "model.front",
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
@@ -24,7 +24,7 @@ __all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str):
-    if name == "__version__":  # importlib.metadata costs a warm run ~30 ms: read on first use
+    if name == "__version__":  # read on first use: a warm run never imports importlib.metadata
         from importlib.metadata import PackageNotFoundError, version
 
         try:

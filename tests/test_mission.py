@@ -190,7 +190,7 @@ def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
     from milpdesign.decisions.mission import plan_mission
     from milpdesign.model.study import load_study
     from milpdesign.report.mission_files import report_mission_lines
-    from milpdesign.report.text_checks import check_report_text
+    from tests.text_checks import check_report_text
     study = load_study(SITE)
     point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
     mission = plan_mission(study, md.load_catalog(), point.planner, point.fleet, "great-lawn")

@@ -9,6 +9,7 @@ import pytest
 
 from tests.synthetic import synthetic_design_table
 from tests.test_report_analysis import pt
+from tests.text_checks import check_report_text
 
 from milpdesign.cli import main
 from milpdesign.api.jobs import report_runs
@@ -21,7 +22,6 @@ from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
 from milpdesign.decisions import analysis as an
 from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
-from milpdesign.report.text_checks import check_report_text
 from milpdesign.solvers import solve
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -50,7 +50,7 @@ def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, prog
                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)
 
 
-def tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
+def design_tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
     """Design table per task (pandas DataFrames) from the store; ``coverage`` overrides every threshold."""
     from milpdesign.tables.store_access import study_tables
     return study_tables(load_study(study), _catalog(catalog), cache_dir=cache, task=task, coverage=coverage)
@@ -196,5 +196,5 @@ def plot_trajectory(study, planner, out, fleet=None, catalog=None) -> Path:
     return plot_example_trajectory(example, plan_examples(example), Path(out))
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission", "explore",
+__all__ = ["load_study", "load_catalog", "simulate", "design_tables", "solve", "query", "maximize", "write_model", "mission", "explore",
            "plot_planners", "plot_trajectory"]
