@@ -39,7 +39,7 @@ def sample(sizes: list[int], runs: int, seed: int, polygon: bool, population: in
 
     from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
     from milpdesign.model.study import load_study
-    from milpdesign.tables.design_table import study_runs
+    from milpdesign.tables.study_runs import study_runs
     base = load_study("cs1")
     constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
     specs = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), load_catalog())]

@@ -36,7 +36,8 @@ from milpdesign.model.front import fronts_equal  # noqa: E402
 from milpdesign.model.problem import DesignProblem  # noqa: E402
 from milpdesign.model.study import load_study  # noqa: E402
 from milpdesign.solvers import solve  # noqa: E402
-from milpdesign.tables.design_table import build_design_table, study_runs  # noqa: E402
+from milpdesign.tables.design_table import build_design_table  # noqa: E402
+from milpdesign.tables.study_runs import study_runs  # noqa: E402
 
 SOLVERS = ("milp", "antichain", "enumerate")
 

@@ -18,8 +18,8 @@ from simulation.run import simulate
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
-from milpdesign.tables.risk_table import scenario_spec
+from milpdesign.tables.study_runs import study_runs
+from milpdesign.tables.study_runs import scenario_spec
 
 STUDY = Path(__file__).resolve().parents[1] / "data" / "studies" / "cs1-robust.toml"
 

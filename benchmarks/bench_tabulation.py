@@ -35,7 +35,8 @@ from simulation.tabulation import tabulate  # noqa: E402
 
 from milpdesign.model.catalog import load_catalog  # noqa: E402
 from milpdesign.model.study import Requirement, Task, load_study  # noqa: E402
-from milpdesign.tables.design_table import build_design_table, study_runs  # noqa: E402
+from milpdesign.tables.design_table import build_design_table  # noqa: E402
+from milpdesign.tables.study_runs import study_runs  # noqa: E402
 
 BUDGET_CPU_S_PER_RUN = 1.5
 GOAL_CPU_MIN = 30.0

@@ -47,7 +47,7 @@ def study_mode(study_path: str, planners: list[str]) -> None:
 
     from milpdesign.model.catalog import load_catalog
     from milpdesign.model.study import load_study
-    from milpdesign.tables.design_table import required_coverage
+    from milpdesign.tables.study_runs import required_coverage
 
     study, catalog = load_study(study_path), load_catalog()
     fleets, sim = study.fleets(catalog), study.simulation

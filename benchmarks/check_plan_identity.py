@@ -35,7 +35,7 @@ def sample_specs(per_study: int, scaled: int, polygon: int, seed: int):
 
     from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
     from milpdesign.model.study import load_study
-    from milpdesign.tables.design_table import study_runs
+    from milpdesign.tables.study_runs import study_runs
     catalog = load_catalog()
     rng = np.random.default_rng(seed)
     specs = [s for *_, s in study_runs(load_study("cs1"), catalog)]
