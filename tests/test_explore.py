@@ -136,13 +136,13 @@ def pages(tmp_path_factory):
     root = tmp_path_factory.mktemp("explore")
     study = load_study(MINI)
     simulate_study(study, CATALOG, cache_dir=root / "cache", workers=2, progress=False)
-    page = explore(study, CATALOG, cache_dir=root / "cache", out=root / "mini.html")
+    page = explore(study, CATALOG, cache=root / "cache", out=root / "mini.html")
     evil_toml = root / "evil.toml"
     evil_toml.write_text(Path(MINI).read_text().replace(
         'title = "Mini study (end-to-end test)"', f'title = "{EVIL_TITLE}"').replace(
         'name = "ground only"', 'name = "</script><script>window.__pwned = 1</script>"'))
-    evil = explore(load_study(evil_toml), CATALOG, cache_dir=root / "cache", out=root / "evil.html")
-    shared = [explore(study, CATALOG, cache_dir=root / "cache", task=t, out=root / "shared" / f"{t}.html",
+    evil = explore(load_study(evil_toml), CATALOG, cache=root / "cache", out=root / "evil.html")
+    shared = [explore(study, CATALOG, cache=root / "cache", task=t, out=root / "shared" / f"{t}.html",
                       plotly_js=root / "plotly.min.js") for t in ("1", "2")]
     return root, study, page, evil, shared
 

@@ -14,13 +14,30 @@ or ``./.cache/milpdesign``, see :func:`milpdesign.tables.store_access.cache_path
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from milpdesign.model.catalog import Catalog, load_catalog as _read_catalog
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES
 from milpdesign.model.study import Study, load_study as _read_study
 
+if TYPE_CHECKING:  # the types the signatures name, imported where the functions run
+    import pandas as pd
 
-def load_study(name_or_path, data=None) -> Study:
+    from simulation.tabulation import TabulationSummary
+
+    from milpdesign.decisions.dual_query import DualAnswer
+    from milpdesign.decisions.study_fronts import Design, StudyResult
+    from milpdesign.model.fleet import Fleet
+    from milpdesign.model.front import FrontPoint
+    from milpdesign.model.side_constraints import SideConstraints
+    from milpdesign.report.mission_files import MissionFiles
+
+    FilePath: TypeAlias = str | Path
+    StudyLike: TypeAlias = Study | FilePath  # a Study, a bundled study's name or a study file
+    CatalogLike: TypeAlias = Catalog | FilePath | None  # a Catalog, a catalog folder, or None: the paper's
+
+
+def load_study(name_or_path: StudyLike, data: FilePath | None = None) -> Study:
     """A validated study: a bundled name (``cs1``..``cs4``) or a TOML path. ``data`` is a folder
     to look names up in instead of the bundled studies (``<data>/<name>.toml``)."""
     if isinstance(name_or_path, Study):
@@ -31,17 +48,18 @@ def load_study(name_or_path, data=None) -> Study:
     return _read_study(name_or_path)
 
 
-def load_catalog(data=None) -> Catalog:
+def load_catalog(data: FilePath | None = None) -> Catalog:
     """The module catalogs of folder ``data`` (battery.csv, actuation.csv, sensing.csv); default the paper's."""
     from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
     return _read_catalog(DEFAULT_CATALOG_DIR if data is None else data)
 
 
-def _catalog(catalog) -> Catalog:
+def _catalog(catalog: CatalogLike) -> Catalog:
     return catalog if isinstance(catalog, Catalog) else load_catalog(catalog)
 
 
-def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, progress=True, retry_failed=False):
+def simulate(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, workers: int | None = None,
+             scheduler: str | None = None, progress: bool = True, retry_failed: bool = False) -> TabulationSummary:
     """Simulate every run the study needs that the store lacks; returns the
     :class:`~simulation.tabulation.TabulationSummary`. ``scheduler``: a Dask scheduler address
     (needs the ``[dask]`` extra); ``workers``: local processes (default: all cores)."""
@@ -50,14 +68,17 @@ def simulate(study, catalog=None, cache=None, workers=None, scheduler=None, prog
                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)
 
 
-def design_tables(study, catalog=None, cache=None, task=None, coverage=None) -> dict:
+def design_tables(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, task: str | None = None,
+                  coverage: float | None = None) -> dict[str, pd.DataFrame]:
     """Design table per task (pandas DataFrames) from the store; ``coverage`` overrides every threshold."""
     from milpdesign.tables.store_access import study_tables
     return study_tables(load_study(study), _catalog(catalog), cache_dir=cache, task=task, coverage=coverage)
 
 
-def solve(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
-          cross_check=False, progress=False, risk=None, constraints=None):
+def solve(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, solver: str = "milp",
+          objectives: tuple[str, ...] | list[str] | None = None, coverage: float | None = None, task: str | None = None,
+          cross_check: bool = False, progress: bool = False, risk: float | None = None,
+          constraints: dict[str, Any] | SideConstraints | None = None) -> StudyResult:
     """The study's fronts from the store (no simulation): a :class:`~milpdesign.decisions.study_fronts.StudyResult`
     whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
 
@@ -77,7 +98,7 @@ def solve(study, catalog=None, cache=None, solver="milp", objectives=None, cover
                        task=task, coverage=coverage, progress=progress, risk=risk)
 
 
-def with_constraints(study, constraints, catalog: Catalog) -> Study:
+def with_constraints(study: StudyLike, constraints: dict[str, Any] | SideConstraints | None, catalog: Catalog) -> Study:
     """``study`` with its side constraints replaced by ``constraints`` (None: unchanged), checked
     against ``catalog``; comparisons take them too."""
     if constraints is None:
@@ -91,7 +112,9 @@ def with_constraints(study, constraints, catalog: Catalog) -> Study:
         replace(c, constraints=replace(c.constraints, side=side)) for c in study.comparisons))
 
 
-def write_model(study, path, catalog=None, cache=None, task=None, coverage=None, constraints=None) -> list[Path]:
+def write_model(study: StudyLike, path: FilePath, catalog: CatalogLike = None, cache: FilePath | None = None,
+                task: str | None = None, coverage: float | None = None,
+                constraints: dict[str, Any] | SideConstraints | None = None) -> list[Path]:
     """Write the structured (Pyomo) model of each task's front to ``path`` (.lp or .mps; with several
     tasks, one file per task named ``<stem>_<task>``); returns the files written."""
     from milpdesign.model.problem import DesignProblem
@@ -109,8 +132,10 @@ def write_model(study, path, catalog=None, cache=None, task=None, coverage=None,
     return out
 
 
-def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, max_time_s=None, task=None,
-          catalog=None, cache=None, coverage=None, risk=None):
+def query(study: StudyLike, minimize: str = "cost_usd", *, max_cost_usd: float | None = None,
+          max_energy_wh: float | None = None, max_time_s: float | None = None, task: str | None = None,
+          catalog: CatalogLike = None, cache: FilePath | None = None, coverage: float | None = None,
+          risk: float | None = None) -> Design:
     """The least-``minimize`` design of one task (default: the first) within the budgets, by one
     MILP solve: a :class:`~milpdesign.decisions.study_fronts.Design`. NoDesignError (with the reason) when none exists."""
     from milpdesign.decisions.study_fronts import query_study
@@ -122,8 +147,9 @@ def query(study, minimize="cost_usd", *, max_cost_usd=None, max_energy_wh=None, 
     return next(iter(designs.values()))
 
 
-def maximize(study, measure="coverage", *, max_cost_usd=None, max_time_s=None, max_energy_wh=None, task=None, catalog=None,
-             cache=None):
+def maximize(study: StudyLike, measure: str = "coverage", *, max_cost_usd: float | None = None,
+             max_time_s: float | None = None, max_energy_wh: float | None = None, task: str | None = None,
+             catalog: CatalogLike = None, cache: FilePath | None = None) -> DualAnswer:
     """The dual query on one task (default: the first): the design reaching the most ``measure``
     (coverage or targets) within the cost and time budgets (and optionally energy), read from the
     store: a :class:`~milpdesign.decisions.dual_query.DualAnswer`. NoBudgetDesign when none fits."""
@@ -133,8 +159,9 @@ def maximize(study, measure="coverage", *, max_cost_usd=None, max_time_s=None, m
                           budgets={k: v for k, v in budgets.items() if v is not None})
 
 
-def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altitude_m=40.0, max_waypoints=500,
-            tolerance_m=0.5, catalog=None):
+def mission(study: StudyLike, planner: str | None = None, fleet: Fleet | str | None = None, *, out: FilePath,
+            point: FrontPoint | None = None, map: str | None = None, altitude_m: float = 40.0,
+            max_waypoints: int = 500, tolerance_m: float = 0.5, catalog: CatalogLike = None) -> MissionFiles:
     """Write the missions of one design into folder ``out``: per aerial robot a QGroundControl
     ``.plan`` and a ``QGC WPL 110`` waypoint file, and for the fleet ``mission.geojson`` and
     ``waypoints.csv`` (:mod:`milpdesign.report.mission_files`); returns the
@@ -163,8 +190,8 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
                                       max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
 
 
-def explore(study, catalog=None, cache_dir=None, *, task=None, coverage=None, out="explore.html", plotly_js=None
-            ) -> Path:
+def explore(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, *, task: str | None = None,
+            coverage: float | None = None, out: FilePath = "explore.html", plotly_js: FilePath | None = None) -> Path:
     """Solve the study's fronts from the results store (no simulation) and write its explorer page
     to ``out`` (``plotly_js``: a shared plotly.min.js to reference instead of inlining it); returns
     the page's path. The main front is ``task`` (default the first), its layers the comparisons
@@ -172,11 +199,11 @@ def explore(study, catalog=None, cache_dir=None, *, task=None, coverage=None, ou
     from milpdesign.decisions.study_fronts import explorer_fronts
     from milpdesign.report.explore import write_study_page
     study, catalog = load_study(study), _catalog(catalog)
-    fronts = explorer_fronts(study, catalog, cache_dir=cache_dir, task=task, coverage=coverage)
+    fronts = explorer_fronts(study, catalog, cache_dir=cache, task=task, coverage=coverage)
     return write_study_page(study, catalog, fronts, out, plotly_js=plotly_js)
 
 
-def plot_planners(study, out, fleet=None, catalog=None) -> Path:
+def plot_planners(study: StudyLike, out: FilePath, fleet: Fleet | None = None, catalog: CatalogLike = None) -> Path:
     """Every planner's waypoints and regions for ``fleet`` (default: the study's example fleet)
     on the example map, planned now; writes the PNG ``out`` and returns its path."""
     from milpdesign.decisions.examples import example_runs, plan_examples
@@ -186,7 +213,8 @@ def plot_planners(study, out, fleet=None, catalog=None) -> Path:
     return plot_planner_comparison(example, plan_examples(example), Path(out))
 
 
-def plot_trajectory(study, planner, out, fleet=None, catalog=None) -> Path:
+def plot_trajectory(study: StudyLike, planner: str, out: FilePath, fleet: Fleet | None = None,
+                    catalog: CatalogLike = None) -> Path:
     """``planner``'s plan for ``fleet`` (default: the study's example fleet) executed on the
     example map, with the fleet's coverage over time; writes the PNG ``out`` and returns its path."""
     from milpdesign.decisions.examples import example_runs, plan_examples

@@ -393,7 +393,7 @@ def cmd_explore(args) -> int:
     from milpdesign.api import explore
     study = _study(args)
     _guard(args, study, files=[args.out, args.plotly_js])
-    out = explore(study, _catalog(args), cache_dir=args.cache, task=args.task,
+    out = explore(study, _catalog(args), cache=args.cache, task=args.task,
                   coverage=args.coverage, out=args.out, plotly_js=args.plotly_js)
     print(f"wrote {out}")
     return 0
