@@ -19,18 +19,18 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helpers and the repo's packages
 
-import argparse  # noqa: E402
-import time  # noqa: E402
+import argparse
+import time
 
-from tests.synthetic import synthetic_design_table  # noqa: E402
+from tests.synthetic import synthetic_design_table
 
-from milpdesign.model.catalog import load_catalog  # noqa: E402
-from milpdesign.model.front import fronts_equal  # noqa: E402
-from milpdesign.model.objectives import OBJECTIVES  # noqa: E402
-from milpdesign.model.problem import Constraints, DesignProblem  # noqa: E402
-from milpdesign.solvers.antichain import solve_antichain  # noqa: E402
-from milpdesign.solvers.enumeration import solve_enumerate  # noqa: E402
-from milpdesign.solvers.epsilon_sweep import solve_milp  # noqa: E402
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.front import fronts_equal
+from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.problem import Constraints, DesignProblem
+from milpdesign.solvers.antichain import solve_antichain
+from milpdesign.solvers.enumeration import solve_enumerate
+from milpdesign.solvers.epsilon_sweep import solve_milp
 
 BASE_ROWS = 1026
 

@@ -16,17 +16,18 @@ Run: python benchmarks/bench_evaluator.py
 from __future__ import annotations
 
 import sys
+from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helpers and the repo's packages
 
-import time  # noqa: E402
+import time
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from simulation.evaluator import evaluate, exact_coverage_fraction, exposure_curves, first_visit_times_s  # noqa: E402
-from simulation.model import MapSpec, Trajectory  # noqa: E402
-from tests.fleets import robot  # noqa: E402
+from simulation.evaluator import evaluate, exact_coverage_fraction, exposure_curves, first_visit_times_s
+from simulation.model import MapSpec, Trajectory
+from tests.fleets import robot
 
 WIDTH_M, HEIGHT_M = 400.0, 800.0
 
@@ -100,7 +101,8 @@ def best_of(repeats: int, fn):
 def main() -> None:
     rng = np.random.default_rng(7)
     print(f"{'case':<10} {'robots':>6} {'km':>6} {'samples':>8} {'evaluate s':>10} {'raster s':>9} "
-          f"{'exposure s':>10} {'shapely s':>9} {'shapely/eval':>12} {'raster cov':>10} {'exact cov':>9} {'diff pp':>7}")
+          f"{'exposure s':>10} {'shapely s':>9} {'shapely/eval':>12} {'raster cov':>10} {'exact cov':>9} "
+          f"{'diff pp':>7}")
     for name, case in (("realistic", realistic), ("stress", stress), ("wandering", wandering)):
         robots, trajs, n_targets = case(rng)
         targets = tuple(map(tuple, rng.uniform((0, 0), (WIDTH_M, HEIGHT_M), (n_targets, 2))))
@@ -108,10 +110,10 @@ def main() -> None:
         radii = [r.sensing_radius_m for r in robots]
         path_km = sum(float(np.hypot(np.diff(t.x_m), np.diff(t.y_m)).sum()) for t in trajs) / 1000
         samples = sum(len(t.t_s) for t in trajs)
-        t_eval, ev = best_of(3, lambda: evaluate(world, robots, trajs))
-        t_raster, _ = best_of(3, lambda: first_visit_times_s(world, trajs, radii, 2.0))
-        t_exposure, _ = best_of(3, lambda: exposure_curves(world.targets_xy, robots, trajs, ev.exposure_t_s))
-        t_shapely, exact = best_of(1, lambda: exact_coverage_fraction(world, trajs, radii))
+        t_eval, ev = best_of(3, partial(evaluate, world, robots, trajs))
+        t_raster, _ = best_of(3, partial(first_visit_times_s, world, trajs, radii, 2.0))
+        t_exposure, _ = best_of(3, partial(exposure_curves, world.targets_xy, robots, trajs, ev.exposure_t_s))
+        t_shapely, exact = best_of(1, partial(exact_coverage_fraction, world, trajs, radii))
         print(f"{name:<10} {len(robots):>6} {path_km:>6.1f} {samples:>8} {t_eval:>10.3f} {t_raster:>9.3f} "
               f"{t_exposure:>10.3f} {t_shapely:>9.3f} {t_shapely / t_eval:>12.1f} {ev.final_coverage:>10.4f} "
               f"{exact:>9.4f} {100 * (ev.final_coverage - exact):>7.3f}")

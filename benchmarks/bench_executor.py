@@ -17,11 +17,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from simulation.executor import execute, waypoint_poses  # noqa: E402
-from simulation.optional import require  # noqa: E402
-from simulation.reeds_shepp import sample_chain, shortest_paths  # noqa: E402
-from simulation.speed_profile import interval_times_s, max_speed_sq_profile, speed_limit_sq  # noqa: E402
-from tests.fleets import robot as catalog_robot  # noqa: E402
+import itertools
+
+from simulation.executor import execute, waypoint_poses
+from simulation.optional import require
+from simulation.reeds_shepp import sample_chain, shortest_paths
+from simulation.speed_profile import interval_times_s, max_speed_sq_profile, speed_limit_sq
+from tests.fleets import robot as catalog_robot
 
 CASADI_PREFIX_SAMPLES = 2000
 
@@ -57,7 +59,7 @@ def main() -> None:
     rsplan = require("rsplan", "crosscheck")
     start = time.perf_counter()
     rsplan_length = sum(rsplan.path(tuple(a), tuple(b), robot.r_turn_m, 0.0, 1.0, length_tolerance=0).total_length
-                        for a, b in zip(poses[:-1], poses[1:]))
+                        for a, b in itertools.pairwise(poses))
     t_rsplan = time.perf_counter() - start
     ours_length = float(shortest_paths(poses[:-1], poses[1:], robot.r_turn_m).total_length_m.sum())
     print(f"RS shortest paths ({len(poses) - 1} pairs): ours {t_rs * 1e3:8.2f} ms | rsplan {t_rsplan * 1e3:8.1f} ms"

@@ -18,13 +18,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from simulation.store import ResultStore  # noqa: E402
+from simulation.store import ResultStore
 
-from milpdesign.decisions.heterogeneity import slower_summary, subfleet_ratios  # noqa: E402
-from milpdesign.model.catalog import load_catalog  # noqa: E402
-from milpdesign.model.study import load_study  # noqa: E402
-from milpdesign.tables.design_table import build_design_table  # noqa: E402
-from milpdesign.tables.store_access import with_coverage  # noqa: E402
+from milpdesign.decisions.heterogeneity import slower_summary, subfleet_ratios
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import load_study
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.store_access import with_coverage
 
 
 def main() -> None:

@@ -55,7 +55,8 @@ def main() -> None:
     catalog = load_catalog()
     world = MapSpec("M1", 400.0, 800.0)
     assert abs(free_area_m2(HOLED) - free_area_m2(world)) < 1e-6 * free_area_m2(world)
-    print(f"{'planner':8} {'robots':>6} {'best s':>8} {'waypoints':>9} {'/budget':>8} {'holed s':>8} {'holed/rect':>10}")
+    print(f"{'planner':8} {'robots':>6} {'best s':>8} {'waypoints':>9} {'/budget':>8} {'holed s':>8} "
+          f"{'holed/rect':>10}")
     for name in PLANNER_MODULES:
         plan = get_planner(name)
         for n in (1, 3, 6, 9):
@@ -63,7 +64,8 @@ def main() -> None:
             best, result = best_time_s(plan, fleet, world, args.repeat)
             holed, _ = best_time_s(plan, fleet, HOLED, args.repeat)
             n_wp = sum(len(w) for w in result.waypoints)
-            print(f"{name:8} {n:6d} {best:8.3f} {n_wp:9d} {best / BUDGET_S[name]:8.2f} {holed:8.3f} {holed / best:10.2f}")
+            print(f"{name:8} {n:6d} {best:8.3f} {n_wp:9d} {best / BUDGET_S[name]:8.2f} {holed:8.3f} "
+                  f"{holed / best:10.2f}")
 
 if __name__ == "__main__":
     main()

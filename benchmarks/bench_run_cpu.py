@@ -161,7 +161,8 @@ def main() -> None:
                         best[side][cell] = figures if old is None or figures["total"] < old["total"] else old
     print(f"CPU-s per run, mean of {args.runs} fleets per cell ({args.population} in the cs1 row), "
           f"best of {args.rounds} rounds; ratio = baseline / this")
-    print(f"{'planner':8} {'robots':>6} " + " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES) + f" {'ratio':>6}")
+    stage_heads = " ".join(f"{s + ' base':>14} {s + ' this':>14}" for s in STAGES)
+    print(f"{'planner':8} {'robots':>6} " + stage_heads + f" {'ratio':>6}")
     for planner in PLANNERS:
         for size in sizes + (["harbour"] if args.polygon else []) + (["cs1"] if args.population else []):
             a, b = best["baseline"][(planner, size)], best["this"][(planner, size)]

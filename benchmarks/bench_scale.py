@@ -27,17 +27,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from simulation.run import STAGES  # noqa: E402
-from simulation.store import ResultStore  # noqa: E402
-from simulation.tabulation import tabulate  # noqa: E402
+from simulation.run import STAGES
+from simulation.store import ResultStore
+from simulation.tabulation import tabulate
 
-from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog  # noqa: E402
-from milpdesign.model.front import fronts_equal  # noqa: E402
-from milpdesign.model.problem import DesignProblem  # noqa: E402
-from milpdesign.model.study import load_study  # noqa: E402
-from milpdesign.solvers import solve  # noqa: E402
-from milpdesign.tables.design_table import build_design_table  # noqa: E402
-from milpdesign.tables.study_runs import study_runs  # noqa: E402
+from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.front import fronts_equal
+from milpdesign.model.problem import DesignProblem
+from milpdesign.model.study import load_study
+from milpdesign.solvers import solve
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.study_runs import study_runs
 
 SOLVERS = ("milp", "antichain", "enumerate")
 
@@ -88,7 +88,8 @@ def measure(k: int, catalog, cache: Path) -> dict | None:
     n = len(set(keys))
     return {"k": k, "runs": n, "rows": len(table), "cpu_per_run": cpu_s / n,
             **{f"{st}_per_run": stage_s[st] / n for st in STAGES},
-            "store_kb_per_run": store_bytes(cache) / 1e3 / n_stored, "table_s": table_s, **{f"{s}_s": solve_s[s] for s in SOLVERS},
+            "store_kb_per_run": store_bytes(cache) / 1e3 / n_stored, "table_s": table_s,
+            **{f"{s}_s": solve_s[s] for s in SOLVERS},
             "front": len(fronts["milp"].points), "agree": agree}
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 from pathlib import Path
 
 from simulation import run as run_module
@@ -18,8 +19,7 @@ from simulation.run import simulate
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.tables.study_runs import study_runs
-from milpdesign.tables.study_runs import scenario_spec
+from milpdesign.tables.study_runs import scenario_spec, study_runs
 
 STUDY = Path(__file__).resolve().parents[1] / "data" / "studies" / "cs1-robust.toml"
 
@@ -29,6 +29,12 @@ def cpu_s(fn) -> float:
     fn()
     return time.process_time() - start
 
+
+
+def _unplanned(spec):
+    """A run from scratch: this process's plan memo cleared first."""
+    run_module._plans.clear()
+    return simulate(spec)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,9 +52,9 @@ def main() -> None:
     print(f"{'planner':8s} {'fleet':34s} {'full CPU-s':>10s} {'mission CPU-s':>13s} {'ratio':>6s}")
     for fleet, planner, _, spec in picked:
         mission = scenario_spec(study, spec, 0)
-        full = min(cpu_s(lambda: (run_module._plans.clear(), simulate(spec))) for _ in range(args.repeat))
+        full = min(cpu_s(partial(_unplanned, spec)) for _ in range(args.repeat))
         simulate(spec)  # the plan is now in this process's memo, as when a worker flies the missions
-        flown = min(cpu_s(lambda: simulate(mission)) for _ in range(args.repeat))
+        flown = min(cpu_s(partial(simulate, mission)) for _ in range(args.repeat))
         total_full, total_mission = total_full + full, total_mission + flown
         print(f"{planner:8s} {fleet.label:34s} {full:10.3f} {flown:13.3f} {flown / full:6.2f}")
     print(f"total: full runs {total_full:.2f} CPU-s, missions on the shared plan {total_mission:.2f} CPU-s, "

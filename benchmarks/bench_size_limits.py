@@ -22,11 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from simulation.model import MapSpec  # noqa: E402
-from simulation.run import RunSpec, simulate  # noqa: E402
+from simulation.model import MapSpec
+from simulation.run import RunSpec, simulate
 
-from milpdesign.model.catalog import load_catalog  # noqa: E402
-from milpdesign.model.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, RASTER_BYTES_PER_CELL  # noqa: E402
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, RASTER_BYTES_PER_CELL
 
 M1 = MapSpec("M1", 400.0, 800.0)
 

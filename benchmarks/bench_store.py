@@ -15,17 +15,18 @@ import argparse
 import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore  # noqa: E402
+from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore
 
-from milpdesign.model.catalog import load_catalog  # noqa: E402
-from milpdesign.model.study import load_study  # noqa: E402
-from milpdesign.tables.design_table import build_design_table  # noqa: E402
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import load_study
+from milpdesign.tables.design_table import build_design_table
 
 
 class FullDecode:
@@ -57,8 +58,8 @@ def main() -> None:
         print(f"store {store.path}: {n_runs} runs, {size / 1e6:.1f} MB, {size / max(n_runs, 1) / 1e3:.1f} KB per run")
         print(f"{'task':40s} {'rows':>5s} {'full s':>8s} {'lean s':>8s} {'ratio':>6s}  equal")
         for task in study.tasks:
-            full_s, full = best_of(lambda: build_design_table(study, task, catalog, FullDecode(store)), args.repeat)
-            lean_s, lean = best_of(lambda: build_design_table(study, task, catalog, store), args.repeat)
+            full_s, full = best_of(partial(build_design_table, study, task, catalog, FullDecode(store)), args.repeat)
+            lean_s, lean = best_of(partial(build_design_table, study, task, catalog, store), args.repeat)
             energy = [c for c in lean.columns if c.startswith("energy_wh_")]
             # curves of maps without targets are kept to COVERAGE_ONLY_ENERGY_RTOL (simulation.store)
             coarse = any(not study.maps[r.map].targets_xy for r in task.requirements)

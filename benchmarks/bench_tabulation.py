@@ -26,17 +26,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from simulation.model import MapSpec  # noqa: E402
-from simulation.run import STAGES, RunSpec, simulate  # noqa: E402
-from simulation.store import ResultStore  # noqa: E402
-from simulation.tabulation import tabulate  # noqa: E402
+from simulation.model import MapSpec
+from simulation.run import STAGES, RunSpec, simulate
+from simulation.store import ResultStore
+from simulation.tabulation import tabulate
 
-from milpdesign.model.catalog import load_catalog  # noqa: E402
-from milpdesign.model.study import Requirement, Task, load_study  # noqa: E402
-from milpdesign.tables.design_table import build_design_table  # noqa: E402
-from milpdesign.tables.study_runs import study_runs  # noqa: E402
+from milpdesign.model.catalog import load_catalog
+from milpdesign.model.study import Requirement, Task, load_study
+from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.study_runs import study_runs
 
 BUDGET_CPU_S_PER_RUN = 1.5
 GOAL_CPU_MIN = 30.0
@@ -72,7 +72,8 @@ def run_subset(args) -> None:
         results = store.get_many([s.key for *_, s in runs])
         db_bytes = sum(f.stat().st_size for f in Path(tmp).glob("results.sqlite*"))
 
-        print(f"\n{'planner':7} {'n':>2} {'fleet':44} {'plan s':>7} {'exec s':>7} {'eval s':>7} {'total s':>8} {'CPU s':>6}  status")
+        print(f"\n{'planner':7} {'n':>2} {'fleet':44} {'plan s':>7} {'exec s':>7} {'eval s':>7} {'total s':>8} "
+              f"{'CPU s':>6}  status")
         by_planner = defaultdict(lambda: defaultdict(float))
         by_size = defaultdict(list)
         for fleet, planner, _, spec in runs:
@@ -99,11 +100,13 @@ def run_subset(args) -> None:
 
         cpu_per_run = summary.cpu_s / max(summary.done, 1)
         other_s = summary.run_s - sum(summary.stage_s.values())
-        print(f"other (energy-curve knots, key, setup): {other_s:.1f} s ({100 * other_s / summary.run_s:.0f}% of run time)")
+        print(f"other (energy-curve knots, key, setup): {other_s:.1f} s "
+              f"({100 * other_s / summary.run_s:.0f}% of run time)")
         full_cpu_min = cpu_per_run * len(all_runs) / 60
         print(f"\nextrapolation to Case Study I ({len(all_runs)} runs): {full_cpu_min:.1f} CPU-min "
               f"(goal {GOAL_CPU_MIN:.0f}; baseline budget {BUDGET_CPU_S_PER_RUN} s/run = "
-              f"{BUDGET_CPU_S_PER_RUN * len(all_runs) / 60:.1f} CPU-min; ratio {cpu_per_run / BUDGET_CPU_S_PER_RUN:.2f}), "
+              f"{BUDGET_CPU_S_PER_RUN * len(all_runs) / 60:.1f} CPU-min; "
+              f"ratio {cpu_per_run / BUDGET_CPU_S_PER_RUN:.2f}), "
               f"~{full_cpu_min / 2:.1f} min wall on 2 idle cores")
         print(f"store: {db_bytes / len(runs) / 1024:.0f} KiB per run (a few runs: SQLite's fixed pages weigh in) "
               f"-> at most ~{db_bytes / len(runs) * len(all_runs) / 2**20:.0f} MiB for Case Study I")

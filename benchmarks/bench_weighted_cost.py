@@ -57,7 +57,7 @@ def study_mode(study_path: str, planners: list[str]) -> None:
     print(f"{'planner':8} " + " ".join(f"{name:>16}" for name in worlds) + "  polygon / rectangle")
     for planner in planners:
         means = []
-        for name, world in worlds.items():
+        for _name, world in worlds.items():
             clear_subfleet_plans()
             total = 0.0
             for fleet in fleets:

@@ -44,12 +44,14 @@ def sample_specs(per_study: int, scaled: int, polygon: int, seed: int):
         specs += [runs[i] for i in sorted(rng.choice(len(runs), size=min(per_study, len(runs)), replace=False))]
     base = load_study("cs1")
     constraints = dataclasses.replace(base.constraints, max_per_type={t: 5 for t in PAPER_ROBOT_TYPES}, max_total=15)
-    big = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), catalog) if len(s.robots) >= 10]
+    big = [s for *_, s in study_runs(dataclasses.replace(base, constraints=constraints), catalog)
+           if len(s.robots) >= 10]
     specs += [big[i] for i in sorted(rng.choice(len(big), size=min(scaled, len(big)), replace=False))]
     # The case studies' maps are rectangles: the polygon code paths run on the holed L-shaped map.
     fleets = [s for s in specs if s.planner == "AGD"]
     for i in sorted(rng.choice(len(fleets), size=min(polygon, len(fleets)), replace=False)):
-        specs += [RunSpec.build(HOLED, planner, fleets[i].robots, seed=fleets[i].seed) for planner in ("AGD", "DARP", "MRTA")]
+        specs += [RunSpec.build(HOLED, planner, fleets[i].robots, seed=fleets[i].seed)
+                  for planner in ("AGD", "DARP", "MRTA")]
     return specs
 
 
@@ -70,8 +72,9 @@ def outputs(specs_file: str, n_simulate: int, out_file: str) -> None:
         if k < n_simulate:
             res = simulate(spec)
             ev = res.evaluation
-            record["simulate"] = (res.status, [(r.n_waypoints, r.duration_s, r.energy_t_s, r.energy_wh) for r in res.robots],
-                                  ev.coverage_fractions, ev.coverage_times_s, ev.final_coverage, ev.exposure_t_s, ev.exposure)
+            robots = [(r.n_waypoints, r.duration_s, r.energy_t_s, r.energy_wh) for r in res.robots]
+            record["simulate"] = (res.status, robots, ev.coverage_fractions, ev.coverage_times_s, ev.final_coverage,
+                                  ev.exposure_t_s, ev.exposure)
         out.append(record)
     with open(out_file, "wb") as f:
         pickle.dump(out, f)
@@ -112,7 +115,8 @@ def main() -> None:
                  f"sampled: {', '.join(sorted({s.planner for s in sampled}))}")
     specs = [s for s in sampled if s.planner in planners]
     # Simulate a sample spread over the list: put it first so both children agree on which.
-    pick = set(np.random.default_rng(args.seed + 1).choice(len(specs), size=min(args.simulate, len(specs)), replace=False).tolist())
+    rng = np.random.default_rng(args.seed + 1)
+    pick = set(rng.choice(len(specs), size=min(args.simulate, len(specs)), replace=False).tolist())
     specs = [specs[i] for i in sorted(pick)] + [s for i, s in enumerate(specs) if i not in pick]
     with tempfile.TemporaryDirectory() as tmp:
         specs_file = str(Path(tmp) / "specs.pkl")

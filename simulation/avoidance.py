@@ -181,7 +181,8 @@ def route_waypoints(world: MapSpec, kind: str, start_xy, waypoints: np.ndarray, 
             detour = obstacles.shortest_path(points[k - 1], points[k])
             if detour is None:
                 raise ValueError(f"no path around the areas blocked for {kind} robots from "
-                                 f"({points[k - 1][0]:.1f}, {points[k - 1][1]:.1f}) to ({points[k][0]:.1f}, {points[k][1]:.1f})")
+                                 f"({points[k - 1][0]:.1f}, {points[k - 1][1]:.1f}) to "
+                                 f"({points[k][0]:.1f}, {points[k][1]:.1f})")
             out.extend(detour)
         out.append(points[k])
     return np.array(out)

@@ -74,7 +74,8 @@ class DualAnswer:
         value = f"{self.best.value:.3f}" if self.measure == "coverage" else f"{self.best.value:g}"
         batteries = "; ".join(f"{d.count} x {t} {d.actuation}: {d.battery} {d.capacity_wh:,.1f} Wh"
                               for t, d in p.types.items() if d.count)
-        return (f"# {self.task}: most {self.measure} with " + ", ".join(f"{k} <= {v:g}" for k, v in self.budgets.items())
+        budgets = ", ".join(f"{k} <= {v:g}" for k, v in self.budgets.items())
+        return (f"# {self.task}: most {self.measure} with " + budgets
                 + f" ({self.candidates} designs within the budgets)\n"
                 f"{self.measure}: {value}\nplanner: {p.planner}\nfleet: {p.fleet_label}\nbatteries: {batteries}\n"
                 f"cost_usd: {p.cost_usd:.2f}\nenergy_wh: {p.energy_wh:.2f}\ntime_s: {p.time_s:.1f}")
@@ -185,7 +186,7 @@ def _time_to(result: RunSummary, measure: str, requirement: Requirement, value: 
     ev = result.evaluation
     if measure == "coverage":
         return ev.time_to_coverage_s(value)
-    return ev.time_to_detect_s(int(round(value)), requirement.detect_delta)
+    return ev.time_to_detect_s(round(value), requirement.detect_delta)
 
 
 def load_design_runs(study: Study, catalog: Catalog, store, measure: str, task: Task | None = None,

@@ -47,7 +47,7 @@ def fleet_label_of_row(row, robot_types=None) -> str:
     """'2 aerial_m V1 + 1 ground V2' for a design-table row (types with n = 0 omitted);
     ``robot_types`` default: the row's (every ``n_<type>`` column)."""
     if robot_types is None:
-        robot_types = [c[2:] for c in row.keys() if c.startswith("n_")]
+        robot_types = [c[2:] for c in row if c.startswith("n_")]
     return " + ".join(f"{int(row[f'n_{t}'])} {t} {row[f'actuation_{t}']}" for t in robot_types
                       if int(row[f"n_{t}"]) > 0)
 
@@ -74,10 +74,7 @@ def subfleet_ratios(table: pd.DataFrame, robot_types=None) -> pd.DataFrame:
         for i in np.flatnonzero(sub.any(axis=1)):
             candidates = np.flatnonzero(sub[i])
             k = candidates[np.argmin(times[candidates])]
-            if math.isinf(times[k]):
-                ratio = math.nan
-            else:
-                ratio = times[i] / times[k]
+            ratio = math.nan if math.isinf(times[k]) else times[i] / times[k]
             out.append({"planner": planner, "fleet": labels[i], "time_s": float(times[i]),
                         "subfleet": labels[k], "subfleet_time_s": float(times[k]), "ratio": float(ratio)})
     return pd.DataFrame(out, columns=["planner", "fleet", "time_s", "subfleet", "subfleet_time_s", "ratio"])

@@ -237,7 +237,8 @@ def _check_axes(axes, study: Study, task: Task) -> None:
         if a.name == "coverage" and not has_cov:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no coverage requirement")
         if a.name == "risk" and not study.uncertainty.scenarios:
-            raise InputError("--vary", f"study {study.name} samples no missions: risk needs [uncertainty] scenarios > 0")
+            raise InputError("--vary", f"study {study.name} samples no missions: "
+                             "risk needs [uncertainty] scenarios > 0")
         if a.name in ("targets_required", "delta") and not has_det:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no detection requirement")
         if a.name == "targets_required":
@@ -268,8 +269,8 @@ def phase(study: Study, catalog: Catalog, *, axes, task: Task | None = None, min
     """
     from milpdesign.decisions.robust import task_table
     from milpdesign.solvers.milp_model import DesignMILP
-    from milpdesign.tables.study_runs import study_specs
     from milpdesign.tables.store_access import open_store, simulate_study
+    from milpdesign.tables.study_runs import study_specs
 
     axes = tuple(axes)
     task = task or study.tasks[0]
@@ -409,6 +410,7 @@ def describe(diagram: PhaseDiagram) -> str:
         "",
         f"Computed from {diagram.runs:,} runs, whose simulation took {diagram.runs_cpu_s:,.0f} CPU-s once "
         f"(stored; {diagram.simulated_now:,} simulated by this call); this call: "
-        f"{t.get('simulate', 0):.1f} s simulating or checking the store, {t.get('tables', 0):.1f} s building design tables, "
+        f"{t.get('simulate', 0):.1f} s simulating or checking the store, "
+        f"{t.get('tables', 0):.1f} s building design tables, "
         f"{t.get('queries', 0):.1f} s building MILPs and answering {len(diagram.cells)} queries.",
     ])

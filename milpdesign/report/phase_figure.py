@@ -11,13 +11,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Patch, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Patch, Rectangle
 
-from milpdesign.decisions.phase import INFEASIBLE, PhaseDiagram, budget_text  # noqa: E402
-from milpdesign.model.objectives import UNITS  # noqa: E402
-from milpdesign.report.palette import class_colours  # noqa: E402
+from milpdesign.decisions.phase import INFEASIBLE, PhaseDiagram, budget_text
+from milpdesign.model.objectives import UNITS
+from milpdesign.report.palette import class_colours
 
 _INFEASIBLE_FACE = "#e6e6e6"
 _ANNOTATE_MAX_CELLS = 120

@@ -14,12 +14,12 @@ import pandas as pd
 
 from simulation.planners import COVERAGE_MARGINS
 
+from milpdesign.decisions import analysis as an
 from milpdesign.decisions.indicators import indicator_table
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.front import FrontPoint
 from milpdesign.model.outputs import atomic_folder
 from milpdesign.model.text import csv_safe_frame, md, md_code, slug, unique_slugs
-from milpdesign.decisions import analysis as an
 from milpdesign.report.detection_figure import plot_simulated_detections
 from milpdesign.report.dual_figure import plot_reachable
 from milpdesign.report.examples import PLANNERS_PNG, TRAJECTORY_PNG, plot_example_trajectory, plot_planner_comparison
@@ -275,10 +275,12 @@ def _coverage_stop_sentences(result, extras) -> list[str]:
             above = [(c, q) for c, q in extras.sensitivity.items() if c > stop + 1e-9 and planner in q.rows_by_planner]
             if not any(q.feasible_by_planner[planner] < q.rows_by_planner[planner] for _, q in above):
                 continue  # the stop costs this planner no row: nothing to explain
-            counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of {count(q.rows_by_planner[planner], 'row')}"
+            counts = "; ".join(f"at {c:g}, {q.feasible_by_planner[planner]:,} of "
+                               f"{count(q.rows_by_planner[planner], 'row')}"
                                for c, q in above)
             out.append(f"{planner} runs are planned to stop at {stop:.0%} coverage on map {md(map_name)} (the study's "
-                       f"largest required coverage there plus {COVERAGE_MARGINS[planner]:g}), so at a re-queried threshold above "
+                       f"largest required coverage there plus {COVERAGE_MARGINS[planner]:g}), so at a re-queried "
+                       "threshold above "
                        f"that, {planner}'s rows meet it only where their runs overshot the stop; the other planners "
                        f"plan to cover the whole map. {planner} rows feasible above the stop: {counts}.")
     return out
@@ -301,7 +303,8 @@ def _section_reachable(result, reach, out_dir: Path) -> list[str]:
     lines = ["## Most coverage within a budget", "",
              f"The paper's other query fixes the resources and maximises the functionality: the best coverage of "
              f"{verb(len(reach.maps), 'map', 'maps')} {names(list(reach.maps))} any admissible design reaches "
-             f"within a cost budget and a mission time of {times} (read from the stored coverage curves, batteries sized for the energy used up to then)."]
+             f"within a cost budget and a mission time of {times} (read from the stored coverage curves, batteries "
+             "sized for the energy used up to then)."]
     if parts:
         lines[-1] += (f" On these curves the task's {reach.required:.0%} becomes reachable from {names(parts)}"
                       + ("; " + "; ".join(never) if never else "") + ".")
@@ -500,13 +503,14 @@ def _section_example(result, runs, out_dir: Path) -> list[str]:
     traj_png = plot_example_trajectory(runs.example, runs.plans, out_dir / TRAJECTORY_PNG)
     kinds, target = len(fleet.groups), an.example_coverage_target(study)
     lines = [f"## Planners and executor on map {world.name}", ""]
-    return lines + [
-            f"The example is {fleet.label} with {design.planner}: of the co-design front's designs mixing the "
-            f"most robot types ({kinds}), the one with the fewest robots.", "",
-            _figure_block([
-                (plan_png.name, f"Waypoints of every planner for {fleet.label} on the map (regions shaded per robot"
-                                + ("" if world.is_rectangle else "; holes grey, no-go zones hatched, depots as stars")
-                                + ("; axes in longitude/latitude" if world.origin is not None else "") + ")."),
-                (traj_png.name, f"The {design.planner} plan executed: Reeds-Shepp paths with a time-optimal speed "
-                                "profile, coloured by speed, and the fleet's coverage over time"
-                                + (f" (dashed: the task's {target:.0%} threshold)." if target is not None else "."))])]
+    return [
+        *lines,
+        f"The example is {fleet.label} with {design.planner}: of the co-design front's designs mixing the "
+        f"most robot types ({kinds}), the one with the fewest robots.", "",
+        _figure_block([
+            (plan_png.name, f"Waypoints of every planner for {fleet.label} on the map (regions shaded per robot"
+                            + ("" if world.is_rectangle else "; holes grey, no-go zones hatched, depots as stars")
+                            + ("; axes in longitude/latitude" if world.origin is not None else "") + ")."),
+            (traj_png.name, f"The {design.planner} plan executed: Reeds-Shepp paths with a time-optimal speed "
+                            "profile, coloured by speed, and the fleet's coverage over time"
+                            + (f" (dashed: the task's {target:.0%} threshold)." if target is not None else "."))])]

@@ -136,7 +136,7 @@ class _Sweep:
             return found
         scale = np.median(self.milp.values[self.region][:, self.columns], axis=0)
         scale = np.where(scale > 0, scale, 1.0)
-        for w in [np.ones(len(self.columns))] + list(1.0 + np.eye(len(self.columns))):
+        for w in [np.ones(len(self.columns)), *list(1.0 + np.eye(len(self.columns)))]:
             # Over the region only: its minimum is still nondominated (a design dominating it would
             # be in the region or weakly dominated by a found point, which then dominates it).
             self.counts["seed_queries"] += 1
@@ -351,7 +351,8 @@ def solve_structured(problem: DesignProblem, objectives=OBJECTIVES, solver: str 
     keep = nondominated_mask(np.array([sweep.exact(r) for r in rows]))
     points = [row_point(problem, r) for r, k in zip(rows, keep) if k]
     model = sweep.model
-    stats = {"model": "structured (Pyomo)", "pyomo_solver": solver, "pyomo_solves": model.n_solves, "branch_and_bound": model.n_branch_and_bound,
+    stats = {"model": "structured (Pyomo)", "pyomo_solver": solver, "pyomo_solves": model.n_solves,
+             "branch_and_bound": model.n_branch_and_bound,
              "front_size": len(points), "rows": len(problem.table), "model_rows": len(model.rows),
              "dominated_dropped": int((~keep).sum()), **sweep.counts, "build_time_s": model.build_time_s,
              "solve_time_s": model.solve_time_s, "wall_time_s": time.perf_counter() - tick}

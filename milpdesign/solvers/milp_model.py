@@ -245,7 +245,7 @@ class DesignMILP:
         Budgets and fleet limits of the problem always apply. Among designs with equal
         objectives the answer is whichever HiGHS returns (solve_milp applies the row tie rule).
         """
-        check_objective_names([objective] + list(bounds or {}))
+        check_objective_names([objective, *list(bounds or {})])
         bounds = {j: float(b) for j, b in (bounds or {}).items()}
         fix = dict(fix or {})
         excluded = self._incompatible(fix)

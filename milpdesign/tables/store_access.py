@@ -90,7 +90,8 @@ def with_coverage(task: Task, coverage: float | None) -> Task:
     return replace(task, name=f"{task.name} -> coverage {coverage:g}", requirements=reqs)
 
 
-def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None) -> dict[str, pd.DataFrame]:
+def study_tables(study: Study, catalog: Catalog, *, cache_dir=None, task=None, coverage=None
+                 ) -> dict[str, pd.DataFrame]:
     """Design table per task, read from the store (no simulation)."""
     runs = StudyRuns.build(study, catalog)
     with open_store(cache_dir) as store:

@@ -8,4 +8,4 @@ codesign (the fleet co-design graph and solve_antichain).
 """
 from milpdesign.solvers.antichain.codesign import BatteryDP, build_graph, solve_antichain
 
-__all__ = ["solve_antichain", "build_graph", "BatteryDP"]
+__all__ = ["BatteryDP", "build_graph", "solve_antichain"]

@@ -50,7 +50,7 @@ def pareto_min_indices(values) -> list[int]:
     if k == 0:
         return [0]
     # Lexicographic order with the row index as the last key: duplicates keep input order.
-    order = np.lexsort((np.arange(n),) + tuple(values[:, j] for j in range(k - 1, -1, -1)))
+    order = np.lexsort((np.arange(n), *tuple(values[:, j] for j in range(k - 1, -1, -1))))
     if k == 1:
         kept = [int(order[0])]
     elif k == 2:

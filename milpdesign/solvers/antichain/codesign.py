@@ -256,8 +256,8 @@ def solve_antichain(problem: DesignProblem, objectives=OBJECTIVES) -> Front:
     Each point's design (planner, per type count, actuation, battery, capacity = the row's
     energy_wh_t) is re-evaluated with front.evaluate_design; a mismatch with the DP's resources
     beyond 1e-9 relative raises RuntimeError. An empty antichain (no design) raises
-    errors.NoDesignError with problem.explain_infeasibility's reason, as the other solvers do. stats: widths of the intermediate antichains
-    (``width_*``), Kleene iterations, wall times.
+    errors.NoDesignError with problem.explain_infeasibility's reason, as the other solvers do.
+    stats: widths of the intermediate antichains (``width_*``), Kleene iterations, wall times.
 
     Example::
 

@@ -204,8 +204,8 @@ class Parallel(DP):
     def _combine(self, chains, poset):
         points, impls = [()], [()]
         for chain in chains:
-            points = [p + (q,) for p in points for q in chain.points]
-            impls = [i + (j,) for i in impls for j in chain.impls]
+            points = [(*p, q) for p in points for q in chain.points]
+            impls = [(*i, j) for i in impls for j in chain.impls]
         return Antichain(poset, tuple(points), tuple(impls))
 
     def h(self, f, stats=None):
