@@ -19,12 +19,14 @@ from milpdesign.model.front import TypeDesign, evaluate_design, fronts_equal
 from milpdesign.model.objectives import nondominated_mask
 from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.model.resources import MASS_TOLERANCE, battery_mass_budget_kg
-from milpdesign.model.side_constraints import SideConstraints, side_constraints_from
+from milpdesign.model.side_constraints import SideConstraints, least_cost_batteries, row_robots, side_constraints_from
 from milpdesign.model.study import load_study
 from milpdesign.solvers import cross_check_solver, solve
 from milpdesign.solvers.epsilon_sweep import solve_structured
 from milpdesign.solvers.milp_model import DesignMILP
+from milpdesign.solvers import row_design
 from milpdesign.solvers.pyomo_model import write_model
+from milpdesign.solvers.row_design import least_cost_usd, row_objectives
 
 CATALOG = load_catalog()
 LITHIUM_100 = {"LiPo": 100, "LCO": 100, "LMO": 100, "LFP": 100}
@@ -244,6 +246,38 @@ def test_under_coupled_constraints_the_front_is_the_brute_force_front(which, dat
     assert np.array_equal(structured.values(), reference)
     assert fronts_equal(solve(p, "milp"), structured, rel_tol=0.0) == []  # the sweep's default path
     assert fronts_equal(solve(p, "enumerate"), structured, rel_tol=0.0) == []
+
+
+def _least_cost_by_brute_force(p: DesignProblem, rows) -> np.ndarray:
+    records = p.table.to_dict("records")
+    best = [least_cost_batteries(p.catalog, p.constraints.side, row_robots(records[r], p.robot_types)) for r in rows]
+    return np.array([np.nan if b is None else b.cost_usd for b in best])
+
+
+@pytest.mark.parametrize("which", list(COUPLED_SIDES))
+@settings(max_examples=8, deadline=None)
+@given(data=st.data())
+def test_vectorised_row_prices_are_the_brute_force_bit_for_bit(which, data):
+    """row_design.least_cost_usd (every (row, technology) at once) against least_cost_batteries
+    (one row, one assignment at a time) on drawn catalogs: the same cost in every bit, NaN exactly
+    where no assignment fits."""
+    p = data.draw(small_instances(which))
+    rows = np.flatnonzero(row_objectives(p).designed)
+    assert np.array_equal(least_cost_usd(p, rows), _least_cost_by_brute_force(p, rows), equal_nan=True)
+
+
+@pytest.mark.parametrize("side", [SideConstraints(same_battery_technology=True), SideConstraints(max_fleet_mass_kg=20.0),
+                                  SideConstraints(same_battery_technology=True, max_battery_wh=LITHIUM_100,
+                                                  max_fleet_mass_kg=40.0)], ids=lambda s: "+".join(s.names()))
+def test_vectorised_row_prices_on_the_bundled_catalog(side, monkeypatch):
+    p = problem(side, table(2, ties=True))
+    rows = np.flatnonzero(row_objectives(p).designed)
+    reference = _least_cost_by_brute_force(p, rows)
+    assert np.array_equal(least_cost_usd(p, rows), reference, equal_nan=True)
+    monkeypatch.setattr(row_design, "ASSIGNMENTS_PER_CHUNK", 1)  # one row per chunk: the same prices
+    assert np.array_equal(least_cost_usd(p, rows), reference, equal_nan=True)
+    if side.max_fleet_mass_kg == 20.0:
+        assert np.isnan(reference).any() and not np.isnan(reference).all()
 
 
 def test_a_binding_coupled_constraint_changes_the_front():

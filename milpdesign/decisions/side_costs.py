@@ -5,17 +5,30 @@ again under four kinds of constraint sets: none (the unconstrained front), each 
 and all together (the study's front). Each is summarised by the designs a reader picks (the knee
 of time against cost, and the fastest design) and what they cost in USD and seconds against the
 unconstrained front. Values only: report.side_constraints_section formats them.
+
+Which solver (``SOLVERS``): a set without a coupled constraint by the study's solver, the row model
+("milp"); a coupled constraint alone by the enumeration ("enumerate": each row priced by its
+least-cost battery assignment, row_design.exact_row_objectives, then the nondominated filter),
+which is exact for any constraint set and gives the same front design by design as the structured
+model (solvers.pyomo_model; tests/test_side_costs.py checks both on cs1-logistics-like tables);
+all of them together by "milp", which is the study's own front, solved once for the report. With
+a results-store folder every front is remembered like the study's (decisions.solve_memo.solve:
+``solved.json``, keyed by the problem's digest, the solver and the solver code), so a warm run
+re-solves none of them and "all" is the study front's entry.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import pandas as pd
 
+from milpdesign.decisions import solve_memo
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import NoDesignError
 from milpdesign.model.front import Front, FrontPoint
+from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.model.side_constraints import SideConstraints
 from milpdesign.solvers import solve
@@ -30,7 +43,7 @@ class ConstrainedFront:
     front: Front | None
     reason: str  # why no design exists ("" when the front has points)
     solve_s: float
-    model: str  # "row model" or "structured model": which path solved it
+    model: str  # which path solved it: "row model", "enumeration" or "structured model"
 
     @property
     def knee(self) -> FrontPoint | None:
@@ -50,25 +63,34 @@ class SideCosts:
     together: ConstrainedFront
 
 
-def _solve(label: str, table: pd.DataFrame, catalog: Catalog, constraints: Constraints,
-           side: SideConstraints) -> ConstrainedFront:
+# constraint set -> (solver, the path's name in the report)
+SOLVERS = {"uncoupled": ("milp", "row model"), "coupled alone": ("enumerate", "enumeration"),
+           "all coupled": ("milp", "structured model")}
+
+
+def _solve(label: str, table: pd.DataFrame, catalog: Catalog, constraints: Constraints, side: SideConstraints,
+           folder: Path | None) -> ConstrainedFront:
     problem = DesignProblem(table, catalog, replace(constraints, side=side))
+    kind = "uncoupled" if not side.coupled else "all coupled" if label == "all" else "coupled alone"
+    solver, model = SOLVERS[kind]
     tick = time.perf_counter()
-    model = "structured model" if side.coupled else "row model"
     try:
-        front = solve(problem, "milp")
-        return ConstrainedFront(label, side, front, "", time.perf_counter() - tick, model)
+        if folder is None:
+            front = solve(problem, solver)
+            return ConstrainedFront(label, side, front, "", time.perf_counter() - tick, model)
+        front, solve_s = solve_memo.solve(folder, problem, solver, OBJECTIVES)
+        return ConstrainedFront(label, side, front, "", solve_s, model)
     except NoDesignError as exc:
         return ConstrainedFront(label, side, None, str(exc), time.perf_counter() - tick, model)
 
 
-def side_costs(table: pd.DataFrame, catalog: Catalog, constraints: Constraints) -> SideCosts:
-    """The fronts of SideCosts on one design table (the study's first task) under ``constraints``."""
+def side_costs(table: pd.DataFrame, catalog: Catalog, constraints: Constraints,
+               folder: Path | None = None) -> SideCosts:
+    """The fronts of SideCosts on one design table (the study's first task) under ``constraints``;
+    remembered in the results-store folder ``folder`` (decisions.solve_memo) when given. A
+    remembered front's solve_s is the seconds its solve took."""
     side = constraints.side
     lines = dict(zip(side.names(), side.describe()))
-    alone = tuple(_solve(lines[name], table, catalog, constraints, side.only(name)) for name in side.names())
-    return SideCosts(_solve("none", table, catalog, constraints, SideConstraints()), alone,
-                     _solve("all", table, catalog, constraints, side))
-
-
-
+    alone = tuple(_solve(lines[name], table, catalog, constraints, side.only(name), folder) for name in side.names())
+    return SideCosts(_solve("none", table, catalog, constraints, SideConstraints(), folder), alone,
+                     _solve("all", table, catalog, constraints, side, folder))

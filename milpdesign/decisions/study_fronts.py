@@ -185,7 +185,8 @@ def solve_fronts(study: Study, catalog: Catalog, *, cache_dir=None, simulation: 
     if study.constraints.side:
         from milpdesign.decisions.side_costs import side_costs
 
-        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints)
+        result.side_costs = side_costs(result.tables[first.name], catalog, study.constraints,
+                                       folder=cache_path(cache_dir))
     result.population = {"runs": len(specs), "cpu_s": cpu_s, "wall_s": simulation.wall_s,
                          "simulated_now": simulation.done, "failed": simulation.failed}
     return result

@@ -10,9 +10,11 @@ points the solvers return); ``candidate_mask`` says which rows are designs the p
 Side constraints (model.side_constraints): the per-battery limits are folded in (a technology
 counts only where its battery of C = E meets them); the count limits are row filters
 (problem.limit_exclusions). The coupled ones (one technology, fleet mass) have no per-type closed
-form: row_point then takes the least-cost assignment by enumeration (least_cost_batteries), and
-row_objectives' cost is only a lower bound (the structured model, solvers.pyomo_model, is the
-exact path; solvers.epsilon_sweep chooses it).
+form: row_point then takes the least-cost assignment by enumeration (least_cost_batteries),
+row_objectives' cost is only a lower bound, and ``exact_row_objectives`` prices every row
+exactly (``least_cost_usd``: every (row, technology per type) at once, bit for bit
+least_cost_batteries' cost), which makes the enumeration exact under them. The structured model
+(solvers.pyomo_model) states the same problem as a MILP; solvers.epsilon_sweep sweeps it.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from milpdesign.model.front import FrontPoint, TypeDesign, evaluate_design
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES
 from milpdesign.model.problem import DesignProblem, limit_exclusions
 from milpdesign.model.resources import MASS_TOLERANCE, InfeasibleRobot, battery_mass_budget_kg, design_robot
-from milpdesign.model.side_constraints import least_cost_batteries, row_robots
+from milpdesign.model.side_constraints import FLEET_MASS_TOLERANCE, least_cost_batteries, row_robots
 
 
 def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None = None) -> FrontPoint:
@@ -52,15 +54,6 @@ def row_point(problem: DesignProblem, row: int, batteries: dict[str, str] | None
         robot = design_robot(problem.catalog, t, variant, energy_wh, battery=(batteries or {}).get(t), side=side)
         types[t] = TypeDesign(n, variant, robot.battery, energy_wh)
     return evaluate_design(problem.catalog, str(record["planner"]), types, float(record["time_s"]))
-
-
-def within_budgets(point: FrontPoint, constraints) -> bool:
-    """The optional budgets of ``constraints`` (inclusive) hold for ``point``."""
-    for objective, name in BUDGETS.items():
-        budget = getattr(constraints, name)
-        if budget is not None and getattr(point, objective) > budget:
-            return False
-    return True
 
 
 @dataclass(frozen=True)
@@ -163,22 +156,77 @@ def candidate_mask(problem: DesignProblem, rows: RowObjectives) -> np.ndarray:
 
 
 def exact_row_objectives(problem: DesignProblem) -> RowObjectives:
-    """row_objectives made exact under coupled side constraints: every designed row re-priced by
-    enumerating its battery assignments (least_cost_batteries, B^K per row for K present types),
-    rows no assignment fits marked undesigned. Without coupled constraints: row_objectives itself."""
+    """row_objectives made exact under coupled side constraints: every designed, admissible row
+    re-priced by its least-cost battery assignment (least_cost_usd), rows no assignment fits
+    marked undesigned. Without coupled constraints: row_objectives itself."""
     rows = row_objectives(problem)
     side = problem.constraints.side
     if not side.coupled:
         return rows
-    designed, cost = rows.designed.copy(), rows.values["cost_usd"].copy()
-    records = problem.table.to_dict("records")
-    for r in np.flatnonzero(designed & candidate_mask(problem, rows)):
-        best = least_cost_batteries(problem.catalog, side, row_robots(records[r], problem.robot_types))
-        if best is None:
-            designed[r], cost[r] = False, np.nan
-        else:
-            cost[r] = best.cost_usd
-    designed &= candidate_mask(problem, rows)
+    admitted = rows.designed & candidate_mask(problem, rows)
+    cost = np.full(len(problem.table), np.nan)
+    cost[admitted] = least_cost_usd(problem, np.flatnonzero(admitted))
+    designed = admitted & ~np.isnan(cost)
     nan = np.where(designed, 0.0, np.nan)
     return RowObjectives(designed, {"cost_usd": cost + nan, "energy_wh": rows.values["energy_wh"] + nan,
                                     "time_s": rows.values["time_s"] + nan})
+
+
+# Rows priced at once by least_cost_usd: bounds its arrays to about this many assignments.
+ASSIGNMENTS_PER_CHUNK = 1 << 20
+
+
+def least_cost_usd(problem: DesignProblem, rows: np.ndarray) -> np.ndarray:
+    """side_constraints.least_cost_batteries(...).cost_usd of each design-table row position in
+    ``rows`` (feasible rows), NaN where no assignment fits; bit for bit the same value.
+
+    Vectorised over (row, technology per type): a unit cost, unit mass and fit per (row, type,
+    technology), summed in least_cost_batteries' order (types in order, n * unit, an absent type
+    adding 0.0, which changes no bit); under same_battery_technology the B assignments of one
+    technology, otherwise all B^T (absent types take any technology at no cost). The least cost
+    among the assignments within the fleet mass limit does not depend on least_cost_batteries'
+    tie rule (mass, then catalog order), which only picks among equal costs.
+    O(len(rows) * B^T) numpy work (B under same_battery_technology), in chunks of rows.
+    """
+    table, catalog, side = problem.table, problem.catalog, problem.constraints.side
+    types, batteries = problem.robot_types, catalog.batteries
+    n_b, n_t = len(batteries), len(problem.robot_types)
+    units = []  # per type: count [R], unit cost [R, B], unit mass [R, B], fits [R, B]
+    for t in types:
+        n = np.asarray(table[f"n_{t}"], dtype=float)[rows]
+        e = np.asarray(table[f"energy_wh_{t}"], dtype=float)[rows]
+        variants = table[f"actuation_{t}"].astype(str).to_numpy()[rows]
+        cost, mass = np.zeros((len(rows), n_b)), np.zeros((len(rows), n_b))
+        fits = np.ones((len(rows), n_b), dtype=bool)
+        for v in catalog.variants(t):
+            at = (n > 0) & (variants == v)
+            if not at.any():
+                continue
+            a, s = catalog.actuation_module(t, v), catalog.sensing_module(t)
+            limit_kg = battery_mass_budget_kg(catalog, t, v) + MASS_TOLERANCE * a.m_max_kg
+            for k, b in enumerate(batteries):
+                ev = e[at]
+                cost[at, k] = (a.cost_usd + s.cost_usd) + ev / b.alpha_wh_per_usd
+                mass[at, k] = a.mass_kg + s.mass_kg + ev / b.rho_wh_per_kg
+                fits[at, k] = (ev / b.rho_wh_per_kg <= limit_kg) & side.battery_allows(b, ev)
+        units.append((n, cost, mass, fits))
+    mass_limit = np.inf if side.max_fleet_mass_kg is None else side.max_fleet_mass_kg * (1 + FLEET_MASS_TOLERANCE)
+    out = np.full(len(rows), np.nan)
+    assignments = n_b if side.same_battery_technology else n_b ** n_t
+    step = max(1, ASSIGNMENTS_PER_CHUNK // assignments)
+    for lo in range(0, len(rows), step):
+        chunk = slice(lo, min(lo + step, len(rows)))
+        cost = mass = 0.0
+        ok = True
+        for k, (n, unit_cost, unit_mass, fits) in enumerate(units):
+            shape = (-1, n_b) if side.same_battery_technology else (-1,) + tuple(
+                n_b if i == k else 1 for i in range(n_t))
+            present = (n[chunk] > 0)[:, None]
+            count = n[chunk][:, None]
+            cost = cost + np.where(present, count * unit_cost[chunk], 0.0).reshape(shape)
+            mass = mass + np.where(present, count * unit_mass[chunk], 0.0).reshape(shape)
+            ok = ok & (fits[chunk] | ~present).reshape(shape)
+        ok = (ok & (mass <= mass_limit)).reshape(chunk.stop - lo, -1)
+        least = np.where(ok, cost.reshape(chunk.stop - lo, -1), np.inf).min(axis=1)
+        out[chunk] = np.where(ok.any(axis=1), least, np.nan)
+    return out
