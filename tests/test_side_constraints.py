@@ -357,7 +357,7 @@ def test_the_logistics_report_section_on_a_reduced_copy(tmp_path):
     t = table(4, max_per_type=1)
     costs = side_costs(t, CATALOG, Constraints(side=replace(side, max_fleet_mass_kg=20.0)))
     together = costs.together
-    assert together.model == "structured model"
+    assert together.model == "enumeration"
     assert np.array_equal(together.front.values(), brute_force_front(DesignProblem(t, CATALOG, Constraints(
         side=replace(side, max_fleet_mass_kg=20.0)))))
     assert fronts_equal(together.front, costs.unconstrained.front) != []

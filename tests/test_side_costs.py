@@ -39,7 +39,7 @@ def test_every_side_cost_front_is_the_structured_models(seed, mass_kg):
     table, constraints = logistics(seed, mass_kg)
     costs = side_costs(table, CATALOG, constraints)
     assert [c.model for c in (costs.unconstrained, *costs.alone, costs.together)] == [
-        "row model", "enumeration", "row model", "enumeration", "structured model"]
+        "row model", "enumeration", "row model", "enumeration", "enumeration"]
     for c in (costs.unconstrained, *costs.alone, costs.together):
         problem = DesignProblem(table, CATALOG, replace(constraints, side=c.side))
         assert fronts_equal(c.front, solve_structured(problem, presolve=False), rel_tol=0.0) == [], c.label
@@ -75,15 +75,15 @@ def test_the_coupled_fleet_mass_makes_a_more_expensive_battery_optimal():
     assert changed
 
 
-def test_side_cost_fronts_are_remembered_and_all_is_the_study_front(tmp_path, monkeypatch):
+def test_side_cost_fronts_are_remembered(tmp_path, monkeypatch):
     table, constraints = logistics(4, 20.0)
-    study_front, study_s = solve_memo.solve(tmp_path, DesignProblem(table, CATALOG, constraints), "milp", OBJECTIVES)
+    study_front, _ = solve_memo.solve(tmp_path, DesignProblem(table, CATALOG, constraints), "milp", OBJECTIVES)
     solved = []
     real = milpdesign.solvers.solve
     monkeypatch.setattr(milpdesign.solvers, "solve", lambda p, s, o=OBJECTIVES: solved.append(s) or real(p, s, o))
     first = side_costs(table, CATALOG, constraints, folder=tmp_path)
-    assert sorted(solved) == ["enumerate", "enumerate", "milp", "milp"]  # each alone and none; not "all"
-    assert fronts_equal(first.together.front, study_front, rel_tol=0.0) == [] and first.together.solve_s == study_s
+    assert sorted(solved) == ["enumerate", "enumerate", "enumerate", "milp", "milp"]
+    assert fronts_equal(first.together.front, study_front, rel_tol=0.0) == []  # the study's front (structured)
 
     def refuse(*_):
         raise AssertionError("a remembered side cost was solved again")

@@ -6,15 +6,14 @@ and all together (the study's front). Each is summarised by the designs a reader
 of time against cost, and the fastest design) and what they cost in USD and seconds against the
 unconstrained front. Values only: report.side_constraints_section formats them.
 
-Which solver (``SOLVERS``): a set without a coupled constraint by the study's solver, the row model
-("milp"); a coupled constraint alone by the enumeration ("enumerate": each row priced by its
-least-cost battery assignment, row_design.exact_row_objectives, then the nondominated filter),
-which is exact for any constraint set and gives the same front design by design as the structured
-model (solvers.pyomo_model; tests/test_side_costs.py checks both on cs1-logistics-like tables);
-all of them together by "milp", which is the study's own front, solved once for the report. With
-a results-store folder every front is remembered like the study's (decisions.solve_memo.solve:
-``solved.json``, keyed by the problem's digest, the solver and the solver code), so a warm run
-re-solves none of them and "all" is the study front's entry.
+Which solver (``SOLVERS``): a set without a coupled constraint by the row model ("milp", as the
+study's front); a set with one by the enumeration ("enumerate": each row priced by its least-cost
+battery assignment, row_design.exact_row_objectives, then the nondominated filter), which is exact
+for any constraint set, and gives the same front design by design as the structured model
+(solvers.pyomo_model, which solves the study's own front; tests/test_side_costs.py checks the two
+on cs1-logistics-like tables). With a results-store folder every front is remembered like the
+study's (decisions.solve_memo.solve: ``solved.json``, keyed by the problem's digest, the solver
+and the solver code), so a warm run solves none of them again.
 """
 from __future__ import annotations
 
@@ -43,7 +42,7 @@ class ConstrainedFront:
     front: Front | None
     reason: str  # why no design exists ("" when the front has points)
     solve_s: float
-    model: str  # which path solved it: "row model", "enumeration" or "structured model"
+    model: str  # which path solved it: "row model" or "enumeration" (SOLVERS)
 
     @property
     def knee(self) -> FrontPoint | None:
@@ -63,16 +62,14 @@ class SideCosts:
     together: ConstrainedFront
 
 
-# constraint set -> (solver, the path's name in the report)
-SOLVERS = {"uncoupled": ("milp", "row model"), "coupled alone": ("enumerate", "enumeration"),
-           "all coupled": ("milp", "structured model")}
+# whether a constraint set has a coupled constraint -> (solver, the path's name in the report)
+SOLVERS = {False: ("milp", "row model"), True: ("enumerate", "enumeration")}
 
 
 def _solve(label: str, table: pd.DataFrame, catalog: Catalog, constraints: Constraints, side: SideConstraints,
            folder: Path | None) -> ConstrainedFront:
     problem = DesignProblem(table, catalog, replace(constraints, side=side))
-    kind = "uncoupled" if not side.coupled else "all coupled" if label == "all" else "coupled alone"
-    solver, model = SOLVERS[kind]
+    solver, model = SOLVERS[bool(side.coupled)]
     tick = time.perf_counter()
     try:
         if folder is None:
