@@ -31,9 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 STUDY = "cs1-logistics"
 
 
-def cpu_s(fn):
+def cpu_s(fn, *args):
     tick = time.process_time()
-    out = fn()
+    out = fn(*args)
     return out, time.process_time() - tick
 
 
@@ -48,7 +48,7 @@ def per_row_prices(problem, rows: np.ndarray) -> np.ndarray:
 
 
 def cold_fronts(cache) -> None:
-    import milpdesign as md
+    from milpdesign.api import load_catalog, load_study, tables
     from milpdesign.decisions.side_costs import SOLVERS
     from milpdesign.model.front import fronts_equal
     from milpdesign.model.problem import DesignProblem
@@ -56,8 +56,8 @@ def cold_fronts(cache) -> None:
     from milpdesign.solvers import row_design, solve
     from milpdesign.solvers.epsilon_sweep import solve_structured
 
-    study, catalog = md.load_study(STUDY), md.load_catalog()
-    table = next(iter(md.tables(study, catalog, cache=cache).values()))
+    study, catalog = load_study(STUDY), load_catalog()
+    table = next(iter(tables(study, catalog, cache=cache).values()))
     import pyomo.environ  # noqa: F401  (the import is not the model's cost)
 
     side = study.constraints.side
@@ -71,14 +71,14 @@ def cold_fronts(cache) -> None:
     for label, s in sets:
         problem = DesignProblem(table, catalog, replace(study.constraints, side=s))
         solver = SOLVERS[bool(s.coupled)][0]
-        fast, fast_s = cpu_s(lambda: solve(problem, solver))
+        fast, fast_s = cpu_s(solve, problem, solver)
         vectorised = row_design.least_cost_usd
         row_design.least_cost_usd = per_row_prices
         try:
-            brute, brute_s = cpu_s(lambda: solve(problem, "enumerate"))
+            brute, brute_s = cpu_s(solve, problem, "enumerate")
         finally:
             row_design.least_cost_usd = vectorised
-        structured, structured_s = cpu_s(lambda: solve_structured(problem))
+        structured, structured_s = cpu_s(solve_structured, problem)
         same = not fronts_equal(fast, brute, rel_tol=0.0) and not fronts_equal(fast, structured, rel_tol=0.0)
         totals += (fast_s, brute_s, structured_s)
         print(f"| {label} | {solver} | {fast_s:.3f} | {brute_s:.3f} | {structured_s:.2f} | "

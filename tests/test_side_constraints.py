@@ -21,10 +21,9 @@ from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.model.resources import MASS_TOLERANCE, battery_mass_budget_kg
 from milpdesign.model.side_constraints import SideConstraints, least_cost_batteries, row_robots, side_constraints_from
 from milpdesign.model.study import load_study
-from milpdesign.solvers import cross_check_solver, solve
+from milpdesign.solvers import cross_check_solver, row_design, solve
 from milpdesign.solvers.epsilon_sweep import solve_structured
 from milpdesign.solvers.milp_model import DesignMILP
-from milpdesign.solvers import row_design
 from milpdesign.solvers.pyomo_model import write_model
 from milpdesign.solvers.row_design import least_cost_usd, row_objectives
 
