@@ -235,7 +235,7 @@ def report_extras(result: StudyResult, runs: StudyRuns, store: ResultStore, simu
     if study.constraints.side:
         from milpdesign.decisions.side_costs import side_costs
 
-        costs = side_costs(result.tables[first.name], catalog, study.constraints)
+        costs = side_costs(result.tables[first.name], catalog, study.constraints, folder=store.path.parent)
     population = Population(len(specs), cpu_s, simulation.wall_s, simulation.done, simulation.failed)
     return ReportExtras(population, sensitivity, stops, reachable,
                         heterogeneity_comparison(study, catalog, result.tables[first.name]), robust, costs)
