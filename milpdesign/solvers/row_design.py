@@ -220,7 +220,7 @@ def least_cost_usd(problem: DesignProblem, rows: np.ndarray) -> np.ndarray:
         cost = mass = 0.0
         ok = True
         for k, (n, unit_cost, unit_mass, fits) in enumerate(units):
-            shape = (-1, n_b) if side.same_battery_technology else (-1, *tuple(n_b if i == k else 1 for i in range(n_t)))
+            shape = (-1, n_b) if side.same_battery_technology else (-1, *(n_b if i == k else 1 for i in range(n_t)))
             present = (n[chunk] > 0)[:, None]
             count = n[chunk][:, None]
             cost = cost + np.where(present, count * unit_cost[chunk], 0.0).reshape(shape)
