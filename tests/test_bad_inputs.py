@@ -384,7 +384,7 @@ CLI_CASES = [
     (lambda d: ["solve", "cs1", "--objectives", "cost_usd"], ["argument --objectives"]),
     (lambda d: ["solve", "cs1", "--solver", "gurobi"], ["argument --solver", "expected milp, pyomo, pyomo:<solver>"]),
     (lambda d: ["simulate"], ["study"]),
-    (lambda d: ["simulate", "cs9"], ["cs9.toml", "study file not found"]),
+    (lambda d: ["simulate", "cs9"], ["error: cs9: study file not found"]),
     (lambda d: ["robot", "ground", "V9", "--energy-wh", "5"], ["no actuation module ground V9"]),
 ]
 

@@ -7,6 +7,7 @@ package; then the repository's ``data/`` folder is used directly.
 """
 from __future__ import annotations
 
+import difflib
 from importlib.resources import files
 from pathlib import Path
 
@@ -24,3 +25,18 @@ def data_dir() -> Path:
 
 CATALOG_DIR = data_dir() / "catalogs"
 STUDY_DIR = data_dir() / "studies"
+
+
+def study_names() -> list[str]:
+    """The bundled studies' names (``cs1``, ``quick``, ...), sorted."""
+    return sorted(p.stem for p in STUDY_DIR.glob("*.toml"))
+
+
+def study_not_found(name: str) -> str:
+    """Why ``name`` opens no study: not found, then, for a name without a folder, the bundled names
+    most like it (difflib's ratio >= 0.6 ignoring case, at most three, best first), then every one."""
+    names, stem = study_names(), Path(name).stem.lower()
+    close = sorted(difflib.get_close_matches(stem, names, n=3) if Path(name).name == name else [],
+                   key=lambda n: (-difflib.SequenceMatcher(None, stem, n).ratio(), n))
+    guess = f"; did you mean {' or '.join(close)}?" if close else ""
+    return f"study file not found{guess} (give a path or one of: {', '.join(names)})"

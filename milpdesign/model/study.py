@@ -81,7 +81,7 @@ from simulation.planners import PLANNER_MODULES
 from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.budget import check_geometry_budget
-from milpdesign.model.bundled import STUDY_DIR
+from milpdesign.model.bundled import STUDY_DIR, study_not_found
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
@@ -452,8 +452,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     if not path.suffix and not path.exists():
         path = STUDY_DIR / f"{path_or_name}.toml"
     if not path.exists():
-        raise InputError(path, "study file not found (give a path or one of: "
-                         f"{', '.join(p.stem for p in sorted(STUDY_DIR.glob('*.toml')))})")
+        raise InputError(path_or_name, study_not_found(str(path_or_name)))  # as given, not the bundled folder
     try:
         raw = tomllib.loads(read_text(path, "a study file (TOML)", MAX_STUDY_BYTES))
     except tomllib.TOMLDecodeError as exc:
