@@ -164,3 +164,51 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
 
 
 __all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission"]
+
+
+# --- the command line's door (milpdesign.cli imports nothing else of the project) ---------------
+# Each name is imported on first use, so that building the parser loads no solver, table or report
+# module (pyproject.toml's import-linter contract "milpdesign.cli reaches the project only
+# through milpdesign.api" keeps the command line to these names).
+_CLI_NAMES = {
+    "ALL_STUDIES": "milpdesign.api.jobs", "report_studies": "milpdesign.api.jobs", "run_study": "milpdesign.api.jobs",
+    "Axis": "milpdesign.decisions.phase", "describe": "milpdesign.decisions.phase", "phase": "milpdesign.decisions.phase",
+    "NoBudgetDesign": "milpdesign.decisions.dual_query",
+    "run_trajectories": "milpdesign.decisions.trajectory", "write_trajectory_csv": "milpdesign.decisions.trajectory",
+    "DEFAULT_CATALOG_DIR": "milpdesign.model.catalog",
+    "study_names": "milpdesign.model.bundled",
+    "InputError": "milpdesign.model.errors", "MissingResultsError": "milpdesign.model.errors",
+    "NoDesignError": "milpdesign.model.errors",
+    "Fleet": "milpdesign.model.fleet", "Front": "milpdesign.model.front",
+    "UNITS": "milpdesign.model.objectives",
+    "check_outputs": "milpdesign.model.outputs",
+    "InfeasibleRobot": "milpdesign.model.resources", "design_robot": "milpdesign.model.resources",
+    "csv_safe_frame": "milpdesign.model.text", "unique_slugs": "milpdesign.model.text",
+    "example_fleet": "milpdesign.report.analysis",
+    "plot_example_trajectory": "milpdesign.report.examples", "plot_planner_comparison": "milpdesign.report.examples",
+    "explore": "milpdesign.report.explore",
+    "write_phase_diagram": "milpdesign.report.phase_report",
+    "risk_lines": "milpdesign.report.robust",
+    "PLOTLY_JS": "milpdesign.report.study_report",
+    "catalog_tables": "milpdesign.report.tables",
+    "cache_path": "milpdesign.tables.store_access", "select_task": "milpdesign.tables.store_access",
+    "select_tasks": "milpdesign.tables.store_access",
+    "SetupError": "simulation.errors", "MissingBackendError": "simulation.optional",
+    "PLANNER_MODULES": "simulation.planners",
+    "check_store": "simulation.store", "default_store_path": "simulation.store", "salvage": "simulation.store",
+}
+
+
+def __getattr__(name: str):
+    if name not in _CLI_NAMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = globals()[name] = getattr(importlib.import_module(_CLI_NAMES[name]), name)
+    return value
+
+
+def read_study(path_or_name, *, geojson_dir=None) -> Study:
+    """The study file's parser behind :func:`load_study`, with ``geojson_dir``: a folder the study's
+    GeoJSON files may lie in besides the study file's own (the CLI's ``--geojson-dir``)."""
+    return _read_study(path_or_name, geojson_dir=geojson_dir)

@@ -1,4 +1,5 @@
-"""Command-line argument checks: argparse ``type=`` checkers and path checks, each failing on one line.
+"""Command-line argument checks: argparse ``type=`` checkers and path checks, each failing on one
+line, and the parser class that prints them.
 
 argparse calls a ``type=`` checker while parsing, so a bad path or number is refused before any
 work starts; :class:`OneLineParser` prints the refusal as one line (``error: milpdesign simulate:
@@ -19,8 +20,25 @@ from pathlib import Path
 MAX_WORKERS = 256  # far above any core count we can use; catches a typo such as --workers 80000
 
 
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """``--help`` shows every option's default as ``(default: X)``, unless its help already names it
+    in words or there is none to show (None, False: the option is off or its default is explained)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        shown = action.default is not None and action.default is not False and action.default != argparse.SUPPRESS
+        if shown and "default" not in text and (action.option_strings or action.nargs == argparse.OPTIONAL):
+            return f"{text} (default: %(default)s)"
+        return text
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line (no usage block), exit status 2."""
+    """An ArgumentParser whose errors are one line (no usage block), exit status 2, and whose help
+    shows the defaults (:class:`DefaultsHelpFormatter`; subcommand parsers are of this class too)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"error: {self.prog}: {' '.join(message.split())} (see {self.prog} --help)\n")
@@ -50,10 +68,29 @@ def fraction(text: str) -> float:
 
 def planner(text: str) -> str:
     """A planner of the registry (simulation.planners)."""
-    from simulation.planners import PLANNER_MODULES
+    from milpdesign.api import PLANNER_MODULES
     if text not in PLANNER_MODULES:
         raise argparse.ArgumentTypeError(f"unknown planner {text!r}; known: {', '.join(PLANNER_MODULES)}")
     return text
+
+
+def objectives(text: str) -> tuple[str, ...]:
+    """--objectives: 2 or 3 distinct objective names, comma-separated."""
+    from milpdesign.api import OBJECTIVES
+    names = tuple(n.strip() for n in text.split(","))
+    if len(set(names)) != len(names) or not 2 <= len(names) <= 3 or any(n not in OBJECTIVES for n in names):
+        raise argparse.ArgumentTypeError(f"need 2 or 3 distinct names from {','.join(OBJECTIVES)}, got {text!r}")
+    return names
+
+
+def fleet(text: str):
+    """--fleet: the label format ``1 aerial_m V1 + 2 ground V2`` (``Fleet.parse``); the catalog's
+    check of its modules comes with the study (:func:`milpdesign.cli.common.catalog_fleet`)."""
+    from milpdesign.api import Fleet
+    try:
+        return Fleet.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _path(text: str) -> Path:

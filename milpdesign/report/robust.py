@@ -18,15 +18,13 @@ SPREAD_FIGURE = "mission_time_spread.png"
 
 
 def risk_lines(assessment: RiskAssessment, front: Front) -> str:
-    """Per front design: missions met of N and the success rate's interval (the CLI's text)."""
+    """Per front design: missions met of N and the success rate's interval (the CLI's text). Without
+    the assessment's warning: it went to the log (stderr) when the table was built (decisions.robust)."""
     lo_hi = ", ".join(f"{s}/{assessment.n_scenarios} [{lo:.2f}, {hi:.2f}]"
                       for s, (lo, hi) in zip(assessment.successes, assessment.intervals))
-    lines = [f"risk {assessment.risk:g}: every design meets at least {assessment.needed} of "
-             f"{assessment.n_scenarios} sampled missions; missions met and {CONFIDENCE:.0%} Wilson interval "
-             f"of the success rate, in front order: {lo_hi}"]
-    if assessment.warning:
-        lines.append(f"warning: {assessment.warning}")
-    return "\n".join(lines)
+    return (f"risk {assessment.risk:g}: every design meets at least {assessment.needed} of "
+            f"{assessment.n_scenarios} sampled missions; missions met and {CONFIDENCE:.0%} Wilson interval "
+            f"of the success rate, in front order: {lo_hi}")
 
 
 def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
