@@ -79,3 +79,74 @@ def test_console_reader_leaving_early_ends_quietly():
     proc.wait(timeout=60)
     err = proc.stderr.read()
     assert proc.returncode == 141 and "Traceback" not in err and "BrokenPipe" not in err
+
+
+# --- --help and the first mistakes -------------------------------------------------------------
+
+def _subcommands() -> dict:
+    from milpdesign.cli.main import build_parser
+    return build_parser()._subparsers._group_actions[0].choices
+
+
+@pytest.mark.parametrize("command", list(_subcommands()))
+def test_help_exits_0_and_shows_every_default(command, capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")
+    with pytest.raises(SystemExit) as exit_info:
+        main([command, "--help"])
+    assert exit_info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps help lines
+    assert text.startswith(f"usage: milpdesign {command}")
+    defaults = [a for a in _subcommands()[command]._actions
+                if a.default is not None and a.default is not False and a.default != "==SUPPRESS=="]
+    for action in defaults:
+        assert f"(default: {action.default})" in text, (action.dest, text)
+    assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_help_shows_the_defaults_the_issue_names(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")
+    for argv, shown in ((["run", "--help"], "reports folder (default: reports)"),
+                        (["mission", "--help"], "flight altitude above home (aerial) (default: 40.0)")):
+        with pytest.raises(SystemExit):
+            main(argv)
+        assert shown in " ".join(capsys.readouterr().out.split())
+
+
+def test_top_level_help_lists_every_subcommand(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert all(command in out for command in _subcommands())
+
+
+def test_misspelt_study_gets_a_suggestion_and_no_internal_path(capsys):
+    from milpdesign.model.bundled import STUDY_DIR
+    assert main(["run", "quik"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: quik: study file not found; did you mean quick? (give a path or one of: cs1, ")
+    assert str(STUDY_DIR) not in err and err.count("\n") == 1
+    assert main(["table", "harbor"]) == 2
+    assert "did you mean harbour or harbour-hetero?" in capsys.readouterr().err
+    assert main(["solve", "zzzz"]) == 2  # nothing close: no guess, only the list
+    err = capsys.readouterr().err
+    assert "did you mean" not in err and "one of: cs1, " in err
+
+
+def test_unknown_fleet_module_lists_the_valid_ones(tmp_path, capsys):
+    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
+    assert main(["plot-plan", "--fleet", "1 aerial_m v1", "--out", str(tmp_path / "p.png")]) == 2
+    err = capsys.readouterr().err
+    assert err == ("error: --fleet: '1 aerial_m v1': the catalog has no actuation module aerial_m v1 (did you mean "
+                   "aerial_m V1?); valid: aerial_m V1, aerial_m V2, aerial_l V1, aerial_l V2, ground V1, ground V2\n")
+    assert str(DEFAULT_CATALOG_DIR) not in err and not (tmp_path / "p.png").exists()
+
+
+def test_importing_the_command_line_loads_neither_the_api_nor_numpy():
+    """Building the parser may need the API; importing the package (the console script's first step) must not."""
+    import subprocess
+    import sys
+
+    code = ("import sys, milpdesign.cli; "
+            "print(sorted(m for m in ('milpdesign.api', 'numpy', 'pandas') if m in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "[]\n"

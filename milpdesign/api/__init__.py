@@ -166,37 +166,36 @@ def mission(study, planner=None, fleet=None, *, out, point=None, map=None, altit
 __all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query", "maximize", "write_model", "mission"]
 
 
-# --- the command line's door (milpdesign.cli imports nothing else of the project) ---------------
-# Each name is imported on first use, so that building the parser loads no solver, table or report
-# module (pyproject.toml's import-linter contract "milpdesign.cli reaches the project only
-# through milpdesign.api" keeps the command line to these names).
-_CLI_NAMES = {
-    "ALL_STUDIES": "milpdesign.api.jobs", "report_studies": "milpdesign.api.jobs", "run_study": "milpdesign.api.jobs",
-    "Axis": "milpdesign.decisions.phase", "describe": "milpdesign.decisions.phase", "phase": "milpdesign.decisions.phase",
-    "NoBudgetDesign": "milpdesign.decisions.dual_query",
-    "run_trajectories": "milpdesign.decisions.trajectory", "write_trajectory_csv": "milpdesign.decisions.trajectory",
-    "DEFAULT_CATALOG_DIR": "milpdesign.model.catalog",
-    "study_names": "milpdesign.model.bundled",
-    "InputError": "milpdesign.model.errors", "MissingResultsError": "milpdesign.model.errors",
-    "NoDesignError": "milpdesign.model.errors",
-    "Fleet": "milpdesign.model.fleet", "Front": "milpdesign.model.front",
-    "UNITS": "milpdesign.model.objectives",
-    "check_outputs": "milpdesign.model.outputs",
-    "InfeasibleRobot": "milpdesign.model.resources", "design_robot": "milpdesign.model.resources",
-    "csv_safe_frame": "milpdesign.model.text", "unique_slugs": "milpdesign.model.text",
-    "example_fleet": "milpdesign.report.analysis",
-    "plot_example_trajectory": "milpdesign.report.examples", "plot_planner_comparison": "milpdesign.report.examples",
-    "explore": "milpdesign.report.explore",
-    "write_phase_diagram": "milpdesign.report.phase_report",
-    "risk_lines": "milpdesign.report.robust",
-    "PLOTLY_JS": "milpdesign.report.study_report",
-    "catalog_tables": "milpdesign.report.tables",
-    "cache_path": "milpdesign.tables.store_access", "select_task": "milpdesign.tables.store_access",
-    "select_tasks": "milpdesign.tables.store_access",
-    "SetupError": "simulation.errors", "MissingBackendError": "simulation.optional",
-    "PLANNER_MODULES": "simulation.planners",
-    "check_store": "simulation.store", "default_store_path": "simulation.store", "salvage": "simulation.store",
-}
+# --- the command line's door: milpdesign.cli reaches the project only through this module -------
+# (an import-linter contract in pyproject.toml). Each name below is imported on first use, so that
+# building the parser loads no solver, table or report module.
+_CLI_NAMES = {name: module for module, names in {
+    "milpdesign.api.jobs": "ALL_STUDIES report_studies run_study",
+    "milpdesign.decisions.dual_query": "NoBudgetDesign",
+    "milpdesign.decisions.phase": "Axis describe phase",
+    "milpdesign.decisions.trajectory": "run_trajectories write_trajectory_csv",
+    "milpdesign.model.bundled": "study_names",
+    "milpdesign.model.catalog": "DEFAULT_CATALOG_DIR",
+    "milpdesign.model.errors": "InputError MissingResultsError NoDesignError",
+    "milpdesign.model.fleet": "Fleet",
+    "milpdesign.model.front": "Front",
+    "milpdesign.model.objectives": "UNITS",
+    "milpdesign.model.outputs": "check_outputs",
+    "milpdesign.model.resources": "InfeasibleRobot design_robot",
+    "milpdesign.model.text": "csv_safe_frame unique_slugs",
+    "milpdesign.report.analysis": "example_fleet",
+    "milpdesign.report.examples": "plot_example_trajectory plot_planner_comparison",
+    "milpdesign.report.explore": "explore",
+    "milpdesign.report.phase_report": "write_phase_diagram",
+    "milpdesign.report.robust": "risk_lines",
+    "milpdesign.report.study_report": "PLOTLY_JS",
+    "milpdesign.report.tables": "catalog_tables",
+    "milpdesign.tables.store_access": "cache_path select_task select_tasks",
+    "simulation.errors": "SetupError",
+    "simulation.optional": "MissingBackendError",
+    "simulation.planners": "PLANNER_MODULES",
+    "simulation.store": "check_store default_store_path salvage",
+}.items() for name in names.split()}
 
 
 def __getattr__(name: str):

@@ -50,8 +50,8 @@ def run_summary(outcome) -> str:
         f"{result.study.title}: report {outcome.report}",
         f"  front: {len(main.points)} nondominated designs" + "".join(
             f"; {k}: {len(f.points)}" for k, f in result.all_fronts.items() if f is not main),
-        f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
-        f"({sim.wall_s:,.0f} s wall now)",
-        f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and "
-        f"{' and '.join(sorted(set(result.cross_checked_by.values()) or {'antichain'}))} fronts {agree}",
+        (f"  population: {result.population['cpu_s']:,.0f} CPU-s stored for {result.population['runs']} runs "
+         f"({sim.wall_s:,.0f} s wall now)"),
+        (f"  query: {result.query_s:.1f} s (MILP sweeps); MILP and "
+         f"{' and '.join(sorted(set(result.cross_checked_by.values()) or {'antichain'}))} fronts {agree}"),
         f"  total wall: {outcome.wall_s:,.0f} s"])
