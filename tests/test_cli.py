@@ -103,7 +103,7 @@ def test_help_exits_0_and_shows_every_default(command, capsys, monkeypatch):
     assert "(default: None)" not in text and "(default: False)" not in text
 
 
-def test_help_shows_the_defaults_the_issue_names(capsys, monkeypatch):
+def test_help_shows_the_reports_folder_and_the_altitude_defaults(capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "200")
     for argv, shown in ((["run", "--help"], "reports folder (default: reports)"),
                         (["mission", "--help"], "flight altitude above home (aerial) (default: 40.0)")):

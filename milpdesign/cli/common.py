@@ -7,7 +7,6 @@ parser loads the API only for the option values it needs (objectives, budgets, s
 from __future__ import annotations
 
 import argparse
-import difflib
 from pathlib import Path
 
 from milpdesign.cli import args as cli_args
@@ -147,6 +146,8 @@ def catalog_fleet(args, study, catalog):
     modules = [f"{t} {v}" for t in catalog.robot_types for v in catalog.variants(t)]
     for t, v, _ in fleet.groups:
         if f"{t} {v}" not in modules:
+            import difflib
+
             close = difflib.get_close_matches(f"{t} {v}", modules, n=1)
             where = "" if args.data is None else f" {args.data}"
             raise InputError("--fleet", f"{fleet.label!r}: the catalog{where} has no actuation module {t} {v}"
