@@ -14,10 +14,11 @@ import importlib
 # public name -> module that defines it (imported on first attribute access)
 _LAZY = {
     "load_study": "api", "load_catalog": "api", "simulate": "api", "design_tables": "api", "solve": "api",
-    "query": "api", "maximize": "api", "mission": "api", "Fleet": "model.fleet", "Front": "model.front",
+    "query": "api", "maximize": "api", "mission": "api", "write_model": "api", "explore": "api",
+    "plot_planners": "api", "plot_trajectory": "api", "Fleet": "model.fleet", "Front": "model.front",
     "FrontPoint": "model.front",
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
-    "Design": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
+    "Design": "decisions.study_fronts", "ReportExtras": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
     "NoDesignError": "model.errors",
 }
 __all__ = ["__version__", *_LAZY]

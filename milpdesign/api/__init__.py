@@ -16,20 +16,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
 
-from milpdesign.model.catalog import Catalog, load_catalog as _read_catalog
-from milpdesign.model.objectives import BUDGETS, OBJECTIVES
-from milpdesign.model.study import Study, load_study as _read_study
-
-if TYPE_CHECKING:  # the types the signatures name, imported where the functions run
+if TYPE_CHECKING:  # the types the signatures name; the modules are imported where the functions run, so
+    # that importing the API (as the command line does to build its parser) loads no pandas or numpy
     import pandas as pd
 
     from simulation.tabulation import TabulationSummary
 
     from milpdesign.decisions.dual_query import DualAnswer
     from milpdesign.decisions.study_fronts import Design, StudyResult
+    from milpdesign.model.catalog import Catalog
     from milpdesign.model.fleet import Fleet
     from milpdesign.model.front import FrontPoint
     from milpdesign.model.side_constraints import SideConstraints
+    from milpdesign.model.study import Study
     from milpdesign.report.mission_files import MissionFiles
 
     FilePath: TypeAlias = str | Path
@@ -40,6 +39,8 @@ if TYPE_CHECKING:  # the types the signatures name, imported where the functions
 def load_study(name_or_path: StudyLike, data: FilePath | None = None) -> Study:
     """A validated study: a bundled name (``cs1``..``cs4``) or a TOML path. ``data`` is a folder
     to look names up in instead of the bundled studies (``<data>/<name>.toml``)."""
+    from milpdesign.model.study import Study, load_study as _read_study
+
     if isinstance(name_or_path, Study):
         return name_or_path
     path = Path(name_or_path)
@@ -50,11 +51,12 @@ def load_study(name_or_path: StudyLike, data: FilePath | None = None) -> Study:
 
 def load_catalog(data: FilePath | None = None) -> Catalog:
     """The module catalogs of folder ``data`` (battery.csv, actuation.csv, sensing.csv); default the paper's."""
-    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR
+    from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, load_catalog as _read_catalog
     return _read_catalog(DEFAULT_CATALOG_DIR if data is None else data)
 
 
 def _catalog(catalog: CatalogLike) -> Catalog:
+    from milpdesign.model.catalog import Catalog
     return catalog if isinstance(catalog, Catalog) else load_catalog(catalog)
 
 
@@ -92,10 +94,11 @@ def solve(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None 
     (``[uncertainty]``), each design rated in ``.risk``; without it a task's own ``risk`` applies.
     """
     from milpdesign.decisions.study_fronts import solve_study
+    from milpdesign.model.objectives import OBJECTIVES
     catalog = _catalog(catalog)
-    return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache, solver=solver,
-                       objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
-                       task=task, coverage=coverage, progress=progress, risk=risk)
+    return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache,
+                       solver=solver, objectives=OBJECTIVES if objectives is None else objectives,
+                       cross_check=cross_check, task=task, coverage=coverage, progress=progress, risk=risk)
 
 
 def with_constraints(study: StudyLike, constraints: dict[str, Any] | SideConstraints | None, catalog: Catalog) -> Study:
@@ -137,8 +140,10 @@ def query(study: StudyLike, minimize: str = "cost_usd", *, max_cost_usd: float |
           catalog: CatalogLike = None, cache: FilePath | None = None, coverage: float | None = None,
           risk: float | None = None) -> Design:
     """The least-``minimize`` design of one task (default: the first) within the budgets, by one
-    MILP solve: a :class:`~milpdesign.decisions.study_fronts.Design`. NoDesignError (with the reason) when none exists."""
+    MILP solve: a :class:`~milpdesign.decisions.study_fronts.Design`. NoDesignError (with the reason) when
+    none exists."""
     from milpdesign.decisions.study_fronts import query_study
+    from milpdesign.model.objectives import BUDGETS
     study = load_study(study)
     given = {"max_cost_usd": max_cost_usd, "max_energy_wh": max_energy_wh, "max_time_s": max_time_s}
     budgets = {b: given[b] for b in BUDGETS.values() if given[b] is not None}
@@ -224,5 +229,63 @@ def plot_trajectory(study: StudyLike, planner: str, out: FilePath, fleet: Fleet 
     return plot_example_trajectory(example, plan_examples(example), Path(out))
 
 
-__all__ = ["load_study", "load_catalog", "simulate", "design_tables", "solve", "query", "maximize", "write_model", "mission", "explore",
-           "plot_planners", "plot_trajectory"]
+__all__ = [
+    "design_tables",
+    "explore",
+    "load_catalog",
+    "load_study",
+    "maximize",
+    "mission",
+    "plot_planners",
+    "plot_trajectory",
+    "query",
+    "simulate",
+    "solve",
+    "write_model",
+]
+
+
+# --- the command line's door: milpdesign.cli reaches the project only through this module -------
+# (an import-linter contract in pyproject.toml). Each name below is imported on first use, so that
+# building the parser loads no solver, table or report module.
+_CLI_NAMES = {name: module for module, names in {
+    "milpdesign.api.jobs": "ALL_STUDIES report_studies run_study",
+    "milpdesign.decisions.dual_query": "NoBudgetDesign",
+    "milpdesign.decisions.phase": "Axis describe phase",
+    "milpdesign.decisions.trajectory": "run_trajectories write_trajectory_csv",
+    "milpdesign.model.bundled": "study_names",
+    "milpdesign.model.catalog": "DEFAULT_CATALOG_DIR",
+    "milpdesign.model.errors": "InputError MissingResultsError NoDesignError",
+    "milpdesign.model.fleet": "Fleet",
+    "milpdesign.model.front": "Front",
+    "milpdesign.model.objectives": "BUDGETS OBJECTIVES UNITS",
+    "milpdesign.model.outputs": "check_outputs",
+    "milpdesign.model.resources": "InfeasibleRobot design_robot",
+    "milpdesign.model.text": "csv_safe_frame unique_slugs",
+    "milpdesign.decisions.analysis": "example_fleet",
+    "milpdesign.report.phase_report": "write_phase_diagram",
+    "milpdesign.report.robust": "risk_lines",
+    "milpdesign.report.study_report": "PLOTLY_JS",
+    "milpdesign.report.tables": "catalog_tables",
+    "milpdesign.tables.store_access": "cache_path select_task select_tasks",
+    "simulation.errors": "SetupError",
+    "simulation.optional": "MissingBackendError",
+    "simulation.planners": "PLANNER_MODULES",
+    "simulation.store": "check_store default_store_path salvage",
+}.items() for name in names.split()}
+
+
+def __getattr__(name: str):
+    if name not in _CLI_NAMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = globals()[name] = getattr(importlib.import_module(_CLI_NAMES[name]), name)
+    return value
+
+
+def read_study(path_or_name, *, geojson_dir=None) -> Study:
+    """The study file's parser behind :func:`load_study`, with ``geojson_dir``: a folder the study's
+    GeoJSON files may lie in besides the study file's own (the CLI's ``--geojson-dir``)."""
+    from milpdesign.model.study import load_study as _read_study
+    return _read_study(path_or_name, geojson_dir=geojson_dir)
