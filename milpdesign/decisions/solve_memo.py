@@ -11,8 +11,15 @@ is a miss (honestly, if sometimes needlessly).
 
 Entries live in one JSON file, ``solved.json``, in the results store's folder, newest last and
 within ``MAX_ENTRIES`` and ``MAX_BYTES`` (the oldest go when one is added). A front keeps the wall
-seconds its solve took, which the report quotes. A missing, unreadable or foreign file or entry is
-a miss; a folder that cannot be written remembers nothing.
+seconds its solve took, which the report quotes. A folder that cannot be written remembers nothing.
+
+Nothing read back is trusted. The file is read only when it is a regular file inside the folder
+(else a one-line StoreError, :mod:`simulation.store.files`) and at most ``MAX_BYTES`` of it. Each
+entry is its canonical JSON text with the text's SHA-256, and names its kind, key and problem
+digest; it is decoded strictly (types, finite numbers, ranges, at most ``MAX_DEPTH`` deep), and a
+front is used only when each of its points is an admissible row of the current design table that
+the solvers' resource model recomputes to the same cost, energy and time (:func:`_front`). A file
+or entry failing any of this is a miss with one warning (logging), and is solved again.
 """
 from __future__ import annotations
 
@@ -20,16 +27,32 @@ import contextlib
 import functools
 import hashlib
 import json
+import logging
+import math
 import os
 import pickle
+import re
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from simulation.store.files import checked_file, read_bounded
+
 from milpdesign.model.front import Front, FrontPoint, TypeDesign, fronts_equal
+from milpdesign.model.limits import ROBOT_COUNT
+from milpdesign.model.objectives import nondominated_mask
+from milpdesign.model.problem import limit_exclusions
+
+log = logging.getLogger(__name__)
 
 FILE_NAME = "solved.json"
+FORMAT = "milpdesign solved fronts 2"  # the file's "format": entries sealed by checksums
 MAX_ENTRIES = 512  # about 60 studies' fronts, cross-checks and coverage re-queries
-MAX_BYTES = 4 << 20  # and at most 4 MiB (a warm run reads the whole file: ~10 ms per MiB)
+MAX_BYTES = 4 << 20  # and at most 4 MiB, written and read (a warm run reads the whole file: ~10 ms per MiB)
+MAX_DEPTH = 8  # of an entry's JSON: entry, front, points, point, types, type; stats nest two deep
+MAX_DIFFERENCE_CHARS = 1000  # one line of a cross-check verdict (fronts_equal's are ~100)
 LIBRARIES = ("highspy", "pyomo", "numpy", "pandas")  # what the solvers compute with
 
 
@@ -85,19 +108,22 @@ def cross_check_key(digest: str, objectives, solver: str, other: str) -> str:
 
 
 def solve(folder: Path, problem, solver: str, objectives, digest: str | None = None) -> tuple[Front, float]:
-    """The front of ``problem`` by ``solver`` and the wall seconds its solve took: remembered, or
-    solved now (``milpdesign.solvers.solve``) and remembered. ``digest``: ``problem_digest(problem)``
-    when the caller has it. Raises what the solver raises (infeasible problems are not remembered)."""
+    """The front of ``problem`` by ``solver`` and the wall seconds its solve took: remembered (and
+    verified, :func:`_front`), or solved now (``milpdesign.solvers.solve``) and remembered.
+    ``digest``: ``problem_digest(problem)`` when the caller has it. Raises what the solver raises
+    (infeasible problems are not remembered) and StoreError for a ``solved.json`` that is not a
+    regular file inside ``folder``."""
     from milpdesign.solvers import solve as solve_now
 
-    key = front_key(digest or problem_digest(problem), objectives, solver)
-    remembered = _front(_entries(folder).get(key))
+    digest = digest or problem_digest(problem)
+    key = front_key(digest, objectives, solver)
+    remembered = _recall(folder, key, "front", digest, lambda content: _front(content, problem, objectives))
     if remembered is not None:
         return remembered
     start = time.perf_counter()
     front = solve_now(problem, solver, objectives)
     solve_s = time.perf_counter() - start
-    _remember(folder, key, _front_entry(front, solve_s))
+    _remember(folder, key, "front", digest, _front_entry(front, solve_s))
     return front, solve_s
 
 
@@ -107,14 +133,92 @@ def cross_check(folder: Path, problem, front: Front, solver: str, other: str, ob
     point (empty: identical): remembered, or solved by ``other`` now and remembered."""
     from milpdesign.solvers import solve as solve_now
 
-    key = cross_check_key(digest or problem_digest(problem), objectives, solver, other)
-    verdict = _entries(folder).get(key)
-    if isinstance(verdict, list) and all(isinstance(d, str) for d in verdict):
+    digest = digest or problem_digest(problem)
+    key = cross_check_key(digest, objectives, solver, other)
+    verdict = _recall(folder, key, "cross-check", digest, _verdict)
+    if verdict is not None:
         return verdict
     verdict = [str(d) for d in fronts_equal(front, solve_now(problem, other, objectives))]
-    _remember(folder, key, verdict)
+    _remember(folder, key, "cross-check", digest, verdict)
     return verdict
 
+
+# --- entries: written canonical, checksummed, bound to their key and problem ----------------------
+
+class _Mismatch(ValueError):
+    """A remembered entry that is damaged or does not hold for the current problem (says why)."""
+
+
+def _canonical(value) -> str:
+    """The JSON text of ``value`` as sealed: no spaces, ASCII, keys in their order (a front's stats
+    come back in the order the solver wrote them), floats that round-trip bit for bit."""
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+
+def _sealed(key: str, kind: str, digest: str, content) -> list[str]:
+    """An entry as stored: ``[SHA-256 of its text, its text]``, the text binding ``content`` to
+    its key, kind and problem digest."""
+    text = _canonical({"kind": kind, "key": key, "digest": digest, "content": content})
+    return [hashlib.sha256(text.encode()).hexdigest(), text]
+
+
+_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')  # a string (skipped whole) or a bracket
+
+
+def _strict_json(text: str, max_depth: int):
+    """``json.loads`` of ``text`` nested at most ``max_depth`` deep (counted before parsing, so
+    deep nesting cannot exhaust the stack), with finite numbers only (no NaN, Infinity or 1e999)."""
+    depth = 0
+    for match in _BRACKETS.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            if depth > max_depth:
+                raise _Mismatch(f"nested deeper than {max_depth} levels")
+        elif token in "]}":
+            depth -= 1
+    return json.loads(text, parse_float=_finite_float, parse_constant=_no_constant)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise _Mismatch(f"a number out of range ({text[:20]})")
+    return value
+
+
+def _no_constant(text: str):
+    raise _Mismatch(f"a non-finite number ({text})")
+
+
+def _recall(folder: Path, key: str, kind: str, digest: str, decode):
+    """``decode`` of the content remembered under ``key``, or None: nothing remembered, or an entry
+    that is damaged or does not hold (then one warning says why: a miss, never an answer)."""
+    stored = _entries(folder).get(key)
+    if stored is None:
+        return None
+    try:
+        if not (isinstance(stored, list) and len(stored) == 2 and all(isinstance(x, str) for x in stored)):
+            raise _Mismatch("not a [checksum, entry] pair")
+        checksum, text = stored
+        if hashlib.sha256(text.encode()).hexdigest() != checksum:
+            raise _Mismatch("its checksum does not match: changed after it was written")
+        entry = _strict_json(text, MAX_DEPTH)
+        if not (isinstance(entry, dict) and set(entry) == {"kind", "key", "digest", "content"}):
+            raise _Mismatch("not an entry")
+        if (entry["kind"], entry["key"]) != (kind, key):
+            raise _Mismatch("written for another key")
+        if entry["digest"] != digest:
+            raise _Mismatch("written for another design problem")
+        return decode(entry["content"])
+    except (ValueError, TypeError, LookupError, ArithmeticError, RecursionError) as exc:
+        why = str(exc) if isinstance(exc, _Mismatch) else f"{type(exc).__name__}: {exc}"
+        log.warning("%s: remembered %s %s not used (%s); solving it again", Path(folder) / FILE_NAME, kind,
+                    key[:12], why[:200])
+        return None
+
+
+# --- fronts and verdicts, decoded strictly and checked against the problem ------------------------
 
 def _front_entry(front: Front, solve_s: float) -> dict:
     points = [[p.cost_usd, p.energy_wh, p.time_s, p.planner,
@@ -124,56 +228,156 @@ def _front_entry(front: Front, solve_s: float) -> dict:
             "points": points}
 
 
-def _front(entry) -> tuple[Front, float] | None:
-    """The front and solve seconds of an entry of ``_front_entry``'s shape, else None (floats
-    round-trip through JSON bit for bit)."""
-    try:
-        points = [FrontPoint(float(cost), float(energy), float(time_s), str(planner),
-                             {str(t): TypeDesign(int(n), str(a), str(b), float(cap)) for t, n, a, b, cap in types})
-                  for cost, energy, time_s, planner, types in entry["points"]]
-        return Front(tuple(entry["objectives"]), points, str(entry["solver"]), dict(entry["stats"])), \
-            float(entry["solve_s"])
-    except (TypeError, KeyError, ValueError):
-        return None
+def _front(content, problem, objectives) -> tuple[Front, float]:
+    """The front and solve seconds of ``_front_entry``'s ``content`` (floats round-trip through
+    JSON bit for bit), once every field has its type and range, the points are nondominated, and
+    every point is the design of an admissible row of ``problem``'s design table whose cost,
+    energy and time :func:`~milpdesign.solvers.row_design.row_point` (the resource model the
+    solvers build their points with) recomputes equal; _Mismatch otherwise. O(rows + points)."""
+    if not (isinstance(content, dict) and set(content) == {"objectives", "solver", "stats", "solve_s", "points"}):
+        raise _Mismatch("not a front")
+    if content["objectives"] != list(objectives):
+        raise _Mismatch("solved for other objectives")
+    if not (isinstance(content["solver"], str) and isinstance(content["stats"], dict)):
+        raise _Mismatch("solver or stats of the wrong type")
+    raw = content["points"]
+    if not (isinstance(raw, list) and 1 <= len(raw) <= len(problem.table)):
+        raise _Mismatch(f"not a list of 1 to {len(problem.table)} points (the design table's rows)")
+    points = [_point(p, problem.robot_types) for p in raw]
+    _check_designs(points, problem)
+    if not nondominated_mask(np.array([p.objectives(objectives) for p in points])).all():
+        raise _Mismatch("a point is dominated by another")
+    front = Front(tuple(objectives), points, content["solver"], dict(content["stats"]))
+    return front, _number(content["solve_s"], "solve_s")
 
 
-_LOADED: dict = {}  # file path -> ((mtime_ns, size), entries): read once per process while unchanged
+def _number(value, what: str) -> float:
+    """A finite number >= 0 (the decoder already refused non-finite ones), as a float."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+        raise _Mismatch(f"{what} is not a number >= 0")
+    return float(value)
+
+
+def _point(raw, robot_types) -> FrontPoint:
+    if not (isinstance(raw, list) and len(raw) == 5 and isinstance(raw[3], str) and isinstance(raw[4], list)):
+        raise _Mismatch("a point is not [cost, energy, time, planner, types]")
+    cost, energy, time_s, planner, types = raw
+    if len(types) != len(robot_types):
+        raise _Mismatch(f"a point does not have the {len(robot_types)} robot types of the problem")
+    designs = {}
+    for t, design in zip(robot_types, types):
+        if not (isinstance(design, list) and len(design) == 5 and design[0] == t):
+            raise _Mismatch(f"a point's design of {t} is not [type, count, actuation, battery, capacity]")
+        _, count, actuation, battery, capacity_wh = design
+        if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= ROBOT_COUNT.high:
+            raise _Mismatch(f"a count of {t} is not an integer in [0, {ROBOT_COUNT.high}]")
+        if not (isinstance(actuation, str) and isinstance(battery, str)):
+            raise _Mismatch(f"an actuation or battery of {t} is not text")
+        designs[t] = TypeDesign(count, actuation, battery, _number(capacity_wh, f"capacity_wh of {t}"))
+    return FrontPoint(_number(cost, "cost_usd"), _number(energy, "energy_wh"), _number(time_s, "time_s"), planner,
+                      designs)
+
+
+def _check_designs(points: list[FrontPoint], problem) -> None:
+    """_Mismatch unless each point equals ``row_point`` of an admissible design-table row with
+    the same planner, counts and actuations, under the point's batteries, within the budgets."""
+    from milpdesign.solvers.row_design import row_point, within_budgets
+
+    table, robot_types = problem.table, problem.robot_types
+    admissible = np.asarray(table["feasible"], dtype=bool) & np.isfinite(np.asarray(table["time_s"], dtype=float))
+    for excluded in limit_exclusions(problem).values():
+        admissible &= ~excluded
+    counts = [np.asarray(table[f"n_{t}"]).astype(int) for t in robot_types]
+    variants = [table[f"actuation_{t}"].astype(str).to_numpy() for t in robot_types]
+    rows = {}
+    for r, planner in enumerate(table["planner"].astype(str)):
+        design = tuple((int(n[r]), str(v[r]) if n[r] else "") for n, v in zip(counts, variants))
+        rows.setdefault((planner, design), r)
+    for p in points:
+        design = tuple((p.types[t].count, p.types[t].actuation if p.types[t].count else "") for t in robot_types)
+        r = rows.get((p.planner, design))
+        if r is None:
+            raise _Mismatch(f"no design-table row is {p.planner} {p.fleet_label}")
+        if not admissible[r]:
+            raise _Mismatch(f"design-table row {r} ({p.planner} {p.fleet_label}) is not an admissible design")
+        batteries = {t: d.battery for t, d in p.types.items() if d.count}
+        try:
+            recomputed = row_point(problem, r, batteries)
+        except ValueError as exc:  # resources.InfeasibleRobot, an unknown battery
+            raise _Mismatch(f"design-table row {r} with the remembered batteries: {exc}") from None
+        if recomputed != p:
+            raise _Mismatch(f"design-table row {r} ({p.planner} {p.fleet_label}) recomputes to other values "
+                            f"(cost {recomputed.cost_usd!r} USD, energy {recomputed.energy_wh!r} Wh, "
+                            f"time {recomputed.time_s!r} s)")
+        if not within_budgets(p, problem.constraints):
+            raise _Mismatch(f"design-table row {r} exceeds a budget")
+
+
+def _verdict(content) -> list[str]:
+    if not (isinstance(content, list) and all(isinstance(d, str) and len(d) <= MAX_DIFFERENCE_CHARS
+                                              for d in content)):
+        raise _Mismatch(f"not a list of differences (lines of at most {MAX_DIFFERENCE_CHARS} characters)")
+    return content
+
+
+# --- the file --------------------------------------------------------------------------------------
+
+_LOADED: dict = {}  # file path -> ((inode, mtime_ns, size), entries): read once per process while unchanged
 
 
 def _entries(folder: Path) -> dict:
+    """key -> stored entry of the folder's file; {} when it is missing, and {} with one warning when
+    it is larger than MAX_BYTES, not JSON, nested too deep or of another format. StoreError when it
+    is not a regular file inside ``folder`` (simulation.store.files)."""
     path = Path(folder) / FILE_NAME
-    try:
-        stat = path.stat()
-        stamp = (stat.st_mtime_ns, stat.st_size)
-        if path in _LOADED and _LOADED[path][0] == stamp:
-            return _LOADED[path][1]
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
+    status = checked_file(path, folder)
+    if status is None:
         return {}
-    data = data if isinstance(data, dict) else {}
-    _LOADED[path] = (stamp, data)
-    return data
+    stamp = (status.st_ino, status.st_mtime_ns, status.st_size)
+    if path in _LOADED and _LOADED[path][0] == stamp:
+        return _LOADED[path][1]
+    entries = {}
+    data = read_bounded(path, MAX_BYTES, folder)
+    try:
+        if data is not None and len(data) > MAX_BYTES:
+            raise _Mismatch(f"larger than {MAX_BYTES >> 20} MiB")
+        top = {} if data is None else _strict_json(data.decode(), 3)
+        if top and not (isinstance(top, dict) and top.get("format") == FORMAT and isinstance(top.get("entries"), dict)):
+            raise _Mismatch(f"not a {FORMAT!r} file")
+        entries = top.get("entries", {}) if top else {}
+    except ValueError as exc:  # _Mismatch, JSONDecodeError, UnicodeDecodeError, too many digits
+        log.warning("%s: ignored: not a solve memo of this version, or damaged (%s); what it held is solved "
+                    "again and the file rewritten", path, str(exc)[:200])
+    _LOADED[path] = (stamp, entries)
+    return entries
 
 
-def _remember(folder: Path, key: str, value) -> None:
-    """Add an entry (atomically: a temporary file, then a rename; the oldest beyond MAX_ENTRIES or
-    MAX_BYTES go)."""
+def _remember(folder: Path, key: str, kind: str, digest: str, content) -> None:
+    """Add an entry (atomically: a new temporary file, then a rename; the oldest beyond MAX_ENTRIES
+    or MAX_BYTES go). Content the file cannot hold exactly (a non-finite number) is not remembered."""
     folder = Path(folder)
-    data = dict(_entries(folder))
-    data.pop(key, None)
-    data[key] = value
-    for old in list(data)[:max(len(data) - MAX_ENTRIES, 0)]:
-        del data[old]
-    text = json.dumps(data)
-    while len(text) > MAX_BYTES and len(data) > 1:  # drop the oldest quarter until it fits
-        for old in list(data)[:max(len(data) // 4, 1)]:
-            del data[old]
-        text = json.dumps(data)
-    tmp = folder / f"{FILE_NAME}.{os.getpid()}.tmp"
+    try:
+        entry = _sealed(key, kind, digest, content)
+    except ValueError:
+        return
+    entries = dict(_entries(folder))
+    entries.pop(key, None)
+    entries[key] = entry
+    for old in list(entries)[:max(len(entries) - MAX_ENTRIES, 0)]:
+        del entries[old]
+    text = json.dumps({"format": FORMAT, "entries": entries})
+    while len(text) > MAX_BYTES and len(entries) > 1:  # drop the oldest quarter until it fits (ASCII: chars = bytes)
+        for old in list(entries)[:max(len(entries) // 4, 1)]:
+            del entries[old]
+        text = json.dumps({"format": FORMAT, "entries": entries})
+    tmp = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(text)
+        fd, tmp = tempfile.mkstemp(prefix=f"{FILE_NAME}.", suffix=".tmp", dir=folder)  # a new file, never a link
+        with open(fd, "w") as f:
+            f.write(text)
         os.replace(tmp, folder / FILE_NAME)
     except OSError:  # a read-only store folder: nothing is remembered
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)

@@ -2,6 +2,7 @@
 One module per job, each importing only those listed before it:
 
 - :mod:`~simulation.store.codec`: run records and summaries encoded as stored, and decoded back (schemas 1 to 3).
+- :mod:`~simulation.store.files`: the folder's files opened only when regular and inside it (bounded reads).
 - :mod:`~simulation.store.leases`: claim owner ids and whether an owner still runs, for several writers on one store.
 - :mod:`~simulation.store.results`: :class:`ResultStore`, the SQLite file (open, schema, migration, put, claims, reads).
 - :mod:`~simulation.store.integrity`: :func:`check_store` (full check) and :func:`salvage` (readable runs, new store).

@@ -16,6 +16,7 @@ from pathlib import Path
 from simulation.errors import StoreError
 from simulation.run import RunResult
 from simulation.store.codec import SCHEMA_VERSION, _decoded_record, unpack_arrays
+from simulation.store.files import check_store_files
 from simulation.store.results import (
     _RUN_COLUMNS,
     _SQLITE_MAGIC,
@@ -74,6 +75,7 @@ def salvage(src: Path | str, out: Path | str) -> tuple[int, int]:
     a new store file ``out``; returns (copied, lost). A record is lost when SQLite cannot read it
     or it does not decode (a damaged blob). ``src`` is only read. O(file size)."""
     src, out = Path(src), Path(out)
+    check_store_files(src)  # copied below: a FIFO would block the copy, a device would never end
     if out.exists():
         raise StoreError(f"{out}: already exists; salvage writes a new store, pass an empty --out folder")
     with tempfile.TemporaryDirectory(prefix="salvage-") as scratch:

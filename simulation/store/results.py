@@ -9,7 +9,8 @@ cannot leave a half-written record or a duplicate (the key is the primary key).
 
 Integrity. Opening checks the file (``PRAGMA quick_check`` and the schema version) and a damaged
 or foreign store raises :class:`~simulation.errors.StoreError` with one line telling how to
-recover (:func:`~simulation.store.integrity.salvage` copies every readable record into a new
+recover, and so does a store file (or one SQLite keeps beside it) that is not a regular file inside
+its folder (:mod:`simulation.store.files`) (:func:`~simulation.store.integrity.salvage` copies every readable record into a new
 store). A store in a folder that
 is not writable opens read-only (SQLite ``mode=ro``, else ``immutable=1``); a missing store reads
 as empty and is created only by the first write, so read-only commands never create one.
@@ -62,6 +63,7 @@ from simulation.store.codec import (
     unpack_arrays,
     without_exposure,
 )
+from simulation.store.files import check_store_files, read_bounded
 from simulation.store.leases import owner_alive
 
 DEFAULT_CACHE_DIR = Path(".cache") / "milpdesign"  # relative to the working folder (milpdesign adds $MILPDESIGN_CACHE)
@@ -204,6 +206,7 @@ class ResultStore:
                 break
         if self.path.is_dir():
             raise StoreError(f"{self.path}: is a folder, expected the store file")
+        check_store_files(self.path)
         if self.path.exists():
             self._connect(check)
 
@@ -218,11 +221,7 @@ class ResultStore:
 
     def _connect(self, check: bool) -> None:
         path = self.path
-        try:
-            with open(path, "rb") as f:
-                magic = f.read(len(_SQLITE_MAGIC))
-        except OSError as exc:
-            raise StoreError(f"{path}: cannot read the store ({exc.strerror})") from None
+        magic = (read_bounded(path, len(_SQLITE_MAGIC)) or b"")[:len(_SQLITE_MAGIC)]
         if magic and magic != _SQLITE_MAGIC:
             raise StoreError(f"{path}: not a results store (no SQLite header); {recovery_hint(path)}")
         self._writable = (not self.readonly and os.access(path, os.W_OK) and os.access(path.parent, os.W_OK))
@@ -300,6 +299,7 @@ class ResultStore:
             raise StoreError(f"{self.path.parent}: cannot create the store folder ({exc.strerror})") from None
         if not os.access(self.path.parent, os.W_OK):
             raise StoreError(f"{self.path.parent}: folder not writable; pass a writable --cache folder")
+        check_store_files(self.path)  # what SQLite is about to create or open, as it is now
         self._db = sqlite3.connect(self._uri(mode="rwc"), uri=True, timeout=self.timeout_s, isolation_level=None)
         _use_wal(self._db)
         self._writable = True
