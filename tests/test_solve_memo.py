@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 
 import pytest
 
@@ -13,7 +12,6 @@ from tests.synthetic import synthetic_design_table
 
 from milpdesign.decisions import solve_memo, study_fronts
 from milpdesign.model.catalog import load_catalog
-from milpdesign.model.front import FrontPoint, TypeDesign
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import DesignProblem
 from milpdesign.solvers import solve
@@ -59,43 +57,51 @@ def test_a_remembered_front_is_the_solved_one_bit_for_bit(tmp_path):
     assert again.to_frame(CATALOG.robot_types).equals(solved.to_frame(CATALOG.robot_types))
 
 
-def test_entry_round_trip_keeps_infinite_and_last_bit_values():
-    point = FrontPoint(math.nextafter(1000.0, 2000.0), 0.1 + 0.2, math.inf, "DARP",
-                       {"ground": TypeDesign(2, "V1", "LiPo", 1 / 3), "aerial_m": TypeDesign(0)})
-    front = solve(_problem(), "milp")
-    front.points = [point]
-    entry = json.loads(json.dumps(solve_memo._front_entry(front, 0.25)))
-    back, solve_s = solve_memo._front(entry)
-    assert back.points == [point] and solve_s == 0.25
+def test_entry_round_trip_keeps_last_bit_values(tmp_path):
+    problem = _problem(6)
+    front = solve(problem, "milp")
+    digest = solve_memo.problem_digest(problem)
+    key = solve_memo.front_key(digest, OBJECTIVES, "milp")
+    solve_memo._remember(tmp_path, key, "front", digest, solve_memo._front_entry(front, 0.1 + 0.2))
+    solve_memo._LOADED.clear()
+    back, solve_s = solve_memo._recall(tmp_path, key, "front", digest,
+                                       lambda content: solve_memo._front(content, problem, OBJECTIVES))
+    assert back.points == front.points and solve_s == 0.1 + 0.2 and back.stats == front.stats
+    assert list(back.stats) == list(front.stats)  # in the solver's order
 
 
-def test_unreadable_or_foreign_entries_are_misses(tmp_path):
+def test_unreadable_or_foreign_files_are_misses(tmp_path):
     problem = _problem(4)
     digest = solve_memo.problem_digest(problem)
     key = solve_memo.front_key(digest, OBJECTIVES, "milp")
     (tmp_path / solve_memo.FILE_NAME).write_text("not json")
     front, _ = solve_memo.solve(tmp_path, problem, "milp", OBJECTIVES)  # solved: the file was unreadable
-    assert json.loads((tmp_path / solve_memo.FILE_NAME).read_text())[key]["points"]
+    assert key in json.loads((tmp_path / solve_memo.FILE_NAME).read_text())["entries"]
     (tmp_path / solve_memo.FILE_NAME).write_text(json.dumps({key: {"points": "foreign"}}))
-    assert solve_memo._front(solve_memo._entries(tmp_path)[key]) is None
+    solve_memo._LOADED.clear()
+    assert solve_memo._entries(tmp_path) == {}
     again, _ = solve_memo.solve(tmp_path, problem, "milp", OBJECTIVES)
     assert again.points == front.points
+
+
+def _keys(folder) -> list:
+    return list(json.loads((folder / solve_memo.FILE_NAME).read_text())["entries"])
 
 
 def test_the_file_keeps_the_newest_entries(tmp_path, monkeypatch):
     monkeypatch.setattr(solve_memo, "MAX_ENTRIES", 3)
     for i in range(5):
-        solve_memo._remember(tmp_path, f"k{i}", [])
-    assert list(json.loads((tmp_path / solve_memo.FILE_NAME).read_text())) == ["k2", "k3", "k4"]
-    solve_memo._remember(tmp_path, "k2", ["again"])  # re-remembered: now the newest
-    assert list(json.loads((tmp_path / solve_memo.FILE_NAME).read_text())) == ["k3", "k4", "k2"]
+        solve_memo._remember(tmp_path, f"k{i}", "cross-check", "d", [])
+    assert _keys(tmp_path) == ["k2", "k3", "k4"]
+    solve_memo._remember(tmp_path, "k2", "cross-check", "d", ["again"])  # re-remembered: now the newest
+    assert _keys(tmp_path) == ["k3", "k4", "k2"]
     monkeypatch.setattr(solve_memo, "MAX_ENTRIES", 100)
-    monkeypatch.setattr(solve_memo, "MAX_BYTES", 2000)
+    monkeypatch.setattr(solve_memo, "MAX_BYTES", 4000)
     for i in range(40):
-        solve_memo._remember(tmp_path, f"big{i}", ["x" * 100])
-    kept = json.loads((tmp_path / solve_memo.FILE_NAME).read_text())
-    assert (tmp_path / solve_memo.FILE_NAME).stat().st_size <= 2000 and 1 < len(kept) < 40 and "big39" in kept
-    assert list(kept) == [f"big{i}" for i in range(40 - len(kept), 40)]  # the newest, in order
+        solve_memo._remember(tmp_path, f"big{i}", "cross-check", "d", ["x" * 100])
+    kept = _keys(tmp_path)
+    assert (tmp_path / solve_memo.FILE_NAME).stat().st_size <= 4000 and 1 < len(kept) < 40 and "big39" in kept
+    assert kept == [f"big{i}" for i in range(40 - len(kept), 40)]  # the newest, in order
 
 
 def test_an_unwritable_folder_remembers_nothing(tmp_path):
@@ -112,7 +118,7 @@ def test_warm_solve_study_runs_no_solver(tmp_path, monkeypatch, solver):
     monkeypatch.setattr(study_fronts, "select_tasks", lambda study, task: [None])
     study = type("S", (), {"constraints": DesignProblem(table, CATALOG).constraints, "tasks": [object()],
                            "comparisons": []})()
-    import milpdesign.solvers as solvers
+    from milpdesign import solvers
     calls = []
     real = solvers.solve
     monkeypatch.setattr(solvers, "solve", lambda p, s, o: calls.append(s) or real(p, s, o))

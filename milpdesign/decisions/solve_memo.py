@@ -230,10 +230,12 @@ def _front_entry(front: Front, solve_s: float) -> dict:
 
 def _front(content, problem, objectives) -> tuple[Front, float]:
     """The front and solve seconds of ``_front_entry``'s ``content`` (floats round-trip through
-    JSON bit for bit), once every field has its type and range, the points are nondominated, and
-    every point is the design of an admissible row of ``problem``'s design table whose cost,
-    energy and time :func:`~milpdesign.solvers.row_design.row_point` (the resource model the
-    solvers build their points with) recomputes equal; _Mismatch otherwise. O(rows + points)."""
+    JSON bit for bit), once every field has its type and range, every point is the design of an
+    admissible row of ``problem``'s design table whose cost, energy and time
+    :func:`~milpdesign.solvers.row_design.row_point` (the resource model the solvers build their
+    points with) recomputes equal, no point dominates another and every admissible row is weakly
+    dominated by a point: then it is the exact front (up to which of several designs with equal
+    objectives stands for them). _Mismatch otherwise. O(rows x points)."""
     if not (isinstance(content, dict) and set(content) == {"objectives", "solver", "stats", "solve_s", "points"}):
         raise _Mismatch("not a front")
     if content["objectives"] != list(objectives):
@@ -245,8 +247,10 @@ def _front(content, problem, objectives) -> tuple[Front, float]:
         raise _Mismatch(f"not a list of 1 to {len(problem.table)} points (the design table's rows)")
     points = [_point(p, problem.robot_types) for p in raw]
     _check_designs(points, problem)
-    if not nondominated_mask(np.array([p.objectives(objectives) for p in points])).all():
+    values = np.array([p.objectives(objectives) for p in points])
+    if not nondominated_mask(values).all():
         raise _Mismatch("a point is dominated by another")
+    _check_complete(values, problem, objectives)
     front = Front(tuple(objectives), points, content["solver"], dict(content["stats"]))
     return front, _number(content["solve_s"], "solve_s")
 
@@ -289,28 +293,41 @@ def _check_designs(points: list[FrontPoint], problem) -> None:
         admissible &= ~excluded
     counts = [np.asarray(table[f"n_{t}"]).astype(int) for t in robot_types]
     variants = [table[f"actuation_{t}"].astype(str).to_numpy() for t in robot_types]
-    rows = {}
-    for r, planner in enumerate(table["planner"].astype(str)):
+    rows = {}  # (planner, ((count, actuation) per type)) -> admissible rows of that design
+    for r in np.flatnonzero(admissible):
         design = tuple((int(n[r]), str(v[r]) if n[r] else "") for n, v in zip(counts, variants))
-        rows.setdefault((planner, design), r)
+        rows.setdefault((str(table["planner"].iat[r]), design), []).append(int(r))
     for p in points:
         design = tuple((p.types[t].count, p.types[t].actuation if p.types[t].count else "") for t in robot_types)
-        r = rows.get((p.planner, design))
-        if r is None:
-            raise _Mismatch(f"no design-table row is {p.planner} {p.fleet_label}")
-        if not admissible[r]:
-            raise _Mismatch(f"design-table row {r} ({p.planner} {p.fleet_label}) is not an admissible design")
+        found = rows.get((p.planner, design))
+        if found is None:
+            raise _Mismatch(f"no admissible design-table row is {p.planner} {p.fleet_label}")
         batteries = {t: d.battery for t, d in p.types.items() if d.count}
         try:
-            recomputed = row_point(problem, r, batteries)
+            recomputed = [row_point(problem, r, batteries) for r in found]
         except ValueError as exc:  # resources.InfeasibleRobot, an unknown battery
-            raise _Mismatch(f"design-table row {r} with the remembered batteries: {exc}") from None
-        if recomputed != p:
-            raise _Mismatch(f"design-table row {r} ({p.planner} {p.fleet_label}) recomputes to other values "
-                            f"(cost {recomputed.cost_usd!r} USD, energy {recomputed.energy_wh!r} Wh, "
-                            f"time {recomputed.time_s!r} s)")
+            raise _Mismatch(f"{p.planner} {p.fleet_label} with the remembered batteries: {exc}") from None
+        if p not in recomputed:
+            q = recomputed[0]
+            raise _Mismatch(f"{p.planner} {p.fleet_label} recomputes to other values (cost {q.cost_usd!r} USD, "
+                            f"energy {q.energy_wh!r} Wh, time {q.time_s!r} s)")
         if not within_budgets(p, problem.constraints):
-            raise _Mismatch(f"design-table row {r} exceeds a budget")
+            raise _Mismatch(f"{p.planner} {p.fleet_label} exceeds a budget")
+
+
+def _check_complete(values: np.ndarray, problem, objectives) -> None:
+    """_Mismatch unless every design the problem admits (solvers.row_design's exact objectives of
+    every candidate row, bit-identical to row_point's) is weakly dominated by a row of ``values``."""
+    from milpdesign.solvers.row_design import candidate_mask, exact_row_objectives
+
+    rows = exact_row_objectives(problem)
+    candidates = rows.matrix(objectives)[candidate_mask(problem, rows)]
+    covered = np.zeros(len(candidates), dtype=bool)
+    for point in values:
+        covered |= (point <= candidates).all(axis=1)
+    if not covered.all():
+        raise _Mismatch(f"{int((~covered).sum())} admissible designs are dominated by no point: the front is "
+                        "incomplete")
 
 
 def _verdict(content) -> list[str]:

@@ -32,7 +32,7 @@ def checked_file(path: Path | str, folder: Path | str | None = None) -> os.stat_
     path = Path(path)
     try:
         os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # nothing there (or a file where a folder should be)
         return None
     except OSError as exc:
         raise StoreError(f"{path}: cannot read ({exc.strerror})") from None
@@ -62,7 +62,7 @@ def read_bounded(path: Path | str, limit: int, folder: Path | str | None = None)
         return None
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # removed meanwhile
         return None
     except OSError as exc:
         raise StoreError(f"{path}: cannot read ({exc.strerror})") from None
