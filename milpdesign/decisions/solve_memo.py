@@ -40,10 +40,10 @@ import numpy as np
 
 from simulation.store.files import checked_file, read_bounded
 
-from milpdesign.model.front import Front, FrontPoint, TypeDesign, fronts_equal
+from milpdesign.model.front import Front, FrontPoint, TypeDesign, designed_point, fronts_equal
 from milpdesign.model.limits import ROBOT_COUNT
-from milpdesign.model.objectives import nondominated_mask
-from milpdesign.model.problem import limit_exclusions
+from milpdesign.model.objectives import OBJECTIVES, nondominated_mask
+from milpdesign.model.resources import design_robot
 
 log = logging.getLogger(__name__)
 
@@ -246,11 +246,9 @@ def _front(content, problem, objectives) -> tuple[Front, float]:
     if not (isinstance(raw, list) and 1 <= len(raw) <= len(problem.table)):
         raise _Mismatch(f"not a list of 1 to {len(problem.table)} points (the design table's rows)")
     points = [_point(p, problem.robot_types) for p in raw]
-    _check_designs(points, problem)
-    values = np.array([p.objectives(objectives) for p in points])
-    if not nondominated_mask(values).all():
+    if not nondominated_mask(np.array([p.objectives(objectives) for p in points])).all():
         raise _Mismatch("a point is dominated by another")
-    _check_complete(values, problem, objectives)
+    _check_front(points, problem, objectives)
     front = Front(tuple(objectives), points, content["solver"], dict(content["stats"]))
     return front, _number(content["solve_s"], "solve_s")
 
@@ -282,52 +280,48 @@ def _point(raw, robot_types) -> FrontPoint:
                       designs)
 
 
-def _check_designs(points: list[FrontPoint], problem) -> None:
-    """_Mismatch unless each point equals ``row_point`` of an admissible design-table row with
-    the same planner, counts and actuations, under the point's batteries, within the budgets."""
-    from milpdesign.solvers.row_design import row_point, within_budgets
-
-    table, robot_types = problem.table, problem.robot_types
-    admissible = np.asarray(table["feasible"], dtype=bool) & np.isfinite(np.asarray(table["time_s"], dtype=float))
-    for excluded in limit_exclusions(problem).values():
-        admissible &= ~excluded
-    counts = [np.asarray(table[f"n_{t}"]).astype(int) for t in robot_types]
-    variants = [table[f"actuation_{t}"].astype(str).to_numpy() for t in robot_types]
-    rows = {}  # (planner, ((count, actuation) per type)) -> admissible rows of that design
-    for r in np.flatnonzero(admissible):
-        design = tuple((int(n[r]), str(v[r]) if n[r] else "") for n, v in zip(counts, variants))
-        rows.setdefault((str(table["planner"].iat[r]), design), []).append(int(r))
-    for p in points:
-        design = tuple((p.types[t].count, p.types[t].actuation if p.types[t].count else "") for t in robot_types)
-        found = rows.get((p.planner, design))
-        if found is None:
-            raise _Mismatch(f"no admissible design-table row is {p.planner} {p.fleet_label}")
-        batteries = {t: d.battery for t, d in p.types.items() if d.count}
-        try:
-            recomputed = [row_point(problem, r, batteries) for r in found]
-        except ValueError as exc:  # resources.InfeasibleRobot, an unknown battery
-            raise _Mismatch(f"{p.planner} {p.fleet_label} with the remembered batteries: {exc}") from None
-        if p not in recomputed:
-            q = recomputed[0]
-            raise _Mismatch(f"{p.planner} {p.fleet_label} recomputes to other values (cost {q.cost_usd!r} USD, "
-                            f"energy {q.energy_wh!r} Wh, time {q.time_s!r} s)")
-        if not within_budgets(p, problem.constraints):
-            raise _Mismatch(f"{p.planner} {p.fleet_label} exceeds a budget")
-
-
-def _check_complete(values: np.ndarray, problem, objectives) -> None:
-    """_Mismatch unless every design the problem admits (solvers.row_design's exact objectives of
-    every candidate row, bit-identical to row_point's) is weakly dominated by a row of ``values``."""
+def _check_front(points: list[FrontPoint], problem, objectives) -> None:
+    """_Mismatch unless each point is the design of an admissible design-table row (its planner,
+    counts and actuations; capacities C = E, the row's energies; the row's time) whose robots
+    ``resources.design_robot`` sizes with the point's batteries and whose objectives
+    ``front.designed_point`` sums to the point's, equal to the row's exact objectives
+    (solvers.row_design, bit-identical to the solvers' row_point: so the batteries are least-cost),
+    and unless every admissible row is weakly dominated by a point. O(rows x points)."""
     from milpdesign.solvers.row_design import candidate_mask, exact_row_objectives
 
+    table, catalog, side = problem.table, problem.catalog, problem.constraints.side
     rows = exact_row_objectives(problem)
-    candidates = rows.matrix(objectives)[candidate_mask(problem, rows)]
-    covered = np.zeros(len(candidates), dtype=bool)
-    for point in values:
-        covered |= (point <= candidates).all(axis=1)
+    admissible = candidate_mask(problem, rows)  # designed, within every fleet limit and budget
+    planners = table["planner"].astype(str).to_numpy()
+    columns = {t: (np.asarray(table[f"n_{t}"], dtype=float), table[f"actuation_{t}"].astype(str).to_numpy(),
+                   np.asarray(table[f"energy_wh_{t}"], dtype=float)) for t in problem.robot_types}
+    time_s = np.asarray(table["time_s"], dtype=float)
+    for p in points:
+        same = admissible.copy()
+        for objective in OBJECTIVES:  # numbers first: they leave a row or two to compare as designs
+            same &= rows.values[objective] == getattr(p, objective)
+        if not any(planners[r] == p.planner and time_s[r] == p.time_s and all(
+                n[r] == p.types[t].count and (p.types[t].count == 0 or (v[r] == p.types[t].actuation and
+                                                                        e[r] == p.types[t].capacity_wh))
+                for t, (n, v, e) in columns.items()) for r in np.flatnonzero(same)):
+            raise _Mismatch(f"no admissible design-table row is {p.planner} {p.fleet_label} with cost "
+                            f"{p.cost_usd!r} USD, energy {p.energy_wh!r} Wh, time {p.time_s!r} s")
+        try:
+            robots = {t: design_robot(catalog, t, d.actuation, d.capacity_wh, battery=d.battery, side=side)
+                      for t, d in p.types.items() if d.count}
+        except ValueError as exc:  # resources.InfeasibleRobot: the remembered batteries do not fit
+            raise _Mismatch(f"{p.planner} {p.fleet_label} with the remembered batteries: {exc}") from None
+        if designed_point(p.planner, p.types, robots, p.time_s) != p:
+            raise _Mismatch(f"{p.planner} {p.fleet_label} with the remembered batteries does not cost "
+                            f"{p.cost_usd!r} USD")
+    candidates = rows.matrix(objectives)[admissible]
+    best = candidates[nondominated_mask(candidates)]  # a point must weakly dominate each of these
+    covered = np.zeros(len(best), dtype=bool)
+    for point in (p.objectives(objectives) for p in points):
+        covered |= (np.asarray(point) <= best).all(axis=1)
     if not covered.all():
-        raise _Mismatch(f"{int((~covered).sum())} admissible designs are dominated by no point: the front is "
-                        "incomplete")
+        raise _Mismatch(f"{int((~covered).sum())} nondominated admissible designs are weakly dominated by no "
+                        "point: the front is incomplete")
 
 
 def _verdict(content) -> list[str]:
