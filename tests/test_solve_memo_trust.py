@@ -28,7 +28,8 @@ from milpdesign.cli import main
 from milpdesign.decisions import solve_memo
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.objectives import OBJECTIVES
-from milpdesign.model.problem import DesignProblem
+from milpdesign.model.problem import Constraints, DesignProblem
+from milpdesign.model.side_constraints import SideConstraints
 from milpdesign.model.study import load_study
 from milpdesign.tables.design_table import study_runs
 
@@ -154,6 +155,31 @@ def test_an_intact_entry_is_used_without_a_warning(tmp_path, counted, caplog):
     solve_memo._LOADED.clear()
     front, warnings = solve_again(tmp_path, caplog)
     assert front.points == TRUTH.points and counted == ["milp"] and warnings == []
+
+
+SIDE = {"none": SideConstraints(), "one battery technology (coupled)": SideConstraints(same_battery_technology=True),
+        "fleet mass (coupled)": SideConstraints(max_fleet_mass_kg=12.0),
+        "per-battery limit": SideConstraints(max_battery_wh={"LiPo": 100.0}),
+        "count limits": SideConstraints(min_robots={"ground": 1}, max_robot_types=2)}
+
+
+@pytest.mark.parametrize("solver, objectives", [("milp", OBJECTIVES), ("antichain", OBJECTIVES),
+                                                ("enumerate", OBJECTIVES), ("milp", ("cost_usd", "time_s"))])
+@pytest.mark.parametrize("side", list(SIDE))
+def test_an_intact_front_is_a_hit_for_every_solver_and_constraint(side, solver, objectives, tmp_path, monkeypatch,
+                                                                  caplog):
+    """No false misses: what a solver answered passes every check, under budgets and side constraints."""
+    if solver == "antichain" and (SIDE[side].limits_batteries or SIDE[side].coupled):
+        pytest.skip("the antichain solver does not take per-battery or coupled side constraints")
+    table = synthetic_design_table(CATALOG, seed=13, max_per_type=2)
+    problem = DesignProblem(table, CATALOG, Constraints(max_cost_usd=9000.0, side=SIDE[side]))
+    solve_memo._LOADED.clear()
+    first, _ = solve_memo.solve(tmp_path, problem, solver, objectives)
+    monkeypatch.setattr(solvers, "solve", lambda *a: pytest.fail("solved again"))
+    solve_memo._LOADED.clear()
+    with caplog.at_level(logging.WARNING, logger="milpdesign"):
+        again, _ = solve_memo.solve(tmp_path, problem, solver, objectives)
+    assert again.points == first.points and len(first.points) > 1 and caplog.text == ""
 
 
 RAW_TEXT = {
