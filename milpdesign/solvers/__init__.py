@@ -19,6 +19,10 @@ identical fronts, design by design.
 """
 from __future__ import annotations
 
+from simulation.errors import SetupError
+from simulation.optional import MissingBackendError
+
+from milpdesign.model.errors import NoDesignError
 from milpdesign.model.front import Front
 from milpdesign.model.objectives import OBJECTIVES
 
@@ -28,15 +32,26 @@ SOLVERS = ("milp", "pyomo", "antichain", "enumerate")
 def solve(problem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
     """The front of ``problem`` by the named solver (imported on demand: each is heavy).
 
-    ``pyomo`` takes an optional Pyomo solver name after a colon (``pyomo:cbc``; default appsi_highs).
+    ``pyomo`` takes an optional Pyomo solver name after a colon (``pyomo:cbc``; default appsi_highs),
+    checked by :func:`pyomo_solver_name` first; that solver's own failure is a one-line SetupError.
     """
-    name, _, backend = solver.partition(":")
+    name, colon, backend = solver.partition(":")
     if name == "milp":
         from milpdesign.solvers.epsilon_sweep import solve_milp as fn
     elif name == "pyomo":
         from milpdesign.solvers.epsilon_sweep import solve_structured
 
-        return solve_structured(problem, tuple(objectives), backend or "appsi_highs")
+        if not colon:
+            return solve_structured(problem, tuple(objectives))
+        backend = pyomo_solver_name(backend)
+        try:
+            return solve_structured(problem, tuple(objectives), backend)
+        except (MissingBackendError, NoDesignError):
+            raise
+        except Exception as exc:  # noqa: BLE001 (a solver Pyomo knows that cannot take this model: one line)
+            raise SetupError(f"--solver pyomo:{backend}: the Pyomo solver failed on the structured model "
+                             f"({type(exc).__name__}: {' '.join(str(exc).split())[:300]}); use a MILP solver such "
+                             "as appsi_highs, cbc or glpk") from None
     elif name == "antichain":
         from milpdesign.solvers.antichain import solve_antichain as fn
     elif name == "enumerate":
@@ -44,6 +59,19 @@ def solve(problem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
     else:
         raise ValueError(f"unknown solver {solver!r}; expected one of {', '.join(SOLVERS)}")
     return fn(problem, objectives=tuple(objectives))
+
+
+def pyomo_solver_name(name: str) -> str:
+    """``name`` when Pyomo's SolverFactory registers a solver of that name (``pyomo help --solvers``
+    lists them; the underscored ones are Pyomo's internals). Anything else, a path included, is a
+    MissingBackendError: SolverFactory would run an unregistered name as an executable (ASL)."""
+    if name and not name.startswith("_") and "/" not in name and "\\" not in name:
+        import pyomo.environ as pyo  # registers the solver plugins
+
+        if name in pyo.SolverFactory:
+            return name
+    raise MissingBackendError(f"solver {name!r} is not installed for Pyomo: not a solver name Pyomo knows "
+                              "(a name from `pyomo help --solvers`, e.g. cbc or glpk, never a path)")
 
 
 def cross_check_solver(problem, solver: str) -> str:
