@@ -30,6 +30,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from simulation.errors import SetupError
 from simulation.run import RunResult, RunSpec, error_line, failed_result
 
 PARENT_POLL_S = 1.0  # workers check this often that their parent is alive
@@ -50,8 +51,9 @@ def run_guarded(run_fn: Callable[[RunSpec], RunResult], spec: RunSpec) -> RunRes
     return result
 
 
-class WorkerDied(RuntimeError):
-    """A worker process ended while running a spec (killed, out of memory, crashed)."""
+class WorkerDied(SetupError):
+    """A worker process ended while running a spec (killed, out of memory, crashed); one line with
+    its exit status, which the CLI prints as an error (the finished runs are stored: a re-run resumes)."""
 
 
 def _write_frame(stream, obj) -> None:
@@ -173,7 +175,8 @@ class WorkerPool:
             try:
                 result = worker.receive()
             except WorkerDied as exc:
-                raise WorkerDied(f"a worker process died while running {spec.key[:12]} ({exc})") from None
+                raise WorkerDied(f"a worker process died while running {spec.key[:12]} ({exc}); the runs finished "
+                                 "before it are stored: re-run the command to resume") from None
             yield spec, result
 
     def close(self) -> None:

@@ -52,10 +52,18 @@ def atomic_folder(final: Path) -> Iterator[Path]:
 
     The swap is two renames in ``final``'s parent (same file system): ``final`` -> backup,
     scratch -> ``final``; the backup is then removed. On an exception the scratch folder is
-    removed and ``final`` is untouched."""
+    removed and ``final`` is untouched. The scratch folder's name carries the writer's process id
+    (``.NAME.tmp-PID-*``); scratch folders of ``final`` left by a writer that no longer runs (killed
+    by SIGKILL) are removed first."""
+    from simulation.store.leases import process_running  # here: the store package is heavy to import
+
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
+    for stale in final.parent.glob(f".{final.name}.tmp-*"):
+        pid = stale.name[len(f".{final.name}.tmp-"):].partition("-")[0]
+        if not (pid.isdigit() and process_running(int(pid))):
+            shutil.rmtree(stale, ignore_errors=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-{os.getpid()}-", dir=final.parent))
     try:
         os.chmod(scratch, final.stat().st_mode & 0o7777 if final.is_dir() else 0o755)  # mkdtemp makes it 0700
         if final.is_dir():

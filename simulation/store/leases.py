@@ -7,7 +7,8 @@ lease expired (its owner crashed) is taken over. Committing a run drops its clai
 
 The claims are rows of the store, taken, renewed and released in its transactions
 (:meth:`~simulation.store.results.ResultStore.claim` and the methods after it); this module names
-their owners (:func:`new_owner`) and tells whether an owner still runs (:func:`owner_alive`).
+their owners (:func:`new_owner`) and tells whether an owner still runs (:func:`owner_alive`,
+:func:`process_running`).
 """
 from __future__ import annotations
 
@@ -26,10 +27,13 @@ def owner_alive(owner: str) -> bool:
     wait for their lease to expire); True otherwise, including owners on other hosts."""
     host, _, rest = owner.partition(":")
     pid = rest.partition(":")[0]
-    if host != socket.gethostname() or not pid.isdigit():
-        return True
+    return host != socket.gethostname() or not pid.isdigit() or process_running(int(pid))
+
+
+def process_running(pid: int) -> bool:
+    """A process of this id exists on this host (one of another user counts)."""
     try:
-        os.kill(int(pid), 0)
+        os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
