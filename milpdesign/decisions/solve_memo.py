@@ -41,7 +41,7 @@ import numpy as np
 from simulation.store.files import checked_file, read_bounded
 
 from milpdesign.model.front import Front, FrontPoint, TypeDesign, designed_point, fronts_equal
-from milpdesign.model.limits import ROBOT_COUNT
+from milpdesign.model.limits import MAX_MEMO_BYTES, MAX_MEMO_DEPTH, ROBOT_COUNT
 from milpdesign.model.objectives import OBJECTIVES, nondominated_mask
 from milpdesign.model.resources import design_robot
 
@@ -50,8 +50,8 @@ log = logging.getLogger(__name__)
 FILE_NAME = "solved.json"
 FORMAT = "milpdesign solved fronts 2"  # the file's "format": entries sealed by checksums
 MAX_ENTRIES = 512  # about 60 studies' fronts, cross-checks and coverage re-queries
-MAX_BYTES = 4 << 20  # and at most 4 MiB, written and read (a warm run reads the whole file: ~10 ms per MiB)
-MAX_DEPTH = 8  # of an entry's JSON: entry, front, points, point, types, type; stats nest two deep
+MAX_BYTES = MAX_MEMO_BYTES  # and at most 4 MiB, written and read (a warm run reads the whole file)
+MAX_DEPTH = MAX_MEMO_DEPTH  # of an entry's JSON: entry, front, points, point, types, type; stats nest two deep
 MAX_DIFFERENCE_CHARS = 1000  # one line of a cross-check verdict (fronts_equal's are ~100)
 LIBRARIES = ("highspy", "pyomo", "numpy", "pandas")  # what the solvers compute with
 

@@ -66,6 +66,8 @@ MAX_TEXT_CHARS = 200  # titles, task and comparison names: any printable text (e
 MAX_STUDY_BYTES = 4 * 2**20  # a study file (TOML); the bundled ones are < 2 KB
 MAX_GEOJSON_BYTES = 32 * 2**20  # a GeoJSON area (harbour.geojson: 1.3 KB)
 MAX_CATALOG_BYTES = 4 * 2**20  # each catalog CSV (the paper's: < 1 KB)
+MAX_MEMO_BYTES = 4 * 2**20  # the solve memo, solved.json (decisions.solve_memo; ~60 studies' fronts)
+MAX_MEMO_DEPTH = 8  # nesting of one memo entry's JSON (a front: entry, front, points, point, types, type)
 
 # --- size budget (lifted by --force) -------------------------------------------------------------
 # Measured on a 2-core machine (benchmarks/bench_size_limits.py prints the figures):
@@ -110,4 +112,15 @@ SIZE_LIMITS = (
     Limit("catalog CSV file size", f"{MAX_CATALOG_BYTES // 2**20} MiB", False, "read whole before parsing"),
     Limit("title, task and comparison names", f"{MAX_TEXT_CHARS} characters", False,
           "one printable line; escaped in Markdown"),
+    Limit("files of the results-store folder (results.sqlite, its -wal, -shm and -journal files, solved.json)",
+          "regular files inside the folder", False,
+          "a FIFO would block, a device would read without end, a link out would read or write elsewhere: "
+          "one line naming the file"),
+    Limit("solve memo (solved.json) size, read and written", f"{MAX_MEMO_BYTES // 2**20} MiB", False,
+          "read whole; a larger file is ignored with a warning and rewritten"),
+    Limit("solve memo entries", f"SHA-256 sealed, nested at most {MAX_MEMO_DEPTH} deep, finite numbers", False,
+          "each remembered point is re-checked against the design table; a changed or damaged entry is solved "
+          "again, with one warning"),
+    Limit("--solver pyomo:NAME", "a solver name Pyomo's SolverFactory registers", False,
+          "an unregistered name or a path would be run as a program"),
 )
