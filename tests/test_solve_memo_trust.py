@@ -131,6 +131,8 @@ RESEALED = {
     "an unknown battery": each_point(lambda p: [d.__setitem__(3, "unobtainium") for d in p[4] if d[1]]),
     "another planner": each_point(lambda p: p.__setitem__(3, "AGD" if p[3] != "AGD" else "DARP")),
     "a robot type dropped": each_point(lambda p: p.__setitem__(4, p[4][1:])),
+    "an actuation for an absent type": each_point(lambda p: [d.__setitem__(2, "V1") for d in p[4] if not d[1]]),
+    "a capacity for an absent type": each_point(lambda p: [d.__setitem__(4, 1.0) for d in p[4] if not d[1]]),
     "types renamed": each_point(lambda p: [d.__setitem__(0, d[0] + "x") for d in p[4]]),
     "objectives a string": lambda c: {**c, "objectives": "cost_usd"},
     "objectives of another front": lambda c: {**c, "objectives": ["cost_usd", "time_s"]},
@@ -394,9 +396,7 @@ def test_fuzz_corrupted_entries(data, sealed_entry, tmp_path_factory, monkeypatc
     solve_memo._LOADED.clear()
     with deadline(30):
         front, _ = solve_memo.solve(folder, PROBLEM, "milp", OBJECTIVES)
-    assert [(p.objectives(), p.planner, p.fleet_label) for p in front.points] == \
-        [(p.objectives(), p.planner, p.fleet_label) for p in TRUTH.points]  # remembered or solved: the exact front
-    assert front.points == TRUTH.points or calls
+    assert front.points == TRUTH.points  # remembered (every check passed) or solved again: the exact front
 
 
 # --- end to end: the CLI's solve on a store --------------------------------------------------------

@@ -275,6 +275,8 @@ def _point(raw, robot_types) -> FrontPoint:
             raise _Mismatch(f"a count of {t} is not an integer in [0, {ROBOT_COUNT.high}]")
         if not (isinstance(actuation, str) and isinstance(battery, str)):
             raise _Mismatch(f"an actuation or battery of {t} is not text")
+        if count == 0 and (actuation, battery, capacity_wh) != ("", "", 0.0):
+            raise _Mismatch(f"a design without {t} has an actuation, battery or capacity for it")
         designs[t] = TypeDesign(count, actuation, battery, _number(capacity_wh, f"capacity_wh of {t}"))
     return FrontPoint(_number(cost, "cost_usd"), _number(energy, "energy_wh"), _number(time_s, "time_s"), planner,
                       designs)
