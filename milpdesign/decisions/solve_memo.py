@@ -162,7 +162,7 @@ def _sealed(key: str, kind: str, digest: str, content) -> list[str]:
     return [hashlib.sha256(text.encode()).hexdigest(), text]
 
 
-_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')  # a string (skipped whole) or a bracket
+_BRACKETS = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"|[\[\]{}]')  # a string (skipped whole) or a bracket
 
 
 def _strict_json(text: str, max_depth: int):
