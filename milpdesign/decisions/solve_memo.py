@@ -230,12 +230,11 @@ def _front_entry(front: Front, solve_s: float) -> dict:
 
 def _front(content, problem, objectives) -> tuple[Front, float]:
     """The front and solve seconds of ``_front_entry``'s ``content`` (floats round-trip through
-    JSON bit for bit), once every field has its type and range, every point is the design of an
-    admissible row of ``problem``'s design table whose cost, energy and time
-    :func:`~milpdesign.solvers.row_design.row_point` (the resource model the solvers build their
-    points with) recomputes equal, no point dominates another and every admissible row is weakly
-    dominated by a point: then it is the exact front (up to which of several designs with equal
-    objectives stands for them). _Mismatch otherwise. O(rows x points)."""
+    JSON bit for bit), once every field has its type and range, no point dominates another, and
+    :func:`_check_front` finds every point an admissible design of ``problem``'s design table that
+    the solvers' resource model recomputes equal and every admissible design weakly dominated by a
+    point: then it is the exact front (up to which of several designs with equal objectives stands
+    for them). _Mismatch otherwise. O(rows x points)."""
     if not (isinstance(content, dict) and set(content) == {"objectives", "solver", "stats", "solve_s", "points"}):
         raise _Mismatch("not a front")
     if content["objectives"] != list(objectives):
