@@ -296,6 +296,73 @@ def test_page_uses_the_palettes_planner_colours_and_mix_markers(pages, main_page
     trace = page.evaluate("(() => { const t = document.getElementById('plot0').data[1];"
                           " return {colour: t.marker.color, symbol: t.marker.symbol}; })()")
     colours = planner_colours(sorted({p.planner for p in front.points}))
-    markers = mix_markers(tuple(t for t, d in p.types.items() if d.count) for p in front.points)
+    markers = mix_markers((tuple(t for t, d in p.types.items() if d.count) for p in front.points), scatter3d=True)
     assert trace["colour"] == [colours[p.planner] for p in front.points]
     assert trace["symbol"] == [markers[tuple(t for t, d in p.types.items() if d.count)].plotly for p in front.points]
+
+
+# the symbols plotly's 3-D scatter draws legibly (its 'x' is an emoji: an empty box in headless chromium)
+SCATTER3D_SYMBOLS = {"circle", "circle-open", "square", "square-open", "diamond", "diamond-open", "cross"}
+# per legend entry of the 3-D view: its text and the symbol its marker is drawn with (plotly's
+# legend draws each trace's marker as an SVG path whose class names the trace)
+LEGEND = """[...document.querySelectorAll('#plot3d .legend .traces')].map(e => {
+  const t = e.__data__[0].trace; return [e.querySelector('.legendtext').textContent, t.marker.symbol,
+  e.querySelector('.legendpoints path') !== null]; })"""
+
+
+@pytest.fixture(scope="module")
+def every_mix_page(pages, browser):
+    """A page whose front has every paper fleet mix, three planners and the longest fleets and
+    battery lists (three types, several robots): what could push the table out of its card."""
+    from milpdesign.model.front import evaluate_design
+    from milpdesign.model.resources import design_robot
+    from milpdesign.report.explore import write_explorer
+    from milpdesign.report.palette import PAPER_MIXES
+    root = pages[0]
+    points = []
+    for i, (mix, planner) in enumerate(zip(PAPER_MIXES * 2, ["AGD", "DARP-W", "AGD-W"] * 5, strict=False)):
+        types = {}
+        for t in CATALOG.robot_types:
+            n = (i % 3) + 1 if t in mix else 0
+            energy = 40.0 + 7 * i
+            battery = design_robot(CATALOG, t, "V2", energy).battery if n else ""
+            types[t] = TypeDesign(n, "V2", battery, energy) if n else TypeDesign(0)
+        points.append(evaluate_design(CATALOG, planner, types, 3000.0 - 100 * i))
+    front = Front(OBJECTIVES, points)
+    path = write_explorer(explorer_data("every mix", "s", front, CATALOG), root / "mixes" / "mixes.html",
+                          plotly_js=root / "plotly.min.js")
+    page, problems = _open(browser, path)
+    yield front, page, problems
+    page.close()
+
+
+def test_3d_view_draws_the_2d_markers_and_a_legend_of_them(every_mix_page):
+    from milpdesign.report.figures import fleet_mix
+    from milpdesign.report.palette import PAPER_MIXES
+    front, page, problems = every_mix_page
+    symbols_3d = page.evaluate("document.getElementById('plot3d').data[0].marker.symbol")
+    mixes = [" + ".join(fleet_mix(p)) for p in front.points]
+    for j in range(3):
+        assert page.evaluate(f"document.getElementById('plot{j}').data[1].marker.symbol") == symbols_3d
+    assert set(symbols_3d) <= SCATTER3D_SYMBOLS
+    per_mix = dict(zip(mixes, symbols_3d, strict=True))
+    assert len(set(per_mix.values())) == len(per_mix) == 7  # one symbol per mix, none shared
+    legend = page.evaluate(LEGEND)
+    planners = list(dict.fromkeys(p.planner for p in front.points))
+    paper_order = [" + ".join(m) for m in PAPER_MIXES]
+    assert [text for text, _, _ in legend] == planners + paper_order
+    assert all(drawn for _, _, drawn in legend)
+    assert [symbol for _, symbol, _ in legend[len(planners):]] == [per_mix[m] for m in paper_order]
+    assert page.evaluate("getComputedStyle(document.querySelector('#plot3d .legend')).display") != "none"
+    assert problems == []
+
+
+def test_design_table_fits_its_card(every_mix_page):
+    _, page, problems = every_mix_page
+    widths = page.evaluate("""(() => { const c = document.querySelector('.tablecard'),
+        t = document.getElementById('table'), w = document.querySelector('.tablewrap');
+        return {card: c.clientWidth, card_scroll: c.scrollWidth, table: t.scrollWidth, wrap: w.clientWidth,
+                right: t.getBoundingClientRect().right, card_right: c.getBoundingClientRect().right}; })()""")
+    assert widths["table"] <= widths["wrap"] <= widths["card"], widths
+    assert widths["card_scroll"] <= widths["card"] and widths["right"] <= widths["card_right"], widths
+    assert problems == []

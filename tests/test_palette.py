@@ -19,6 +19,7 @@ from milpdesign.report.palette import (
     MARKERS,
     PAPER_MIXES,
     PLANNER_COLOURS,
+    SCATTER3D_MARKERS,
     class_colours,
     mix_markers,
     planner_colours,
@@ -40,7 +41,11 @@ def test_markers_never_repeat_within_a_figure(n_types):
     mixes = [m for k in range(1, n_types + 1) for m in itertools.combinations(types, k)]
     assert len(mixes) <= len(MARKERS)
     markers = mix_markers(mixes)
-    assert len({m.matplotlib for m in markers.values()}) == len({m.plotly for m in markers.values()}) == len(mixes)
+    drawn = {(m.matplotlib, m.filled) for m in markers.values()}  # a hollow circle is not a filled one
+    assert len(drawn) == len({m.plotly for m in markers.values()}) == len(mixes)
+    # a page with a 3-D scatter: seven symbols, never shared while a figure has at most seven mixes
+    in_3d = mix_markers(mixes[:7], scatter3d=True)
+    assert len(set(in_3d.values())) == len(in_3d) and set(in_3d.values()) <= set(MARKERS[:SCATTER3D_MARKERS])
 
 
 def test_unknown_planners_get_distinct_spare_colours():

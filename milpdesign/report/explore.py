@@ -2,8 +2,9 @@
 
 ``milpdesign.api.explore`` solves a study's fronts from the results store (no simulation) and
 writes the page with :func:`write_study_page`; ``write_explorer(explorer_data(...), out)`` writes
-one from fronts already at hand (what the reports do). The page shows the 3-objective front as a 3-D scatter and its three
-pairwise projections with the 2-D fronts as steps (colour = planner, marker = fleet mix), a hover
+one from fronts already at hand (what the reports do). The page shows the 3-objective front as a
+3-D scatter and its three pairwise projections with the 2-D fronts as steps (colour = planner,
+marker = fleet mix, the same markers in every view and in the 3-D view's legend), a hover
 card per design (planner, fleet, per-robot battery, cost and mass with its margin under m_max),
 budget sliders and planner / robot-type toggles that highlight the designs meeting them and list
 them in a sortable table (CSV export), the study's comparisons and other tasks as switchable
@@ -99,12 +100,12 @@ def explorer_data(title: str, subtitle: str, front: Front, catalog: Catalog, lay
                    "steps": _steps(f)} for name, f in (layers or {}).items()]
     records = points + [r for layer in layer_data for r in layer["points"]]
     mixes = {r["mix"] for r in records}
-    markers = mix_markers(tuple(r["types"]) for r in records)
+    markers = mix_markers((tuple(r["types"]) for r in records), scatter3d=True)  # the 2-D and 3-D views share them
     return {"title": title, "subtitle": subtitle, "footer": footer, "csv_name": csv_name,
             "objectives": list(OBJECTIVES), "units": dict(UNITS), "robot_types": list(catalog.robot_types),
             "mix_order": list(MIX_ORDER) + sorted(mixes - set(MIX_ORDER)),
             "planner_colours": planner_colours(sorted({r["planner"] for r in records})),
-            "mix_markers": {" + ".join(m): {"plotly": k.plotly, "plotly_3d": k.plotly_3d, "glyph": k.glyph}
+            "mix_markers": {" + ".join(m): {"plotly": k.plotly, "glyph": k.glyph}
                             for m, k in markers.items()},
             "projections": [list(p) for p in PROJECTIONS],
             "points": points, "steps": _steps(front), "picks": picks, "layers": layer_data}

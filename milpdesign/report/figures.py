@@ -95,8 +95,11 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
             _staircase(ax, xs, ys, "grey" if single else colour)
             for p, x, y in zip(front.points, xs, ys):
                 c = colour_of[p.planner] if single else colour
-                ax.scatter(x, y, color=c, marker=marker_of[fleet_mix(p)].matplotlib, s=36,
-                           edgecolor="k", linewidth=0.3, alpha=0.85, zorder=3)
+                marker = marker_of[fleet_mix(p)]
+                # a hollow marker's outline carries the colour; a filled one gets a thin dark rim
+                ax.scatter(x, y, color=c, marker=marker.matplotlib, s=36, facecolor=c if marker.filled else "none",
+                           edgecolor="k" if marker.filled else c, linewidth=0.3 if marker.filled else 1.1,
+                           alpha=0.85, zorder=3)
         for name, p in (annotate or {}).items():
             ax.annotate(name, (getattr(p, xk), getattr(p, yk)), xytext=(8, 8), textcoords="offset points",
                         fontsize=8, arrowprops={"arrowstyle": "-", "lw": 0.6}, zorder=4)
@@ -108,8 +111,8 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
     else:
         colours = [plt.Line2D([], [], color=FRONT_COLOURS[i % len(FRONT_COLOURS)], marker="o", ls="", label=lbl)
                    for i, lbl in enumerate(fronts)]
-    markers = [plt.Line2D([], [], color="grey", marker=marker_of[m].matplotlib, ls="", label=" + ".join(m))
-               for m in mixes]
+    markers = [plt.Line2D([], [], color="grey", marker=marker_of[m].matplotlib, ls="", label=" + ".join(m),
+                          markerfacecolor="grey" if marker_of[m].filled else "none") for m in mixes]
     # Legends under the panels: fleet-mix markers at the bottom, colours (planners or fronts) above.
     colour_cols = len(colours) if single else 1
     colour_rows, marker_rows = -(-len(colours) // colour_cols), -(-len(markers) // 4)

@@ -8,7 +8,8 @@ planner, a fleet mix or a phase class looks the same wherever it is drawn:
   takes a spare colour, never one already used in the same figure;
 - fleet mixes (which robot types a fleet contains): the paper's seven mixes have fixed markers;
   a mix with a catalog's own types takes the next marker not used by another mix of the figure,
-  so two mixes never share a marker within one figure (up to ``len(MARKERS)`` mixes);
+  so two mixes never share a marker within one figure (up to ``len(MARKERS)`` mixes); a page
+  with a 3-D scatter draws from the first ``SCATTER3D_MARKERS``, the paper's mixes' own;
 - phase classes: a fleet-mix class has its mix's colour, a planner class its planner's, any
   other class (exact designs) a colour chosen by a checksum of its name and probed until unused
   in that diagram.
@@ -18,8 +19,8 @@ Plain data and functions: no plotting library is imported here.
 >>> planner_colours(["MRTA", "AGD"])["MRTA"] == PLANNER_COLOURS["MRTA"]
 True
 >>> markers = mix_markers([("aerial_l",), ("rover",), ("aerial_m", "rover")])
->>> markers[("aerial_l",)].matplotlib, len({m.matplotlib for m in markers.values()})
-('^', 3)
+>>> markers[("aerial_l",)].plotly, len(set(markers.values()))
+('circle-open', 3)
 """
 from __future__ import annotations
 
@@ -39,32 +40,35 @@ ROBOT_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 
 @dataclass(frozen=True)
 class Marker:
-    """One marker in every library: matplotlib's code, plotly's 2-D symbol, the nearest of the
-    eight symbols plotly's 3-D scatter has, and a text glyph for legends in HTML."""
+    """One marker in every library: matplotlib's code (drawn hollow when not ``filled``), plotly's
+    symbol and a text glyph for legends in HTML."""
 
     matplotlib: str
     plotly: str
-    plotly_3d: str
     glyph: str
+    filled: bool = True
 
 
 MARKERS = (
-    Marker("o", "circle", "circle", "\u25CF"),
-    Marker("^", "triangle-up", "diamond-open", "\u25B2"),
-    Marker("s", "square", "square", "\u25A0"),
-    Marker("D", "diamond", "diamond", "\u25C6"),
-    Marker("P", "cross", "cross", "\u271A"),
-    Marker("X", "x", "x", "\u2716"),
-    Marker("*", "star", "square-open", "\u2605"),
-    Marker("v", "triangle-down", "circle-open", "\u25BC"),
-    Marker("<", "triangle-left", "circle-open", "\u25C0"),
-    Marker(">", "triangle-right", "circle-open", "\u25B6"),
-    Marker("p", "pentagon", "circle-open", "\u2B1F"),
-    Marker("h", "hexagon", "circle-open", "\u2B22"),
-    Marker("8", "octagon", "circle-open", "\u2BC3"),
-    Marker("d", "diamond-tall", "diamond-open", "\u2666"),
-    Marker("H", "hexagon2", "circle-open", "\u2B23"),
+    # the seven symbols plotly's 3-D scatter draws (as text glyphs; its 'x' is an emoji that
+    # headless browsers show as an empty box): the paper's mixes, so both views of a page agree
+    Marker("o", "circle", "\u25CF"),
+    Marker("o", "circle-open", "\u25CB", filled=False),
+    Marker("s", "square", "\u25A0"),
+    Marker("D", "diamond", "\u25C6"),
+    Marker("P", "cross", "\u271A"),
+    Marker("s", "square-open", "\u25A1", filled=False),
+    Marker("D", "diamond-open", "\u25C7", filled=False),
+    Marker("^", "triangle-up", "\u25B2"),
+    Marker("X", "x", "\u2716"),
+    Marker("*", "star", "\u2605"),
+    Marker("v", "triangle-down", "\u25BC"),
+    Marker("<", "triangle-left", "\u25C0"),
+    Marker(">", "triangle-right", "\u25B6"),
+    Marker("p", "pentagon", "\u2B1F"),
+    Marker("h", "hexagon", "\u2B22"),
 )
+SCATTER3D_MARKERS = 7  # MARKERS[:7] are drawn alike by matplotlib, plotly's 2-D and its 3-D scatter
 # The paper's fleet mixes, each with the marker of the same position in MARKERS.
 PAPER_MIXES = (("aerial_m",), ("aerial_l",), ("ground",), ("aerial_m", "aerial_l"), ("aerial_m", "ground"),
                ("aerial_l", "ground"), ("aerial_m", "aerial_l", "ground"))
@@ -100,20 +104,25 @@ def planner_colours(planners) -> dict[str, str]:
     return out
 
 
-def mix_markers(mixes) -> dict[tuple, Marker]:
+def mix_markers(mixes, *, scatter3d: bool = False) -> dict[tuple, Marker]:
     """Marker per fleet mix (a tuple of robot types) of one figure: the paper's mixes fixed, any
     other mix a spare marker chosen by a checksum of its name and probed until no other mix of the
-    figure has it (the paper's markers stay theirs while spare ones remain)."""
+    figure has it (the paper's markers stay theirs while spare ones remain). ``scatter3d``: only
+    the ``SCATTER3D_MARKERS`` a 3-D scatter draws, the paper's mixes still theirs; other mixes take
+    those no mix of the figure has, and share one when more than that many mixes are drawn."""
+    pool = MARKERS[:SCATTER3D_MARKERS] if scatter3d else MARKERS
     mixes = list(dict.fromkeys(tuple(m) for m in mixes))
-    out = {m: MARKERS[PAPER_MIXES.index(m)] for m in mixes if m in PAPER_MIXES}
+    out = {m: pool[PAPER_MIXES.index(m)] for m in mixes if m in PAPER_MIXES}
     used = {PAPER_MIXES.index(m) for m in out}
     reserved = set(range(len(PAPER_MIXES)))
-    n_spare = len(MARKERS) - len(PAPER_MIXES)
+    n_spare = len(pool) - len(PAPER_MIXES)
     for mix in sorted((m for m in mixes if m not in PAPER_MIXES), key=lambda m: (len(m), m)):
-        taken = used | reserved if len(used | reserved) < len(MARKERS) else used
-        index = _probe(len(PAPER_MIXES) + _checksum(" + ".join(mix)) % n_spare, taken, len(MARKERS))
+        taken = used | reserved if len(used | reserved) < len(pool) else used
+        checksum = _checksum(" + ".join(mix))
+        preferred = len(PAPER_MIXES) + checksum % n_spare if n_spare else checksum % len(pool)
+        index = _probe(preferred, taken, len(pool))
         used.add(index)
-        out[mix] = MARKERS[index]
+        out[mix] = pool[index]
     return out
 
 
