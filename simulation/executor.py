@@ -189,9 +189,14 @@ def execute(robot: RobotSpec, start_xy: tuple[float, float], waypoints: np.ndarr
         float(robot.p_idle_w + robot.p_req_w), float(robot.c_vel_ws2_per_m2), float(robot.c_acc_ws2_per_m)))
 
 
+def detour_clearance_m(robot: RobotSpec) -> float:
+    """The clearance of the first detours :func:`execute` tries around what blocks ``robot``."""
+    return CLEARANCE_TURNS * robot.r_turn_m + 1.0
+
+
 def _execute_avoiding(robot: RobotSpec, start_xy, waypoints: np.ndarray, world: MapSpec, **options) -> Trajectory:
     kind = robot.kind
-    clearance_m = CLEARANCE_TURNS * robot.r_turn_m + 1.0
+    clearance_m = detour_clearance_m(robot)
     for _ in range(CLEARANCE_RETRIES + 1):
         routed = route_waypoints(world, kind, start_xy, waypoints, clearance_m)
         traj = execute(robot, start_xy, routed, **options)

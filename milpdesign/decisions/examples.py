@@ -54,25 +54,46 @@ def example_runs(study: Study, catalog: Catalog, planner: str, fleet: Fleet | No
 @dataclass(frozen=True)
 class ExamplePlans:
     """Every planner's plan of an :class:`ExampleRuns` and the executed plan of its ``planner``
-    with the fleet's coverage curve over the map's free area."""
+    with the fleet's coverage curve over the map's free area; ``routes``: per planner, each
+    robot's plan as flown (:func:`flown_routes`)."""
 
     plans: dict[str, Plan]
     robots: tuple[RobotSpec, ...]
     trajectories: tuple[Trajectory, ...]
     coverage_t_s: np.ndarray
     coverage_fraction: np.ndarray
+    routes: dict[str, tuple[np.ndarray, ...]]
+
+
+def flown_routes(spec: RunSpec, plan: Plan) -> tuple[np.ndarray, ...]:
+    """Per robot, the polyline (k, 2) in metres its plan is flown along: from its launch point
+    through its waypoints, with the detours the executor first routes around what blocks the
+    robot's kind (:func:`simulation.avoidance.route_waypoints` at
+    :func:`simulation.executor.detour_clearance_m`; the rare retry with a larger clearance is not
+    followed). The executed trajectory adds the Reeds-Shepp turns. O(waypoints) per robot plus a
+    shortest path per blocked link."""
+    from simulation.avoidance import route_waypoints
+    from simulation.executor import detour_clearance_m
+    routes = []
+    for robot, start_xy, wps in zip(spec.robots, plan.launch_points(spec.starts_xy), plan.waypoints):
+        wps = np.asarray(wps, float).reshape(-1, 2)
+        routed = route_waypoints(spec.world, robot.kind, start_xy, wps, detour_clearance_m(robot))
+        routes.append(np.vstack([np.asarray(start_xy, float).reshape(1, 2), routed]))
+    return tuple(routes)
 
 
 def plan_examples(example: ExampleRuns) -> ExamplePlans:
-    """Plan every run of ``example`` and execute its planner's plan (one simulation per planner)."""
+    """Plan every run of ``example``, route each plan as flown, and execute its planner's plan
+    (one simulation per planner)."""
     plans = {p: plan_run(spec) for p, spec in example.specs.items()}
+    routes = {p: flown_routes(example.specs[p], plan) for p, plan in plans.items()}
     spec = example.specs[example.planner]
     world, robots = spec.world, list(spec.robots)
     trajectories = execute_plan(spec, plans[example.planner])
     first_visit = first_visit_times_s(world, trajectories, [r.sensing_radius_m for r in robots], spec.cell_m)
     first_visit = first_visit[free_cell_mask(world, spec.cell_m)]  # a polygon map's area to cover
     t_s, fraction = coverage_curve(first_visit)
-    return ExamplePlans(plans, tuple(robots), tuple(trajectories), t_s, fraction)
+    return ExamplePlans(plans, tuple(robots), tuple(trajectories), t_s, fraction, routes)
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ def plot_planner_comparison(example: ExampleRuns, plans: ExamplePlans | None, ou
     if plans is None:
         raise ValueError(f"{out}: the example plans are needed to draw it")
     spec = next(iter(example.specs.values()))
-    return plot_plans(spec.world, list(spec.robots), list(plans.plans.values()), out,
+    return plot_plans(spec.world, list(spec.robots), list(plans.plans.values()), list(plans.routes.values()), out,
                       title=_planners_title(example), digest=digest)
 
 

@@ -131,25 +131,30 @@ def _figure(n_panels: int, world, extra_width_in: float = 0.0, legend_rows: int 
     return fig, axes[0], 0.22 * legend_rows / height + 0.03
 
 
-def plot_plans(world, fleet, plans: list, path: Path, title: str = "", digest: str | None = None) -> Path:
-    """One panel per planner on the map: each robot's region shaded in its colour and its
-    waypoints (``digest``: of the inputs the plans came from, see ``figures.drawn_from``)."""
+ROUTE_NOTE = "lines: each robot's plan as flown, from its launch point and around the areas it may not enter"
+
+
+def plot_plans(world, fleet, plans: list, routes: list, path: Path, title: str = "", digest: str | None = None) -> Path:
+    """One panel per planner on the map: each robot's region shaded in its colour, its waypoints
+    as dots and its route as a line (``routes``: per plan, each robot's polyline as flown,
+    ``decisions.examples.flown_routes``; ``digest``: of the inputs the plans came from, see
+    ``figures.drawn_from``)."""
     legend_rows = -(-(len(fleet) + 3) // 4)
     fig, axes, bottom = _figure(len(plans), world, legend_rows=legend_rows)
-    for ax, plan in zip(axes, plans):
-        for i, (robot, wps) in enumerate(zip(fleet, plan.waypoints)):
+    for ax, plan, plan_routes in zip(axes, plans, routes):
+        for i, (robot, wps, route) in enumerate(zip(fleet, plan.waypoints, plan_routes)):
             colour = robot_colour(i)
             for poly in _polygons(plan.regions[i] if i < len(plan.regions) else None):
                 xs, ys = poly.exterior.xy
                 ax.fill(xs, ys, color=colour, alpha=0.15, lw=0)
+            route = np.asarray(route).reshape(-1, 2)
+            ax.plot(route[:, 0], route[:, 1], "-", color=colour, lw=0.7, label=robot_label(i, robot))
             wps = np.asarray(wps).reshape(-1, 2)
-            ax.plot(wps[:, 0], wps[:, 1], "-", color=colour, lw=0.7, marker=".", ms=2.5,
-                    label=robot_label(i, robot))
+            ax.plot(wps[:, 0], wps[:, 1], ".", color=colour, ms=2.5)
         draw_area(ax, world)
         ax.set_title(plan.planner + (f"\n{plan.notes}" if plan.notes else ""), fontsize=9)
     _legend_below(fig, axes)
-    if title:
-        fig.suptitle(title, fontsize=10)
+    fig.suptitle(f"{title}\n{ROUTE_NOTE}" if title else ROUTE_NOTE, fontsize=10)
     fig.tight_layout(rect=(0, bottom, 1, 1))
     return _save(fig, path, digest)
 
