@@ -100,9 +100,6 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
                 ax.scatter(x, y, color=c, marker=marker.matplotlib, s=36, facecolor=c if marker.filled else "none",
                            edgecolor="k" if marker.filled else c, linewidth=0.3 if marker.filled else 1.1,
                            alpha=0.85, zorder=3)
-        for name, p in (annotate or {}).items():
-            ax.annotate(name, (getattr(p, xk), getattr(p, yk)), xytext=(8, 8), textcoords="offset points",
-                        fontsize=8, arrowprops={"arrowstyle": "-", "lw": 0.6}, zorder=4)
         ax.set_xlabel(AXIS_LABELS[xk])
         ax.set_ylabel(AXIS_LABELS[yk])
         ax.grid(alpha=0.3)
@@ -124,7 +121,80 @@ def plot_front_projections(fronts: dict[str, Front], path: Path, *, annotate: di
     if title:
         fig.suptitle(title)
     fig.tight_layout(rect=(0, bottom, 1, 0.95 if title else 1))
+    if annotate:  # placed once the layout is final: label boxes are measured where they are drawn
+        for ax, (xk, yk) in zip(axes[0], projections):
+            place_labels(ax, _merged_labels(annotate, xk, yk))
     return _save(fig, path, digest)
+
+
+# Label offsets tried around a point, in points: rings of growing radius, each from the upper right
+# round the compass; the first whose box meets no label placed before, stays inside the axes and
+# covers no marker wins (a covered marker weighs less than a clash: crowded panels still place).
+_LABEL_RINGS_PT = (9.0, 18.0, 30.0, 45.0, 62.0)
+_LABEL_DIRECTIONS = ((1, 1), (1, -1), (-1, 1), (-1, -1), (0, 1), (0, -1), (1, 0), (-1, 0))
+LABEL_PAD_PT = 1.5  # white box around a label's text
+_CLASH = 100  # a label over another or beyond the axes counts as this many covered markers
+
+
+def _merged_labels(annotate: dict[str, FrontPoint], xk: str, yk: str) -> list[tuple[str, tuple[float, float]]]:
+    """One label per distinct point of the panel: the names of picks that coincide joined."""
+    out: dict[tuple[float, float], list[str]] = {}
+    for name, p in annotate.items():
+        out.setdefault((getattr(p, xk), getattr(p, yk)), []).append(name)
+    return [(", ".join(names), xy) for xy, names in out.items()]
+
+
+def label_box(annotation, renderer):
+    """The display-space box of an annotation's text with its white box (not its leader line)."""
+    from matplotlib.text import Text
+    annotation.update_positions(renderer)
+    pad_px = LABEL_PAD_PT * annotation.figure.dpi / 72.0
+    return Text.get_window_extent(annotation, renderer).padded(pad_px)
+
+
+def place_labels(ax, labels: list[tuple[str, tuple[float, float]]]) -> list:
+    """Annotate each (text, (x, y)) on ``ax`` with a leader line, at the first offset (rings and
+    directions above) whose box overlaps no box placed before, lies inside the axes and covers no
+    marker; when none does, at the candidate with the fewest clashes (labels and the axes' edge
+    weigh ``_CLASH`` markers). Returns the annotations. O(labels x candidates x (labels + markers))."""
+    renderer = ax.figure.canvas.get_renderer()
+    inside = ax.get_window_extent(renderer)
+    offsets = [c.get_offsets() for c in ax.collections if len(c.get_offsets())]
+    markers = ax.transData.transform(np.vstack(offsets)) if offsets else np.empty((0, 2))
+    placed, out = [], []
+    for text, xy in labels:
+        ann = ax.annotate(text, xy, xytext=(0, 0), textcoords="offset points", fontsize=8, zorder=4,
+                          arrowprops={"arrowstyle": "-", "lw": 0.6, "shrinkA": 0, "shrinkB": 2},
+                          bbox={"boxstyle": f"square,pad={LABEL_PAD_PT / 8:g}", "fc": "white", "ec": "none",
+                                "alpha": 0.8})
+        ann.set_in_layout(False)
+        best = None
+        for radius in _LABEL_RINGS_PT:
+            for dx, dy in _LABEL_DIRECTIONS:
+                norm = (dx * dx + dy * dy) ** 0.5
+                ann.xyann = (radius * dx / norm, radius * dy / norm)
+                ann.set_ha({1: "left", -1: "right", 0: "center"}[dx])
+                ann.set_va({1: "bottom", -1: "top", 0: "center"}[dy])
+                box = label_box(ann, renderer)
+                covered = int(np.count_nonzero((markers[:, 0] >= box.x0) & (markers[:, 0] <= box.x1)
+                                               & (markers[:, 1] >= box.y0) & (markers[:, 1] <= box.y1)))
+                clashes = _CLASH * (sum(box.overlaps(other) for other in placed) + (not _contains(inside, box))) + covered
+                if best is None or clashes < best[0]:
+                    best = (clashes, ann.xyann, ann.get_ha(), ann.get_va())
+                if clashes == 0:
+                    break
+            if best[0] == 0:
+                break
+        _, ann.xyann, ha, va = best
+        ann.set_ha(ha)
+        ann.set_va(va)
+        placed.append(label_box(ann, renderer))
+        out.append(ann)
+    return out
+
+
+def _contains(outer, inner) -> bool:
+    return outer.x0 <= inner.x0 and inner.x1 <= outer.x1 and outer.y0 <= inner.y0 and inner.y1 <= outer.y1
 
 
 DIGEST_KEY = "milpdesign-inputs"  # the PNG text chunk holding a figure's inputs digest

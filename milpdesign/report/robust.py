@@ -29,6 +29,18 @@ def risk_lines(assessment: RiskAssessment, front: Front) -> str:
     return "\n".join(lines)
 
 
+def risk_caption(result, front_label: str) -> str:
+    """Which missions a figure of the front ``front_label`` (a task or comparison of ``result``, a
+    ``StudyResult``) shows: the risk level it was solved at, else, in a study with sampled
+    missions, the nominal ones; "" in a study without sampled missions."""
+    if front_label in result.risk:
+        a = result.risk[front_label]
+        return f"risk q = {a.risk:g} (met in at least {a.needed} of {a.n_scenarios} sampled missions)"
+    if result.study.uncertainty.scenarios:
+        return "nominal missions, no risk level (one deterministic run per design)"
+    return ""
+
+
 def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
     """Mission time over the sampled missions per q = FAIL_LEVEL front design (a strip per design,
     failed missions at the right edge); None when that front is empty."""

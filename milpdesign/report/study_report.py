@@ -27,7 +27,7 @@ from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.mission_files import report_mission_lines
-from milpdesign.report.robust import render_robust_section
+from milpdesign.report.robust import render_robust_section, risk_caption
 from milpdesign.report.side_constraints_section import render_side_constraints_section
 from milpdesign.report.tables import markdown_table
 
@@ -212,7 +212,7 @@ def _section_tradeoffs(result, extras, s: an.TradeoffSummary, catalog: Catalog, 
     task = result.study.tasks[0].name
     notable = s.picks.as_dict()
     png = plot_front_projections({task: result.fronts[task]}, out_dir / "front_projections.png", annotate=notable,
-                                 title=f"Co-design front, {task}")
+                                 title=", ".join(filter(None, [f"Co-design front, {task}", risk_caption(result, task)])))
     c, f, k, q = s.picks.cheapest, s.picks.fastest, s.picks.knee, s.picks.near_fastest
     lines = ["## Design trade-offs", "",
              f"Of {count(s.space_rows, 'planner x fleet combination')} in the co-design space, {s.feasible_rows:,} "
@@ -374,7 +374,8 @@ def _section_comparisons(result, catalog: Catalog, out_dir: Path) -> list[str]:
     co = result.fronts[task]
     fronts = {"co-design": co, **result.comparisons}
     png = plot_front_projections(fronts, out_dir / "front_comparison.png", colour_by_planner=False,
-                                 title="Co-design front against constrained design spaces")
+                                 title=", ".join(filter(None, ["Co-design front against constrained design spaces",
+                                                               risk_caption(result, task)])))
     summaries = [an.comparison_summary(study, catalog, c, result.comparisons[c.name], co) for c in study.comparisons]
     restricted = [md(s.name) for s in summaries if s.restriction]
     widened = [s for s in summaries if not s.restriction]
