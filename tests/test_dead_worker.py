@@ -16,7 +16,7 @@ from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
 from milpdesign.tables import store_access
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
 DIE_ON = "MILPDESIGN_TEST_DIE_ON_KEY"

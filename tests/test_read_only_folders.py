@@ -25,7 +25,7 @@ from tests.test_store import fake_run
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 REPO = Path(__file__).resolve().parents[1]
 MINI = str(REPO / "tests" / "data" / "mini.toml")

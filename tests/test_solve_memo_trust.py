@@ -31,7 +31,7 @@ from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.model.side_constraints import SideConstraints
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 CATALOG = load_catalog()
 PROBLEM = DesignProblem(synthetic_design_table(CATALOG, seed=11, max_per_type=2), CATALOG)

@@ -22,7 +22,7 @@ from milpdesign.model.problem import Constraints, DesignProblem
 from milpdesign.model.side_constraints import SideConstraints
 from milpdesign.model.study import load_study
 from milpdesign.solvers import pyomo_solver_name, solve
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 CATALOG = load_catalog()
 MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")

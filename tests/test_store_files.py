@@ -22,7 +22,7 @@ from tests.test_store import fake_run
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from milpdesign.tables.design_table import study_runs
+from milpdesign.tables.study_runs import study_runs
 
 MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
 
