@@ -2,6 +2,7 @@
 bounding-box grid) and the full plan (partition, shares, completeness, determinism, speed)."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -31,7 +32,7 @@ def _max_gap_m(region: Polygon, centres: np.ndarray, spacing_m: float) -> float:
     pts = np.column_stack([xs.ravel(), ys.ravel()])
     ring = np.asarray(region.exterior.coords)
     # Boundary samples matter most: the worst points are on the region's edges and corners.
-    edge_pts = np.concatenate([np.linspace(p, q, 50) for p, q in zip(ring[:-1], ring[1:])])
+    edge_pts = np.concatenate([np.linspace(p, q, 50) for p, q in itertools.pairwise(ring)])
     inside = np.array([prep(region).covers(MultiPoint([p]).geoms[0]) for p in pts], dtype=bool)
     samples = np.vstack([pts[inside], edge_pts])
     d = np.min(np.hypot(samples[:, None, 0] - centres[None, :, 0], samples[:, None, 1] - centres[None, :, 1]), axis=1)

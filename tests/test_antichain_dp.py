@@ -49,7 +49,7 @@ def random_catalog(rng, n, name, f_dim=2, r_dim=2):
 def test_battery_dp_is_monotone_and_matches_design_robot():
     dp = BatteryDP(CATALOG.batteries)
     chains = [dp.h(c) for c in (0.0, 10.0, 55.5, 300.0, 1200.0)]
-    for lo, hi in zip(chains, chains[1:]):
+    for lo, hi in itertools.pairwise(chains):
         assert covers(lo, hi, dp.R)
     for c in (0.0, 10.0, 300.0):
         chain = dp.h(c)
@@ -69,7 +69,7 @@ def test_robot_dp_monotone_infeasible_and_reproduces_design():
     dp = robot_dp(CATALOG, "aerial_m", "V2")
     caps = np.linspace(0.0, 2000.0, 41)
     chains = [dp.h(float(c)) for c in caps]
-    for lo, hi in zip(chains, chains[1:]):
+    for lo, hi in itertools.pairwise(chains):
         assert covers(lo, hi, dp.R)  # an empty antichain (infeasible) covers nothing above it
     for c, chain in zip(caps, chains):
         try:
@@ -102,7 +102,7 @@ def test_fleet_composer_is_monotone_in_required_energies_and_sums_types():
     composer = fleet_composer(CATALOG, ("aerial_m", "aerial_l", "ground"), Discrete((fleet,)))
     demands = [(50.0, 0.0, 100.0), (80.0, 0.0, 100.0), (80.0, 0.0, 400.0), (2000.0, 0.0, 400.0)]
     chains = [composer.h((fleet, e)) for e in demands]
-    for lo, hi in zip(chains, chains[1:]):
+    for lo, hi in itertools.pairwise(chains):
         assert covers(lo, hi, composer.R)
     (cost, energy), = chains[2].points
     assert energy == 2 * 80.0 + 400.0

@@ -97,8 +97,7 @@ def a_row(**values) -> str:
 
 
 def s_row(**values) -> str:
-    cells = dict(zip("robot_type,module,sensing_radius_m,lambda_base_per_s,sigma_d_m,beta_v_s_per_m,p_req_w,"
-                     "cost_usd,mass_kg".split(","), S_GROUND.split(",")))
+    cells = dict(zip(["robot_type", "module", "sensing_radius_m", "lambda_base_per_s", "sigma_d_m", "beta_v_s_per_m", "p_req_w", "cost_usd", "mass_kg"], S_GROUND.split(",")))
     cells.update({k: str(v) for k, v in values.items()})
     return ",".join(cells.values())
 

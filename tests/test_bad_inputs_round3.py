@@ -465,7 +465,7 @@ def test_docs_limits_is_generated_from_the_schema():
         "regenerate: python -c 'from milpdesign.model.schema import limits_markdown as g; " \
         "open(\"docs/limits.md\", \"w\").write(g())'"
     for schema in SCHEMAS.values():
-        for name in schema.keys():
+        for name in schema:
             assert f"`{name}`" in limits_markdown()
 
 
@@ -506,7 +506,7 @@ def test_random_study_files_give_one_line_or_load(tmp_path_factory, changes):
     text = STUDY
     for table, data in changes:
         fields = [f.name for f in SCHEMAS[table].fields if f.kind not in ("table", "tables")] or ["name"]
-        key = data.draw(st.sampled_from(fields + ["unknown_key"]))
+        key = data.draw(st.sampled_from([*fields, "unknown_key"]))
         value = data.draw(VALUES)
         anchor = TABLE_LINES[table]
         if table == "tasks":

@@ -15,8 +15,8 @@ Each environment runs tests/cpu_repro.py in a fresh subprocess.
 from __future__ import annotations
 
 import json
-import re
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path

@@ -75,7 +75,7 @@ def test_study_runs_cover_fleets_planners_maps():
     fleets = study.fleets(CATALOG)
     assert len(fleets) == 10  # aerial_m 0..1 x2 variants, ground 0..2 x2 variants, total <= 2, non-empty
     assert len(runs) == 10 * 2 * 2 and len({s.key for *_, s in runs}) == len(runs)
-    fleet, planner, map_name, spec = next(r for r in runs if r[0].size == 2 and r[2] == "M2")
+    fleet, planner, _map_name, spec = next(r for r in runs if r[0].size == 2 and r[2] == "M2")
     assert [(r.robot_type, r.variant) for r in spec.robots] == fleet.robots()
     assert list(spec.starts_xy) == default_starts_xy(M2, 2) and spec.world == M2 and spec.planner == planner
     assert len(study_runs(load_study("cs1"), CATALOG)) == 1026

@@ -7,10 +7,10 @@ import numpy as np
 
 from simulation.run import RunSpec, simulate
 
+from milpdesign.decisions.examples import detection_map, simulate_detections
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import load_study
-from milpdesign.decisions.examples import detection_map, simulate_detections
 from milpdesign.report.detection_figure import plot_simulated_detections
 
 STUDY = "tests/data/mini.toml"

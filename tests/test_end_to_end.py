@@ -69,7 +69,7 @@ def test_rerun_skips_every_simulation(report):
 
 
 def test_cli_table_requery_and_infeasible_exit(report, capsys):
-    root, study, _ = report
+    root, _study, _ = report
     cache = str(root / "cache")
     assert main(["table", STUDY, "--task", "1", "--coverage", "0.9", "--cache", cache]) == 0
     assert "-> coverage 0.9" in capsys.readouterr().out

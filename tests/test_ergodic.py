@@ -1,6 +1,8 @@
 """Spectral multiscale coverage: basis, weights, feedback law, stop criterion, determinism."""
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from shapely.geometry import LineString, box
@@ -61,7 +63,7 @@ def test_ergodic_metric_decreases_on_a_single_robot_run():
     # Mathew & Mezic: S_k stays bounded under the feedback, so phi ~ 1/t^2; demand a clear drop.
     assert metric[-1] < 0.05 * metric[0]
     quarters = np.array_split(metric, 4)
-    assert all(q1.mean() > q2.mean() for q1, q2 in zip(quarters, quarters[1:]))
+    assert all(q1.mean() > q2.mean() for q1, q2 in itertools.pairwise(quarters))
 
 
 def test_feedback_speed_equals_u_max_and_paths_stay_in_region():

@@ -40,7 +40,7 @@ def hover(x_m: float, y_m: float, duration_s: float, n: int = 11) -> Trajectory:
 
 
 def line(x0, y0, x1, y1, step_m: float = 1.0, speed_mps: float = 1.0) -> Trajectory:
-    n = max(2, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / step_m)) + 1)
+    n = max(2, math.ceil(math.hypot(x1 - x0, y1 - y0) / step_m) + 1)
     return path(np.linspace(x0, x1, n), np.linspace(y0, y1, n), speed_mps)
 
 

@@ -80,9 +80,9 @@ import json  # noqa: E402
 import shutil  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from milpdesign.api import explore  # noqa: E402
 from milpdesign.model.catalog import load_catalog  # noqa: E402
 from milpdesign.model.study import load_study  # noqa: E402
-from milpdesign.api import explore  # noqa: E402
 from milpdesign.report.explore import explorer_data, script_json  # noqa: E402
 from milpdesign.tables.store_access import simulate_study  # noqa: E402
 

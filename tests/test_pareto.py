@@ -84,7 +84,7 @@ def test_three_objective_front_equals_enumeration(seed, n_rows, max_per_type, ti
 def test_two_objective_fronts_equal_enumeration():
     problem = DesignProblem(synthetic_design_table(CATALOG, seed=5, n_rows=120, ties=True), CATALOG)
     milp = DesignMILP(problem)
-    for pair in PAIRS + [("time_s", "cost_usd")]:
+    for pair in [*PAIRS, ("time_s", "cost_usd")]:
         assert_equal_fronts(problem, pair, milp=milp)
 
 

@@ -1,6 +1,7 @@
 """Phase diagrams: every cell equals a brute-force scan, nested grids agree, bad --vary specs fail cleanly."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -83,7 +84,7 @@ def test_nested_grids_agree_and_no_class_vanishes(store):
     assert set(coarse.classes()) <= set(fine.classes())
     # Monotone in the time budget: the least cost never rises as the budget grows.
     costs = [c.design.cost_usd if c.design else math.inf for c in fine.cells]
-    assert all(a >= b - 1e-9 for a, b in zip(costs, costs[1:]))
+    assert all(a >= b - 1e-9 for a, b in itertools.pairwise(costs))
 
 
 def test_area_axis_scales_maps_and_reuses_the_unscaled_runs(store):
@@ -129,11 +130,11 @@ def test_bad_vary_specs_are_one_line_errors(spec, needle):
 def test_cli_rejects_bad_grids_without_traceback(store, capsys, tmp_path):
     _, cache = store
     base = ["phase", STUDY, "--cache", str(cache), "--out", str(tmp_path)]
-    assert main(base + ["--vary", "delta=0.5:0.9:3"]) == 2  # task 1 has no detection requirement
+    assert main([*base, "--vary", "delta=0.5:0.9:3"]) == 2  # task 1 has no detection requirement
     assert "no detection requirement" in capsys.readouterr().err
     assert main(base + ["--vary", "coverage=0.8:0.9:2"] * 2) == 2
     assert "varied twice" in capsys.readouterr().err
-    assert main(base + ["--task", "2", "--vary", "targets_required=1:4:4"]) == 2
+    assert main([*base, "--task", "2", "--vary", "targets_required=1:4:4"]) == 2
     err = capsys.readouterr().err
     assert "only 3 targets" in err and "Traceback" not in err
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from milpdesign.decisions import analysis as an
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import Front, FrontPoint, TypeDesign
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import Constraints, design_table_columns
 from milpdesign.model.study import Comparison, enumerate_fleets, load_study
-from milpdesign.decisions import analysis as an
 
 
 def pt(cost, energy, time, planner="AGD", **fleet) -> FrontPoint:

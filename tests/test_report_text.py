@@ -11,16 +11,21 @@ from tests.synthetic import synthetic_design_table
 from tests.test_report_analysis import pt
 from tests.text_checks import check_report_text
 
-from milpdesign.cli import main
 from milpdesign.api.jobs import report_runs
-from milpdesign.decisions.study_fronts import (CoverageRequery, Population, ReportExtras, StudyResult,
-                                               heterogeneity_comparison)
+from milpdesign.cli import main
+from milpdesign.decisions import analysis as an
+from milpdesign.decisions.study_fronts import (
+    CoverageRequery,
+    Population,
+    ReportExtras,
+    StudyResult,
+    heterogeneity_comparison,
+)
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import Front
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
-from milpdesign.decisions import analysis as an
 from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
 from milpdesign.solvers import solve
 

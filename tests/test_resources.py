@@ -1,6 +1,8 @@
 """The resource model: cost, mass and the least-cost mass-feasible battery."""
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from milpdesign.model.catalog import load_catalog
@@ -44,7 +46,7 @@ def test_infeasible_when_no_battery_fits():
 
 def test_cost_is_monotone_in_energy():
     costs = [design_robot(CATALOG, "aerial_l", "V2", e).cost_usd for e in range(0, 1376, 25)]
-    assert all(b >= a for a, b in zip(costs, costs[1:]))
+    assert all(b >= a for a, b in itertools.pairwise(costs))
 
 
 def test_zero_energy_robot_costs_its_modules():

@@ -15,7 +15,6 @@ from simulation.avoidance import first_blocked_sample
 from simulation.executor import execute
 from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec
-
 from tests.text_checks import check_report_text
 
 from milpdesign.cli import main

@@ -41,9 +41,8 @@ from milpdesign.solvers.risk import (
     wilson_interval,
 )
 from milpdesign.tables.design_table import requirement_time_s
-from milpdesign.tables.study_runs import study_runs
-from milpdesign.tables.study_runs import scenario_runs, scenario_spec, study_specs
 from milpdesign.tables.store_access import simulate_study
+from milpdesign.tables.study_runs import scenario_runs, scenario_spec, study_runs, study_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 MINI_ROBUST = ROOT / "tests" / "data" / "mini-robust.toml"

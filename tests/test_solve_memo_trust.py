@@ -120,7 +120,7 @@ RESEALED = {
     "points cut to one": points(lambda ps: ps[:1]),
     "points cut to none": points(lambda ps: []),
     "the last point dropped": points(lambda ps: ps[:-1]),
-    "a dominated point added": points(lambda ps: ps + [[ps[0][0] + 1, *ps[0][1:]]]),
+    "a dominated point added": points(lambda ps: [*ps, [ps[0][0] + 1, *ps[0][1:]]]),
     "a count of 1e999": each_point(lambda p: p[4][0].__setitem__(1, 1e999)),
     "a count of 5 (no such design)": each_point(lambda p: p[4][0].__setitem__(1, 5)),
     "a count of 2.0": each_point(lambda p: p[4][0].__setitem__(1, 2.0)),
@@ -422,7 +422,8 @@ def test_solve_json_never_answers_from_a_changed_memo(mini_store, tmp_path, caps
     assert main(["solve", MINI, "--task", "1", "--json", "--cache", str(folder)]) == 0
     captured = capsys.readouterr()
     warm = json.loads(captured.out)
-    strip = lambda fronts: {k: f["points"] for k, f in fronts.items()}
+    def strip(fronts):
+        return {k: f["points"] for k, f in fronts.items()}
     assert strip(warm["fronts"]) == strip(cold["fronts"]) and strip(warm["comparisons"]) == strip(cold["comparisons"])
     warnings = [line for line in captured.err.splitlines() if "not used" in line]
     assert len(warnings) == len(cold["fronts"]) + len(cold["comparisons"]) and "Traceback" not in captured.err

@@ -1,6 +1,8 @@
 """Spanning Tree Coverage: Hamiltonian sub-cell loops, tree shape, compression."""
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -77,7 +79,7 @@ def test_compress_keeps_every_dropped_point_on_a_segment():
     assert np.array_equal(compressed[0], loop[0]) and np.array_equal(compressed[-1], loop[-1])
     # Walking the compressed polyline in unit steps reproduces the original loop exactly.
     walked = [compressed[0]]
-    for a, b in zip(compressed[:-1], compressed[1:]):
+    for a, b in itertools.pairwise(compressed):
         step = np.sign(b - a)
         assert np.count_nonzero(step) == 1  # axis-aligned segment
         for k in range(1, int(np.abs(b - a).sum()) + 1):

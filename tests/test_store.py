@@ -415,7 +415,7 @@ def test_schema_2_store_migrates_to_what_a_fresh_store_holds(tmp_path, capsys):
     import json
     import zlib
     bare = MapSpec("B", 100.0, 60.0)  # no targets: its curves are coarsened
-    specs = tiny_specs(3) + [RunSpec.build(bare, "AGD", [robot("ground")] * 2, seed=9)]
+    specs = [*tiny_specs(3), RunSpec.build(bare, "AGD", [robot("ground")] * 2, seed=9)]
     results = [curvy(fake_run(s)) for s in specs]
     db = sqlite3.connect(tmp_path / "old.sqlite")
     from simulation.store.results import _SCHEMA
@@ -429,7 +429,7 @@ def test_schema_2_store_migrates_to_what_a_fresh_store_holds(tmp_path, capsys):
         db.execute("INSERT INTO curves VALUES (?,?,?)", (result.key, zlib.compress(spec.canonical_json().encode()), energy))
     db.commit()
     db.close()
-    with ResultStore(tmp_path / "old.sqlite") as old:
+    with ResultStore(tmp_path / "old.sqlite"):
         assert f"migrated 4 runs from store schema 2 to {SCHEMA_VERSION}" in capsys.readouterr().err
     with ResultStore(tmp_path / "fresh.sqlite") as fresh:
         for spec, result in zip(specs, results):

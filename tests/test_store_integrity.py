@@ -165,9 +165,8 @@ def test_read_only_folder(good_store, tmp_path, capsys):
     try:
         assert main(["table", MINI, "--task", "1", "--cache", str(folder)]) == 0
         capsys.readouterr()
-        with ResultStore.open(folder) as store:
-            with pytest.raises(StoreError, match="read-only"):
-                store.put(fake_run(mini_specs()[0]))
+        with ResultStore.open(folder) as store, pytest.raises(StoreError, match="read-only"):
+            store.put(fake_run(mini_specs()[0]))
     finally:
         os.chmod(folder, 0o755)
 

@@ -2,6 +2,7 @@
 (in-process, local process pool, a real Dask LocalCluster). Uses the analytic ``fake_run``."""
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -255,14 +256,12 @@ def test_sigkill_of_the_parent_leaves_no_worker_alive(tmp_path):
         assert len(children) >= 2  # the two worker processes
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
-        gone, alive = psutil.wait_procs(children, timeout=10)
+        _gone, alive = psutil.wait_procs(children, timeout=10)
         alive = [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
         assert not alive, [p.cmdline() for p in alive]
     finally:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
 
 
 def test_unreachable_scheduler_is_one_line_within_10_s(tmp_path, capsys):

@@ -206,9 +206,9 @@ def check_report_text(text: str) -> list[str]:
         if re.search(r"\(\s*\)", line):
             problems.append(f"line {i}: empty parentheses: {_excerpt(line.strip())}")
     parts = blocks(text)
-    for b, nxt in zip(parts, parts[1:] + [None]):
-        if b.kind == "heading" and (nxt is None or nxt.kind == "heading" and
-                                    len(nxt.lines[0].split()[0]) <= len(b.lines[0].split()[0])):
+    for b, nxt in zip(parts, [*parts[1:], None]):
+        if b.kind == "heading" and (nxt is None or (nxt.kind == "heading" and
+                                    len(nxt.lines[0].split()[0]) <= len(b.lines[0].split()[0]))):
             problems.append(f"line {b.line}: section without content: {b.lines[0]}")
         if b.kind == "paragraph":
             if b.lines[-1].endswith(":") and (nxt is None or nxt.kind not in ("table", "list", "figure", "code")):

@@ -48,7 +48,7 @@ def solve(problem, solver: str = "milp", objectives=OBJECTIVES) -> Front:
             return solve_structured(problem, tuple(objectives), backend)
         except (MissingBackendError, NoDesignError):
             raise
-        except Exception as exc:  # noqa: BLE001 (a solver Pyomo knows that cannot take this model: one line)
+        except Exception as exc:
             raise SetupError(f"--solver pyomo:{backend}: the Pyomo solver failed on the structured model "
                              f"({type(exc).__name__}: {' '.join(str(exc).split())[:300]}); use a MILP solver such "
                              "as appsi_highs, cbc or glpk") from None
