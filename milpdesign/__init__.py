@@ -18,8 +18,8 @@ _LAZY = {
     "plot_planners": "api", "plot_trajectory": "api", "Fleet": "model.fleet", "Front": "model.front",
     "FrontPoint": "model.front",
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
-    "Design": "decisions.study_fronts", "ReportExtras": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
-    "NoDesignError": "model.errors",
+    "Design": "decisions.study_fronts", "ReportExtras": "decisions.study_fronts",
+    "InputError": "model.errors", "MissingResultsError": "model.errors", "NoDesignError": "model.errors",
 }
 __all__ = ["__version__", *_LAZY]
 

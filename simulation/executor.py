@@ -73,7 +73,8 @@ def waypoint_poses(start_xy: tuple[float, float], waypoints: np.ndarray,
     if heading_rule not in HEADING_RULES:
         raise ValueError(f"unknown heading rule {heading_rule!r}; known: {', '.join(HEADING_RULES)}")
     from simulation.kernels.executor import waypoint_poses as kernel
-    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2), np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    points = np.vstack([np.asarray(start_xy, dtype=float).reshape(1, 2),
+                        np.asarray(waypoints, dtype=float).reshape(-1, 2)])
     return kernel(points, heading_rule == "towards_next")
 
 

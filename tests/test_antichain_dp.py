@@ -166,9 +166,9 @@ def catalog_loop_reference(entries, f1, r1=None):
     closed = [(f, p, r, q, label) for (f, p), (r, q), label in entries if q <= p]
     if r1 is None:
         hits = [(r, label) for f, p, r, q, label in closed if f >= f1]
-        return sorted(set(r for r, _ in minimize(R, [r for r, _ in hits], [l for _, l in hits])))
+        return sorted(set(r for r, _ in minimize(R, [r for r, _ in hits], [label for _, label in hits])))
     hits = [(f, label) for f, p, r, q, label in closed if r <= r1]
-    return sorted(set(maximize(R, [f for f, _ in hits], [l for _, l in hits]).points))
+    return sorted(set(maximize(R, [f for f, _ in hits], [label for _, label in hits]).points))
 
 
 @settings(max_examples=60, deadline=None)

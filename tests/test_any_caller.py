@@ -59,9 +59,9 @@ def dying_run(spec):
 
 def test_a_worker_that_dies_is_reported_with_its_cause(tmp_path):
     specs = tiny_specs(4)
-    with ResultStore(tmp_path / "runs.sqlite") as store:
-        with pytest.raises(WorkerDied, match=r"worker process died while running \w{12} \(killed by SIGKILL\)"):
-            tabulate(specs, store, workers=2, progress=False, run_fn=dying_run)
+    died = r"worker process died while running \w{12} \(killed by SIGKILL\)"
+    with ResultStore(tmp_path / "runs.sqlite") as store, pytest.raises(WorkerDied, match=died):
+        tabulate(specs, store, workers=2, progress=False, run_fn=dying_run)
 
 
 def test_a_run_function_of_the_callers_main_is_refused_with_a_reason(tmp_path):

@@ -68,7 +68,8 @@ def test_api_front_equals_the_cli_front(small, capsys):
     frame = result.fronts["cover S"].to_frame()
     assert list(frame.columns) == FRAME_COLUMNS and len(frame) >= 2
     assert nondominated_mask(frame[["cost_usd", "energy_wh", "time_s"]].to_numpy()).all()
-    assert set(result.comparisons) == {"ground only"} and (result.comparisons["ground only"].to_frame()["n_aerial_m"] == 0).all()
+    assert set(result.comparisons) == {"ground only"}
+    assert (result.comparisons["ground only"].to_frame()["n_aerial_m"] == 0).all()
     code, out, err = _run(["solve", str(path), "--cache", str(cache), "--solver", "enumerate", "--json", "-q"], capsys)
     assert code == 0 and err == ""
     payload = json.loads(out)  # exactly one JSON document
@@ -135,7 +136,8 @@ def test_import_is_cheap_and_solving_leaves_matplotlib_alone(small, tmp_path):
             f"front = milpdesign.solve({str(path)!r}, solver='enumerate').fronts['cover S']\n"
             "print(len(front.points), heavy())\n")
     env = {"MILPDESIGN_CACHE": str(cache), "PATH": "", "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         check=True)
     first, second = out.stdout.splitlines()
     assert first == "[]"
     n, loaded = second.split(" ", 1)
@@ -169,6 +171,7 @@ def test_public_names_survive_importing_every_subpackage():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={"PATH": "", "PYTHONPATH": str(ROOT)},
                          capture_output=True, text=True, check=True)
     found = json.loads(out.stdout)
-    assert {"milpdesign.tables", "milpdesign.tables.design_table", "milpdesign.api", "milpdesign.cli.main"} <= set(found["modules"])
+    expected_modules = {"milpdesign.tables", "milpdesign.tables.design_table", "milpdesign.api", "milpdesign.cli.main"}
+    assert expected_modules <= set(found["modules"])
     assert "design_tables" in found["names"] and len(found["names"]) > 10
     assert found["shadowing"] == [] and found["problems"] == []

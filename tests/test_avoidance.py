@@ -108,8 +108,8 @@ def test_planned_ground_runs_stay_out_of_blocked_areas(world, planner):
 
 
 def test_aerial_robot_avoids_a_no_fly_zone_but_crosses_holes():
-    no_fly = MapSpec("nf", 600.0, 300.0, (), SQUARE, (((120.0, 100.0), (180.0, 100.0), (180.0, 200.0), (120.0, 200.0)),),
-                     (NoGoZone(ZONE.polygon_xy, ("aerial",)),))
+    hole = ((120.0, 100.0), (180.0, 100.0), (180.0, 200.0), (120.0, 200.0))
+    no_fly = MapSpec("nf", 600.0, 300.0, (), SQUARE, (hole,), (NoGoZone(ZONE.polygon_xy, ("aerial",)),))
     traj = execute(robot("aerial_l"), (50.0, 150.0), np.array([[550.0, 150.0], [50.0, 160.0]]), world=no_fly)
     assert not shapely.contains_xy(Polygon(ZONE.polygon_xy), traj.x_m, traj.y_m).any()
     assert shapely.contains_xy(Polygon(no_fly.holes_xy[0]), traj.x_m, traj.y_m).any()  # flies over the hole

@@ -86,6 +86,7 @@ def catalog_copy(tmp_path) -> Path:
 A_V1 = "aerial_m,V1,10.0,1.5,2.0,1.0,1.0,4,7,5,50,500,1.0,reeds_shepp,aerial"  # actuation.csv row 2
 A_HEADER = ("robot_type,variant,v_max_mps,a_lat_max_mps2,a_lon_max_mps2,r_turn_m,turn_rate_max_radps,"
             "c_vel_ws2_per_m2,c_acc_ws2_per_m,m_max_kg,p_idle_w,cost_usd,mass_kg,path_type,kind")
+S_HEADER = "robot_type,module,sensing_radius_m,lambda_base_per_s,sigma_d_m,beta_v_s_per_m,p_req_w,cost_usd,mass_kg"
 S_GROUND = "ground,imp1,30,0.99,26,0.02,35,150,2.5"  # sensing.csv row 4
 
 
@@ -97,7 +98,7 @@ def a_row(**values) -> str:
 
 
 def s_row(**values) -> str:
-    cells = dict(zip(["robot_type", "module", "sensing_radius_m", "lambda_base_per_s", "sigma_d_m", "beta_v_s_per_m", "p_req_w", "cost_usd", "mass_kg"], S_GROUND.split(",")))
+    cells = dict(zip(S_HEADER.split(","), S_GROUND.split(",")))
     cells.update({k: str(v) for k, v in values.items()})
     return ",".join(cells.values())
 
@@ -235,7 +236,8 @@ STUDY_CASES = [
     (("ground = 1 }", "ground = 1, boat = 1 }"),
      ["key 'fleet.max_per_type', field 'boat'", "robot type 'boat' is not in the catalog"]),
     (("max_total = 3", "max_total = 0"), ["key 'fleet', field 'max_total'", "[1, 1000]"]),
-    (("max_total = 3", "max_total = true"), ["key 'fleet', field 'max_total'", "must be a number (an integer), got True"]),
+    (("max_total = 3", "max_total = true"),
+     ["key 'fleet', field 'max_total'", "must be a number (an integer), got True"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 1000, aerial_l = 1000, ground = 1000", "max_total = 3", ""),
      ["key 'fleet', field 'max_per_type'", "up to 3000 robots", f"limit of {MAX_ROBOTS_PER_FLEET}", "--force"]),
     (("aerial_m = 2, aerial_l = 1, ground = 1", "aerial_m = 30, aerial_l = 30, ground = 30", "max_total = 3", ""),

@@ -176,7 +176,7 @@ def test_threshold_requery_needs_no_simulation(filled):
 def test_missing_runs_and_unknown_maps_raise(tmp_path, filled):
     study, _ = filled
     with ResultStore(tmp_path / "empty.sqlite") as empty:
-        with pytest.raises(MissingResultsError, match="30 of 30 runs .* not in the store"):
+        with pytest.raises(MissingResultsError, match=r"30 of 30 runs .* not in the store"):
             build_design_table(study, Task("c", (Requirement("M1", coverage=0.9),)), CATALOG, empty)
         with pytest.raises(ValueError, match="not defined"):
             build_design_table(study, Task("c", (Requirement("M9", coverage=0.9),)), CATALOG, empty)

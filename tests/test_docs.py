@@ -61,7 +61,8 @@ def test_every_code_block_runs_verbatim(page, tmp_path):
         else:
             continue
         proc = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, f"{page.name} block {i} ({lang}) failed:\n{body}\n--- stderr:\n{proc.stderr[-3000:]}"
+        assert proc.returncode == 0, (f"{page.name} block {i} ({lang}) failed:\n{body}\n"
+                                      f"--- stderr:\n{proc.stderr[-3000:]}")
         assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
         ran += 1
     if page.name in ("README.md", "quickstart.md", "studies.md", "catalogs.md", "cli.md", "api.md"):

@@ -32,9 +32,12 @@ PATTERNS = {
     "duration": re.compile(_NUM + r" ?(?:ms|µs|us|CPU-s|CPU-h|(?:CPU )?seconds|minutes|hours|min)\b(?![-_])"
                            r"|(?<![\w.])(?:1|one) (?:second|minute|hour)\b"),  # not the ordinal of "2 second child"
     "duration in s": re.compile(
-        r"(?:~ ?|\babout |\baround |\bmeasured:? |\btakes? |\btook |\bcosts? |\bcosting |\bagainst )" + _NUM_FIRST + r" ?s\b"
-        r"|" + _NUM + r" ?s (?:wall|CPU|of (?:CPU|wall|compilation)|per (?:run|query|solve|front|call|pair|row|robot|process))\b", re.I),
-    "speed ratio": re.compile(r"(?:" + _NUM + r" ?(?:x|%)|\btimes) (?:faster|slower)\b|(?<!\bno )\bfaster than\b", re.I),
+        r"(?:~ ?|\babout |\baround |\bmeasured:? |\btakes? |\btook |\bcosts? |\bcosting |\bagainst )"
+        + _NUM_FIRST + r" ?s\b"
+        r"|" + _NUM + r" ?s (?:wall|CPU|of (?:CPU|wall|compilation)"
+        r"|per (?:run|query|solve|front|call|pair|row|robot|process))\b", re.I),
+    "speed ratio": re.compile(r"(?:" + _NUM + r" ?(?:x|%)|\btimes) (?:faster|slower)\b"
+                              r"|(?<!\bno )\bfaster than\b", re.I),
     "was X, now Y": re.compile(r"\bwas\b[^.;:]{0,80}?\bnow\b", re.I),
     "(was ...)": re.compile(r"\(was\b", re.I),
     "history": re.compile(

@@ -143,5 +143,7 @@ def test_detection_sentence_agrees_with_the_front(report):
     task = study.tasks[1]
     knee = summary.result.fronts[task.name].knee()
     text = (root / "reports" / study.name / "README.md").read_text()
-    assert f"The figure flies {knee.fleet_label} with {knee.planner} ({knee.cost_usd:,.0f} USD), the knee of the front of {task.name}." in text
+    sentence = (f"The figure flies {knee.fleet_label} with {knee.planner} ({knee.cost_usd:,.0f} USD), "
+                f"the knee of the front of {task.name}.")
+    assert sentence in text
     assert "is the design's mission time on the front." in text

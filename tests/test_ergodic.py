@@ -34,7 +34,8 @@ def test_cosine_basis_is_orthonormal_with_h_k():
     y = (np.arange(n) + 0.5) * height_m / n
     norms = basis_norms(3, 3, width_m, height_m)
     gram = np.empty((9, 9))
-    funcs = [np.outer(np.cos(a * np.pi * x / width_m), np.cos(b * np.pi * y / height_m)) / norms[a, b] for a in range(3) for b in range(3)]
+    funcs = [np.outer(np.cos(a * np.pi * x / width_m), np.cos(b * np.pi * y / height_m)) / norms[a, b]
+             for a in range(3) for b in range(3)]
     for i, f in enumerate(funcs):
         for j, g in enumerate(funcs):
             gram[i, j] = np.sum(f * g) * (width_m / n) * (height_m / n)
@@ -124,7 +125,8 @@ def test_deterministic_for_a_seed_and_seed_sensitive():
         dict(bounds_m=(0.0, 0.0, 10.0, 10.0), starts_xy=[], speeds_mps=[], sensing_radii_m=[]),
         dict(bounds_m=(0.0, 0.0, 10.0, 10.0), starts_xy=[(0.0, 0.0)], speeds_mps=[1.0, 2.0], sensing_radii_m=[1.0]),
         dict(bounds_m=(0.0, 0.0, 10.0, 10.0), starts_xy=[(0.0, 0.0)], speeds_mps=[-1.0], sensing_radii_m=[1.0]),
-        dict(bounds_m=(0.0, 0.0, 10.0, 10.0), starts_xy=[(0.0, 0.0)], speeds_mps=[1.0], sensing_radii_m=[1.0], coverage_target=1.5),
+        dict(bounds_m=(0.0, 0.0, 10.0, 10.0), starts_xy=[(0.0, 0.0)], speeds_mps=[1.0], sensing_radii_m=[1.0],
+             coverage_target=1.5),
     ],
 )
 def test_bad_input_raises_value_error(kwargs):

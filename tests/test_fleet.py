@@ -29,7 +29,7 @@ def test_canonical_order_and_conversions():
     point = FrontPoint(1.0, 2.0, 3.0, "AGD", {"aerial_m": TypeDesign(1, "V1", "LiPo", 10.0),
                                                 "aerial_l": TypeDesign(0), "ground": TypeDesign(2, "V2", "LiPo", 5.0)})
     assert point.fleet == fleet and point.fleet_label == fleet.label
-    with pytest.raises(ValueError, match="Fleet.of"):
+    with pytest.raises(ValueError, match=r"Fleet\.of"):
         Fleet((("ground", "V2", 2), ("aerial_m", "V1", 1)))  # not canonical: the constructor refuses
 
 

@@ -69,8 +69,8 @@ def test_rectangle_run_key_unchanged_and_polygon_data_in_key(tmp_path):
 
 
 def test_rectangle_with_depot(tmp_path):
-    world = study_with(tmp_path, '[[maps]]\nname = "harbour"\nwidth_m = 100\nheight_m = 50\nstarts = [[5, 5], [95, 5]]\n'
-                       ).maps["harbour"]
+    map_toml = '[[maps]]\nname = "harbour"\nwidth_m = 100\nheight_m = 50\nstarts = [[5, 5], [95, 5]]\n'
+    world = study_with(tmp_path, map_toml).maps["harbour"]
     assert world.is_rectangle and default_starts_xy(world, 3) == [(5.0, 5.0), (95.0, 5.0), (5.0, 5.0)]
 
 
@@ -114,9 +114,11 @@ BAD_MAPS = [
     ('boundary = [[0, 0], [100, 0], [100, 100], [0, 100]]\n[[maps.no_go]]\n'
      'polygon = [[200, 0], [300, 0], [300, 50]]\nblocks = ["ground"]', "maps[0].no_go[0].polygon", "outside the map"),
     ('boundary = [[0, 0], [100, 0], [100, 100], [0, 100]]\n[[maps.no_go]]\n'
-     'polygon = [[0, 0], [100, 0], [100, 100], [0, 100]]\nblocks = ["ground"]', "maps[0].no_go", "no free area for ground"),
+     'polygon = [[0, 0], [100, 0], [100, 100], [0, 100]]\nblocks = ["ground"]',
+     "maps[0].no_go", "no free area for ground"),
     ('boundary = [[0, 0], [100, 0], [100, 100], [0, 100]]\n[[maps.no_go]]\n'
-     'polygon = [[0, 0], [10, 0], [10, 10]]\nblocks = ["boat"]', "maps[0].no_go[0]/blocks[0]", "unknown robot kind 'boat'"),
+     'polygon = [[0, 0], [10, 0], [10, 10]]\nblocks = ["boat"]',
+     "maps[0].no_go[0]/blocks[0]", "unknown robot kind 'boat'"),
     ('geojson = "missing.geojson"', "maps[0].geojson", "cannot read"),
     ('geojson = "bad.geojson"', "maps[0].geojson", "not valid JSON"),
     ('geojson = "degrees.geojson"', "maps[0].geojson", "is geographic (degrees) but coordinates lie outside"),
@@ -157,7 +159,8 @@ def test_polygon_coverage_matches_shapely(tmp_path):
     world = study_with(tmp_path, HARBOUR_MAP).maps["harbour"]
     robots = [robot("ground"), robot("aerial_m")]
     # sparse lanes, so the answer is far from 0 and 1 and the hole and the L's notch both matter
-    trajectories = [_lane_trajectory(range(30, 600, 90), 0.0, 300.0), _lane_trajectory(range(20, 300, 60), 250.0, 500.0)]
+    trajectories = [_lane_trajectory(range(30, 600, 90), 0.0, 300.0),
+                    _lane_trajectory(range(20, 300, 60), 250.0, 500.0)]
     raster = evaluate(world, robots, trajectories, cell_m=2.0).final_coverage
     exact = exact_coverage_fraction(world, trajectories, [r.sensing_radius_m for r in robots])
     assert 0.4 < exact < 0.95
@@ -190,7 +193,8 @@ def test_harbour_run_avoids_the_yard_and_covers_the_free_area():
     study = load_study("harbour")
     world = study.maps["harbour"]
     catalog = load_catalog()
-    robots = [catalog.robot_spec("aerial_m", "V2"), catalog.robot_spec("ground", "V1"), catalog.robot_spec("ground", "V2")]
+    robots = [catalog.robot_spec("aerial_m", "V2"), catalog.robot_spec("ground", "V1"),
+              catalog.robot_spec("ground", "V2")]
     starts = default_starts_xy(world, len(robots))
     plan = get_planner("DARP")(robots, world, starts, study.simulation.seed)
     trajectories = [execute(r, s, w, world=world) for r, s, w in zip(robots, starts, plan.waypoints)]

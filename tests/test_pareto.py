@@ -140,7 +140,7 @@ def test_no_design_raises_with_the_reason():
     table = make_table(aerial_m(1, 1000.0), aerial_m(1, 100.0, time_s=500.0))
     with pytest.raises(NoDesignError, match="budget max_time_s = 100 excludes every design"):
         solve_milp(DesignProblem(table, CATALOG, Constraints(max_time_s=100.0)))
-    with pytest.raises(NoDesignError, match="every battery too heavy: aerial_m V1 needs 1000.0 Wh"):
+    with pytest.raises(NoDesignError, match=r"every battery too heavy: aerial_m V1 needs 1000\.0 Wh"):
         solve_milp(DesignProblem(table.iloc[:1], CATALOG))
     with pytest.raises(NoDesignError, match="the constraints exclude every simulated fleet"):
         solve_milp(DesignProblem(table, CATALOG, Constraints(allowed_types=("ground",))))

@@ -38,7 +38,8 @@ def test_darp_plan_on_harbour_partitions_the_free_cells():
     # independent check of the obstacle cells: a cell (nearly) inside the hole is free for nobody
     in_hole = shapely.area(shapely.intersection(Polygon(HARBOUR.holes_xy[0]), boxes)) > 0.99 * shapely.area(boxes)
     assert in_hole.any() and not allowed[:, in_hole].any()
-    in_zone = shapely.area(shapely.intersection(Polygon(HARBOUR.no_go[0].polygon_xy), boxes)) > 0.99 * shapely.area(boxes)
+    zone_area = shapely.area(shapely.intersection(Polygon(HARBOUR.no_go[0].polygon_xy), boxes))
+    in_zone = zone_area > 0.99 * shapely.area(boxes)
     assert in_zone.any() and allowed[0, in_zone].all() and not allowed[1:, in_zone].any()
     plan = get_planner("DARP")(MIXED, HARBOUR, default_starts_xy(HARBOUR, 3), 0)
     assert plan.notes == ""

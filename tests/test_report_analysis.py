@@ -1,6 +1,8 @@
 """decisions.analysis on hand-made fronts and tables: every value a report states, checked by hand."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
@@ -158,11 +160,12 @@ def test_example_fleet_comes_from_the_catalog(tmp_path, catalog):
     fleet = an.example_fleet(study, catalog)
     assert fleet in enumerate_fleets(study.constraints, catalog) and len(fleet.groups) == 3
     assert fleet.size == 3
-    src = catalog.source
+    src = Path(catalog.source)
     for name in ("battery.csv", "sensing.csv"):
-        (tmp_path / name).write_text(open(f"{src}/{name}").read())
-    lines = open(f"{src}/actuation.csv").read().splitlines()
-    (tmp_path / "actuation.csv").write_text("\n".join(l for l in lines if not l.startswith("ground,V2")) + "\n")
+        (tmp_path / name).write_text((src / name).read_text())
+    lines = (src / "actuation.csv").read_text().splitlines()
+    kept = [line for line in lines if not line.startswith("ground,V2")]
+    (tmp_path / "actuation.csv").write_text("\n".join(kept) + "\n")
     reduced = load_catalog(tmp_path)
     fleet = an.example_fleet(study, reduced)
     assert all(v in reduced.variants(t) for t, v, _ in fleet.groups)

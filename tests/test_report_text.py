@@ -31,23 +31,32 @@ from milpdesign.solvers import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 # Sentences of the reports committed before the report was split into analysis and rendering.
-OLD_CS2 = """## Co-design against constrained design spaces
-
-fixed planner (AGD), fixed robots (aerial_l V1, aerial_m V2, ground V2) admit only designs of the co-design space.
-
-- fixed planner (AGD): 75 points; 39 are also co-design optimal and 36 are strictly dominated by co-design designs.
-
-Why (fixed planner (AGD)): at cruise, aerial_m and aerial_l and ground robots sweep a hectare for 1.9-8.3 Wh against nan-nan Wh for the others.
-"""
-OLD_CS4 = """## Task uncertainty
-
-9 designs are Pareto-optimal only under Task 3: Task 1 and Task 2 by one fleet (under no other task): designs that pay off only when one fleet must serve every deployment.
-
-| design | planner |
-|---|---|
-""" + "".join(f"| only under the last task {i} | AGD |\n" for i in range(1, 9)) + """
-On the fronts themselves, 7 fleets appear under both tasks with different planners: 1 aerial_m V1 (DARP -> MRTA); 3 aerial_m V1 (DARP -> AGD); 3 aerial_m V2 (DARP -> AGD); 2 ground V1 (DARP -> AGD); 2 ground V2 (DARP -> AGD); 3 ground V1 (DARP -> AGD).
-"""
+OLD_CS2 = (
+    "## Co-design against constrained design spaces\n"
+    "\n"
+    "fixed planner (AGD), fixed robots (aerial_l V1, aerial_m V2, ground V2) admit only designs of the co-design "
+    "space.\n"
+    "\n"
+    "- fixed planner (AGD): 75 points; 39 are also co-design optimal and 36 are strictly dominated by co-design "
+    "designs.\n"
+    "\n"
+    "Why (fixed planner (AGD)): at cruise, aerial_m and aerial_l and ground robots sweep a hectare for 1.9-8.3 Wh "
+    "against nan-nan Wh for the others.\n"
+)
+OLD_CS4 = (
+    "## Task uncertainty\n"
+    "\n"
+    "9 designs are Pareto-optimal only under Task 3: Task 1 and Task 2 by one fleet (under no other task): "
+    "designs that pay off only when one fleet must serve every deployment.\n"
+    "\n"
+    "| design | planner |\n"
+    "|---|---|\n"
+    + "".join(f"| only under the last task {i} | AGD |\n" for i in range(1, 9))
+    + "\n"
+    "On the fronts themselves, 7 fleets appear under both tasks with different planners: "
+    "1 aerial_m V1 (DARP -> MRTA); 3 aerial_m V1 (DARP -> AGD); 3 aerial_m V2 (DARP -> AGD); "
+    "2 ground V1 (DARP -> AGD); 2 ground V2 (DARP -> AGD); 3 ground V1 (DARP -> AGD).\n"
+)
 
 
 def test_checker_finds_every_problem_of_the_old_reports():
@@ -184,8 +193,11 @@ def test_cut_lists_say_how_many_they_list(tmp_path):
     assert check_report_text(text) == []
 
 
-@pytest.mark.parametrize("readme", sorted(p for p in (ROOT / "reports").glob("*/README.md") if not p.parent.name.startswith(".")),
-                         ids=lambda p: p.parent.name)  # not a report folder being written (.name.tmp-*)
+# skips a report folder being written (.name.tmp-*)
+COMMITTED_READMES = sorted(p for p in (ROOT / "reports").glob("*/README.md") if not p.parent.name.startswith("."))
+
+
+@pytest.mark.parametrize("readme", COMMITTED_READMES, ids=lambda p: p.parent.name)
 def test_committed_reports_satisfy_the_invariants(readme):
     assert check_report_text(readme.read_text()) == []
 

@@ -200,8 +200,8 @@ def brute_force_front(p: DesignProblem, objectives=("cost_usd", "energy_wh", "ti
             ok &= side.max_fleet_mass_kg is None or mass_kg <= side.max_fleet_mass_kg * (1 + 1e-9)
             if not ok:
                 continue
-            point = evaluate_design(catalog, str(record["planner"]), {
-                t: TypeDesign(n, v, b.technology, e) for (t, n, v, e), b in zip(robots, techs)}, float(record["time_s"]))
+            designs = {t: TypeDesign(n, v, b.technology, e) for (t, n, v, e), b in zip(robots, techs)}
+            point = evaluate_design(catalog, str(record["planner"]), designs, float(record["time_s"]))
             if side.max_total_battery_wh is not None and point.energy_wh > side.max_total_battery_wh:
                 continue
             if cons.max_cost_usd is not None and point.cost_usd > cons.max_cost_usd:
@@ -265,7 +265,8 @@ def test_vectorised_row_prices_are_the_brute_force_bit_for_bit(which, data):
     assert np.array_equal(least_cost_usd(p, rows), _least_cost_by_brute_force(p, rows), equal_nan=True)
 
 
-@pytest.mark.parametrize("side", [SideConstraints(same_battery_technology=True), SideConstraints(max_fleet_mass_kg=20.0),
+@pytest.mark.parametrize("side", [SideConstraints(same_battery_technology=True),
+                                  SideConstraints(max_fleet_mass_kg=20.0),
                                   SideConstraints(same_battery_technology=True, max_battery_wh=LITHIUM_100,
                                                   max_fleet_mass_kg=40.0)], ids=lambda s: "+".join(s.names()))
 def test_vectorised_row_prices_on_the_bundled_catalog(side, monkeypatch):

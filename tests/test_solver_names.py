@@ -41,7 +41,8 @@ def no_subprocess(monkeypatch):
 
 @pytest.mark.parametrize("name", REFUSED)
 def test_paths_and_unknown_names_are_refused_before_anything_runs(name, no_subprocess):
-    with pytest.raises(MissingBackendError, match=re.escape(f"solver {name!r} is not installed for Pyomo: not a solver")):
+    refusal = re.escape(f"solver {name!r} is not installed for Pyomo: not a solver")
+    with pytest.raises(MissingBackendError, match=refusal):
         solve(COUPLED, f"pyomo:{name}")
 
 
@@ -64,7 +65,8 @@ def test_a_registered_solver_that_is_not_installed_is_named():
 def test_a_registered_solver_that_fails_on_the_model_is_one_line(name):
     with pytest.raises(SetupError) as error:
         solve(COUPLED, f"pyomo:{name}")
-    assert str(error.value).startswith(f"--solver pyomo:{name}: the Pyomo solver failed") and "\n" not in str(error.value)
+    message = str(error.value)
+    assert message.startswith(f"--solver pyomo:{name}: the Pyomo solver failed") and "\n" not in message
 
 
 def test_the_default_pyomo_solver_named_explicitly_solves():

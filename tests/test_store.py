@@ -13,6 +13,7 @@ It fails with "RuntimeError: planner exploded" for planner "FAIL" and for seed $
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -244,7 +245,8 @@ def test_lean_summary_from_a_full_one_is_the_decoded_lean_summary(tmp_path):
         a, b = fresh[key].evaluation, derived[key].evaluation
         assert full[key].evaluation.exposure.size > 0 and b.exposure.size == 0
         for name in ("coverage_fractions", "coverage_times_s", "exposure_t_s", "exposure"):
-            assert np.array_equal(getattr(a, name), getattr(b, name)) and getattr(a, name).shape == getattr(b, name).shape
+            fresh_array, derived_array = getattr(a, name), getattr(b, name)
+            assert np.array_equal(fresh_array, derived_array) and fresh_array.shape == derived_array.shape
         assert a.final_coverage == b.final_coverage
         assert fresh[key].final_energy_wh == derived[key].final_energy_wh
         assert all(np.array_equal(fresh[key].level_energy_wh[t], derived[key].level_energy_wh[t])
@@ -300,10 +302,8 @@ def test_sigkill_mid_batch_loses_nothing_committed(tmp_path, workers):
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait()
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)  # orphaned pool workers of that session, if any
-        except ProcessLookupError:
-            pass
     with ResultStore(path) as store:
         assert store.integrity_ok()
         survivors = len(store)
@@ -426,7 +426,8 @@ def test_schema_2_store_migrates_to_what_a_fresh_store_holds(tmp_path, capsys):
                    (result.key, "ok", "", result.planner, result.map_name, len(result.robots),
                     float(result.evaluation.final_coverage), 0.05, 0.06, 1.0, json.dumps(result.to_record()[0]),
                     summary, exposure))
-        db.execute("INSERT INTO curves VALUES (?,?,?)", (result.key, zlib.compress(spec.canonical_json().encode()), energy))
+        compressed_spec = zlib.compress(spec.canonical_json().encode())
+        db.execute("INSERT INTO curves VALUES (?,?,?)", (result.key, compressed_spec, energy))
     db.commit()
     db.close()
     with ResultStore(tmp_path / "old.sqlite"):

@@ -71,7 +71,8 @@ def test_fleet_enumeration_respects_limits(tmp_path):
 @pytest.mark.parametrize("old, new, message", [
     ("coverage = 0.9", "coverage = 1.5",
      "key 'tasks[0].requirements[0]', field 'coverage': must be a number in (0, 1], got 1.5"),
-    ("width_m = 100", "width_m = -100", "key 'maps[0]', field 'width_m': map 'M': must be a number in [1, 100000] m, got -100"),
+    ("width_m = 100", "width_m = -100",
+     "key 'maps[0]', field 'width_m': map 'M': must be a number in [1, 100000] m, got -100"),
     ('["AGD", "DARP"]', '["AGD", "RRT"]', "field 'planners[1]': unknown planner 'RRT'"),
     ("aerial_l = 1", "aerial_x = 1",
      "key 'fleet.max_per_type', field 'aerial_x': robot type 'aerial_x' is not in the catalog"),

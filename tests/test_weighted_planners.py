@@ -171,7 +171,8 @@ def test_new_planners_are_registered_and_deterministic(planner):
 
 
 def test_idle_robots_parses_notes():
-    notes = "sliver guard: 1 clustered anchors spread; idle at depot (free disposal): robot 0 (aerial_m:V1), robot 3 (ground:V2)"
+    notes = ("sliver guard: 1 clustered anchors spread; "
+             "idle at depot (free disposal): robot 0 (aerial_m:V1), robot 3 (ground:V2)")
     assert idle_robots(notes) == [0, 3]
     assert idle_robots("") == []
 

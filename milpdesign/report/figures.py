@@ -178,7 +178,8 @@ def place_labels(ax, labels: list[tuple[str, tuple[float, float]]]) -> list:
                 box = label_box(ann, renderer)
                 covered = int(np.count_nonzero((markers[:, 0] >= box.x0) & (markers[:, 0] <= box.x1)
                                                & (markers[:, 1] >= box.y0) & (markers[:, 1] <= box.y1)))
-                clashes = _CLASH * (sum(box.overlaps(other) for other in placed) + (not _contains(inside, box))) + covered
+                overlapping = sum(box.overlaps(other) for other in placed) + (not _contains(inside, box))
+                clashes = _CLASH * overlapping + covered
                 if best is None or clashes < best[0]:
                     best = (clashes, ann.xyann, ann.get_ha(), ann.get_va())
                 if clashes == 0:

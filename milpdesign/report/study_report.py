@@ -211,8 +211,9 @@ def _explorer_lines(result, catalog: Catalog, out_dir: Path) -> list[str]:
 def _section_tradeoffs(result, extras, s: an.TradeoffSummary, catalog: Catalog, out_dir: Path) -> list[str]:
     task = result.study.tasks[0].name
     notable = s.picks.as_dict()
+    title = ", ".join(filter(None, [f"Co-design front, {task}", risk_caption(result, task)]))
     png = plot_front_projections({task: result.fronts[task]}, out_dir / "front_projections.png", annotate=notable,
-                                 title=", ".join(filter(None, [f"Co-design front, {task}", risk_caption(result, task)])))
+                                 title=title)
     c, f, k, q = s.picks.cheapest, s.picks.fastest, s.picks.knee, s.picks.near_fastest
     lines = ["## Design trade-offs", "",
              f"Of {count(s.space_rows, 'planner x fleet combination')} in the co-design space, {s.feasible_rows:,} "
