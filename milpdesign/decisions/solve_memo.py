@@ -72,7 +72,8 @@ def solver_code_digest() -> str:
 
 def _installed_version(name: str) -> str:
     """``name-version`` of an installed distribution: the name of its ``.dist-info`` folder beside
-    the package (1 ms), else importlib.metadata's answer (whose import costs a warm run ~30 ms)."""
+    the package (one directory listing), else importlib.metadata's answer (an import a warm run
+    otherwise avoids; docs/performance.md has the costs)."""
     import importlib.util
 
     spec = importlib.util.find_spec(name)

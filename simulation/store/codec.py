@@ -8,7 +8,7 @@ and per robot type the largest energy of its robots at every level's time (``lev
 and at the end of the trajectories (``final_energy_wh``, float64, in the JSON header). Times and
 level energies are float32 (2^-24 relative: ~0.1 ms at 1000 s, far below the trajectories' own
 sampling step), packed as one matrix as :func:`pack_arrays` packs an array: ~7 KB per Case
-Study I run, decoded in ~70 us. In a column of its own, read only for detection requirements,
+Study I run, decoded in one inflate. In a column of its own, read only for detection requirements,
 the exposure grid and curves (float64).
 
 Energy curves (knots of :class:`~simulation.run.RobotRun`, float32: at most 2^-24 relative
@@ -222,7 +222,7 @@ def without_exposure(summary: RunSummary) -> RunSummary:
 
 def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:
     """A :class:`RunSummary`; without ``exposure_blob`` its evaluation has no targets. One inflate
-    of ~20 KB and a cumulative sum (~70 us) plus the exposure's inflate."""
+    and a cumulative sum, O(levels x robots), plus the exposure's inflate."""
     (n_info,) = struct.unpack_from("<I", blob, 0)
     info = json.loads(blob[4:4 + n_info])
     evaluation, level, final = None, {}, {}

@@ -26,8 +26,8 @@ Schema 3 (tables)::
 
 Older stores (schema 1: every array float64 in one blob per run, ~100 KB per Case Study I run;
 schema 2: raw float64 summaries and full-precision curves for every run, ~48 KB) are migrated in
-place by the first writable open (~7 ms per run; a migrated record equals a freshly simulated
-one); read-only, they are refused with one line.
+place by the first writable open (O(runs); a migrated record equals a freshly simulated one);
+read-only, they are refused with one line.
 
 Example
 -------
@@ -187,7 +187,7 @@ class ResultStore:
 
     ``readonly=True`` never writes; otherwise the store opens read-only by itself when its
     file or folder is not writable, and a missing file is created by the first write. ``check``
-    runs ``PRAGMA quick_check`` on open (O(file size), ~0.05 s per 10 MB). Use as a context
+    runs ``PRAGMA quick_check`` on open (O(file size)). Use as a context
     manager or call :meth:`close`. Methods are O(records touched).
     """
 
@@ -310,7 +310,7 @@ class ResultStore:
     def _migrate(self, version: str) -> None:
         """Schema 1 or 2 -> current, in place, in one transaction (an interruption leaves the old
         schema), then VACUUM to return the freed pages. Every record is decoded by its schema's
-        reader and encoded anew, exactly as a fresh run would be (~7 ms per run)."""
+        reader and encoded anew, exactly as a fresh run would be; O(runs)."""
         db = self._db
         print(f"{self.path}: migrating store schema {version} to {SCHEMA_VERSION} ...", file=sys.stderr)
         db.execute("BEGIN IMMEDIATE")
