@@ -438,12 +438,6 @@ class ResultStore:
         if self._db is not None and self._writable:
             self._db.execute("DELETE FROM claims WHERE owner = ?", (owner,))
 
-    @_guarded
-    def live_claims(self, keys: Iterable[str], owner: str) -> set:
-        """The keys claimed by another owner whose lease has not expired."""
-        return {k for (k,) in self._rows("SELECT key FROM claims WHERE owner != ? AND expires_at > ? "
-                                         "AND key IN ({marks})", keys, (owner, time.time()))}
-
     # --- reading ---
     @_guarded
     def __len__(self) -> int:
