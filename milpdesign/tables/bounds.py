@@ -1,0 +1,213 @@
+"""Lower bounds on a design-table row before (or without) simulating it: per (planner, fleet),
+a mission time and each robot type's energy that the simulated row cannot go below.
+
+A bound table has the design table's columns (:func:`milpdesign.model.problem.design_table_columns`)
+with ``time_s`` a lower bound on the row's mission time and ``energy_wh_<type>`` a lower bound on
+its type's energy, ``feasible`` True (a bound does not know that a run fails), plus
+``fleet_energy_wh`` and ``fleet_battery_usd``: lower bounds on the fleet's summed energy
+(sum over types of n_t E_t) and on its summed battery cost, which can be larger than the sums of
+the per-type bounds when the fleet mixes types. The resource model turns these into lower
+bounds on cost (module costs exact, battery cost increasing in the energy it holds,
+milpdesign.model.resources) and on mass feasibility (a type whose energy bound fits no battery
+cannot be built at its true energy either).
+
+Two bounds, both for every planner (they read only the catalog, the map, the task and, for the
+second, the run's own trajectories):
+
+``physics_bounds`` (catalog, map, task; O(rows x robots)). Coverage on the raster counts cell
+centres within r_s of the path flown so far (simulation.evaluator). Every such centre's cell lies
+within r_s + d of the path, d the cell's half diagonal, so by time t robot i has covered at most
+(2 (r_i + d) s_i(t) + pi (r_i + d)^2) / cell_area centres, s_i(t) <= v_i t the path length it
+flew (the evaluator moves robots along chords no longer than the path, at the executor's times).
+A requirement of coverage c needs ceil(c_grid N) of the N cells (c_grid: c rounded up to the
+0.001 grid, the evaluator's rule), hence
+
+    time_s >= (needed x cell_area - sum_i pi (r_i + d)^2) / sum_i 2 (r_i + d) v_i.
+
+Energy: a robot draws at least P_idle + P_req while it moves (the power model's other terms are
+non-negative) and nothing once its trajectory ends, so with m_i <= time_s its moving time up to
+the mission time, sum_i 2 (r_i + d) v_i m_i >= the numerator above. A one-type fleet's busiest
+robot therefore moved at least the time bound (E_t >= P0_t x time bound); a mixed fleet's types
+get 0 each, and the fleet's summed energy is at least the numerator x min_i P0_i / (2 (r_i + d)
+v_i) (the cheapest way to sweep it), its battery cost that divided by each robot's best Wh per
+USD. Detection requirements bound nothing (0).
+
+``trajectory_bounds`` (a run's executed trajectories: the plan and the executor, no evaluator).
+The same swept-area argument with each robot's exact flown path length s_i(t) (turns, speed
+limits and accelerations included), capped per robot by the length of its whole trajectory;
+energies are each robot's exact energy curve at the time bound (energy is non-decreasing in
+time and the mission time is at least the bound).
+
+Neither bound knows the planner's lane overlap, which is why both stay well below the simulated
+time (docs/lazy.md gives the measured tightness). Soundness is checked against every stored run
+of the bundled studies the tests can afford (tests/test_bounds.py).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from simulation.evaluator import COVERAGE_GRID_STEPS, free_cell_mask, raster_shape
+from simulation.model import MapSpec, RobotSpec, Trajectory
+
+from milpdesign.model.catalog import Catalog
+from milpdesign.model.fleet import Fleet
+from milpdesign.model.problem import design_table_columns
+from milpdesign.model.study import Requirement, Study, Task
+
+# Extra reach on top of the cell's half diagonal, in cells: the evaluator may extend a swath by
+# its sagitta tolerance (simulation.evaluator._SWATH_TOLERANCE_CELLS) and rounding; 0.05 cell
+# covers both with room.
+REACH_SLACK_CELLS = 0.05
+
+
+def needed_cells(world: MapSpec, cell_m: float, coverage: float) -> tuple[int, float]:
+    """(cells a coverage of ``coverage`` needs, one cell's area in m^2) on the evaluator's raster:
+    ceil(k N / 1000) for k = ceil(1000 coverage), N the scored cells (the free ones on a polygon
+    map), the evaluator's own rule (simulation.evaluator.evaluate)."""
+    _, _, ch, cw = raster_shape(world, cell_m)
+    n_cells = int(free_cell_mask(world, cell_m).sum())
+    step = min(COVERAGE_GRID_STEPS, math.ceil(coverage * COVERAGE_GRID_STEPS - 1e-9))
+    return -(-step * n_cells // COVERAGE_GRID_STEPS), ch * cw
+
+
+def reach_m(world: MapSpec, cell_m: float) -> float:
+    """How far beyond its sensing radius a robot's swath can count a cell: the half diagonal of
+    a raster cell plus REACH_SLACK_CELLS cells."""
+    _, _, ch, cw = raster_shape(world, cell_m)
+    return 0.5 * math.hypot(ch, cw) + REACH_SLACK_CELLS * max(ch, cw)
+
+
+def _swept_need_m2(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float, coverage: float) -> tuple[float, np.ndarray]:
+    """(area the robots' swaths must still sweep beyond their start disks, per robot its sweep
+    width 2 (r_i + d))."""
+    needed, cell_area = needed_cells(world, cell_m, coverage)
+    d = reach_m(world, cell_m)
+    radii = np.array([r.sensing_radius_m for r in robots], float) + d
+    return needed * cell_area - float(np.sum(math.pi * radii * radii)), 2.0 * radii
+
+
+def coverage_time_bound_s(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float, coverage: float) -> float:
+    """Physics lower bound on the time ``robots`` need to reach ``coverage`` on ``world`` (module
+    docstring). O(robots)."""
+    need_m2, widths = _swept_need_m2(robots, world, cell_m, coverage)
+    rate = float(np.sum(widths * np.array([r.v_max_mps for r in robots], float)))
+    return max(0.0, need_m2 / rate)
+
+
+def _requirement_bound(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float, requirement: Requirement,
+                       alpha_max: dict) -> tuple[float, dict, float, float]:
+    """(time bound, type -> energy bound, fleet energy bound, fleet battery-cost bound) of one
+    requirement."""
+    types = {r.robot_type for r in robots}
+    if requirement.coverage is None:
+        return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
+    need_m2, widths = _swept_need_m2(robots, world, cell_m, requirement.coverage)
+    speeds = np.array([r.v_max_mps for r in robots], float)
+    rate = float(np.sum(widths * speeds))
+    time_s = max(0.0, need_m2 / rate)
+    p0_w = np.array([r.p_idle_w + r.p_req_w for r in robots], float)
+    per_m2_wh = p0_w / (widths * speeds) / 3600.0  # Wh per m^2 swept, per robot
+    fleet_wh = max(0.0, need_m2) * float(per_m2_wh.min())
+    fleet_usd = max(0.0, need_m2) * float(np.min(per_m2_wh / np.array([alpha_max[r.robot_type] for r in robots])))
+    energy = dict.fromkeys(types, 0.0)
+    if len(types) == 1:
+        energy[robots[0].robot_type] = float(p0_w[0]) * time_s / 3600.0
+    return time_s, energy, fleet_wh, fleet_usd
+
+
+def physics_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[str, Fleet]]) -> pd.DataFrame:
+    """The bound table (module docstring) of ``rows`` ((planner, fleet) pairs, in that order) for
+    ``task``: the physics bound, the same for every planner. O(rows x robots x requirements)."""
+    alpha_max = {t: max(b.alpha_wh_per_usd for b in catalog.batteries) for t in catalog.robot_types}
+    cell_m = study.simulation.cell_m
+    records = []
+    cache: dict = {}
+    for planner, fleet in rows:
+        if fleet not in cache:
+            robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
+            parts = [_requirement_bound(robots, study.maps[r.map], cell_m, r, alpha_max) for r in task.requirements]
+            cache[fleet] = parts
+        records.append(bound_record(catalog, planner, fleet, cache[fleet]))
+    return bound_frame(catalog, records)
+
+
+def bound_record(catalog: Catalog, planner: str, fleet: Fleet, parts: Sequence[tuple[float, dict, float, float]]) -> dict:
+    """One bound-table row from per-requirement (time, type -> energy, fleet energy, fleet battery
+    cost) bounds: the mission's time is the largest requirement's, a type's battery holds its
+    largest deployment, and so does the fleet's (the multi-requirement rule of
+    milpdesign.tables.design_table)."""
+    row: dict = {"planner": planner}
+    groups = {t: (v, n) for t, v, n in fleet.groups}
+    for t in catalog.robot_types:
+        v, n = groups.get(t, ("", 0))
+        row[f"n_{t}"], row[f"actuation_{t}"] = n, v
+    row["feasible"] = True
+    row["time_s"] = max((p[0] for p in parts), default=0.0)
+    for t in catalog.robot_types:
+        row[f"energy_wh_{t}"] = max((p[1].get(t, 0.0) for p in parts), default=0.0) if t in groups else 0.0
+    row["reason"] = ""
+    row["fleet_energy_wh"] = max((p[2] for p in parts), default=0.0)
+    row["fleet_battery_usd"] = max((p[3] for p in parts), default=0.0)
+    return row
+
+
+BOUND_EXTRA_COLUMNS = ("fleet_energy_wh", "fleet_battery_usd")
+
+
+def bound_frame(catalog: Catalog, records: list[dict]) -> pd.DataFrame:
+    """Bound records as a DataFrame with the design table's columns and dtypes plus BOUND_EXTRA_COLUMNS."""
+    types = catalog.robot_types
+    frame = pd.DataFrame(records, columns=[*design_table_columns(types), *BOUND_EXTRA_COLUMNS])
+    return frame.astype({"feasible": bool, "time_s": float, **{f"n_{t}": int for t in types},
+                         **{f"energy_wh_{t}": float for t in types}, "fleet_energy_wh": float,
+                         "fleet_battery_usd": float})
+
+
+def flown_length_m(trajectory: Trajectory) -> np.ndarray:
+    """Cumulative chord length of a trajectory's samples (the path the evaluator scores), per sample."""
+    if len(trajectory.t_s) == 0:
+        return np.zeros(0)
+    steps = np.hypot(np.diff(trajectory.x_m), np.diff(trajectory.y_m))
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def trajectory_time_bound_s(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
+                            cell_m: float, coverage: float) -> float:
+    """Lower bound on the time ``trajectories`` (flown by ``robots``) take to reach ``coverage``:
+    the first sample time at which the swaths' area bound can hold, minus nothing (the bound is
+    taken at the last sample time before it, where it cannot yet). O(samples log samples)."""
+    need_m2, widths = _swept_need_m2(robots, world, cell_m, coverage)
+    if need_m2 <= 0:
+        return 0.0
+    times = np.unique(np.concatenate([np.asarray(tr.t_s, float) for tr in trajectories]))
+    swept = np.zeros(len(times))
+    for width, tr in zip(widths, trajectories):
+        if len(tr.t_s):
+            swept += width * np.interp(times, tr.t_s, flown_length_m(tr))  # constant after the end
+    reached = np.flatnonzero(swept >= need_m2)
+    if not len(reached):  # the whole flown length cannot sweep enough: the row is infeasible
+        return math.inf
+    i = int(reached[0])
+    return float(times[i - 1]) if i > 0 else 0.0
+
+
+def trajectory_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
+                           cell_m: float, requirement: Requirement) -> tuple[float, dict, float, float]:
+    """(time bound, type -> energy bound, 0, 0) of one requirement from the
+    run's executed trajectories (module docstring); a requirement that the flown length cannot
+    meet gets time inf and each robot's whole energy. Detection requirements: 0."""
+    from simulation.executor import energy_at_wh
+
+    types = {r.robot_type for r in robots}
+    if requirement.coverage is None:
+        return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
+    time_s = trajectory_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
+    energy = dict.fromkeys(types, 0.0)
+    for robot, tr in zip(robots, trajectories):
+        e = energy_at_wh(tr, time_s) if len(tr.t_s) else 0.0
+        energy[robot.robot_type] = max(energy[robot.robot_type], e)
+    return time_s, energy, 0.0, 0.0
