@@ -50,8 +50,9 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from simulation.evaluator import COVERAGE_GRID_STEPS, free_cell_mask, raster_shape
+from simulation.evaluator import COVERAGE_GRID_STEPS, first_visit_times_s, free_cell_mask, raster_shape
 from simulation.model import MapSpec, RobotSpec, Trajectory
+from simulation.run import ENERGY_RTOL
 
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.fleet import Fleet
@@ -62,6 +63,9 @@ from milpdesign.model.study import Requirement, Study, Task
 # its sagitta tolerance (simulation.evaluator._SWATH_TOLERANCE_CELLS) and rounding; 0.05 cell
 # covers both with room.
 REACH_SLACK_CELLS = 0.05
+# Energy bounds are scaled by this: a stored energy curve may lie up to simulation.run.ENERGY_RTOL
+# (plus float32 rounding) below the executor's exact one the bounds read.
+ENERGY_SLACK = 1.0 - 10.0 * ENERGY_RTOL
 
 
 def needed_cells(world: MapSpec, cell_m: float, coverage: float) -> tuple[int, float]:
@@ -110,12 +114,12 @@ def _requirement_bound(robots: Sequence[RobotSpec], world: MapSpec, cell_m: floa
     rate = float(np.sum(widths * speeds))
     time_s = max(0.0, need_m2 / rate)
     p0_w = np.array([r.p_idle_w + r.p_req_w for r in robots], float)
-    per_m2_wh = p0_w / (widths * speeds) / 3600.0  # Wh per m^2 swept, per robot
+    per_m2_wh = ENERGY_SLACK * p0_w / (widths * speeds) / 3600.0  # Wh per m^2 swept, per robot
     fleet_wh = max(0.0, need_m2) * float(per_m2_wh.min())
     fleet_usd = max(0.0, need_m2) * float(np.min(per_m2_wh / np.array([alpha_max[r.robot_type] for r in robots])))
     energy = dict.fromkeys(types, 0.0)
     if len(types) == 1:
-        energy[robots[0].robot_type] = float(p0_w[0]) * time_s / 3600.0
+        energy[robots[0].robot_type] = ENERGY_SLACK * float(p0_w[0]) * time_s / 3600.0
     return time_s, energy, fleet_wh, fleet_usd
 
 
@@ -208,6 +212,93 @@ def trajectory_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[T
     time_s = trajectory_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
     energy = dict.fromkeys(types, 0.0)
     for robot, tr in zip(robots, trajectories):
-        e = energy_at_wh(tr, time_s) if len(tr.t_s) else 0.0
+        e = ENERGY_SLACK * energy_at_wh(tr, time_s) if len(tr.t_s) else 0.0
         energy[robot.robot_type] = max(energy[robot.robot_type], e)
     return time_s, energy, 0.0, 0.0
+
+
+# Slack of the coarse raster bound: its reach grows by this many coarse cells beyond the coarse
+# cell's half diagonal (each evaluator pass may thin or miss by 0.01 of its own cell), and its
+# time falls by this many seconds (the evaluator's linear-time thinning errs by at most 1 ms).
+COARSE_REACH_SLACK_CELLS = 0.05
+# Energy bounds are scaled by this: a stored energy curve may lie up to simulation.run.ENERGY_RTOL
+# (plus float32 rounding) below the executor's exact one the bounds read.
+ENERGY_SLACK = 1.0 - 10.0 * ENERGY_RTOL
+COARSE_TIME_SLACK_S = 0.01
+COARSE_FACTOR = 2  # coarse cell = 2 x 2 raster cells
+
+
+def coarse_coverage_time_bound_s(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
+                                 cell_m: float, coverage: float, factor: int = COARSE_FACTOR) -> float:
+    """Lower bound on the time ``trajectories`` take to reach ``coverage`` on the evaluator's
+    raster, from a raster ``factor`` times coarser and sensing disks grown to match.
+
+    A raster cell centre within r of the path lies in a coarse cell whose centre is within
+    r + g of the same path point, g the coarse cell's half diagonal; so at any time the covered
+    raster centres are at most the free raster centres of the coarse cells covered by disks of
+    radius r + g (plus slack). The first time that count reaches the needed cells is a lower bound
+    on the raster coverage time. Needs the raster to tile into ``factor`` x ``factor`` blocks,
+    else ``factor`` 1 (the raster itself, disks grown by the slack only). inf when even the grown
+    disks never reach the coverage (the row is infeasible). O(evaluator's raster pass / factor^2)."""
+    n_rows, n_cols, ch, cw = raster_shape(world, cell_m)
+    if n_rows % factor or n_cols % factor or raster_shape(world, factor * cell_m)[:2] != (n_rows // factor,
+                                                                                           n_cols // factor):
+        factor = 1
+    free = free_cell_mask(world, cell_m)
+    weights = free.reshape(n_rows // factor, factor, n_cols // factor, factor).sum(axis=(1, 3)).ravel()
+    grow_m = 0.5 * math.hypot(factor * ch, factor * cw) * (factor > 1) + COARSE_REACH_SLACK_CELLS * factor * max(ch, cw)
+    needed, _ = needed_cells(world, cell_m, coverage)
+    if needed == 0:
+        return 0.0
+    first = first_visit_times_s(world, trajectories, [r.sensing_radius_m + grow_m for r in robots],
+                                factor * cell_m).ravel()
+    order = np.argsort(first, kind="stable")
+    counts = np.cumsum(weights[order])
+    reach = np.flatnonzero(counts >= needed)
+    if not len(reach) or not math.isfinite(first[order[reach[0]]]):
+        return math.inf
+    return max(0.0, float(first[order[reach[0]]]) - COARSE_TIME_SLACK_S)
+
+
+def run_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
+                    cell_m: float, requirement: Requirement) -> tuple[float, dict, float, float]:
+    """(time bound, type -> energy bound, 0, 0) of one requirement from a run's executed
+    trajectories: the coarse raster time bound, each type's largest exact energy at it (energy
+    never decreases; inf gives the whole trajectory's). Detection requirements: 0."""
+    from simulation.executor import energy_at_wh
+
+    types = {r.robot_type for r in robots}
+    if requirement.coverage is None:
+        return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
+    time_s = coarse_coverage_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
+    energy = dict.fromkeys(types, 0.0)
+    for robot, tr in zip(robots, trajectories):
+        if len(tr.t_s):
+            energy[robot.robot_type] = max(energy[robot.robot_type], ENERGY_SLACK * energy_at_wh(tr, time_s))
+    return time_s, energy, 0.0, 0.0
+
+
+def run_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[str, Fleet]], specs_of) -> pd.DataFrame:
+    """The bound table of ``rows`` from their runs' plans and executions (no evaluator pass at
+    the raster: the coarse one of :func:`coarse_coverage_time_bound_s`), each row also at least
+    its physics bound. ``specs_of(planner, fleet)`` -> {map name: RunSpec}. In this process;
+    O(a run's planner + executor per row and map)."""
+    from simulation.run import execute_plan, plan_run
+
+    physics = physics_bounds(study, task, catalog, rows)
+    records = []
+    for i, (planner, fleet) in enumerate(rows):
+        specs = specs_of(planner, fleet)
+        parts = []
+        for requirement in task.requirements:
+            spec = specs[requirement.map]
+            try:
+                trajectories = execute_plan(spec, plan_run(spec))
+            except Exception:  # a run that fails is the simulation's to record; the physics bound stands
+                continue
+            parts.append(run_bound_parts(list(spec.robots), trajectories, spec.world, spec.cell_m, requirement))
+        record = bound_record(catalog, planner, fleet, parts)
+        for column in ("time_s", *(f"energy_wh_{t}" for t in catalog.robot_types), *BOUND_EXTRA_COLUMNS):
+            record[column] = max(record[column], float(physics.iloc[i][column]))
+        records.append(record)
+    return bound_frame(catalog, records)
