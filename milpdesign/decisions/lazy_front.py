@@ -26,6 +26,7 @@ row's energies in closed form); :func:`check_lazy` says so in one line.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,15 +34,17 @@ import pandas as pd
 
 from simulation.tabulation import tabulate
 
+from milpdesign.decisions.study_fronts import StudyResult
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
-from milpdesign.model.objectives import BUDGETS, OBJECTIVES
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objectives
 from milpdesign.model.problem import Constraints, DesignProblem, limit_exclusions
 from milpdesign.model.study import Study, Task
 from milpdesign.solvers.row_design import candidate_mask, row_objectives
 from milpdesign.tables.bounds import physics_bounds, run_bounds
 from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
 from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
@@ -222,3 +225,60 @@ def _simulated_points(study, task, catalog, constraints, store, runs_of, rows, s
     problem = DesignProblem(_table(study, task, catalog, store, runs_of, rows, simulated), catalog, constraints)
     values = row_objectives(problem)
     return values.matrix(objectives)[candidate_mask(problem, values)]
+
+
+@dataclass(frozen=True)
+class LazyStudyResult:
+    """A study's fronts solved lazily: ``result`` is the :class:`StudyResult` the exhaustive solve
+    gives (same fronts, point for point) with partial design tables; ``fronts``: front label ->
+    its :class:`LazyFront`; ``population_runs``: the runs an exhaustive solve of these tasks
+    simulates; ``simulated_runs``: the runs the answers rest on (stored before or simulated now)."""
+
+    result: StudyResult
+    fronts: dict[str, LazyFront]
+    population_runs: int
+    simulated_runs: int
+
+    def to_json(self, catalog: Catalog | None = None) -> dict:
+        """``StudyResult.to_json`` plus a ``simulation`` object: population_runs, simulated_runs and,
+        per front, its candidates, simulated rows, rows ruled out by reason and rounds."""
+        out = self.result.to_json(catalog)
+        out["simulation"] = {"population_runs": self.population_runs, "simulated_runs": self.simulated_runs,
+                             "fronts": {label: {"candidates": f.candidates, "simulated": f.simulated,
+                                                "ruled_out": dict(f.ruled_out), "rounds": f.rounds}
+                                        for label, f in self.fronts.items()}}
+        return out
+
+
+def solve_study_lazy(study: Study, catalog: Catalog, *, cache_dir=None, solver: str = "milp", objectives=OBJECTIVES,
+                     task=None, coverage=None, workers=None, scheduler=None, progress: bool = False,
+                     runs: StudyRuns | None = None, store=None, run_bound: bool = True) -> LazyStudyResult:
+    """Every front :func:`~milpdesign.decisions.study_fronts.solve_study` solves (each task, and
+    each comparison when the first task is among them), each by :func:`lazy_front`, simulating
+    into the store what the bounds leave open. A comparison reuses the rows its task simulated.
+    InputError for side constraints or risk levels (:func:`check_lazy`)."""
+    objectives = check_objectives(objectives)
+    check_lazy(study, study.constraints)
+    runs = runs or StudyRuns.build(study, catalog)
+    chosen = [with_coverage(t, coverage) for t in select_tasks(study, task)]
+    jobs = [(t.name, t, study.constraints) for t in chosen]
+    posed = select_tasks(study, task)[0] is study.tasks[0]
+    if posed:
+        jobs += [(c.name, chosen[0], c.constraints) for c in study.comparisons]
+    lazy: dict[str, LazyFront] = {}
+    solve_s: dict[str, float] = {}
+    with store_for(store, cache_dir) as opened:
+        for label, t, constraints in jobs:
+            start = time.perf_counter()
+            lazy[label] = lazy_front(study, t, catalog, constraints, runs=runs, store=opened, objectives=objectives,
+                                     solver=solver, workers=workers, scheduler=scheduler, progress=progress,
+                                     run_bound=run_bound)
+            solve_s[label] = time.perf_counter() - start
+    n_tasks = len(chosen)
+    labels = [label for label, *_ in jobs]
+    result = StudyResult(study, {label: lazy[label].table for label in labels[:n_tasks]},
+                         {label: lazy[label].front for label in labels[:n_tasks]},
+                         {label: lazy[label].front for label in labels[n_tasks:]}, solver, tuple(objectives), solve_s)
+    maps = {r.map for t in chosen for r in t.requirements}
+    keys = frozenset().union(*(f.simulated_keys for f in lazy.values()))
+    return LazyStudyResult(result, lazy, len(runs.on_maps(maps)), len(keys))
