@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from simulation.model import MapSpec
 from simulation.run import RunSpec, execute_plan, plan_run, simulate
@@ -24,8 +23,13 @@ from milpdesign.model.catalog import load_catalog
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import Requirement, load_study
 from milpdesign.solvers.row_design import row_objectives
-from milpdesign.tables.bounds import (coarse_coverage_time_bound_s, coverage_time_bound_s, physics_bounds,
-                                      run_bound_parts, run_bounds)
+from milpdesign.tables.bounds import (
+    coarse_coverage_time_bound_s,
+    coverage_time_bound_s,
+    physics_bounds,
+    run_bound_parts,
+    run_bounds,
+)
 from milpdesign.tables.design_table import build_design_table
 from milpdesign.tables.store_access import open_store, simulate_study
 from milpdesign.tables.study_runs import StudyRuns
@@ -57,7 +61,8 @@ def violations(bounds: pd.DataFrame, table: pd.DataFrame, constraints) -> list[s
     lb, _ = lower_bound_points(bounds, CATALOG, constraints)
     truth = row_objectives(DesignProblem(table, CATALOG, constraints)).matrix()
     built = np.isfinite(truth).all(axis=1)
-    out += [f"row {i}: lower-bound point {lb[i]} not below {truth[i]}" for i in np.flatnonzero(built & (lb > truth).any(axis=1))]
+    above = built & (lb > truth).any(axis=1)
+    out += [f"row {i}: lower-bound point {lb[i]} not below {truth[i]}" for i in np.flatnonzero(above)]
     return out
 
 
@@ -91,15 +96,17 @@ def mini(tmp_path_factory):
 def test_both_bounds_below_every_mini_row(mini):
     study, runs, store = mini
     specs = {(p, f, m): s for f, p, m, s in runs.nominal}
+    rows = [(p, f) for p in study.planners for f in study.fleets(CATALOG)]
     for task in study.tasks:
         table = build_design_table(study, task, CATALOG, store, runs=runs)
-        rows = [(p, f) for p in study.planners for f in dict.fromkeys(f for f, *_ in runs.nominal)]
+        maps = [r.map for r in task.requirements]
         physics = physics_bounds(study, task, CATALOG, rows)
-        sharp = run_bounds(study, task, CATALOG, rows, lambda p, f: {r.map: specs[(p, f, r.map)] for r in task.requirements})
+        sharp = run_bounds(study, task, CATALOG, rows, lambda p, f, maps=maps: {m: specs[(p, f, m)] for m in maps})
         assert violations(physics, table, study.constraints) == []
         assert violations(sharp, table, study.constraints) == []
         if any(r.coverage is not None for r in task.requirements):  # the run bound is the sharper one
-            assert (sharp["time_s"] >= physics["time_s"]).all() and (sharp["time_s"] > 1.5 * physics["time_s"]).mean() > 0.5
+            assert (sharp["time_s"] >= physics["time_s"]).all()
+            assert (sharp["time_s"] > 1.5 * physics["time_s"]).mean() > 0.5
 
 
 PLANNERS = ("AGD", "DARP", "MRTA")

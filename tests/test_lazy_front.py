@@ -101,7 +101,8 @@ def test_lazy_refuses_what_it_cannot_solve_exactly():
     from dataclasses import replace
 
     from milpdesign.model.side_constraints import side_constraints_from
-    sided = replace(study, constraints=replace(study.constraints, side=side_constraints_from({"same_battery_technology": True})))
+    side = side_constraints_from({"same_battery_technology": True})
+    sided = replace(study, constraints=replace(study.constraints, side=side))
     with pytest.raises(InputError, match="side constraints"):
         solve_study_lazy(sided, CATALOG)
 

@@ -76,7 +76,8 @@ def solve(study, catalog=None, cache=None, solver="milp", objectives=None, cover
     if lazy:
         if risk is not None or constraints is not None or cross_check:
             from milpdesign.model.errors import InputError
-            raise InputError("lazy", "a lazy solve takes no risk level, side constraints or cross-check; solve exhaustively")
+            raise InputError("lazy", "a lazy solve takes no risk level, side constraints or cross-check; "
+                             "solve exhaustively")
         return solve_lazy(study, catalog, cache, solver, objectives, coverage, task, progress=progress)
     catalog = _catalog(catalog)
     return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache, solver=solver,

@@ -10,14 +10,17 @@ equals the front of the whole table, point for point, designs included.
 
 The loop (:func:`lazy_front`), best first:
 
-1. candidates: every (planner, fleet) of the task; rows the fleet limits exclude, rows whose
-   energy bound already fits no battery and rows whose bound exceeds a budget are ruled out
-   without simulation; rows whose runs are in the store are read, not simulated;
-2. simulate, in one tabulation (the workers, or Dask), the candidates whose lower-bound points
-   are nondominated among the open candidates (at least ``batch`` of them, the smallest by the
-   sum of normalised bounds added);
-3. read the simulated rows' designs (a store query), rule out every open candidate whose bound is
-   strictly dominated by one of them; repeat from 2 until no candidate is open.
+1. candidates: every (planner, fleet) of the task; rows the fleet limits exclude are ruled out
+   at once, rows whose runs are in the store are read, not simulated;
+2. bounds: the physics bound of every row (tables.bounds.physics_bounds), then, for the rows it
+   leaves open, the run bound (tables.bounds.run_bounds: the row's plan and execution, in this
+   process); a row whose bound energies fit no battery, or whose bound exceeds a budget, is
+   ruled out;
+3. simulate, in one tabulation (the workers, or Dask), the open rows whose lower-bound points
+   are nondominated among the open rows (at least ``batch`` of them, the smallest by the sum of
+   normalised bounds added);
+4. read the simulated rows' designs (a store query), rule out every open row whose bound is
+   strictly dominated by one of them; repeat from 3 until no row is open.
 
 The design table it returns is partial: the simulated rows only (in the study's row order).
 Side constraints and risk levels are not supported (their row points are not increasing in the

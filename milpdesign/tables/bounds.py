@@ -12,7 +12,7 @@ milpdesign.model.resources) and on mass feasibility (a type whose energy bound f
 cannot be built at its true energy either).
 
 Two bounds, both for every planner (they read only the catalog, the map, the task and, for the
-second, the run's own trajectories):
+second, the run's own plan and execution):
 
 ``physics_bounds`` (catalog, map, task; O(rows x robots)). Coverage on the raster counts cell
 centres within r_s of the path flown so far (simulation.evaluator). Every such centre's cell lies
@@ -32,15 +32,18 @@ get 0 each, and the fleet's summed energy is at least the numerator x min_i P0_i
 v_i) (the cheapest way to sweep it), its battery cost that divided by each robot's best Wh per
 USD. Detection requirements bound nothing (0).
 
-``trajectory_bounds`` (a run's executed trajectories: the plan and the executor, no evaluator).
-The same swept-area argument with each robot's exact flown path length s_i(t) (turns, speed
-limits and accelerations included), capped per robot by the length of its whole trajectory;
-energies are each robot's exact energy curve at the time bound (energy is non-decreasing in
-time and the mission time is at least the bound).
+``run_bounds`` (the row's plan and execution, no evaluation at the raster). A raster centre
+within r of the path lies in a 2 x 2-cell block whose centre is within r + g of the same path
+point (g the block's half diagonal), so the free centres of the blocks that disks of radius
+r + g reach bound the covered centres at every time; the first time that bound reaches the
+needed cells bounds the coverage time (:func:`coarse_coverage_time_bound_s`, a raster pass on a
+quarter of the cells). Energies are each robot's exact energy curve at that time (energy never
+decreases, and the mission time is at least the bound). The lanes' overlap, the turns and the
+speed profile are all in the flown trajectories, which is what makes this bound tight; its cost
+is the plan, the dominant stage of a run (docs/lazy.md).
 
-Neither bound knows the planner's lane overlap, which is why both stay well below the simulated
-time (docs/lazy.md gives the measured tightness). Soundness is checked against every stored run
-of the bundled studies the tests can afford (tests/test_bounds.py).
+Both are checked against every stored run of the bundled studies the tests can afford
+(tests/test_bounds.py).
 """
 from __future__ import annotations
 
@@ -85,7 +88,8 @@ def reach_m(world: MapSpec, cell_m: float) -> float:
     return 0.5 * math.hypot(ch, cw) + REACH_SLACK_CELLS * max(ch, cw)
 
 
-def _swept_need_m2(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float, coverage: float) -> tuple[float, np.ndarray]:
+def _swept_need_m2(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float,
+                   coverage: float) -> tuple[float, np.ndarray]:
     """(area the robots' swaths must still sweep beyond their start disks, per robot its sweep
     width 2 (r_i + d))."""
     needed, cell_area = needed_cells(world, cell_m, coverage)
@@ -139,7 +143,8 @@ def physics_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tu
     return bound_frame(catalog, records)
 
 
-def bound_record(catalog: Catalog, planner: str, fleet: Fleet, parts: Sequence[tuple[float, dict, float, float]]) -> dict:
+def bound_record(catalog: Catalog, planner: str, fleet: Fleet,
+                 parts: Sequence[tuple[float, dict, float, float]]) -> dict:
     """One bound-table row from per-requirement (time, type -> energy, fleet energy, fleet battery
     cost) bounds: the mission's time is the largest requirement's, a type's battery holds its
     largest deployment, and so does the fleet's (the multi-requirement rule of
@@ -169,52 +174,6 @@ def bound_frame(catalog: Catalog, records: list[dict]) -> pd.DataFrame:
     return frame.astype({"feasible": bool, "time_s": float, **{f"n_{t}": int for t in types},
                          **{f"energy_wh_{t}": float for t in types}, "fleet_energy_wh": float,
                          "fleet_battery_usd": float})
-
-
-def flown_length_m(trajectory: Trajectory) -> np.ndarray:
-    """Cumulative chord length of a trajectory's samples (the path the evaluator scores), per sample."""
-    if len(trajectory.t_s) == 0:
-        return np.zeros(0)
-    steps = np.hypot(np.diff(trajectory.x_m), np.diff(trajectory.y_m))
-    return np.concatenate([[0.0], np.cumsum(steps)])
-
-
-def trajectory_time_bound_s(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
-                            cell_m: float, coverage: float) -> float:
-    """Lower bound on the time ``trajectories`` (flown by ``robots``) take to reach ``coverage``:
-    the first sample time at which the swaths' area bound can hold, minus nothing (the bound is
-    taken at the last sample time before it, where it cannot yet). O(samples log samples)."""
-    need_m2, widths = _swept_need_m2(robots, world, cell_m, coverage)
-    if need_m2 <= 0:
-        return 0.0
-    times = np.unique(np.concatenate([np.asarray(tr.t_s, float) for tr in trajectories]))
-    swept = np.zeros(len(times))
-    for width, tr in zip(widths, trajectories):
-        if len(tr.t_s):
-            swept += width * np.interp(times, tr.t_s, flown_length_m(tr))  # constant after the end
-    reached = np.flatnonzero(swept >= need_m2)
-    if not len(reached):  # the whole flown length cannot sweep enough: the row is infeasible
-        return math.inf
-    i = int(reached[0])
-    return float(times[i - 1]) if i > 0 else 0.0
-
-
-def trajectory_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
-                           cell_m: float, requirement: Requirement) -> tuple[float, dict, float, float]:
-    """(time bound, type -> energy bound, 0, 0) of one requirement from the
-    run's executed trajectories (module docstring); a requirement that the flown length cannot
-    meet gets time inf and each robot's whole energy. Detection requirements: 0."""
-    from simulation.executor import energy_at_wh
-
-    types = {r.robot_type for r in robots}
-    if requirement.coverage is None:
-        return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
-    time_s = trajectory_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
-    energy = dict.fromkeys(types, 0.0)
-    for robot, tr in zip(robots, trajectories):
-        e = ENERGY_SLACK * energy_at_wh(tr, time_s) if len(tr.t_s) else 0.0
-        energy[robot.robot_type] = max(energy[robot.robot_type], e)
-    return time_s, energy, 0.0, 0.0
 
 
 # Slack of the coarse raster bound: its reach grows by this many coarse cells beyond the coarse
@@ -272,7 +231,7 @@ def run_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajecto
         return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
     time_s = coarse_coverage_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
     energy = dict.fromkeys(types, 0.0)
-    for robot, tr in zip(robots, trajectories):
+    for robot, tr in zip(robots, trajectories, strict=True):
         if len(tr.t_s):
             energy[robot.robot_type] = max(energy[robot.robot_type], ENERGY_SLACK * energy_at_wh(tr, time_s))
     return time_s, energy, 0.0, 0.0
