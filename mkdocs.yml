@@ -20,6 +20,7 @@ nav:
   - Areas in lon/lat and missions: missions.md
   - Robust co-design: robust.md
   - Side constraints: constraints.md
+  - Lazy exact fronts: lazy.md
   - Architecture: architecture.md
   - Performance: performance.md
   - Deviations from the paper: deviations.md

@@ -19,6 +19,7 @@ _LAZY = {
     "Study": "model.study", "Catalog": "model.catalog", "StudyResult": "decisions.study_fronts",
     "Design": "decisions.study_fronts", "InputError": "model.errors", "MissingResultsError": "model.errors",
     "NoDesignError": "model.errors",
+    "solve_lazy": "api",
 }
 __all__ = ["__version__", *_LAZY]
 
