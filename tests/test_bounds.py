@@ -104,9 +104,8 @@ def test_both_bounds_below_every_mini_row(mini):
         sharp = run_bounds(study, task, CATALOG, rows, lambda p, f, maps=maps: {m: specs[(p, f, m)] for m in maps})
         assert violations(physics, table, study.constraints) == []
         assert violations(sharp, table, study.constraints) == []
-        if any(r.coverage is not None for r in task.requirements):  # the run bound is the sharper one
-            assert (sharp["time_s"] >= physics["time_s"]).all()
-            assert (sharp["time_s"] > 1.5 * physics["time_s"]).mean() > 0.5
+        assert (sharp["time_s"] >= physics["time_s"]).all()  # the run bound is the sharper one
+        assert (sharp["time_s"] > 1.5 * physics["time_s"]).mean() > 0.5
 
 
 PLANNERS = ("AGD", "DARP", "MRTA")
@@ -116,16 +115,20 @@ ROBOTS = [(t, v) for t in TYPES for v in CATALOG.variants(t)]
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(width=st.integers(40, 160), height=st.integers(40, 160), cell=st.sampled_from([2.0, 3.0, 4.0]),
        planner=st.sampled_from(PLANNERS), picks=st.lists(st.sampled_from(ROBOTS), min_size=1, max_size=3),
-       coverage=st.sampled_from([0.5, 0.8, 0.9, 0.95, 0.99, 1.0]))
-def test_bounds_below_simulated_runs_on_drawn_maps_and_fleets(width, height, cell, planner, picks, coverage):
-    world = MapSpec("drawn", float(width), float(height))
+       coverage=st.sampled_from([0.5, 0.8, 0.9, 0.95, 0.99, 1.0]),
+       targets=st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)), max_size=3),
+       detect=st.tuples(st.integers(0, 3), st.sampled_from([0.5, 0.9, 0.99])))
+def test_bounds_below_simulated_runs_on_drawn_maps_and_fleets(width, height, cell, planner, picks, coverage, targets,
+                                                              detect):
+    world = MapSpec("drawn", float(width), float(height), targets_xy=tuple((x * width, y * height) for x, y in targets))
     robots = [CATALOG.robot_spec(t, v) for t, v in picks]
     target = min(1.0, coverage + 0.02) if planner == "MRTA" else None
     spec = RunSpec.build(world, planner, robots, cell_m=cell, coverage_target=target)
     result = simulate(spec)
     assert result.ok, result.error
-    simulated_s = result.evaluation.time_to_coverage_s(coverage)
-    requirement = Requirement("drawn", coverage=coverage)
+    k, delta = min(detect[0], len(targets)), detect[1]
+    simulated_s = max(result.evaluation.time_to_coverage_s(coverage), result.evaluation.time_to_detect_s(k, delta))
+    requirement = Requirement("drawn", coverage=coverage, detect_k=k or None, detect_delta=delta if k else None)
     assert coverage_time_bound_s(robots, world, cell, coverage) <= simulated_s
     trajectories = execute_plan(spec, plan_run(spec))
     time_s, energy, _, _ = run_bound_parts(robots, trajectories, world, cell, requirement)

@@ -59,6 +59,8 @@ def test_lazy_simulates_fewer_rows_and_counts_them(lazy_mini):
     f = lazy.fronts[coverage_task]
     assert f.simulated + sum(f.ruled_out.values()) == f.candidates == 3 * len(study.fleets(CATALOG))
     assert f.ruled_out["bound"] > 0 and f.simulated < f.candidates
+    detection = lazy.fronts[study.tasks[1].name]  # the run bound reads the exposure curves
+    assert study.tasks[1].requirements[0].detect_k and detection.simulated < detection.candidates
     assert len(f.table) == f.simulated  # the partial design table
     assert lazy.population_runs == len(runs.nominal)
     assert lazy.simulated_runs < lazy.population_runs

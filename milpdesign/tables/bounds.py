@@ -38,7 +38,9 @@ point (g the block's half diagonal), so the free centres of the blocks that disk
 r + g reach bound the covered centres at every time; the first time that bound reaches the
 needed cells bounds the coverage time (:func:`coarse_coverage_time_bound_s`, a raster pass on a
 quarter of the cells). Energies are each robot's exact energy curve at that time (energy never
-decreases, and the mission time is at least the bound). The lanes' overlap, the turns and the
+decreases, and the mission time is at least the bound). A detection requirement's time is the
+evaluator's own exposure curves on the run's time grid (:func:`detection_time_bound_s`: exact, a
+pass over the targets only). The lanes' overlap, the turns and the
 speed profile are all in the flown trajectories, which is what makes this bound tight; its cost
 is the plan, the dominant stage of a run (docs/lazy.md).
 
@@ -219,17 +221,37 @@ def coarse_coverage_time_bound_s(robots: Sequence[RobotSpec], trajectories: Sequ
     return max(0.0, float(first[order[reach[0]]]) - COARSE_TIME_SLACK_S)
 
 
+def detection_time_bound_s(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
+                           dt_s: float, k: int, delta: float) -> float:
+    """Lower bound on the time ``trajectories`` take to detect ``k`` targets with confidence
+    ``delta``: the evaluator's own exposure curves (simulation.evaluator.evaluate on the run's
+    time grid, its coverage raster reduced to one cell, which the exposure does not read), less
+    COARSE_TIME_SLACK_S; 0 on a map where one cell has no free centre. O(targets x time grid)."""
+    from simulation.evaluator import evaluate
+
+    try:
+        one_cell = evaluate(world, list(robots), list(trajectories), cell_m=max(world.width_m, world.height_m),
+                            dt_s=dt_s)
+    except ValueError:  # the single cell's centre lies outside a polygon map's area
+        return 0.0
+    return max(0.0, one_cell.time_to_detect_s(k, delta) - COARSE_TIME_SLACK_S)
+
+
 def run_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajectory], world: MapSpec,
-                    cell_m: float, requirement: Requirement) -> tuple[float, dict, float, float]:
+                    cell_m: float, requirement: Requirement, dt_s: float = 1.0) -> tuple[float, dict, float, float]:
     """(time bound, type -> energy bound, 0, 0) of one requirement from a run's executed
-    trajectories: the coarse raster time bound, each type's largest exact energy at it (energy
-    never decreases; inf gives the whole trajectory's). Detection requirements: 0."""
+    trajectories: the larger of the coarse raster's coverage time bound and the detection time
+    bound (``dt_s``: the run's exposure time step), each type's largest exact energy at it
+    (energy never decreases; inf gives the whole trajectory's)."""
     from simulation.executor import energy_at_wh
 
     types = {r.robot_type for r in robots}
-    if requirement.coverage is None:
-        return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
-    time_s = coarse_coverage_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
+    time_s = 0.0
+    if requirement.coverage is not None:
+        time_s = coarse_coverage_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
+    if requirement.detect_k is not None and not math.isinf(time_s):
+        time_s = max(time_s, detection_time_bound_s(robots, trajectories, world, dt_s, requirement.detect_k,
+                                                    requirement.detect_delta))
     energy = dict.fromkeys(types, 0.0)
     for robot, tr in zip(robots, trajectories, strict=True):
         if len(tr.t_s):
@@ -255,7 +277,8 @@ def run_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[
                 trajectories = execute_plan(spec, plan_run(spec))
             except Exception:  # a run that fails is the simulation's to record; the physics bound stands
                 continue
-            parts.append(run_bound_parts(list(spec.robots), trajectories, spec.world, spec.cell_m, requirement))
+            parts.append(run_bound_parts(list(spec.robots), trajectories, spec.world, spec.cell_m, requirement,
+                                         spec.dt_s))
         record = bound_record(catalog, planner, fleet, parts)
         for column in ("time_s", *(f"energy_wh_{t}" for t in catalog.robot_types), *BOUND_EXTRA_COLUMNS):
             record[column] = max(record[column], float(physics.iloc[i][column]))
