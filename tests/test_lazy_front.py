@@ -117,3 +117,20 @@ def test_lazy_case_study_one_equals_the_committed_front(tmp_path):
     committed = read_front(REPO / "reports/cs1/front.csv")
     assert fronts_equal(lazy.result.fronts["coverage 95%"], committed) == []
     assert lazy.simulated_runs <= 0.4 * lazy.population_runs
+
+
+@pytest.mark.parametrize("objectives, budgets", [(("cost_usd", "time_s"), {}), (("energy_wh", "time_s"), {}),
+                                                 (("cost_usd", "energy_wh", "time_s"), {"max_time_s": 300.0}),
+                                                 (("cost_usd", "energy_wh", "time_s"), {"max_cost_usd": 2500.0})])
+def test_lazy_equals_exhaustive_on_two_objectives_and_under_budgets(lazy_mini, objectives, budgets):
+    from milpdesign.model.problem import DesignProblem
+    from milpdesign.solvers import solve
+
+    study, runs, store, _, _, tables = lazy_mini
+    constraints = study.constraints.with_budgets(**budgets)
+    for task in study.tasks:
+        exhaustive = solve(DesignProblem(tables[task.name], CATALOG, constraints), "milp", objectives)
+        lazy = lazy_front(study, task, CATALOG, constraints, runs=runs, store=store, objectives=objectives,
+                          read_stored=False)
+        assert fronts_equal(lazy.front, exhaustive) == [], (task.name, objectives, budgets)
+        assert lazy.simulated < lazy.candidates
