@@ -58,7 +58,7 @@ def test_lazy_simulates_fewer_rows_and_counts_them(lazy_mini):
     coverage_task = study.tasks[0].name
     f = lazy.fronts[coverage_task]
     assert f.simulated + sum(f.ruled_out.values()) == f.candidates == 3 * len(study.fleets(CATALOG))
-    assert f.ruled_out["bound"] > 0 and f.simulated < f.candidates
+    assert f.ruled_out["run bound"] > 0 and f.simulated < f.candidates
     detection = lazy.fronts[study.tasks[1].name]  # the run bound reads the exposure curves
     assert study.tasks[1].requirements[0].detect_k and detection.simulated < detection.candidates
     assert len(f.table) == f.simulated  # the partial design table
@@ -66,7 +66,7 @@ def test_lazy_simulates_fewer_rows_and_counts_them(lazy_mini):
     assert lazy.simulated_runs < lazy.population_runs
     payload = lazy.to_json(CATALOG)["simulation"]
     assert payload["population_runs"] == lazy.population_runs and payload["simulated_runs"] == lazy.simulated_runs
-    assert payload["fronts"][coverage_task]["ruled_out"]["bound"] == f.ruled_out["bound"]
+    assert payload["fronts"][coverage_task]["ruled_out"] == f.ruled_out
 
 
 def exact_bounds(table):

@@ -62,7 +62,8 @@ class LazyFront:
     ``table``: the partial design table (simulated rows); ``candidates``: the task's
     (planner, fleet) rows; ``simulated``: rows whose runs the front rests on (stored before or
     simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``, ``battery
-    mass``, ``budget``, ``bound``: strictly dominated by a simulated design); ``rounds``:
+    mass``, ``budget``; ``physics bound``, ``run bound`` or ``given bound``: the bound whose
+    point a simulated design strictly dominates); ``rounds``:
     tabulation rounds.
     """
 
@@ -149,7 +150,8 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
     runs_of: dict = {}
     for f, p, m, s in listed:
         runs_of.setdefault((p, f), []).append((f, p, m, s))
-    tight = bounds is not None or not run_bound  # no run bound left to compute
+    given = bounds is not None
+    tight = given or not run_bound  # no run bound left to compute
     if bounds is None:
         bounds = physics_bounds(study, task, catalog, rows)
     if len(bounds) != len(rows):
@@ -158,7 +160,10 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
     limited = np.zeros(len(rows), bool)
     for excluded in limit_exclusions(DesignProblem(bounds, catalog, constraints)).values():
         limited |= excluded
-    ruled = {"fleet limits": int(limited.sum()), "battery mass": 0, "budget": 0, "bound": 0}
+    tier = "given bound" if given else "physics bound"  # the bound in force, for ruled_out
+    ruled = {"fleet limits": int(limited.sum()), "battery mass": 0, "budget": 0, tier: 0}
+    if not tight:
+        ruled["run bound"] = 0
     open_rows = ~limited
     stored = store.finished(s.key for *_, s in listed) if read_stored else set()
     simulated = open_rows & np.array([all(s.key in stored for *_, s in runs_of[r]) for r in rows])
@@ -168,14 +173,14 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
         _rule_out(open_rows, full, designed, constraints, ruled)
         points = _simulated_points(study, task, catalog, constraints, store, runs_of, rows, simulated, objectives)
         beaten = open_rows & strictly_dominated(full[:, columns], points)
-        ruled["bound"] += int(beaten.sum())
+        ruled[tier] += int(beaten.sum())
         open_rows &= ~beaten
         if not tight and open_rows.any():  # the run bound of every row still open, once
             idx = np.flatnonzero(open_rows)
             sharper = run_bounds(study, task, catalog, [rows[i] for i in idx],
                                  lambda p, f: {m: s for _, _, m, s in runs_of[(p, f)]})
             full[idx], designed[idx] = lower_bound_points(sharper, catalog, constraints)
-            tight = True
+            tight, tier = True, "run bound"
             continue
         if not open_rows.any():
             break
