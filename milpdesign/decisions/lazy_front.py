@@ -14,8 +14,8 @@ The loop (:func:`lazy_front`), best first:
    at once, rows whose runs are in the store are read, not simulated;
 2. bounds: the physics bound of every row (tables.bounds.physics_bounds), then, for the rows it
    leaves open, the run bound (tables.bounds.run_bounds: the row's plan and execution, in this
-   process); a row whose bound energies fit no battery, or whose bound exceeds a budget, is
-   ruled out;
+   process); a row whose run bound shows the task is never met, whose bound energies fit no
+   battery, or whose bound exceeds a budget is ruled out;
 3. simulate, in one tabulation (the workers, or Dask), the open rows whose lower-bound points
    are nondominated among the open rows (at least ``batch`` of them, the smallest by the sum of
    normalised bounds added);
@@ -61,8 +61,8 @@ class LazyFront:
 
     ``table``: the partial design table (simulated rows); ``candidates``: the task's
     (planner, fleet) rows; ``simulated``: rows whose runs the front rests on (stored before or
-    simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``, ``battery
-    mass``, ``budget``; ``physics bound``, ``run bound`` or ``given bound``: the bound whose
+    simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``,
+    ``unreachable``: the run bound shows the task is never met, ``battery mass``, ``budget``; ``physics bound``, ``run bound`` or ``given bound``: the bound whose
     point a simulated design strictly dominates); ``rounds``:
     tabulation rounds.
     """
@@ -157,11 +157,12 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
     if len(bounds) != len(rows):
         raise ValueError(f"bound table has {len(bounds)} rows, task {task.name!r} has {len(rows)}")
     full, designed = lower_bound_points(bounds, catalog, constraints)
+    reachable = np.isfinite(bounds["time_s"].to_numpy(dtype=float))
     limited = np.zeros(len(rows), bool)
     for excluded in limit_exclusions(DesignProblem(bounds, catalog, constraints)).values():
         limited |= excluded
     tier = "given bound" if given else "physics bound"  # the bound in force, for ruled_out
-    ruled = {"fleet limits": int(limited.sum()), "battery mass": 0, "budget": 0, tier: 0}
+    ruled = {"fleet limits": int(limited.sum()), "unreachable": 0, "battery mass": 0, "budget": 0, tier: 0}
     if not tight:
         ruled["run bound"] = 0
     open_rows = ~limited
@@ -170,7 +171,7 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
     open_rows &= ~simulated
     rounds = 0
     while True:
-        _rule_out(open_rows, full, designed, constraints, ruled)
+        _rule_out(open_rows, full, designed, reachable, constraints, ruled)
         points = _simulated_points(study, task, catalog, constraints, store, runs_of, rows, simulated, objectives)
         beaten = open_rows & strictly_dominated(full[:, columns], points)
         ruled[tier] += int(beaten.sum())
@@ -180,6 +181,7 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
             sharper = run_bounds(study, task, catalog, [rows[i] for i in idx],
                                  lambda p, f: {m: s for _, _, m, s in runs_of[(p, f)]})
             full[idx], designed[idx] = lower_bound_points(sharper, catalog, constraints)
+            reachable[idx] = np.isfinite(sharper["time_s"].to_numpy(dtype=float))
             tight, tier = True, "run bound"
             continue
         if not open_rows.any():
@@ -204,13 +206,16 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
     return LazyFront(front, table, len(rows), int(simulated.sum()), ruled, rounds, keys)
 
 
-def _rule_out(open_rows: np.ndarray, full: np.ndarray, designed: np.ndarray, constraints: Constraints,
-              ruled: dict) -> None:
-    """Close (in place) the open rows whose bound energies fit no battery or whose bound
-    exceeds a budget, counting them in ``ruled``."""
-    mass = open_rows & ~designed
+def _rule_out(open_rows: np.ndarray, full: np.ndarray, designed: np.ndarray, reachable: np.ndarray,
+              constraints: Constraints, ruled: dict) -> None:
+    """Close (in place) the open rows whose bound time is infinite (their trajectories can never
+    meet the task), whose bound energies fit no battery, or whose bound exceeds a budget,
+    counting them in ``ruled``."""
+    never = open_rows & ~reachable
+    ruled["unreachable"] += int(never.sum())
+    mass = open_rows & reachable & ~designed
     ruled["battery mass"] += int(mass.sum())
-    open_rows &= ~mass
+    open_rows &= ~never & ~mass
     over = np.zeros(len(open_rows), bool)
     for objective, name in BUDGETS.items():
         budget = getattr(constraints, name)
