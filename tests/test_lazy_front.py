@@ -110,12 +110,13 @@ def test_lazy_refuses_what_it_cannot_solve_exactly():
 
 
 @pytest.mark.slow
-def test_lazy_case_study_one_equals_the_committed_front(tmp_path):
-    """Case Study I from an empty store: the lazy front is the committed (exhaustive) front.csv,
-    point for point, with at most 40 % of the runs simulated."""
-    lazy = md.solve_lazy("cs1", cache=tmp_path / "cache", workers=2)
-    committed = read_front(REPO / "reports/cs1/front.csv")
-    assert fronts_equal(lazy.result.fronts["coverage 95%"], committed) == []
+@pytest.mark.parametrize("name", ["cs1", "harbour"])  # a rectangle and a polygon map
+def test_lazy_bundled_study_equals_the_committed_front(tmp_path, name):
+    """From an empty store: the lazy front of the first task is the committed (exhaustive)
+    front.csv, point for point, with at most 40 % of the runs simulated."""
+    lazy = md.solve_lazy(name, cache=tmp_path / "cache", workers=2)
+    committed = read_front(REPO / "reports" / name / "front.csv")
+    assert fronts_equal(lazy.result.fronts[md.load_study(name).tasks[0].name], committed) == []
     assert lazy.simulated_runs <= 0.4 * lazy.population_runs
 
 

@@ -29,7 +29,7 @@ non-negative) and nothing once its trajectory ends, so with m_i <= time_s its mo
 the mission time, sum_i 2 (r_i + d) v_i m_i >= the numerator above. A one-type fleet's busiest
 robot therefore moved at least the time bound (E_t >= P0_t x time bound); a mixed fleet's types
 get 0 each, and the fleet's summed energy is at least the numerator x min_i P0_i / (2 (r_i + d)
-v_i) (the cheapest way to sweep it), its battery cost that divided by each robot's best Wh per
+v_i) (the cheapest way to sweep it), its battery cost that divided by the catalog's best Wh per
 USD. Detection requirements bound nothing (0).
 
 ``run_bounds`` (the row's plan and execution, no evaluation at the raster). A raster centre
@@ -109,37 +109,34 @@ def coverage_time_bound_s(robots: Sequence[RobotSpec], world: MapSpec, cell_m: f
 
 
 def _requirement_bound(robots: Sequence[RobotSpec], world: MapSpec, cell_m: float, requirement: Requirement,
-                       alpha_max: dict) -> tuple[float, dict, float, float]:
+                       wh_per_usd: float) -> tuple[float, dict, float, float]:
     """(time bound, type -> energy bound, fleet energy bound, fleet battery-cost bound) of one
-    requirement."""
+    requirement; ``wh_per_usd``: the catalog's cheapest battery energy."""
     types = {r.robot_type for r in robots}
     if requirement.coverage is None:
         return 0.0, dict.fromkeys(types, 0.0), 0.0, 0.0
+    time_s = coverage_time_bound_s(robots, world, cell_m, requirement.coverage)
     need_m2, widths = _swept_need_m2(robots, world, cell_m, requirement.coverage)
-    speeds = np.array([r.v_max_mps for r in robots], float)
-    rate = float(np.sum(widths * speeds))
-    time_s = max(0.0, need_m2 / rate)
     p0_w = np.array([r.p_idle_w + r.p_req_w for r in robots], float)
-    per_m2_wh = ENERGY_SLACK * p0_w / (widths * speeds) / 3600.0  # Wh per m^2 swept, per robot
-    fleet_wh = max(0.0, need_m2) * float(per_m2_wh.min())
-    fleet_usd = max(0.0, need_m2) * float(np.min(per_m2_wh / np.array([alpha_max[r.robot_type] for r in robots])))
+    per_m2_wh = p0_w / (widths * np.array([r.v_max_mps for r in robots], float)) / 3600.0  # per robot
+    fleet_wh = ENERGY_SLACK * max(0.0, need_m2) * float(per_m2_wh.min())
     energy = dict.fromkeys(types, 0.0)
     if len(types) == 1:
         energy[robots[0].robot_type] = ENERGY_SLACK * float(p0_w[0]) * time_s / 3600.0
-    return time_s, energy, fleet_wh, fleet_usd
+    return time_s, energy, fleet_wh, fleet_wh / wh_per_usd
 
 
 def physics_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[str, Fleet]]) -> pd.DataFrame:
     """The bound table (module docstring) of ``rows`` ((planner, fleet) pairs, in that order) for
     ``task``: the physics bound, the same for every planner. O(rows x robots x requirements)."""
-    alpha_max = {t: max(b.alpha_wh_per_usd for b in catalog.batteries) for t in catalog.robot_types}
+    wh_per_usd = max(b.alpha_wh_per_usd for b in catalog.batteries)
     cell_m = study.simulation.cell_m
     records = []
     cache: dict = {}
     for planner, fleet in rows:
         if fleet not in cache:
             robots = [catalog.robot_spec(t, v) for t, v in fleet.robots()]
-            parts = [_requirement_bound(robots, study.maps[r.map], cell_m, r, alpha_max) for r in task.requirements]
+            parts = [_requirement_bound(robots, study.maps[r.map], cell_m, r, wh_per_usd) for r in task.requirements]
             cache[fleet] = parts
         records.append(bound_record(catalog, planner, fleet, cache[fleet]))
     return bound_frame(catalog, records)
