@@ -14,9 +14,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from milpdesign.decisions.lazy_front import lower_bound_points, nondominated, strictly_dominated
+from milpdesign.decisions.lazy_front import lower_bound_points, strictly_dominated
 from milpdesign.model.catalog import load_catalog
-from milpdesign.model.objectives import OBJECTIVES
+from milpdesign.model.objectives import OBJECTIVES, nondominated_mask
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
 from milpdesign.solvers.row_design import candidate_mask, row_objectives
@@ -61,7 +61,7 @@ def main():
     values = row_objectives(problem)
     truth = values.matrix()
     admitted = truth[candidate_mask(problem, values)]
-    front = admitted[nondominated(admitted)]
+    front = admitted[nondominated_mask(admitted)]
     print(f"{study.name}: {len(table)} rows, {len(front)} on the front ({len(front) / len(table):.1%})")
     rows = [(p, f) for p in study.planners for f in study.fleets(catalog)]
     task = study.tasks[0]

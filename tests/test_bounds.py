@@ -151,12 +151,13 @@ def test_coarse_bound_is_the_raster_time_when_no_coarser_raster_tiles():
 
 
 @pytest.mark.slow
-def test_run_bound_below_every_case_study_one_row():
-    """The run bound (plan + execute every row) under the committed Case Study I table."""
-    study = load_study("cs1")
-    runs = StudyRuns.build(study, CATALOG)
-    specs = {(p, f): s for f, p, _, s in runs.nominal}
-    rows = [(p, f) for p in study.planners for f in study.fleets(CATALOG)]
+@pytest.mark.parametrize("name", ["cs1", "harbour", "great-lawn"])
+def test_run_bound_below_every_committed_row(name):
+    """The run bound (plan + execute every row) under the committed design table of a rectangle
+    (2 x 2 blocks) and of two polygon maps (great-lawn's raster does not tile: blocks of one cell)."""
+    study = load_study(name)
     task = study.tasks[0]
+    specs = {(p, f): s for f, p, m, s in StudyRuns.build(study, CATALOG).nominal if m == task.requirements[0].map}
+    rows = [(p, f) for p in study.planners for f in study.fleets(CATALOG)]
     bounds = run_bounds(study, task, CATALOG, rows, lambda p, f: {task.requirements[0].map: specs[(p, f)]})
-    assert violations(bounds, committed_table("cs1"), study.constraints) == []
+    assert violations(bounds, committed_table(name), study.constraints) == []

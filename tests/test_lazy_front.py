@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import milpdesign as md
-from milpdesign.decisions.lazy_front import lazy_front, nondominated, solve_study_lazy, strictly_dominated
+from milpdesign.decisions.lazy_front import lazy_front, solve_study_lazy, strictly_dominated
 from milpdesign.decisions.study_fronts import solve_study
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.errors import InputError
@@ -28,7 +28,6 @@ def test_strict_dominance():
     by = np.array([[1.0, 1.0, 1.0]])
     points = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 2.0], [0.5, 3.0, 3.0], [2.0, 2.0, 2.0]])
     assert strictly_dominated(points, by).tolist() == [False, True, False, True]  # a tie is not dominated
-    assert nondominated(points).tolist() == [True, False, True, False]
 
 
 @pytest.fixture(scope="module")

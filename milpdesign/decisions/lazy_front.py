@@ -41,7 +41,7 @@ from milpdesign.decisions.study_fronts import StudyResult
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
-from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objectives
+from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objectives, nondominated_mask
 from milpdesign.model.problem import Constraints, DesignProblem, limit_exclusions
 from milpdesign.model.study import Study, Task
 from milpdesign.solvers.row_design import candidate_mask, row_objectives
@@ -61,10 +61,10 @@ class LazyFront:
 
     ``table``: the partial design table (simulated rows); ``candidates``: the task's
     (planner, fleet) rows; ``simulated``: rows whose runs the front rests on (stored before or
-    simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``,
-    ``unreachable``: the run bound shows the task is never met, ``battery mass``, ``budget``; ``physics bound``, ``run bound`` or ``given bound``: the bound whose
-    point a simulated design strictly dominates); ``rounds``:
-    tabulation rounds.
+    simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``;
+    ``unreachable``: the run bound shows the task is never met; ``battery mass``; ``budget``;
+    ``physics bound``, ``run bound`` or ``given bound``: the bound whose point a simulated design
+    strictly dominates); ``rounds``: tabulation rounds.
     """
 
     front: Front
@@ -118,11 +118,6 @@ def strictly_dominated(points: np.ndarray, by: np.ndarray) -> np.ndarray:
         p = points[chunk:chunk + 512, None, :]
         out[chunk:chunk + 512] = np.any(np.all(by[None] <= p, axis=2) & np.any(by[None] < p, axis=2), axis=1)
     return out
-
-
-def nondominated(points: np.ndarray) -> np.ndarray:
-    """Mask of rows of ``points`` no other row strictly dominates."""
-    return ~strictly_dominated(points, points)
 
 
 def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constraints, *, runs: StudyRuns, store,
@@ -188,7 +183,7 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
             break
         idx = np.flatnonzero(open_rows)
         lb = full[np.ix_(idx, columns)]
-        pick = idx[nondominated(lb)]
+        pick = idx[nondominated_mask(lb)]
         if len(pick) < batch:
             scale = np.maximum(np.max(np.abs(lb), axis=0), 1e-12)
             rest = np.setdiff1d(idx, pick)
