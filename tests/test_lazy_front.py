@@ -36,7 +36,7 @@ def lazy_mini(tmp_path_factory):
     study = load_study(MINI)
     runs = StudyRuns.build(study, CATALOG)
     with open_store(tmp_path_factory.mktemp("lazy") / "cache") as store:
-        lazy = solve_study_lazy(study, CATALOG, runs=runs, store=store, workers=1)
+        lazy = solve_study_lazy(study, CATALOG, runs=runs, store=store, workers=1, cross_check=True)
         simulate_study(study, CATALOG, runs=runs, store=store, workers=1, progress=False)
         full = solve_study(study, CATALOG, runs=runs, store=store)
         tables = {t.name: build_design_table(study, t, CATALOG, store, runs=runs) for t in study.tasks}
@@ -47,6 +47,7 @@ def test_lazy_fronts_equal_the_exhaustive_ones(lazy_mini):
     study, _, _, lazy, full, _ = lazy_mini
     labels = [t.name for t in study.tasks] + [c.name for c in study.comparisons]
     assert sorted(lazy.result.all_fronts) == sorted(full.all_fronts) == sorted(labels)
+    assert lazy.result.cross_checked_by and not any(lazy.result.cross_check.values())  # MILP == antichain
     for label in labels:
         assert lazy.result.all_fronts[label].points
         assert fronts_equal(lazy.result.all_fronts[label], full.all_fronts[label]) == [], label

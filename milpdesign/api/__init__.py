@@ -69,16 +69,16 @@ def solve(study, catalog=None, cache=None, solver="milp", objectives=None, cover
     the store lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
     ``risk=0.9``: fronts that meet each task in at least 90 % of the study's sampled missions
     (``[uncertainty]``), each design rated in ``.risk``; without it a task's own ``risk`` applies.
-    ``lazy=True``: :func:`solve_lazy` (simulates what its bounds leave open; no cross-check, risk
-    or constraints).
+    ``lazy=True``: :func:`solve_lazy` (simulates what its bounds leave open; no risk level or
+    constraints).
     """
     from milpdesign.decisions.study_fronts import solve_study
     if lazy:
-        if risk is not None or constraints is not None or cross_check:
+        if risk is not None or constraints is not None:
             from milpdesign.model.errors import InputError
-            raise InputError("lazy", "a lazy solve takes no risk level, side constraints or cross-check; "
-                             "solve exhaustively")
-        return solve_lazy(study, catalog, cache, solver, objectives, coverage, task, progress=progress)
+            raise InputError("lazy", "a lazy solve takes no risk level or side constraints; solve exhaustively")
+        return solve_lazy(study, catalog, cache, solver, objectives, coverage, task, progress=progress,
+                          cross_check=cross_check)
     catalog = _catalog(catalog)
     return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache, solver=solver,
                        objectives=OBJECTIVES if objectives is None else objectives, cross_check=cross_check,
@@ -211,19 +211,21 @@ __all__ = ["load_study", "load_catalog", "simulate", "tables", "solve", "query",
 # --- lazy exact solve (issue 34): simulate only what the lower bounds cannot rule out ---------
 
 def solve_lazy(study, catalog=None, cache=None, solver="milp", objectives=None, coverage=None, task=None,
-               workers=None, scheduler=None, progress=False, run_bound=True):
+               workers=None, scheduler=None, progress=False, run_bound=True, cross_check=False):
     """The study's fronts, equal point for point to :func:`solve`'s after :func:`simulate`, simulating
     only the (planner, fleet) rows whose lower bounds (:mod:`milpdesign.tables.bounds`) a simulated
     design does not already beat (:mod:`milpdesign.decisions.lazy_front`): a
     :class:`~milpdesign.decisions.lazy_front.LazyStudyResult` (``.result``: the StudyResult with
     partial design tables; ``.population_runs``, ``.simulated_runs``; per front what each bound
     ruled out). Simulates into the store (``workers``, ``scheduler`` as in :func:`simulate`).
-    ``run_bound=False`` uses the physics bound alone (no planning outside the simulation).
+    ``run_bound=False`` uses the physics bound alone (no planning outside the simulation);
+    ``cross_check`` solves each partial table again with the independent solver (as :func:`solve`).
     InputError for studies with side constraints or risk levels (solve those exhaustively)."""
     from milpdesign.decisions.lazy_front import solve_study_lazy
     return solve_study_lazy(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
                             objectives=OBJECTIVES if objectives is None else objectives, task=task, coverage=coverage,
-                            workers=workers, scheduler=scheduler, progress=progress, run_bound=run_bound)
+                            workers=workers, scheduler=scheduler, progress=progress, run_bound=run_bound,
+                            cross_check=cross_check)
 
 
 __all__ += ["solve_lazy"]

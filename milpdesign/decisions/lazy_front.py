@@ -40,7 +40,7 @@ from simulation.tabulation import tabulate
 from milpdesign.decisions.study_fronts import StudyResult
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
-from milpdesign.model.front import Front
+from milpdesign.model.front import Front, fronts_equal
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, check_objectives, nondominated_mask
 from milpdesign.model.problem import Constraints, DesignProblem, limit_exclusions
 from milpdesign.model.study import Study, Task
@@ -64,7 +64,8 @@ class LazyFront:
     simulated now); ``ruled_out``: reason -> rows not simulated (``fleet limits``;
     ``unreachable``: the run bound shows the task is never met; ``battery mass``; ``budget``;
     ``physics bound``, ``run bound`` or ``given bound``: the bound whose point a simulated design
-    strictly dominates); ``rounds``: tabulation rounds.
+    strictly dominates); ``rounds``: tabulation rounds; ``solve_s``: wall seconds of the final
+    solve on the partial table.
     """
 
     front: Front
@@ -73,6 +74,7 @@ class LazyFront:
     simulated: int
     ruled_out: dict[str, int]
     rounds: int
+    solve_s: float = 0.0
     simulated_keys: frozenset[str] = field(default_factory=frozenset, repr=False)
 
 
@@ -196,9 +198,11 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
         simulated[pick] = True
         open_rows[pick] = False
     table = _table(study, task, catalog, store, runs_of, rows, simulated)
+    start = time.perf_counter()
     front = solve(DesignProblem(table, catalog, constraints), solver, objectives)
+    solve_s = time.perf_counter() - start
     keys = frozenset(s.key for r in np.flatnonzero(simulated) for *_, s in runs_of[rows[r]])
-    return LazyFront(front, table, len(rows), int(simulated.sum()), ruled, rounds, keys)
+    return LazyFront(front, table, len(rows), int(simulated.sum()), ruled, rounds, solve_s, keys)
 
 
 def _rule_out(open_rows: np.ndarray, full: np.ndarray, designed: np.ndarray, reachable: np.ndarray,
@@ -260,11 +264,16 @@ class LazyStudyResult:
 
 def solve_study_lazy(study: Study, catalog: Catalog, *, cache_dir=None, solver: str = "milp", objectives=OBJECTIVES,
                      task=None, coverage=None, workers=None, scheduler=None, progress: bool = False,
-                     runs: StudyRuns | None = None, store=None, run_bound: bool = True) -> LazyStudyResult:
+                     runs: StudyRuns | None = None, store=None, run_bound: bool = True,
+                     cross_check: bool = False) -> LazyStudyResult:
     """Every front :func:`~milpdesign.decisions.study_fronts.solve_study` solves (each task, and
     each comparison when the first task is among them), each by :func:`lazy_front`, simulating
     into the store what the bounds leave open. A comparison reuses the rows its task simulated.
+    ``cross_check``: each front solved again on its partial table by the independent solver
+    (solvers.cross_check_solver), the differences in ``result.cross_check`` (empty: identical).
     InputError for side constraints or risk levels (:func:`check_lazy`)."""
+    from milpdesign.solvers import cross_check_solver, solve
+
     objectives = check_objectives(objectives)
     check_lazy(study, study.constraints)
     runs = runs or StudyRuns.build(study, catalog)
@@ -274,19 +283,24 @@ def solve_study_lazy(study: Study, catalog: Catalog, *, cache_dir=None, solver: 
     if posed:
         jobs += [(c.name, chosen[0], c.constraints) for c in study.comparisons]
     lazy: dict[str, LazyFront] = {}
-    solve_s: dict[str, float] = {}
+    checks: dict[str, list] = {}
+    checked_by: dict[str, str] = {}
     with store_for(store, cache_dir) as opened:
         for label, t, constraints in jobs:
-            start = time.perf_counter()
             lazy[label] = lazy_front(study, t, catalog, constraints, runs=runs, store=opened, objectives=objectives,
                                      solver=solver, workers=workers, scheduler=scheduler, progress=progress,
                                      run_bound=run_bound)
-            solve_s[label] = time.perf_counter() - start
+            if cross_check:
+                problem = DesignProblem(lazy[label].table, catalog, constraints)
+                checked_by[label] = cross_check_solver(problem, solver)
+                checks[label] = fronts_equal(lazy[label].front, solve(problem, checked_by[label], objectives))
+    solve_s = {label: f.solve_s for label, f in lazy.items()}
     n_tasks = len(chosen)
     labels = [label for label, *_ in jobs]
     result = StudyResult(study, {label: lazy[label].table for label in labels[:n_tasks]},
                          {label: lazy[label].front for label in labels[:n_tasks]},
-                         {label: lazy[label].front for label in labels[n_tasks:]}, solver, tuple(objectives), solve_s)
+                         {label: lazy[label].front for label in labels[n_tasks:]}, solver, tuple(objectives), solve_s,
+                         checks, checked_by)
     maps = {r.map for t in chosen for r in t.requirements}
     keys = frozenset().union(*(f.simulated_keys for f in lazy.values()))
     return LazyStudyResult(result, lazy, len(runs.on_maps(maps)), len(keys))
