@@ -176,7 +176,7 @@ def lazy_front(study: Study, task: Task, catalog: Catalog, constraints: Constrai
         if not tight and open_rows.any():  # the run bound of every row still open, once
             idx = np.flatnonzero(open_rows)
             sharper = run_bounds(study, task, catalog, [rows[i] for i in idx],
-                                 lambda p, f: {m: s for _, _, m, s in runs_of[(p, f)]})
+                                 lambda p, f: {m: s for _, _, m, s in runs_of[(p, f)]}, progress=progress)
             full[idx], designed[idx] = lower_bound_points(sharper, catalog, constraints)
             reachable[idx] = np.isfinite(sharper["time_s"].to_numpy(dtype=float))
             tight, tier = True, "run bound"

@@ -256,28 +256,33 @@ def run_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajecto
     return time_s, energy, 0.0, 0.0
 
 
-def run_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[str, Fleet]], specs_of) -> pd.DataFrame:
+def run_bounds(study: Study, task: Task, catalog: Catalog, rows: Sequence[tuple[str, Fleet]], specs_of, *,
+               progress: bool = False) -> pd.DataFrame:
     """The bound table of ``rows`` from their runs' plans and executions (no evaluator pass at
     the raster: the coarse one of :func:`coarse_coverage_time_bound_s`), each row also at least
-    its physics bound. ``specs_of(planner, fleet)`` -> {map name: RunSpec}. In this process;
-    O(a run's planner + executor per row and map)."""
+    its physics bound. ``specs_of(planner, fleet)`` -> {map name: RunSpec}. In this process (a
+    progress bar on stderr with ``progress``); O(a run's planner + executor per row and map)."""
+    from simulation.progress import progress_bar
     from simulation.run import execute_plan, plan_run
 
-    physics = physics_bounds(study, task, catalog, rows)
     records = []
-    for i, (planner, fleet) in enumerate(rows):
+    for planner, fleet in progress_bar(rows, desc="bounding", unit="row", disable=not progress):
         specs = specs_of(planner, fleet)
+        flown: dict = {}  # map -> trajectories: requirements on one map share its run
         parts = []
         for requirement in task.requirements:
             spec = specs[requirement.map]
-            try:
-                trajectories = execute_plan(spec, plan_run(spec))
-            except Exception:  # a run that fails is the simulation's to record; the physics bound stands
-                continue
-            parts.append(run_bound_parts(list(spec.robots), trajectories, spec.world, spec.cell_m, requirement,
-                                         spec.dt_s))
-        record = bound_record(catalog, planner, fleet, parts)
-        for column in ("time_s", *(f"energy_wh_{t}" for t in catalog.robot_types), *BOUND_EXTRA_COLUMNS):
-            record[column] = max(record[column], float(physics.iloc[i][column]))
-        records.append(record)
-    return bound_frame(catalog, records)
+            if requirement.map not in flown:
+                try:
+                    flown[requirement.map] = execute_plan(spec, plan_run(spec))
+                except Exception:  # a run that fails is the simulation's to record; the physics bound stands
+                    flown[requirement.map] = None
+            if flown[requirement.map] is not None:
+                parts.append(run_bound_parts(list(spec.robots), flown[requirement.map], spec.world, spec.cell_m,
+                                             requirement, spec.dt_s))
+        records.append(bound_record(catalog, planner, fleet, parts))
+    frame = bound_frame(catalog, records)
+    physics = physics_bounds(study, task, catalog, rows)
+    for column in ("time_s", *(f"energy_wh_{t}" for t in catalog.robot_types), *BOUND_EXTRA_COLUMNS):
+        frame[column] = np.maximum(frame[column].to_numpy(), physics[column].to_numpy())
+    return frame
