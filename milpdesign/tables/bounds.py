@@ -246,7 +246,7 @@ def run_bound_parts(robots: Sequence[RobotSpec], trajectories: Sequence[Trajecto
     time_s = 0.0
     if requirement.coverage is not None:
         time_s = coarse_coverage_time_bound_s(robots, trajectories, world, cell_m, requirement.coverage)
-    if requirement.detect_k is not None and not math.isinf(time_s):
+    if requirement.detect_k is not None and requirement.detect_delta is not None and not math.isinf(time_s):
         time_s = max(time_s, detection_time_bound_s(robots, trajectories, world, dt_s, requirement.detect_k,
                                                     requirement.detect_delta))
     energy = dict.fromkeys(types, 0.0)
