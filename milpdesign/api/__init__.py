@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # the types the signatures name; the modules are imported whe
     from simulation.tabulation import TabulationSummary
 
     from milpdesign.decisions.dual_query import DualAnswer
+    from milpdesign.decisions.lazy_front import LazyStudyResult
     from milpdesign.decisions.study_fronts import Design, StudyResult
     from milpdesign.model.catalog import Catalog
     from milpdesign.model.fleet import Fleet
@@ -80,7 +81,8 @@ def design_tables(study: StudyLike, catalog: CatalogLike = None, cache: FilePath
 def solve(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, solver: str = "milp",
           objectives: tuple[str, ...] | list[str] | None = None, coverage: float | None = None, task: str | None = None,
           cross_check: bool = False, progress: bool = False, risk: float | None = None,
-          constraints: dict[str, Any] | SideConstraints | None = None) -> StudyResult:
+          constraints: dict[str, Any] | SideConstraints | None = None, lazy: bool = False
+          ) -> StudyResult | LazyStudyResult:
     """The study's fronts from the store (no simulation): a :class:`~milpdesign.decisions.study_fronts.StudyResult`
     whose ``.fronts`` maps task name -> Front and ``.comparisons`` comparison name -> Front.
 
@@ -92,8 +94,16 @@ def solve(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None 
     the store lacks runs (call :func:`simulate` first) and NoDesignError when no design meets a task.
     ``risk=0.9``: fronts that meet each task in at least 90 % of the study's sampled missions
     (``[uncertainty]``), each design rated in ``.risk``; without it a task's own ``risk`` applies.
+    ``lazy=True``: :func:`solve_lazy` (simulates what its bounds leave open; no risk level or
+    constraints).
     """
     from milpdesign.decisions.study_fronts import solve_study
+    if lazy:
+        if risk is not None or constraints is not None:
+            from milpdesign.model.errors import InputError
+            raise InputError("lazy", "a lazy solve takes no risk level or side constraints; solve exhaustively")
+        return solve_lazy(study, catalog, cache, solver, objectives, coverage, task, progress=progress,
+                              cross_check=cross_check)
     from milpdesign.model.objectives import OBJECTIVES
     catalog = _catalog(catalog)
     return solve_study(with_constraints(load_study(study), constraints, catalog), catalog, cache_dir=cache,
@@ -241,6 +251,7 @@ __all__ = [
     "query",
     "simulate",
     "solve",
+    "solve_lazy",
     "write_model",
 ]
 
@@ -289,3 +300,27 @@ def read_study(path_or_name, *, geojson_dir=None) -> Study:
     GeoJSON files may lie in besides the study file's own (the CLI's ``--geojson-dir``)."""
     from milpdesign.model.study import load_study as _read_study
     return _read_study(path_or_name, geojson_dir=geojson_dir)
+
+
+# --- the lazy exact solve: simulate only what the lower bounds cannot rule out --------------------
+
+def solve_lazy(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, solver: str = "milp",
+               objectives: tuple[str, ...] | list[str] | None = None, coverage: float | None = None,
+               task: str | None = None, workers: int | None = None, scheduler: str | None = None,
+               progress: bool = False, run_bound: bool = True, cross_check: bool = False) -> LazyStudyResult:
+    """The study's fronts, equal point for point to :func:`solve`'s after :func:`simulate`, simulating
+    only the (planner, fleet) rows whose lower bounds (:mod:`milpdesign.tables.bounds`) a simulated
+    design does not already beat (:mod:`milpdesign.decisions.lazy_front`): a
+    :class:`~milpdesign.decisions.lazy_front.LazyStudyResult` (``.result``: the StudyResult with
+    partial design tables; ``.population_runs``, ``.simulated_runs``; per front what each bound
+    ruled out). Simulates into the store (``workers``, ``scheduler`` as in :func:`simulate`).
+    ``run_bound=False`` uses the physics bound alone (no planning outside the simulation);
+    ``cross_check`` solves each partial table again with the independent solver (as :func:`solve`).
+    InputError for studies with side constraints or risk levels (solve those exhaustively)."""
+    from milpdesign.decisions.lazy_front import solve_study_lazy
+    from milpdesign.model.objectives import OBJECTIVES
+    return solve_study_lazy(load_study(study), _catalog(catalog), cache_dir=cache, solver=solver,
+                            objectives=OBJECTIVES if objectives is None else objectives, task=task, coverage=coverage,
+                            workers=workers, scheduler=scheduler, progress=progress, run_bound=run_bound,
+                            cross_check=cross_check)
+
