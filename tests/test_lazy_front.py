@@ -135,3 +135,21 @@ def test_lazy_equals_exhaustive_on_two_objectives_and_under_budgets(lazy_mini, o
                           read_stored=False)
         assert fronts_equal(lazy.front, exhaustive) == [], (task.name, objectives, budgets)
         assert lazy.simulated < lazy.candidates
+
+
+def test_solve_lazy_on_the_command_line_answers_the_exhaustive_fronts(lazy_mini, tmp_path, capsys):
+    """``milpdesign solve --lazy --json`` on an empty store: the same fronts as the exhaustive solve,
+    and the simulation object with the population and the runs the answer rests on."""
+    import json
+
+    from milpdesign.cli import main
+
+    study, runs, _, _, full, _ = lazy_mini
+    assert main(["solve", str(MINI), "--lazy", "--json", "-q", "--workers", "1", "--cache", str(tmp_path / "c")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["simulation"]["population_runs"] == len(runs.nominal) > out["simulation"]["simulated_runs"]
+    for label, front in full.all_fronts.items():
+        entry = out["fronts"].get(label) or out["comparisons"][label]
+        assert [(p["cost_usd"], p["time_s"]) for p in entry["points"]] == [(p.cost_usd, p.time_s) for p in front.points]
+    assert main(["solve", str(MINI), "--lazy", "--risk", "0.9", "--cache", str(tmp_path / "c")]) == 2
+    assert "--lazy" in capsys.readouterr().err

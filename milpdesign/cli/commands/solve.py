@@ -24,6 +24,11 @@ def add_parser(subparsers) -> None:
                    help="also write the structured (Pyomo) model for other tools")
     p.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write front.csv / front.json here")
+    p.add_argument("--lazy", action="store_true",
+                   help="simulate only the runs lower bounds cannot rule out (the same exact fronts; the store "
+                        "may be empty), and say how many of the population's runs the answer rests on")
+    p.add_argument("--workers", type=cli_args.workers, default=None,
+                   help="local worker processes for --lazy's simulations (default: chosen for the runs)")
     common.add_json(p, "every front")
     common.add_risk(p)
     p.set_defaults(func=handle)
@@ -38,9 +43,19 @@ def handle(args) -> int:
         for path in write_model(study, args.write_model, catalog, cache=args.cache, task=args.task,
                                 coverage=args.coverage):
             log.info("wrote the structured model to %s", path)
-    result = solve(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
-                   cross_check=args.cross_check, task=args.task, coverage=args.coverage,
-                   progress=common.progress(args), risk=args.risk)
+    lazy = None
+    if args.lazy:
+        from milpdesign.api import InputError, solve_lazy
+        if args.risk is not None:
+            raise InputError("--lazy", "takes no --risk: solve exhaustively at a risk level")
+        lazy = solve_lazy(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+                          task=args.task, coverage=args.coverage, workers=args.workers,
+                          progress=common.progress(args), cross_check=args.cross_check)
+        result = lazy.result
+    else:
+        result = solve(study, catalog, cache=args.cache, solver=args.solver, objectives=args.objectives,
+                       cross_check=args.cross_check, task=args.task, coverage=args.coverage,
+                       progress=common.progress(args), risk=args.risk)
     fronts = result.all_fronts
     if args.out is not None:
         words = unique_slugs(fronts)
@@ -51,8 +66,10 @@ def handle(args) -> int:
             front.write(target, catalog)
             log.info("wrote %s and front.json", target / "front.csv")
     if args.json:
-        print(json.dumps(result.to_json(catalog), indent=2))
+        print(json.dumps((lazy or result).to_json(catalog), indent=2))
         return 0
+    if lazy is not None:
+        print(f"lazy: {lazy.simulated_runs:,} of the population's {lazy.population_runs:,} runs simulated")
     for label, front in fronts.items():
         print(f"# {label}: {len(front.points)} nondominated designs ({args.solver}, {result.solve_s[label]:.2f} s)\n"
               f"{front.to_frame().to_string(index=False)}")
