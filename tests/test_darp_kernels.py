@@ -1,60 +1,18 @@
-"""The compiled DARP iteration, STC tree and walk, and the region geometry against the code they
-replaced (kept here as the reference): same assignments, same random stream left behind, same
-trees, loops and polygons, bit for bit, on random and adversarial inputs."""
+"""The compiled DARP iteration, STC tree and walk, and the region geometry against their reference
+(tests/references/darp.py): same assignments, same random stream left behind, same trees, loops
+and polygons, bit for bit, on random and adversarial inputs."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from tests import libm
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
-from shapely import box, union_all
 
-from simulation.kernels.darp import darp_gap, darp_iterate, darp_regions, squared_distances
+from simulation.kernels.darp import darp_iterate, squared_distances
 from simulation.model import MapSpec
 from simulation.planners import darp, stc
 from tests.cpu_repro import MAPS
-
-
-def _reference_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted, n_cols, polygon, targets,
-                       max_iter, relax_every, max_threshold, balance_gain, cc, rl, rng):
-    """The array program darp_iterate replaced (darp_partition's loop before the kernel)."""
-    n_robots = len(start_flat)
-    threshold = 1.0
-    best_imbalance, best_assignment = np.inf, None
-    gain = np.full(n_robots, balance_gain)
-    previous_error = np.zeros(n_robots)
-    for iteration in range(max_iter + 1):
-        assignment, counts, component, n_components, anchored = darp_regions(
-            log_eval, start_flat, free, link_h, link_v, restricted, n_cols, polygon)
-        imbalance = float(np.max(np.abs(counts - targets)))
-        if np.all(n_components == 1) and imbalance < best_imbalance:
-            best_imbalance, best_assignment = imbalance, assignment
-        if iteration > 0 and iteration % relax_every == 0:
-            if threshold + 1.0 > max_threshold:
-                break
-            threshold += 1.0
-        if best_imbalance <= threshold:
-            return True, iteration, threshold, best_assignment
-        if iteration == max_iter:
-            break
-        error = (counts - targets) / targets
-        gain = np.where(error * previous_error < 0, 0.5 * gain, np.minimum(1.2 * gain, balance_gain))
-        previous_error = error
-        log_eval += libm.log1p(gain * error)[:, None]
-        split = np.flatnonzero(n_components > 1)
-        if len(split):
-            gap = np.array([darp_gap(assignment, component, anchored, start_flat, robot, n_cols, polygon)
-                            for robot in split])
-            low = gap.min(axis=1)
-            span = gap.max(axis=1) - low
-            keep = span > 0
-            log_eval[split[keep]] += libm.log1p(cc * (2.0 * (gap[keep] - low[keep, None]) / span[keep, None] - 1.0))
-        log_eval += libm.log1p(rng.uniform(-rl, rl, size=log_eval.shape))
-        log_eval -= log_eval[allowed].max()
-    return False, iteration, threshold, None
+from tests.references import darp as reference
+from tests.references import libm
 
 
 def _darp_inputs(case: int):
@@ -98,7 +56,7 @@ def test_darp_iterate_is_the_array_program(case):
     rng_a, rng_b = np.random.default_rng(seed), np.random.default_rng(seed)
     log_a, log_b = args[0].copy(), args[0].copy()
     converged, iteration, threshold, assignment = darp_iterate(log_a, *args[1:], rng_a)
-    ref = _reference_iterate(log_b, *args[1:], rng_b)
+    ref = reference.darp_iterate(log_b, *args[1:], rng_b)
     assert (converged, iteration, threshold) == ref[:3]
     if converged:
         assert np.array_equal(assignment, ref[3])
@@ -116,59 +74,6 @@ def _random_blob(rng: np.random.Generator, n_cells: int, size: int) -> np.ndarra
     return np.array(sorted(cells))
 
 
-def _reference_tree(cells_rc, rng):
-    """spanning_tree_edges before the kernel: scipy's Kruskal."""
-    m = len(cells_rc)
-    lo = cells_rc.min(axis=0)
-    rows, cols = (cells_rc - lo).T
-    index = np.full((rows.max() + 1, cols.max() + 1), -1, dtype=np.int64)
-    index[rows, cols] = np.arange(m)
-    h_u, h_v = index[:, :-1].ravel(), index[:, 1:].ravel()
-    keep = (h_u >= 0) & (h_v >= 0)
-    h_u, h_v = h_u[keep], h_v[keep]
-    v_u, v_v = index[:-1, :].ravel(), index[1:, :].ravel()
-    keep = (v_u >= 0) & (v_v >= 0)
-    v_u, v_v = v_u[keep], v_v[keep]
-    horizontal = index.shape[1] >= index.shape[0]
-    w = np.concatenate([np.full(len(h_u), 1.0 if horizontal else 2.0), np.full(len(v_u), 2.0 if horizontal else 1.0)])
-    w = w + 0.01 * rng.random(len(w))
-    graph = coo_matrix((w, (np.concatenate([h_u, v_u]), np.concatenate([h_v, v_v]))), shape=(m, m)).tocsr()
-    assert connected_components(graph, directed=False)[0] == 1
-    tree = minimum_spanning_tree(graph).tocoo()
-    return np.column_stack([tree.row, tree.col]).astype(np.int64)
-
-
-def _reference_loop(cells_rc, tree_edges):
-    """circumnavigation_loop before the kernel."""
-    m = len(cells_rc)
-    side_corners = {"bottom": (0, 1), "right": (1, 2), "top": (2, 3), "left": (3, 0)}
-    present = {(4 * c + a, 4 * c + b) for c in range(m) for a, b in side_corners.values()}
-    edges = set(present)
-    for a, b in tree_edges:
-        dr, dc = cells_rc[b] - cells_rc[a]
-        if dr < 0 or dc < 0:
-            a, b, dr, dc = b, a, -dr, -dc
-        if dc == 1:
-            ra, rb = side_corners["right"], side_corners["left"]
-            joins = ((4 * a + 1, 4 * b + 0), (4 * a + 2, 4 * b + 3))
-        else:
-            ra, rb = side_corners["top"], side_corners["bottom"]
-            joins = ((4 * a + 3, 4 * b + 0), (4 * a + 2, 4 * b + 1))
-        edges.discard((4 * a + ra[0], 4 * a + ra[1]))
-        edges.discard((4 * b + rb[0], 4 * b + rb[1]))
-        edges.update(joins)
-    neighbours = [[] for _ in range(4 * m)]
-    for p, q in edges:
-        neighbours[p].append(q)
-        neighbours[q].append(p)
-    loop, previous, current = [0], -1, 0
-    for _ in range(4 * m - 1):
-        nxt = neighbours[current][0] if neighbours[current][0] != previous else neighbours[current][1]
-        previous, current = current, nxt
-        loop.append(current)
-    ids = np.asarray(loop, dtype=np.int64)
-    corner_offsets = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], dtype=np.int64)
-    return 2 * cells_rc[ids // 4] + corner_offsets[ids % 4]
 
 
 @pytest.mark.parametrize("case", range(40))
@@ -182,10 +87,11 @@ def test_stc_tree_and_loop_are_scipys_and_the_set_walks(case):
     tree = stc.spanning_tree_edges(cells, np.random.default_rng(seed))
     assert tree.dtype == np.int64
     if len(cells) > 1:
-        assert np.array_equal(tree, _reference_tree(cells, np.random.default_rng(seed)))
-    assert np.array_equal(stc.circumnavigation_loop(cells, tree), _reference_loop(cells, tree))
-    other = _reference_tree(cells, np.random.default_rng(seed + 1)) if len(cells) > 1 else tree  # any tree
-    assert np.array_equal(stc.circumnavigation_loop(cells, other), _reference_loop(cells, other))
+        assert np.array_equal(tree, reference.spanning_tree_edges(cells, np.random.default_rng(seed)))
+    assert np.array_equal(stc.circumnavigation_loop(cells, tree), reference.circumnavigation_loop(cells, tree))
+    # the loop of any tree, not only of the kernel's own
+    other = reference.spanning_tree_edges(cells, np.random.default_rng(seed + 1)) if len(cells) > 1 else tree
+    assert np.array_equal(stc.circumnavigation_loop(cells, other), reference.circumnavigation_loop(cells, other))
 
 
 class _TiedRng:
@@ -198,7 +104,7 @@ class _TiedRng:
 @pytest.mark.parametrize("shape", [(3, 4), (5, 5), (2, 9), (6, 3)])
 def test_tied_weights_take_scipys_tree(shape):
     cells = np.argwhere(np.ones(shape, bool))
-    assert np.array_equal(stc.spanning_tree_edges(cells, _TiedRng()), _reference_tree(cells, _TiedRng()))
+    assert np.array_equal(stc.spanning_tree_edges(cells, _TiedRng()), reference.spanning_tree_edges(cells, _TiedRng()))
 
 
 def test_invalid_trees_raise():
@@ -210,17 +116,6 @@ def test_invalid_trees_raise():
             stc.circumnavigation_loop(cells, np.array(tree))
 
 
-def _reference_geometry(grid, cells_rc, world):
-    """_region_geometry before the vectorised boxes."""
-    boxes = []
-    for row in np.unique(cells_rc[:, 0]):
-        cols = np.sort(cells_rc[cells_rc[:, 0] == row, 1])
-        breaks = np.flatnonzero(np.diff(cols) != 1)
-        for lo, hi in zip(np.r_[cols[0], cols[breaks + 1]], np.r_[cols[breaks], cols[-1]]):
-            boxes.append(box(lo * grid.cell_width_m, row * grid.cell_height_m,
-                             (hi + 1) * grid.cell_width_m, (row + 1) * grid.cell_height_m))
-    area = box(0.0, 0.0, world.width_m, world.height_m) if world.is_rectangle else darp.free_area(world)
-    return union_all(boxes).intersection(area)
 
 
 @pytest.mark.parametrize("case", range(30))
@@ -235,7 +130,7 @@ def test_region_geometry_is_the_union_of_row_runs(case):
     if case % 2:
         cells = cells[rng.permutation(len(cells))]
     got = darp._region_geometry(grid, cells, world)
-    assert shapely.to_wkb(got) == shapely.to_wkb(_reference_geometry(grid, cells, world))
+    assert shapely.to_wkb(got) == shapely.to_wkb(reference.region_geometry(grid, cells, world))
 
 
 @pytest.mark.parametrize("shape", [(3, 4), (7, 9), (15, 18), (24, 12), (40, 33)])
@@ -249,18 +144,6 @@ def test_allowed_cells_are_the_measured_shares(shape):
         assert np.array_equal(darp._allowed_for_kind(grid, world, kind), expected)
 
 
-def _reference_components(cells_rc):
-    """darp._components before the kernel: scipy's labels over a sparse adjacency graph."""
-    index = {tuple(c): k for k, c in enumerate(cells_rc.tolist())}
-    u, v = [], []
-    for k, (r, c) in enumerate(cells_rc.tolist()):
-        for nb in ((r + 1, c), (r, c + 1)):
-            if nb in index:
-                u.append(k)
-                v.append(index[nb])
-    graph = coo_matrix((np.ones(len(u)), (u, v)), shape=(len(cells_rc), len(cells_rc)))
-    n, label = connected_components(graph, directed=False)
-    return [cells_rc[label == k] for k in range(n)]
 
 
 @pytest.mark.parametrize("case", range(30))
@@ -271,7 +154,7 @@ def test_components_are_scipys_in_its_order(case):
     cells = np.argwhere(mask) + rng.integers(0, 5, size=2)
     if case % 2:
         cells = cells[rng.permutation(len(cells))]
-    got, expected = darp._components(cells), _reference_components(cells)
+    got, expected = darp._components(cells), reference.components(cells)
     assert len(got) == len(expected) and all(np.array_equal(a, b) for a, b in zip(got, expected))
 
 

@@ -1,6 +1,6 @@
-"""simulation.run.simplify_energy_curve (the compiled dyadic refinement) against the array
-version it replaced, kept here as the reference: the same knots, bit for bit, on random curves
-with repeated times, flat stretches, float32-rounded values and both tolerances the store uses."""
+"""simulation.run.simplify_energy_curve (the compiled dyadic refinement) against its reference
+(tests/references/energy_curve.py): the same knots, bit for bit, on random curves with repeated
+times, flat stretches, float32-rounded values and both tolerances the store uses."""
 from __future__ import annotations
 
 import numpy as np
@@ -8,24 +8,7 @@ import pytest
 
 from simulation.run import ENERGY_ATOL_WH, ENERGY_RTOL, simplify_energy_curve
 from simulation.store.codec import COVERAGE_ONLY_ENERGY_RTOL
-
-
-def _reference(t_s, energy_wh, rtol, atol_wh):
-    """The former array version: one numpy.interp over all samples per round."""
-    t, e = np.asarray(t_s, float), np.asarray(energy_wh, float)
-    n = len(t)
-    if n <= 2:
-        return t.copy(), e.copy()
-    tol = rtol * np.abs(e) + atol_wh
-    keep = np.zeros(n, bool)
-    keep[[0, n - 1]] = True
-    while True:
-        knots = np.flatnonzero(keep)
-        off = np.flatnonzero(np.abs(np.interp(t, t[knots], e[knots]) - e) > tol)
-        if not len(off):
-            return t[knots], e[knots]
-        interval = np.unique(np.searchsorted(knots, off, side="right") - 1)
-        keep[(knots[interval] + knots[interval + 1]) // 2] = True
+from tests.references import energy_curve as reference
 
 
 def _curve(rng, n):
@@ -44,7 +27,7 @@ def test_knots_are_the_array_versions(seed):
         if case % 3 == 0:  # the store re-simplifies float32 curves
             t_s, e_wh = t_s.astype(np.float32).astype(float), e_wh.astype(np.float32).astype(float)
         for rtol in (ENERGY_RTOL, COVERAGE_ONLY_ENERGY_RTOL):
-            want = _reference(t_s, e_wh, rtol, ENERGY_ATOL_WH)
+            want = reference.simplify_energy_curve(t_s, e_wh, rtol, ENERGY_ATOL_WH)
             got = simplify_energy_curve(t_s, e_wh, rtol=rtol)
             assert all(np.array_equal(a, b) for a, b in zip(want, got)), (seed, case, rtol)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import math
 
-import networkx as nx
 import numpy as np
 import pytest
 from scipy.ndimage import distance_transform_edt
@@ -16,6 +15,8 @@ from scipy.spatial.distance import cdist
 from simulation.kernels import darp as darp_kernels
 from simulation.kernels.numeric import python_hypot
 from simulation.planners import partition, tour
+from tests.references import matching as matching_reference
+from tests.references import tour as tour_reference
 
 
 def _points(case: int, rng: np.random.Generator) -> np.ndarray:
@@ -31,17 +32,10 @@ def _points(case: int, rng: np.random.Generator) -> np.ndarray:
     return grid @ np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
 
 
-def _networkx_christofides(dist: np.ndarray) -> list[int]:
-    graph = nx.Graph()
-    iu, ju = np.triu_indices(len(dist), k=1)
-    graph.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), dist[iu, ju].tolist()))
-    return nx.approximation.christofides(graph, weight="weight")
-
-
 @pytest.mark.parametrize("case", range(45))
 def test_christofides_cycle_is_networkx_tour(case):
     dist = cdist(*[_points(case, np.random.default_rng(case))] * 2)
-    assert tour.christofides_cycle(dist) == _networkx_christofides(dist)
+    assert tour.christofides_cycle(dist) == tour_reference.christofides(dist)
 
 
 def _brute_force_matchings(w: np.ndarray) -> list[tuple[float, frozenset]]:
@@ -84,10 +78,8 @@ def test_min_matching_is_networkx_min_weight_matching(case):
     pts = rng.uniform(0, 100, size=(40, 2))
     dist = cdist(pts, pts)
     odd = sorted(rng.choice(40, size=18, replace=False).tolist())
-    graph = nx.Graph()
-    graph.add_weighted_edges_from((u, v, float(dist[u, v])) for a, u in enumerate(odd) for v in odd[a + 1:])
-    reference = nx.min_weight_matching(graph, weight="weight")
-    assert {frozenset(e) for e in tour._networkx_min_matching(dist, odd)} == {frozenset(e) for e in reference}
+    got = {frozenset(e) for e in tour._networkx_min_matching(dist, odd)}
+    assert got == matching_reference.min_weight_matching(dist, odd)
 
 
 def test_python_hypot_is_cpythons():
@@ -213,10 +205,7 @@ def test_euler_circuit_nodes_are_networkx_circuit(case):
         walk = rng.choice(n, size=n if m == 0 else int(rng.integers(3, n + 1)), replace=False).tolist()
         edges += list(zip(walk, walk[1:] + walk[:1]))  # degrees, connected
     edges += [edges[0], edges[0][::-1]]  # parallel edges too
-    graph = nx.MultiGraph()
-    graph.add_edges_from(edges)
-    circuit = list(nx.eulerian_circuit(graph))
-    assert tour._euler_circuit_nodes(edges) == [circuit[0][0]] + [v for _, v in circuit]
+    assert tour._euler_circuit_nodes(edges) == tour_reference.euler_circuit_nodes(edges)
 
 
 @pytest.mark.parametrize("case", range(60))

@@ -15,7 +15,6 @@ Columns: ``robot`` (index in fleet order), ``robot_type``, ``t_s``, ``x_m``, ``y
 from __future__ import annotations
 
 import csv
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +28,6 @@ from milpdesign.model.text import csv_cell
 from milpdesign.tables.design_table import study_run_spec
 
 COLUMNS = ("robot", "robot_type", "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "energy_wh")
-_TERM = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\S+)\s*$")
 
 
 @dataclass

@@ -56,7 +56,6 @@ from milpdesign.model.validation import Table, read_bytes, show
 
 AREA_FILE_KEYS = ("geojson", "kml")  # an area file: GeoJSON or KML (milpdesign.model.georef)
 POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", *AREA_FILE_KEYS}
-MAP_KEYS = set(SCHEMAS["maps"].keys())
 # Bounding-box rejection draws kept for the first batches (the draws of earlier versions, so the
 # run keys of stored polygon maps stay put); whatever is still missing comes from the triangulation.
 REJECTION_BATCHES = 8

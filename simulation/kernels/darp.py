@@ -9,6 +9,11 @@ from numba import njit
 
 from simulation.kernels import JIT
 
+# Weight of a spanning-tree edge across a region's long axis relative to one along it (1.0):
+# Kruskal then takes every edge along the long axis before any across it, which gives long
+# straight lanes (few turns for the executor).
+CROSS_AXIS_WEIGHT = 2.0
+
 
 @njit(**JIT)
 def darp_regions(log_eval, start_flat, free, link_h, link_v, restricted, n_cols, polygon):
@@ -291,7 +296,7 @@ def stc_tree_candidates(cells_rc):
     """The 4-neighbour cell pairs of a region, for its spanning tree: ``(u, v, weight, distinct)``,
     pairs ``(u[k], v[k])`` of indices into ``cells_rc`` (horizontal pairs first, then vertical,
     each row-major over the region's bounding box), their weight before the jitter (1 along the
-    longer side of the box, 2 across it) and whether the cells are distinct. O(box cells).
+    longer side of the box, ``CROSS_AXIS_WEIGHT`` across it) and whether the cells are distinct. O(box cells).
     """
     m = len(cells_rc)
     row_lo, col_lo, n_rows, n_cols = _bounding_box(cells_rc)
@@ -309,12 +314,12 @@ def stc_tree_candidates(cells_rc):
     for r in range(n_rows):
         for c in range(n_cols - 1):
             if index[r, c] >= 0 and index[r, c + 1] >= 0:
-                u[n], v[n], weight[n] = index[r, c], index[r, c + 1], 1.0 if horizontal_preferred else 2.0
+                u[n], v[n], weight[n] = index[r, c], index[r, c + 1], 1.0 if horizontal_preferred else CROSS_AXIS_WEIGHT
                 n += 1
     for r in range(n_rows - 1):
         for c in range(n_cols):
             if index[r, c] >= 0 and index[r + 1, c] >= 0:
-                u[n], v[n], weight[n] = index[r, c], index[r + 1, c], 2.0 if horizontal_preferred else 1.0
+                u[n], v[n], weight[n] = index[r, c], index[r + 1, c], CROSS_AXIS_WEIGHT if horizontal_preferred else 1.0
                 n += 1
     return u[:n], v[:n], weight[:n], distinct
 

@@ -20,10 +20,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-# Weight of a tree edge across the preferred axis relative to one along it: Kruskal then takes
-# every edge along the long axis before any across it, which gives long straight lanes (few
-# turns for the executor); the seeded jitter only breaks ties.
-_CROSS_AXIS_WEIGHT = 2.0
+# Tree edges weigh 1 along the region's long axis, kernels.darp.CROSS_AXIS_WEIGHT across it;
+# the seeded jitter only breaks ties.
 _JITTER = 0.01
 
 

@@ -1,5 +1,4 @@
-"""The C library's float64 functions applied elementwise, for the array programs the kernel tests
-compare against.
+"""The C library's float64 functions applied elementwise, for the kernels' references (this package).
 
 Why not numpy's ufuncs: on CPUs with AVX-512, numpy computes float64 ``arctan2``, ``arccos``, ``arcsin``,
 ``log``, ``log1p`` and ``exp`` with its own SIMD code, whose last bit differs from the C library's
