@@ -73,7 +73,7 @@ def main() -> None:
     print(f"{'cell':14} {'baseline':>9} {'this':>9} {'ratio':>6}")
     for name in cells:
         a, b = best["baseline"][name], best["this"][name]
-        print(f"{name:14} {1e3 * a:9.2f} {1e3 * b:9.2f} {a / b:6.1f}")
+        print(f"{name:14} {1e3 * a:9.2f} {1e3 * b:9.2f} {a / b:6.2f}")
 
 
 if __name__ == "__main__":

@@ -2,24 +2,28 @@
 
 Why compiled, and why networkx's choices: Christofides' matching step (``tour.christofides_cycle``)
 must return the very matching ``networkx.max_weight_matching`` returns, because near-ties among
-the odd-degree nodes of grid-like waypoints are settled by networkx's floating-point path; the
-networkx code spent ~40% of the AGD planner's CPU on Python dicts and generators. This kernel is
-the same algorithm (networkx 3.x's ``max_weight_matching(G, maxcardinality=True)``), loop for
-loop and floating-point operation for operation, on arrays; the tests compare the two.
+the odd-degree nodes of grid-like waypoints are settled by networkx's floating-point path, and
+networkx's Python dicts and generators make that step slow. This kernel is the same algorithm
+(networkx 3.x's ``max_weight_matching(G, maxcardinality=True)``), loop for loop and
+floating-point operation for operation, on arrays; the tests compare the two
+(tests/references/matching.py).
 
-State layout (preallocated integer arrays with index arithmetic, no lists: numba compiles list
-code slowly, and every structure here has a bound): vertices are 0..k-1, non-trivial blossoms
-ids k..2k-1 (reused from a free list; the ``order`` row lists the live ones in creation order, the
-order networkx's dicts iterate them in). ``st[row, id]`` per vertex or blossom: ``_LABEL`` (0
-none, 1 S, 2 T, 5 S with scanBlossom's breadcrumb), the label edge ``_LE_V/_LE_W`` and best edge
-``_BE_V/_BE_W`` (-1: None), ``_PARENT`` (-1: top level), ``_BASE``, ``_NCHILD``, ``_NMB`` (the
-number of least-slack edges to neighbouring S-blossoms, -1: None), and per vertex ``_INB`` (its
-top-level blossom) and ``_MATE``. ``bl[row, b, i]``: blossom b's children from the base around
-(``_CHILDS``) and connecting edges (``_ED_V/_ED_W``, networkx's ``b.edges``); ``mb[0/1, b, m]``
-the least-slack edges themselves. ``sc[row, :]`` holds the lists (queue, free ids, order, leaves,
-paths, stacks; each at most 2k + 1 long: a vertex enters the queue only when it becomes S, at
-most once per stage, plus one entry per dual update, which runs on an empty queue), ``cnt`` their
-lengths.
+State (preallocated integer arrays, no lists: numba compiles list code slowly, and every
+structure here has a bound): vertices are 0..k-1, non-trivial blossoms ids k..2k-1 (reused from
+a free list; ``order`` lists the live ones in creation order, the order networkx's dicts iterate
+them in). The state is a few arrays whose rows are named: ``nodes[_LABEL, b]`` is blossom
+b's label. ``nodes``, per vertex or blossom id: ``label`` (0 none, 1 S, 2 T, 5 S with
+scanBlossom's breadcrumb), the label edge ``label_v``-``label_w`` and best edge
+``best_v``-``best_w`` (-1: None), ``parent`` (-1: top level), ``base``, ``n_children``,
+``n_best`` (the number of least-slack edges to neighbouring S-blossoms, -1: None), and per vertex
+``in_blossom`` (its top-level blossom) and ``mate``. ``cycles``, per blossom: its ``children``
+from the base around and their connecting edges ``edge_v``-``edge_w`` (networkx's ``b.edges``);
+``least[0/1]`` its least-slack edges themselves. ``lists``: the working lists (queue, free ids,
+order, leaves, paths, stacks; each at most 2k + 1 long: a vertex enters the queue only when it
+becomes S, at most once per stage, plus one entry per dual update, which runs on an empty queue),
+``lengths`` theirs. Why rows of a few arrays rather than one array per field or tuples of
+them: the helpers are called often, and both of those make each call dearer (numba passes a
+tuple field by field; a row view takes a reference count).
 """
 from __future__ import annotations
 
@@ -28,50 +32,56 @@ from numba import njit
 
 from simulation.kernels import JIT
 
-_LABEL, _LE_V, _LE_W, _BE_V, _BE_W, _PARENT, _BASE, _NCHILD, _NMB, _INB, _MATE = range(11)  # rows of st
-_CHILDS, _ED_V, _ED_W = range(3)  # rows of bl
-# rows of sc: leaves and their stack, the S-vertex queue, free blossom ids, live blossoms in
+# rows of nodes
+_LABEL, _LABEL_V, _LABEL_W, _BEST_V, _BEST_W, _PARENT, _BASE, _N_CHILDREN, _N_BEST, _IN_BLOSSOM, _MATE = range(11)
+_CHILDREN, _EDGE_V, _EDGE_W = range(3)  # rows of cycles
+# rows of lists: leaves and their stack, the S-vertex queue, free blossom ids, live blossoms in
 # creation order (and a copy, and a live flag per id), scanBlossom's path, bestedgeto's slots,
 # keys and edges, expandBlossom's stack, a rotation buffer
-_LEAF, _LSTACK, _QUEUE, _FREE, _ORDER, _SNAP, _LIVE, _PATH, _TO_KEY, _KEYS, _KV, _KW, _STK_B, _STK_I, _TMP = range(15)
-_NQ, _NFREE, _NORDER = range(3)  # entries of cnt: lengths of the queue, free and order rows
+(_LEAVES, _LEAF_STACK, _QUEUE, _FREE, _ORDER, _SNAPSHOT, _LIVE, _PATH, _KEY_SLOT, _KEYS, _KEY_V, _KEY_W,
+ _STACK_BLOSSOM, _STACK_CHILD, _ROTATION) = range(15)
+_N_QUEUE, _N_FREE, _N_ORDER = range(3)  # entries of lengths
+# columns of _augment_blossom's frames (blossom, vertex, stage, i, j, jstep, edge w-x) and its stages
+_FB, _FV, _FSTAGE, _FI, _FJ, _FSTEP, _FW, _FX = range(8)
+_ENTER, _LOOP, _SECOND, _MATE_EDGE = range(4)
 # The helpers compile once, when this module is imported, for the one signature each is given:
 # called with constant arguments (the label 1 or 2, endstage True or False) numba would compile
 # a separate copy per literal value.
-_I1, _I2, _I3, _F1, _F2, _B2 = "int64[::1]", "int64[:, ::1]", "int64[:, :, ::1]", "float64[::1]", "float64[:, ::1]", "boolean[:, ::1]"
+_I1, _I2, _I3 = "int64[::1]", "int64[:, ::1]", "int64[:, :, ::1]"
+_F1, _F2, _B2 = "float64[::1]", "float64[:, ::1]", "boolean[:, ::1]"
 
 
 @njit(f"int64(int64, int64, {_I2}, {_I3}, {_I2})", **JIT)
-def _leaves(b, k, st, bl, sc):
-    """Writes the vertices of blossom (or vertex) ``b`` to ``sc[_LEAF]`` in the order networkx's
+def _leaves(b, k, nodes, cycles, lists):
+    """Writes the vertices of blossom (or vertex) ``b`` to ``lists[_LEAVES]`` in the order networkx's
     ``Blossom.leaves`` yields them (a stack of the children popped from the end, a sub-blossom's
     children pushed) and returns their number."""
     if b < k:
-        sc[_LEAF, 0] = b
+        lists[_LEAVES, 0] = b
         return 1
     n_out = 0
     top = 0
-    for i in range(st[_NCHILD, b]):
-        sc[_LSTACK, top] = bl[_CHILDS, b, i]
+    for i in range(nodes[_N_CHILDREN, b]):
+        lists[_LEAF_STACK, top] = cycles[_CHILDREN, b, i]
         top += 1
     while top:
         top -= 1
-        t = sc[_LSTACK, top]
+        t = lists[_LEAF_STACK, top]
         if t >= k:
-            for i in range(st[_NCHILD, t]):
-                sc[_LSTACK, top] = bl[_CHILDS, t, i]
+            for i in range(nodes[_N_CHILDREN, t]):
+                lists[_LEAF_STACK, top] = cycles[_CHILDREN, t, i]
                 top += 1
         else:
-            sc[_LEAF, n_out] = t
+            lists[_LEAVES, n_out] = t
             n_out += 1
     return n_out
 
 
 @njit(f"void({_I2}, {_I1}, int64)", **JIT)
-def _push(sc, cnt, v):
+def _push(lists, lengths, v):
     """queue.append(v)."""
-    sc[_QUEUE, cnt[_NQ]] = v
-    cnt[_NQ] += 1
+    lists[_QUEUE, lengths[_N_QUEUE]] = v
+    lengths[_N_QUEUE] += 1
 
 
 @njit("int64(int64, int64)", **JIT)
@@ -86,359 +96,445 @@ def _slack(dualvar, weight, v, w):
 
 
 @njit(f"void(int64, int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I1})", **JIT)
-def _assign_label(w, t, v, k, st, bl, sc, cnt):
+def _assign_label(w, t, v, k, nodes, cycles, lists, lengths):
     """networkx's assignLabel (its tail recursion for T labels as a loop)."""
     while True:
-        b = st[_INB, w]
-        st[_LABEL, w] = t
-        st[_LABEL, b] = t
-        st[_LE_V, w] = v
-        st[_LE_V, b] = v
-        st[_LE_W, w] = w if v >= 0 else -1
-        st[_LE_W, b] = st[_LE_W, w]
-        st[_BE_V, w] = -1
-        st[_BE_V, b] = -1
-        st[_BE_W, w] = -1
-        st[_BE_W, b] = -1
+        b = nodes[_IN_BLOSSOM, w]
+        nodes[_LABEL, w] = t
+        nodes[_LABEL, b] = t
+        nodes[_LABEL_V, w] = v
+        nodes[_LABEL_V, b] = v
+        nodes[_LABEL_W, w] = w if v >= 0 else -1
+        nodes[_LABEL_W, b] = nodes[_LABEL_W, w]
+        nodes[_BEST_V, w] = -1
+        nodes[_BEST_V, b] = -1
+        nodes[_BEST_W, w] = -1
+        nodes[_BEST_W, b] = -1
         if t == 1:
-            for i in range(_leaves(b, k, st, bl, sc)):
-                _push(sc, cnt, sc[_LEAF, i])
+            for i in range(_leaves(b, k, nodes, cycles, lists)):
+                _push(lists, lengths, lists[_LEAVES, i])
             return
-        base = st[_BASE, b]
-        w, t, v = st[_MATE, base], 1, base
+        base = nodes[_BASE, b]
+        w, t, v = nodes[_MATE, base], 1, base
 
 
 @njit(f"int64(int64, int64, {_I2}, {_I2})", **JIT)
-def _scan_blossom(v, w, st, sc):
+def _scan_blossom(v, w, nodes, lists):
     """networkx's scanBlossom: the base of the new blossom v-w closes, or -1 for an augmenting path."""
     n_path = 0
     base = -1
     while v != -1:
-        b = st[_INB, v]
-        if st[_LABEL, b] & 4:
-            base = st[_BASE, b]
+        b = nodes[_IN_BLOSSOM, v]
+        if nodes[_LABEL, b] & 4:
+            base = nodes[_BASE, b]
             break
-        sc[_PATH, n_path] = b
+        lists[_PATH, n_path] = b
         n_path += 1
-        st[_LABEL, b] = 5
-        if st[_LE_V, b] == -1:
+        nodes[_LABEL, b] = 5
+        if nodes[_LABEL_V, b] == -1:
             v = -1
         else:
-            v = st[_LE_V, b]
-            b = st[_INB, v]
-            v = st[_LE_V, b]
+            v = nodes[_LABEL_V, b]
+            b = nodes[_IN_BLOSSOM, v]
+            v = nodes[_LABEL_V, b]
         if w != -1:
             v, w = w, v
     for i in range(n_path):
-        st[_LABEL, sc[_PATH, i]] = 1
+        nodes[_LABEL, lists[_PATH, i]] = 1
     return base
 
 
 @njit(f"void(int64, int64, int64, int64, {_F2}, {_F1}, {_I2}, {_I3}, {_F1}, {_I3}, {_I2}, {_I1})", **JIT)
-def _add_blossom(base, v, w, k, weight, dualvar, st, bl, bdual, mb, sc, cnt):
+def _add_blossom(base, v, w, k, weight, dualvar, nodes, cycles, bdual, least, lists, lengths):
     """networkx's addBlossom: a new S-blossom on the cycle closed by edge (v, w)."""
-    bb = st[_INB, base]
-    bv = st[_INB, v]
-    bw = st[_INB, w]
-    cnt[_NFREE] -= 1
-    b = sc[_FREE, cnt[_NFREE]]
-    sc[_ORDER, cnt[_NORDER]] = b
-    cnt[_NORDER] += 1
-    sc[_LIVE, b] = 1
-    st[_BASE, b] = base
-    st[_PARENT, b] = -1
-    st[_PARENT, bb] = b
+    bb = nodes[_IN_BLOSSOM, base]
+    bv = nodes[_IN_BLOSSOM, v]
+    bw = nodes[_IN_BLOSSOM, w]
+    lengths[_N_FREE] -= 1
+    b = lists[_FREE, lengths[_N_FREE]]
+    lists[_ORDER, lengths[_N_ORDER]] = b
+    lengths[_N_ORDER] += 1
+    lists[_LIVE, b] = 1
+    nodes[_BASE, b] = base
+    nodes[_PARENT, b] = -1
+    nodes[_PARENT, bb] = b
     # networkx's path, edgs lists, built in place as b's children and edges: v's side (then
     # reversed, base child last before the reversal), then w's side
     n = 0
-    bl[_ED_V, b, 0] = v
-    bl[_ED_W, b, 0] = w
+    cycles[_EDGE_V, b, 0] = v
+    cycles[_EDGE_W, b, 0] = w
     while bv != bb:
-        st[_PARENT, bv] = b
-        bl[_CHILDS, b, n] = bv
+        nodes[_PARENT, bv] = b
+        cycles[_CHILDREN, b, n] = bv
         n += 1
-        bl[_ED_V, b, n] = st[_LE_V, bv]
-        bl[_ED_W, b, n] = st[_LE_W, bv]
-        v = st[_LE_V, bv]
-        bv = st[_INB, v]
-    bl[_CHILDS, b, n] = bb
+        cycles[_EDGE_V, b, n] = nodes[_LABEL_V, bv]
+        cycles[_EDGE_W, b, n] = nodes[_LABEL_W, bv]
+        v = nodes[_LABEL_V, bv]
+        bv = nodes[_IN_BLOSSOM, v]
+    cycles[_CHILDREN, b, n] = bb
     n += 1
     for i in range(n // 2):
         j = n - 1 - i
         for row in range(3):
-            bl[row, b, i], bl[row, b, j] = bl[row, b, j], bl[row, b, i]
+            cycles[row, b, i], cycles[row, b, j] = cycles[row, b, j], cycles[row, b, i]
     while bw != bb:
-        st[_PARENT, bw] = b
-        bl[_CHILDS, b, n] = bw
-        bl[_ED_V, b, n] = st[_LE_W, bw]
-        bl[_ED_W, b, n] = st[_LE_V, bw]
+        nodes[_PARENT, bw] = b
+        cycles[_CHILDREN, b, n] = bw
+        cycles[_EDGE_V, b, n] = nodes[_LABEL_W, bw]
+        cycles[_EDGE_W, b, n] = nodes[_LABEL_V, bw]
         n += 1
-        w = st[_LE_V, bw]
-        bw = st[_INB, w]
-    st[_NCHILD, b] = n
-    st[_LABEL, b] = 1
-    st[_LE_V, b] = st[_LE_V, bb]
-    st[_LE_W, b] = st[_LE_W, bb]
+        w = nodes[_LABEL_V, bw]
+        bw = nodes[_IN_BLOSSOM, w]
+    nodes[_N_CHILDREN, b] = n
+    nodes[_LABEL, b] = 1
+    nodes[_LABEL_V, b] = nodes[_LABEL_V, bb]
+    nodes[_LABEL_W, b] = nodes[_LABEL_W, bb]
     bdual[b] = 0.0
-    for i in range(_leaves(b, k, st, bl, sc)):
-        leaf = sc[_LEAF, i]
-        if st[_LABEL, st[_INB, leaf]] == 2:
-            _push(sc, cnt, leaf)
-        st[_INB, leaf] = b
+    for i in range(_leaves(b, k, nodes, cycles, lists)):
+        leaf = lists[_LEAVES, i]
+        if nodes[_LABEL, nodes[_IN_BLOSSOM, leaf]] == 2:
+            _push(lists, lengths, leaf)
+        nodes[_IN_BLOSSOM, leaf] = b
     # bestedgeto: per neighbouring S-blossom bj its least-slack edge, keys in first-seen order;
     # a child's candidate edges are its own least-slack list, else every (leaf, other vertex)
     # pair, leaf by leaf, the other vertex in index order (G.neighbors)
     n_keys = 0
     for c in range(n):
-        bv = bl[_CHILDS, b, c]
-        from_list = bv >= k and st[_NMB, bv] >= 0
+        bv = cycles[_CHILDREN, b, c]
+        from_list = bv >= k and nodes[_N_BEST, bv] >= 0
         if from_list:
-            n_edges = st[_NMB, bv]
-            st[_NMB, bv] = -1
+            n_edges = nodes[_N_BEST, bv]
+            nodes[_N_BEST, bv] = -1
         else:
-            n_edges = _leaves(bv, k, st, bl, sc) * (k - 1)
+            n_edges = _leaves(bv, k, nodes, cycles, lists) * (k - 1)
         for m in range(n_edges):
             if from_list:
-                i0, j0 = mb[0, bv, m], mb[1, bv, m]
+                i0, j0 = least[0, bv, m], least[1, bv, m]
             else:
-                i0, j0 = sc[_LEAF, m // (k - 1)], m % (k - 1)
+                i0, j0 = lists[_LEAVES, m // (k - 1)], m % (k - 1)
                 if j0 >= i0:
                     j0 += 1
             i, j = i0, j0
-            if st[_INB, j] == b:
+            if nodes[_IN_BLOSSOM, j] == b:
                 i, j = j, i
-            bj = st[_INB, j]
-            if bj != b and st[_LABEL, bj] == 1:
-                slot = sc[_TO_KEY, bj]
+            bj = nodes[_IN_BLOSSOM, j]
+            if bj != b and nodes[_LABEL, bj] == 1:
+                slot = lists[_KEY_SLOT, bj]
                 if slot < 0:
-                    sc[_TO_KEY, bj] = n_keys
-                    sc[_KEYS, n_keys] = bj
-                    sc[_KV, n_keys] = i0
-                    sc[_KW, n_keys] = j0
+                    lists[_KEY_SLOT, bj] = n_keys
+                    lists[_KEYS, n_keys] = bj
+                    lists[_KEY_V, n_keys] = i0
+                    lists[_KEY_W, n_keys] = j0
                     n_keys += 1
-                elif _slack(dualvar, weight, i, j) < _slack(dualvar, weight, sc[_KV, slot], sc[_KW, slot]):
-                    sc[_KV, slot] = i0
-                    sc[_KW, slot] = j0
-        st[_BE_V, bv] = -1
-        st[_BE_W, bv] = -1
-    st[_NMB, b] = n_keys
+                elif _slack(dualvar, weight, i, j) < _slack(dualvar, weight, lists[_KEY_V, slot], lists[_KEY_W, slot]):
+                    lists[_KEY_V, slot] = i0
+                    lists[_KEY_W, slot] = j0
+        nodes[_BEST_V, bv] = -1
+        nodes[_BEST_W, bv] = -1
+    nodes[_N_BEST, b] = n_keys
     best_v, best_w, best_slack = -1, -1, 0.0
     for m in range(n_keys):
-        mb[0, b, m] = sc[_KV, m]
-        mb[1, b, m] = sc[_KW, m]
-        sc[_TO_KEY, sc[_KEYS, m]] = -1
-        s = _slack(dualvar, weight, sc[_KV, m], sc[_KW, m])
+        least[0, b, m] = lists[_KEY_V, m]
+        least[1, b, m] = lists[_KEY_W, m]
+        lists[_KEY_SLOT, lists[_KEYS, m]] = -1
+        s = _slack(dualvar, weight, lists[_KEY_V, m], lists[_KEY_W, m])
         if best_v == -1 or s < best_slack:
-            best_v, best_w, best_slack = sc[_KV, m], sc[_KW, m], s
-    st[_BE_V, b] = best_v
-    st[_BE_W, b] = best_w
+            best_v, best_w, best_slack = lists[_KEY_V, m], lists[_KEY_W, m], s
+    nodes[_BEST_V, b] = best_v
+    nodes[_BEST_W, b] = best_w
 
 
 @njit(f"void(int64, int64, {_I2}, {_I3}, {_B2}, {_I2}, {_I1})", **JIT)
-def _relabel_expanded(b, k, st, bl, allow, sc, cnt):
+def _relabel_expanded(b, k, nodes, cycles, allow, lists, lengths):
     """The T-blossom case of networkx's expandBlossom (not at the end of a stage): relabel the
     children on the even path from the entry child to the base."""
-    n = st[_NCHILD, b]
-    entry = st[_INB, st[_LE_W, b]]
+    n = nodes[_N_CHILDREN, b]
+    entry = nodes[_IN_BLOSSOM, nodes[_LABEL_W, b]]
     j = 0
-    while bl[_CHILDS, b, j] != entry:
+    while cycles[_CHILDREN, b, j] != entry:
         j += 1
     if j & 1:
         j -= n
         jstep = 1
     else:
         jstep = -1
-    v, w = st[_LE_V, b], st[_LE_W, b]
+    v, w = nodes[_LABEL_V, b], nodes[_LABEL_W, b]
     while j != 0:
         if jstep == 1:
-            p, q = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
+            p, q = cycles[_EDGE_V, b, _wrap(j, n)], cycles[_EDGE_W, b, _wrap(j, n)]
         else:
-            q, p = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
-        st[_LABEL, w] = 0
-        st[_LABEL, q] = 0
-        _assign_label(w, 2, v, k, st, bl, sc, cnt)
+            q, p = cycles[_EDGE_V, b, _wrap(j - 1, n)], cycles[_EDGE_W, b, _wrap(j - 1, n)]
+        nodes[_LABEL, w] = 0
+        nodes[_LABEL, q] = 0
+        _assign_label(w, 2, v, k, nodes, cycles, lists, lengths)
         allow[p, q] = True
         allow[q, p] = True
         j += jstep
         if jstep == 1:
-            v, w = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
+            v, w = cycles[_EDGE_V, b, _wrap(j, n)], cycles[_EDGE_W, b, _wrap(j, n)]
         else:
-            w, v = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
+            w, v = cycles[_EDGE_V, b, _wrap(j - 1, n)], cycles[_EDGE_W, b, _wrap(j - 1, n)]
         allow[v, w] = True
         allow[w, v] = True
         j += jstep
-    bw = bl[_CHILDS, b, _wrap(j, n)]
-    st[_LABEL, w] = 2
-    st[_LABEL, bw] = 2
-    st[_LE_V, w] = v
-    st[_LE_V, bw] = v
-    st[_LE_W, w] = w
-    st[_LE_W, bw] = w
-    st[_BE_V, bw] = -1
-    st[_BE_W, bw] = -1
+    bw = cycles[_CHILDREN, b, _wrap(j, n)]
+    nodes[_LABEL, w] = 2
+    nodes[_LABEL, bw] = 2
+    nodes[_LABEL_V, w] = v
+    nodes[_LABEL_V, bw] = v
+    nodes[_LABEL_W, w] = w
+    nodes[_LABEL_W, bw] = w
+    nodes[_BEST_V, bw] = -1
+    nodes[_BEST_W, bw] = -1
     j += jstep
-    while bl[_CHILDS, b, _wrap(j, n)] != entry:
-        bv = bl[_CHILDS, b, _wrap(j, n)]
-        if st[_LABEL, bv] == 1:
+    while cycles[_CHILDREN, b, _wrap(j, n)] != entry:
+        bv = cycles[_CHILDREN, b, _wrap(j, n)]
+        if nodes[_LABEL, bv] == 1:
             j += jstep
             continue
         if bv >= k:
             v = -1
-            for i in range(_leaves(bv, k, st, bl, sc)):
-                v = sc[_LEAF, i]  # as networkx's for-loop variable: the last leaf if none is labelled
-                if st[_LABEL, v]:
+            for i in range(_leaves(bv, k, nodes, cycles, lists)):
+                v = lists[_LEAVES, i]  # as networkx's for-loop variable: the last leaf if none is labelled
+                if nodes[_LABEL, v]:
                     break
         else:
             v = bv
-        if st[_LABEL, v]:
-            st[_LABEL, v] = 0
-            st[_LABEL, st[_MATE, st[_BASE, bv]]] = 0
-            _assign_label(v, 2, st[_LE_V, v], k, st, bl, sc, cnt)
+        if nodes[_LABEL, v]:
+            nodes[_LABEL, v] = 0
+            nodes[_LABEL, nodes[_MATE, nodes[_BASE, bv]]] = 0
+            _assign_label(v, 2, nodes[_LABEL_V, v], k, nodes, cycles, lists, lengths)
         j += jstep
 
 
 @njit(f"void(int64, boolean, int64, {_I2}, {_I3}, {_F1}, {_B2}, {_I2}, {_I1})", **JIT)
-def _expand_blossom(b, endstage, k, st, bl, bdual, allow, sc, cnt):
+def _expand_blossom(b, endstage, k, nodes, cycles, bdual, allow, lists, lengths):
     """networkx's expandBlossom: its generator recursion (into zero-dual sub-blossoms at the end
     of a stage) as an explicit stack of (blossom, next child)."""
     top = 0
-    sc[_STK_B, 0] = b
-    sc[_STK_I, 0] = 0
+    lists[_STACK_BLOSSOM, 0] = b
+    lists[_STACK_CHILD, 0] = 0
     while top >= 0:
-        x, i = sc[_STK_B, top], sc[_STK_I, top]
-        if i < st[_NCHILD, x]:
-            sc[_STK_I, top] = i + 1
-            s = bl[_CHILDS, x, i]
-            st[_PARENT, s] = -1
+        x, i = lists[_STACK_BLOSSOM, top], lists[_STACK_CHILD, top]
+        if i < nodes[_N_CHILDREN, x]:
+            lists[_STACK_CHILD, top] = i + 1
+            s = cycles[_CHILDREN, x, i]
+            nodes[_PARENT, s] = -1
             if s >= k:
                 if endstage and bdual[s] == 0:
                     top += 1
-                    sc[_STK_B, top] = s
-                    sc[_STK_I, top] = 0
+                    lists[_STACK_BLOSSOM, top] = s
+                    lists[_STACK_CHILD, top] = 0
                 else:
-                    for m in range(_leaves(s, k, st, bl, sc)):
-                        st[_INB, sc[_LEAF, m]] = s
+                    for m in range(_leaves(s, k, nodes, cycles, lists)):
+                        nodes[_IN_BLOSSOM, lists[_LEAVES, m]] = s
             else:
-                st[_INB, s] = s
+                nodes[_IN_BLOSSOM, s] = s
             continue
-        if not endstage and st[_LABEL, x] == 2:
-            _relabel_expanded(x, k, st, bl, allow, sc, cnt)
-        st[_LABEL, x] = 0
-        st[_LE_V, x] = -1
-        st[_LE_W, x] = -1
-        st[_BE_V, x] = -1
-        st[_BE_W, x] = -1
-        st[_PARENT, x] = -1
+        if not endstage and nodes[_LABEL, x] == 2:
+            _relabel_expanded(x, k, nodes, cycles, allow, lists, lengths)
+        nodes[_LABEL, x] = 0
+        nodes[_LABEL_V, x] = -1
+        nodes[_LABEL_W, x] = -1
+        nodes[_BEST_V, x] = -1
+        nodes[_BEST_W, x] = -1
+        nodes[_PARENT, x] = -1
         at = 0  # order.remove(x)
-        while sc[_ORDER, at] != x:
+        while lists[_ORDER, at] != x:
             at += 1
-        cnt[_NORDER] -= 1
-        for m in range(at, cnt[_NORDER]):
-            sc[_ORDER, m] = sc[_ORDER, m + 1]
-        sc[_LIVE, x] = 0
-        sc[_FREE, cnt[_NFREE]] = x
-        cnt[_NFREE] += 1
+        lengths[_N_ORDER] -= 1
+        for m in range(at, lengths[_N_ORDER]):
+            lists[_ORDER, m] = lists[_ORDER, m + 1]
+        lists[_LIVE, x] = 0
+        lists[_FREE, lengths[_N_FREE]] = x
+        lengths[_N_FREE] += 1
         top -= 1
 
 
 @njit(f"void(int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I2})", **JIT)
-def _augment_blossom(b, v, k, st, bl, sc, frames):
+def _augment_blossom(b, v, k, nodes, cycles, lists, frames):
     """networkx's augmentBlossom: its generator recursion as an explicit stack of frames
-    (blossom, vertex, stage, i, j, jstep, w, x), stages: 0 enter, 1 loop head, 2 second child,
-    3 mate (w, x)."""
+    (blossom, vertex, stage, i, j, jstep, edge w-x), stages: enter, loop head, second child,
+    mate the edge."""
     top = 0
-    frames[0, 0] = b
-    frames[0, 1] = v
-    frames[0, 2] = 0
+    frames[0, _FB] = b
+    frames[0, _FV] = v
+    frames[0, _FSTAGE] = _ENTER
     while top >= 0:
         f = frames[top]
-        b = f[0]
-        n = st[_NCHILD, b]
-        if f[2] == 0:
-            t = f[1]
-            while st[_PARENT, t] != b:
-                t = st[_PARENT, t]
+        b = f[_FB]
+        n = nodes[_N_CHILDREN, b]
+        if f[_FSTAGE] == _ENTER:
+            t = f[_FV]
+            while nodes[_PARENT, t] != b:
+                t = nodes[_PARENT, t]
             i = 0
-            while bl[_CHILDS, b, i] != t:
+            while cycles[_CHILDREN, b, i] != t:
                 i += 1
-            f[3] = i
-            f[4] = i
+            f[_FI] = i
+            f[_FJ] = i
             if i & 1:
-                f[4] -= n
-                f[5] = 1
+                f[_FJ] -= n
+                f[_FSTEP] = 1
             else:
-                f[5] = -1
-            f[2] = 1
+                f[_FSTEP] = -1
+            f[_FSTAGE] = _LOOP
             if t >= k:
                 top += 1
-                frames[top, 0] = t
-                frames[top, 1] = f[1]
-                frames[top, 2] = 0
+                frames[top, _FB] = t
+                frames[top, _FV] = f[_FV]
+                frames[top, _FSTAGE] = _ENTER
             continue
-        if f[2] == 1:
-            if f[4] == 0:  # rotate the children (and edges) so that the new base child comes first
-                i = f[3]
+        if f[_FSTAGE] == _LOOP:
+            if f[_FJ] == 0:  # rotate the children (and edges) so that the new base child comes first
+                i = f[_FI]
                 for row in range(3):
                     for m in range(n):
-                        sc[_TMP, m] = bl[row, b, (i + m) % n]
+                        lists[_ROTATION, m] = cycles[row, b, (i + m) % n]
                     for m in range(n):
-                        bl[row, b, m] = sc[_TMP, m]
-                st[_BASE, b] = st[_BASE, bl[_CHILDS, b, 0]]
+                        cycles[row, b, m] = lists[_ROTATION, m]
+                nodes[_BASE, b] = nodes[_BASE, cycles[_CHILDREN, b, 0]]
                 top -= 1
                 continue
-            f[4] += f[5]
-            j = f[4]
-            t = bl[_CHILDS, b, _wrap(j, n)]
-            if f[5] == 1:
-                f[6], f[7] = bl[_ED_V, b, _wrap(j, n)], bl[_ED_W, b, _wrap(j, n)]
+            f[_FJ] += f[_FSTEP]
+            j = f[_FJ]
+            t = cycles[_CHILDREN, b, _wrap(j, n)]
+            if f[_FSTEP] == 1:
+                f[_FW], f[_FX] = cycles[_EDGE_V, b, _wrap(j, n)], cycles[_EDGE_W, b, _wrap(j, n)]
             else:
-                f[7], f[6] = bl[_ED_V, b, _wrap(j - 1, n)], bl[_ED_W, b, _wrap(j - 1, n)]
-            f[2] = 2
+                f[_FX], f[_FW] = cycles[_EDGE_V, b, _wrap(j - 1, n)], cycles[_EDGE_W, b, _wrap(j - 1, n)]
+            f[_FSTAGE] = _SECOND
             if t >= k:
                 top += 1
-                frames[top, 0] = t
-                frames[top, 1] = f[6]
-                frames[top, 2] = 0
+                frames[top, _FB] = t
+                frames[top, _FV] = f[_FW]
+                frames[top, _FSTAGE] = _ENTER
             continue
-        if f[2] == 2:
-            f[4] += f[5]
-            t = bl[_CHILDS, b, _wrap(f[4], n)]
-            f[2] = 3
+        if f[_FSTAGE] == _SECOND:
+            f[_FJ] += f[_FSTEP]
+            t = cycles[_CHILDREN, b, _wrap(f[_FJ], n)]
+            f[_FSTAGE] = _MATE_EDGE
             if t >= k:
                 top += 1
-                frames[top, 0] = t
-                frames[top, 1] = f[7]
-                frames[top, 2] = 0
+                frames[top, _FB] = t
+                frames[top, _FV] = f[_FX]
+                frames[top, _FSTAGE] = _ENTER
             continue
-        st[_MATE, f[6]] = f[7]
-        st[_MATE, f[7]] = f[6]
-        f[2] = 1
+        nodes[_MATE, f[_FW]] = f[_FX]
+        nodes[_MATE, f[_FX]] = f[_FW]
+        f[_FSTAGE] = _LOOP
 
 
 @njit(f"void(int64, int64, int64, {_I2}, {_I3}, {_I2}, {_I2})", **JIT)
-def _augment_matching(v, w, k, st, bl, sc, frames):
+def _augment_matching(v, w, k, nodes, cycles, lists, frames):
     """networkx's augmentMatching along the path through edge (v, w)."""
     for side in range(2):
         s, j = (v, w) if side == 0 else (w, v)
         while True:
-            bs = st[_INB, s]
+            bs = nodes[_IN_BLOSSOM, s]
             if bs >= k:
-                _augment_blossom(bs, s, k, st, bl, sc, frames)
-            st[_MATE, s] = j
-            if st[_LE_V, bs] == -1:
+                _augment_blossom(bs, s, k, nodes, cycles, lists, frames)
+            nodes[_MATE, s] = j
+            if nodes[_LABEL_V, bs] == -1:
                 break
-            t = st[_LE_V, bs]
-            bt = st[_INB, t]
-            s, j = st[_LE_V, bt], st[_LE_W, bt]
+            t = nodes[_LABEL_V, bs]
+            bt = nodes[_IN_BLOSSOM, t]
+            s, j = nodes[_LABEL_V, bt], nodes[_LABEL_W, bt]
             if bt >= k:
-                _augment_blossom(bt, j, k, st, bl, sc, frames)
-            st[_MATE, j] = s
+                _augment_blossom(bt, j, k, nodes, cycles, lists, frames)
+            nodes[_MATE, j] = s
+
+
+@njit(f"void(int64, {_I2}, {_I3}, {_B2}, {_I2}, {_I1})", **JIT)
+def _start_stage(k, nodes, cycles, allow, lists, lengths):
+    """The start of a stage: no labels, best edges or allowed edges; the free vertices' top-level
+    blossoms labelled S (their vertices queued)."""
+    for b in range(nodes.shape[1]):
+        nodes[_LABEL, b] = 0
+        nodes[_LABEL_V, b] = -1
+        nodes[_LABEL_W, b] = -1
+        nodes[_BEST_V, b] = -1
+        nodes[_BEST_W, b] = -1
+    for m in range(lengths[_N_ORDER]):
+        nodes[_N_BEST, lists[_ORDER, m]] = -1
+    for u in range(k):
+        for v in range(k):
+            allow[u, v] = False
+    lengths[_N_QUEUE] = 0
+    for v in range(k):
+        if nodes[_MATE, v] == -1 and nodes[_LABEL, nodes[_IN_BLOSSOM, v]] == 0:
+            _assign_label(v, 1, -1, k, nodes, cycles, lists, lengths)
+
+
+@njit(f"Tuple((int64, float64, int64, int64, int64))(int64, {_F2}, {_F1}, {_I2}, {_F1}, {_I2}, {_I1})", **JIT)
+def _least_delta(k, weight, dualvar, nodes, bdual, lists, lengths):
+    """networkx's choice of the dual update: ``(deltatype, delta, v, w, b)``, type 1 (no further
+    progress: the least vertex dual), 2 (an S-vertex to a free vertex: edge v-w), 3 (half an
+    S-to-S edge v-w), 4 (a T-blossom b's dual), the first least in networkx's order."""
+    n_order = lengths[_N_ORDER]
+    deltatype = -1
+    delta = 0.0
+    d_v, d_w, d_b = -1, -1, -1
+    for v in range(k):
+        if nodes[_LABEL, nodes[_IN_BLOSSOM, v]] == 0 and nodes[_BEST_V, v] != -1:
+            d = _slack(dualvar, weight, nodes[_BEST_V, v], nodes[_BEST_W, v])
+            if deltatype == -1 or d < delta:
+                delta, deltatype, d_v, d_w = d, 2, nodes[_BEST_V, v], nodes[_BEST_W, v]
+    for m in range(k + n_order):  # networkx's blossomparent: vertices, then blossoms
+        b = m if m < k else lists[_ORDER, m - k]
+        if nodes[_PARENT, b] == -1 and nodes[_LABEL, b] == 1 and nodes[_BEST_V, b] != -1:
+            d = _slack(dualvar, weight, nodes[_BEST_V, b], nodes[_BEST_W, b]) / 2.0
+            if deltatype == -1 or d < delta:
+                delta, deltatype, d_v, d_w = d, 3, nodes[_BEST_V, b], nodes[_BEST_W, b]
+    for m in range(n_order):
+        b = lists[_ORDER, m]
+        if nodes[_PARENT, b] == -1 and nodes[_LABEL, b] == 2 and (deltatype == -1 or bdual[b] < delta):
+            delta, deltatype, d_b = bdual[b], 4, b
+    if deltatype == -1:
+        deltatype = 1
+        lowest = dualvar[0]  # min(dualvar): its value, whichever of equal entries
+        for v in range(1, k):
+            lowest = min(lowest, dualvar[v])
+        delta = lowest if lowest > 0 else 0.0  # Python's max(0, lowest)
+    return deltatype, delta, d_v, d_w, d_b
+
+
+@njit(f"void(float64, int64, {_F1}, {_I2}, {_F1}, {_I2}, {_I1})", **JIT)
+def _update_duals(delta, k, dualvar, nodes, bdual, lists, lengths):
+    """Vertex duals of S-vertices down and of T-vertices up by ``delta``, top-level blossom duals
+    the other way."""
+    for v in range(k):
+        if nodes[_LABEL, nodes[_IN_BLOSSOM, v]] == 1:
+            dualvar[v] -= delta
+        elif nodes[_LABEL, nodes[_IN_BLOSSOM, v]] == 2:
+            dualvar[v] += delta
+    for m in range(lengths[_N_ORDER]):
+        b = lists[_ORDER, m]
+        if nodes[_PARENT, b] == -1:
+            if nodes[_LABEL, b] == 1:
+                bdual[b] += delta
+            elif nodes[_LABEL, b] == 2:
+                bdual[b] -= delta
+
+
+@njit(f"void(int64, {_I2}, {_I3}, {_F1}, {_B2}, {_I2}, {_I1})", **JIT)
+def _expand_zero_dual_blossoms(k, nodes, cycles, bdual, allow, lists, lengths):
+    """The end of a stage: expand every top-level S-blossom whose dual is zero
+    (networkx: ``for b in list(blossomdual): if b in blossomdual ...``)."""
+    n_snap = lengths[_N_ORDER]
+    for m in range(n_snap):
+        lists[_SNAPSHOT, m] = lists[_ORDER, m]
+    for m in range(n_snap):
+        b = lists[_SNAPSHOT, m]
+        if lists[_LIVE, b] and nodes[_PARENT, b] == -1 and nodes[_LABEL, b] == 1 and bdual[b] == 0:
+            _expand_blossom(b, True, k, nodes, cycles, bdual, allow, lists, lengths)
 
 
 @njit(**JIT)
 def max_weight_matching(weight):
     """Maximum-cardinality maximum-weight matching of the complete graph on vertices 0..k-1 with
-    float edge weights ``weight`` (symmetric k x k, C-contiguous, diagonal unused): ``mate[v]`` (-1 unmatched).
+    float edge weights ``weight`` (symmetric k x k, C-contiguous, diagonal unused): ``mate[v]``
+    (-1 unmatched).
 
     networkx's ``max_weight_matching(G, maxcardinality=True)`` run on that graph built with
     edges (u, v), u < v, in row order (so a vertex's neighbours come in index order): every
@@ -455,51 +551,37 @@ def max_weight_matching(weight):
     for u in range(k):
         for v in range(u + 1, k):
             max_w = max(max_w, weight[u, v])  # networkx: if wt > maxweight
-    st = np.full((11, n_ids), -1, dtype=np.int64)
+    nodes = np.full((11, n_ids), -1, dtype=np.int64)
     for b in range(n_ids):
-        st[_BASE, b] = b
-        st[_NCHILD, b] = 0
+        nodes[_BASE, b] = b
+        nodes[_N_CHILDREN, b] = 0
     for v in range(k):
-        st[_INB, v] = v
+        nodes[_IN_BLOSSOM, v] = v
     dualvar = np.full(k, max_w)
     bdual = np.zeros(n_ids)
-    bl = np.zeros((3, n_ids, k + 1), dtype=np.int64)
-    mb = np.zeros((2, n_ids, n_ids), dtype=np.int64)
+    cycles = np.zeros((3, n_ids, k + 1), dtype=np.int64)
+    least = np.zeros((2, n_ids, n_ids), dtype=np.int64)
     allow = np.zeros((k, k), dtype=np.bool_)
-    sc = np.zeros((15, n_ids + 2), dtype=np.int64)
-    cnt = np.zeros(3, dtype=np.int64)
+    lists = np.zeros((15, n_ids + 2), dtype=np.int64)
+    lengths = np.zeros(3, dtype=np.int64)
     for m in range(n_ids):
-        sc[_TO_KEY, m] = -1
+        lists[_KEY_SLOT, m] = -1
     for i in range(k):
-        sc[_FREE, i] = n_ids - 1 - i
-    cnt[_NFREE] = k
+        lists[_FREE, i] = n_ids - 1 - i
+    lengths[_N_FREE] = k
     frames = np.zeros((n_ids + 1, 8), dtype=np.int64)
     while True:  # one stage per augmentation
-        for b in range(n_ids):
-            st[_LABEL, b] = 0
-            st[_LE_V, b] = -1
-            st[_LE_W, b] = -1
-            st[_BE_V, b] = -1
-            st[_BE_W, b] = -1
-        for m in range(cnt[_NORDER]):
-            st[_NMB, sc[_ORDER, m]] = -1
-        for u in range(k):
-            for v in range(k):
-                allow[u, v] = False
-        cnt[_NQ] = 0
-        for v in range(k):
-            if st[_MATE, v] == -1 and st[_LABEL, st[_INB, v]] == 0:
-                _assign_label(v, 1, -1, k, st, bl, sc, cnt)
+        _start_stage(k, nodes, cycles, allow, lists, lengths)
         augmented = False
         while True:
-            while cnt[_NQ] and not augmented:
-                cnt[_NQ] -= 1
-                v = sc[_QUEUE, cnt[_NQ]]
+            while lengths[_N_QUEUE] and not augmented:
+                lengths[_N_QUEUE] -= 1
+                v = lists[_QUEUE, lengths[_N_QUEUE]]
                 for w in range(k):
                     if w == v:
                         continue
-                    bv = st[_INB, v]
-                    bw = st[_INB, w]
+                    bv = nodes[_IN_BLOSSOM, v]
+                    bw = nodes[_IN_BLOSSOM, w]
                     if bv == bw:
                         continue
                     kslack = 0.0
@@ -509,85 +591,48 @@ def max_weight_matching(weight):
                             allow[v, w] = True
                             allow[w, v] = True
                     if allow[v, w]:
-                        if st[_LABEL, bw] == 0:
-                            _assign_label(w, 2, v, k, st, bl, sc, cnt)
-                        elif st[_LABEL, bw] == 1:
-                            base = _scan_blossom(v, w, st, sc)
+                        if nodes[_LABEL, bw] == 0:
+                            _assign_label(w, 2, v, k, nodes, cycles, lists, lengths)
+                        elif nodes[_LABEL, bw] == 1:
+                            base = _scan_blossom(v, w, nodes, lists)
                             if base != -1:
-                                _add_blossom(base, v, w, k, weight, dualvar, st, bl, bdual, mb, sc, cnt)
+                                _add_blossom(base, v, w, k, weight, dualvar, nodes, cycles, bdual, least, lists,
+                                             lengths)
                             else:
-                                _augment_matching(v, w, k, st, bl, sc, frames)
+                                _augment_matching(v, w, k, nodes, cycles, lists, frames)
                                 augmented = True
                                 break
-                        elif st[_LABEL, w] == 0:
-                            st[_LABEL, w] = 2
-                            st[_LE_V, w] = v
-                            st[_LE_W, w] = w
-                    elif st[_LABEL, bw] == 1:
-                        if st[_BE_V, bv] == -1 or kslack < _slack(dualvar, weight, st[_BE_V, bv], st[_BE_W, bv]):
-                            st[_BE_V, bv] = v
-                            st[_BE_W, bv] = w
-                    elif st[_LABEL, w] == 0 and (st[_BE_V, w] == -1
-                                                 or kslack < _slack(dualvar, weight, st[_BE_V, w], st[_BE_W, w])):
-                        st[_BE_V, w] = v
-                        st[_BE_W, w] = w
+                        elif nodes[_LABEL, w] == 0:
+                            nodes[_LABEL, w] = 2
+                            nodes[_LABEL_V, w] = v
+                            nodes[_LABEL_W, w] = w
+                    elif nodes[_LABEL, bw] == 1:
+                        if nodes[_BEST_V, bv] == -1 or kslack < _slack(dualvar, weight, nodes[_BEST_V, bv],
+                                                                        nodes[_BEST_W, bv]):
+                            nodes[_BEST_V, bv] = v
+                            nodes[_BEST_W, bv] = w
+                    elif nodes[_LABEL, w] == 0 and (
+                            nodes[_BEST_V, w] == -1
+                            or kslack < _slack(dualvar, weight, nodes[_BEST_V, w], nodes[_BEST_W, w])):
+                        nodes[_BEST_V, w] = v
+                        nodes[_BEST_W, w] = w
             if augmented:
                 break
-            deltatype = -1
-            delta = 0.0
-            d_v, d_w, d_b = -1, -1, -1
-            for v in range(k):
-                if st[_LABEL, st[_INB, v]] == 0 and st[_BE_V, v] != -1:
-                    d = _slack(dualvar, weight, st[_BE_V, v], st[_BE_W, v])
-                    if deltatype == -1 or d < delta:
-                        delta, deltatype, d_v, d_w = d, 2, st[_BE_V, v], st[_BE_W, v]
-            for m in range(k + cnt[_NORDER]):  # networkx's blossomparent: vertices, then blossoms
-                b = m if m < k else sc[_ORDER, m - k]
-                if st[_PARENT, b] == -1 and st[_LABEL, b] == 1 and st[_BE_V, b] != -1:
-                    d = _slack(dualvar, weight, st[_BE_V, b], st[_BE_W, b]) / 2.0
-                    if deltatype == -1 or d < delta:
-                        delta, deltatype, d_v, d_w = d, 3, st[_BE_V, b], st[_BE_W, b]
-            for m in range(cnt[_NORDER]):
-                b = sc[_ORDER, m]
-                if st[_PARENT, b] == -1 and st[_LABEL, b] == 2 and (deltatype == -1 or bdual[b] < delta):
-                    delta, deltatype, d_b = bdual[b], 4, b
-            if deltatype == -1:
-                deltatype = 1
-                lowest = dualvar[0]  # min(dualvar): its value, whichever of equal entries
-                for v in range(1, k):
-                    lowest = min(lowest, dualvar[v])
-                delta = lowest if lowest > 0 else 0.0  # Python's max(0, lowest)
-            for v in range(k):
-                if st[_LABEL, st[_INB, v]] == 1:
-                    dualvar[v] -= delta
-                elif st[_LABEL, st[_INB, v]] == 2:
-                    dualvar[v] += delta
-            for m in range(cnt[_NORDER]):
-                b = sc[_ORDER, m]
-                if st[_PARENT, b] == -1:
-                    if st[_LABEL, b] == 1:
-                        bdual[b] += delta
-                    elif st[_LABEL, b] == 2:
-                        bdual[b] -= delta
+            deltatype, delta, d_v, d_w, d_b = _least_delta(k, weight, dualvar, nodes, bdual, lists, lengths)
+            _update_duals(delta, k, dualvar, nodes, bdual, lists, lengths)
             if deltatype == 1:
                 break
             if deltatype == 2 or deltatype == 3:
                 allow[d_v, d_w] = True
                 allow[d_w, d_v] = True
-                _push(sc, cnt, d_v)
+                _push(lists, lengths, d_v)
             else:
-                _expand_blossom(d_b, False, k, st, bl, bdual, allow, sc, cnt)
+                _expand_blossom(d_b, False, k, nodes, cycles, bdual, allow, lists, lengths)
         if not augmented:
             break
-        n_snap = cnt[_NORDER]  # for b in list(order): if b in order ...
-        for m in range(n_snap):
-            sc[_SNAP, m] = sc[_ORDER, m]
-        for m in range(n_snap):
-            b = sc[_SNAP, m]
-            if sc[_LIVE, b] and st[_PARENT, b] == -1 and st[_LABEL, b] == 1 and bdual[b] == 0:
-                _expand_blossom(b, True, k, st, bl, bdual, allow, sc, cnt)
+        _expand_zero_dual_blossoms(k, nodes, cycles, bdual, allow, lists, lengths)
     for v in range(k):
-        mate[v] = st[_MATE, v]
+        mate[v] = nodes[_MATE, v]
     return mate
 
 
