@@ -3,9 +3,10 @@
 Why compiled: the stages these serve (planners, executor, coverage raster) are loops over a few
 cells, edges or samples, repeated 10^4-10^6 times per run; as numpy array programs or Python loops
 they pay for temporaries, index arrays and interpreter steps many times the work itself. Each
-kernel does the same floating-point operations as the code it replaced (documented per kernel,
-and each test compares a kernel with that code, kept in the tests as the reference), in the same
-order, so runs are bit-identical to those before the kernels and their run keys stay valid.
+kernel does the same floating-point operations, in the same order, as its reference: the
+readable statement of its algorithm (numpy array programs, Python loops, networkx) in
+tests/references/, one module per kernel module, which every kernel test compares it with bit for
+bit (documented per kernel); so runs are the reference's bits and their run keys stay valid.
 
 Reproducibility rules kept by every kernel:
 
@@ -21,7 +22,7 @@ Reproducibility rules kept by every kernel:
   same reason. Numba is kept from Intel's vector math library (``NUMBA_DISABLE_INTEL_SVML``), so
   a loop over ``math.exp`` stays a loop of C-library calls. The ergodic kernel's cosines are
   :func:`cos_sin`, a fixed polynomial, and ``python_hypot`` reproduces CPython's ``math.hypot``
-  (which differs from libm's ``hypot`` in about 1 of 160 cases) where the replaced code used that.
+  (whose last bit differs from libm's ``hypot`` in some cases) where the reference uses that.
   The C library itself picks FMA variants at run time: CPUs without FMA (before 2013) are the one
   x86-64 family whose bits can differ (tests/test_cpu_reproducibility.py).
 * Matrix products (``@``, BLAS: fused multiply-adds on some CPUs) and numpy's pairwise sums are

@@ -182,7 +182,8 @@ def darp_iterate(log_eval, allowed, start_flat, free, link_h, link_v, restricted
     Returns ``(converged, iteration, threshold, assignment)``: the most balanced all-connected
     assignment (flat) when converged, else the iteration and threshold the loop stopped at.
 
-    Same operations as the array program it replaces, element by element and in its order:
+    Same operations as the reference's array program (tests/references/darp.py), element by
+    element and in its order:
     the updates are elementwise (``+``, ``*``, ``/``, ``log1p``: glibc's, which numpy's float64
     ufunc calls on CPUs without AVX-512), the noise is drawn in C order with numpy's own
     ``uniform`` (``low + range * next_double``, advancing ``rng``'s state as the array call

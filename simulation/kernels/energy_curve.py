@@ -33,7 +33,8 @@ def dyadic_knots(t_s, e_wh, tol_wh):
     """Indices of the knots (see the caller's docstring): start from the two end samples; while
     some sample is off its interpolant by more than ``tol_wh``, split every knot interval holding
     such a sample at its middle sample (a sample on a knot belongs to the interval it starts).
-    The comparisons of the array version, sample by sample, so the same knots."""
+    The comparisons of the reference's array program (tests/references/energy_curve.py), sample
+    by sample, so the same knots."""
     n = len(t_s)
     keep = np.zeros(n, dtype=np.bool_)
     keep[0] = True

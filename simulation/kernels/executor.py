@@ -143,13 +143,13 @@ def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvatu
     Over interval i (length ds_i, the segment's own limit b_cap_i) the fastest motion is
     b(x) = min(b_cap_i, b_i + 2 a x, b_{i+1} + 2 a (ds_i - x)): accelerate, cruise, decelerate.
     Interpolating b linearly between samples would be feasible but slower wherever a switch falls
-    inside an interval (~0.01 % on a straight line at ds = 1 m), so the switches are inserted as
+    inside an interval, so the switches are inserted as
     samples (skipping those within max(1e-6 ds_i, 1e-9 m) of an interval end), which makes the
     trajectory the exact optimum of the continuous problem on the sampled geometry (the
     forward-backward values at the samples are exact for it too, the limit at each join being the
     stricter of its two segments). Then times dt = 2 ds / (v_i + v_{i+1}), signed speeds,
     accelerations and the energy integral, with the expressions and running sums of the numpy
-    pipeline (tests/test_executor_kernel.py). Returns (t_s, x_m, y_m, heading_rad, v_mps, a_mps2,
+    pipeline (tests/references/executor.py). Returns (t_s, x_m, y_m, heading_rad, v_mps, a_mps2,
     energy_wh)."""
     n_int = interval_m.shape[0]
     two_a = 2.0 * a_lon_max_mps2

@@ -1,13 +1,13 @@
 """Shortest Reeds-Shepp words and chain sampling, one pose pair at a time (the executor's geometry).
 
-Same arithmetic as the array program these loops replaced (kept as the reference in
-tests/test_reeds_shepp_kernel.py): every word formula does the operations of Reeds-Shepp 8.1-8.11 in
-the order the numpy expressions did; ``sin``/``cos``/``atan2``/``asin``/``acos``/``sqrt`` and
-``hypot`` are the libm functions numpy's float64 ufuncs call (``np.hypot`` is libm ``hypot``, not
-CPython's ``math.hypot``); the wrap to [-pi, pi) is numpy's float remainder (``fmod`` plus its sign
-fix); ``sinc`` is numpy's (``sin(pi t) / (pi t)``, ``eps`` at 0); the five-slot sums run left to right
-from 0.0 as numpy's row sums of (n, 5) arrays do; ``rint`` rounds half to even as ``np.round`` does.
-Ties between words go to the first candidate in the reference's order.
+Same arithmetic as the reference's array program (tests/references/reeds_shepp.py): every word
+formula does the operations of Reeds-Shepp 8.1-8.11 in the order its numpy expressions do;
+``sin``/``cos``/``atan2``/``asin``/``acos``/``sqrt`` and ``hypot`` are the libm functions numpy's
+float64 ufuncs call (``np.hypot`` is libm ``hypot``, not CPython's ``math.hypot``); the wrap to
+[-pi, pi) is numpy's float remainder (``fmod`` plus its sign fix); ``sinc`` is numpy's
+(``sin(pi t) / (pi t)``, ``eps`` at 0); the five-slot sums run left to right from 0.0 as numpy's
+row sums of (n, 5) arrays do; ``rint`` rounds half to even as ``np.round`` does. Ties between
+words go to the first candidate in the reference's order.
 """
 from __future__ import annotations
 

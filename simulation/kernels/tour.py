@@ -196,7 +196,7 @@ def kick_search(best, cuts, first, xs, ys, neigh, n_neigh, eps):
     its cuts, up to the first whose local optimum differs from ``best``: returns that kick's
     index and path, or ``(len(cuts), best)``. A kick that the search undoes is never kept (its
     length equals best's), so only differing paths go back to the caller, whose numpy length
-    decides (the same float sums as before).
+    decides (the same float sums as the reference, tests/references/tour.py).
 
     ``cuts[m]`` are three distinct positions c1 < c2 < c3 (any order here, sorted first); the
     trial path is best[:c1] + best[c2:c3] + best[c1:c2] + best[c3:]. O(kicks x search).
