@@ -116,7 +116,9 @@ def resample_path(t_s, x_m, y_m, max_step_m, tol_m, time_tol_s):
     return dt[:kept], dx[:kept], dy[:kept]
 
 
-@njit(**JIT)
+# The sweep's steps below are compiled into robot_first_visit (inline="always"): named for
+# reading, one function for numba to compile.
+@njit(inline="always", **JIT)
 def _ix(i):
     """``i``, never negative, as an array index numba needs no wraparound for: its negative-index
     wraparound on signed indices keeps the loops over rows and cells from vectorising."""
@@ -133,7 +135,7 @@ def _sample_frame(x_m, y_m, k, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
     return base, sample_cw, centre
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _sample_frames(x_m, y_m, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
     """Every sample's :func:`_sample_frame` as the columns of a (3, n) array (base, offset, centre),
     in a loop of its own: the samples' divisions overlap instead of queueing."""
@@ -163,7 +165,7 @@ def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
     return lo, hi
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _disk_intervals(offsets_cw, sample_cw, centre, radius2_cw, n_cols, i_first, i_end, lo, hi):
     """Write :func:`_row_interval` of the disk's rows ``i_first <= i < i_end`` (those inside the
     raster; ``offsets_cw[i]``: row i's offset from the base row) to ``lo[i]``, ``hi[i]``."""
@@ -172,7 +174,7 @@ def _disk_intervals(offsets_cw, sample_cw, centre, radius2_cw, n_cols, i_first, 
         lo[u], hi[u] = _row_interval(offsets_cw[u], sample_cw, centre, radius2_cw, n_cols)
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _rows_with_new_cells(lo, hi, prev_lo, prev_hi, shift, i_first, j_first, j_end, i_end, grown, new_rows):
     """List in ``new_rows`` the disk's rows ``i_first <= i < i_end`` that may hold cells the
     previous sample's disk did not (its row ``i + shift``); returns their number.
@@ -199,7 +201,7 @@ def _rows_with_new_cells(lo, hi, prev_lo, prev_hi, shift, i_first, j_first, j_en
     return n_new
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _collect_cells(first_col, last_col, offset, wy, t0, best, cell_buf, col_buf, wy_buf, m):
     """Append the cells ``offset + first_col .. offset + last_col`` of one row (centre height
     ``wy`` above the chord's start) whose time so far is above ``t0`` to the buffers from slot
@@ -215,7 +217,7 @@ def _collect_cells(first_col, last_col, offset, wy, t0, best, cell_buf, col_buf,
     return m
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _entry_times(m, col_buf, wy_buf, cw, x0, dx, dy, dd, r2, t0, dt, time_buf):
     """The entry times of the first ``m`` buffered cells on the chord from (x0, y0) by (dx, dy):
     ``t0 + s dt``, s the smaller root of ``|w - s d| = r`` clipped to [0, 1], w the cell centre
