@@ -180,7 +180,7 @@ def _rows_with_new_cells(lo, hi, prev_lo, prev_hi, shift, i_first, j_first, j_en
     previous sample's disk did not (its row ``i + shift``); returns their number.
 
     Rows ``j_first <= i < j_end`` are rows of both disks: listed when non-empty and reaching
-    beyond the previous interval, without a branch per row (about two thirds of a disk's rows
+    beyond the previous interval, without a branch per row (most of a disk's rows
     gain no cell from one sample to the next, and a branch on that is often mispredicted); the
     rows outside that range are listed unconditionally.
     """
