@@ -177,7 +177,8 @@ def bound_frame(catalog: Catalog, records: list[dict]) -> pd.DataFrame:
 
 # Slack of the coarse raster bound: its reach grows by this many coarse cells beyond the coarse
 # cell's half diagonal (each evaluator pass may thin or miss by 0.01 of its own cell), and its
-# time falls by this many seconds (the evaluator's linear-time thinning errs by at most 1 ms).
+# time falls by this many seconds (the evaluator's linear-time thinning errs by at most a
+# thousandth of a second).
 COARSE_REACH_SLACK_CELLS = 0.05
 # Energy bounds are scaled by this: a stored energy curve may lie up to simulation.run.ENERGY_RTOL
 # (plus float32 rounding) below the executor's exact one the bounds read.

@@ -150,8 +150,7 @@ def _sample_frames(x_m, y_m, reach_cw, radius_cw, ch, cw, n_rows, n_cols):
 @njit(**JIT)
 def _row_interval(row_cw, sample_cw, centre, radius2_cw, n_cols):
     """Columns [lo, hi] of raster row ``row`` whose centres lie in a sample's disk (lo > hi: none),
-    as floats with integer values (kept in float arrays, which the loops below read faster than
-    int64 ones).
+    as floats with integer values (kept in float arrays, the type the loops below compare them in).
 
     The same operations, in the same order, as the reference: ``row_cw``, the row's offset from
     the sample's base row in column units ``((row - base) + 0.5) ch / cw``, the half chord
