@@ -161,7 +161,8 @@ def maximize(study: StudyLike, measure: str = "coverage", *, max_cost_usd: float
 
 def mission(study: StudyLike, planner: str | None = None, fleet: Fleet | str | None = None, *, out: FilePath,
             point: FrontPoint | None = None, map: str | None = None, altitude_m: float = 40.0,
-            max_waypoints: int = 500, tolerance_m: float = 0.5, catalog: CatalogLike = None) -> MissionFiles:
+            max_waypoints: int = 500, tolerance_m: float = 0.5, catalog: CatalogLike = None,
+            force: bool = False) -> MissionFiles:
     """Write the missions of one design into folder ``out``: per aerial robot a QGroundControl
     ``.plan`` and a ``QGC WPL 110`` waypoint file, and for the fleet ``mission.geojson`` and
     ``waypoints.csv`` (:mod:`milpdesign.report.mission_files`); returns the
@@ -170,8 +171,9 @@ def mission(study: StudyLike, planner: str | None = None, fleet: Fleet | str | N
     The design is ``planner`` + ``fleet`` (a Fleet or its label) or a front point (``point=front.knee()``),
     flown on ``map`` (default: the first task map), which must be georeferenced (an area in
     longitude/latitude). Each robot's executed path is thinned to at most ``max_waypoints``
-    waypoints, starting from ``tolerance_m`` (:mod:`milpdesign.decisions.mission`). Needs no
-    results store: the run is re-planned and re-executed (about a second)."""
+    waypoints, starting from ``tolerance_m`` (:mod:`milpdesign.decisions.mission`); a fleet outside
+    the study's design space is refused unless ``force``. Needs no results store: the run is
+    re-planned and re-executed (about a second)."""
     from milpdesign.decisions.mission import plan_mission
     from milpdesign.model.errors import InputError
     from milpdesign.model.fleet import Fleet
@@ -187,7 +189,7 @@ def mission(study: StudyLike, planner: str | None = None, fleet: Fleet | str | N
         except ValueError as exc:
             raise InputError(study.path, str(exc), field="fleet") from None
     return write_mission(plan_mission(study, catalog, planner, fleet, map, altitude_m=altitude_m,
-                                      max_waypoints=max_waypoints, tolerance_m=tolerance_m), out)
+                                      max_waypoints=max_waypoints, tolerance_m=tolerance_m, force=force), out)
 
 
 def explore(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | None = None, *, task: str | None = None,

@@ -34,6 +34,7 @@ for n executed samples per thinning, times ~10-20 thinnings when the budget bind
 """
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -48,7 +49,10 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.georef import to_lonlat
+from milpdesign.model.limits import MISSION_ALTITUDE
 from milpdesign.model.study import Study
+
+log = logging.getLogger(__name__)
 
 # MAVLink MAV_CMD and MAV_FRAME values (common.xml)
 NAV_WAYPOINT = 16
@@ -252,14 +256,21 @@ def mission_items(lonlat: np.ndarray, launch_lonlat, cruise_mps: float, altitude
 
 def plan_mission(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str | None = None, *,
                  altitude_m: float = DEFAULT_ALTITUDE_M, max_waypoints: int = DEFAULT_MAX_WAYPOINTS,
-                 tolerance_m: float = DEFAULT_TOLERANCE_M, run: RunTrajectories | None = None) -> Mission:
+                 tolerance_m: float = DEFAULT_TOLERANCE_M, run: RunTrajectories | None = None,
+                 force: bool = False) -> Mission:
     """The missions of ``planner`` x ``fleet`` on ``map_name`` (default: the first task map).
 
     Raises InputError for a map without a georeference (give its area as GeoJSON or KML in
-    longitude/latitude, or name its ``crs``) or bad export settings."""
-    if not (math.isfinite(altitude_m) and altitude_m > 0):
-        raise InputError(study.path, f"altitude must be a positive number of metres, got {altitude_m!r}",
+    longitude/latitude, or name its ``crs``), bad export settings (``altitude_m`` in
+    MISSION_ALTITUDE), or a fleet outside the study's design space unless ``force``
+    (:meth:`~milpdesign.model.study.Study.check_fleet`). Logs a warning for each robot whose
+    waypoint budget forced a tolerance above ``tolerance_m``, with the deviation reached."""
+    if isinstance(altitude_m, bool) or not isinstance(altitude_m, (int, float)):
+        raise InputError(study.path, f"the altitude above home must be a number of metres, got {altitude_m!r}",
                          field="--altitude-m")
+    problem = MISSION_ALTITUDE.problem(altitude_m)
+    if problem:
+        raise InputError(study.path, f"the altitude above home {problem}", field="--altitude-m")
     if isinstance(max_waypoints, bool) or not isinstance(max_waypoints, int) or max_waypoints < 2:
         raise InputError(study.path, f"the waypoint budget must be an integer >= 2, got {max_waypoints!r}",
                          field="--max-waypoints")
@@ -271,7 +282,8 @@ def plan_mission(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map
     if world is not None and world.origin is None:
         raise InputError(study.path, f"map {map_name!r} has no georeference (it is in plain metres): give its area "
                          "as geojson or kml in longitude/latitude, or name the crs of its metres", field="--map")
-    run = run or run_trajectories(study, catalog, planner, fleet, map_name)
+    study.check_fleet(catalog, fleet, force)
+    run = run or run_trajectories(study, catalog, planner, fleet, map_name, force=force)
     world = run.spec.world
     mission = Mission(study.name, planner, fleet, world, run.spec.key, float(altitude_m), max_waypoints, [],
                       run.regions, run.notes)
@@ -284,6 +296,10 @@ def plan_mission(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map
             keep, tol, deviation = fit_budget(xy, max_waypoints, tolerance_m, blocked[robot.kind])
         except ValueError as exc:
             raise InputError(study.path, f"robot {index} ({robot.label}): {exc}", field="--max-waypoints") from None
+        if tol > tolerance_m:
+            log.warning("robot %d (%s): %d waypoints keep its mission within %.2f m of the executed path, not "
+                        "%g m; raise --max-waypoints (%d) to follow the path closer", index, robot.label, len(keep),
+                        deviation, tolerance_m, max_waypoints)
         t_s, speed, reverse = _legs(traj, keep)
         lonlat = mission.lonlat(xy[keep])
         launch_lonlat = tuple(float(v) for v in mission.lonlat([launch])[0])

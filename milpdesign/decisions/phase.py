@@ -48,6 +48,7 @@ from milpdesign.model.front import FrontPoint
 from milpdesign.model.objectives import BUDGETS, OBJECTIVES, UNITS
 from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study, Task
+from milpdesign.model.uncertainty import check_risk_sampled
 
 
 class Parameter(NamedTuple):
@@ -236,8 +237,8 @@ def _check_axes(axes, study: Study, task: Task) -> None:
     for a in axes:
         if a.name == "coverage" and not has_cov:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no coverage requirement")
-        if a.name == "risk" and not study.uncertainty.scenarios:
-            raise InputError("--vary", f"study {study.name} samples no missions: risk needs [uncertainty] scenarios > 0")
+        if a.name == "risk":
+            check_risk_sampled(study.uncertainty.scenarios, f"risk (varied on study {study.name})", "--vary", "risk")
         if a.name in ("targets_required", "delta") and not has_det:
             raise InputError("--vary", f"task {task.name!r} of {study.name} has no detection requirement")
         if a.name == "targets_required":

@@ -27,7 +27,7 @@ from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import Study, Task
-from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
+from milpdesign.model.uncertainty import CONFIDENCE, RISK, check_risk_sampled, min_scenarios
 from milpdesign.solvers import solve
 from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
@@ -47,13 +47,13 @@ def check_risk(risk: float | None) -> float | None:
 
 
 def task_risk(study: Study, task: Task, risk: float | None) -> float | None:
-    """The risk level ``task`` is solved at: ``risk`` if given, else the task's own; None (nominal)
-    when the study samples no missions (a level asked for is then reported and ignored)."""
+    """The risk level ``task`` is solved at: ``risk`` if given, else the task's own (None: the
+    nominal run). A level on a study that samples no missions is refused (InputError naming
+    '--risk', or the study file's task: load_study refuses those already)."""
     level = task.risk if risk is None else risk
-    if level is not None and study.uncertainty.scenarios == 0:
-        log.warning("%s: risk %g ignored: the study samples no missions ([uncertainty] scenarios = 0)",
-                    task.name, level)
-        return None
+    if level is not None:
+        where = ("--risk", None) if risk is not None else (study.path, "risk")
+        check_risk_sampled(study.uncertainty.scenarios, f"risk {level:g}", *where)
     return level
 
 

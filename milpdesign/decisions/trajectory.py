@@ -23,6 +23,7 @@ from simulation.model import Trajectory
 from simulation.run import RunSpec, execute_plan, plan_run
 
 from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.model.text import csv_cell
@@ -52,14 +53,26 @@ class RunTrajectories:
 
 
 def run_trajectories(study: Study, catalog: Catalog, planner: str, fleet: Fleet,
-                     map_name: str | None = None) -> RunTrajectories:
+                     map_name: str | None = None, *, force: bool = False) -> RunTrajectories:
     """Plan and execute the study's run of ``planner`` x ``fleet`` on ``map_name`` (default: the
     first task map): the spec of :func:`~milpdesign.tables.design_table.study_run_spec`, so the run its
-    design tables read. Raises InputError for a planner or map the study does not have; a planner
-    or executor failure (e.g. a robot that cannot avoid a blocked zone) propagates as ValueError."""
+    design tables read.
+
+    Raises InputError for a planner or map the study does not have, for a fleet outside the
+    study's design space unless ``force`` (:meth:`~milpdesign.model.study.Study.check_fleet`), and
+    for a run the planner or executor cannot make (e.g. more robots than the area has room to
+    start, a robot that cannot avoid a blocked zone), naming the fleet."""
+    study.check_fleet(catalog, fleet, force)
     spec = study_run_spec(study, catalog, planner, fleet, map_name)
-    plan = plan_run(spec)
-    return RunTrajectories(spec, [r.robot_type for r in spec.robots], execute_plan(spec, plan), plan.notes,
+    try:
+        plan = plan_run(spec)
+        trajectories = execute_plan(spec, plan)
+    except InputError:
+        raise
+    except ValueError as exc:  # how planners and the executor refuse a run (a failed run when simulating)
+        raise InputError(study.path, f"{planner} cannot run {fleet.label!r} on map {spec.world.name!r}: {exc}",
+                         field="--fleet") from None
+    return RunTrajectories(spec, [r.robot_type for r in spec.robots], trajectories, plan.notes,
                            list(plan.regions), plan.launch_points(spec.starts_xy))
 
 

@@ -83,7 +83,7 @@ class Fleet:
         groups = []
         for part in str(label).split("+"):
             words = part.split()
-            if len(words) != 3 or not words[0].isdigit() or int(words[0]) == 0:
+            if len(words) != 3 or not (words[0].isascii() and words[0].isdigit()) or int(words[0]) == 0:
                 raise ValueError(f"bad fleet {label!r}: each part is 'COUNT TYPE VARIANT', e.g. {_EXAMPLE}")
             groups.append((words[1], words[2], int(words[0])))
         try:

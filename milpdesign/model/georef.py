@@ -213,6 +213,33 @@ def _check_lonlat(data, lonlat_of) -> None:
                               f"{pts[:, 0].max():.4f}): split the area at 180 degrees or give it in a projected CRS")
 
 
+def flat_ring(xy) -> bool:
+    """Whether the ring ``xy`` ((n, 2) coordinates, closed or not) encloses no area: its points lie
+    on one line, up to rounding (shoelace area at most 1e-9 of its bounding box's larger side squared).
+    The test is scale-free, so it holds in degrees as in metres. O(n)."""
+    pts = np.asarray(xy, float).reshape(-1, 2)
+    if len(pts) < 3:
+        return True
+    extent = float(np.ptp(pts, axis=0).max())
+    x, y = pts[:, 0] - pts[0, 0], pts[:, 1] - pts[0, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    return area <= 1e-9 * extent * extent
+
+
+def _check_rings_have_area(data) -> None:
+    """Refuse a polygon ring whose points lie on one line in the file's own CRS: projected, it would
+    become a sliver of a few square metres that maps accept and every run then fails on."""
+    for where, geometry, _ in _geometries(data):
+        parts = ([geometry.get("coordinates")] if geometry.get("type") == "Polygon"
+                 else geometry.get("coordinates") if geometry.get("type") == "MultiPolygon" else [])
+        for rings in parts if isinstance(parts, list) else []:
+            for k, ring in enumerate(rings if isinstance(rings, list) else []):
+                well_formed = isinstance(ring, list) and all(isinstance(p, list) and len(p) in (2, 3) for p in ring)
+                if well_formed and flat_ring([p[:2] for p in ring]):  # else milpdesign.model.maps refuses it
+                    raise GeorefError(f"{where} ring {k}{' (the exterior)' if k == 0 else ''} has no area "
+                                      "(its points lie on one line)")
+
+
 def _local_crs(lonlat: np.ndarray) -> str:
     """The UTM CRS of an area given by its longitude/latitude points, refusing areas no one zone holds."""
     lon0, lat0 = lonlat.min(axis=0)
@@ -248,6 +275,8 @@ def project_geojson(data: dict, named: str | None = None) -> tuple[dict, str | N
     positions = []
     for _, geometry, _ in _geometries(data):
         positions += _geometry_positions(geometry)
+    if not all(len(p) in (2, 3) for p in positions):
+        return data, None  # a position of 1 or 4+ numbers: milpdesign.model.maps refuses it with its own message
     try:
         xy = np.array([p[:2] for p in positions], float).reshape(-1, 2)
     except (TypeError, ValueError):
@@ -275,6 +304,7 @@ def project_geojson(data: dict, named: str | None = None) -> tuple[dict, str | N
         target = _local_crs(lonlat_of(positions))
     if target == source_name:
         return data, target
+    _check_rings_have_area(data)  # before the projection bends a straight line into a sliver
     x, y = _transformer(source_name, target).transform(xy[:, 0], xy[:, 1])
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise GeorefError(f"coordinates cannot be projected from {source_name} to {target}")

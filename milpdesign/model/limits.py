@@ -32,9 +32,15 @@ FLEET_TOTAL = Range(1, ROBOT_COUNT.high, integer=True)
 FRACTION = Range(0, 1, low_open=True)  # subnormal values are refused by every Range
 DETECT_K = Range(1, MAX_TARGETS, integer=True)
 # A finer path step or time grid multiplies samples per run (a Case Study I robot: ~13 km of path).
-CELL = Range(0, 100, "m", low_open=True)  # and the raster-cell limit below
+# A cell below 1 cm resolves nothing a path sampled every ds_m >= 0.1 m can; it also bounds the
+# raster's cell count to ~1e14 on the largest map, where it stays a number (1e-300 m overflows).
+CELL = Range(0.01, 100, "m")  # and the raster-cell limit below
 DT = Range(0.1, 3600, "s")
 DS = Range(0.1, 100, "m")
+
+# A mission's flight altitude above home (milpdesign.decisions.mission): above any multirotor's
+# ceiling, and MAVLink carries it as a 32-bit float (1e308 m would be written as inf).
+MISSION_ALTITUDE = Range(0, 10_000, "m", low_open=True)
 
 # Catalog columns (milpdesign.model.catalog): physically plausible ranges; the paper's values sit well
 # inside, the bounds catch typos, overflow such as 1e308 and near-zero values that would make a run

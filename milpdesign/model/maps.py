@@ -52,10 +52,11 @@ from milpdesign.model import georef
 from milpdesign.model.errors import InputError
 from milpdesign.model.limits import COORDINATE, MAP_SIDE, MAX_GEOJSON_BYTES, MAX_TARGETS
 from milpdesign.model.schema import SCHEMAS, check_table
-from milpdesign.model.validation import Table, read_bytes, show
+from milpdesign.model.validation import Table, read_text, show
 
 AREA_FILE_KEYS = ("geojson", "kml")  # an area file: GeoJSON or KML (milpdesign.model.georef)
-POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", *AREA_FILE_KEYS}
+# crs belongs to an area file, and parse_polygon_map is where a crs without one is refused
+POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "crs", *AREA_FILE_KEYS}
 MAP_KEYS = set(SCHEMAS["maps"].keys())
 # Bounding-box rejection draws kept for the first batches (the draws of earlier versions, so the
 # run keys of stored polygon maps stay put); whatever is still missing comes from the triangulation.
@@ -94,8 +95,11 @@ def _ring(w: _Where, value, field: str, what: str) -> tuple[tuple[float, float],
             raise w.error(field, f"{what}: coordinate {problem} (at ({x:g}, {y:g}))")
     if len(pts) > 1 and pts[0] == pts[-1]:
         pts = pts[:-1]  # a closed ring repeats its first point
-    if len(pts) < 3:
-        raise w.error(field, f"{what} needs at least 3 distinct points, got {len(pts)}")
+    distinct = len(set(pts))
+    if distinct < 3:
+        raise w.error(field, f"{what} needs at least 3 distinct points, got {distinct}")
+    if georef.flat_ring(pts):  # shapely would call it a self-intersection
+        raise w.error(field, f"{what} has no area (its points lie on one line)")
     polygon = Polygon(pts)
     if not polygon.is_valid:
         reason = explain_validity(polygon)
@@ -165,6 +169,21 @@ def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Pa
     return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw[key], geojson_dir, key)
 
 
+def _positions(coords) -> list[list]:
+    """Every position (innermost array of numbers) of nested GeoJSON coordinates, in order."""
+    if isinstance(coords, list) and coords and not isinstance(coords[0], list):
+        return [coords]
+    return [p for c in coords for p in _positions(c)] if isinstance(coords, list) else []
+
+
+def _rings(geometry: dict) -> list[tuple[int, list]]:
+    """(index within its polygon, positions) of every ring of a Polygon or MultiPolygon geometry."""
+    coords = geometry.get("coordinates")
+    polygons = [coords] if geometry["type"] == "Polygon" else coords if geometry["type"] == "MultiPolygon" else []
+    return [(k, ring) for rings in polygons if isinstance(rings, list)
+            for k, ring in enumerate(rings) if isinstance(ring, list) and all(isinstance(p, list) for p in ring)]
+
+
 def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "geojson"):
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
@@ -180,6 +199,19 @@ def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "ge
     if "coordinates" in geometry and not (isinstance(geometry["coordinates"], list)
                                           and finite(geometry["coordinates"])):
         raise w.error(key, f"{file}: {where} coordinates must be nested arrays of finite numbers")
+    for position in _positions(geometry.get("coordinates")):
+        if len(position) not in (2, 3):
+            raise w.error(key, f"{file}: {where} has the position {show(position)}: a position is [x, y] "
+                          "or [x, y, z]")
+    standard = "KML 2.2" if key == "kml" else "RFC 7946"
+    for k, ring in _rings(geometry):
+        what = f"{where} ring {k}" + (" (the exterior)" if k == 0 else "")
+        if ring and ring[0] != ring[-1]:  # shapely would close it silently; other readers refuse it
+            raise w.error(key, f"{file}: {what} is not closed: its last position {show(ring[-1])} must repeat "
+                          f"its first {show(ring[0])} ({standard}); add {show(ring[0])} at its end")
+        if len(ring) < 4:
+            raise w.error(key, f"{file}: {what} has {len(ring)} positions: a closed ring has at least 4 "
+                          f"(3 corners and the closing one, {standard})")
     try:
         return shapely.geometry.shape(geometry)
     except Exception as exc:  # shapely raises several types on malformed geometry
@@ -191,12 +223,10 @@ def _from_geojson(w: _Where, file: Path, key: str = "geojson", named_crs: str | 
     in local metres (milpdesign.model.georef: projected from longitude/latitude, to ``named_crs``
     when given), shifted so the area's bounding box starts at (0, 0); origin None for plain metres."""
     try:
-        text = read_bytes(file, f"a {'KML' if key == 'kml' else 'GeoJSON'} file", MAX_GEOJSON_BYTES).decode("utf-8-sig")
+        text = read_text(file, f"a {'KML' if key == 'kml' else 'GeoJSON'} file", MAX_GEOJSON_BYTES)
         data = georef.kml_to_geojson(text) if key == "kml" else json.loads(text)
     except InputError as exc:
         raise w.error(key, f"cannot read {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise w.error(key, f"{file} is not UTF-8 text (byte offset {exc.start})") from None
     except (json.JSONDecodeError, RecursionError) as exc:
         raise w.error("geojson", f"{file} is not valid JSON: {str(exc) or 'nested too deeply'}") from None
     except georef.GeorefError as exc:

@@ -109,7 +109,7 @@ from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
-from milpdesign.model.uncertainty import RISK, parse_uncertainty
+from milpdesign.model.uncertainty import RISK, check_risk_sampled, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -271,6 +271,22 @@ class Study:
                 seen.setdefault(fleet, None)
         return list(seen)
 
+    def check_fleet(self, catalog: Catalog, fleet: Fleet, force: bool = False) -> None:
+        """Refuse ``fleet`` (InputError naming the study file and the limit that excludes it) unless
+        the main design space or a comparison admits it, i.e. it is one of :meth:`fleets`, or
+        ``force``: a run outside the study's limits is none of its designs, and its size is what
+        the limits bound (a fleet of 5000 robots). O(design spaces x types), nothing enumerated."""
+        self.check(catalog)
+        if force:
+            return
+        found = [(key, fleet_limit(c, catalog, fleet)) for key, c in self.design_spaces()]
+        if any(problem is None for _, problem in found):
+            return
+        key, (sub, field, reason) = found[0]
+        others = " (and no comparison admits it)" if len(found) > 1 else ""
+        raise InputError(self.path, f"fleet {fleet.label!r} is outside the study's design space: {reason}{others}; "
+                         "pass --force (force=True) to run it anyway", key=key + sub, field=field)
+
     def is_restriction(self, comparison: Comparison, catalog: Catalog) -> bool:
         """True when every design the comparison admits is also in the main design space, so its
         front is dominated by or equal to the main front by construction."""
@@ -314,6 +330,29 @@ def _type_options(constraints: Constraints, catalog: Catalog) -> dict[str, tuple
             raise ValueError(f"no count limit for robot type {t}: set max_per_type or max_total")
         out[t] = (variants, max_n if constraints.max_total is None else min(max_n, constraints.max_total))
     return out
+
+
+def fleet_limit(constraints: Constraints, catalog: Catalog, fleet: Fleet) -> tuple[str, str | None, str] | None:
+    """(key under the design space's, field, reason) of the first limit of ``constraints`` that
+    excludes ``fleet``; None when ``fleet`` is in ``enumerate_fleets(constraints, catalog)`` (the
+    same rules, checked without enumerating)."""
+    options = _type_options(constraints, catalog)
+    for t, v, n in fleet.groups:
+        if t not in options:
+            return "", "types", f"robot type {t} is not among its types ({', '.join(options)})"
+        variants, max_n = options[t]
+        if t in constraints.fixed_actuation and v != constraints.fixed_actuation[t]:
+            return ".fixed_actuation", t, f"its {t} robots are all {constraints.fixed_actuation[t]}, not {v}"
+        if v not in variants:
+            return "", None, f"the catalog {catalog.source} has no {t} variant {v} (it has {', '.join(variants)})"
+        if n > max_n:
+            sub, field = (".max_per_type", t) if t in constraints.max_per_type else ("", "max_total")
+            return sub, field, f"{n} {t} robots, above its limit of {max_n}"
+    if constraints.max_total is not None and fleet.size > constraints.max_total:
+        return "", "max_total", f"{fleet.size} robots, above its limit of {constraints.max_total}"
+    if constraints.homogeneous and len(fleet.groups) > 1:
+        return "", "homogeneous", f"{len(fleet.groups)} robot types, but its fleets are homogeneous (one type)"
+    return None
 
 
 def count_fleets(constraints: Constraints, catalog: Catalog) -> int:
@@ -492,6 +531,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     constraints = _parse_constraints(fleet, None, planners)
     if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
         constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
+    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     tasks = []
     for i, t in enumerate(top.tables("tasks")):
         task_name = _name(t, "name", f"task{i + 1}")
@@ -500,7 +540,10 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
+        risk = t.number("risk", RISK, None)
+        if risk is not None:
+            check_risk_sampled(uncertainty.scenarios, f"risk {risk:g}", path, "risk", t.key)
+        tasks.append(Task(task_name, reqs, risk))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
@@ -513,7 +556,6 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     sim = top.table("simulation", {})
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
-    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
                  sources=tuple(sources), uncertainty=uncertainty)

@@ -25,6 +25,7 @@ import math
 
 from simulation.scenarios import UncertaintyModel
 
+from milpdesign.model.errors import InputError
 from milpdesign.model.validation import Range, Table
 
 SCENARIOS = Range(0, 1000, integer=True)
@@ -36,6 +37,10 @@ RISK = Range(0, 1, low_open=True)
 CONFIDENCE = 0.95  # of the success-rate intervals and of the sample-size warning
 
 
+# What shapes the sampled missions: refused beside scenarios = 0, which samples none.
+SAMPLING_KEYS = ("seed", "start_jitter_m", "speed_factor", "power_factor", "dropout_per_hour", "resample_targets")
+
+
 def _ranges(d: dict, field: str) -> dict:
     return {kind: (float(lo), float(hi)) for kind, (lo, hi) in d.get(field, {}).items()}
 
@@ -45,11 +50,28 @@ def parse_uncertainty(t: Table) -> UncertaintyModel:
     schema (:mod:`milpdesign.model.schema`, which declares the table with the ranges above) has
     checked every key, kind, range and ``low <= high`` before this reads it."""
     d = t.data
+    if not d.get("scenarios", 0):
+        idle = next((k for k in SAMPLING_KEYS if k in d), None)
+        if idle is not None:
+            t.fail(idle, f"scenarios = 0 samples no missions, so {idle} has no effect: set scenarios >= 1 "
+                   f"or remove {idle}")
     return UncertaintyModel(scenarios=d.get("scenarios", 0), seed=d.get("seed", 0),
                             start_jitter_m=float(d.get("start_jitter_m", 0.0)),
                             speed_factor=_ranges(d, "speed_factor"), power_factor=_ranges(d, "power_factor"),
                             dropout_per_hour={k: float(r) for k, r in d.get("dropout_per_hour", {}).items()},
                             resample_targets=bool(d.get("resample_targets", False)))
+
+
+def check_risk_sampled(scenarios: int, what: str, path: object, field: str | None = None,
+                       key: str | None = None) -> None:
+    """Refuse (InputError naming ``path``, ``key``, ``field``) a risk level, ``what``, on a study that
+    samples no missions: a risk is a fraction of the sampled missions, and answering with the
+    nominal front instead would answer another question. Every caller (the study's ``risk``,
+    ``--risk``, ``phase --vary risk``) refuses alike."""
+    if scenarios == 0:
+        raise InputError(path, f"{what} is a fraction of the sampled missions, but the study samples none "
+                         "([uncertainty] scenarios = 0): sample missions, e.g. [uncertainty] scenarios = 32",
+                         key=key, field=field)
 
 
 def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> int:

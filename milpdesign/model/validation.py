@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import stat
 import sys
 from dataclasses import dataclass
@@ -122,8 +123,20 @@ def read_text(path: Path | str, what: str, max_bytes: int) -> str:
         at = exc.start + skip
         line = data.count(b"\n", 0, at) + 1
         column = at - (data.rfind(b"\n", 0, at) + 1) + 1
-        raise InputError(path, f"not UTF-8 text: byte 0x{data[at]:02x} at byte offset {at} (line {line}, "
-                         f"column {column}) is not valid UTF-8; save the file as UTF-8") from None
+        raise InputError(path, f"not UTF-8 text{_likely_encoding(data)}: byte 0x{data[at]:02x} at byte offset {at} "
+                         f"(line {line}, column {column}) is not valid UTF-8; save the file as UTF-8") from None
+
+
+def _likely_encoding(data: bytes) -> str:
+    """``" (it looks like <encoding>)"`` for bytes that are not UTF-8, or "" when no guess is sound:
+    a UTF-16 byte-order mark, else single-byte text (Latin-1 / Windows-1252: every byte decodes)."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return " (it looks like UTF-16: it starts with a UTF-16 byte-order mark)"
+    try:
+        data.decode("cp1252")
+    except UnicodeDecodeError:
+        return ""
+    return " (it looks like Latin-1 or Windows-1252)"
 
 
 def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequence[str] = (), *,
@@ -171,12 +184,18 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequ
     return rows
 
 
+# A CSV number as people and spreadsheets write it; Python's float() also takes "1_000" and
+# non-ASCII digits ("١٠"), which no other reader of the file would. inf and nan reach the range check.
+_DECIMAL = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)", re.IGNORECASE)
+
+
 def csv_number(path: Path, row: int, field: str, text: str, rng: Range) -> float:
-    """One CSV cell as a number within ``rng``."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(path, f"not a number: {show(text)}", row=row, field=field) from None
+    """One CSV cell as a number within ``rng``: plain decimal or exponent notation in ASCII digits
+    (no digit separators such as ``1_000`` or ``1,000``)."""
+    if not _DECIMAL.fullmatch(text):
+        hint = " (write it without digit separators)" if "_" in text else ""
+        raise InputError(path, f"not a number: {show(text)}{hint}", row=row, field=field)
+    value = float(text)
     problem = rng.problem(value, text)
     if problem:
         raise InputError(path, problem, row=row, field=field)
