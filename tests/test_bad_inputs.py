@@ -272,7 +272,7 @@ STUDY_CASES = [
     (('fixed_planner = "AGD"', "fixed_planner = 3"), ["key 'comparisons[0]', field 'fixed_planner'"]),
     (('fixed_planner = "AGD"', 'fixed_actuation = { aerial_l = "V7" }'),
      ["key 'comparisons[0].fixed_actuation', field 'aerial_l'", "'V7'"]),
-    (("cell_m = 2.0", "cell_m = 0"), ["key 'simulation', field 'cell_m'", "(0, 100] m"]),
+    (("cell_m = 2.0", "cell_m = 0"), ["key 'simulation', field 'cell_m'", "[0.01, 100] m"]),
     (("cell_m = 2.0", 'cell_m = 2.0\ndt_s = "1"'), ["key 'simulation', field 'dt_s'", "must be a number"]),
     (("cell_m = 2.0", "cell_m = 2.0\nseed = 1.5"), ["key 'simulation', field 'seed'", "integer"]),
     (("cell_m = 2.0", "cell = 2.0"), ["key 'simulation', field 'cell'", "unknown key"]),

@@ -47,7 +47,7 @@ RECT_CASES = [
     (("max_total = 3", "max_total = 3.0"), "field 'max_total'", "integer"),
     (("aerial_m = 2,", "aerial_m = 2.0,"), "field 'aerial_m'", "integer"),
     (("cell_m = 2.0", "cell_m = 2.0\nseed = 1.5"), "field 'seed'", "integer"),
-    (("cell_m = 2.0", "cell_m = 5e-324"), "field 'cell_m'", "subnormal"),
+    (("cell_m = 2.0", "cell_m = 5e-324"), "field 'cell_m'", "[0.01, 100] m"),
     (("coverage = 0.9", "coverage = 5e-324"), "field 'coverage'", "subnormal"),
     (("coverage = 0.9", "coverage = nan"), "field 'coverage'", "(0, 1]"),
     (("coverage = 0.9", "coverage = inf"), "field 'coverage'", "(0, 1]"),

@@ -271,15 +271,18 @@ def test_risk_front_is_exact_against_brute_force_rows(mini_robust):
     assert np.allclose(got.values(), want.values())
 
 
-def test_without_risk_or_scenarios_the_fronts_are_nominal(mini_robust, tmp_path):
+def test_without_risk_the_fronts_are_nominal_and_a_risk_without_scenarios_is_refused(mini_robust, tmp_path):
     study, cache = mini_robust
     nominal = solve_study(study, CATALOG, cache_dir=cache, task="1")
     assert not nominal.risk
     plain = dataclasses.replace(study, uncertainty=UncertaintyModel())
-    ignored = solve_study(plain, CATALOG, cache_dir=cache, task="1", risk=0.9)
+    again = solve_study(plain, CATALOG, cache_dir=cache, task="1")
     name = study.tasks[0].name
-    assert not fronts_equal(nominal.fronts[name], ignored.fronts[name]) and not ignored.risk
-    assert nominal.tables[name].equals(ignored.tables[name])
+    assert not fronts_equal(nominal.fronts[name], again.fronts[name]) and not again.risk
+    assert nominal.tables[name].equals(again.tables[name])
+    with pytest.raises(InputError, match=r"^--risk: risk 0\.9 is a fraction of the sampled missions, but the "
+                                         r"study samples none"):
+        solve_study(plain, CATALOG, cache_dir=cache, task="1", risk=0.9)
 
 
 def test_task_risk_from_the_study_file(mini_robust):

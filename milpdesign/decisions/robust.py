@@ -39,22 +39,25 @@ RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
 FAIL_LEVEL = 0.9  # the level the nominal front's designs are checked at
 
 
-def check_risk(risk: float | None) -> float | None:
-    """``risk`` itself, or InputError (field '--risk') outside (0, 1]."""
+def check_risk(study: Study, risk: float | None) -> float | None:
+    """``risk`` itself, or InputError (field '--risk') outside (0, 1] or on a study that samples no
+    missions (milpdesign.model.uncertainty.check_risk_sampled)."""
     if risk is not None and RISK.problem(risk):
         raise InputError("--risk", RISK.problem(risk))
+    if risk is not None:
+        check_risk_sampled(study.uncertainty.scenarios, f"risk {risk:g}", "--risk")
     return risk
 
 
 def task_risk(study: Study, task: Task, risk: float | None) -> float | None:
-    """The risk level ``task`` is solved at: ``risk`` if given, else the task's own (None: the
-    nominal run). A level on a study that samples no missions is refused (InputError naming
-    '--risk', or the study file's task: load_study refuses those already)."""
-    level = task.risk if risk is None else risk
-    if level is not None:
-        where = ("--risk", None) if risk is not None else (study.path, "risk")
-        check_risk_sampled(study.uncertainty.scenarios, f"risk {level:g}", *where)
-    return level
+    """The risk level ``task`` is solved at: ``risk`` if given (:func:`check_risk`), else the
+    task's own (None: the nominal run), refused on a study that samples no missions (as load_study
+    refuses it in a study file)."""
+    if risk is not None:
+        return risk
+    if task.risk is not None:
+        check_risk_sampled(study.uncertainty.scenarios, f"risk {task.risk:g}", study.path, "risk")
+    return task.risk
 
 
 def sample_warning(risk: float, n_scenarios: int) -> str:
@@ -86,7 +89,7 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
     A job passes its ``runs`` and open ``store``."""
     from milpdesign.tables.design_table import build_design_table
 
-    check_risk(risk)
+    check_risk(study, risk)
     tables, at_risk = {}, {}
     runs = runs or StudyRuns.build(study, catalog)
     with store_for(store, cache_dir) as store:

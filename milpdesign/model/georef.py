@@ -143,6 +143,10 @@ def _geometries(data):
             yield f"feature {i}", geometry, feature
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _positions(coords, out: list) -> None:
     """Append every [x, y(, z)] position of nested GeoJSON coordinates to ``out``."""
     if isinstance(coords, (list, tuple)) and coords and all(isinstance(c, (int, float)) for c in coords):
@@ -214,16 +218,14 @@ def _check_lonlat(data, lonlat_of) -> None:
 
 
 def flat_ring(xy) -> bool:
-    """Whether the ring ``xy`` ((n, 2) coordinates, closed or not) encloses no area: its points lie
-    on one line, up to rounding (shoelace area at most 1e-9 of its bounding box's larger side squared).
-    The test is scale-free, so it holds in degrees as in metres. O(n)."""
+    """Whether the points ``xy`` ((n, 2) coordinates of a ring) lie on one line up to rounding: the
+    smaller singular value of the centred points at most 1e-9 of the larger. Scale-free, so it holds
+    in degrees as in metres; a self-intersecting ring (a bow tie) is not flat. O(n)."""
     pts = np.asarray(xy, float).reshape(-1, 2)
     if len(pts) < 3:
         return True
-    extent = float(np.ptp(pts, axis=0).max())
-    x, y = pts[:, 0] - pts[0, 0], pts[:, 1] - pts[0, 1]
-    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-    return area <= 1e-9 * extent * extent
+    spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+    return bool(spread[1] <= 1e-9 * spread[0])
 
 
 def _check_rings_have_area(data) -> None:
@@ -234,7 +236,8 @@ def _check_rings_have_area(data) -> None:
                  else geometry.get("coordinates") if geometry.get("type") == "MultiPolygon" else [])
         for rings in parts if isinstance(parts, list) else []:
             for k, ring in enumerate(rings if isinstance(rings, list) else []):
-                well_formed = isinstance(ring, list) and all(isinstance(p, list) and len(p) in (2, 3) for p in ring)
+                well_formed = isinstance(ring, list) and all(
+                    isinstance(p, list) and len(p) in (2, 3) and all(_is_number(c) for c in p) for p in ring)
                 if well_formed and flat_ring([p[:2] for p in ring]):  # else milpdesign.model.maps refuses it
                     raise GeorefError(f"{where} ring {k}{' (the exterior)' if k == 0 else ''} has no area "
                                       "(its points lie on one line)")
