@@ -61,9 +61,8 @@ def test_fleet_limit_is_membership_in_the_enumerated_design_space(name):
 
 def test_a_comparison_admits_what_the_main_space_does_not():
     study = load_study("quick")
-    ground_only = study.comparisons[0].constraints
-    wide = replace(study, comparisons=(replace(study.comparisons[0], constraints=replace(ground_only, max_total=3,
-                                                                                           max_per_type={"ground": 3})),))
+    three_ground = replace(study.comparisons[0].constraints, max_total=3, max_per_type={"ground": 3})
+    wide = replace(study, comparisons=(replace(study.comparisons[0], constraints=three_ground),))
     fleet = Fleet.parse("3 ground V1")
     with pytest.raises(InputError):
         study.check_fleet(CATALOG, fleet)

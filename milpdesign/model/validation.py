@@ -185,7 +185,8 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequ
 
 
 # A CSV number as people and spreadsheets write it; Python's float() also takes "1_000" and
-# non-ASCII digits ("١٠"), which no other reader of the file would. inf and nan reach the range check.
+# non-ASCII digits (Arabic-Indic, full-width), which no other reader of the file would. inf and
+# nan pass here and meet the range check.
 _DECIMAL = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)", re.IGNORECASE)
 
 
