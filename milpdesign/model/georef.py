@@ -18,7 +18,9 @@ CRS stays in it unless the map names another (then it is reprojected). Refused, 
 geographic CRS named as the map's ``crs``, coordinates outside the longitude/latitude range in a
 geographic file, an area whose longitudes span two UTM zones with no ``crs`` named (zones are 6
 degrees wide; Norway's and Svalbard's exceptions are not applied), an area outside UTM's
-latitudes (80 S to 84 N) with no ``crs`` named, and a polygon crossing the antimeridian.
+latitudes (80 S to 84 N) with no ``crs`` named, a polygon crossing the antimeridian, and a ring
+whose points lie on one line in the file's CRS (projected, it would be a sliver of a few square
+metres that every run fails on).
 
 The map keeps its origin (:class:`simulation.model.MapOrigin`: the CRS and the offset that moved
 the area's bounding box to (0, 0)), so :func:`to_lonlat` writes any map point back in

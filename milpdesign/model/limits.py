@@ -117,3 +117,29 @@ SIZE_LIMITS = (
     Limit("title, task and comparison names", f"{MAX_TEXT_CHARS} characters", False,
           "one printable line; escaped in Markdown"),
 )
+
+# Options of commands that run one design (milpdesign.decisions.trajectory and .mission).
+OPTION_LIMITS = (
+    Limit("mission --altitude-m", str(MISSION_ALTITUDE), False,
+          "above any multirotor's ceiling; MAVLink carries it as a 32-bit float"),
+    Limit("trajectory and mission --fleet", "a fleet of the study's design space ([fleet] or a comparison)", True,
+          "a run outside the limits is none of the study's designs, and its size is what they bound"),
+)
+
+# Rules between values, files and options (one line each, exit 2, unless marked a warning).
+RULES = (
+    "GeoJSON: a position is [x, y] or [x, y, z]; every ring is closed (its last position repeats its first, "
+    "at least 4 positions: RFC 7946; KML rings alike, KML 2.2).",
+    "A ring (boundary, hole, no-go zone) whose points lie on one line is refused, in a GeoJSON or KML file "
+    "before projection (where it would become a sliver) as in a study file.",
+    "`crs` only with `geojson` or `kml`: a rectangle's or a boundary's metres have no CRS.",
+    "Text files (study, catalog, GeoJSON, KML) are UTF-8; another encoding is named when it can be told "
+    "(UTF-16 by its byte-order mark, else Latin-1 / Windows-1252).",
+    "Catalog numbers are plain ASCII decimals (`1000`, `1e3`, `.5`); `1_000`, `1,000` and non-ASCII digits "
+    "are refused.",
+    "With `[uncertainty] scenarios = 0` (or absent), `seed`, `start_jitter_m`, `speed_factor`, `power_factor`, "
+    "`dropout_per_hour` and `resample_targets` have no effect and are refused, as is a risk level: a task's "
+    "`risk`, `--risk` and `phase --vary risk`.",
+    "`mission --max-waypoints`: a warning, with the deviation reached, for each robot whose budget needs a "
+    "tolerance above `--tolerance-m`.",
+)

@@ -16,7 +16,8 @@ then the boundary ``[0, W] x [0, H]``. Instead of ``boundary``/``holes``/``no_go
 map may give ``geojson = "area.geojson"`` (relative to the study file, and resolving, symbolic links
 followed, inside its folder or the folder named by ``--geojson-dir``): a FeatureCollection (or
 one Feature or geometry) in metres, whose Polygon (or one-part MultiPolygon) features without a
-``no_go`` property form the area (exterior = boundary, interiors = holes); features whose
+``no_go`` property form the area (exterior = boundary, interiors = holes; every position [x, y]
+or [x, y, z], every ring closed as RFC 7946 and KML 2.2 require); features whose
 properties hold ``"no_go": ["ground"]`` (a list of kinds) are no-go zones; Point features with
 ``"depot": true`` are depots. ``kml = "area.kml"`` gives the same in KML (the same folder rule).
 Longitude/latitude (GeoJSON's and KML's WGS84) is projected to a local metric CRS, the map's
@@ -31,7 +32,8 @@ Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are dra
 from, the free area (boundary minus holes): :func:`draw_targets`, which cannot loop. Types, ranges
 and keys are the schema's (:mod:`milpdesign.model.schema`, for TOML maps; GeoJSON structures are
 checked here), so every coordinate lies in ``[0, 100 km]`` and each side of the map's bounding box
-in the rectangle's ``[1 m, 100 km]`` on every path. Every check fails with one line naming the
+in the rectangle's ``[1 m, 100 km]`` on every path; a ring whose points lie on one line is refused
+(:func:`milpdesign.model.georef.flat_ring`), and ``crs`` is refused on a map without an area file. Every check fails with one line naming the
 map and the field (:class:`~milpdesign.model.errors.InputError`).
 """
 from __future__ import annotations

@@ -405,5 +405,8 @@ def limits_markdown() -> str:
               "Size limits are checked before any work starts; `--force` lifts those marked so.", "",
               "| what | limit | `--force` | why |", "| --- | --- | --- | --- |"]
     lines += [f"| {x.what} | {x.value} | {'yes' if x.forceable else 'no'} | {x.why} |" for x in L.SIZE_LIMITS]
+    lines += ["", "## Command options", "", "| option | rule | `--force` | why |", "| --- | --- | --- | --- |"]
+    lines += [f"| {x.what} | {cell(x.value)} | {'yes' if x.forceable else 'no'} | {x.why} |" for x in L.OPTION_LIMITS]
+    lines += ["", "## Rules between values", "", *(f"- {rule}" for rule in L.RULES)]
     return "\n".join(lines) + "\n"
 

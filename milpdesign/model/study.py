@@ -55,16 +55,19 @@ registry; numbers in these ranges:
     n_targets                  integer [0, 1000]      target_seed, simulation.seed: integer >= 0
     max_per_type.<type>        integer [0, 1000]      max_total: integer [1, 1000]
     coverage                   (0, 1]                 detect_delta (0, 1), detect_k 1..targets of the map
-    simulation.cell_m          (0, 100] m (and the raster limit below)
+    simulation.cell_m          [0.01, 100] m (and the raster limit below)
     simulation.ds_m            [0.1, 100] m           simulation.dt_s [0.1, 3600] s
 
-An empty design space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
+A task's ``risk`` needs sampled missions (``[uncertainty] scenarios`` >= 1). An empty design
+space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
 catalog (Study.check): every robot type the fleet limits name must be in the catalog, and every
 ``fixed_actuation`` variant among its type's variants. Before any work (Study.check_size, the
 CLI's ``--force`` lifts it): at most MAX_RUNS runs (planner x fleet x task map), MAX_ROBOTS_PER_FLEET
 robots in any fleet, MAX_RASTER_CELLS coverage-raster cells per map and the geometry budget
 (vertices, holes, zones, depots: milpdesign.model.budget); every value, with the measurement
-behind it, is in milpdesign.model.limits and docs/limits.md.
+behind it, is in milpdesign.model.limits and docs/limits.md. A command that runs one design
+(trajectory, mission) takes only a fleet of the study's design spaces unless forced
+(:meth:`Study.check_fleet`).
 """
 from __future__ import annotations
 

@@ -17,7 +17,9 @@
 
 Ranges: scenarios integer [0, 1000]; seed integer >= 0; start_jitter_m [0, 10000] m; factors
 ``[low, high]`` with 0 < low <= high <= 10, keyed by robot kind (aerial, ground); dropout rates
-[0, 1000] per hour; risk (0, 1]. What each value does to a run: :mod:`simulation.scenarios`.
+[0, 1000] per hour; risk (0, 1]. With scenarios = 0 (the default) the other keys and a risk level
+would have no effect, and are refused (:data:`SAMPLING_KEYS`, :func:`check_risk_sampled`). What
+each value does to a run: :mod:`simulation.scenarios`.
 """
 from __future__ import annotations
 
