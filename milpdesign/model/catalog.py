@@ -48,8 +48,10 @@ whose module masses already reach ``m_max_kg`` could carry no battery and is ref
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
 
 from simulation.model import ROBOT_KINDS, RobotSpec, robot_kind
 
@@ -159,13 +161,13 @@ def _read_rows(path: Path, cls) -> list:
     rows = []
     for row_number, raw in read_csv(path, [f.name for f in fields(cls)], "catalog file", OPTIONAL_COLUMNS,
                                     max_bytes=MAX_CATALOG_BYTES):
-        values = {}
+        values: dict[str, float | str] = {}
         for f in fields(cls):
             text = raw[f.name]
             if f.type != "str":
                 values[f.name] = csv_number(path, row_number, f.name, text, RANGES[f.name])
             elif f.name == "kind" and not text:
-                values[f.name] = robot_kind(values["robot_type"])
+                values[f.name] = robot_kind(str(values["robot_type"]))  # robot_type precedes kind
             elif f.name == "robot_type" and not TYPE_NAME.fullmatch(text):
                 raise InputError(path, f"bad robot type name {show(text)}: letters, digits and '_', starting with a "
                                  "letter, at most 40", row=row_number, field=f.name)
@@ -198,8 +200,8 @@ def catalog_columns() -> list[tuple[str, str, str]]:
     return out
 
 
-def _reject_duplicates(path: Path, rows: list, key, field: str) -> None:
-    seen = {}
+def _reject_duplicates(path: Path, rows: list, key: Callable[[Any], tuple[str, ...]], field: str) -> None:
+    seen: dict[tuple[str, ...], int] = {}
     for row_number, item in rows:
         k = key(item)
         if k in seen:
@@ -222,7 +224,7 @@ def load_catalog(directory: Path | str = DEFAULT_CATALOG_DIR) -> Catalog:
     _reject_duplicates(battery_path, batteries, lambda b: (b.technology,), "technology")
     _reject_duplicates(actuation_path, actuation, lambda a: (a.robot_type, a.variant), "variant")
     _reject_duplicates(sensing_path, sensing, lambda s: (s.robot_type,), "robot_type")
-    kinds = {}
+    kinds: dict[str, tuple[int, str]] = {}
     for row_number, a in actuation:
         first = kinds.setdefault(a.robot_type, (row_number, a.kind))
         if first[1] != a.kind:

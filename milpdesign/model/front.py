@@ -134,9 +134,13 @@ class Front:
 
     def extremes(self) -> dict[str, FrontPoint]:
         """Objective name -> the point best in it (every name of ``OBJECTIVES``); empty front -> {}."""
-        if not self.points:
-            return {}
-        return {o: self.best(o) for o in OBJECTIVES}
+        out = {}
+        for o in OBJECTIVES:
+            point = self.best(o)
+            if point is None:  # only an empty front has no best point
+                return {}
+            out[o] = point
+        return out
 
     def knee(self, objectives=("cost_usd", "time_s")) -> FrontPoint | None:
         """The knee of the trade-off between ``objectives`` (default time against cost).

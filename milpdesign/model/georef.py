@@ -401,7 +401,7 @@ def _kml_geometry(element, where: str) -> dict | None:
 
 def _extended_data(placemark) -> dict[str, str]:
     data = _child(placemark, "ExtendedData")
-    out = {}
+    out: dict[str, str] = {}
     if data is None:
         return out
     for item in data.iter():
@@ -426,7 +426,7 @@ def kml_to_geojson(text: str) -> dict:
         raise GeorefError(f"not valid KML (XML): {exc}") from None
     if _tag(root) != "kml":
         raise GeorefError(f"not a KML document (root element <{_tag(root)}>, expected <kml>)")
-    features = []
+    features: list[dict] = []
 
     def walk(element, no_go, depot):
         for child in element:

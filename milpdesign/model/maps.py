@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity
 
 from simulation.geometry import boundary_polygon, coverable_area, free_area
@@ -73,7 +74,7 @@ def is_polygon_map(raw: dict) -> bool:
 class _Where:
     """Builds one-line errors naming the study file, the map and the field."""
 
-    def __init__(self, path, where: str, name: str):
+    def __init__(self, path: Path | str, where: str | None, name: str):
         self.path, self.where, self.name = path, where, name
 
     def error(self, field: str, message: str) -> InputError:
@@ -168,25 +169,29 @@ def area_file_key(raw: dict) -> str | None:
 def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Path:
     """The resolved area file of a (valid) ``[[maps]]`` table with a ``geojson`` or ``kml`` key."""
     key = area_file_key(raw)
+    if key is None:
+        raise ValueError(f"map {raw.get('name')!r} has no geojson or kml key")
     return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw[key], geojson_dir, key)
 
 
-def _positions(coords) -> list[list]:
+def _positions(coords: object) -> list[list]:
     """Every position (innermost array of numbers) of nested GeoJSON coordinates, in order."""
-    if isinstance(coords, list) and coords and not isinstance(coords[0], list):
+    if not isinstance(coords, list):
+        return []
+    if coords and not isinstance(coords[0], list):
         return [coords]
-    return [p for c in coords for p in _positions(c)] if isinstance(coords, list) else []
+    return [p for c in coords for p in _positions(c)]
 
 
 def _rings(geometry: dict) -> list[tuple[int, list]]:
     """(index within its polygon, positions) of every ring of a Polygon or MultiPolygon geometry."""
     coords = geometry.get("coordinates")
     polygons = [coords] if geometry["type"] == "Polygon" else coords if geometry["type"] == "MultiPolygon" else []
-    return [(k, ring) for rings in polygons if isinstance(rings, list)
+    return [(k, ring) for rings in (polygons if isinstance(polygons, list) else []) if isinstance(rings, list)
             for k, ring in enumerate(rings) if isinstance(ring, list) and all(isinstance(p, list) for p in ring)]
 
 
-def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "geojson"):
+def _geojson_polygon(w: _Where, file: Path, where: str, geometry: object, key: str = "geojson") -> BaseGeometry:
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
         raise w.error(key, f"{file}: {where} has no geometry object, got {show(geometry)}")
@@ -387,7 +392,7 @@ def _triangulation_draws(area, n: int, rng: np.random.Generator) -> np.ndarray:
     return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
 
-def parse_polygon_map(path, raw: dict, where: str, *, geojson_dir: Path | None = None) -> MapSpec:
+def parse_polygon_map(path: Path | str, raw: dict, where: str | None, *, geojson_dir: Path | None = None) -> MapSpec:
     """A ``[[maps]]`` table with polygon keys as a validated MapSpec (see the module docstring).
 
     The map's box is ``[0, max x] x [0, max y]`` of its boundary (the evaluator's raster and the

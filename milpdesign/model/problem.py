@@ -67,10 +67,10 @@ class DesignProblem:
     table: pd.DataFrame
     catalog: Catalog
     constraints: Constraints = Constraints()
-    robot_types: tuple[str, ...] | None = None  # default: the catalog's
+    robot_types: tuple[str, ...] = ()  # empty (or None): the catalog's
 
-    def __post_init__(self):
-        if self.robot_types is None:
+    def __post_init__(self) -> None:
+        if not self.robot_types:
             object.__setattr__(self, "robot_types", self.catalog.robot_types)
         missing = [c for c in design_table_columns(self.robot_types) if c not in self.table.columns]
         if missing:

@@ -234,12 +234,19 @@ def _table_value(t: Table, f: Field, value) -> Table:
     return Table(t.path, f"{t.key}.{f.name}" if t.key else f.name, value)
 
 
+def _schema_of(f: Field) -> TableSchema:
+    """The schema of a field of kind "table" or "tables" (each names its table)."""
+    if f.table is None:
+        raise TypeError(f"field {f.name!r} of kind {f.kind!r} names no table schema")
+    return SCHEMAS[f.table]
+
+
 def _table(t: Table, f: Field, value) -> None:
-    check_table(_table_value(t, f, value), SCHEMAS[f.table])
+    check_table(_table_value(t, f, value), _schema_of(f))
 
 
 def _tables(t: Table, f: Field, value) -> None:
-    schema = SCHEMAS[f.table]
+    schema = _schema_of(f)
     for sub in t.tables(f.name):
         name = sub.data.get("name")
         if schema.label and isinstance(name, str):

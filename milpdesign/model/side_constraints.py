@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
@@ -171,9 +172,10 @@ class SideConstraints:
         """Per row-separable count constraint, the mask of design-table rows it excludes
         (max_robot_types, min_robots.<t>, stock.<t>, linear[i], max_total_battery_wh). O(R * types)."""
         counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in robot_types}
-        out = {}
+        out: dict[str, np.ndarray] = {}
         if self.max_robot_types is not None:
-            out["max_robot_types"] = sum((n > 0).astype(int) for n in counts.values()) > self.max_robot_types
+            present = sum(((n > 0).astype(int) for n in counts.values()), np.zeros(len(table), dtype=int))
+            out["max_robot_types"] = present > self.max_robot_types
         for name, limit in self.count_limits():
             value = sum(c * term_counts(catalog, term, table, robot_types) for term, c in limit.counts)
             bad = np.zeros(len(table), dtype=bool)
@@ -183,8 +185,8 @@ class SideConstraints:
                 bad |= value > limit.max
             out[name] = bad
         if self.max_total_battery_wh is not None:
-            energy = sum(np.where(counts[t] > 0, counts[t] * np.asarray(table[f"energy_wh_{t}"], dtype=float), 0.0)
-                         for t in robot_types)
+            energy = sum((np.where(counts[t] > 0, counts[t] * np.asarray(table[f"energy_wh_{t}"], dtype=float), 0.0)
+                          for t in robot_types), np.zeros(len(table)))
             out["max_total_battery_wh"] = ~(energy <= self.max_total_battery_wh)
         return out
 
@@ -288,7 +290,7 @@ def least_cost_batteries(catalog: Catalog, side: SideConstraints, robots) -> Row
 def parse_side_constraints(t: Table) -> SideConstraints:
     """The ``[constraints]`` table (validated: InputError naming file, key and field)."""
     t.check_keys({f.name for f in fields(SideConstraints)})
-    kw = {}
+    kw: dict[str, Any] = {}  # SideConstraints' keyword arguments, each of its field's type
     if "same_battery_technology" in t:
         kw["same_battery_technology"] = t.boolean("same_battery_technology")
     for name in ("max_battery_kg", "max_fleet_mass_kg", "max_total_battery_wh", "max_robot_types"):
@@ -356,20 +358,23 @@ def explain_side_infeasibility(problem, admissible: list[dict]) -> str | None:
         if not excluded.all():
             continue
         if name == "max_robot_types":
-            least = int(sum((counts[t] > 0).astype(int) for t in types).min())
+            assert side.max_robot_types is not None  # only set constraints exclude rows
+            fewest = int(sum(((counts[t] > 0).astype(int) for t in types), np.zeros(n, dtype=int)).min())
             return (f"constraint max_robot_types = {side.max_robot_types} excludes every design: each of the "
-                    f"{n} admissible fleets has at least {least} robot types ({least - side.max_robot_types} over)")
+                    f"{n} admissible fleets has at least {fewest} robot types ({fewest - side.max_robot_types} over)")
         if name == "max_total_battery_wh":
-            energy = sum(counts[t] * frame[f"energy_wh_{t}"].astype(float).to_numpy() for t in types)
+            assert side.max_total_battery_wh is not None  # only set constraints exclude rows
+            energy = sum((counts[t] * frame[f"energy_wh_{t}"].astype(float).to_numpy() for t in types), np.zeros(n))
             least = float(energy.min())
             return (f"constraint max_total_battery_wh = {side.max_total_battery_wh:g} excludes every design: the "
                     f"least battery energy any admissible fleet needs is {least:.6g} Wh "
                     f"({least - side.max_total_battery_wh:.6g} Wh over)")
         limit = dict(side.count_limits())[name]
-        value = sum(c * term_counts(catalog, term, frame, types) for term, c in limit.counts)
+        value = sum((c * term_counts(catalog, term, frame, types) for term, c in limit.counts), np.zeros(n))
         if limit.min is not None and value.max() < limit.min:
             return (f"constraint {name} ({limit}) excludes every design: the admissible fleets reach at most "
                     f"{value.max():g} ({limit.min - value.max():g} short)")
+        assert limit.max is not None  # every row is excluded: by the min, else by the max
         return (f"constraint {name} ({limit}) excludes every design: the admissible fleets have at least "
                 f"{value.min():g} ({value.min() - limit.max:g} over)")
     robots = [row_robots(r, types) for r in admissible]
@@ -416,6 +421,7 @@ def _shortfall(catalog: Catalog, side: SideConstraints, name: str, robots: list)
                 total += n * (a.mass_kg + s.mass_kg + min(light, default=math.inf))
             masses.append(total)
         least = min(masses)
+        assert side.max_fleet_mass_kg is not None  # name is a set constraint
         return (f"the lightest admissible fleet weighs {least:.6g} kg with batteries "
                 f"({least - side.max_fleet_mass_kg:.6g} kg over)")
     if name == "same_battery_technology":
@@ -441,5 +447,6 @@ def _shortfall(catalog: Catalog, side: SideConstraints, name: str, robots: list)
                 worst = pick
         if worst is not None and (best is None or worst[0] < best[0]):
             best = worst
+    assert best is not None  # robots is not empty: the admissible records it excludes
     unit = "Wh" if name == "max_battery_wh" else "kg"
     return f"the closest fleet: {best[1]} ({best[0]:.6g} {unit} over)"

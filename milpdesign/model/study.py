@@ -75,6 +75,7 @@ import itertools
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -268,7 +269,7 @@ class Study:
     def fleets(self, catalog: Catalog) -> list[Fleet]:
         """Every fleet any front of the study may use (main design space and comparisons)."""
         self.check(catalog)
-        seen = {}
+        seen: dict[Fleet, None] = {}  # insertion-ordered set
         for c in (self.constraints, *(c.constraints for c in self.comparisons)):
             for fleet in enumerate_fleets(c, catalog):
                 seen.setdefault(fleet, None)
@@ -282,9 +283,12 @@ class Study:
         self.check(catalog)
         if force:
             return
-        found = [(key, fleet_limit(c, catalog, fleet)) for key, c in self.design_spaces()]
-        if any(problem is None for _, problem in found):
-            return
+        found = []
+        for key, c in self.design_spaces():
+            problem = fleet_limit(c, catalog, fleet)
+            if problem is None:
+                return
+            found.append((key, problem))
         key, (sub, field, reason) = found[0]
         others = " (and no comparison admits it)" if len(found) > 1 else ""
         raise InputError(self.path, f"fleet {fleet.label!r} is outside the study's design space: {reason}{others}; "
@@ -391,7 +395,7 @@ def max_fleet_robots(constraints: Constraints, catalog: Catalog) -> int:
 SIMULATION_RANGES = {"cell_m": CELL, "dt_s": DT, "ds_m": DS, "seed": SEED}
 
 
-def _name(table: Table, field: str, default: str) -> str:
+def _name(table: Table, field: str, default: str | None) -> str:
     name = table.string(field, default)
     if not name.strip():
         table.fail(field, "must not be empty")
@@ -423,8 +427,8 @@ def _parse_map(t: Table, geojson_dir: Path | None) -> MapSpec:
     return MapSpec(name, width, height, tuple(targets))
 
 
-def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constraints:
-    kw = {}
+def _parse_constraints(t: Table, base: Constraints | None, planners: list[str]) -> Constraints:
+    kw: dict[str, Any] = {}  # Constraints' keyword arguments, each of its field's type
     if "types" in t:
         types = t.strings("types")
         if not types:
@@ -513,7 +517,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     top.strings("planners")  # distinct
     if not planners:
         top.fail("planners", f"empty: give at least one planner ({', '.join(PLANNER_MODULES)})")
-    maps, sources = {}, []
+    maps: dict[str, MapSpec] = {}
+    sources: list[str] = []
     for m in top.tables("maps"):
         spec = _parse_map(m, None if geojson_dir is None else Path(geojson_dir))
         if spec.name in maps:
@@ -535,7 +540,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
         constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
     uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
-    tasks = []
+    tasks: list[Task] = []
     for i, t in enumerate(top.tables("tasks")):
         task_name = _name(t, "name", f"task{i + 1}")
         if task_name in (x.name for x in tasks):
@@ -549,10 +554,10 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         tasks.append(Task(task_name, reqs, risk))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
-    comparisons = []
+    comparisons: list[Comparison] = []
     for i, c in enumerate(top.tables("comparisons")):
         label = _name(c, "name", f"comparison{i + 1}")
-        if label in (x.name for x in (*tasks, *comparisons)):
+        if label in {x.name for x in tasks} | {x.name for x in comparisons}:
             c.fail("name", f"{label!r} is already the name of a task or comparison")
         body = Table(c.path, c.key, {k: v for k, v in c.data.items() if k != "name"})
         comparisons.append(Comparison(label, _parse_constraints(body, constraints, planners)))

@@ -76,11 +76,11 @@ def check_risk_sampled(scenarios: int, what: str, path: object, field: str | Non
                          key=key, field=field)
 
 
-def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> int:
+def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> float:
     """The fewest scenarios N for which meeting the task in all N shows a success probability of at
     least ``risk`` with ``confidence`` (zero-failure demonstration: risk^N <= 1 - confidence);
     fewer scenarios cannot tell a ``risk``-reliable design from a worse one. q = 0.9: 29,
-    q = 0.99: 299.
+    q = 0.99: 299; an integer, or inf for q = 1 (no number of scenarios shows certainty).
 
     >>> min_scenarios(0.9), min_scenarios(0.99), min_scenarios(1.0)
     (29, 299, inf)

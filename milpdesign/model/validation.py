@@ -213,7 +213,7 @@ class Table:
     Getters check the type of a field before it is used and fail naming file, key and field.
     """
 
-    path: Path
+    path: Path | str  # or what holds the table when it is not a file (an API argument)
     key: str | None
     data: dict
     label: str | None = None  # what the table is, prefixed to messages ("map 'harbour'")
