@@ -8,11 +8,16 @@ may insist.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from milpdesign.model.errors import InputError
 from milpdesign.model.limits import MAX_DEPOTS, MAX_HOLES, MAX_VERTICES_PER_MAP, MAX_VERTICES_PER_POLYGON, MAX_ZONES
 
+if TYPE_CHECKING:  # study.py imports this module
+    from milpdesign.model.study import Study
 
-def check_geometry_budget(study) -> None:
+
+def check_geometry_budget(study: Study) -> None:
     """Refuse (InputError naming the study file, the map and the field) a map beyond the budget."""
     for index, world in enumerate(study.maps.values()):
         def fail(field: str, message: str) -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 class InputError(ValueError):
     """Bad user input. The CLI prints ``str(error)`` on one line and exits with status 2."""
 
-    def __init__(self, path, message: str, row: int | None = None, field: str | None = None,
-                 key: str | None = None):
+    def __init__(self, path: object, message: str, row: int | None = None, field: str | None = None,
+                 key: str | None = None) -> None:  # path: a file, or the option or argument at fault
         where = str(path)
         if row is not None:
             where += f", row {row}"

@@ -18,9 +18,14 @@ ValueError: bad fleet '2 ground': each part is 'COUNT TYPE VARIANT', e.g. '1 aer
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from milpdesign.model.catalog import PAPER_ROBOT_TYPES
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 _EXAMPLE = "'1 aerial_m V1 + 2 ground V2'"
 
@@ -61,7 +66,7 @@ class Fleet:
                              ": use Fleet.of")
 
     @classmethod
-    def of(cls, groups) -> Fleet:
+    def of(cls, groups: Iterable[tuple[str, str, int]]) -> Fleet:
         """From (type, variant, count) triples in any order; zero counts are dropped."""
         kept = [(str(t), str(v), int(n)) for t, v, n in groups if int(n) != 0]
         return cls(tuple(sorted(kept, key=lambda g: type_order(g[0]))))
@@ -72,7 +77,7 @@ class Fleet:
         return cls.of((t, d.actuation, d.count) for t, d in types.items())
 
     @classmethod
-    def from_row(cls, row) -> Fleet:
+    def from_row(cls, row: Mapping[str, Any] | pd.Series) -> Fleet:
         """From a design-table row (``n_<type>``, ``actuation_<type>`` for every robot type)."""
         types = [c[2:] for c in row.keys() if c.startswith("n_")]
         return cls.of((t, row[f"actuation_{t}"], row[f"n_{t}"]) for t in types if row[f"n_{t}"])

@@ -8,6 +8,7 @@ solver that produced it.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,7 +40,7 @@ class FrontPoint:
     planner: str
     types: dict  # robot type -> TypeDesign (every type of the problem, count 0 when absent)
 
-    def objectives(self, names=OBJECTIVES) -> tuple[float, ...]:
+    def objectives(self, names: Sequence[str] = OBJECTIVES) -> tuple[float, ...]:
         return tuple(getattr(self, n) for n in names)
 
     @property
@@ -68,7 +69,7 @@ class Front:
         return np.array([p.objectives(self.objectives) for p in self.points], dtype=float).reshape(
             -1, len(self.objectives))
 
-    def to_frame(self, robot_types=None) -> pd.DataFrame:
+    def to_frame(self, robot_types: Sequence[str] | None = None) -> pd.DataFrame:
         """One row per point; columns per robot type of ``robot_types`` (default: the types the
         points carry, in their order)."""
         if robot_types is None:
@@ -101,7 +102,7 @@ class Front:
                 "points": [point_json(p, catalog) for p in self.points]}
 
     # --- decision support: picks from the front as values ------------------------------------
-    def filter(self, **budgets) -> Front:
+    def filter(self, **budgets: float | None) -> Front:
         """The points within every given budget (inclusive), e.g. ``filter(max_time_s=600)``.
 
         Budget names are ``objectives.BUDGETS`` values (``max_cost_usd``, ``max_energy_wh``,
@@ -111,7 +112,7 @@ class Front:
         kept = [p for p in self.points if all(getattr(p, o) <= b for o, b in limits.items())]
         return Front(self.objectives, kept, solver=self.solver, stats=dict(self.stats))
 
-    def best(self, objective: str, **budgets) -> FrontPoint | None:
+    def best(self, objective: str, **budgets: float | None) -> FrontPoint | None:
         """The point of least ``objective`` within the budgets (None when none meets them).
 
         Ties go to the lexicographically smaller (cost, time, energy), as the reports pick them.
@@ -120,15 +121,15 @@ class Front:
         order = (objective, *(o for o in ("cost_usd", "time_s", "energy_wh") if o != objective))
         return min(self.filter(**budgets).points, key=lambda p: p.objectives(order), default=None)
 
-    def cheapest(self, **budgets) -> FrontPoint | None:
+    def cheapest(self, **budgets: float | None) -> FrontPoint | None:
         """Least cost within the budgets, e.g. ``cheapest(max_time_s=600)``."""
         return self.best("cost_usd", **budgets)
 
-    def fastest(self, **budgets) -> FrontPoint | None:
+    def fastest(self, **budgets: float | None) -> FrontPoint | None:
         """Least mission time within the budgets."""
         return self.best("time_s", **budgets)
 
-    def lowest_energy(self, **budgets) -> FrontPoint | None:
+    def lowest_energy(self, **budgets: float | None) -> FrontPoint | None:
         """Least total energy within the budgets."""
         return self.best("energy_wh", **budgets)
 
@@ -142,7 +143,7 @@ class Front:
             out[o] = point
         return out
 
-    def knee(self, objectives=("cost_usd", "time_s")) -> FrontPoint | None:
+    def knee(self, objectives: Sequence[str] = ("cost_usd", "time_s")) -> FrontPoint | None:
         """The knee of the trade-off between ``objectives`` (default time against cost).
 
         Definition (Das 1999's normal-boundary knee, as the reports use it): normalise each
@@ -160,7 +161,7 @@ class Front:
         gain = np.where(nondominated_mask(values), 1.0 - z.sum(axis=1), -np.inf)
         return self.points[int(np.argmax(gain))]
 
-    def point(self, fleet, planner: str | None = None) -> FrontPoint:
+    def point(self, fleet: Fleet | str, planner: str | None = None) -> FrontPoint:
         """The front's design with this fleet (a Fleet or its label) and, when given, planner, e.g. to
         fly it: ``md.mission(study, point=front.point("2 aerial_m V2", "DARP"), out=...)``.
         ValueError naming the front's designs when it has none such (or several, planner not given)."""
@@ -194,7 +195,7 @@ def point_json(point: FrontPoint, catalog: Catalog | None = None) -> dict:
             "planner": point.planner, "fleet": point.fleet_label, "robots": robots}
 
 
-def read_front(csv_path: Path | str, objectives=OBJECTIVES) -> Front:
+def read_front(csv_path: Path | str, objectives: Sequence[str] = OBJECTIVES) -> Front:
     """The inverse of :meth:`Front.write`'s CSV; the robot types are those with an ``n_<type>`` column."""
     frame = pd.read_csv(csv_path, keep_default_na=False)
     robot_types = [c[2:] for c in frame.columns if c.startswith("n_")]

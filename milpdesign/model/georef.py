@@ -39,10 +39,15 @@ from __future__ import annotations
 import functools
 import re
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from simulation.model import MapOrigin
+
+if TYPE_CHECKING:
+    import pyproj  # imported where used: loading PROJ costs every command that reads no area file
 
 WGS84 = "OGC:CRS84"  # longitude/latitude in that order: the CRS of GeoJSON (RFC 7946) and of KML
 UTM_LATITUDES = (-80.0, 84.0)
@@ -82,7 +87,7 @@ def _is_metric_projection(crs) -> bool:
     return crs.is_projected and all(a.unit_name in ("metre", "meter") for a in crs.axis_info[:2])
 
 
-def crs_name(crs) -> str:
+def crs_name(crs: pyproj.CRS) -> str:
     """A short, stable name of a pyproj CRS: ``AUTHORITY:CODE`` when it has one, else its WKT."""
     authority = crs.to_authority()
     return ":".join(authority) if authority else crs.to_wkt()
@@ -98,7 +103,7 @@ def utm_crs(lon: float, lat: float) -> str:
     return f"EPSG:{(32600 if lat >= 0 else 32700) + utm_zone(lon)}"
 
 
-def to_lonlat(origin: MapOrigin, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+def to_lonlat(origin: MapOrigin, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Map metres (arrays or scalars) to WGS84 (longitude, latitude) in degrees."""
     x = np.asarray(x_m, float) + origin.x_m
     y = np.asarray(y_m, float) + origin.y_m
@@ -106,7 +111,7 @@ def to_lonlat(origin: MapOrigin, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(lon, float), np.asarray(lat, float)
 
 
-def from_lonlat(origin: MapOrigin, lon, lat) -> tuple[np.ndarray, np.ndarray]:
+def from_lonlat(origin: MapOrigin, lon: ArrayLike, lat: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """WGS84 (longitude, latitude) in degrees to map metres: the inverse of :func:`to_lonlat`."""
     x, y = _transformer(WGS84, origin.crs).transform(np.asarray(lon, float), np.asarray(lat, float))
     return np.asarray(x, float) - origin.x_m, np.asarray(y, float) - origin.y_m
@@ -219,7 +224,7 @@ def _check_lonlat(data, lonlat_of) -> None:
                               f"{pts[:, 0].max():.4f}): split the area at 180 degrees or give it in a projected CRS")
 
 
-def flat_ring(xy) -> bool:
+def flat_ring(xy: ArrayLike) -> bool:
     """Whether the points ``xy`` ((n, 2) coordinates of a ring) lie on one line up to rounding: the
     smaller singular value of the centred points at most 1e-9 of the larger. Scale-free, so it holds
     in degrees as in metres; a self-intersecting ring (a bow tie) is not flat. O(n)."""

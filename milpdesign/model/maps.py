@@ -33,8 +33,8 @@ from, the free area (boundary minus holes): :func:`draw_targets`, which cannot l
 and keys are the schema's (:mod:`milpdesign.model.schema`, for TOML maps; GeoJSON structures are
 checked here), so every coordinate lies in ``[0, 100 km]`` and each side of the map's bounding box
 in the rectangle's ``[1 m, 100 km]`` on every path; a ring whose points lie on one line is refused
-(:func:`milpdesign.model.georef.flat_ring`), and ``crs`` is refused on a map without an area file. Every check fails with one line naming the
-map and the field (:class:`~milpdesign.model.errors.InputError`).
+(:func:`milpdesign.model.georef.flat_ring`), and ``crs`` is refused on a map without an area file.
+Every check fails with one line naming the map and the field (:class:`~milpdesign.model.errors.InputError`).
 """
 from __future__ import annotations
 
@@ -144,7 +144,7 @@ def _from_toml(w: _Where, raw: dict):
     return holes, tuple(zones), starts
 
 
-def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None, key: str = "geojson") -> Path:
+def geojson_file(w: _Where, study_path: Path | str, ref: str, geojson_dir: Path | None, key: str = "geojson") -> Path:
     """The GeoJSON (or KML: ``key``) file ``ref`` names, relative to the study file's folder; it must
     resolve (symbolic links followed) inside that folder, or inside ``geojson_dir`` when given."""
     folder = Path(study_path).parent
@@ -166,7 +166,7 @@ def area_file_key(raw: dict) -> str | None:
     return next((k for k in AREA_FILE_KEYS if k in raw), None)
 
 
-def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Path:
+def geojson_source(study_path: Path | str, raw: dict, geojson_dir: Path | None = None) -> Path:
     """The resolved area file of a (valid) ``[[maps]]`` table with a ``geojson`` or ``kml`` key."""
     key = area_file_key(raw)
     if key is None:
@@ -355,7 +355,7 @@ def _targets(w: _Where, world: MapSpec, raw: dict) -> tuple[tuple[float, float],
     return tuple((float(x), float(y)) for x, y in draw_targets(area, n, seed))
 
 
-def draw_targets(area, n: int, seed: int) -> np.ndarray:
+def draw_targets(area: BaseGeometry, n: int, seed: int) -> np.ndarray:
     """(n, 2) points uniform in ``area`` (a polygon or multipolygon of positive area), in a
     bounded number of steps whatever its shape.
 

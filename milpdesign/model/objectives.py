@@ -13,14 +13,17 @@ distinct objectives (``check_objectives``).
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 OBJECTIVES = ("cost_usd", "energy_wh", "time_s")
 BUDGETS = {"cost_usd": "max_cost_usd", "energy_wh": "max_energy_wh", "time_s": "max_time_s"}
 UNITS = {"cost_usd": "USD", "energy_wh": "Wh", "time_s": "s"}
 
 
-def check_objectives(objectives) -> tuple[str, ...]:
+def check_objectives(objectives: Iterable[str]) -> tuple[str, ...]:
     """Validate a front's objective names: 2 or 3 distinct names from ``OBJECTIVES``."""
     objectives = tuple(objectives)
     unknown = [o for o in objectives if o not in OBJECTIVES]
@@ -30,14 +33,14 @@ def check_objectives(objectives) -> tuple[str, ...]:
     return objectives
 
 
-def check_objective_names(names) -> None:
+def check_objective_names(names: Iterable[str]) -> None:
     """Every name is a known objective (any number of them, repeats allowed)."""
     for name in names:
         if name not in OBJECTIVES:
             raise ValueError(f"unknown objective {name!r}; expected one of {', '.join(OBJECTIVES)}")
 
 
-def nondominated_mask(values) -> np.ndarray:
+def nondominated_mask(values: ArrayLike) -> np.ndarray:
     """Mask of the rows of ``values`` (n x k, minimised) that no other row dominates.
 
     Exact duplicates are all kept (callers dedupe). moocore's filter is O(n log n) for k <= 3.

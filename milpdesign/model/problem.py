@@ -22,7 +22,9 @@ the same table (the Case Study II and III baselines are constraint sets, not cod
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -32,7 +34,7 @@ from milpdesign.model.objectives import BUDGETS
 from milpdesign.model.side_constraints import SideConstraints
 
 
-def design_table_columns(robot_types=PAPER_ROBOT_TYPES) -> list[str]:
+def design_table_columns(robot_types: Sequence[str] = PAPER_ROBOT_TYPES) -> list[str]:
     """The columns of a design table over ``robot_types`` (a catalog's ``robot_types``; the
     default is the bundled catalog's)."""
     cols = ["planner"]
@@ -58,8 +60,11 @@ class Constraints:
     max_time_s: float | None = None
     side: SideConstraints = SideConstraints()  # the study's [constraints] (model.side_constraints)
 
-    def with_budgets(self, **budgets) -> Constraints:
-        return replace(self, **budgets)
+    def with_budgets(self, **budgets: float | None) -> Constraints:
+        """These constraints with the budgets given by name (max_cost_usd, max_energy_wh,
+        max_time_s; None: no budget) replaced, the others kept."""
+        changes: dict[str, Any] = dict(budgets)  # replace() checks the names against the fields
+        return replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -77,7 +82,8 @@ class DesignProblem:
             raise ValueError(f"design table lacks column(s) {', '.join(missing)}")
 
 
-def row_admissible(row, constraints: Constraints, robot_types=None) -> bool:
+def row_admissible(row: Mapping[str, Any] | pd.Series, constraints: Constraints,
+                   robot_types: Sequence[str] | None = None) -> bool:
     """Fleet limits of ``constraints`` on one design-table row (budgets excluded).
 
     The reference semantics; limit_exclusions is its vectorised form (used by the enumeration and

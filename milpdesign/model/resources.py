@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from milpdesign.model.catalog import Catalog
+from milpdesign.model.side_constraints import SideConstraints
 
 # Relative slack on the mass limit: a battery that fills m_max exactly stays feasible despite
 # rounding in C / rho.
@@ -61,7 +62,7 @@ def _mass_left_kg(a, s) -> float:
 
 
 def design_robot(catalog: Catalog, robot_type: str, variant: str, energy_wh: float,
-                 battery: str | None = None, side=None) -> RobotDesign:
+                 battery: str | None = None, side: SideConstraints | None = None) -> RobotDesign:
     """The robot of (type, variant) carrying ``energy_wh`` at least cost.
 
     With ``battery`` given, that technology is used (still sized C = E and mass-checked). With

@@ -42,14 +42,21 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Any
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from milpdesign.model.catalog import Catalog
+from milpdesign.model.catalog import BatteryTech, Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.validation import Range, Table
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from milpdesign.model.problem import DesignProblem  # problem.py imports this module
 
 # Relative slack on the fleet mass limit (as resources.MASS_TOLERANCE on a robot's): a fleet
 # that fills it exactly stays feasible despite rounding in C / rho.
@@ -138,7 +145,7 @@ class SideConstraints:
         return out
 
     # -- validation against a catalog ------------------------------------------------------------
-    def check(self, catalog: Catalog, path="constraints", key: str | None = "constraints") -> None:
+    def check(self, catalog: Catalog, path: Path | str = "constraints", key: str | None = "constraints") -> None:
         """Refuse technologies, types, kinds or variants ``catalog`` lacks (InputError naming them)."""
         techs = [b.technology for b in catalog.batteries]
         for tech in self.max_battery_wh:
@@ -153,7 +160,7 @@ class SideConstraints:
                     raise InputError(path, problem, key=_sub(key, where), field=term)
 
     # -- row-separable parts -----------------------------------------------------------------------
-    def battery_allows(self, tech, energy_wh):
+    def battery_allows(self, tech: BatteryTech, energy_wh: float | np.ndarray) -> bool | np.ndarray:
         """Whether a ``tech`` battery holding ``energy_wh`` (float or array) meets the per-battery limits."""
         ok = np.ones(np.shape(energy_wh), dtype=bool)
         if tech.technology in self.max_battery_wh:
@@ -168,7 +175,8 @@ class SideConstraints:
         out += [(f"stock.{t}", LinearCounts(((t, 1.0),), max=float(n))) for t, n in self.stock.items()]
         return out + [(f"linear[{i}]", c) for i, c in enumerate(self.linear)]
 
-    def row_exclusions(self, table, catalog: Catalog, robot_types) -> dict[str, np.ndarray]:
+    def row_exclusions(self, table: pd.DataFrame, catalog: Catalog,
+                       robot_types: Sequence[str]) -> dict[str, np.ndarray]:
         """Per row-separable count constraint, the mask of design-table rows it excludes
         (max_robot_types, min_robots.<t>, stock.<t>, linear[i], max_total_battery_wh). O(R * types)."""
         counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in robot_types}
@@ -214,7 +222,7 @@ def term_problem(catalog: Catalog, term: str) -> str | None:
             f"{', '.join(catalog.robot_types)}; kinds: {', '.join(kinds)})")
 
 
-def term_members(catalog: Catalog, term: str, robot_types) -> list[tuple[str, str | None]]:
+def term_members(catalog: Catalog, term: str, robot_types: Collection[str]) -> list[tuple[str, str | None]]:
     """The (type, variant or None for any) pairs a count term covers among ``robot_types``."""
     parts = term.split()
     if len(parts) == 2:
@@ -224,7 +232,7 @@ def term_members(catalog: Catalog, term: str, robot_types) -> list[tuple[str, st
     return [(t, None) for t in robot_types if catalog.actuation_module(t, catalog.variants(t)[0]).kind == term]
 
 
-def term_counts(catalog: Catalog, term: str, table, robot_types) -> np.ndarray:
+def term_counts(catalog: Catalog, term: str, table: pd.DataFrame, robot_types: Collection[str]) -> np.ndarray:
     """Robots ``term`` covers in every row of a design table."""
     out = np.zeros(len(table))
     for t, variant in term_members(catalog, term, robot_types):
@@ -245,7 +253,8 @@ class RowBatteries:
     mass_kg: float
 
 
-def least_cost_batteries(catalog: Catalog, side: SideConstraints, robots) -> RowBatteries | None:
+def least_cost_batteries(catalog: Catalog, side: SideConstraints,
+                         robots: Sequence[tuple[str, int, str, float]]) -> RowBatteries | None:
     """The least-cost technologies for ``robots`` ((type, count, variant, energy_wh) per present
     type, C = E) under the robot mass limits and every side constraint on batteries; None if none fits.
 
@@ -323,7 +332,7 @@ def parse_side_constraints(t: Table) -> SideConstraints:
     return SideConstraints(**kw)
 
 
-def side_constraints_from(value) -> SideConstraints:
+def side_constraints_from(value: SideConstraints | dict | None) -> SideConstraints:
     """``SideConstraints`` from an API argument: one already, None, or a dict in the study file's
     form (``{"same_battery_technology": True, "max_battery_wh": {"LiPo": 100}}``)."""
     if value is None:
@@ -337,13 +346,13 @@ def side_constraints_from(value) -> SideConstraints:
 
 
 # -- why no design meets the side constraints -------------------------------------------------------
-def row_robots(record, robot_types) -> list[tuple[str, int, str, float]]:
+def row_robots(record: Mapping[str, Any] | pd.Series, robot_types: Iterable[str]) -> list[tuple[str, int, str, float]]:
     """(type, count, variant, energy_wh) of every present type of a design-table record."""
     return [(t, int(record[f"n_{t}"]), str(record[f"actuation_{t}"]), float(record[f"energy_wh_{t}"]))
             for t in robot_types if int(record[f"n_{t}"]) > 0]
 
 
-def explain_side_infeasibility(problem, admissible: list[dict]) -> str | None:
+def explain_side_infeasibility(problem: DesignProblem, admissible: list[dict]) -> str | None:
     """Which side constraint excludes every ``admissible`` record (simulated, within the fleet
     limits) and by how much, on one line; None when they admit some design together. Each
     constraint is tried alone first (the closest design and its shortfall are named), then all

@@ -16,6 +16,13 @@ three kinds of output, and each has one helper here that every writer uses:
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+T = TypeVar("T")
 
 _SLUG_RUN = re.compile(r"[^a-z0-9]+")
 # What can start markup mid-line (emphasis, code, links, images, tables, strikethrough, headings);
@@ -30,7 +37,7 @@ def slug(text: str) -> str:
     return _SLUG_RUN.sub("_", text.lower()).strip("_")
 
 
-def unique_slugs(names, reserved=()) -> dict[str, str]:
+def unique_slugs(names: Iterable[str], reserved: Iterable[str] = ()) -> dict[str, str]:
     """name -> a distinct non-empty slug, in the given order: a slug already taken (or in
     ``reserved``) gets ``_2``, ``_3``, ...; an empty slug becomes ``item``."""
     taken, out = set(reserved), {}
@@ -45,7 +52,7 @@ def unique_slugs(names, reserved=()) -> dict[str, str]:
     return out
 
 
-def md(text) -> str:
+def md(text: object) -> str:
     """``text`` as literal Markdown inline text: HTML special characters as entities, Markdown
     punctuation backslash-escaped, line breaks folded into spaces."""
     text = " ".join(str(text).split())
@@ -53,7 +60,7 @@ def md(text) -> str:
     return _MD_SPECIAL.sub(r"\\\1", text)
 
 
-def md_code(text) -> str:
+def md_code(text: object) -> str:
     """``text`` as a Markdown code span (for file names): backticks cannot end it early."""
     text = " ".join(str(text).split())
     fence = "`" * (max((len(m) for m in re.findall(r"`+", text)), default=0) + 1)
@@ -61,14 +68,14 @@ def md_code(text) -> str:
     return f"{fence}{pad}{text}{pad}{fence}"
 
 
-def csv_cell(value):
+def csv_cell(value: T) -> T | str:
     """A cell that a spreadsheet will not run as a formula (see the module docstring)."""
     if isinstance(value, str) and value.startswith(_FORMULA_START) and not _NUMBER.fullmatch(value):
         return "'" + value
     return value
 
 
-def csv_safe_frame(frame):
+def csv_safe_frame(frame: pd.DataFrame) -> pd.DataFrame:
     """A copy of the DataFrame with :func:`csv_cell` applied to every text cell and column name."""
     from pandas.api.types import is_numeric_dtype
     out = frame.copy()

@@ -32,9 +32,10 @@ import os
 import re
 import stat
 import sys
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Any, NoReturn
 
 from milpdesign.model.errors import InputError
 
@@ -42,7 +43,7 @@ _BOM = b"\xef\xbb\xbf"
 _SHOWN_CHARS = 60  # longest value quoted in a message
 
 
-def show(value) -> str:
+def show(value: object) -> str:
     """A value as quoted in a message: its repr, cut to a readable length."""
     text = repr(value)
     return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
@@ -227,7 +228,7 @@ class Table:
     def __contains__(self, field: str) -> bool:
         return field in self.data
 
-    def check_keys(self, allowed) -> None:
+    def check_keys(self, allowed: Collection[str]) -> None:
         for name in self.data:
             if name not in allowed:
                 self.fail(name, f"unknown key {name!r}; expected one of {', '.join(sorted(allowed))}")
@@ -239,7 +240,7 @@ class Table:
             self.fail(field, f"missing: {kind} is required here")
         return default
 
-    def number(self, field: str, rng: Range, default=_MISSING, value=_MISSING):
+    def number(self, field: str, rng: Range, default: Any = _MISSING, value: Any = _MISSING) -> Any:
         """A number within ``rng`` (``value`` checks an element of an array under this field name)."""
         value = self._get(field, default, "a number") if value is _MISSING else value
         if value is None:
@@ -253,7 +254,8 @@ class Table:
             self.fail(field, problem)
         return int(value) if rng.integer else float(value)
 
-    def string(self, field: str, default=_MISSING, choices: Sequence[str] | None = None, value=_MISSING) -> str:
+    def string(self, field: str, default: object = _MISSING, choices: Sequence[str] | None = None,
+               value: object = _MISSING) -> str:
         value = self._get(field, default, "a string") if value is _MISSING else value
         if not isinstance(value, str):
             self.fail(field, f"must be a string, got {show(value)}")
@@ -261,19 +263,19 @@ class Table:
             self.fail(field, f"unknown value {value!r}; expected one of {', '.join(choices)}")
         return value
 
-    def boolean(self, field: str, default=_MISSING) -> bool:
+    def boolean(self, field: str, default: object = _MISSING) -> bool:
         value = self._get(field, default, "true or false")
         if not isinstance(value, bool):
             self.fail(field, f"must be true or false (unquoted), got {show(value)}")
         return value
 
-    def array(self, field: str, default=_MISSING) -> list:
+    def array(self, field: str, default: object = _MISSING) -> list:
         value = self._get(field, default, "an array")
         if not isinstance(value, list):
             self.fail(field, f"must be an array [...], got {show(value)}")
         return value
 
-    def strings(self, field: str, default=_MISSING, choices: Sequence[str] | None = None) -> list[str]:
+    def strings(self, field: str, default: object = _MISSING, choices: Sequence[str] | None = None) -> list[str]:
         """An array of distinct strings (each from ``choices`` when given)."""
         values = self.array(field, default)
         for i, value in enumerate(values):
@@ -282,7 +284,7 @@ class Table:
                 self.fail(f"{field}[{i}]", f"{value!r} is listed twice")
         return values
 
-    def table(self, field: str, default=_MISSING) -> Table:
+    def table(self, field: str, default: object = _MISSING) -> Table:
         value = self._get(field, default, f"a table [{self._sub(field)}]")
         if not isinstance(value, dict):
             self.fail(field, f"must be a table (e.g. {field} = {{ key = value }} or [{self._sub(field)}]), "
