@@ -163,6 +163,23 @@ def _positions(coords, out: list) -> None:
             _positions(c, out)
 
 
+def positions(coords: object) -> list:
+    """Every position (an array of numbers) of nested GeoJSON coordinates, in order."""
+    out: list = []
+    _positions(coords, out)
+    return out
+
+
+def polygon_rings(geometry: dict) -> list[tuple[int, list]]:
+    """(index within its polygon, 0 = the exterior; its positions) of every ring of a Polygon or
+    MultiPolygon geometry, in order; parts that are not arrays of arrays are skipped."""
+    coords = geometry.get("coordinates")
+    kind = geometry.get("type")
+    polygons = [coords] if kind == "Polygon" else coords if kind == "MultiPolygon" else []
+    return [(k, ring) for rings in (polygons if isinstance(polygons, list) else []) if isinstance(rings, list)
+            for k, ring in enumerate(rings) if isinstance(ring, list) and all(isinstance(p, list) for p in ring)]
+
+
 def _rebuild(coords, values):
     """``coords`` with every position replaced by the next (x, y) of iterator ``values``."""
     if isinstance(coords, (list, tuple)) and coords and all(isinstance(c, (int, float)) for c in coords):
@@ -239,15 +256,11 @@ def _check_rings_have_area(data) -> None:
     """Refuse a polygon ring whose points lie on one line in the file's own CRS: projected, it would
     become a sliver of a few square metres that maps accept and every run then fails on."""
     for where, geometry, _ in _geometries(data):
-        parts = ([geometry.get("coordinates")] if geometry.get("type") == "Polygon"
-                 else geometry.get("coordinates") if geometry.get("type") == "MultiPolygon" else [])
-        for rings in parts if isinstance(parts, list) else []:
-            for k, ring in enumerate(rings if isinstance(rings, list) else []):
-                well_formed = isinstance(ring, list) and all(
-                    isinstance(p, list) and len(p) in (2, 3) and all(_is_number(c) for c in p) for p in ring)
-                if well_formed and flat_ring([p[:2] for p in ring]):  # else milpdesign.model.maps refuses it
-                    raise GeorefError(f"{where} ring {k}{' (the exterior)' if k == 0 else ''} has no area "
-                                      "(its points lie on one line)")
+        for k, ring in polygon_rings(geometry):
+            well_formed = all(len(p) in (2, 3) and all(_is_number(c) for c in p) for p in ring)
+            if well_formed and flat_ring([p[:2] for p in ring]):  # else milpdesign.model.maps refuses it
+                raise GeorefError(f"{where} ring {k}{' (the exterior)' if k == 0 else ''} has no area "
+                                  "(its points lie on one line)")
 
 
 def _local_crs(lonlat: np.ndarray) -> str:

@@ -174,23 +174,6 @@ def geojson_source(study_path: Path | str, raw: dict, geojson_dir: Path | None =
     return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw[key], geojson_dir, key)
 
 
-def _positions(coords: object) -> list[list]:
-    """Every position (innermost array of numbers) of nested GeoJSON coordinates, in order."""
-    if not isinstance(coords, list):
-        return []
-    if coords and not isinstance(coords[0], list):
-        return [coords]
-    return [p for c in coords for p in _positions(c)]
-
-
-def _rings(geometry: dict) -> list[tuple[int, list]]:
-    """(index within its polygon, positions) of every ring of a Polygon or MultiPolygon geometry."""
-    coords = geometry.get("coordinates")
-    polygons = [coords] if geometry["type"] == "Polygon" else coords if geometry["type"] == "MultiPolygon" else []
-    return [(k, ring) for rings in (polygons if isinstance(polygons, list) else []) if isinstance(rings, list)
-            for k, ring in enumerate(rings) if isinstance(ring, list) and all(isinstance(p, list) for p in ring)]
-
-
 def _geojson_polygon(w: _Where, file: Path, where: str, geometry: object, key: str = "geojson") -> BaseGeometry:
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
@@ -206,12 +189,12 @@ def _geojson_polygon(w: _Where, file: Path, where: str, geometry: object, key: s
     if "coordinates" in geometry and not (isinstance(geometry["coordinates"], list)
                                           and finite(geometry["coordinates"])):
         raise w.error(key, f"{file}: {where} coordinates must be nested arrays of finite numbers")
-    for position in _positions(geometry.get("coordinates")):
+    for position in georef.positions(geometry.get("coordinates")):
         if len(position) not in (2, 3):
             raise w.error(key, f"{file}: {where} has the position {show(position)}: a position is [x, y] "
                           "or [x, y, z]")
     standard = "KML 2.2" if key == "kml" else "RFC 7946"
-    for k, ring in _rings(geometry):
+    for k, ring in georef.polygon_rings(geometry):
         what = f"{where} ring {k}" + (" (the exterior)" if k == 0 else "")
         if ring and ring[0] != ring[-1]:  # shapely would close it silently; other readers refuse it
             raise w.error(key, f"{file}: {what} is not closed: its last position {show(ring[-1])} must repeat "
