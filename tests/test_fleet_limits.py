@@ -108,3 +108,9 @@ def test_mission_refuses_before_planning_and_force_goes_on():
         plan_mission(study, CATALOG, "DARP", Fleet.parse("9 aerial_m V2"))
     mission = plan_mission(study, CATALOG, "DARP", Fleet.parse("3 aerial_m V2"), force=True)
     assert [r.robot_type for r in mission.robots] == ["aerial_m"] * 3
+
+
+@pytest.mark.parametrize("label", ["\u0663 aerial_l V1", "\uff13 aerial_l V1", "3\u0660 ground V1"])
+def test_fleet_counts_are_ascii_digits(label):
+    with pytest.raises(ValueError, match="each part is 'COUNT TYPE VARIANT'"):  # int() would read 3 and 30
+        Fleet.parse(label)
