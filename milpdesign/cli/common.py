@@ -65,7 +65,8 @@ def add_risk(p) -> None:
 def add_force(p) -> None:
     """The options of every command that reads a study file: --force (size limits) and --geojson-dir."""
     p.add_argument("--force", action="store_true",
-                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells, geometry)")
+                   help="go on with a study beyond the size limits (runs, robots per fleet, raster cells, geometry) "
+                        "and, for trajectory, mission and plot-*, with a fleet outside the study's design space")
     p.add_argument("--geojson-dir", type=cli_args.input_dir, default=None, metavar="DIR",
                    help="a folder the study's geojson files may lie in (default: only the study file's folder)")
 

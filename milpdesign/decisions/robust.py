@@ -27,7 +27,7 @@ from milpdesign.model.errors import InputError
 from milpdesign.model.front import Front
 from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import Study, Task
-from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
+from milpdesign.model.uncertainty import CONFIDENCE, RISK, check_risk_sampled, min_scenarios
 from milpdesign.solvers import solve
 from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
@@ -39,22 +39,25 @@ RISK_LEVELS = (0.5, 0.9, 1.0)  # the report's fronts side by side
 FAIL_LEVEL = 0.9  # the level the nominal front's designs are checked at
 
 
-def check_risk(risk: float | None) -> float | None:
-    """``risk`` itself, or InputError (field '--risk') outside (0, 1]."""
+def check_risk(study: Study, risk: float | None) -> float | None:
+    """``risk`` itself, or InputError (field '--risk') outside (0, 1] or on a study that samples no
+    missions (milpdesign.model.uncertainty.check_risk_sampled)."""
     if risk is not None and RISK.problem(risk):
         raise InputError("--risk", RISK.problem(risk))
+    if risk is not None:
+        check_risk_sampled(study.uncertainty.scenarios, f"risk {risk:g}", "--risk")
     return risk
 
 
 def task_risk(study: Study, task: Task, risk: float | None) -> float | None:
-    """The risk level ``task`` is solved at: ``risk`` if given, else the task's own; None (nominal)
-    when the study samples no missions (a level asked for is then reported and ignored)."""
-    level = task.risk if risk is None else risk
-    if level is not None and study.uncertainty.scenarios == 0:
-        log.warning("%s: risk %g ignored: the study samples no missions ([uncertainty] scenarios = 0)",
-                    task.name, level)
-        return None
-    return level
+    """The risk level ``task`` is solved at: ``risk`` if given (:func:`check_risk`), else the
+    task's own (None: the nominal run), refused on a study that samples no missions (as load_study
+    refuses it in a study file)."""
+    if risk is not None:
+        return risk
+    if task.risk is not None:
+        check_risk_sampled(study.uncertainty.scenarios, f"risk {task.risk:g}", study.path, "risk")
+    return task.risk
 
 
 def sample_warning(risk: float, n_scenarios: int) -> str:
@@ -86,7 +89,7 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
     A job passes its ``runs`` and open ``store``."""
     from milpdesign.tables.design_table import build_design_table
 
-    check_risk(risk)
+    check_risk(study, risk)
     tables, at_risk = {}, {}
     runs = runs or StudyRuns.build(study, catalog)
     with store_for(store, cache_dir) as store:

@@ -18,7 +18,9 @@ CRS stays in it unless the map names another (then it is reprojected). Refused, 
 geographic CRS named as the map's ``crs``, coordinates outside the longitude/latitude range in a
 geographic file, an area whose longitudes span two UTM zones with no ``crs`` named (zones are 6
 degrees wide; Norway's and Svalbard's exceptions are not applied), an area outside UTM's
-latitudes (80 S to 84 N) with no ``crs`` named, and a polygon crossing the antimeridian.
+latitudes (80 S to 84 N) with no ``crs`` named, a polygon crossing the antimeridian, and a ring
+whose points lie on one line in the file's CRS (projected, it would be a sliver of a few square
+metres that every run fails on).
 
 The map keeps its origin (:class:`simulation.model.MapOrigin`: the CRS and the offset that moved
 the area's bounding box to (0, 0)), so :func:`to_lonlat` writes any map point back in
@@ -37,10 +39,15 @@ from __future__ import annotations
 import functools
 import re
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from simulation.model import MapOrigin
+
+if TYPE_CHECKING:
+    import pyproj  # imported where used: loading PROJ costs every command that reads no area file
 
 WGS84 = "OGC:CRS84"  # longitude/latitude in that order: the CRS of GeoJSON (RFC 7946) and of KML
 UTM_LATITUDES = (-80.0, 84.0)
@@ -80,7 +87,7 @@ def _is_metric_projection(crs) -> bool:
     return crs.is_projected and all(a.unit_name in ("metre", "meter") for a in crs.axis_info[:2])
 
 
-def crs_name(crs) -> str:
+def crs_name(crs: pyproj.CRS) -> str:
     """A short, stable name of a pyproj CRS: ``AUTHORITY:CODE`` when it has one, else its WKT."""
     authority = crs.to_authority()
     return ":".join(authority) if authority else crs.to_wkt()
@@ -96,7 +103,7 @@ def utm_crs(lon: float, lat: float) -> str:
     return f"EPSG:{(32600 if lat >= 0 else 32700) + utm_zone(lon)}"
 
 
-def to_lonlat(origin: MapOrigin, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+def to_lonlat(origin: MapOrigin, x_m: ArrayLike, y_m: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Map metres (arrays or scalars) to WGS84 (longitude, latitude) in degrees."""
     x = np.asarray(x_m, float) + origin.x_m
     y = np.asarray(y_m, float) + origin.y_m
@@ -104,7 +111,7 @@ def to_lonlat(origin: MapOrigin, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(lon, float), np.asarray(lat, float)
 
 
-def from_lonlat(origin: MapOrigin, lon, lat) -> tuple[np.ndarray, np.ndarray]:
+def from_lonlat(origin: MapOrigin, lon: ArrayLike, lat: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """WGS84 (longitude, latitude) in degrees to map metres: the inverse of :func:`to_lonlat`."""
     x, y = _transformer(WGS84, origin.crs).transform(np.asarray(lon, float), np.asarray(lat, float))
     return np.asarray(x, float) - origin.x_m, np.asarray(y, float) - origin.y_m
@@ -143,6 +150,10 @@ def _geometries(data):
             yield f"feature {i}", geometry, feature
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _positions(coords, out: list) -> None:
     """Append every [x, y(, z)] position of nested GeoJSON coordinates to ``out``."""
     if isinstance(coords, (list, tuple)) and coords and all(isinstance(c, (int, float)) for c in coords):
@@ -150,6 +161,23 @@ def _positions(coords, out: list) -> None:
     elif isinstance(coords, (list, tuple)):
         for c in coords:
             _positions(c, out)
+
+
+def positions(coords: object) -> list:
+    """Every position (an array of numbers) of nested GeoJSON coordinates, in order."""
+    out: list = []
+    _positions(coords, out)
+    return out
+
+
+def polygon_rings(geometry: dict) -> list[tuple[int, list]]:
+    """(index within its polygon, 0 = the exterior; its positions) of every ring of a Polygon or
+    MultiPolygon geometry, in order; parts that are not arrays of arrays are skipped."""
+    coords = geometry.get("coordinates")
+    kind = geometry.get("type")
+    polygons = [coords] if kind == "Polygon" else coords if kind == "MultiPolygon" else []
+    return [(k, ring) for rings in (polygons if isinstance(polygons, list) else []) if isinstance(rings, list)
+            for k, ring in enumerate(rings) if isinstance(ring, list) and all(isinstance(p, list) for p in ring)]
 
 
 def _rebuild(coords, values):
@@ -213,6 +241,28 @@ def _check_lonlat(data, lonlat_of) -> None:
                               f"{pts[:, 0].max():.4f}): split the area at 180 degrees or give it in a projected CRS")
 
 
+def flat_ring(xy: ArrayLike) -> bool:
+    """Whether the points ``xy`` ((n, 2) coordinates of a ring) lie on one line up to rounding: the
+    smaller singular value of the centred points at most 1e-9 of the larger. Scale-free, so it holds
+    in degrees as in metres; a self-intersecting ring (a bow tie) is not flat. O(n)."""
+    pts = np.asarray(xy, float).reshape(-1, 2)
+    if len(pts) < 3:
+        return True
+    spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+    return bool(spread[1] <= 1e-9 * spread[0])
+
+
+def _check_rings_have_area(data) -> None:
+    """Refuse a polygon ring whose points lie on one line in the file's own CRS: projected, it would
+    become a sliver of a few square metres that maps accept and every run then fails on."""
+    for where, geometry, _ in _geometries(data):
+        for k, ring in polygon_rings(geometry):
+            well_formed = all(len(p) in (2, 3) and all(_is_number(c) for c in p) for p in ring)
+            if well_formed and flat_ring([p[:2] for p in ring]):  # else milpdesign.model.maps refuses it
+                raise GeorefError(f"{where} ring {k}{' (the exterior)' if k == 0 else ''} has no area "
+                                  "(its points lie on one line)")
+
+
 def _local_crs(lonlat: np.ndarray) -> str:
     """The UTM CRS of an area given by its longitude/latitude points, refusing areas no one zone holds."""
     lon0, lat0 = lonlat.min(axis=0)
@@ -248,6 +298,8 @@ def project_geojson(data: dict, named: str | None = None) -> tuple[dict, str | N
     positions = []
     for _, geometry, _ in _geometries(data):
         positions += _geometry_positions(geometry)
+    if not all(len(p) in (2, 3) for p in positions):
+        return data, None  # a position of 1 or 4+ numbers: milpdesign.model.maps refuses it with its own message
     try:
         xy = np.array([p[:2] for p in positions], float).reshape(-1, 2)
     except (TypeError, ValueError):
@@ -275,6 +327,7 @@ def project_geojson(data: dict, named: str | None = None) -> tuple[dict, str | N
         target = _local_crs(lonlat_of(positions))
     if target == source_name:
         return data, target
+    _check_rings_have_area(data)  # before the projection bends a straight line into a sliver
     x, y = _transformer(source_name, target).transform(xy[:, 0], xy[:, 1])
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise GeorefError(f"coordinates cannot be projected from {source_name} to {target}")
@@ -366,7 +419,7 @@ def _kml_geometry(element, where: str) -> dict | None:
 
 def _extended_data(placemark) -> dict[str, str]:
     data = _child(placemark, "ExtendedData")
-    out = {}
+    out: dict[str, str] = {}
     if data is None:
         return out
     for item in data.iter():
@@ -391,7 +444,7 @@ def kml_to_geojson(text: str) -> dict:
         raise GeorefError(f"not valid KML (XML): {exc}") from None
     if _tag(root) != "kml":
         raise GeorefError(f"not a KML document (root element <{_tag(root)}>, expected <kml>)")
-    features = []
+    features: list[dict] = []
 
     def walk(element, no_go, depot):
         for child in element:

@@ -32,9 +32,15 @@ FLEET_TOTAL = Range(1, ROBOT_COUNT.high, integer=True)
 FRACTION = Range(0, 1, low_open=True)  # subnormal values are refused by every Range
 DETECT_K = Range(1, MAX_TARGETS, integer=True)
 # A finer path step or time grid multiplies samples per run (a Case Study I robot: ~13 km of path).
-CELL = Range(0, 100, "m", low_open=True)  # and the raster-cell limit below
+# A cell below 1 cm resolves nothing a path sampled every ds_m >= 0.1 m can; it also bounds the
+# raster's cell count to ~1e14 on the largest map, where it stays a number (1e-300 m overflows).
+CELL = Range(0.01, 100, "m")  # and the raster-cell limit below
 DT = Range(0.1, 3600, "s")
 DS = Range(0.1, 100, "m")
+
+# A mission's flight altitude above home (milpdesign.decisions.mission): above any multirotor's
+# ceiling, and MAVLink carries it as a 32-bit float (1e308 m would be written as inf).
+MISSION_ALTITUDE = Range(0, 10_000, "m", low_open=True)
 
 # Catalog columns (milpdesign.model.catalog): physically plausible ranges; the paper's values sit well
 # inside, the bounds catch typos, overflow such as 1e308 and near-zero values that would make a run
@@ -123,4 +129,30 @@ SIZE_LIMITS = (
           "again, with one warning"),
     Limit("--solver pyomo:NAME", "a solver name Pyomo's SolverFactory registers", False,
           "an unregistered name or a path would be run as a program"),
+)
+
+# Options of commands that run one design (milpdesign.decisions.trajectory and .mission).
+OPTION_LIMITS = (
+    Limit("mission --altitude-m", str(MISSION_ALTITUDE), False,
+          "above any multirotor's ceiling; MAVLink carries it as a 32-bit float"),
+    Limit("trajectory and mission --fleet", "a fleet of the study's design space ([fleet] or a comparison)", True,
+          "a run outside the limits is none of the study's designs, and its size is what they bound"),
+)
+
+# Rules between values, files and options (one line each, exit 2, unless marked a warning).
+RULES = (
+    "GeoJSON: a position is [x, y] or [x, y, z]; every ring is closed (its last position repeats its first, "
+    "at least 4 positions: RFC 7946; KML rings alike, KML 2.2).",
+    "A ring (boundary, hole, no-go zone) whose points lie on one line is refused, in a GeoJSON or KML file "
+    "before projection (where it would become a sliver) as in a study file.",
+    "`crs` only with `geojson` or `kml`: a rectangle's or a boundary's metres have no CRS.",
+    "Text files (study, catalog, GeoJSON, KML) are UTF-8; another encoding is named when it can be told "
+    "(UTF-16 by its byte-order mark, else Latin-1 / Windows-1252).",
+    "Catalog numbers are plain ASCII decimals (`1000`, `1e3`, `.5`); `1_000`, `1,000` and non-ASCII digits "
+    "are refused.",
+    "With `[uncertainty] scenarios = 0` (or absent), `seed`, `start_jitter_m`, `speed_factor`, `power_factor`, "
+    "`dropout_per_hour` and `resample_targets` have no effect and are refused, as is a risk level: a task's "
+    "`risk`, `--risk` and `phase --vary risk`.",
+    "`mission --max-waypoints`: a warning, with the deviation reached, for each robot whose budget needs a "
+    "tolerance above `--tolerance-m`.",
 )

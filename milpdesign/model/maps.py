@@ -16,7 +16,8 @@ then the boundary ``[0, W] x [0, H]``. Instead of ``boundary``/``holes``/``no_go
 map may give ``geojson = "area.geojson"`` (relative to the study file, and resolving, symbolic links
 followed, inside its folder or the folder named by ``--geojson-dir``): a FeatureCollection (or
 one Feature or geometry) in metres, whose Polygon (or one-part MultiPolygon) features without a
-``no_go`` property form the area (exterior = boundary, interiors = holes); features whose
+``no_go`` property form the area (exterior = boundary, interiors = holes; every position [x, y]
+or [x, y, z], every ring closed as RFC 7946 and KML 2.2 require); features whose
 properties hold ``"no_go": ["ground"]`` (a list of kinds) are no-go zones; Point features with
 ``"depot": true`` are depots. ``kml = "area.kml"`` gives the same in KML (the same folder rule).
 Longitude/latitude (GeoJSON's and KML's WGS84) is projected to a local metric CRS, the map's
@@ -31,8 +32,9 @@ Targets (``targets`` or ``n_targets`` + ``target_seed``) must lie in, or are dra
 from, the free area (boundary minus holes): :func:`draw_targets`, which cannot loop. Types, ranges
 and keys are the schema's (:mod:`milpdesign.model.schema`, for TOML maps; GeoJSON structures are
 checked here), so every coordinate lies in ``[0, 100 km]`` and each side of the map's bounding box
-in the rectangle's ``[1 m, 100 km]`` on every path. Every check fails with one line naming the
-map and the field (:class:`~milpdesign.model.errors.InputError`).
+in the rectangle's ``[1 m, 100 km]`` on every path; a ring whose points lie on one line is refused
+(:func:`milpdesign.model.georef.flat_ring`), and ``crs`` is refused on a map without an area file.
+Every check fails with one line naming the map and the field (:class:`~milpdesign.model.errors.InputError`).
 """
 from __future__ import annotations
 
@@ -43,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity
 
 from simulation.geometry import boundary_polygon, coverable_area, free_area
@@ -52,10 +55,11 @@ from milpdesign.model import georef
 from milpdesign.model.errors import InputError
 from milpdesign.model.limits import COORDINATE, MAP_SIDE, MAX_GEOJSON_BYTES, MAX_TARGETS
 from milpdesign.model.schema import SCHEMAS, check_table
-from milpdesign.model.validation import Table, read_bytes, show
+from milpdesign.model.validation import Table, read_text, show
 
 AREA_FILE_KEYS = ("geojson", "kml")  # an area file: GeoJSON or KML (milpdesign.model.georef)
-POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", *AREA_FILE_KEYS}
+# crs belongs to an area file, and parse_polygon_map is where a crs without one is refused
+POLYGON_KEYS = {"boundary", "holes", "starts", "no_go", "crs", *AREA_FILE_KEYS}
 # Bounding-box rejection draws kept for the first batches (the draws of earlier versions, so the
 # run keys of stored polygon maps stay put); whatever is still missing comes from the triangulation.
 REJECTION_BATCHES = 8
@@ -69,7 +73,7 @@ def is_polygon_map(raw: dict) -> bool:
 class _Where:
     """Builds one-line errors naming the study file, the map and the field."""
 
-    def __init__(self, path, where: str, name: str):
+    def __init__(self, path: Path | str, where: str | None, name: str):
         self.path, self.where, self.name = path, where, name
 
     def error(self, field: str, message: str) -> InputError:
@@ -93,8 +97,11 @@ def _ring(w: _Where, value, field: str, what: str) -> tuple[tuple[float, float],
             raise w.error(field, f"{what}: coordinate {problem} (at ({x:g}, {y:g}))")
     if len(pts) > 1 and pts[0] == pts[-1]:
         pts = pts[:-1]  # a closed ring repeats its first point
-    if len(pts) < 3:
-        raise w.error(field, f"{what} needs at least 3 distinct points, got {len(pts)}")
+    distinct = len(set(pts))
+    if distinct < 3:
+        raise w.error(field, f"{what} needs at least 3 distinct points, got {distinct}")
+    if georef.flat_ring(pts):  # shapely would call it a self-intersection
+        raise w.error(field, f"{what} has no area (its points lie on one line)")
     polygon = Polygon(pts)
     if not polygon.is_valid:
         reason = explain_validity(polygon)
@@ -136,7 +143,7 @@ def _from_toml(w: _Where, raw: dict):
     return holes, tuple(zones), starts
 
 
-def geojson_file(w: _Where, study_path, ref: str, geojson_dir: Path | None, key: str = "geojson") -> Path:
+def geojson_file(w: _Where, study_path: Path | str, ref: str, geojson_dir: Path | None, key: str = "geojson") -> Path:
     """The GeoJSON (or KML: ``key``) file ``ref`` names, relative to the study file's folder; it must
     resolve (symbolic links followed) inside that folder, or inside ``geojson_dir`` when given."""
     folder = Path(study_path).parent
@@ -158,13 +165,15 @@ def area_file_key(raw: dict) -> str | None:
     return next((k for k in AREA_FILE_KEYS if k in raw), None)
 
 
-def geojson_source(study_path, raw: dict, geojson_dir: Path | None = None) -> Path:
+def geojson_source(study_path: Path | str, raw: dict, geojson_dir: Path | None = None) -> Path:
     """The resolved area file of a (valid) ``[[maps]]`` table with a ``geojson`` or ``kml`` key."""
     key = area_file_key(raw)
+    if key is None:
+        raise ValueError(f"map {raw.get('name')!r} has no geojson or kml key")
     return geojson_file(_Where(study_path, "maps", str(raw.get("name", ""))), study_path, raw[key], geojson_dir, key)
 
 
-def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "geojson"):
+def _geojson_polygon(w: _Where, file: Path, where: str, geometry: object, key: str = "geojson") -> BaseGeometry:
     """A shapely geometry of a GeoJSON geometry object, every coordinate a finite number."""
     if not isinstance(geometry, dict) or not isinstance(geometry.get("type"), str):
         raise w.error(key, f"{file}: {where} has no geometry object, got {show(geometry)}")
@@ -179,6 +188,19 @@ def _geojson_polygon(w: _Where, file, where: str, geometry: dict, key: str = "ge
     if "coordinates" in geometry and not (isinstance(geometry["coordinates"], list)
                                           and finite(geometry["coordinates"])):
         raise w.error(key, f"{file}: {where} coordinates must be nested arrays of finite numbers")
+    for position in georef.positions(geometry.get("coordinates")):
+        if len(position) not in (2, 3):
+            raise w.error(key, f"{file}: {where} has the position {show(position)}: a position is [x, y] "
+                          "or [x, y, z]")
+    standard = "KML 2.2" if key == "kml" else "RFC 7946"
+    for k, ring in georef.polygon_rings(geometry):
+        what = f"{where} ring {k}" + (" (the exterior)" if k == 0 else "")
+        if ring and ring[0] != ring[-1]:  # shapely would close it silently; other readers refuse it
+            raise w.error(key, f"{file}: {what} is not closed: its last position {show(ring[-1])} must repeat "
+                          f"its first {show(ring[0])} ({standard}); add {show(ring[0])} at its end")
+        if len(ring) < 4:
+            raise w.error(key, f"{file}: {what} has {len(ring)} positions: a closed ring has at least 4 "
+                          f"(3 corners and the closing one, {standard})")
     try:
         return shapely.geometry.shape(geometry)
     except Exception as exc:  # shapely raises several types on malformed geometry
@@ -190,12 +212,10 @@ def _from_geojson(w: _Where, file: Path, key: str = "geojson", named_crs: str | 
     in local metres (milpdesign.model.georef: projected from longitude/latitude, to ``named_crs``
     when given), shifted so the area's bounding box starts at (0, 0); origin None for plain metres."""
     try:
-        text = read_bytes(file, f"a {'KML' if key == 'kml' else 'GeoJSON'} file", MAX_GEOJSON_BYTES).decode("utf-8-sig")
+        text = read_text(file, f"a {'KML' if key == 'kml' else 'GeoJSON'} file", MAX_GEOJSON_BYTES)
         data = georef.kml_to_geojson(text) if key == "kml" else json.loads(text)
     except InputError as exc:
         raise w.error(key, f"cannot read {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise w.error(key, f"{file} is not UTF-8 text (byte offset {exc.start})") from None
     except (json.JSONDecodeError, RecursionError) as exc:
         raise w.error("geojson", f"{file} is not valid JSON: {str(exc) or 'nested too deeply'}") from None
     except georef.GeorefError as exc:
@@ -317,7 +337,7 @@ def _targets(w: _Where, world: MapSpec, raw: dict) -> tuple[tuple[float, float],
     return tuple((float(x), float(y)) for x, y in draw_targets(area, n, seed))
 
 
-def draw_targets(area, n: int, seed: int) -> np.ndarray:
+def draw_targets(area: BaseGeometry, n: int, seed: int) -> np.ndarray:
     """(n, 2) points uniform in ``area`` (a polygon or multipolygon of positive area), in a
     bounded number of steps whatever its shape.
 
@@ -354,7 +374,7 @@ def _triangulation_draws(area, n: int, rng: np.random.Generator) -> np.ndarray:
     return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
 
-def parse_polygon_map(path, raw: dict, where: str, *, geojson_dir: Path | None = None) -> MapSpec:
+def parse_polygon_map(path: Path | str, raw: dict, where: str | None, *, geojson_dir: Path | None = None) -> MapSpec:
     """A ``[[maps]]`` table with polygon keys as a validated MapSpec (see the module docstring).
 
     The map's box is ``[0, max x] x [0, max y]`` of its boundary (the evaluator's raster and the

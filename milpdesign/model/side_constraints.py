@@ -42,13 +42,21 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from milpdesign.model.catalog import Catalog
+from milpdesign.model.catalog import BatteryTech, Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.validation import Range, Table
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from milpdesign.model.problem import DesignProblem  # problem.py imports this module
 
 # Relative slack on the fleet mass limit (as resources.MASS_TOLERANCE on a robot's): a fleet
 # that fills it exactly stays feasible despite rounding in C / rho.
@@ -137,7 +145,7 @@ class SideConstraints:
         return out
 
     # -- validation against a catalog ------------------------------------------------------------
-    def check(self, catalog: Catalog, path="constraints", key: str | None = "constraints") -> None:
+    def check(self, catalog: Catalog, path: Path | str = "constraints", key: str | None = "constraints") -> None:
         """Refuse technologies, types, kinds or variants ``catalog`` lacks (InputError naming them)."""
         techs = [b.technology for b in catalog.batteries]
         for tech in self.max_battery_wh:
@@ -152,7 +160,7 @@ class SideConstraints:
                     raise InputError(path, problem, key=_sub(key, where), field=term)
 
     # -- row-separable parts -----------------------------------------------------------------------
-    def battery_allows(self, tech, energy_wh):
+    def battery_allows(self, tech: BatteryTech, energy_wh: float | np.ndarray) -> bool | np.ndarray:
         """Whether a ``tech`` battery holding ``energy_wh`` (float or array) meets the per-battery limits."""
         ok = np.ones(np.shape(energy_wh), dtype=bool)
         if tech.technology in self.max_battery_wh:
@@ -167,13 +175,15 @@ class SideConstraints:
         out += [(f"stock.{t}", LinearCounts(((t, 1.0),), max=float(n))) for t, n in self.stock.items()]
         return out + [(f"linear[{i}]", c) for i, c in enumerate(self.linear)]
 
-    def row_exclusions(self, table, catalog: Catalog, robot_types) -> dict[str, np.ndarray]:
+    def row_exclusions(self, table: pd.DataFrame, catalog: Catalog,
+                       robot_types: Sequence[str]) -> dict[str, np.ndarray]:
         """Per row-separable count constraint, the mask of design-table rows it excludes
         (max_robot_types, min_robots.<t>, stock.<t>, linear[i], max_total_battery_wh). O(R * types)."""
         counts = {t: np.asarray(table[f"n_{t}"], dtype=float) for t in robot_types}
-        out = {}
+        out: dict[str, np.ndarray] = {}
         if self.max_robot_types is not None:
-            out["max_robot_types"] = sum((n > 0).astype(int) for n in counts.values()) > self.max_robot_types
+            present = sum(((n > 0).astype(int) for n in counts.values()), np.zeros(len(table), dtype=int))
+            out["max_robot_types"] = present > self.max_robot_types
         for name, limit in self.count_limits():
             value = sum(c * term_counts(catalog, term, table, robot_types) for term, c in limit.counts)
             bad = np.zeros(len(table), dtype=bool)
@@ -183,8 +193,8 @@ class SideConstraints:
                 bad |= value > limit.max
             out[name] = bad
         if self.max_total_battery_wh is not None:
-            energy = sum(np.where(counts[t] > 0, counts[t] * np.asarray(table[f"energy_wh_{t}"], dtype=float), 0.0)
-                         for t in robot_types)
+            energy = sum((np.where(counts[t] > 0, counts[t] * np.asarray(table[f"energy_wh_{t}"], dtype=float), 0.0)
+                          for t in robot_types), np.zeros(len(table)))
             out["max_total_battery_wh"] = ~(energy <= self.max_total_battery_wh)
         return out
 
@@ -212,7 +222,7 @@ def term_problem(catalog: Catalog, term: str) -> str | None:
             f"{', '.join(catalog.robot_types)}; kinds: {', '.join(kinds)})")
 
 
-def term_members(catalog: Catalog, term: str, robot_types) -> list[tuple[str, str | None]]:
+def term_members(catalog: Catalog, term: str, robot_types: Collection[str]) -> list[tuple[str, str | None]]:
     """The (type, variant or None for any) pairs a count term covers among ``robot_types``."""
     parts = term.split()
     if len(parts) == 2:
@@ -222,7 +232,7 @@ def term_members(catalog: Catalog, term: str, robot_types) -> list[tuple[str, st
     return [(t, None) for t in robot_types if catalog.actuation_module(t, catalog.variants(t)[0]).kind == term]
 
 
-def term_counts(catalog: Catalog, term: str, table, robot_types) -> np.ndarray:
+def term_counts(catalog: Catalog, term: str, table: pd.DataFrame, robot_types: Collection[str]) -> np.ndarray:
     """Robots ``term`` covers in every row of a design table."""
     out = np.zeros(len(table))
     for t, variant in term_members(catalog, term, robot_types):
@@ -243,7 +253,8 @@ class RowBatteries:
     mass_kg: float
 
 
-def least_cost_batteries(catalog: Catalog, side: SideConstraints, robots) -> RowBatteries | None:
+def least_cost_batteries(catalog: Catalog, side: SideConstraints,
+                         robots: Sequence[tuple[str, int, str, float]]) -> RowBatteries | None:
     """The least-cost technologies for ``robots`` ((type, count, variant, energy_wh) per present
     type, C = E) under the robot mass limits and every side constraint on batteries; None if none fits.
 
@@ -288,7 +299,7 @@ def least_cost_batteries(catalog: Catalog, side: SideConstraints, robots) -> Row
 def parse_side_constraints(t: Table) -> SideConstraints:
     """The ``[constraints]`` table (validated: InputError naming file, key and field)."""
     t.check_keys({f.name for f in fields(SideConstraints)})
-    kw = {}
+    kw: dict[str, Any] = {}  # SideConstraints' keyword arguments, each of its field's type
     if "same_battery_technology" in t:
         kw["same_battery_technology"] = t.boolean("same_battery_technology")
     for name in ("max_battery_kg", "max_fleet_mass_kg", "max_total_battery_wh", "max_robot_types"):
@@ -321,7 +332,7 @@ def parse_side_constraints(t: Table) -> SideConstraints:
     return SideConstraints(**kw)
 
 
-def side_constraints_from(value) -> SideConstraints:
+def side_constraints_from(value: SideConstraints | dict | None) -> SideConstraints:
     """``SideConstraints`` from an API argument: one already, None, or a dict in the study file's
     form (``{"same_battery_technology": True, "max_battery_wh": {"LiPo": 100}}``)."""
     if value is None:
@@ -335,13 +346,13 @@ def side_constraints_from(value) -> SideConstraints:
 
 
 # -- why no design meets the side constraints -------------------------------------------------------
-def row_robots(record, robot_types) -> list[tuple[str, int, str, float]]:
+def row_robots(record: Mapping[str, Any] | pd.Series, robot_types: Iterable[str]) -> list[tuple[str, int, str, float]]:
     """(type, count, variant, energy_wh) of every present type of a design-table record."""
     return [(t, int(record[f"n_{t}"]), str(record[f"actuation_{t}"]), float(record[f"energy_wh_{t}"]))
             for t in robot_types if int(record[f"n_{t}"]) > 0]
 
 
-def explain_side_infeasibility(problem, admissible: list[dict]) -> str | None:
+def explain_side_infeasibility(problem: DesignProblem, admissible: list[dict]) -> str | None:
     """Which side constraint excludes every ``admissible`` record (simulated, within the fleet
     limits) and by how much, on one line; None when they admit some design together. Each
     constraint is tried alone first (the closest design and its shortfall are named), then all
@@ -356,20 +367,23 @@ def explain_side_infeasibility(problem, admissible: list[dict]) -> str | None:
         if not excluded.all():
             continue
         if name == "max_robot_types":
-            least = int(sum((counts[t] > 0).astype(int) for t in types).min())
+            assert side.max_robot_types is not None  # only set constraints exclude rows
+            fewest = int(sum(((counts[t] > 0).astype(int) for t in types), np.zeros(n, dtype=int)).min())
             return (f"constraint max_robot_types = {side.max_robot_types} excludes every design: each of the "
-                    f"{n} admissible fleets has at least {least} robot types ({least - side.max_robot_types} over)")
+                    f"{n} admissible fleets has at least {fewest} robot types ({fewest - side.max_robot_types} over)")
         if name == "max_total_battery_wh":
-            energy = sum(counts[t] * frame[f"energy_wh_{t}"].astype(float).to_numpy() for t in types)
+            assert side.max_total_battery_wh is not None  # only set constraints exclude rows
+            energy = sum((counts[t] * frame[f"energy_wh_{t}"].astype(float).to_numpy() for t in types), np.zeros(n))
             least = float(energy.min())
             return (f"constraint max_total_battery_wh = {side.max_total_battery_wh:g} excludes every design: the "
                     f"least battery energy any admissible fleet needs is {least:.6g} Wh "
                     f"({least - side.max_total_battery_wh:.6g} Wh over)")
         limit = dict(side.count_limits())[name]
-        value = sum(c * term_counts(catalog, term, frame, types) for term, c in limit.counts)
+        value = sum((c * term_counts(catalog, term, frame, types) for term, c in limit.counts), np.zeros(n))
         if limit.min is not None and value.max() < limit.min:
             return (f"constraint {name} ({limit}) excludes every design: the admissible fleets reach at most "
                     f"{value.max():g} ({limit.min - value.max():g} short)")
+        assert limit.max is not None  # every row is excluded: by the min, else by the max
         return (f"constraint {name} ({limit}) excludes every design: the admissible fleets have at least "
                 f"{value.min():g} ({value.min() - limit.max:g} over)")
     robots = [row_robots(r, types) for r in admissible]
@@ -416,6 +430,7 @@ def _shortfall(catalog: Catalog, side: SideConstraints, name: str, robots: list)
                 total += n * (a.mass_kg + s.mass_kg + min(light, default=math.inf))
             masses.append(total)
         least = min(masses)
+        assert side.max_fleet_mass_kg is not None  # name is a set constraint
         return (f"the lightest admissible fleet weighs {least:.6g} kg with batteries "
                 f"({least - side.max_fleet_mass_kg:.6g} kg over)")
     if name == "same_battery_technology":
@@ -441,5 +456,6 @@ def _shortfall(catalog: Catalog, side: SideConstraints, name: str, robots: list)
                 worst = pick
         if worst is not None and (best is None or worst[0] < best[0]):
             best = worst
+    assert best is not None  # robots is not empty: the admissible records it excludes
     unit = "Wh" if name == "max_battery_wh" else "kg"
     return f"the closest fleet: {best[1]} ({best[0]:.6g} {unit} over)"

@@ -55,16 +55,19 @@ registry; numbers in these ranges:
     n_targets                  integer [0, 1000]      target_seed, simulation.seed: integer >= 0
     max_per_type.<type>        integer [0, 1000]      max_total: integer [1, 1000]
     coverage                   (0, 1]                 detect_delta (0, 1), detect_k 1..targets of the map
-    simulation.cell_m          (0, 100] m (and the raster limit below)
+    simulation.cell_m          [0.01, 100] m (and the raster limit below)
     simulation.ds_m            [0.1, 100] m           simulation.dt_s [0.1, 3600] s
 
-An empty design space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
+A task's ``risk`` needs sampled missions (``[uncertainty] scenarios`` >= 1). An empty design
+space (``planners = []``, ``types = []``, every maximum 0) is an error. With the
 catalog (Study.check): every robot type the fleet limits name must be in the catalog, and every
 ``fixed_actuation`` variant among its type's variants. Before any work (Study.check_size, the
 CLI's ``--force`` lifts it): at most MAX_RUNS runs (planner x fleet x task map), MAX_ROBOTS_PER_FLEET
 robots in any fleet, MAX_RASTER_CELLS coverage-raster cells per map and the geometry budget
 (vertices, holes, zones, depots: milpdesign.model.budget); every value, with the measurement
-behind it, is in milpdesign.model.limits and docs/limits.md.
+behind it, is in milpdesign.model.limits and docs/limits.md. A command that runs one design
+(trajectory, mission) takes only a fleet of the study's design spaces unless forced
+(:meth:`Study.check_fleet`).
 """
 from __future__ import annotations
 
@@ -72,6 +75,7 @@ import itertools
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -109,7 +113,7 @@ from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
-from milpdesign.model.uncertainty import RISK, parse_uncertainty
+from milpdesign.model.uncertainty import RISK, check_risk_sampled, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -265,11 +269,30 @@ class Study:
     def fleets(self, catalog: Catalog) -> list[Fleet]:
         """Every fleet any front of the study may use (main design space and comparisons)."""
         self.check(catalog)
-        seen = {}
+        seen: dict[Fleet, None] = {}  # insertion-ordered set
         for c in (self.constraints, *(c.constraints for c in self.comparisons)):
             for fleet in enumerate_fleets(c, catalog):
                 seen.setdefault(fleet, None)
         return list(seen)
+
+    def check_fleet(self, catalog: Catalog, fleet: Fleet, force: bool = False) -> None:
+        """Refuse ``fleet`` (InputError naming the study file and the limit that excludes it) unless
+        the main design space or a comparison admits it, i.e. it is one of :meth:`fleets`, or
+        ``force``: a run outside the study's limits is none of its designs, and its size is what
+        the limits bound (a fleet of 5000 robots). O(design spaces x types), nothing enumerated."""
+        self.check(catalog)
+        if force:
+            return
+        found = []
+        for key, c in self.design_spaces():
+            problem = fleet_limit(c, catalog, fleet)
+            if problem is None:
+                return
+            found.append((key, problem))
+        key, (sub, field, reason) = found[0]
+        others = " (and no comparison admits it)" if len(found) > 1 else ""
+        raise InputError(self.path, f"fleet {fleet.label!r} is outside the study's design space: {reason}{others}; "
+                         "pass --force (force=True) to run it anyway", key=key + sub, field=field)
 
     def is_restriction(self, comparison: Comparison, catalog: Catalog) -> bool:
         """True when every design the comparison admits is also in the main design space, so its
@@ -316,6 +339,29 @@ def _type_options(constraints: Constraints, catalog: Catalog) -> dict[str, tuple
     return out
 
 
+def fleet_limit(constraints: Constraints, catalog: Catalog, fleet: Fleet) -> tuple[str, str | None, str] | None:
+    """(key under the design space's, field, reason) of the first limit of ``constraints`` that
+    excludes ``fleet``; None when ``fleet`` is in ``enumerate_fleets(constraints, catalog)`` (the
+    same rules, checked without enumerating)."""
+    options = _type_options(constraints, catalog)
+    for t, v, n in fleet.groups:
+        if t not in options:
+            return "", "types", f"robot type {t} is not among its types ({', '.join(options)})"
+        variants, max_n = options[t]
+        if t in constraints.fixed_actuation and v != constraints.fixed_actuation[t]:
+            return ".fixed_actuation", t, f"its {t} robots are all {constraints.fixed_actuation[t]}, not {v}"
+        if v not in variants:
+            return "", None, f"the catalog {catalog.source} has no {t} variant {v} (it has {', '.join(variants)})"
+        if n > max_n:
+            sub, field = (".max_per_type", t) if t in constraints.max_per_type else ("", "max_total")
+            return sub, field, f"{n} {t} robots, above its limit of {max_n}"
+    if constraints.max_total is not None and fleet.size > constraints.max_total:
+        return "", "max_total", f"{fleet.size} robots, above its limit of {constraints.max_total}"
+    if constraints.homogeneous and len(fleet.groups) > 1:
+        return "", "homogeneous", f"{len(fleet.groups)} robot types, but its fleets are homogeneous (one type)"
+    return None
+
+
 def count_fleets(constraints: Constraints, catalog: Catalog) -> int:
     """``len(enumerate_fleets(constraints, catalog))`` in closed form, without enumerating: the
     coefficients of prod_t (1 + V_t x + ... + V_t x^N_t) up to degree max_total, minus the empty
@@ -349,7 +395,7 @@ def max_fleet_robots(constraints: Constraints, catalog: Catalog) -> int:
 SIMULATION_RANGES = {"cell_m": CELL, "dt_s": DT, "ds_m": DS, "seed": SEED}
 
 
-def _name(table: Table, field: str, default: str) -> str:
+def _name(table: Table, field: str, default: str | None) -> str:
     name = table.string(field, default)
     if not name.strip():
         table.fail(field, "must not be empty")
@@ -381,8 +427,8 @@ def _parse_map(t: Table, geojson_dir: Path | None) -> MapSpec:
     return MapSpec(name, width, height, tuple(targets))
 
 
-def _parse_constraints(t: Table, base: Constraints | None, planners) -> Constraints:
-    kw = {}
+def _parse_constraints(t: Table, base: Constraints | None, planners: list[str]) -> Constraints:
+    kw: dict[str, Any] = {}  # Constraints' keyword arguments, each of its field's type
     if "types" in t:
         types = t.strings("types")
         if not types:
@@ -470,7 +516,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     top.strings("planners")  # distinct
     if not planners:
         top.fail("planners", f"empty: give at least one planner ({', '.join(PLANNER_MODULES)})")
-    maps, sources = {}, []
+    maps: dict[str, MapSpec] = {}
+    sources: list[str] = []
     for m in top.tables("maps"):
         spec = _parse_map(m, None if geojson_dir is None else Path(geojson_dir))
         if spec.name in maps:
@@ -491,7 +538,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     constraints = _parse_constraints(fleet, None, planners)
     if "constraints" in top:  # side constraints (model.side_constraints); comparisons inherit them
         constraints = replace(constraints, side=parse_side_constraints(top.table("constraints")))
-    tasks = []
+    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
+    tasks: list[Task] = []
     for i, t in enumerate(top.tables("tasks")):
         task_name = _name(t, "name", f"task{i + 1}")
         if task_name in (x.name for x in tasks):
@@ -499,20 +547,22 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
+        risk = t.number("risk", RISK, None)
+        if risk is not None:
+            check_risk_sampled(uncertainty.scenarios, f"risk {risk:g}", path, "risk", t.key)
+        tasks.append(Task(task_name, reqs, risk))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
-    comparisons = []
+    comparisons: list[Comparison] = []
     for i, c in enumerate(top.tables("comparisons")):
         label = _name(c, "name", f"comparison{i + 1}")
-        if label in (x.name for x in (*tasks, *comparisons)):
+        if label in {x.name for x in tasks} | {x.name for x in comparisons}:
             c.fail("name", f"{label!r} is already the name of a task or comparison")
         body = Table(c.path, c.key, {k: v for k, v in c.data.items() if k != "name"})
         comparisons.append(Comparison(label, _parse_constraints(body, constraints, planners)))
     sim = top.table("simulation", {})
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
-    uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
                  sources=tuple(sources), uncertainty=uncertainty)

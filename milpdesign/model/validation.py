@@ -29,11 +29,13 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import stat
 import sys
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Any, NoReturn
 
 from milpdesign.model.errors import InputError
 
@@ -41,7 +43,7 @@ _BOM = b"\xef\xbb\xbf"
 _SHOWN_CHARS = 60  # longest value quoted in a message
 
 
-def show(value) -> str:
+def show(value: object) -> str:
     """A value as quoted in a message: its repr, cut to a readable length."""
     text = repr(value)
     return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
@@ -122,8 +124,20 @@ def read_text(path: Path | str, what: str, max_bytes: int) -> str:
         at = exc.start + skip
         line = data.count(b"\n", 0, at) + 1
         column = at - (data.rfind(b"\n", 0, at) + 1) + 1
-        raise InputError(path, f"not UTF-8 text: byte 0x{data[at]:02x} at byte offset {at} (line {line}, "
-                         f"column {column}) is not valid UTF-8; save the file as UTF-8") from None
+        raise InputError(path, f"not UTF-8 text{_likely_encoding(data)}: byte 0x{data[at]:02x} at byte offset {at} "
+                         f"(line {line}, column {column}) is not valid UTF-8; save the file as UTF-8") from None
+
+
+def _likely_encoding(data: bytes) -> str:
+    """``" (it looks like <encoding>)"`` for bytes that are not UTF-8, or "" when no guess is sound:
+    a UTF-16 byte-order mark, else single-byte text (Latin-1 / Windows-1252: every byte decodes)."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return " (it looks like UTF-16: it starts with a UTF-16 byte-order mark)"
+    try:
+        data.decode("cp1252")
+    except UnicodeDecodeError:
+        return ""
+    return " (it looks like Latin-1 or Windows-1252)"
 
 
 def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequence[str] = (), *,
@@ -171,12 +185,19 @@ def read_csv(path: Path | str, columns: Sequence[str], what: str, optional: Sequ
     return rows
 
 
+# A CSV number as people and spreadsheets write it; Python's float() also takes "1_000" and
+# non-ASCII digits (Arabic-Indic, full-width), which no other reader of the file would. inf and
+# nan pass here and meet the range check.
+_DECIMAL = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)", re.IGNORECASE)
+
+
 def csv_number(path: Path, row: int, field: str, text: str, rng: Range) -> float:
-    """One CSV cell as a number within ``rng``."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(path, f"not a number: {show(text)}", row=row, field=field) from None
+    """One CSV cell as a number within ``rng``: plain decimal or exponent notation in ASCII digits
+    (no digit separators such as ``1_000`` or ``1,000``)."""
+    if not _DECIMAL.fullmatch(text):
+        hint = " (write it without digit separators)" if "_" in text else ""
+        raise InputError(path, f"not a number: {show(text)}{hint}", row=row, field=field)
+    value = float(text)
     problem = rng.problem(value, text)
     if problem:
         raise InputError(path, problem, row=row, field=field)
@@ -193,7 +214,7 @@ class Table:
     Getters check the type of a field before it is used and fail naming file, key and field.
     """
 
-    path: Path
+    path: Path | str  # or what holds the table when it is not a file (an API argument)
     key: str | None
     data: dict
     label: str | None = None  # what the table is, prefixed to messages ("map 'harbour'")
@@ -207,7 +228,7 @@ class Table:
     def __contains__(self, field: str) -> bool:
         return field in self.data
 
-    def check_keys(self, allowed) -> None:
+    def check_keys(self, allowed: Collection[str]) -> None:
         for name in self.data:
             if name not in allowed:
                 self.fail(name, f"unknown key {name!r}; expected one of {', '.join(sorted(allowed))}")
@@ -219,7 +240,7 @@ class Table:
             self.fail(field, f"missing: {kind} is required here")
         return default
 
-    def number(self, field: str, rng: Range, default=_MISSING, value=_MISSING):
+    def number(self, field: str, rng: Range, default: Any = _MISSING, value: Any = _MISSING) -> Any:
         """A number within ``rng`` (``value`` checks an element of an array under this field name)."""
         value = self._get(field, default, "a number") if value is _MISSING else value
         if value is None:
@@ -233,7 +254,8 @@ class Table:
             self.fail(field, problem)
         return int(value) if rng.integer else float(value)
 
-    def string(self, field: str, default=_MISSING, choices: Sequence[str] | None = None, value=_MISSING) -> str:
+    def string(self, field: str, default: object = _MISSING, choices: Sequence[str] | None = None,
+               value: object = _MISSING) -> str:
         value = self._get(field, default, "a string") if value is _MISSING else value
         if not isinstance(value, str):
             self.fail(field, f"must be a string, got {show(value)}")
@@ -241,19 +263,19 @@ class Table:
             self.fail(field, f"unknown value {value!r}; expected one of {', '.join(choices)}")
         return value
 
-    def boolean(self, field: str, default=_MISSING) -> bool:
+    def boolean(self, field: str, default: object = _MISSING) -> bool:
         value = self._get(field, default, "true or false")
         if not isinstance(value, bool):
             self.fail(field, f"must be true or false (unquoted), got {show(value)}")
         return value
 
-    def array(self, field: str, default=_MISSING) -> list:
+    def array(self, field: str, default: object = _MISSING) -> list:
         value = self._get(field, default, "an array")
         if not isinstance(value, list):
             self.fail(field, f"must be an array [...], got {show(value)}")
         return value
 
-    def strings(self, field: str, default=_MISSING, choices: Sequence[str] | None = None) -> list[str]:
+    def strings(self, field: str, default: object = _MISSING, choices: Sequence[str] | None = None) -> list[str]:
         """An array of distinct strings (each from ``choices`` when given)."""
         values = self.array(field, default)
         for i, value in enumerate(values):
@@ -262,7 +284,7 @@ class Table:
                 self.fail(f"{field}[{i}]", f"{value!r} is listed twice")
         return values
 
-    def table(self, field: str, default=_MISSING) -> Table:
+    def table(self, field: str, default: object = _MISSING) -> Table:
         value = self._get(field, default, f"a table [{self._sub(field)}]")
         if not isinstance(value, dict):
             self.fail(field, f"must be a table (e.g. {field} = {{ key = value }} or [{self._sub(field)}]), "

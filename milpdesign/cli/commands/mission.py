@@ -28,7 +28,7 @@ def handle(args) -> int:
     common.guard(args, study, files=[args.out / n for n in ("mission.geojson", "waypoints.csv", *robots)])
     written = mission(study, args.planner, fleet, out=args.out, map=args.map,
                       altitude_m=args.altitude_m, max_waypoints=args.max_waypoints, tolerance_m=args.tolerance_m,
-                      catalog=catalog)
+                      catalog=catalog, force=args.force)
     for robot in written.mission.robots:
         print(f"robot {robot.index} {robot.robot_type} {robot.variant}: {len(robot.keep)} waypoints, within "
               f"{robot.max_deviation_m:.2f} m of the executed path ({len(robot.executed_xy)} samples)")

@@ -18,6 +18,6 @@ def handle(args) -> int:
     from milpdesign.api import plot_planners
     study, catalog = common.load_study(args), common.load_catalog(args)
     common.guard(args, study, files=[args.out])
-    out = plot_planners(study, args.out, common.catalog_fleet(args, study, catalog), catalog)
+    out = plot_planners(study, args.out, common.catalog_fleet(args, study, catalog), catalog, force=args.force)
     print(f"wrote {out}")
     return 0

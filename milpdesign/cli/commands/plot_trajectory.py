@@ -19,6 +19,7 @@ def handle(args) -> int:
     from milpdesign.api import plot_trajectory
     study, catalog = common.load_study(args), common.load_catalog(args)
     common.guard(args, study, files=[args.out])
-    out = plot_trajectory(study, args.planner, args.out, common.catalog_fleet(args, study, catalog), catalog)
+    out = plot_trajectory(study, args.planner, args.out, common.catalog_fleet(args, study, catalog), catalog,
+                          force=args.force)
     print(f"wrote {out}")
     return 0

@@ -20,7 +20,8 @@ def handle(args) -> int:
     from milpdesign.api import run_trajectories, write_trajectory_csv
     study, catalog = common.load_study(args), common.load_catalog(args)
     common.guard(args, study, files=[args.csv], option="--csv")
-    run = run_trajectories(study, catalog, args.planner, common.catalog_fleet(args, study, catalog), args.map)
+    run = run_trajectories(study, catalog, args.planner, common.catalog_fleet(args, study, catalog), args.map,
+                           force=args.force)
     out = write_trajectory_csv(run, args.csv)
     print(f"wrote {out}: {sum(len(t.t_s) for t in run.trajectories)} samples of {len(run.trajectories)} robots "
           f"(run {run.spec.key[:12]})")
