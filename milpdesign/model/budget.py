@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # study.py imports this module
 def check_geometry_budget(study: Study) -> None:
     """Refuse (InputError naming the study file, the map and the field) a map beyond the budget."""
     for index, world in enumerate(study.maps.values()):
-        def fail(field: str, message: str) -> None:
+        def fail(field: str, message: str, world=world, index=index) -> None:
             raise InputError(study.path, f"map {world.name!r}: {message}, above the limit; simplify the map or pass "
                              "--force", key=f"maps[{index}]", field=field)
 

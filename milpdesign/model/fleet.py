@@ -79,7 +79,7 @@ class Fleet:
     @classmethod
     def from_row(cls, row: Mapping[str, Any] | pd.Series) -> Fleet:
         """From a design-table row (``n_<type>``, ``actuation_<type>`` for every robot type)."""
-        types = [c[2:] for c in row.keys() if c.startswith("n_")]
+        types = [c[2:] for c in row.keys() if c.startswith("n_")]  # noqa: SIM118 (iterating a Series gives values)
         return cls.of((t, row[f"actuation_{t}"], row[f"n_{t}"]) for t in types if row[f"n_{t}"])
 
     @classmethod

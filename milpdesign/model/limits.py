@@ -79,7 +79,8 @@ MAX_MEMO_DEPTH = 8  # nesting of one memo entry's JSON (a front: entry, front, p
 # What each limit costs at its value: docs/performance.md, "Size limits" (benchmarks/bench_size_limits.py).
 MAX_RUNS = 20_000  # simulation time is linear in the runs (Case Study I has 1026)
 MAX_ROBOTS_PER_FLEET = 100  # a run's cost grows about linearly in its robots
-RASTER_BYTES_PER_CELL = 140  # peak memory of one run per coverage-raster cell (bench_size_limits.py: 1.3 M - 20 M cells)
+# peak memory of one run per coverage-raster cell (bench_size_limits.py: 1.3 M - 20 M cells)
+RASTER_BYTES_PER_CELL = 140
 MAX_RASTER_CELLS = 10_000_000  # ~1.3 GiB per run and worker (Case Study I: 80 000 cells)
 # Planner and executor work grows with the vertices of every blocked area (avoidance detours test
 # each link against each edge): the harbour map has 18 vertices in all.

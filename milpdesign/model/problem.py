@@ -93,7 +93,7 @@ def row_admissible(row: Mapping[str, Any] | pd.Series, constraints: Constraints,
     if not row["feasible"] or not math.isfinite(row["time_s"]):
         return False
     if robot_types is None:
-        robot_types = [c[2:] for c in row.keys() if c.startswith("n_")]
+        robot_types = [c[2:] for c in row.keys() if c.startswith("n_")]  # noqa: SIM118 (a Series iterates values)
     counts = {t: int(row[f"n_{t}"]) for t in robot_types}
     if constraints.fixed_planner is not None and row["planner"] != constraints.fixed_planner:
         return False

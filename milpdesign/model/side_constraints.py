@@ -265,7 +265,7 @@ def least_cost_batteries(catalog: Catalog, side: SideConstraints,
     from milpdesign.model.resources import MASS_TOLERANCE, battery_mass_budget_kg
 
     options = []  # per robot group: [(order, tech, unit cost, unit mass)]
-    for t, n, v, e in robots:
+    for t, _, v, e in robots:
         a, s = catalog.actuation_module(t, v), catalog.sensing_module(t)
         limit_kg = battery_mass_budget_kg(catalog, t, v) + MASS_TOLERANCE * a.m_max_kg
         group = [(i, b.technology, (a.cost_usd + s.cost_usd) + e / b.alpha_wh_per_usd,
@@ -439,7 +439,7 @@ def _shortfall(catalog: Catalog, side: SideConstraints, name: str, robots: list)
     best = None
     for r in robots:
         worst = None
-        for t, n, v, e in r:
+        for t, _, v, e in r:
             excess = []
             for b in catalog.batteries:
                 if not fits(t, v, e, b):
