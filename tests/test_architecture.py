@@ -41,7 +41,9 @@ def test_a_model_module_importing_the_report_layer_breaks_the_contract(tmp_path)
 
 
 def test_no_import_cycle_among_the_repository_modules():
-    graph = grimp.build_graph("milpdesign", "simulation", include_external_packages=False)
+    # imports made only for type annotations (``if TYPE_CHECKING:``) never run, so they close no cycle
+    graph = grimp.build_graph("milpdesign", "simulation", include_external_packages=False,
+                              exclude_type_checking_imports=True)
     edges = nx.DiGraph()
     for module in graph.modules:
         for imported in graph.find_modules_directly_imported_by(module):

@@ -465,7 +465,7 @@ def test_docs_limits_is_generated_from_the_schema():
         "regenerate: python -c 'from milpdesign.model.schema import limits_markdown as g; " \
         "open(\"docs/limits.md\", \"w\").write(g())'"
     for schema in SCHEMAS.values():
-        for name in schema:
+        for name in schema.keys():  # noqa: SIM118 (a TableSchema's fields, not a dict)
             assert f"`{name}`" in limits_markdown()
 
 

@@ -14,9 +14,12 @@ catalog order; every solver uses this same rule, so equal fronts have equal desi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from milpdesign.model.catalog import Catalog
-from milpdesign.model.side_constraints import SideConstraints
+
+if TYPE_CHECKING:  # side_constraints imports this module where it sizes batteries
+    from milpdesign.model.side_constraints import SideConstraints
 
 # Relative slack on the mass limit: a battery that fills m_max exactly stays feasible despite
 # rounding in C / rho.

@@ -55,4 +55,5 @@ import os
 # Before numba is first imported (every kernel module imports this package first): no SVML.
 os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
 
-JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}  # the options every kernel compiles with (see above)
+# the options every kernel compiles with (see above)
+JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
