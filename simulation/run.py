@@ -44,6 +44,7 @@ import time
 import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -53,6 +54,9 @@ from simulation.geometry import GEOMETRY_VERSION, default_starts_xy
 from simulation.model import MapSpec, Plan, RobotSpec, Trajectory, robot_kind
 from simulation.planners import PLANNER_VERSIONS, POLYGON_PLANNER_VERSIONS
 from simulation.scenarios import Scenario
+
+if TYPE_CHECKING:
+    from simulation.planners.replan import Flight
 
 ENERGY_RTOL = 1e-5  # relative error bound of a stored energy curve (pointwise)
 ENERGY_ATOL_WH = 1e-6  # absolute slack near t = 0 where the energy is ~0
@@ -377,11 +381,30 @@ def _make_plan(spec: RunSpec) -> Plan:
 def execute_plan(spec: RunSpec, plan: Plan) -> list[Trajectory]:
     """The executor stage of a run: every robot's trajectory, in fleet order (deterministic, so
     the same spec gives the same trajectories the stored run was scored on)."""
+    return fly_plan(spec, plan).trajectories
+
+
+def fly_plan(spec: RunSpec, plan: Plan) -> Flight:
+    """The executor stage with what it flew: trajectories, waypoints given per robot and notes.
+    A scenario with ``replan`` set re-plans the survivors at each failure
+    (:func:`simulation.planners.replan.fly_with_replanning`); otherwise each failed robot just
+    stops (:func:`perturb_trajectories`)."""
     from simulation.executor import execute
+    from simulation.planners.replan import Flight, fly_with_replanning
+    flown = perturbed_robots(spec)
     trajectories = [execute(robot, start_xy, np.asarray(wp, float).reshape(-1, 2), ds_m=spec.ds_m, world=spec.world)
-                    for robot, start_xy, wp in zip(perturbed_robots(spec), plan.launch_points(spec.starts_xy),
-                                                   plan.waypoints)]
-    return trajectories if spec.scenario is None else perturb_trajectories(spec.scenario, trajectories)
+                    for robot, start_xy, wp in zip(flown, plan.launch_points(spec.starts_xy), plan.waypoints)]
+    waypoints = [len(wp) for wp in plan.waypoints]
+    scenario = spec.scenario
+    if scenario is None:
+        return Flight(trajectories, waypoints, [])
+    if not (scenario.replan and len(spec.robots) > 1):
+        return Flight(perturb_trajectories(scenario, trajectories), waypoints, [])
+    powered = [dataclasses.replace(t, energy_wh=t.energy_wh * p) if p != 1.0 else t
+               for t, p in zip(trajectories, scenario.power_factors)]
+    return fly_with_replanning(spec.planner, spec.world, spec.robots, flown, powered, waypoints,
+                               scenario.power_factors, scenario.dropout_s, cell_m=spec.cell_m, ds_m=spec.ds_m,
+                               seed=spec.seed, coverage_target=spec.coverage_target)
 
 
 def perturbed_robots(spec: RunSpec) -> tuple[RobotSpec, ...]:
@@ -427,18 +450,20 @@ def simulate(spec: RunSpec) -> RunResult:
         notes = plan.notes
         tic = time.perf_counter()
         try:
-            trajectories = execute_plan(spec, plan)
+            flight = fly_plan(spec, plan)
         finally:
             runtimes["executor"] = time.perf_counter() - tic
+        trajectories = flight.trajectories
+        notes = "; ".join([plan.notes] * bool(plan.notes) + flight.notes)
         tic = time.perf_counter()
         try:
             evaluation = evaluate(spec.world, list(spec.robots), trajectories, cell_m=spec.cell_m, dt_s=spec.dt_s)
         finally:
             runtimes["evaluator"] = time.perf_counter() - tic
         robots = []
-        for robot, wp, traj in zip(spec.robots, plan.waypoints, trajectories):
+        for robot, n_waypoints, traj in zip(spec.robots, flight.waypoints, trajectories):
             knots_t, knots_e = simplify_energy_curve(traj.t_s, traj.energy_wh)
-            robots.append(RobotRun(robot.robot_type, robot.variant, int(len(wp)), traj.duration_s, knots_t, knots_e))
+            robots.append(RobotRun(robot.robot_type, robot.variant, int(n_waypoints), traj.duration_s, knots_t, knots_e))
     except Exception as exc:  # a failed run is data, not a crash of the batch
         return failed_result(spec, error_line(exc), runtimes_s=runtimes, notes=notes,
                              total_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu_start)

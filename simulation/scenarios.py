@@ -9,10 +9,13 @@ planning and ways nobody knows until the robots fly:
   nominal place, clipped to the map; on a polygon map moved to the nearest point every kind may
   enter). A jittered start therefore changes the plan.
 - unknown to the planner, so they perturb execution only (the plan of the nominal starts is
-  flown as planned, with no replanning): a per-robot speed factor (wind, terrain) scaling the
-  robot's top speed, a per-robot power factor scaling its energy draw at the same speed, and a
-  dropout time (exponential with the kind's rate per hour) at which the robot stops and stops
-  covering; and, on maps with targets, new target placements (the planner never reads them).
+  flown as planned): a per-robot speed factor (wind, terrain) scaling the robot's top speed, a
+  per-robot power factor scaling its energy draw at the same speed, and a dropout time
+  (exponential with the kind's rate per hour) at which the robot stops and stops covering; and,
+  on maps with targets, new target placements (the planner never reads them).
+- what the fleet does about a dropout: with ``replan`` false (the default) nothing, the others fly
+  on as planned; with ``replan`` true the survivors re-plan the uncovered remainder at each
+  failure (:mod:`simulation.replanning`).
 
 :class:`UncertaintyModel` holds the study's ``[uncertainty]`` values; :func:`sample_scenario`
 draws scenario ``index`` for one fleet on one map as a :class:`ScenarioDraw` (the map with its
@@ -62,33 +65,53 @@ class UncertaintyModel:
     power_factor: dict = field(default_factory=dict)  # kind -> (low, high), uniform per robot
     dropout_per_hour: dict = field(default_factory=dict)  # kind -> rate of an exponential failure time
     resample_targets: bool = False
+    replan: bool = False  # survivors re-plan the uncovered remainder after a dropout
 
     def __hash__(self):  # dict fields: hash the frozen content
         return hash((self.scenarios, self.seed, self.start_jitter_m, *(tuple(sorted(d.items())) for d in (
-            self.speed_factor, self.power_factor, self.dropout_per_hour)), self.resample_targets))
-
-    @property
-    def replans(self) -> bool:
-        """True when the planner sees something new per scenario (jittered starts), so every
-        scenario needs its own plan; otherwise all scenarios fly the nominal plan."""
-        return self.start_jitter_m > 0.0
+            self.speed_factor, self.power_factor, self.dropout_per_hour)), self.resample_targets, self.replan))
 
 
 @dataclass(frozen=True)
 class Scenario:
     """The execution-only part of one sampled mission, per robot in fleet order (the part of a
-    scenario the run key must name besides the starts and targets it already holds)."""
+    scenario the run key must name besides the starts and targets it already holds). ``index``
+    is the sampled mission's number, or :data:`COMMANDED` for a failure set by hand
+    (:func:`commanded_failure`). ``replan``: the survivors re-plan after each dropout."""
 
     index: int
     speed_factors: tuple[float, ...]  # top-speed multipliers
     power_factors: tuple[float, ...]  # energy-draw multipliers at the same speed
     dropout_s: tuple[float, ...]  # time the robot stops for good (inf: never)
+    replan: bool = False
 
     def canonical(self) -> dict:
-        """JSON-ready content for the run key (an infinite dropout time as null)."""
-        return {"index": int(self.index), "speed_factors": [float(v) for v in self.speed_factors],
-                "power_factors": [float(v) for v in self.power_factors],
-                "dropout_s": [None if math.isinf(v) else float(v) for v in self.dropout_s]}
+        """JSON-ready content for the run key (an infinite dropout time as null); ``replan``
+        only when true, so the keys of missions without replanning stay as they were."""
+        out = {"index": int(self.index), "speed_factors": [float(v) for v in self.speed_factors],
+               "power_factors": [float(v) for v in self.power_factors],
+               "dropout_s": [None if math.isinf(v) else float(v) for v in self.dropout_s]}
+        if self.replan:
+            out["replan"] = True
+        return out
+
+
+COMMANDED = -1  # the index of a commanded failure (not a sampled mission)
+
+
+def commanded_failure(n_robots: int, failed: Sequence[int], time_s: float, *, replan: bool = True) -> Scenario:
+    """The robots at fleet positions ``failed`` stop at ``time_s`` (s, >= 0); no other
+    perturbation (nominal speeds and draw). The scenario of a fault-tolerance check.
+
+    >>> commanded_failure(3, [1], 60.0).dropout_s
+    (inf, 60.0, inf)
+    """
+    if not (time_s >= 0.0 and math.isfinite(time_s)):
+        raise ValueError(f"failure time must be finite and >= 0, got {time_s!r}")
+    if not all(0 <= j < n_robots for j in failed):
+        raise ValueError(f"failed robots {list(failed)} outside 0..{n_robots - 1}")
+    dropouts = tuple(float(time_s) if j in set(failed) else math.inf for j in range(n_robots))
+    return Scenario(COMMANDED, (1.0,) * n_robots, (1.0,) * n_robots, dropouts, replan)
 
 
 @dataclass(frozen=True)
@@ -160,5 +183,5 @@ def sample_scenario(model: UncertaintyModel, index: int, world: MapSpec, kinds: 
     if model.resample_targets and world.targets_xy:
         world = MapSpec(world.name, world.width_m, world.height_m, sample_targets(world, model.seed, index),
                         world.boundary_xy, world.holes_xy, world.no_go, world.starts_xy)
-    scenario = Scenario(index, tuple(speeds), tuple(powers), tuple(dropouts))
+    scenario = Scenario(index, tuple(speeds), tuple(powers), tuple(dropouts), model.replan)
     return ScenarioDraw(world, tuple(starts), scenario)
