@@ -401,7 +401,7 @@ def fly_plan(spec: RunSpec, plan: Plan) -> Flight:
     if not (scenario.replan and len(spec.robots) > 1):
         return Flight(perturb_trajectories(scenario, trajectories), waypoints, [])
     powered = [dataclasses.replace(t, energy_wh=t.energy_wh * p) if p != 1.0 else t
-               for t, p in zip(trajectories, scenario.power_factors)]
+               for t, p in zip(trajectories, scenario.power_factors, strict=True)]
     return fly_with_replanning(spec.planner, spec.world, spec.robots, flown, powered, waypoints,
                                scenario.power_factors, scenario.dropout_s, cell_m=spec.cell_m, ds_m=spec.ds_m,
                                seed=spec.seed, coverage_target=spec.coverage_target)
@@ -463,7 +463,8 @@ def simulate(spec: RunSpec) -> RunResult:
         robots = []
         for robot, n_waypoints, traj in zip(spec.robots, flight.waypoints, trajectories):
             knots_t, knots_e = simplify_energy_curve(traj.t_s, traj.energy_wh)
-            robots.append(RobotRun(robot.robot_type, robot.variant, int(n_waypoints), traj.duration_s, knots_t, knots_e))
+            robots.append(RobotRun(robot.robot_type, robot.variant, int(n_waypoints), traj.duration_s,
+                                   knots_t, knots_e))
     except Exception as exc:  # a failed run is data, not a crash of the batch
         return failed_result(spec, error_line(exc), runtimes_s=runtimes, notes=notes,
                              total_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu_start)

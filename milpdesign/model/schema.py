@@ -341,6 +341,7 @@ declare(TableSchema("uncertainty", "sampled missions around every run (robust co
     Field("seed", "integer", "seed of the sampling", range=U.SEED),
     Field("start_jitter_m", "number", "starts displaced uniformly within this radius", range=U.JITTER),
     Field("resample_targets", "boolean", "maps with targets: new placements per mission"),
+    Field("replan", "boolean", "after a dropout the survivors re-plan the uncovered remainder"),
 ), parent="study"))
 for _name, _doc in (("speed_factor", "speed factor per robot, uniform in [low, high] (wind, terrain)"),
                     ("power_factor", "power draw factor per robot at the same speed")):

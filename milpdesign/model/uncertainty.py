@@ -10,6 +10,7 @@
     power_factor = { aerial = [1.0, 1.3] }                          # energy draw at the same speed
     dropout_per_hour = { aerial = 0.2, ground = 0.05 }              # a robot stops at a random time
     resample_targets = true   # maps with targets: new placements per scenario
+    replan = true             # after a dropout the survivors re-plan the uncovered remainder (default false)
 
     [[tasks]]
     name = "coverage 95%"
@@ -17,7 +18,8 @@
 
 Ranges: scenarios integer [0, 1000]; seed integer >= 0; start_jitter_m [0, 10000] m; factors
 ``[low, high]`` with 0 < low <= high <= 10, keyed by robot kind (aerial, ground); dropout rates
-[0, 1000] per hour; risk (0, 1]. What each value does to a run: :mod:`simulation.scenarios`.
+[0, 1000] per hour; risk (0, 1]. What each value does to a run: :mod:`simulation.scenarios`;
+how the survivors re-plan: :mod:`simulation.planners.replan`.
 """
 from __future__ import annotations
 
@@ -49,7 +51,8 @@ def parse_uncertainty(t: Table) -> UncertaintyModel:
                             start_jitter_m=float(d.get("start_jitter_m", 0.0)),
                             speed_factor=_ranges(d, "speed_factor"), power_factor=_ranges(d, "power_factor"),
                             dropout_per_hour={k: float(r) for k, r in d.get("dropout_per_hour", {}).items()},
-                            resample_targets=bool(d.get("resample_targets", False)))
+                            resample_targets=bool(d.get("resample_targets", False)),
+                            replan=bool(d.get("replan", False)))
 
 
 def min_scenarios(risk: float, confidence: float = CONFIDENCE) -> int:

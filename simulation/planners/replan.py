@@ -91,7 +91,7 @@ def _block_rectangles(covered_blocks: np.ndarray, edges_y: np.ndarray, edges_x: 
     for j, row in enumerate(covered_blocks):
         padded = np.concatenate(([False], row, [False]))
         change = np.flatnonzero(padded[1:] != padded[:-1])
-        runs = set(zip(change[::2].tolist(), change[1::2].tolist()))
+        runs = set(zip(change[::2].tolist(), change[1::2].tolist(), strict=True))
         for run in [r for r in open_runs if r not in runs]:
             close(*run, open_runs.pop(run), j)
         for run in runs:
@@ -192,7 +192,7 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
         ground = [j for j in survivors if robots[j].kind == "ground"]
         positions = [_position(trajs[j], t, world) for j in survivors]
         rest = remainder_world(world, covered, cell_m, BLOCK_RADIUS_FRACTION * min(radii[j] for j in survivors),
-                               () if world.is_rectangle else [p for j, p in zip(survivors, positions) if j in ground])
+                               () if world.is_rectangle else [p for j, p in zip(survivors, positions, strict=True) if j in ground])
         target = rest.coverage_target(coverage_target)
         lost = ", ".join(str(j) for j in failed if dropout_s[j] == t)
         if rest.cells == 0 or target == 0.0:
@@ -202,7 +202,7 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
                    for j in survivors]
         options = {} if target is None else {"coverage_target": target}
         plan = get_planner(planner)(planned, rest.world, positions, seed, **options)
-        for j, start, wp in zip(survivors, positions, plan.waypoints):
+        for j, wp in zip(survivors, plan.waypoints, strict=True):
             wp = np.asarray(wp, float).reshape(-1, 2)
             cut = truncate(trajs[j], t)
             here = (float(cut.x_m[-1]), float(cut.y_m[-1]))
