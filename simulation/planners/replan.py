@@ -191,8 +191,8 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
         covered = first_visit_times_s(world, trajs, radii, cell_m) <= t
         ground = [j for j in survivors if robots[j].kind == "ground"]
         positions = [_position(trajs[j], t, world) for j in survivors]
-        rest = remainder_world(world, covered, cell_m, BLOCK_RADIUS_FRACTION * min(radii[j] for j in survivors),
-                               () if world.is_rectangle else [p for j, p in zip(survivors, positions, strict=True) if j in ground])
+        walled = () if world.is_rectangle else [p for j, p in zip(survivors, positions, strict=True) if j in ground]
+        rest = remainder_world(world, covered, cell_m, BLOCK_RADIUS_FRACTION * min(radii[j] for j in survivors), walled)
         target = rest.coverage_target(coverage_target)
         lost = ", ".join(str(j) for j in failed if dropout_s[j] == t)
         if rest.cells == 0 or target == 0.0:
