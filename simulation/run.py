@@ -453,6 +453,8 @@ def simulate(spec: RunSpec) -> RunResult:
             flight = fly_plan(spec, plan)
         finally:
             runtimes["executor"] = time.perf_counter() - tic
+        runtimes["planner"] += flight.replan_s  # the survivors' re-plans are planner time
+        runtimes["executor"] -= flight.replan_s
         trajectories = flight.trajectories
         notes = "; ".join([plan.notes] * bool(plan.notes) + flight.notes)
         tic = time.perf_counter()

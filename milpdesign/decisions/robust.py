@@ -30,6 +30,7 @@ from milpdesign.model.study import Study, Task
 from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
 from milpdesign.solvers import solve
 from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
+from milpdesign.tables.fault_table import fault_tolerant_table, with_tolerance
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
 from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
 from milpdesign.tables.study_runs import StudyRuns
@@ -94,10 +95,11 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
             nominal = build_design_table(study, t, catalog, store, runs=runs)
             level = task_risk(study, t, risk)
             if level is None:
-                tables[t.name] = nominal
+                tables[t.name] = tolerant_table(study, t, catalog, store, nominal, nominal, runs)
                 continue
             missions = scenario_tables(study, t, catalog, store, nominal, runs=runs)
-            table = risk_design_table(missions, level, catalog.robot_types)
+            table = tolerant_table(study, t, catalog, store, nominal,
+                                   risk_design_table(missions, level, catalog.robot_types), runs)
             tables[t.name] = table
             at_risk[t.name] = TableAtRisk(level, table, missions)
             warning = sample_warning(level, missions.n_scenarios)
@@ -106,17 +108,28 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
     return tables, at_risk
 
 
+def tolerant_table(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame,
+                   table: pd.DataFrame, runs: StudyRuns) -> pd.DataFrame:
+    """``table`` (the task's nominal or risk table) under the task's ``tolerate_failures``
+    (milpdesign.tables.fault_table); ``table`` itself when the task tolerates none."""
+    if not task.tolerate_failures:
+        return table
+    fault = fault_tolerant_table(study, task, catalog, store, nominal, runs)
+    return with_tolerance(table, fault, catalog.robot_types)
+
+
 def task_table(study: Study, task: Task, catalog: Catalog, store, *, runs: StudyRuns | None = None) -> pd.DataFrame:
-    """The design table of ``task`` at its own risk level (the nominal one without)."""
+    """The design table of ``task`` at its own risk level (the nominal one without), under its
+    ``tolerate_failures``."""
     from milpdesign.tables.design_table import build_design_table
 
     runs = runs or StudyRuns.build(study, catalog)
     nominal = build_design_table(study, task, catalog, store, runs=runs)
     level = task_risk(study, task, None)
     if level is None:
-        return nominal
-    return risk_design_table(scenario_tables(study, task, catalog, store, nominal, runs=runs), level,
-                             catalog.robot_types)
+        return tolerant_table(study, task, catalog, store, nominal, nominal, runs)
+    return tolerant_table(study, task, catalog, store, nominal, risk_design_table(
+        scenario_tables(study, task, catalog, store, nominal, runs=runs), level, catalog.robot_types), runs)
 
 
 @dataclass(frozen=True)

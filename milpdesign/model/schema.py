@@ -320,6 +320,8 @@ declare(TableSchema("fleet", "the main design space", _FLEET_FIELDS, parent="stu
 declare(TableSchema("tasks", "one front per task", (
     Field("name", "text", "task name"),
     Field("risk", "number", "meet the task in at least this fraction of the sampled missions", range=U.RISK),
+    Field("tolerate_failures", "integer", "still meet the task when any this many robots fail (with replanning)",
+          range=U.TOLERATE),
 ), parent="study", array=True, required=True, missing="no [[tasks]] defined"))
 declare(TableSchema("requirements", "what one deployment on one map must achieve", (
     Field("map", "string", "a map name", required=True),

@@ -109,7 +109,7 @@ from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
-from milpdesign.model.uncertainty import RISK, parse_uncertainty
+from milpdesign.model.uncertainty import RISK, TOLERATE, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -130,6 +130,7 @@ class Task:
     name: str
     requirements: tuple[Requirement, ...]
     risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
+    tolerate_failures: int = 0  # still meet it when any this many robots fail (milpdesign.tables.fault_table)
 
 
 @dataclass(frozen=True)
@@ -500,7 +501,7 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None)))
+        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None), t.number("tolerate_failures", TOLERATE, 0)))
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []

@@ -15,11 +15,13 @@
     [[tasks]]
     name = "coverage 95%"
     risk = 0.9                # meet the task in at least 90 % of the scenarios (default: the nominal run)
+    tolerate_failures = 1     # and still meet it when any one robot fails (default 0)
 
 Ranges: scenarios integer [0, 1000]; seed integer >= 0; start_jitter_m [0, 10000] m; factors
 ``[low, high]`` with 0 < low <= high <= 10, keyed by robot kind (aerial, ground); dropout rates
-[0, 1000] per hour; risk (0, 1]. What each value does to a run: :mod:`simulation.scenarios`;
-how the survivors re-plan: :mod:`simulation.planners.replan`.
+[0, 1000] per hour; risk (0, 1]; tolerate_failures integer [0, 8] (the failure cases and how a
+design is judged over them: :mod:`milpdesign.tables.fault_table`). What each value does to a
+run: :mod:`simulation.scenarios`; how the survivors re-plan: :mod:`simulation.planners.replan`.
 """
 from __future__ import annotations
 
@@ -35,6 +37,7 @@ JITTER = Range(0, 10_000, "m")
 FACTOR = Range(0, 10, low_open=True)
 DROPOUT = Range(0, 1000, "per hour")
 RISK = Range(0, 1, low_open=True)
+TOLERATE = Range(0, 8, integer=True)  # robots a task must survive losing (milpdesign.tables.fault_table)
 CONFIDENCE = 0.95  # of the success-rate intervals and of the sample-size warning
 
 

@@ -22,6 +22,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.study import Study, Task
 from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.fault_table import fault_specs
 from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
@@ -57,12 +58,25 @@ def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=No
                    retry_failed=False, progress=True, runs: StudyRuns | None = None, store: ResultStore | None = None
                    ) -> TabulationSummary:
     """Every planner x fleet x map the study needs (and its sampled missions, when the study has
-    ``[uncertainty] scenarios``), simulated once into the results store. A job passes its
-    ``runs`` and open ``store``; without them they are built and opened here."""
-    specs = (runs or StudyRuns.build(study, catalog)).specs()  # each nominal run followed by its missions
+    ``[uncertainty] scenarios``), simulated once into the results store; then the failure cases
+    of tasks with ``tolerate_failures`` (milpdesign.tables.fault_table: their failure times come
+    from the nominal runs). A job passes its ``runs`` and open ``store``; without them they are
+    built and opened here."""
+    runs = runs or StudyRuns.build(study, catalog)
+    options = dict(workers=workers, scheduler=scheduler, retry_failed=retry_failed, progress=progress)
     with store_for(store, cache_dir) as opened:
-        return tabulate(specs, opened, workers=workers, scheduler=scheduler, retry_failed=retry_failed,
-                        progress=progress)
+        summary = tabulate(runs.specs(), opened, **options)  # each nominal run followed by its missions
+        faults = fault_specs(study, catalog, opened, runs)
+        return _combined(summary, tabulate(faults, opened, **options)) if faults else summary
+
+
+def _combined(a: TabulationSummary, b: TabulationSummary) -> TabulationSummary:
+    """Two tabulations reported as one: counts and seconds added, errors and stage times merged."""
+    out = replace(a, errors={e: a.errors.get(e, []) + b.errors.get(e, []) for e in {**a.errors, **b.errors}},
+                  stage_s={s: a.stage_s.get(s, 0.0) + b.stage_s.get(s, 0.0) for s in {**a.stage_s, **b.stage_s}})
+    for name in ("runs_total", "done", "skipped", "skipped_failed", "by_others", "failed", "cpu_s", "run_s", "wall_s"):
+        setattr(out, name, getattr(a, name) + getattr(b, name))
+    return out
 
 
 def select_task(study: Study, task: str | None) -> Task:

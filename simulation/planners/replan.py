@@ -21,8 +21,8 @@ failing at the same t are handled together):
    planner knows no wind): DARP-W and AGD-W re-partition the remainder among them with their
    balancing and free disposal, DARP divides its grid's remainder cells, AGD the remainder's
    area, MRTA allocates it and runs its ergodic coverage. A planner that stops at a coverage
-   target gets the run's target rescaled to the remainder (the cells still needed over the
-   remainder's cells); when the target is already met, or nothing is left, nobody re-plans.
+   target gets the run's target rescaled to the remainder (:meth:`Remainder.coverage_target`);
+   when the target is already met, or nothing is left, nobody re-plans.
    Holes block ground robots, but covered ground does not: on a rectangle map ground survivors
    are planned as aerial (the kind changes nothing else there); on a polygon map they keep their
    kind and the blocks within ``GROUND_CLEARANCE_BLOCKS`` blocks of them stay open, so they are
@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -69,13 +70,15 @@ class Remainder:
 
     def coverage_target(self, run_target: float | None) -> float | None:
         """The run's coverage target as a fraction of the remainder (None: cover it all), or 0.0
-        when the run's target is met already. O(1)."""
+        when the run's target is met already. Conservative: every uncovered free cell lies in
+        the remainder, so covering a fraction f of it newly covers at least f R - (R - U) cells
+        (R remainder cells, U uncovered ones); f = 1 - (1 - target) A / R (A free cells) brings
+        the whole map to the target even if the planner re-covers the covered ones first. O(1)."""
         if run_target is None:
             return None
-        needed = run_target * self.free_cells - self.covered_cells
-        if needed <= 0 or self.cells == 0:
+        if run_target * self.free_cells <= self.covered_cells or self.cells == 0:
             return 0.0
-        return min(1.0, math.ceil(needed) / self.cells)
+        return min(1.0, max(0.0, 1.0 - (1.0 - run_target) * self.free_cells / self.cells))
 
 
 def _block_rectangles(covered_blocks: np.ndarray, edges_y: np.ndarray, edges_x: np.ndarray) -> list:
@@ -135,11 +138,13 @@ def remainder_world(world: MapSpec, covered: np.ndarray, cell_m: float, block_m:
 @dataclass
 class Flight:
     """The mission as flown: each robot's trajectory (fleet order), the waypoints it was given
-    over the mission, and one note per re-plan."""
+    over the mission, one note per re-plan and the seconds spent re-planning (the planner's
+    share of flying it)."""
 
     trajectories: list[Trajectory]
     waypoints: list[int]
     notes: list[str]
+    replan_s: float = 0.0
 
 
 def _stitch(prefix: Trajectory, suffix: Trajectory, t_s: float) -> Trajectory:
@@ -174,6 +179,7 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
     trajs = list(trajectories)
     given = list(waypoints)
     notes: list[str] = []
+    replan_s = 0.0
     radii = [r.sensing_radius_m for r in robots]
     done = -math.inf  # failures at or before this time are handled
     while True:
@@ -201,7 +207,9 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
         planned = [dataclasses.replace(robots[j], kind="aerial") if world.is_rectangle and j in ground else robots[j]
                    for j in survivors]
         options = {} if target is None else {"coverage_target": target}
+        tic = time.perf_counter()
         plan = get_planner(planner)(planned, rest.world, positions, seed, **options)
+        replan_s += time.perf_counter() - tic
         for j, wp in zip(survivors, plan.waypoints, strict=True):
             wp = np.asarray(wp, float).reshape(-1, 2)
             cut = truncate(trajs[j], t)
@@ -214,4 +222,4 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
         share = rest.cells / rest.free_cells
         notes.append(f"robot {lost} failed at {t:.1f} s: {len(survivors)} survivors re-planned "
                      f"{share:.1%} of the map" + (f" ({plan.notes})" if plan.notes else ""))
-    return Flight(trajs, given, notes)
+    return Flight(trajs, given, notes, replan_s)
