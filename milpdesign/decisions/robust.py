@@ -10,6 +10,13 @@ bit for bit).
 :func:`assess` rates every point of a front over the N missions: how many it meets with its
 time budget and batteries, the rate's Wilson interval, and a warning when N is too small for q
 (fewer than :func:`~milpdesign.model.uncertainty.min_scenarios`).
+
+A task with ``tolerate_failures = k`` is solved on its fault-tolerant table
+(:mod:`milpdesign.tables.fault_table`, applied to the nominal or the risk table by
+:func:`tolerant_table`); :func:`fault_analysis` sets its front beside the same task's front
+without failures and names each design's critical failure. In a study whose missions replan,
+:func:`robust_analysis` also counts the missions each nominal-front design meets without
+replanning.
 """
 from __future__ import annotations
 
@@ -30,7 +37,7 @@ from milpdesign.model.study import Study, Task
 from milpdesign.model.uncertainty import CONFIDENCE, RISK, min_scenarios
 from milpdesign.solvers import solve
 from milpdesign.solvers.risk import design_row, mission_success, needed_successes, risk_design_table, wilson_interval
-from milpdesign.tables.fault_table import fault_tolerant_table, with_tolerance
+from milpdesign.tables.fault_table import FaultTable, fault_tolerant_table, with_tolerance, without_replanning
 from milpdesign.tables.risk_table import ScenarioTables, scenario_tables
 from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
 from milpdesign.tables.study_runs import StudyRuns
@@ -183,10 +190,56 @@ class RobustAnalysis:
     redundancy: list  # (robots in the fleet, nominal designs, of them failing at FAIL_LEVEL)
     mixed_share: dict  # risk level -> share of front designs with more than one robot type
     n_scenarios: int
+    replanning: ReplanComparison | None = None  # studies whose missions replan
 
 
 def _label(point) -> str:
     return f"{point.planner}: {point.fleet_label}"
+
+
+@dataclass(frozen=True)
+class ReplanVerdict:
+    """A robust-front design (q = FAIL_LEVEL, chosen over the replanned missions) flown with its
+    time budget and batteries in the same missions with and without replanning."""
+
+    label: str
+    cost_usd: float
+    time_s: float
+    met: int  # replanning
+    met_without: int
+    n: int
+
+
+@dataclass(frozen=True)
+class ReplanComparison:
+    """What replanning buys: the fronts at each risk level solved over the missions flown
+    without replanning (beside RobustAnalysis.risk_fronts, flown with it), and the q =
+    FAIL_LEVEL front's designs flown both ways."""
+
+    fronts_without: dict  # risk level -> Front (None: no design meets it)
+    designs: list  # ReplanVerdict per q = FAIL_LEVEL front design
+
+
+def replan_comparison(study: Study, catalog: Catalog, task: Task, fronts: dict, missions: ScenarioTables,
+                      plain: StudyRuns, store: ResultStore) -> ReplanComparison:
+    """``fronts``: the task's fronts at RISK_LEVELS over the replanned ``missions``; ``plain``: the
+    runs with the missions flown without replanning (milpdesign.tables.fault_table)."""
+    from milpdesign.model.errors import NoDesignError
+
+    without: dict = {}
+    for level in RISK_LEVELS:
+        _, at_risk = tables_at_risk(study, catalog, task=task.name, risk=level, runs=plain, store=store)
+        try:
+            without[level] = solve(DesignProblem(at_risk[task.name].table, catalog, study.constraints), "milp")
+        except NoDesignError:
+            without[level] = None
+    unreplanned = scenario_tables(study, task, catalog, store, missions.nominal, runs=plain)
+    robust = fronts.get(FAIL_LEVEL)
+    types = catalog.robot_types
+    designs = [ReplanVerdict(_label(p), p.cost_usd, p.time_s, int(mission_success(missions, p, types).sum()),
+                             int(mission_success(unreplanned, p, types).sum()), missions.n_scenarios)
+               for p in (robust.points if robust is not None else [])]
+    return ReplanComparison(without, designs)
 
 
 def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cache_dir=None,
@@ -212,6 +265,11 @@ def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cac
             continue
         fronts[level], assessments[level] = front, assess(front, entry, catalog.robot_types)
     verdicts = [_verdict(missions, p, catalog.robot_types) for p in nominal_front.points]
+    plain = without_replanning(runs)
+    replanning = None
+    if plain is not None:
+        with store_for(store, cache_dir) as opened:
+            replanning = replan_comparison(study, catalog, task, fronts, missions, plain, opened)
     spread = {}
     times = missions.times_s()
     for p in (fronts.get(FAIL_LEVEL) or Front(nominal_front.objectives, [])).points:
@@ -222,7 +280,7 @@ def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cac
     mixed = {level: (float(np.mean([sum(d.count > 0 for d in p.types.values()) > 1 for p in f.points]))
                      if f is not None and f.points else 0.0) for level, f in fronts.items()}
     return RobustAnalysis(fronts, assessments, nominal_front, verdicts, spread, redundancy, mixed,
-                          missions.n_scenarios)
+                          missions.n_scenarios, replanning)
 
 
 def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
@@ -232,3 +290,62 @@ def _verdict(missions: ScenarioTables, point, robot_types) -> NominalVerdict:
     return NominalVerdict(_label(point), point.cost_usd, point.time_s, int(ok.sum()), len(ok),
                           int((~ok & dropped).sum()), int((~ok & ~dropped).sum()),
                           sum(d.count for d in point.types.values()))
+
+
+@dataclass(frozen=True)
+class ToleranceVerdict:
+    """One design under a task's ``tolerate_failures``: its times with and without failures and
+    the failure case that decides it (milpdesign.tables.fault_table)."""
+
+    label: str  # planner: fleet
+    cost_usd: float
+    time_s: float  # the design's time budget on the front it belongs to
+    nominal_time_s: float  # its time without failures
+    tolerant_time_s: float  # its worst time over the failure cases (inf: some case fails)
+    critical: str  # the failing case, else the slowest
+
+
+@dataclass(frozen=True)
+class FaultAnalysis:
+    """What the fault-tolerance section reports for the first task with ``tolerate_failures``:
+    its front beside the same task's front without failures, the critical case of each tolerant
+    design, and the nominal-front designs that do not tolerate the loss."""
+
+    task: str
+    k: int
+    tolerant: Front
+    nominal: Front
+    designs: list  # ToleranceVerdict per tolerant front point
+    fragile: list  # ToleranceVerdict per nominal front point that does not tolerate k failures
+    cases: int  # failure cases judged in all
+
+
+def _tolerance_verdict(fault: FaultTable, point) -> ToleranceVerdict:
+    r = design_row(fault, point)
+    return ToleranceVerdict(_label(point), point.cost_usd, point.time_s, float(fault.nominal.at[r, "time_s"]),
+                            float(fault.table.at[r, "time_s"]), fault.critical[r])
+
+
+def fault_analysis(study: Study, catalog: Catalog, fronts: dict, *, runs: StudyRuns,
+                   store: ResultStore) -> FaultAnalysis | None:
+    """The first task with ``tolerate_failures`` (None without one, or when it was not solved):
+    ``fronts`` maps task names to their solved fronts; the nominal front is solved here from the
+    task's nominal table."""
+    from milpdesign.model.errors import NoDesignError
+    from milpdesign.tables.design_table import build_design_table
+
+    task = next((t for t in study.tasks if t.tolerate_failures), None)
+    if task is None or task.name not in fronts:
+        return None
+    tolerant_front = fronts[task.name]
+    nominal = build_design_table(study, task, catalog, store, runs=runs)
+    fault = fault_tolerant_table(study, task, catalog, store, nominal, runs)
+    try:
+        nominal_front = solve(DesignProblem(nominal, catalog, study.constraints), "milp")
+    except NoDesignError:
+        nominal_front = Front(tolerant_front.objectives, [])
+    designs = [_tolerance_verdict(fault, p) for p in tolerant_front.points]
+    fragile = [v for v in (_tolerance_verdict(fault, p) for p in nominal_front.points)
+               if not math.isfinite(v.tolerant_time_s)]
+    return FaultAnalysis(task.name, task.tolerate_failures, tolerant_front, nominal_front, designs, fragile,
+                         sum(fault.cases))

@@ -17,7 +17,15 @@ from simulation.tabulation import TabulationSummary
 
 from milpdesign.decisions import solve_memo
 from milpdesign.decisions.dual_query import ReachableCoverage, reachable_coverage
-from milpdesign.decisions.robust import RiskAssessment, RobustAnalysis, assess, robust_analysis, tables_at_risk
+from milpdesign.decisions.robust import (
+    FaultAnalysis,
+    RiskAssessment,
+    RobustAnalysis,
+    assess,
+    fault_analysis,
+    robust_analysis,
+    tables_at_risk,
+)
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError, NoDesignError
 from milpdesign.model.front import Front, FrontPoint, point_json
@@ -26,6 +34,7 @@ from milpdesign.model.problem import DesignProblem, explain_infeasibility
 from milpdesign.model.study import Study
 from milpdesign.solvers import cross_check_solver
 from milpdesign.tables.design_table import build_design_table
+from milpdesign.tables.fault_table import fault_specs, mission_specs
 from milpdesign.tables.store_access import select_tasks, store_for, with_coverage
 from milpdesign.tables.study_runs import StudyRuns
 
@@ -198,7 +207,8 @@ class ReportExtras:
     ``reachable``: the dual query's reachable coverage of the first task (coverage tasks);
     ``heterogeneity``: the comparison of the paper's planners with the study's others;
     ``robust``: the robustness analysis (studies with sampled missions); ``side_costs``: what the
-    side constraints cost (studies with [constraints]).
+    side constraints cost (studies with [constraints]); ``faults``: the fault-tolerance analysis
+    (studies with a task that tolerates failures).
     """
 
     population: Population
@@ -208,6 +218,7 @@ class ReportExtras:
     heterogeneity: HeterogeneityComparison | None
     robust: RobustAnalysis | None
     side_costs: SideCosts | None
+    faults: FaultAnalysis | None = None
 
 
 def report_extras(result: StudyResult, runs: StudyRuns, store: ResultStore, simulation: TabulationSummary
@@ -223,7 +234,7 @@ def report_extras(result: StudyResult, runs: StudyRuns, store: ResultStore, simu
     for _, planner, map_name, spec in runs.nominal:
         if spec.coverage_target is not None:
             stops.setdefault(planner, {})[map_name] = spec.coverage_target
-    specs = runs.specs()
+    specs = mission_specs(runs) + fault_specs(study, catalog, store, runs)
     cpu_s = store.cpu_seconds(spec.key for spec in specs)
     sensitivity = coverage_sensitivity(study, catalog, store, result.tables[first.name], result.fronts[first.name],
                                        runs=runs)
@@ -238,7 +249,8 @@ def report_extras(result: StudyResult, runs: StudyRuns, store: ResultStore, simu
         costs = side_costs(result.tables[first.name], catalog, study.constraints)
     population = Population(len(specs), cpu_s, simulation.wall_s, simulation.done, simulation.failed)
     return ReportExtras(population, sensitivity, stops, reachable,
-                        heterogeneity_comparison(study, catalog, result.tables[first.name]), robust, costs)
+                        heterogeneity_comparison(study, catalog, result.tables[first.name]), robust, costs,
+                        fault_analysis(study, catalog, result.fronts, runs=runs, store=store))
 
 
 def heterogeneity_comparison(study: Study, catalog: Catalog, first_table: pd.DataFrame):

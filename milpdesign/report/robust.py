@@ -1,6 +1,8 @@
 """The price of robustness: fronts at several risk levels, which nominal designs fail and why, the
-spread of mission time per design, and what redundancy and heterogeneity buy (studies with
-``[uncertainty] scenarios > 0``; values from :mod:`milpdesign.decisions.robust`, words here).
+spread of mission time per design, and what redundancy, replanning and heterogeneity buy (studies
+with ``[uncertainty] scenarios > 0``); and the fault-tolerant front of a task with
+``tolerate_failures`` beside its nominal one. Values from :mod:`milpdesign.decisions.robust`,
+words here.
 """
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from milpdesign.decisions.robust import FAIL_LEVEL, RISK_LEVELS, RiskAssessment, RobustAnalysis
+from milpdesign.decisions.robust import FAIL_LEVEL, RISK_LEVELS, FaultAnalysis, RiskAssessment, RobustAnalysis
 from milpdesign.model.front import Front
 from milpdesign.model.study import Study
 from milpdesign.model.uncertainty import CONFIDENCE
@@ -81,6 +83,37 @@ def _front_table(analysis: RobustAnalysis) -> list[str]:
     return lines
 
 
+def _cheapest(front) -> str:
+    if front is None or not front.points:
+        return "no design"
+    p = min(front.points, key=lambda p: (p.cost_usd, p.time_s))
+    return f"{p.cost_usd:,.0f} USD ({_label(p)}, {p.time_s:,.1f} s)"
+
+
+def _replanning_lines(a: RobustAnalysis) -> list[str]:
+    r = a.replanning
+    lines = ["### What replanning buys", "",
+             "The same missions flown without replanning (a robot that drops out leaves its part uncovered): the "
+             "fronts at each q solved over them, beside those with replanning.", "",
+             "| risk q | designs, replanning | cheapest, replanning | designs, without | cheapest, without |",
+             "|---|---|---|---|---|"]
+    for level, front in a.risk_fronts.items():
+        other = r.fronts_without.get(level)
+        lines.append(f"| {level:g} | {len(front.points) if front else 0} | {_cheapest(front)} | "
+                     f"{len(other.points) if other else 0} | {_cheapest(other)} |")
+    if r.designs:
+        lines += ["", f"Each q = {FAIL_LEVEL:g} front design with its time budget and batteries, flown in the "
+                  f"{a.n_scenarios} missions with and without replanning:", "",
+                  "| design | cost (USD) | time budget (s) | missions met, replanning | without replanning |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {v.label} | {v.cost_usd:,.0f} | {v.time_s:,.1f} | {v.met}/{v.n} | {v.met_without}/{v.n} |"
+                  for v in sorted(r.designs, key=lambda v: v.cost_usd)]
+        below = sum(v.met_without < math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in r.designs)
+        lines += ["", f"Without replanning {below} of these {len(r.designs)} designs would fall below "
+                  f"q = {FAIL_LEVEL:g}."]
+    return lines
+
+
 FAIL_ROWS = 15  # failing nominal designs listed (the report says 'the first 15 of N')
 
 
@@ -100,7 +133,10 @@ def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> lis
                  if u.dropout_per_hour else "",
                  "targets placed anew per mission" if u.resample_targets else ""])) + ". "
              "Plans see the starts and the fleet only; wind, power draw and failures perturb execution, and "
-             "a robot that drops out stops covering (no replanning). A design meets the task at risk q when, "
+             + ("a robot that drops out stops covering while the survivors re-plan what is left uncovered "
+                "and fly on from where they are (replanning). " if a.replanning is not None else
+                "a robot that drops out stops covering (no replanning). ")
+             + "A design meets the task at risk q when, "
              "in at least ceil(q N) missions, its fleet reaches it within the design's time budget with the "
              "batteries it carries (time budget and batteries chosen jointly, exactly over the N samples).", ""]
     lines += ["### Fronts at q = " + ", ".join(f"{q:g}" for q in RISK_LEVELS), "", *_front_table(a), ""]
@@ -114,6 +150,8 @@ def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> lis
         lines.append(f"- q = {level:g}: every design meets at least {assessment.needed} of {assessment.n_scenarios} "
                      f"missions ({spread}; the lowest {CONFIDENCE:.0%} "
                      f"Wilson bound {lo:.2f})." + (f" Warning: {assessment.warning}." if assessment.warning else ""))
+    if a.replanning is not None:
+        lines += ["", *_replanning_lines(a)]
     failing = [v for v in a.verdicts if v.met < math.ceil(FAIL_LEVEL * v.n - 1e-9)]
     lines += ["", f"### Nominal designs that fail at q = {FAIL_LEVEL:g}", "",
               f"{len(failing)} of the {len(a.verdicts)} nominal-front designs meet fewer than "
@@ -139,4 +177,54 @@ def render_robust_section(study: Study, a: RobustAnalysis, out_dir: Path) -> lis
     lines += [f"| {n} | {total} | {bad} |" for n, total, bad in a.redundancy]
     lines += ["", "Share of front designs that mix robot types: " + ", ".join(
         f"q = {q:g}: {share:.0%}" for q, share in a.mixed_share.items()) + ".", ""]
+    return lines
+
+
+def _tolerance_row(v) -> str:
+    finite = math.isfinite(v.tolerant_time_s)
+    extra = f"{v.tolerant_time_s / v.nominal_time_s:.2f} x" if finite else "does not tolerate"
+    return (f"| {v.label} | {v.cost_usd:,.0f} | {v.nominal_time_s:,.1f} | "
+            f"{v.tolerant_time_s:,.1f} | {extra} | {v.critical or '-'} |")
+
+
+FRAGILE_ROWS = 15  # nominal designs that do not tolerate the loss, listed cheapest first
+
+
+def render_fault_section(a: FaultAnalysis) -> list[str]:
+    """The README section "Fault tolerance" (markdown lines) from
+    :func:`milpdesign.decisions.robust.fault_analysis`."""
+    robots = "one robot" if a.k == 1 else f"any {a.k} robots"
+    lines = [f"## Fault tolerance: fleets that finish without {robots}", "",
+             f"Task {a.task!r} must still be met when {robots} of the fleet "
+             f"{'fails' if a.k == 1 else 'fail together'}, at 0, T/4, T/2 or 3T/4 of the design's nominal mission "
+             "time T; "
+             "the survivors re-plan the uncovered remainder with the design's planner and fly on from where they are. "
+             f"A design's time budget and batteries are the worst over its {a.k}-robot failure cases "
+             f"(exact over that set; {a.cases:,} cases flown in all). "
+             + ("A single robot cannot tolerate its own loss." if a.k == 1
+                else f"A fleet of {a.k} robots or fewer cannot tolerate the loss."), ""]
+
+    def summary(front):
+        if not front.points:
+            return "no design"
+        cheapest = min(front.points, key=lambda p: (p.cost_usd, p.time_s))
+        fastest_s = min(p.time_s for p in front.points)
+        return (f"{len(front.points)} designs, the cheapest {cheapest.cost_usd:,.0f} USD "
+                f"({cheapest.planner}: {cheapest.fleet_label}), the fastest {fastest_s:,.1f} s")
+    lines += ["| front | designs |", "|---|---|", f"| nominal (no failure) | {summary(a.nominal)} |",
+              f"| tolerating {robots} | {summary(a.tolerant)} |", ""]
+    if a.designs:
+        lines += ["Each fault-tolerant front design: its time without failures, its worst time over the failure "
+                  "cases (the time budget it carries) and the critical case, the failure that sets it:", "",
+                  "| design | cost (USD) | nominal time (s) | worst time (s) | ratio | critical failure |",
+                  "|---|---|---|---|---|---|"]
+        lines += [_tolerance_row(v) for v in sorted(a.designs, key=lambda v: v.cost_usd)]
+        lines.append("")
+    if a.fragile:
+        lines += [f"{len(a.fragile)} of the {len(a.nominal.points)} nominal-front designs do not tolerate the loss"
+                  + (f"; the first {FRAGILE_ROWS}, cheapest first:" if len(a.fragile) > FRAGILE_ROWS else ":"), "",
+                  "| design | cost (USD) | nominal time (s) | failing case |", "|---|---|---|---|"]
+        lines += [f"| {v.label} | {v.cost_usd:,.0f} | {v.nominal_time_s:,.1f} | {v.critical or 'too few robots'} |"
+                  for v in sorted(a.fragile, key=lambda v: v.cost_usd)[:FRAGILE_ROWS]]
+        lines.append("")
     return lines

@@ -27,7 +27,7 @@ from milpdesign.report.explore import write_study_explorer
 from milpdesign.report.figures import PROJECTIONS, plot_front_projections
 from milpdesign.report.heterogeneity import render_heterogeneity_section
 from milpdesign.report.mission_files import report_mission_lines
-from milpdesign.report.robust import render_robust_section
+from milpdesign.report.robust import render_fault_section, render_robust_section
 from milpdesign.report.side_constraints_section import render_side_constraints_section
 from milpdesign.report.tables import markdown_table
 
@@ -162,6 +162,8 @@ def _write_study_report(result, extras, runs, catalog: Catalog, out_dir: Path) -
         lines += ["", *render_heterogeneity_section(extras.heterogeneity).rstrip("\n").splitlines()]
     if extras.robust is not None:
         lines += ["", *render_robust_section(study, extras.robust, out_dir)]
+    if extras.faults is not None:
+        lines += ["", *render_fault_section(extras.faults)]
     if len(study.tasks) > 1:
         lines += ["", *_section_tasks(result, out_dir)]
     if detection_task(study) is not None:

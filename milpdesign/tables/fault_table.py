@@ -19,6 +19,10 @@ case that fails, else the slowest (first in case order on ties).
 Failure times come from the nominal table, so the cases are simulated after the nominal runs
 (:func:`fault_specs`, called by :func:`milpdesign.tables.store_access.simulate_study`). O(rows x
 C(n, k) x 4 x maps) runs.
+
+A study whose sampled missions replan (``[uncertainty] replan = true``) also flies them without
+replanning (:func:`without_replanning`, :func:`mission_specs`), so that its report can say what
+replanning buys each design.
 """
 from __future__ import annotations
 
@@ -91,6 +95,29 @@ def case_runs(task: Task, nominal: pd.DataFrame, runs: list[Run]) -> dict[tuple,
     return out
 
 
+def without_replanning(runs: StudyRuns) -> StudyRuns | None:
+    """The study's runs with its sampled missions flown without replanning: what replanning is
+    compared with in a study with ``[uncertainty] replan = true`` (None in one without)."""
+    if not runs.study.uncertainty.replan:
+        return None
+    return replace(runs, missions=tuple(tuple((f, p, m, replace(s, scenario=replace(s.scenario, replan=False)))
+                                              for f, p, m, s in mission) for mission in runs.missions))
+
+
+def mission_specs(runs: StudyRuns) -> list[RunSpec]:
+    """:meth:`StudyRuns.specs` and, in a study that replans, each nominal run's missions once more
+    without replanning right after them (the same plan: a worker plans it once)."""
+    plain = without_replanning(runs)
+    if plain is None:
+        return runs.specs()
+    out = []
+    for i, (*_, spec) in enumerate(runs.nominal):
+        out.append(spec)
+        out.extend(mission[i][3] for mission in runs.missions)
+        out.extend(mission[i][3] for mission in plain.missions)
+    return out
+
+
 def fault_specs(study: Study, catalog: Catalog, store, runs: StudyRuns) -> list[RunSpec]:
     """The failure-case runs of every task with ``tolerate_failures`` (none without), from the
     nominal tables in ``store`` (the nominal runs must be stored)."""
@@ -105,10 +132,12 @@ def fault_specs(study: Study, catalog: Catalog, store, runs: StudyRuns) -> list[
 
 @dataclass(frozen=True)
 class FaultTable:
-    """A task's fault-tolerant design table and, per row (same order), its critical case's label
-    ("" for a row without cases) and the number of cases it was judged over."""
+    """A task's fault-tolerant design table, the nominal table it was built from (same rows) and,
+    per row, its critical case's label ("" for a row without cases) and the number of cases it
+    was judged over."""
 
     k: int
+    nominal: pd.DataFrame
     table: pd.DataFrame
     critical: tuple[str, ...]
     cases: tuple[int, ...]
@@ -156,7 +185,7 @@ def fault_tolerant_table(study: Study, task: Task, catalog: Catalog, store, nomi
                                                    got[energy_cols].to_numpy(float))
         if table.at[r, "feasible"]:
             table.at[r, "time_s"] = max(float(table.at[r, "time_s"]), worst_s)
-    return FaultTable(k, table, tuple(critical), tuple(len(cases[row]) for row in rows))
+    return FaultTable(k, nominal, table, tuple(critical), tuple(len(cases[row]) for row in rows))
 
 
 def with_tolerance(table: pd.DataFrame, fault: FaultTable, robot_types) -> pd.DataFrame:

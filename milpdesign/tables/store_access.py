@@ -22,7 +22,7 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.study import Study, Task
 from milpdesign.tables.design_table import build_design_table
-from milpdesign.tables.fault_table import fault_specs
+from milpdesign.tables.fault_table import fault_specs, mission_specs
 from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
@@ -58,14 +58,15 @@ def simulate_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=No
                    retry_failed=False, progress=True, runs: StudyRuns | None = None, store: ResultStore | None = None
                    ) -> TabulationSummary:
     """Every planner x fleet x map the study needs (and its sampled missions, when the study has
-    ``[uncertainty] scenarios``), simulated once into the results store; then the failure cases
+    ``[uncertainty] scenarios``, and those once more without replanning when they replan),
+    simulated once into the results store; then the failure cases
     of tasks with ``tolerate_failures`` (milpdesign.tables.fault_table: their failure times come
     from the nominal runs). A job passes its ``runs`` and open ``store``; without them they are
     built and opened here."""
     runs = runs or StudyRuns.build(study, catalog)
     options = dict(workers=workers, scheduler=scheduler, retry_failed=retry_failed, progress=progress)
     with store_for(store, cache_dir) as opened:
-        summary = tabulate(runs.specs(), opened, **options)  # each nominal run followed by its missions
+        summary = tabulate(mission_specs(runs), opened, **options)  # each nominal run followed by its missions
         faults = fault_specs(study, catalog, opened, runs)
         return _combined(summary, tabulate(faults, opened, **options)) if faults else summary
 
