@@ -113,6 +113,44 @@ def _robot_json(robot: RobotSpec) -> str:
 
 
 @dataclass(frozen=True)
+class Legs:
+    """The legs of a mission besides its coverage (a task's ``launch_and_return``). Every robot
+    that flies a plan (an idle robot never launches) first climbs vertically to ``altitude_m`` at
+    its start when it is aerial, then flies its plan, then flies back from its last waypoint to its
+    start (the executor: a Reeds-Shepp path and the time-optimal speed profile, from rest facing
+    the start) and, aerial, descends as it climbed. A vertical leg is flown at ``climb_mps`` from
+    rest to rest under the executor's power model: it takes h / v_c and draws
+    (P_idle + P_req + c_vel v_c^2) h / v_c + 2 c_acc v_c (the speed jumps to v_c and back to 0).
+    The robot stays at its start's (x, y) meanwhile. Ground robots have no vertical leg."""
+
+    altitude_m: float = 0.0
+    climb_mps: float = 1.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.altitude_m) and self.altitude_m >= 0.0):
+            raise ValueError(f"altitude_m must be finite and >= 0, got {self.altitude_m!r}")
+        if not (math.isfinite(self.climb_mps) and self.climb_mps > 0.0):
+            raise ValueError(f"climb_mps must be positive and finite, got {self.climb_mps!r}")
+
+    def canonical(self) -> dict:
+        return {"altitude_m": float(self.altitude_m), "climb_mps": float(self.climb_mps)}
+
+    def vertical(self, robot: RobotSpec) -> tuple[float, float]:
+        """(time_s, energy_wh) of one vertical leg of ``robot`` (0, 0 for a ground robot). O(1).
+
+        >>> from milpdesign.model.catalog import load_catalog
+        >>> Legs(30.0, 2.0).vertical(load_catalog().robot_spec("aerial_m", "V1"))
+        (15.0, 0.3661111111111111)
+        """
+        if robot.kind != "aerial" or self.altitude_m == 0.0:
+            return 0.0, 0.0
+        v = self.climb_mps
+        time_s = self.altitude_m / v
+        power_w = robot.p_idle_w + robot.p_req_w + robot.c_vel_ws2_per_m2 * v * v
+        return time_s, (power_w * time_s + 2.0 * robot.c_acc_ws2_per_m * v) / 3600.0
+
+
+@dataclass(frozen=True)
 class RunSpec:
     """Everything that determines one simulated run (a plain, hashable, picklable value).
 
@@ -135,6 +173,9 @@ class RunSpec:
     # A sampled mission (simulation.scenarios): execution perturbations flown on the plan of
     # ``starts_xy``. It enters the key only when set, so deterministic runs keep their keys.
     scenario: Scenario | None = None
+    # The launch and return legs (a task's launch_and_return): flown only when set, and only then
+    # in the key, so runs without them keep their keys.
+    legs: Legs | None = None
 
     def __post_init__(self):
         if not self.robots:
@@ -149,6 +190,8 @@ class RunSpec:
             raise ValueError(f"seed must be an integer, got {self.seed!r}")
         if self.coverage_target is not None and not 0.0 < self.coverage_target <= 1.0:
             raise ValueError(f"coverage_target must be in (0, 1], got {self.coverage_target!r}")
+        if self.legs is not None and self.scenario is not None:
+            raise ValueError("launch and return legs are flown on nominal runs only, not with a scenario")
         if self.scenario is not None and len(self.scenario.speed_factors) != len(self.robots):
             raise ValueError(f"scenario {self.scenario.index} perturbs {len(self.scenario.speed_factors)} robots, "
                              f"the run has {len(self.robots)}")
@@ -156,7 +199,8 @@ class RunSpec:
     @classmethod
     def build(cls, world: MapSpec, planner: str, robots: Sequence[RobotSpec], starts_xy=None, *,
               cell_m: float = 2.0, dt_s: float = 1.0, ds_m: float = 1.0, seed: int = 0,
-              coverage_target: float | None = None, scenario: Scenario | None = None) -> RunSpec:
+              coverage_target: float | None = None, scenario: Scenario | None = None,
+              legs: Legs | None = None) -> RunSpec:
         """A spec from lists; ``starts_xy`` defaults to :func:`simulation.model.default_starts_xy`."""
         robots = tuple(robots)
         if starts_xy is None:
@@ -164,7 +208,7 @@ class RunSpec:
         starts = tuple((float(x), float(y)) for x, y in starts_xy)
         target = None if coverage_target is None else float(coverage_target)
         return cls(world, planner, robots, starts, float(cell_m), float(dt_s), float(ds_m), int(seed), target,
-                   scenario)
+                   scenario, legs)
 
     def canonical(self) -> dict:
         """The JSON-ready content the key hashes: numbers as floats, robots as field dicts."""
@@ -190,6 +234,8 @@ class RunSpec:
             content["polygon_planner_version"] = POLYGON_PLANNER_VERSIONS[self.planner]
         if self.scenario is not None:
             content["scenario"] = self.scenario.canonical()
+        if self.legs is not None:
+            content["legs"] = self.legs.canonical()
         return content
 
     def canonical_json(self) -> str:
@@ -213,10 +259,11 @@ class RunSpec:
     def plan_key(self) -> str:
         """SHA-256 of what the planner reads (map geometry without the hidden targets, planner and
         its version, robots, starts, seed, coverage target): runs with equal plan keys fly the same
-        plan, so a scenario that perturbs execution only reuses the nominal run's plan."""
+        plan, so a scenario that perturbs execution only, or launch and return legs, reuse the
+        nominal run's plan."""
         content = self.canonical()
         content["map"] = dict(content["map"], targets_xy=[])
-        for name in ("cell_m", "dt_s", "ds_m", "scenario"):
+        for name in ("cell_m", "dt_s", "ds_m", "scenario", "legs"):
             content.pop(name, None)
         return hashlib.sha256(_dumps(content).encode()).hexdigest()
 
@@ -397,6 +444,10 @@ def fly_plan(spec: RunSpec, plan: Plan) -> Flight:
     waypoints = [len(wp) for wp in plan.waypoints]
     scenario = spec.scenario
     if scenario is None:
+        if spec.legs is not None:
+            trajectories = [fly_legs(robot, start_xy, traj, spec.legs, ds_m=spec.ds_m, world=spec.world)
+                            for robot, start_xy, traj in zip(flown, plan.launch_points(spec.starts_xy),
+                                                             trajectories, strict=True)]
         return Flight(trajectories, waypoints, [])
     if not (scenario.replan and len(spec.robots) > 1):
         return Flight(perturb_trajectories(scenario, trajectories), waypoints, [])
@@ -405,6 +456,35 @@ def fly_plan(spec: RunSpec, plan: Plan) -> Flight:
     return fly_with_replanning(spec.planner, spec.world, spec.robots, flown, powered, waypoints,
                                scenario.power_factors, scenario.dropout_s, cell_m=spec.cell_m, ds_m=spec.ds_m,
                                seed=spec.seed, coverage_target=spec.coverage_target)
+
+
+def _hover(x_m: float, y_m: float, heading_rad: float, time_s: float, energy_wh: float) -> Trajectory:
+    """Two samples at (x, y) ``time_s`` apart drawing ``energy_wh``: a vertical leg seen from above."""
+    def pair(a, b):
+        return np.array([a, b], dtype=float)
+    return Trajectory(pair(0.0, time_s), pair(x_m, x_m), pair(y_m, y_m), pair(heading_rad, heading_rad),
+                      pair(0.0, 0.0), pair(0.0, 0.0), pair(0.0, energy_wh))
+
+
+def fly_legs(robot: RobotSpec, start_xy, traj: Trajectory, legs: Legs, *, ds_m: float,
+             world: MapSpec | None = None) -> Trajectory:
+    """``traj`` (a robot's plan flown from ``start_xy``) with the climb before it and the return
+    and descent after it (:class:`Legs`); a one-sample trajectory (an idle robot) as it is.
+    O(samples of the return)."""
+    from simulation.executor import execute
+    from simulation.planners.replan import continued
+    if len(traj.t_s) <= 1:
+        return traj
+    up_s, up_wh = legs.vertical(robot)
+    x0, y0 = float(start_xy[0]), float(start_xy[1])
+    if up_s > 0.0:
+        traj = continued(_hover(x0, y0, float(traj.heading_rad[0]), up_s, up_wh), traj, up_s)
+    end = (float(traj.x_m[-1]), float(traj.y_m[-1]))
+    back = execute(robot, end, np.array([[x0, y0]]), ds_m=ds_m, world=world)
+    traj = continued(traj, back, traj.duration_s)
+    if up_s > 0.0:
+        traj = continued(traj, _hover(x0, y0, float(traj.heading_rad[-1]), up_s, up_wh), traj.duration_s)
+    return traj
 
 
 def perturbed_robots(spec: RunSpec) -> tuple[RobotSpec, ...]:

@@ -34,6 +34,8 @@ DETECT_K = Range(1, MAX_TARGETS, integer=True)
 # A finer path step or time grid multiplies samples per run (a Case Study I robot: ~13 km of path).
 CELL = Range(0, 100, "m", low_open=True)  # and the raster-cell limit below
 DT = Range(0.1, 3600, "s")
+ALTITUDE = Range(0, 10_000, "m")  # [launch]: the aerial robots' working altitude
+CLIMB_RATE = Range(0, 100, "m/s", low_open=True)  # [launch]: their climb and descent speed
 DS = Range(0.1, 100, "m")
 
 # Catalog columns (milpdesign.model.catalog): physically plausible ranges; the paper's values sit well

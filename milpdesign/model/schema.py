@@ -322,6 +322,7 @@ declare(TableSchema("tasks", "one front per task", (
     Field("risk", "number", "meet the task in at least this fraction of the sampled missions", range=U.RISK),
     Field("tolerate_failures", "integer", "still meet the task when any this many robots fail (with replanning)",
           range=U.TOLERATE),
+    Field("launch_and_return", "boolean", "time and energy include the climb, the return to the start and the descent"),
 ), parent="study", array=True, required=True, missing="no [[tasks]] defined"))
 declare(TableSchema("requirements", "what one deployment on one map must achieve", (
     Field("map", "string", "a map name", required=True),
@@ -337,6 +338,11 @@ declare(TableSchema("simulation", "simulation settings", (
     Field("dt_s", "number", "exposure time grid", range=L.DT),
     Field("ds_m", "number", "path sampling step", range=L.DS),
     Field("seed", "integer", "planner seed", range=L.SEED),
+), parent="study"))
+declare(TableSchema("launch", "launch and return legs of the tasks with launch_and_return", (
+    Field("altitude_m", "number", "aerial robots climb to it at their start and descend from it at the end",
+          range=L.ALTITUDE),
+    Field("climb_rate_mps", "number", "vertical speed of the climb and the descent", range=L.CLIMB_RATE),
 ), parent="study"))
 declare(TableSchema("uncertainty", "sampled missions around every run (robust co-design)", (
     Field("scenarios", "integer", "missions sampled per run (0: the deterministic run only)", range=U.SCENARIOS),

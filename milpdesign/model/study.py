@@ -78,6 +78,7 @@ import numpy as np
 from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
+from simulation.run import Legs
 from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.budget import check_geometry_budget
@@ -86,7 +87,9 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.limits import (
+    ALTITUDE,
     CELL,
+    CLIMB_RATE,
     DETECT_K,
     DS,
     DT,
@@ -131,6 +134,7 @@ class Task:
     requirements: tuple[Requirement, ...]
     risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
     tolerate_failures: int = 0  # still meet it when any this many robots fail (milpdesign.tables.fault_table)
+    launch_and_return: bool = False  # time and energy include the launch and return legs ([launch], Study.launch)
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,7 @@ class Study:
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     sources: tuple[str, ...] = ()  # other files the study read (its maps' GeoJSON), resolved
     uncertainty: UncertaintyModel = field(default_factory=UncertaintyModel)  # [uncertainty]; 0 scenarios: none
+    launch: Legs = field(default_factory=Legs)  # [launch]: the legs of tasks with launch_and_return
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -501,7 +506,12 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         reqs = tuple(_parse_requirement(r, maps) for r in t.tables("requirements"))
         if not reqs:
             t.fail("requirements", "a task needs at least one requirement")
-        tasks.append(Task(task_name, reqs, t.number("risk", RISK, None), t.number("tolerate_failures", TOLERATE, 0)))
+        task = Task(task_name, reqs, t.number("risk", RISK, None), t.number("tolerate_failures", TOLERATE, 0),
+                    t.boolean("launch_and_return", False))
+        if task.launch_and_return and (task.risk is not None or task.tolerate_failures):
+            t.fail("launch_and_return", "cannot be combined with risk or tolerate_failures: sampled missions and "
+                   "failure cases fly without the legs")
+        tasks.append(task)
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons = []
@@ -515,6 +525,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
     uncertainty = parse_uncertainty(top.table("uncertainty")) if "uncertainty" in top else UncertaintyModel()
+    launch = top.table("launch", {})
+    legs = Legs(launch.number("altitude_m", ALTITUDE, 0.0), launch.number("climb_rate_mps", CLIMB_RATE, 1.0))
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
-                 sources=tuple(sources), uncertainty=uncertainty)
+                 sources=tuple(sources), uncertainty=uncertainty, launch=legs)

@@ -22,6 +22,11 @@ Columns (one row per planner x fleet, planners in study order, fleets in ``Study
                          "only 2 of 3 required targets detected on M2 (delta 0.95)",
                          "run failed on M1: <error line>"
 
+A task with ``launch_and_return`` reads the runs flown with the study's launch and return legs
+(``StudyRuns.legs``, :class:`simulation.run.Legs`): every robot climbs, flies its whole plan,
+returns to its start and descends, so tau_r is the time the last robot lands (the requirement met
+by then) and a robot's energy is its whole flight's.
+
 Multi-requirement rule (Case Study IV, Task 3): each requirement is a separate deployment of the
 same hardware that ends when that requirement is met (the robots stop at tau_r, or earlier when
 their trajectory ends), so a robot's battery must hold the largest of its deployments' energies,
@@ -132,12 +137,13 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     wanted = None if fleets is None else set(fleets)
     if runs is None:
         runs = StudyRuns.build(study, catalog)
-    listed = runs.on_maps(maps) if isinstance(runs, StudyRuns) else runs
+    legs = task.launch_and_return
+    listed = (runs.legs_on_maps(maps) if legs else runs.on_maps(maps)) if isinstance(runs, StudyRuns) else runs
     runs = [(f, p, m, s) for f, p, m, s in listed if (wanted is None or f in wanted) and m in maps]
     if wanted is not None and len({f for f, *_ in runs}) < len(wanted):
         raise ValueError(f"{len(wanted) - len({f for f, *_ in runs})} requested fleet(s) are not in study {study.name}")
     keys = [s.key for *_, s in runs]
-    lean = hasattr(store, "summaries")
+    lean = hasattr(store, "summaries") and not legs  # a mission with legs ends when its last robot lands
     detection = any(r.detect_k is not None for r in task.requirements)
     results = store.summaries(keys, exposure=detection) if lean else store.get_many(keys)
     check_stored(results, runs, task, store)
@@ -145,8 +151,11 @@ def build_design_table(study: Study, task: Task, catalog: Catalog, store, *,
     taus = {}
     for planner, fleet in dict.fromkeys((p, f) for f, p, _, _ in runs):
         for requirement in task.requirements:
-            taus[(planner, fleet, requirement)] = requirement_time_s(by_cell[(fleet, planner, requirement.map)],
-                                                                     requirement)
+            result = by_cell[(fleet, planner, requirement.map)]
+            tau_s, reason = requirement_time_s(result, requirement)
+            if legs and not reason:  # the whole flight, launch to landing
+                tau_s = max(tau_s, max(r.duration_s for r in result.robots))
+            taus[(planner, fleet, requirement)] = (tau_s, reason)
     curves = curves_needed([(by_cell[(f, p, r.map)], tau_s) for (p, f, r), (tau_s, _) in taus.items()], store)
     rows = []
     types = catalog.robot_types

@@ -108,14 +108,7 @@ def mission_specs(runs: StudyRuns) -> list[RunSpec]:
     """:meth:`StudyRuns.specs` and, in a study that replans, each nominal run's missions once more
     without replanning right after them (the same plan: a worker plans it once)."""
     plain = without_replanning(runs)
-    if plain is None:
-        return runs.specs()
-    out = []
-    for i, (*_, spec) in enumerate(runs.nominal):
-        out.append(spec)
-        out.extend(mission[i][3] for mission in runs.missions)
-        out.extend(mission[i][3] for mission in plain.missions)
-    return out
+    return runs.specs() if plain is None else replace(runs, missions=runs.missions + plain.missions).specs()
 
 
 def fault_specs(study: Study, catalog: Catalog, store, runs: StudyRuns) -> list[RunSpec]:

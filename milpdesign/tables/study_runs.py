@@ -78,14 +78,17 @@ class StudyRuns:
 
     ``nominal``: (fleet, planner, map, spec) in planner, fleet, map order over the maps of the
     study's tasks; ``missions[i]``: sampled mission i of each nominal run, aligned with
-    ``nominal`` (empty without ``[uncertainty] scenarios``). O(fleets x planners x maps x
-    (1 + missions)) to build.
+    ``nominal`` (empty without ``[uncertainty] scenarios``); ``legs``: the nominal runs on the
+    maps of tasks with ``launch_and_return``, flown with the study's launch and return legs
+    (``Study.launch``; empty without such a task). O(fleets x planners x maps x (1 + missions))
+    to build.
     """
 
     study: Study
     catalog: Catalog
     nominal: tuple[Run, ...]
     missions: tuple[tuple[Run, ...], ...]
+    legs: tuple[Run, ...] = ()
 
     @classmethod
     def build(cls, study: Study, catalog: Catalog) -> StudyRuns:
@@ -105,7 +108,9 @@ class StudyRuns:
                     nominal.append((fleet, planner, map_name, run_spec(study, planner, robots, map_name, required)))
         missions = tuple(tuple((f, p, m, scenario_spec(study, s, i)) for f, p, m, s in nominal)
                          for i in range(study.uncertainty.scenarios))
-        return cls(study, catalog, tuple(nominal), missions)
+        leg_maps = {r.map for t in study.tasks if t.launch_and_return for r in t.requirements}
+        legs = tuple((f, p, m, replace(s, legs=study.launch)) for f, p, m, s in nominal if m in leg_maps)
+        return cls(study, catalog, tuple(nominal), missions, legs)
 
     def on_maps(self, maps=None) -> list[Run]:
         """The nominal runs on ``maps`` (default: every task map), in ``nominal`` order."""
@@ -116,13 +121,20 @@ class StudyRuns:
         keep = None if maps is None else set(maps)
         return [[r for r in mission if keep is None or r[2] in keep] for mission in self.missions]
 
+    def legs_on_maps(self, maps) -> list[Run]:
+        """The runs with launch and return legs on ``maps``, in ``nominal`` order."""
+        return [r for r in self.legs if r[2] in set(maps)]
+
     def specs(self) -> list[RunSpec]:
-        """Every run to simulate: each nominal run followed by its missions (the order a worker
-        plans once per plan: a mission flies its nominal run's plan)."""
+        """Every run to simulate: each nominal run followed by its missions and its run with legs
+        (the order a worker plans once per plan: they fly the nominal run's plan)."""
+        legs = {(f, p, m): s for f, p, m, s in self.legs}
         out = []
-        for i, (*_, spec) in enumerate(self.nominal):
+        for i, (f, p, m, spec) in enumerate(self.nominal):
             out.append(spec)
             out.extend(mission[i][3] for mission in self.missions)
+            if (f, p, m) in legs:
+                out.append(legs[(f, p, m)])
         return out
 
 

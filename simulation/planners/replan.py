@@ -147,10 +147,10 @@ class Flight:
     replan_s: float = 0.0
 
 
-def _stitch(prefix: Trajectory, suffix: Trajectory, t_s: float) -> Trajectory:
+def continued(prefix: Trajectory, suffix: Trajectory, t_s: float) -> Trajectory:
     """``prefix`` (cut at ``t_s``, or ended before it: the robot waited where it stopped) followed
-    by ``suffix`` shifted by ``t_s`` and by the prefix's energy; the suffix's first sample (its
-    start, at rest) is dropped where the prefix already ends at ``t_s`` there."""
+    by ``suffix`` (starting where the prefix ends) shifted by ``t_s`` and by the prefix's energy;
+    the suffix's first sample is dropped where the prefix already ends at ``t_s``. O(samples)."""
     first = 1 if prefix.t_s[-1] == t_s else 0
     energy_wh = float(prefix.energy_wh[-1])
     return Trajectory(*(np.concatenate((getattr(prefix, name), getattr(suffix, name)[first:] + shift))
@@ -217,7 +217,7 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
             suffix = execute(flown[j], here, wp, ds_m=ds_m, world=world)
             if power_factors[j] != 1.0:
                 suffix = dataclasses.replace(suffix, energy_wh=suffix.energy_wh * power_factors[j])
-            trajs[j] = _stitch(cut, suffix, t)
+            trajs[j] = continued(cut, suffix, t)
             given[j] += len(wp)
         share = rest.cells / rest.free_cells
         notes.append(f"robot {lost} failed at {t:.1f} s: {len(survivors)} survivors re-planned "
