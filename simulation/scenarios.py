@@ -87,16 +87,20 @@ class Scenario:
 
     def canonical(self) -> dict:
         """JSON-ready content for the run key (an infinite dropout time as null); ``replan``
-        only when true, so the keys of missions without replanning stay as they were."""
+        only when true, as :data:`REPLAN_VERSION`, so the keys of missions without replanning
+        stay as they were and a changed replanning is simulated anew."""
         out = {"index": int(self.index), "speed_factors": [float(v) for v in self.speed_factors],
                "power_factors": [float(v) for v in self.power_factors],
                "dropout_s": [None if math.isinf(v) else float(v) for v in self.dropout_s]}
         if self.replan:
-            out["replan"] = True
+            out["replan"] = REPLAN_VERSION
         return out
 
 
 COMMANDED = -1  # the index of a commanded failure (not a sampled mission)
+# Version of simulation.planners.replan, the key of every replanned mission: bump it when a change
+# alters how survivors re-plan, so stores re-simulate those missions (others keep their keys).
+REPLAN_VERSION = 1
 
 
 def commanded_failure(n_robots: int, failed: Sequence[int], time_s: float, *, replan: bool = True) -> Scenario:

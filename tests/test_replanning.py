@@ -18,7 +18,7 @@ from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES, coverage_target
 from simulation.planners.replan import remainder_world
 from simulation.run import RunSpec, fly_plan, plan_run, simulate
-from simulation.scenarios import Scenario, commanded_failure
+from simulation.scenarios import REPLAN_VERSION, Scenario, commanded_failure
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
@@ -68,7 +68,7 @@ def test_replan_enters_the_key_only_when_set_and_never_the_plan_key():
     off = _spec("DARP", scenario=commanded_failure(3, [0], 10.0, replan=False))
     on = _spec("DARP", scenario=commanded_failure(3, [0], 10.0))
     assert "replan" not in off.canonical()["scenario"]
-    assert on.canonical()["scenario"]["replan"] is True
+    assert on.canonical()["scenario"]["replan"] == REPLAN_VERSION
     assert on.key != off.key and on.plan_key == off.plan_key == _spec("DARP").plan_key
 
 
@@ -153,3 +153,21 @@ def test_the_remainder_holds_every_uncovered_cell_and_no_fully_covered_block():
     blocks = covered.reshape(n_rows // 2, 2, n_cols // 2, 2).all(axis=(1, 3))
     assert int((~inside).sum()) == 4 * int(blocks.sum())  # exactly the fully covered 2 x 2 blocks
     assert rest.coverage_target(None) is None and rest.coverage_target(covered.mean() / 2) == 0.0
+
+
+def test_a_planner_refusing_the_remainder_leaves_the_survivors_on_their_plans(monkeypatch):
+    import simulation.planners as registry
+
+    scenario = commanded_failure(3, [0], 30.0)
+    spec = _spec("DARP", scenario=scenario)
+    plan = plan_run(spec)  # the nominal plan, before the planner is made to refuse
+
+    def refuse(*args, **kwargs):
+        raise ValueError("a target share below one cell")
+    monkeypatch.setattr(registry, "get_planner", lambda name: refuse)
+    flight = fly_plan(spec, plan)
+    plain = fly_plan(_spec("DARP", scenario=dataclasses.replace(scenario, replan=False)), plan)
+    assert flight.notes == ["robot 0 failed at 30.0 s: the re-plan failed (ValueError: a target share below one "
+                            "cell); the survivors fly on as planned"]
+    for a, b in zip(flight.trajectories, plain.trajectories, strict=True):
+        assert np.array_equal(a.t_s, b.t_s) and np.array_equal(a.energy_wh, b.energy_wh)

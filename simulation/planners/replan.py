@@ -26,7 +26,9 @@ failing at the same t are handled together):
    Holes block ground robots, but covered ground does not: on a rectangle map ground survivors
    are planned as aerial (the kind changes nothing else there); on a polygon map they keep their
    kind and the blocks within ``GROUND_CLEARANCE_BLOCKS`` blocks of them stay open, so they are
-   not walled in (conservative: elsewhere they plan round covered ground).
+   not walled in (conservative: elsewhere they plan round covered ground). A planner that refuses
+   the remainder (ValueError, e.g. a share below one of its cells) leaves the survivors on their
+   plans, as without replanning, and the run's notes say so.
 4. **Flown on** from rest at their positions (the new trajectory starts at zero speed facing its
    first waypoint; the deceleration from the speed at t and the heading at t are not carried
    over), by the executor on the run's own map (covered ground is free to cross), with the
@@ -208,8 +210,14 @@ def fly_with_replanning(planner: str, world: MapSpec, robots: Sequence[RobotSpec
                    for j in survivors]
         options = {} if target is None else {"coverage_target": target}
         tic = time.perf_counter()
-        plan = get_planner(planner)(planned, rest.world, positions, seed, **options)
-        replan_s += time.perf_counter() - tic
+        try:
+            plan = get_planner(planner)(planned, rest.world, positions, seed, **options)
+        except ValueError as error:  # a planner refusing the remainder: the fleet keeps its plan
+            notes.append(f"robot {lost} failed at {t:.1f} s: the re-plan failed ({type(error).__name__}: {error}); "
+                         "the survivors fly on as planned")
+            continue
+        finally:
+            replan_s += time.perf_counter() - tic
         for j, wp in zip(survivors, plan.waypoints, strict=True):
             wp = np.asarray(wp, float).reshape(-1, 2)
             cut = truncate(trajs[j], t)
