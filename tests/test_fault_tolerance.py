@@ -138,3 +138,22 @@ def test_tolerate_failures_out_of_range_is_one_line(tmp_path, value, why):
     path.write_text(MINI_FAULTS.read_text().replace("tolerate_failures = 1", f"tolerate_failures = {value}"))
     with pytest.raises(InputError, match=f"tolerate_failures.*{why}"):
         load_study(path)
+
+
+# --- cs1-faults (slow: about 7,000 runs, replanned missions and failure cases, unless the store holds them) ---
+@pytest.mark.slow
+def test_cs1_faults_tolerant_front_and_what_replanning_buys():
+    from milpdesign.decisions.robust import FAIL_LEVEL, robust_analysis
+    from milpdesign.tables.store_access import cache_path
+
+    study = load_study(MINI_FAULTS.parents[2] / "data" / "studies" / "cs1-faults.toml")
+    cache = cache_path()
+    md.simulate(study, cache=cache, progress=False)
+    result = md.solve(study, cache=cache)
+    plain, tolerant = (result.fronts[t.name] for t in study.tasks)
+    assert min(sum(d.count for d in p.types.values()) for p in tolerant.points) >= 2
+    assert min(p.cost_usd for p in tolerant.points) > min(p.cost_usd for p in plain.points)
+    analysis = robust_analysis(study, load_catalog(), plain, cache_dir=cache)
+    designs = analysis.replanning.designs
+    assert all(v.met >= math.ceil(FAIL_LEVEL * v.n - 1e-9) for v in designs)
+    assert sum(v.met - v.met_without for v in designs) > 0  # replanning saves missions overall

@@ -20,8 +20,8 @@ from milpdesign.tables.study_runs import StudyRuns
 
 log = logging.getLogger(__name__)
 
-ALL_STUDIES = ("cs1", "cs1-hetero", "cs1-logistics", "cs1-robust", "cs2", "cs3", "cs4", "harbour", "harbour-hetero",
-               "great-lawn")
+ALL_STUDIES = ("cs1", "cs1-hetero", "cs1-logistics", "cs1-robust", "cs1-faults", "cs2", "cs3", "cs4", "harbour",
+               "harbour-hetero", "great-lawn")
 
 
 @dataclass(frozen=True)
