@@ -220,14 +220,24 @@ class Study:
                 fail(key, "max_per_type", f"the design space is empty with the catalog {catalog.source}: no "
                      f"robot type it has ({', '.join(known)}) may have a robot")
 
+    def runs_per_map(self) -> int:
+        """Runs per planner x fleet x task map: the nominal run and its sampled missions, twice
+        when they replan (flown with and without)."""
+        u = self.uncertainty
+        return 1 + u.scenarios * (2 if u.replan else 1)
+
     def size(self, catalog: Catalog) -> StudySize:
         """How big the study is, computed before any simulation (see the size limits above).
 
         ``runs`` is exact up to the run limit; above it, a lower bound (the largest design space
-        alone), so that a runaway design space is never enumerated.
+        alone), so that a runaway design space is never enumerated. It counts the missions twice
+        when they replan (also flown without) and the runs with launch and return legs, not the
+        failure cases of a task with ``tolerate_failures`` (they follow from the nominal runs: at
+        most 4 C(n, k) per design of n robots and map).
         """
         self.check(catalog)
-        per_fleet = len(self.planners) * len(self.task_maps()) * (1 + self.uncertainty.scenarios)
+        leg_maps = {r.map for t in self.tasks if t.launch_and_return for r in t.requirements}
+        per_fleet = len(self.planners) * (len(self.task_maps()) * self.runs_per_map() + len(leg_maps))
         largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
         exact = largest * per_fleet <= MAX_RUNS
         fleets = len(self.fleets(catalog)) if exact else largest
@@ -263,7 +273,7 @@ class Study:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
                              f"{len(self.task_maps())} task map(s)"
-                             f"{f' x {1 + self.uncertainty.scenarios} missions' if self.uncertainty.scenarios else ''}"
+                             f"{f' x {self.runs_per_map()} missions' if self.uncertainty.scenarios else ''}"
                              f") exceed the limit of {MAX_RUNS:,} runs; narrow "
                              "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
