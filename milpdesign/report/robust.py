@@ -102,8 +102,9 @@ def _replanning_lines(a: RobustAnalysis) -> list[str]:
         lines.append(f"| {level:g} | {len(front.points) if front else 0} | {_cheapest(front)} | "
                      f"{len(other.points) if other else 0} | {_cheapest(other)} |")
     if r.designs:
-        lines += ["", f"Each q = {FAIL_LEVEL:g} front design with its time budget and batteries, flown in the "
-                  f"{a.n_scenarios} missions with and without replanning:", "",
+        lines += ["", f"The {len(r.designs)} design{'s' if len(r.designs) != 1 else ''} of the q = {FAIL_LEVEL:g} "
+                  "front, each with its time budget and batteries, flown in the same missions with and without "
+                  "replanning:", "",
                   "| design | cost (USD) | time budget (s) | missions met, replanning | without replanning |",
                   "|---|---|---|---|---|"]
         lines += [f"| {v.label} | {v.cost_usd:,.0f} | {v.time_s:,.1f} | {v.met}/{v.n} | {v.met_without}/{v.n} |"
@@ -221,8 +222,11 @@ def render_fault_section(a: FaultAnalysis) -> list[str]:
         lines += [_tolerance_row(v) for v in sorted(a.designs, key=lambda v: v.cost_usd)]
         lines.append("")
     if a.fragile:
-        lines += [f"{len(a.fragile)} of the {len(a.nominal.points)} nominal-front designs do not tolerate the loss"
-                  + (f"; the first {FRAGILE_ROWS}, cheapest first:" if len(a.fragile) > FRAGILE_ROWS else ":"), "",
+        one = len(a.fragile) == 1
+        lines += [f"The {len(a.fragile)} nominal-front design{'' if one else 's'} (of {len(a.nominal.points)}) that "
+                  f"{'does' if one else 'do'} not tolerate the loss"
+                  + (f"; the first {FRAGILE_ROWS} of {len(a.fragile)}, cheapest first:" if len(a.fragile) > FRAGILE_ROWS
+                     else ", cheapest first:"), "",
                   "| design | cost (USD) | nominal time (s) | failing case |", "|---|---|---|---|"]
         lines += [f"| {v.label} | {v.cost_usd:,.0f} | {v.nominal_time_s:,.1f} | {v.critical or 'too few robots'} |"
                   for v in sorted(a.fragile, key=lambda v: v.cost_usd)[:FRAGILE_ROWS]]
