@@ -96,6 +96,8 @@ def test_a_single_robot_cannot_replan_its_own_failure():
 
 @pytest.mark.parametrize("planner", sorted(PLANNER_MODULES))
 def test_replanned_coverage_is_never_below_the_survivors_coverage_without_replanning(planner):
+    """One failure, the survivors fly their re-plan to its end (docs/robust.md: a later dropout of
+    a survivor, or MRTA's stop at its rescaled target, can end below)."""
     nominal = simulate(_spec(planner))
     horizon_s = nominal.evaluation.time_to_coverage_s(0.95)
     for fraction in (0.0, 0.5):
