@@ -114,7 +114,8 @@ def test_with_tolerance_keeps_the_larger_budget_and_either_infeasibility():
                              for n, ok, t, e, why in rows])
     risk = frame([(1, True, 100.0, 5.0, ""), (1, True, 80.0, 9.0, ""), (2, True, 50.0, 3.0, ""),
                   (0, False, math.inf, 1.0, "slow")])
-    tolerant = frame([(1, True, 90.0, 6.0, ""), (2, False, math.inf, 4.0, "fails when robot 0"), (0, True, 70.0, 2.0, "")])
+    tolerant = frame([(1, True, 90.0, 6.0, ""), (2, False, math.inf, 4.0, "fails when robot 0"),
+                      (0, True, 70.0, 2.0, "")])
     fault = FaultTable(1, tolerant, tolerant, ("", "", ""), (8, 12, 4))
     out = with_tolerance(risk, fault, types)
     assert out["time_s"].tolist() == [100.0, 90.0, math.inf, math.inf]
