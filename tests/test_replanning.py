@@ -173,3 +173,22 @@ def test_a_planner_refusing_the_remainder_leaves_the_survivors_on_their_plans(mo
                             "cell); the survivors fly on as planned"]
     for a, b in zip(flight.trajectories, plain.trajectories, strict=True):
         assert np.array_equal(a.t_s, b.t_s) and np.array_equal(a.energy_wh, b.energy_wh)
+
+
+@pytest.mark.parametrize("planner", ["DARP", "AGD-W"])
+def test_replanning_on_a_polygon_map_with_a_hole_a_fenced_zone_and_a_depot(planner):
+    """The harbour (half size): ground survivors keep their kind round the basin and the yard; the
+    re-plan flies, and the survivors end above the coverage they reach without it."""
+    world = load_study(Path(__file__).resolve().parents[1] / "data" / "studies" / "harbour.toml").maps["harbour"]
+    world = world.scaled(0.5, "harbour-half")
+    robots = (robot("aerial_m", "V1"), robot("ground", "V1"), robot("ground", "V1"))
+    target = coverage_target(planner, 0.95)
+    nominal = simulate(RunSpec.build(world, planner, list(robots), cell_m=4.0, coverage_target=target))
+    t_fail = 0.5 * nominal.evaluation.time_to_coverage_s(0.95)
+    for failed in ([0], [1]):
+        runs = [simulate(RunSpec.build(world, planner, list(robots), cell_m=4.0, coverage_target=target,
+                                       scenario=commanded_failure(3, failed, t_fail, replan=replan)))
+                for replan in (False, True)]
+        assert all(r.ok for r in runs), [r.error for r in runs]
+        assert runs[1].evaluation.final_coverage >= runs[0].evaluation.final_coverage
+        assert runs[1].evaluation.final_coverage >= 0.95 and "survivors re-planned" in runs[1].notes
