@@ -14,7 +14,7 @@ from milpdesign.model.uncertainty import SAMPLING_KEYS
 REASON = "is a fraction of the sampled missions, but the study samples none ([uncertainty] scenarios = 0)"
 VALUES = {"seed": "3", "start_jitter_m": "25", "speed_factor": "{ aerial = [0.75, 1.0] }",
           "power_factor": "{ ground = [1.0, 1.3] }", "dropout_per_hour": "{ aerial = 0.2 }",
-          "resample_targets": "true"}
+          "resample_targets": "true", "replan": "true"}
 
 
 def table(tmp_path, capsys, text: str) -> tuple[int, str]:

@@ -36,6 +36,8 @@ DETECT_K = Range(1, MAX_TARGETS, integer=True)
 # raster's cell count to ~1e14 on the largest map, where it stays a number (1e-300 m overflows).
 CELL = Range(0.01, 100, "m")  # and the raster-cell limit below
 DT = Range(0.1, 3600, "s")
+ALTITUDE = Range(0, 10_000, "m")  # [launch]: the aerial robots' working altitude
+CLIMB_RATE = Range(0, 100, "m/s", low_open=True)  # [launch]: their climb and descent speed
 DS = Range(0.1, 100, "m")
 
 # A mission's flight altitude above home (milpdesign.decisions.mission): above any multirotor's

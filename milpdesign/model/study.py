@@ -82,6 +82,7 @@ import numpy as np
 from simulation.evaluator import raster_shape
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES
+from simulation.run import Legs
 from simulation.scenarios import UncertaintyModel
 
 from milpdesign.model.budget import check_geometry_budget
@@ -90,7 +91,9 @@ from milpdesign.model.catalog import Catalog
 from milpdesign.model.errors import InputError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.limits import (
+    ALTITUDE,
     CELL,
+    CLIMB_RATE,
     DETECT_K,
     DS,
     DT,
@@ -113,7 +116,7 @@ from milpdesign.model.problem import Constraints
 from milpdesign.model.schema import check_study
 from milpdesign.model.side_constraints import parse_side_constraints
 from milpdesign.model.text import slug
-from milpdesign.model.uncertainty import RISK, check_risk_sampled, parse_uncertainty
+from milpdesign.model.uncertainty import RISK, TOLERATE, check_risk_sampled, parse_uncertainty
 from milpdesign.model.validation import Range, Table, read_text, show
 
 
@@ -134,6 +137,8 @@ class Task:
     name: str
     requirements: tuple[Requirement, ...]
     risk: float | None = None  # meet the task in at least this fraction of the scenarios (milpdesign.model.uncertainty)
+    tolerate_failures: int = 0  # still meet it when any this many robots fail (milpdesign.tables.fault_table)
+    launch_and_return: bool = False  # time and energy include the launch and return legs ([launch], Study.launch)
 
 
 @dataclass(frozen=True)
@@ -178,6 +183,7 @@ class Study:
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     sources: tuple[str, ...] = ()  # other files the study read (its maps' GeoJSON), resolved
     uncertainty: UncertaintyModel = field(default_factory=UncertaintyModel)  # [uncertainty]; 0 scenarios: none
+    launch: Legs = field(default_factory=Legs)  # [launch]: the legs of tasks with launch_and_return
 
     def design_spaces(self) -> list[tuple[str, Constraints]]:
         """(study-file key, constraints) of the main design space and of every comparison."""
@@ -218,14 +224,24 @@ class Study:
                 fail(key, "max_per_type", f"the design space is empty with the catalog {catalog.source}: no "
                      f"robot type it has ({', '.join(known)}) may have a robot")
 
+    def runs_per_map(self) -> int:
+        """Runs per planner x fleet x task map: the nominal run and its sampled missions, twice
+        when they replan (flown with and without)."""
+        u = self.uncertainty
+        return 1 + u.scenarios * (2 if u.replan else 1)
+
     def size(self, catalog: Catalog) -> StudySize:
         """How big the study is, computed before any simulation (see the size limits above).
 
         ``runs`` is exact up to the run limit; above it, a lower bound (the largest design space
-        alone), so that a runaway design space is never enumerated.
+        alone), so that a runaway design space is never enumerated. It counts the missions twice
+        when they replan (also flown without) and the runs with launch and return legs, not the
+        failure cases of a task with ``tolerate_failures`` (they follow from the nominal runs: at
+        most 4 C(n, k) per design of n robots and map).
         """
         self.check(catalog)
-        per_fleet = len(self.planners) * len(self.task_maps()) * (1 + self.uncertainty.scenarios)
+        leg_maps = {r.map for t in self.tasks if t.launch_and_return for r in t.requirements}
+        per_fleet = len(self.planners) * (len(self.task_maps()) * self.runs_per_map() + len(leg_maps))
         largest = max(count_fleets(c, catalog) for _, c in self.design_spaces())
         exact = largest * per_fleet <= MAX_RUNS
         fleets = len(self.fleets(catalog)) if exact else largest
@@ -261,7 +277,7 @@ class Study:
             raise InputError(self.path, f"{'' if size.exact else 'at least '}"
                              f"{size.runs:,} runs ({size.fleets:,} fleets x {len(self.planners)} planners x "
                              f"{len(self.task_maps())} task map(s)"
-                             f"{f' x {1 + self.uncertainty.scenarios} missions' if self.uncertainty.scenarios else ''}"
+                             f"{f' x {self.runs_per_map()} missions' if self.uncertainty.scenarios else ''}"
                              f") exceed the limit of {MAX_RUNS:,} runs; narrow "
                              "[fleet] and [[comparisons]], or pass --force", key="fleet", field="max_per_type")
         return size
@@ -550,7 +566,12 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
         risk = t.number("risk", RISK, None)
         if risk is not None:
             check_risk_sampled(uncertainty.scenarios, f"risk {risk:g}", path, "risk", t.key)
-        tasks.append(Task(task_name, reqs, risk))
+        task = Task(task_name, reqs, risk, t.number("tolerate_failures", TOLERATE, 0),
+                    t.boolean("launch_and_return", False))
+        if task.launch_and_return and (task.risk is not None or task.tolerate_failures):
+            t.fail("launch_and_return", "cannot be combined with risk or tolerate_failures: sampled missions and "
+                   "failure cases fly without the legs")
+        tasks.append(task)
     if not tasks:
         top.fail("tasks", "no [[tasks]] defined")
     comparisons: list[Comparison] = []
@@ -563,6 +584,8 @@ def load_study(path_or_name: Path | str, *, geojson_dir: Path | str | None = Non
     sim = top.table("simulation", {})
     defaults = SimulationSettings()
     settings = SimulationSettings(**{k: sim.number(k, r, getattr(defaults, k)) for k, r in SIMULATION_RANGES.items()})
+    launch = top.table("launch", {})
+    legs = Legs(launch.number("altitude_m", ALTITUDE, 0.0), launch.number("climb_rate_mps", CLIMB_RATE, 1.0))
     return Study(name=name, title=title, path=str(path), maps=maps, planners=tuple(planners),
                  constraints=constraints, tasks=tuple(tasks), comparisons=tuple(comparisons), simulation=settings,
-                 sources=tuple(sources), uncertainty=uncertainty)
+                 sources=tuple(sources), uncertainty=uncertainty, launch=legs)

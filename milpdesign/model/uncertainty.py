@@ -10,16 +10,20 @@
     power_factor = { aerial = [1.0, 1.3] }                          # energy draw at the same speed
     dropout_per_hour = { aerial = 0.2, ground = 0.05 }              # a robot stops at a random time
     resample_targets = true   # maps with targets: new placements per scenario
+    replan = true             # after a dropout the survivors re-plan the uncovered remainder (default false)
 
     [[tasks]]
     name = "coverage 95%"
     risk = 0.9                # meet the task in at least 90 % of the scenarios (default: the nominal run)
+    tolerate_failures = 1     # and still meet it when any one robot fails (default 0)
 
 Ranges: scenarios integer [0, 1000]; seed integer >= 0; start_jitter_m [0, 10000] m; factors
 ``[low, high]`` with 0 < low <= high <= 10, keyed by robot kind (aerial, ground); dropout rates
-[0, 1000] per hour; risk (0, 1]. With scenarios = 0 (the default) the other keys and a risk level
-would have no effect, and are refused (:data:`SAMPLING_KEYS`, :func:`check_risk_sampled`). What
-each value does to a run: :mod:`simulation.scenarios`.
+[0, 1000] per hour; risk (0, 1]; tolerate_failures integer [0, 8] (the failure cases and how a
+design is judged over them: :mod:`milpdesign.tables.fault_table`). With scenarios = 0 (the
+default) the sampling keys and a risk level would have no effect, and are refused
+(:data:`SAMPLING_KEYS`, :func:`check_risk_sampled`). What each value does to a run:
+:mod:`simulation.scenarios`; how the survivors re-plan: :mod:`simulation.planners.replan`.
 """
 from __future__ import annotations
 
@@ -36,11 +40,13 @@ JITTER = Range(0, 10_000, "m")
 FACTOR = Range(0, 10, low_open=True)
 DROPOUT = Range(0, 1000, "per hour")
 RISK = Range(0, 1, low_open=True)
+TOLERATE = Range(0, 8, integer=True)  # robots a task must survive losing (milpdesign.tables.fault_table)
 CONFIDENCE = 0.95  # of the success-rate intervals and of the sample-size warning
 
 
 # What shapes the sampled missions: refused beside scenarios = 0, which samples none.
-SAMPLING_KEYS = ("seed", "start_jitter_m", "speed_factor", "power_factor", "dropout_per_hour", "resample_targets")
+SAMPLING_KEYS = ("seed", "start_jitter_m", "speed_factor", "power_factor", "dropout_per_hour", "resample_targets",
+                 "replan")
 
 
 def _ranges(d: dict, field: str) -> dict:
@@ -61,7 +67,8 @@ def parse_uncertainty(t: Table) -> UncertaintyModel:
                             start_jitter_m=float(d.get("start_jitter_m", 0.0)),
                             speed_factor=_ranges(d, "speed_factor"), power_factor=_ranges(d, "power_factor"),
                             dropout_per_hour={k: float(r) for k, r in d.get("dropout_per_hour", {}).items()},
-                            resample_targets=bool(d.get("resample_targets", False)))
+                            resample_targets=bool(d.get("resample_targets", False)),
+                            replan=bool(d.get("replan", False)))
 
 
 def check_risk_sampled(scenarios: int, what: str, path: object, field: str | None = None,
