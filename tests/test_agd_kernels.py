@@ -12,9 +12,7 @@ from scipy.spatial.distance import cdist
 
 from simulation.kernels.matching import max_weight_matching
 from simulation.planners import partition, tour
-from tests.references import matching as matching_reference
-from tests.references import partition as partition_reference
-from tests.references import tour as tour_reference
+from tests.references import matching as matching_reference, partition as partition_reference, tour as tour_reference
 
 
 def _points(case: int, rng: np.random.Generator) -> np.ndarray:
@@ -85,7 +83,8 @@ def test_kick_is_the_python_kick_loop(case):
     rng = np.random.default_rng(900 + case)
     pts = _points(case, rng)
     if case % 4 == 0:  # longer paths than the span, as AGD's robots have
-        pts = np.vstack([pts, pts + [0.0, 200.0], rng.uniform(0.0, 300.0, size=(150, 2))])
+        shifted = pts + np.array([0.0, 200.0])  # every point moved 200 m up (numpy broadcasting)
+        pts = np.vstack([pts, shifted, rng.uniform(0.0, 300.0, size=(150, 2))])
     start = rng.uniform(-10.0, 50.0, size=2)
     search = tour._LocalSearch(pts, start)
     order = search.improve(rng.permutation(len(pts)))

@@ -11,8 +11,7 @@ from simulation.kernels.darp import darp_iterate, squared_distances
 from simulation.model import MapSpec
 from simulation.planners import darp, stc
 from tests.cpu_repro import MAPS
-from tests.references import darp as reference
-from tests.references import libm
+from tests.references import darp as reference, libm
 
 
 def _darp_inputs(case: int):
@@ -167,7 +166,8 @@ def test_rotation_and_compression_are_the_array_versions(case):
     size = (float(rng.uniform(1, 40)), float(rng.uniform(1, 40)))
     start = (float(rng.integers(0, 6)) * size[0], float(rng.integers(0, 6)) * size[1])  # on cell corners: ties
     centres = np.asarray(path, float)
-    first = int(np.argmin(np.hypot((centres[:, 1] + 0.5) * size[0] - start[0], (centres[:, 0] + 0.5) * size[1] - start[1])))
+    dx, dy = (centres[:, 1] + 0.5) * size[0] - start[0], (centres[:, 0] + 0.5) * size[1] - start[1]
+    first = int(np.argmin(np.hypot(dx, dy)))
     assert np.array_equal(stc.rotate_to_nearest(path, size, start), np.roll(path, -first, axis=0))
     if len(path) >= 3:
         steps = np.diff(path, axis=0)

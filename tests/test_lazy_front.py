@@ -144,7 +144,7 @@ def test_solve_lazy_on_the_command_line_answers_the_exhaustive_fronts(lazy_mini,
 
     from milpdesign.cli import main
 
-    study, runs, _, _, full, _ = lazy_mini
+    _study, runs, _, _, full, _ = lazy_mini
     assert main(["solve", str(MINI), "--lazy", "--json", "-q", "--workers", "1", "--cache", str(tmp_path / "c")]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["simulation"]["population_runs"] == len(runs.nominal) > out["simulation"]["simulated_runs"]

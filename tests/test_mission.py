@@ -73,12 +73,12 @@ def test_every_plan_has_the_required_fields(exported):
     written, _ = exported
     for robot, path in zip([r for r in written.mission.robots if r.aerial], written.plans):
         plan = json.loads(path.read_text())  # valid JSON (NaN written as null)
-        assert PLAN_KEYS <= set(plan) and plan["fileType"] == "Plan" and plan["version"] == 1
+        assert set(plan) >= PLAN_KEYS and plan["fileType"] == "Plan" and plan["version"] == 1
         mission = plan["mission"]
-        assert MISSION_KEYS <= set(mission) and mission["version"] == 2
+        assert set(mission) >= MISSION_KEYS and mission["version"] == 2
         assert len(mission["plannedHomePosition"]) == 3 and mission["cruiseSpeed"] == robot.cruise_mps
         items = mission["items"]
-        assert items and all(ITEM_KEYS <= set(i) and i["type"] == "SimpleItem" and len(i["params"]) == 7
+        assert items and all(set(i) >= ITEM_KEYS and i["type"] == "SimpleItem" and len(i["params"]) == 7
                              for i in items)
         assert [i["doJumpId"] for i in items] == list(range(1, len(items) + 1))
         assert [i["command"] for i in items] == [item.command for item in robot.items]
@@ -187,10 +187,11 @@ def test_api_from_a_front_point_and_cli(tmp_path, capsys):
 
 
 def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
+    from tests.text_checks import check_report_text
+
     from milpdesign.decisions.mission import plan_mission
     from milpdesign.model.study import load_study
     from milpdesign.report.mission_files import report_mission_lines
-    from tests.text_checks import check_report_text
     study = load_study(SITE)
     point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
     mission = plan_mission(study, md.load_catalog(), point.planner, point.fleet, "great-lawn")

@@ -15,8 +15,7 @@ from scipy.spatial.distance import cdist
 from simulation.kernels import darp as darp_kernels
 from simulation.kernels.numeric import python_hypot
 from simulation.planners import partition, tour
-from tests.references import matching as matching_reference
-from tests.references import tour as tour_reference
+from tests.references import matching as matching_reference, tour as tour_reference
 
 
 def _points(case: int, rng: np.random.Generator) -> np.ndarray:
@@ -46,7 +45,7 @@ def _brute_force_matchings(w: np.ndarray) -> list[tuple[float, frozenset]]:
         first, rest = nodes[0], nodes[1:]
         for k, other in enumerate(rest):
             for tail in matchings(rest[:k] + rest[k + 1:]):
-                yield [(first, other)] + tail
+                yield [(first, other), *tail]
     return sorted((sum(w[i, j] for i, j in m), frozenset(m)) for m in matchings(list(range(len(w)))))
 
 

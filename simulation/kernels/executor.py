@@ -97,8 +97,8 @@ def _limit_sq(kappa_abs_per_m, v_max_sq, a_lat_max_mps2, turn_rate_max_radps):
     lateral = a_lat_max_mps2 * inverse
     turn = turn_rate_max_radps * inverse
     turn = turn * turn
-    inner = lateral if lateral < turn else turn  # noqa: FURB136 (numpy's comparison, see module docstring)
-    return v_max_sq if v_max_sq < inner else inner  # noqa: FURB136 (numpy's comparison, see module docstring)
+    inner = lateral if lateral < turn else turn
+    return v_max_sq if v_max_sq < inner else inner
 
 
 @njit(**JIT)
@@ -129,9 +129,9 @@ def max_speed_sq(kappa_abs_per_m, interval_m, stop, v_max_sq, a_lat_max_mps2, tu
         slack = b_max[i] - backward_sum
         running = slack if i == n - 1 or slack < running else running
         value = backward_sum + running
-        value = forward[i] if forward[i] < value else value  # noqa: FURB136 (numpy's comparison, see module docstring)
-        value = value if value > 0.0 else 0.0  # noqa: FURB136 (numpy's comparison, see module docstring)
-        b[i] = value if value < b_max[i] else b_max[i]  # noqa: FURB136 (numpy's comparison, see module docstring)
+        value = forward[i] if forward[i] < value else value
+        value = value if value > 0.0 else 0.0
+        b[i] = value if value < b_max[i] else b_max[i]
     return b
 
 
@@ -161,11 +161,11 @@ def timed_trajectory(x_m, y_m, heading_rad, kappa_abs_per_m, interval_m, curvatu
         length = interval_m[i]
         b_cap = _limit_sq(abs(curvature_per_m[i]), v_max_sq, a_lat_max_mps2, turn_rate_max_radps)
         rise = 0.5 * (b[i] + b[i + 1] + two_a * length)
-        peak = b_cap if b_cap < rise else rise  # noqa: FURB136 (numpy's comparison, see module docstring)
+        peak = b_cap if b_cap < rise else rise
         x_up = (peak - b[i]) / two_a
         x_down = length - (peak - b[i + 1]) / two_a
         margin = 1e-6 * length
-        margin = margin if margin > 1e-9 else 1e-9  # noqa: FURB136 (numpy's comparison, see module docstring)
+        margin = margin if margin > 1e-9 else 1e-9
         up = (x_up > margin) and (x_up < length - margin)
         down = (x_down > margin) and (x_down < length - margin) and ((not up) or (x_down > x_up + margin))
         if up:  # an up-switch precedes a down-switch in the same interval (x_down > x_up + margin)

@@ -2,8 +2,8 @@
 
 A planner that stops at a coverage target instead of covering everything (listed in
 ``TARGETED_PLANNERS``) also takes ``coverage_target=``: the largest coverage any task of the study
-requires on that map plus the planner's margin in ``COVERAGE_MARGINS`` (:func:`coverage_target`); the run spec carries it,
-so it is part of that planner's run keys only.
+requires on that map plus the planner's margin in ``COVERAGE_MARGINS`` (:func:`coverage_target`);
+the run spec carries it, so it is part of that planner's run keys only.
 
 Adding a planner is adding one module and one line below. Modules are imported on first use
 so that a planner's heavy dependencies are only paid for when it runs.
@@ -11,7 +11,7 @@ so that a planner's heavy dependencies are only paid for when it runs.
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from collections.abc import Callable
 
 PLANNER_MODULES = {
     "AGD": "simulation.planners.agd",

@@ -155,7 +155,8 @@ def agd_cells(region: Polygon, sensing_radius_m: float) -> AgdCells:
     if outside.any():
         ring = region.exterior
         points = shapely.points(xy[outside])
-        xy[outside] = shapely.get_coordinates(shapely.line_interpolate_point(ring, shapely.line_locate_point(ring, points)))
+        nearest = shapely.line_interpolate_point(ring, shapely.line_locate_point(ring, points))
+        xy[outside] = shapely.get_coordinates(nearest)
     return AgdCells(xy, channel, angle, float(v_edges[1] - v_edges[0]))
 
 

@@ -171,8 +171,8 @@ def _mask_bands(mask: np.ndarray, cell_u_m: float, cell_v_m: float, reach_m: flo
     bands = []
     for k in range(n_bands):
         lo_v = v0 + k * height
-        first = int(math.floor(lo_v / cell_v_m + 1e-9))
-        last = int(math.ceil((lo_v + height) / cell_v_m - 1e-9)) - 1
+        first = math.floor(lo_v / cell_v_m + 1e-9)
+        last = math.ceil((lo_v + height) / cell_v_m - 1e-9) - 1
         occupied = mask[first:last + 1].any(axis=0)
         segs = []
         for a, b in _runs(occupied):

@@ -35,8 +35,8 @@ What this module does:
    WAYPOINT_TOLERANCE_FRACTION * r_s (straight segments between waypoints keep the sweep within
    that tolerance). The 97 % is the default; a run for a task passes the task's required coverage
    plus :data:`simulation.planners.COVERAGE_MARGIN` (``coverage_target``), so a task asking for
-   more than 97 % is not infeasible by construction. The first waypoint lies in the robot's rectangle; the executor supplies the
-   transit from the start.
+   more than 97 % is not infeasible by construction. The first waypoint lies in the robot's
+   rectangle; the executor supplies the transit from the start.
 
 Departures from Hu et al.:
 
@@ -66,8 +66,8 @@ Example:
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import shapely
@@ -263,7 +263,8 @@ def plan(fleet: Sequence[RobotSpec], world: MapSpec, starts: Sequence[tuple[floa
         run = smc_coverage(rect, [starts[j]], [robot.v_max_mps], [robot.sensing_radius_m], robot_seed,
                            coverage_target=coverage_target, region=target)
         if not run.reached_target:
-            notes.append(f"robot {j} ({robot.label}) stopped at the horizon cap with {run.coverage_fraction:.1%} of its region")
+            notes.append(f"robot {j} ({robot.label}) stopped at the horizon cap with {run.coverage_fraction:.1%} "
+                         "of its region")
         wp = waypoints_from_path(run.paths_xy[0], WAYPOINT_TOLERANCE_FRACTION * robot.sensing_radius_m)
         if not world.is_rectangle:  # SMC may steer across a zone blocking the robot: step out of it
             wp = move_inside(reachable_area(world, robot.kind), wp, INSIDE_MARGIN_M)

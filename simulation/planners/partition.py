@@ -95,7 +95,7 @@ class _ConvexBoundary:
 
 def _shoelace(pts: Sequence[tuple[float, float]]) -> float:
     total = 0.0
-    for (x0, y0), (x1, y1) in zip(pts, list(pts[1:]) + [pts[0]]):
+    for (x0, y0), (x1, y1) in zip(pts, [*list(pts[1:]), pts[0]]):
         total += x0 * y1 - x1 * y0
     return 0.5 * total
 

@@ -29,8 +29,9 @@ in :mod:`simulation.planners.partition`.
 """
 from __future__ import annotations
 
+import itertools
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import shapely
@@ -59,9 +60,9 @@ def convex_cells(area) -> list[Polygon]:
     """Convex pieces whose union is ``area`` (a Polygon, possibly with holes, or MultiPolygon)."""
     xs = sorted({float(x) for p in _polygon_parts(area)
                  for ring in (p.exterior, *p.interiors) for x, _ in ring.coords})
-    x0, y0, x1, y1 = area.bounds
+    _x0, y0, _x1, y1 = area.bounds
     pieces = []
-    for lo, hi in zip(xs[:-1], xs[1:]):
+    for lo, hi in itertools.pairwise(xs):
         if hi - lo <= 0:
             continue
         for part in _polygon_parts(area.intersection(box(lo, y0 - 1.0, hi, y1 + 1.0))):

@@ -92,8 +92,8 @@ import dataclasses
 import functools
 import itertools
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 import shapely
@@ -126,7 +126,7 @@ MIN_SHARE = 1e-3  # a robot whose transit alone outlasts the others' finish keep
 Partition = Callable[[Sequence[int], np.ndarray], tuple[list, str]]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def effective_rate_m2ps(robot: RobotSpec) -> float:
     """Area per second the robot achieves sweeping its own lanes over the reference strip."""
     width_m, length_m = REFERENCE_STRIP_M
@@ -350,7 +350,7 @@ def plan_with_free_disposal(planner: str, fleet: Sequence[RobotSpec], starts, ma
     else:
         pool = _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as_subfleet, world)
         whole = pool[0]
-    whole, others = _fly_finalists(fleet, starts, plan_starts, sorted(pool, key=rank)[:FINALISTS] + [whole],
+    whole, others = _fly_finalists(fleet, starts, plan_starts, [*sorted(pool, key=rank)[:FINALISTS], whole],
                                    cover, final_score, deploy=deploy, world=world)
     other = min(others, key=rank) if others else whole
     chosen = other if other.score_s < (1.0 - DISPOSAL_GAIN) * whole.score_s else whole
@@ -467,7 +467,7 @@ def _greedy_descent(fleet, starts, plan_starts, make_partition, cover, score, as
                                 score, world)]
         pick = min(screened, key=lambda t: (t.score_s, t.makespan_s))
         parent, current = current, balanced_plan(pick.active)
-        pool += screened + [current]
+        pool += [*screened, current]
         if min(pick.score_s, current.score_s) > (1.0 + DISPOSAL_LOOKAHEAD) * parent.score_s:
             break
     return pool

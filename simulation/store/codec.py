@@ -217,7 +217,8 @@ def without_exposure(summary: RunSummary) -> RunSummary:
         return summary
     lean = Evaluation(ev.coverage_fractions, ev.coverage_times_s, ev.final_coverage,
                       _NO_EXPOSURE["exposure_t_s"], _NO_EXPOSURE["exposure"])
-    return RunSummary(summary.key, summary.status, summary.error, lean, summary.level_energy_wh, summary.final_energy_wh)
+    return RunSummary(summary.key, summary.status, summary.error, lean, summary.level_energy_wh,
+                      summary.final_energy_wh)
 
 
 def decode_summary(key: str, status: str, error: str, blob: bytes, exposure_blob: bytes | None) -> RunSummary:

@@ -199,7 +199,7 @@ def sample_chain(poses: np.ndarray, radius_m: float, ds_m: float) -> PathSamples
     turn = (curvature * paths.length_m).sum(axis=1)
     whole_turns = np.round((poses[:-1, 2] + turn - poses[1:, 2]) / (2.0 * np.pi))
     heading0 = poses[:-1, 2] + 2.0 * np.pi * np.concatenate([[0.0], np.cumsum(whole_turns)[:-1]])
-    slot_start = np.empty(paths.length_m.shape + (3,))
+    slot_start = np.empty((*paths.length_m.shape, 3))
     current = np.column_stack([poses[:-1, :2], heading0])
     for k in range(MAX_SEGMENTS):
         slot_start[:, k] = current
