@@ -1,4 +1,4 @@
-# The documentation: `mkdocs build --strict` (offline; tests/test_docs.py runs it in the default suite).
+# The documentation: `mkdocs build --strict` (offline; tests/project/test_docs.py runs it in the default suite).
 site_name: milpdesign
 site_description: Exact Pareto-optimal co-design of heterogeneous multi-robot fleets
 docs_dir: docs

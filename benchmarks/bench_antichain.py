@@ -1,7 +1,7 @@
 """Antichain solve time beside the MILP sweep and the enumeration, on the same synthetic tables.
 
 Tables: the Case Study I design space (3 planners x every fleet of up to 3 robots per type =
-1026 rows) and resampled 10x / 100x tables (tests.synthetic n_rows=). Per size it prints the
+1026 rows) and resampled 10x / 100x tables (tests.support.synthetic n_rows=). Per size it prints the
 wall time of each solver, the antichain/MILP and antichain/enumeration ratios, the widths of the
 antichain solver's intermediate antichains (PEE catalog after Pareto pruning, the downstream
 per-row antichain, the front) and its Kleene iterations (loops run, total and max iterations).
@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/ helper
 import argparse
 import time
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import fronts_equal

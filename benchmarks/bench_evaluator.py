@@ -27,7 +27,7 @@ import numpy as np
 
 from simulation.evaluator import evaluate, exact_coverage_fraction, exposure_curves, first_visit_times_s
 from simulation.model import MapSpec, Trajectory
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 WIDTH_M, HEIGHT_M = 400.0, 800.0
 

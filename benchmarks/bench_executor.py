@@ -23,7 +23,7 @@ from simulation.executor import execute, waypoint_poses
 from simulation.optional import require
 from simulation.reeds_shepp import sample_chain, shortest_paths
 from simulation.speed_profile import interval_times_s, max_speed_sq_profile, speed_limit_sq
-from tests.fleets import robot as catalog_robot
+from tests.support.fleets import robot as catalog_robot
 
 CASADI_PREFIX_SAMPLES = 2000
 

@@ -1,7 +1,7 @@
 """MILP epsilon-constraint sweep vs enumeration: this code beside a baseline checkout, same tables.
 
 Tables: Case Study I's design table read from a results store (``--cs1-cache``; skipped without
-one), the synthetic Case Study I-sized table (1026 rows, tests.synthetic, seed 0) and resampled
+one), the synthetic Case Study I-sized table (1026 rows, tests.support.synthetic, seed 0) and resampled
 10x / 100x tables. Every (table, code) pair runs in a fresh process with that code on its path
 (imports done before timing), so the two codes are measured the same way in one session. Per
 table and code it prints: the MILP sweep's wall and CPU time, HiGHS runs in total and per front
@@ -84,7 +84,7 @@ def same_front(a: list[dict], b: list[dict]) -> bool:
 
 def tables(args) -> list[tuple[str, object, dict]]:
     sys.path.insert(0, str(HERE))
-    from tests.synthetic import synthetic_design_table
+    from tests.support.synthetic import synthetic_design_table
 
     from milpdesign.model.catalog import load_catalog
 

@@ -10,7 +10,7 @@ Which solver (``SOLVERS``): a set without a coupled constraint by the row model 
 study's front); a set with one by the enumeration ("enumerate": each row priced by its least-cost
 battery assignment, row_design.exact_row_objectives, then the nondominated filter), which is exact
 for any constraint set, and gives the same front design by design as the structured model
-(solvers.pyomo_model, which solves the study's own front; tests/test_side_costs.py checks the two
+(solvers.pyomo_model, which solves the study's own front; tests/decisions/test_side_costs.py checks the two
 on cs1-logistics-like tables). With a results-store folder every front is remembered like the
 study's (decisions.solve_memo.solve: ``solved.json``, keyed by the problem's digest, the solver
 and the solver code), so a warm run solves none of them again.

@@ -381,7 +381,7 @@ def _path_of(schema: TableSchema) -> str:
 
 def limits_markdown() -> str:
     """``docs/limits.md``: every study-file key, catalog column and size limit, from the schema
-    and :mod:`milpdesign.model.limits` (tests/test_bad_inputs_round3.py checks the committed file)."""
+    and :mod:`milpdesign.model.limits` (tests/cli/test_hostile_inputs.py checks the committed file)."""
     from milpdesign.model.catalog import catalog_columns
 
     def cell(text: str) -> str:

@@ -2,7 +2,7 @@
 
 Every number, list and design in the text comes from ``decisions.analysis``; this module only formats
 those values (wording, singular/plural, tables, figure captions). The tests' ``text_checks``
-(tests/text_checks.py) states the invariants the text must satisfy.
+(tests/support/text_checks.py) states the invariants the text must satisfy.
 """
 from __future__ import annotations
 

@@ -45,7 +45,7 @@ speed profile are all in the flown trajectories, which is what makes this bound 
 is the plan, the dominant stage of a run (docs/lazy.md).
 
 Both are checked against every stored run of the bundled studies the tests can afford
-(tests/test_bounds.py).
+(tests/tables/test_bounds.py).
 """
 from __future__ import annotations
 

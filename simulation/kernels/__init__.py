@@ -24,7 +24,7 @@ Reproducibility rules kept by every kernel:
   :func:`cos_sin`, a fixed polynomial, and ``python_hypot`` reproduces CPython's ``math.hypot``
   (whose last bit differs from libm's ``hypot`` in some cases) where the reference uses that.
   The C library itself picks FMA variants at run time: CPUs without FMA (before 2013) are the one
-  x86-64 family whose bits can differ (tests/test_cpu_reproducibility.py).
+  x86-64 family whose bits can differ (tests/simulation/test_cpu_reproducibility.py).
 * Matrix products (``@``, BLAS: fused multiply-adds on some CPUs) and numpy's pairwise sums are
   not reproduced: a kernel that needs one either decides only when the result is certain under
   any rounding and hands the rest to numpy (the executor's waypoint merge) or leaves it in numpy.

@@ -213,7 +213,7 @@ def straight_time_s(robot: RobotSpec, distance_m: float) -> float:
     """Minimum time over a straight line from rest to rest under v_max and a_lon (the executor's
     profile on a straight path), the transit estimate of :func:`_trial`.
 
-    >>> from tests.fleets import robot
+    >>> from tests.support.fleets import robot
     >>> round(straight_time_s(robot("ground", "V1"), 100.0), 6)  # 5 s up, 15 s cruise, 5 s down
     25.0
     """
@@ -378,7 +378,7 @@ def coverage_lower_bound_s(world: MapSpec, fleet: Sequence[RobotSpec], coverage_
     by then the disks have swept at most their start disks plus 2 r_s v_max per second each;
     ``LOWER_BOUND_SLACK`` absorbs the raster's cell centres near the swept boundary.
 
-    >>> from tests.fleets import robot
+    >>> from tests.support.fleets import robot
     >>> round(coverage_lower_bound_s(MapSpec("m", 100.0, 100.0), [robot("ground", "V1")], 1.0), 3)
     20.878
     """

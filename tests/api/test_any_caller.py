@@ -16,14 +16,14 @@ import pytest
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
 from simulation.workers import WorkerDied
-from tests.test_store import REPO, fake_run, tiny_specs
+from tests.support.store_fakes import REPO, fake_run, tiny_specs
 
 # No main guard, on purpose: the README example is run like this by new users.
 SCRIPT = """
 import json, milpdesign as md
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
-from tests.test_store import fake_run, tiny_specs
+from tests.support.store_fakes import fake_run, tiny_specs
 with ResultStore("runs.sqlite") as store:
     summary = tabulate(tiny_specs(6), store, workers=2, progress=False, run_fn=fake_run)
 print(json.dumps({"done": summary.done, "backend": summary.backend}))

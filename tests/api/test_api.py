@@ -14,7 +14,7 @@ from milpdesign.cli import main
 from milpdesign.model.objectives import nondominated_mask
 from milpdesign.tables.store_access import cache_path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SMALL = """
 name = "small"
 title = "Small API study"

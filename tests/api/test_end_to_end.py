@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.text_checks import check_report_text
+from tests.support.text_checks import check_report_text
 
 from milpdesign.api.jobs import run_study
 from milpdesign.cli import main

@@ -25,7 +25,7 @@ from milpdesign.model.study import Requirement, load_study
 from milpdesign.report import dual_figure, figures
 from milpdesign.tables.study_runs import StudyRuns
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CATALOG = load_catalog()
 
 
@@ -95,11 +95,11 @@ import json, sys
 from pathlib import Path
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
-from tests.test_report_text import _synthetic_result, _write
+from tests.support.reports import synthetic_result, write_report
 
 catalog = load_catalog()
 study = load_study(sys.argv[1])
-_write(_synthetic_result(study, catalog), catalog, Path(sys.argv[2]))
+write_report(synthetic_result(study, catalog), catalog, Path(sys.argv[2]))
 print(json.dumps({m: m in sys.modules for m in ("matplotlib", "PIL")}))
 """
 

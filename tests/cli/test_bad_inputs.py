@@ -16,62 +16,12 @@ from pathlib import Path
 
 import pytest
 
-from milpdesign.cli import main
+from tests.support.cli_errors import STUDY, assert_one_line_error, edit, run_cli
+
 from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, RANGES, load_catalog
 from milpdesign.model.study import MAX_RASTER_CELLS, MAX_ROBOTS_PER_FLEET, MAX_RUNS, load_study
 
-REPO = Path(__file__).resolve().parent.parent
-
-STUDY = """\
-name = "t"
-planners = ["AGD", "DARP"]
-
-[[maps]]
-name = "M"
-width_m = 100
-height_m = 200
-n_targets = 3
-target_seed = 1
-
-[fleet]
-max_per_type = { aerial_m = 2, aerial_l = 1, ground = 1 }
-max_total = 3
-
-[[tasks]]
-name = "cover"
-requirements = [{ map = "M", coverage = 0.9 }]
-
-[[comparisons]]
-name = "AGD only"
-fixed_planner = "AGD"
-
-[simulation]
-cell_m = 2.0
-"""
-
-
-def run_cli(argv, capsys) -> tuple[int, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:  # argparse refusals
-        code = exc.code
-    return code, capsys.readouterr().err
-
-
-def assert_one_line_error(code: int, err: str, *names: str) -> None:
-    assert code == 2, err
-    assert "Traceback" not in err
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    for name in names:
-        assert name in lines[0], (name, lines[0])
-
-
-def edit(text: str, *pairs: str) -> str:
-    for old, new in zip(pairs[::2], pairs[1::2]):
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    return text
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture

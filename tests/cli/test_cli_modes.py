@@ -15,7 +15,7 @@ from milpdesign.cli import main
 from milpdesign.cli.main import build_parser
 
 QUICK = "quick"
-SITE = str(Path(__file__).resolve().parent.parent / "data" / "studies" / "great-lawn.toml")  # georeferenced
+SITE = str(Path(__file__).resolve().parents[2] / "data" / "studies" / "great-lawn.toml")  # georeferenced
 
 
 def commands(tmp: str) -> dict[str, list[str]]:

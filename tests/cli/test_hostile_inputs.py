@@ -1,4 +1,4 @@
-"""Bad inputs, round 3: the schema on every path (rectangle, polygon, GeoJSON, catalog), the
+"""Hostile inputs: the schema on every path (rectangle, polygon, GeoJSON, catalog), the
 geometry budget, files that are not regular or too big, GeoJSON outside the study's folder,
 outputs naming inputs, a store deleted mid-run, hostile names in reports and CSVs, and a property
 test generating study files from the schema.
@@ -19,14 +19,14 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from tests.test_bad_inputs import STUDY, assert_one_line_error, edit, run_cli
+from tests.support.cli_errors import STUDY, assert_one_line_error, edit, run_cli
 
 from milpdesign.model.limits import MAX_VERTICES_PER_POLYGON
 from milpdesign.model.maps import draw_targets
 from milpdesign.model.schema import SCHEMAS, limits_markdown
 from milpdesign.model.text import csv_cell, csv_safe_frame, md, unique_slugs
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SQUARE = "[[0, 0], [100, 0], [100, 100], [0, 100]]"
 POLY = STUDY.replace('width_m = 100\nheight_m = 200\nn_targets = 3\ntarget_seed = 1',
                      f'boundary = {SQUARE}\nn_targets = 3\ntarget_seed = 1')

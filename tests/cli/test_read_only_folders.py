@@ -20,14 +20,14 @@ import pytest
 
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
-from tests.test_store import fake_run
+from tests.support.store_fakes import fake_run
 
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
 from milpdesign.tables.study_runs import study_runs
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MINI = str(REPO / "tests" / "data" / "mini.toml")
 
 

@@ -6,20 +6,14 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from tests.support.fronts import pt
+
 from milpdesign.decisions import analysis as an
 from milpdesign.model.catalog import load_catalog
-from milpdesign.model.front import Front, FrontPoint, TypeDesign
+from milpdesign.model.front import Front
 from milpdesign.model.objectives import OBJECTIVES
 from milpdesign.model.problem import Constraints, design_table_columns
 from milpdesign.model.study import Comparison, enumerate_fleets, load_study
-
-
-def pt(cost, energy, time, planner="AGD", **fleet) -> FrontPoint:
-    """A front point; ``fleet`` as aerial_m=(count, variant)."""
-    types = {t: TypeDesign(0) for t in ("aerial_m", "aerial_l", "ground")}
-    for t, (n, v) in fleet.items():
-        types[t] = TypeDesign(n, v, "LiPo", 10.0)
-    return FrontPoint(cost, energy, time, planner, types)
 
 
 def front(*points) -> Front:

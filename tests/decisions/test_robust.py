@@ -44,7 +44,7 @@ from milpdesign.tables.design_table import requirement_time_s
 from milpdesign.tables.store_access import simulate_study
 from milpdesign.tables.study_runs import scenario_runs, scenario_spec, study_runs, study_specs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MINI_ROBUST = ROOT / "tests" / "data" / "mini-robust.toml"
 CATALOG = load_catalog()
 MODEL = UncertaintyModel(scenarios=8, seed=4, start_jitter_m=0.0, speed_factor={"aerial": (0.75, 1.0)},

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
 
 import milpdesign.solvers
 from milpdesign.decisions import side_costs as side_costs_module, solve_memo
@@ -22,7 +22,7 @@ from milpdesign.solvers.epsilon_sweep import solve_structured
 from milpdesign.solvers.row_design import exact_row_objectives, row_objectives, row_point
 
 CATALOG = load_catalog()
-LOGISTICS = load_study(Path(__file__).parents[1] / "data" / "studies" / "cs1-logistics.toml").constraints.side
+LOGISTICS = load_study(Path(__file__).parents[2] / "data" / "studies" / "cs1-logistics.toml").constraints.side
 
 
 def logistics(seed: int, mass_kg: float):

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.decisions import solve_memo, study_fronts
 from milpdesign.model.catalog import load_catalog

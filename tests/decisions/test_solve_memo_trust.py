@@ -20,8 +20,8 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from simulation.errors import StoreError
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
-from tests.synthetic import synthetic_design_table
-from tests.test_store import fake_run
+from tests.support.store_fakes import fake_run
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign import solvers
 from milpdesign.cli import main
@@ -36,7 +36,7 @@ from milpdesign.tables.study_runs import study_runs
 CATALOG = load_catalog()
 PROBLEM = DesignProblem(synthetic_design_table(CATALOG, seed=11, max_per_type=2), CATALOG)
 TRUTH = solvers.solve(PROBLEM, "milp")
-MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
+MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 
 
 @contextmanager

@@ -11,7 +11,7 @@ import pytest
 
 from simulation.geometry import free_area
 from simulation.run import RunSpec
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 import milpdesign as md
 from milpdesign.model.errors import InputError
@@ -19,7 +19,7 @@ from milpdesign.model.front import fronts_equal
 from milpdesign.model.georef import from_lonlat, to_lonlat, utm_crs
 from milpdesign.model.study import load_study
 
-STUDIES = Path(__file__).resolve().parent.parent / "data" / "studies"
+STUDIES = Path(__file__).resolve().parents[2] / "data" / "studies"
 SITE = json.loads((STUDIES / "great-lawn.geojson").read_text())
 GEOD = pyproj.Geod(ellps="WGS84")
 

@@ -10,7 +10,7 @@ from shapely.geometry import Polygon
 from simulation.geometry import blocked_area, coverable_area, default_starts_xy, free_area, free_area_m2
 from simulation.model import MapSpec
 from simulation.run import RunSpec
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 from milpdesign.model.errors import InputError
 from milpdesign.model.study import load_study
@@ -172,7 +172,7 @@ def test_polygon_coverage_matches_shapely(tmp_path):
 
 def test_harbour_geojson_example_is_the_harbour_toml_map(tmp_path):
     from pathlib import Path
-    studies = Path(__file__).resolve().parent.parent / "data" / "studies"
+    studies = Path(__file__).resolve().parents[2] / "data" / "studies"
     toml_map = load_study(studies / "harbour.toml").maps["harbour"]
     (tmp_path / "harbour.geojson").write_text((studies / "harbour.geojson").read_text())
     geo_map = study_with(tmp_path, '[[maps]]\nname = "harbour"\ngeojson = "harbour.geojson"\n').maps["harbour"]

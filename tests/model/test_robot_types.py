@@ -15,7 +15,7 @@ from simulation.avoidance import first_blocked_sample
 from simulation.executor import execute
 from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec
-from tests.text_checks import check_report_text
+from tests.support.text_checks import check_report_text
 
 from milpdesign.cli import main
 from milpdesign.model.catalog import DEFAULT_CATALOG_DIR, PAPER_ROBOT_TYPES, load_catalog

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from milpdesign.model.outputs import atomic_folder
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 KILLED_WRITER = """
 import os, sys
 from pathlib import Path

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("milpdesign", "simulation")
 
 _NUM = r"(?<![\w.])~?\d[\d.,]*(?:\s?-\s?\d[\d.,]*)?"  # 0.3, 1,026, 0.2-0.25; not the 1 of f1

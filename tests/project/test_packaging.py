@@ -15,7 +15,7 @@ import pytest
 from simulation import speed_profile
 from simulation.optional import MissingBackendError, require
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SMALL = """
 name = "tiny"
 planners = ["MRTA"]

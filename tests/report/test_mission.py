@@ -29,7 +29,7 @@ from milpdesign.model.front import Front, FrontPoint, TypeDesign
 from milpdesign.model.georef import from_lonlat
 from milpdesign.report.mission_files import CSV_COLUMNS
 
-SITE = Path(__file__).resolve().parent.parent / "data" / "studies" / "great-lawn.toml"
+SITE = Path(__file__).resolve().parents[2] / "data" / "studies" / "great-lawn.toml"
 FLEET = "1 aerial_m V1 + 1 aerial_l V1 + 1 ground V2"
 
 # QGroundControl's Plan file format (its developer guide, "Plan File Format"): the top level and the
@@ -187,10 +187,11 @@ def test_api_from_a_front_point_and_cli(tmp_path, capsys):
 
 
 def test_report_section_writes_the_design_missions_beside_the_report(tmp_path):
+    from tests.support.text_checks import check_report_text
+
     from milpdesign.decisions.mission import plan_mission
     from milpdesign.model.study import load_study
     from milpdesign.report.mission_files import report_mission_lines
-    from tests.text_checks import check_report_text
     study = load_study(SITE)
     point = FrontPoint(0.0, 0.0, 0.0, "AGD", {"aerial_m": TypeDesign(1, "V1"), "ground": TypeDesign(1, "V1")})
     mission = plan_mission(study, md.load_catalog(), point.planner, point.fleet, "great-lawn")

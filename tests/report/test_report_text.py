@@ -7,29 +7,20 @@ from types import SimpleNamespace
 
 import pytest
 
-from tests.synthetic import synthetic_design_table
-from tests.test_report_analysis import pt
-from tests.text_checks import check_report_text
+from tests.support.fronts import pt
+from tests.support.reports import synthetic_result, write_report
+from tests.support.synthetic import synthetic_design_table
+from tests.support.text_checks import check_report_text
 
-from milpdesign.api.jobs import report_runs
 from milpdesign.cli import main
 from milpdesign.decisions import analysis as an
-from milpdesign.decisions.study_fronts import (
-    CoverageRequery,
-    Population,
-    ReportExtras,
-    StudyResult,
-    heterogeneity_comparison,
-)
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.front import Front
 from milpdesign.model.objectives import OBJECTIVES
-from milpdesign.model.problem import DesignProblem
 from milpdesign.model.study import load_study
-from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks, write_study_report
-from milpdesign.solvers import solve
+from milpdesign.report.study_report import LIST_LIMIT, SCREENSHOT, _section_tasks
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 # Sentences of the reports committed before the report was split into analysis and rendering.
 OLD_CS2 = (
     "## Co-design against constrained design spaces\n"
@@ -96,36 +87,12 @@ def test_checker_accepts(good):
     assert check_report_text(good) == []
 
 
-def _synthetic_result(study, catalog, sensitivity=False):
-    """A StudyResult from synthetic design tables (no simulation): the report renders real fronts."""
-    tables = {t.name: synthetic_design_table(catalog, seed=i, max_per_type=1, planners=study.planners)
-              for i, t in enumerate(study.tasks)}
-    fronts = {t: solve(DesignProblem(tab, catalog, study.constraints), "antichain") for t, tab in tables.items()}
-    first = study.tasks[0].name
-    comparisons = {c.name: solve(DesignProblem(tables[first], catalog, c.constraints), "antichain")
-                   for c in study.comparisons}
-    requery = CoverageRequery(int(tables[first]["feasible"].sum()), fronts[first],
-                              tables[first].groupby("planner").size().to_dict(),
-                              tables[first].groupby("planner")["feasible"].sum().to_dict())
-    result = StudyResult(study, tables, fronts, comparisons, solve_s={k: 0.1 for k in [*fronts, *comparisons]},
-                         cross_check={k: [] for k in [*fronts, *comparisons]})
-    extras = ReportExtras(Population(1, 1.0, 1.0, 1, 0), {0.95: requery} if sensitivity else {}, {}, None,
-                          heterogeneity_comparison(study, catalog, tables[first]), None, None)
-    return result, extras
-
-
-def _write(synthetic, catalog, out):
-    """The report of a synthetic result, with the figures' simulations computed as the job does."""
-    result, extras = synthetic
-    return write_study_report(result, extras, report_runs(result, catalog, out), catalog, out)
-
-
 def test_regenerated_report_satisfies_the_invariants(tmp_path):
     catalog = load_catalog()
     study = load_study("tests/data/mini.toml")
-    result, extras = synthetic = _synthetic_result(study, catalog, sensitivity=True)
+    result, extras = synthetic = synthetic_result(study, catalog, sensitivity=True)
     out = tmp_path / study.name
-    text = _write(synthetic, catalog, out).read_text()
+    text = write_report(synthetic, catalog, out).read_text()
     assert check_report_text(text) == []
     assert extras.heterogeneity is None and "Heterogeneity-aware planners" not in text  # paper planners only
     assert "MRTA runs are planned to stop" not in text  # no re-queried threshold above MRTA's stop
@@ -151,7 +118,7 @@ def test_report_keeps_the_explorer_screenshot_and_shows_it(tmp_path):
     shot, stale = out / SCREENSHOT, out / "old_figure.png"
     shot.write_bytes(b"\x89PNG screenshot")
     stale.write_bytes(b"\x89PNG stale")
-    text = _write(_synthetic_result(study, catalog), catalog, out).read_text()
+    text = write_report(synthetic_result(study, catalog), catalog, out).read_text()
     assert shot.read_bytes() == b"\x89PNG screenshot" and not stale.exists()
     assert f"]({SCREENSHOT})" in text and check_report_text(text) == []
 
@@ -164,9 +131,9 @@ def test_heterogeneity_section_only_with_new_planners(tmp_path):
     (tmp_path / "mini.toml").write_text(source.replace('planners = ["AGD", "DARP", "MRTA"]',
                                                        'planners = ["AGD", "DARP", "MRTA", "DARP-W"]'))
     study = load_study(tmp_path / "mini.toml")
-    result, extras = synthetic = _synthetic_result(study, catalog)
+    result, extras = synthetic = synthetic_result(study, catalog)
     assert extras.heterogeneity.new_planners == ("DARP-W",)
-    text = _write(synthetic, catalog, tmp_path / "reports" / study.name).read_text()
+    text = write_report(synthetic, catalog, tmp_path / "reports" / study.name).read_text()
     assert "## Heterogeneity-aware planners (DARP-W) against the paper's (AGD, DARP, MRTA)" in text
     assert check_report_text(text) == []
     table = result.tables[study.tasks[0].name]
@@ -251,14 +218,14 @@ def test_unchanged_figures_are_not_redrawn_and_changed_ones_are(tmp_path, monkey
 
     catalog = load_catalog()
     study = load_study("tests/data/mini.toml")
-    synthetic = _synthetic_result(study, catalog)
+    synthetic = synthetic_result(study, catalog)
     result = synthetic[0]
     out = tmp_path / study.name
-    _write(synthetic, catalog, out)
+    write_report(synthetic, catalog, out)
     kept = ("planners.png", "trajectory.png", "front_projections.png")
     before = {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept}
     monkeypatch.setattr(examples, "plan_examples", lambda example: pytest.fail("re-planned an unchanged example"))
-    _write(synthetic, catalog, out)
+    write_report(synthetic, catalog, out)
     assert {name: ((out / name).stat().st_mtime_ns, (out / name).read_bytes()) for name in kept} == before
     front = result.fronts[study.tasks[0].name]
     path = out / "front_projections.png"

@@ -14,8 +14,8 @@ from simulation.geometry import default_starts_xy, free_area_m2
 from simulation.model import MapSpec
 from simulation.planners import get_planner
 from simulation.planners.agd import agd_cells, area_shares, boustrophedon_order, footprint_side_m, plan
-from tests.fleets import robot
-from tests.planner_checks import assert_regions_partition, swept_coverage_fraction
+from tests.support.fleets import robot
+from tests.support.planner_checks import assert_regions_partition, swept_coverage_fraction
 
 MIXED = [("aerial_l", "V1"), ("ground", "V1"), ("aerial_m", "V2"), ("aerial_l", "V2"), ("aerial_m", "V1"),
          ("ground", "V2"), ("aerial_m", "V2"), ("ground", "V1"), ("aerial_l", "V1")]

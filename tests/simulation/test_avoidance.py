@@ -14,7 +14,7 @@ from simulation.executor import BlockedZoneError, execute
 from simulation.geometry import blocked_area, reachable_area
 from simulation.model import MapSpec, NoGoZone
 from simulation.run import RunSpec, simulate
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 SQUARE = ((0.0, 0.0), (600.0, 0.0), (600.0, 300.0), (0.0, 300.0))
 ZONE = NoGoZone(((250.0, 50.0), (350.0, 50.0), (350.0, 250.0), (250.0, 250.0)), ("ground",))

@@ -6,7 +6,7 @@ import json
 from simulation.model import MapSpec
 from simulation.planners import COVERAGE_MARGIN, coverage_target
 from simulation.run import RunSpec, simulate
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study

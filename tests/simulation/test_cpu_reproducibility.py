@@ -10,7 +10,7 @@ Not covered, because it cannot agree: a CPU without FMA (x86-64 before 2013), wh
 library's ``exp``, ``sin``, ``atan2`` and kin take their non-FMA variants, whose last bit differs
 in about one call in 1,500 (``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA`` shows it).
 
-Each environment runs tests/cpu_repro.py in a fresh subprocess.
+Each environment runs tests/support/cpu_repro.py in a fresh subprocess.
 """
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ from pathlib import Path
 import pytest
 
 from simulation.planners import PLANNER_MODULES
-from tests.cpu_repro import MAPS
+from tests.support.cpu_repro import MAPS
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _simd_levels() -> list[str]:
@@ -46,8 +46,8 @@ def _digests(extra_env: dict) -> dict:
            if k not in ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "GLIBC_TUNABLES")}
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in sys.path if p])
     env.update(extra_env)
-    out = subprocess.run([sys.executable, str(ROOT / "tests" / "cpu_repro.py")], env=env, capture_output=True,
-                         text=True, timeout=300, check=True)
+    out = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "cpu_repro.py")], env=env,
+                         capture_output=True, text=True, timeout=300, check=True)
     return json.loads(out.stdout.splitlines()[-1])
 
 

@@ -11,8 +11,8 @@ from shapely.geometry import Point, Polygon
 from simulation.geometry import default_starts_xy, free_area_m2
 from simulation.model import MapSpec
 from simulation.planners import darp, get_planner
-from tests.fleets import robot
-from tests.planner_checks import assert_regions_partition, swept_coverage_fraction
+from tests.support.fleets import robot
+from tests.support.planner_checks import assert_regions_partition, swept_coverage_fraction
 
 MAPS = [MapSpec("case", 400.0, 800.0), MapSpec("odd", 333.0, 517.0)]
 _MIX = [("aerial_m", "V1"), ("ground", "V2"), ("aerial_l", "V1"), ("aerial_m", "V2"), ("ground", "V1"),

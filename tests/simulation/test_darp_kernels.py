@@ -10,9 +10,8 @@ import shapely
 from simulation.kernels.darp import darp_iterate, squared_distances
 from simulation.model import MapSpec
 from simulation.planners import darp, stc
-from tests.cpu_repro import MAPS
-from tests.references import darp as reference
-from tests.references import libm
+from tests.references import darp as reference, libm
+from tests.support.cpu_repro import MAPS
 
 
 def _darp_inputs(case: int):

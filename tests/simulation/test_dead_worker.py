@@ -10,7 +10,7 @@ from pathlib import Path
 
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
-from tests.test_store import fake_run
+from tests.support.store_fakes import fake_run
 
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
@@ -18,7 +18,7 @@ from milpdesign.model.study import load_study
 from milpdesign.tables import store_access
 from milpdesign.tables.study_runs import study_runs
 
-MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
+MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 DIE_ON = "MILPDESIGN_TEST_DIE_ON_KEY"
 
 

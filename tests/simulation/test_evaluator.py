@@ -20,7 +20,7 @@ from simulation.evaluator import (
 )
 from simulation.geometry import free_area_m2
 from simulation.model import MapSpec, Trajectory
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 

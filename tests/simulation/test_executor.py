@@ -9,7 +9,7 @@ import pytest
 
 from simulation.executor import energy_at_wh, execute, truncate, waypoint_poses
 from simulation.speed_profile import forward_backward, max_speed_sq_profile
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 ROBOT = robot("aerial_m", "V2")  # v 13, a_lat 1.5, a_lon 2, r 1, turn rate 1
 

@@ -16,8 +16,8 @@ from simulation.planners.mrta import (
     sweep_rate_m2ps,
     waypoints_from_path,
 )
-from tests.fleets import robot
-from tests.planner_checks import assert_regions_partition, swept_coverage_fraction
+from tests.support.fleets import robot
+from tests.support.planner_checks import assert_regions_partition, swept_coverage_fraction
 
 MIXED = [
     robot("aerial_m", "V1"), robot("aerial_l", "V2"), robot("ground", "V1"),

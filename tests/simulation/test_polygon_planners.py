@@ -10,7 +10,7 @@ from simulation.geometry import blocked_area, default_starts_xy, free_area, reac
 from simulation.model import MapSpec, NoGoZone
 from simulation.planners import darp, get_planner
 from simulation.planners.polygon_partition import convex_cells, sequential_area_partition
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 HARBOUR = MapSpec("harbour", 600.0, 500.0, (), ((0, 0), (600, 0), (600, 300), (300, 300), (300, 500), (0, 500)),
                   (((100, 100), (180, 100), (180, 160), (100, 160)),),

@@ -17,14 +17,14 @@ from simulation.errors import StoreError
 from simulation.store import ResultStore, salvage
 from simulation.store.files import check_store_files, checked_file, read_bounded
 from simulation.tabulation import tabulate
-from tests.test_store import fake_run
+from tests.support.store_fakes import fake_run
 
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.study import load_study
 from milpdesign.tables.study_runs import study_runs
 
-MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
+MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 
 
 @contextmanager

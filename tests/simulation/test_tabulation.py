@@ -18,8 +18,8 @@ from simulation.model import MapSpec
 from simulation.run import RunSpec, simulate
 from simulation.store import ResultStore
 from simulation.tabulation import TabulationSummary, run_guarded, tabulate
-from tests.fleets import robot
-from tests.test_store import REPO, comparable, fake_run, interrupting_fake_run, tiny_specs, wait_for_committed
+from tests.support.fleets import robot
+from tests.support.store_fakes import REPO, comparable, fake_run, interrupting_fake_run, tiny_specs, wait_for_committed
 
 
 def real_tiny_specs() -> list[RunSpec]:
@@ -102,7 +102,7 @@ _INTERRUPT_SCRIPT = textwrap.dedent("""
     import sys
     from simulation.store import ResultStore
     from simulation.tabulation import tabulate
-    from tests.test_store import slow_fake_run, tiny_specs
+    from tests.support.store_fakes import slow_fake_run, tiny_specs
     try:
         tabulate(tiny_specs(400), ResultStore(sys.argv[1]), workers=2, progress=False, run_fn=slow_fake_run)
     except KeyboardInterrupt:
@@ -192,7 +192,7 @@ _SHARE_SCRIPT = textwrap.dedent("""
     import sys
     from simulation.store import ResultStore
     from simulation.tabulation import tabulate
-    from tests.test_store import slow_fake_run, tiny_specs
+    from tests.support.store_fakes import slow_fake_run, tiny_specs
     with ResultStore(sys.argv[1]) as store:
         s = tabulate(tiny_specs(int(sys.argv[2])), store, workers=int(sys.argv[3]), progress=False,
                      run_fn=slow_fake_run)
@@ -240,7 +240,7 @@ _ORPHAN_SCRIPT = textwrap.dedent("""
     import sys
     from simulation.store import ResultStore
     from simulation.tabulation import tabulate
-    from tests.test_store import slow_fake_run, tiny_specs
+    from tests.support.store_fakes import slow_fake_run, tiny_specs
     tabulate(tiny_specs(400), ResultStore(sys.argv[1]), workers=2, progress=False, run_fn=slow_fake_run)
 """)
 

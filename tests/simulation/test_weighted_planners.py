@@ -14,8 +14,8 @@ from simulation.planners.darp import _region_geometry
 from simulation.planners.lanes import LANE_FILL, lane_waypoints
 from simulation.planners.weighted import MIN_SHARE, balanced_areas, effective_rate_m2ps, idle_robots, shares_error
 from simulation.run import RunSpec, simulate
-from tests.fleets import robot
-from tests.planner_checks import assert_regions_partition
+from tests.support.fleets import robot
+from tests.support.planner_checks import assert_regions_partition
 
 NEW_PLANNERS = ("DARP-W", "AGD-W")
 SMALL = MapSpec("small", 160.0, 320.0)

@@ -24,14 +24,14 @@ from simulation.planners.weighted_polygon import (
     robot_domain,
 )
 from simulation.run import RunSpec, execute_plan, plan_run
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 from milpdesign.decisions.trajectory import run_trajectories
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import load_study
 
-STUDY = Path(__file__).resolve().parents[1] / "data" / "studies" / "harbour-hetero.toml"
+STUDY = Path(__file__).resolve().parents[2] / "data" / "studies" / "harbour-hetero.toml"
 WEIGHTED = ("DARP-W", "AGD-W")
 # A map cut in two for ground robots by a zone from the bottom edge to the top one; a depot each side.
 SPLIT = MapSpec("split", 300.0, 200.0, boundary_xy=((0, 0), (300, 0), (300, 200), (0, 200)),

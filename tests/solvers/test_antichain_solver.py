@@ -6,7 +6,7 @@ import math
 import pandas as pd
 import pytest
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.errors import NoDesignError

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.errors import NoDesignError

@@ -4,33 +4,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 
-from tests.synthetic import synthetic_design_table
+from tests.support.synthetic import synthetic_design_table
+from tests.support.tables import aerial_m, make_table
 
-from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
+from milpdesign.model.catalog import load_catalog
 from milpdesign.model.errors import NoDesignError
 from milpdesign.model.front import evaluate_design
 from milpdesign.model.objectives import check_objectives
-from milpdesign.model.problem import Constraints, DesignProblem, design_table_columns, limit_exclusions, row_admissible
+from milpdesign.model.problem import Constraints, DesignProblem, limit_exclusions, row_admissible
 from milpdesign.model.resources import InfeasibleRobot
 from milpdesign.solvers.enumeration import candidate_points, solve_enumerate
 from milpdesign.solvers.row_design import row_objectives, row_point
 
 CATALOG = load_catalog()
-
-
-def make_table(*rows: dict) -> pd.DataFrame:
-    """A design table from partial rows (defaults: AGD, feasible, 100 s, no robots)."""
-    base = {"planner": "AGD", "feasible": True, "time_s": 100.0, "reason": ""}
-    for t in PAPER_ROBOT_TYPES:
-        base |= {f"n_{t}": 0, f"actuation_{t}": "", f"energy_wh_{t}": 0.0}
-    return pd.DataFrame([{**base, **r} for r in rows], columns=design_table_columns())
-
-
-def aerial_m(n: int, energy_wh: float, variant: str = "V1", **row) -> dict:
-    return {"n_aerial_m": n, "actuation_aerial_m": variant, "energy_wh_aerial_m": energy_wh, **row}
 
 
 # aerial_m V1: modules 500 + 100 USD, 1.0 + 0.4 kg of m_max 5 kg -> 3.6 kg for the battery.

@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tests.synthetic import synthetic_design_table
-from tests.test_enumerate import aerial_m, make_table
+from tests.support.synthetic import synthetic_design_table
+from tests.support.tables import aerial_m, make_table
 
 from milpdesign.model.catalog import load_catalog
 from milpdesign.model.errors import InputError, NoDesignError

@@ -10,7 +10,8 @@ import highspy
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
-from synthetic import synthetic_design_table
+
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.cli.main import main
 from milpdesign.model.catalog import BatteryTech, load_catalog
@@ -350,7 +351,7 @@ def test_the_logistics_report_section_on_a_reduced_copy(tmp_path):
     from milpdesign.decisions.side_costs import side_costs
     from milpdesign.report.side_constraints_section import FIGURE, render_side_constraints_section
 
-    study = load_study(Path(__file__).parents[1] / "data" / "studies" / "cs1-logistics.toml")
+    study = load_study(Path(__file__).parents[2] / "data" / "studies" / "cs1-logistics.toml")
     study.check(CATALOG)
     side = study.constraints.side
     assert side.coupled == ["same_battery_technology", "max_fleet_mass_kg"] and side.max_battery_wh == LITHIUM_100

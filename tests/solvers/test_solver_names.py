@@ -13,8 +13,8 @@ from simulation.errors import SetupError
 from simulation.optional import MissingBackendError
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
-from tests.synthetic import synthetic_design_table
-from tests.test_store import fake_run
+from tests.support.store_fakes import fake_run
+from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.cli import main
 from milpdesign.model.catalog import load_catalog
@@ -25,7 +25,7 @@ from milpdesign.solvers import pyomo_solver_name, solve
 from milpdesign.tables.study_runs import study_runs
 
 CATALOG = load_catalog()
-MINI = str(Path(__file__).resolve().parent / "data" / "mini.toml")
+MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 # one battery technology: a coupled side constraint, so the structured model's solver is called
 COUPLED = DesignProblem(synthetic_design_table(CATALOG, seed=3, max_per_type=2), CATALOG,
                         Constraints(side=SideConstraints(same_battery_technology=True)))

@@ -1,8 +1,8 @@
 """Digests of whole runs of every planner on small maps, for the cross-CPU reproducibility test.
 
-Run as a script (``python tests/cpu_repro.py``) it prints one JSON object ``{"PLANNER map": sha256}``:
+Run as a script (``python tests/support/cpu_repro.py``) it prints one JSON object ``{"PLANNER map": sha256}``:
 the SHA-256 of each run's stored record (waypoint counts, durations, energy curves, coverage
-curve, exposure; the wall-clock stage times left out), bit for bit. tests/test_cpu_reproducibility.py
+curve, exposure; the wall-clock stage times left out), bit for bit. tests/simulation/test_cpu_reproducibility.py
 runs it in subprocesses with numpy's SIMD levels or OpenBLAS's core type forced and compares.
 """
 from __future__ import annotations
@@ -12,12 +12,12 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from simulation.model import MapSpec
 from simulation.planners import PLANNER_MODULES, coverage_target
 from simulation.run import RunSpec, simulate
-from tests.fleets import robot
+from tests.support.fleets import robot
 
 # A small rectangle and a small holed L-shaped polygon (depot in a corner), with one target each.
 MAPS = (

@@ -34,7 +34,7 @@ from milpdesign.tables.design_table import build_design_table
 from milpdesign.tables.store_access import open_store, simulate_study
 from milpdesign.tables.study_runs import StudyRuns
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CATALOG = load_catalog()
 TYPES = CATALOG.robot_types
 

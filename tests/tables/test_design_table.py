@@ -1,4 +1,4 @@
-"""Design tables on a store filled by the analytic ``fake_run`` (tests/test_store.py): mission times
+"""Design tables on a store filled by the analytic ``fake_run`` (tests/support/store_fakes.py): mission times
 and energies checked against closed forms, the multi-requirement max rule, infeasibility reasons,
 failed runs, and threshold re-queries without new simulation."""
 from __future__ import annotations
@@ -12,7 +12,7 @@ from simulation.geometry import default_starts_xy
 from simulation.model import MapSpec
 from simulation.store import COVERAGE_ONLY_ENERGY_RTOL, ResultStore
 from simulation.tabulation import tabulate
-from tests.test_store import COVERAGE_CAP, fake_run
+from tests.support.store_fakes import COVERAGE_CAP, fake_run
 
 from milpdesign.model.catalog import PAPER_ROBOT_TYPES, load_catalog
 from milpdesign.model.errors import MissingResultsError
