@@ -16,10 +16,18 @@ calling process (the writer) as soon as it comes back, one transaction per run. 
 Backends: ``workers == 1`` runs in-process (no pool; easiest to debug); otherwise local worker
 processes of :mod:`simulation.workers`, fresh interpreters that never re-import the caller's
 ``__main__``, so a plain script, ``python -c``, standard input and a Jupyter kernel all work
-without a main guard (``workers=None``: all cores); with ``scheduler="tcp://host:8786"`` a ``dask.distributed.Client`` ships runs to the
+without a main guard; with ``scheduler="tcp://host:8786"`` a ``dask.distributed.Client`` ships runs to the
 cluster's workers (which must import this repository, e.g. started from its root with
 ``PYTHONPATH=.``). ``run_fn`` must be a module-level function (picklable by reference); it is
 wrapped so that an exception becomes a failed :class:`~simulation.run.RunResult`.
+
+The default (``workers=None``) starts workers only when they pay: every worker process loads the
+compiled kernels before its first run, a fixed cost that a small batch never earns back. It
+simulates ``SAMPLE_RUNS`` runs spread over the batch in this process, which measures the CPU per
+run and, from each planner's first run here, the cost of loading its kernels; then
+:func:`~simulation.workers.paying_workers` says how many processes (at most all cores) finish the
+rest soonest without spending more CPU on starting than they save in wall time, and the summary
+says how many ran and why.
 
 Example
 -------
@@ -40,11 +48,16 @@ from simulation.optional import require
 from simulation.progress import progress_bar
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
-from simulation.store.results import recovery_hint
-from simulation.workers import WorkerPool, run_guarded
+from simulation.store.integrity import verify_runs
+from simulation.workers import INTERPRETER_CPU_S, WorkerPool, paying_workers, run_guarded
 
+SAMPLE_RUNS = 12  # runs the default simulates in this process before choosing how many workers pay
 LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
 SCHEDULER_TIMEOUT_S = 4.0  # connecting to a Dask scheduler (the CLI answers within 10 s)
+
+# CPU seconds the first run of each planner in this process spent beyond a typical run: loading its
+# compiled kernels, which every worker process pays again (measured once per process).
+_LOAD_CPU_S: dict[str, float] = {}
 
 
 @dataclass
@@ -65,6 +78,7 @@ class TabulationSummary:
     wall_s: float = 0.0
     stage_s: dict = field(default_factory=lambda: {s: 0.0 for s in STAGES})
     backend: str = ""
+    workers_why: str = ""  # how many processes simulated and why
 
     def add(self, result: RunResult) -> None:
         self.done += 1
@@ -82,6 +96,8 @@ class TabulationSummary:
                  f"({self.failed} failed), {self.skipped} already in the store"
                  + (f" ({self.skipped_failed} stored failures, not retried)" if self.skipped_failed else "")
                  + (f", {self.by_others} simulated by another process" if self.by_others else "")]
+        if self.workers_why:
+            lines.append(f"workers: {self.workers_why}")
         if self.done:
             per_run = self.cpu_s / self.done
             lines.append(f"time: {self.cpu_s:.1f} CPU-s ({per_run:.2f} CPU-s/run; {self.run_s:.1f} s elapsed in runs), "
@@ -122,13 +138,14 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
              run_fn: Callable[[RunSpec], RunResult] = simulate, lease_s: float = LEASE_S) -> TabulationSummary:
     """Simulate every spec not yet finished in ``store`` and commit each result as it arrives.
 
-    ``workers``: local processes (None = all cores, 1 = in this process); ignored when
-    ``scheduler`` (a Dask scheduler address) is given. ``progress`` draws a tqdm bar (rate, ETA)
-    on stderr. Other processes may tabulate into the same store at the same time: runs are
-    claimed a few at a time with a lease of ``lease_s`` seconds that a heartbeat thread renews,
-    runs claimed by a live process are left to it (and counted in ``by_others`` once it stores
-    them), runs whose lease expired are taken over. Returns a :class:`TabulationSummary`;
-    re-raises KeyboardInterrupt after stopping the backend (the store keeps every committed run).
+    ``workers``: local processes (1 = in this process; None = as many as pay, at most all cores:
+    see the module docstring); ignored when ``scheduler`` (a Dask scheduler address) is given.
+    ``progress`` draws a tqdm bar (rate, ETA) on stderr. Other processes may tabulate into the
+    same store at the same time: runs are claimed a few at a time with a lease of ``lease_s``
+    seconds that a heartbeat thread renews, runs claimed by a live process are left to it (and
+    counted in ``by_others`` once it stores them), runs whose lease expired are taken over.
+    Returns a :class:`TabulationSummary`; re-raises KeyboardInterrupt after stopping the backend
+    (the store keeps every committed run).
     Complexity: one run_fn call per pending spec, one SQLite transaction per result and per claim
     batch.
     """
@@ -137,20 +154,22 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     wall_start, started_at = time.perf_counter(), time.time()
     unique, todo, skipped, skipped_failed = pending_specs(specs, store, retry_failed=retry_failed)
     pending = {s.key for s in todo}
-    damaged = store.undecodable(s.key for s in unique if s.key not in pending)
-    if damaged:  # stored, but unreadable: never count them as "already in the store"
-        key, why = next(iter(damaged.items()))
-        raise StoreError(f"{store.path}: {len(damaged)} of the {skipped} stored runs this batch needs do not decode "
-                         f"(e.g. run {key[:12]}: {why}); {recovery_hint(store.path)}")
+    # stored, but unreadable: never count them as "already in the store"
+    verify_runs(store, (s.key for s in unique if s.key not in pending))
+    chosen = workers is None and scheduler is None and len(todo) > 1
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if scheduler is not None:
-        backend = f"dask {scheduler}"
+        backend, why = f"dask {scheduler}", ""
+    elif chosen:
+        todo = _spread_first(todo, SAMPLE_RUNS)
+        backend, why = "in-process", ""  # until the sample says otherwise
     elif n_workers == 1 or len(todo) <= 1:
-        backend = "in-process"
+        backend, why = "in-process", "1 (this process)" + (", as asked" if workers == 1 else "")
     else:
         backend = f"{min(n_workers, len(todo))} local processes"
+        why = f"{min(n_workers, len(todo))} local processes, as asked"
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
-                                backend=backend)
+                                backend=backend, workers_why=why if todo else "")
     client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
     bar = progress_bar(total=len(todo), unit="run", disable=not (progress and todo), desc="simulating")
     claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
@@ -167,10 +186,16 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
             pass
         elif client is not None:
             _run_dask(claims, client, run_fn, commit)
+        elif chosen:
+            sample = _run_here(claims, run_fn, commit, limit=SAMPLE_RUNS)
+            k, summary.workers_why = _choose_workers(sample, len(claims.pending), n_workers)
+            if k > 1:
+                summary.backend = f"{k} local processes after {len(sample)} runs in-process"
+                _run_pool(claims, k, run_fn, commit)
+            else:
+                _run_here(claims, run_fn, commit)
         elif backend == "in-process":
-            while (batch := claims.take(2)) or claims.wait_for_others():
-                for spec in batch:
-                    commit(run_guarded(run_fn, spec))
+            _run_here(claims, run_fn, commit)
         else:
             _run_pool(claims, min(n_workers, len(todo)), run_fn, commit)
     finally:
@@ -182,6 +207,56 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
         bar.close()
         summary.wall_s = time.perf_counter() - wall_start
     return summary
+
+
+def _spread_first(todo: list, n: int) -> list:
+    """``todo`` reordered so that its first ``n`` specs are spread evenly over it (a sample of
+    every planner and fleet size), the others following in their order."""
+    if len(todo) <= n:
+        return todo
+    picked = sorted({round(i * (len(todo) - 1) / (n - 1)) for i in range(n)})
+    chosen = set(picked)
+    return [todo[i] for i in picked] + [s for i, s in enumerate(todo) if i not in chosen]
+
+
+def _run_here(claims: _Claims, run_fn, commit, limit: int | None = None) -> list:
+    """Simulate claimed runs in this process (at most ``limit``, without waiting for runs other
+    processes hold; else until every run is stored); returns the results."""
+    done: list = []
+    while limit is None or len(done) < limit:
+        batch = claims.take(2 if limit is None else min(2, limit - len(done)))
+        if not batch:
+            if limit is None and claims.wait_for_others():
+                continue
+            break
+        for spec in batch:
+            done.append(run_guarded(run_fn, spec))
+            commit(done[-1])
+    return done
+
+
+def _choose_workers(sample: list, runs_left: int, cores: int) -> tuple[int, str]:
+    """(processes, why) for the ``runs_left`` runs after ``sample`` (results simulated in this
+    process): the CPU per run is the sample's mean without each planner's first run here, whose
+    excess over it is the cost of loading that planner's kernels (kept in ``_LOAD_CPU_S``)."""
+    if not runs_left:
+        return 1, f"1 (this process): {len(sample)} runs, no more than the {SAMPLE_RUNS} the count is chosen from"
+    firsts, rest = {}, []
+    for result in sample:
+        if result.planner in _LOAD_CPU_S or result.planner in firsts:
+            rest.append(result.cpu_s)
+        else:
+            firsts[result.planner] = result.cpu_s
+    run_cpu_s = sum(rest) / len(rest) if rest else sum(r.cpu_s for r in sample) / len(sample)
+    for planner, cpu_s in firsts.items():
+        _LOAD_CPU_S[planner] = max(0.0, cpu_s - run_cpu_s)
+    start_cpu_s = INTERPRETER_CPU_S + sum(_LOAD_CPU_S[p] for p in {r.planner for r in sample})
+    k = paying_workers(runs_left, run_cpu_s, start_cpu_s, cores)
+    estimate = (f"the {runs_left} runs left take ~{runs_left * run_cpu_s:.1f} CPU-s ({run_cpu_s:.3f} per run, "
+                f"from {len(sample)} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start")
+    if k > 1:
+        return k, f"{k} local processes: {estimate}; {k} save more wall time than they cost"
+    return 1, f"1 (this process): {estimate}; workers would not pay"
 
 
 class _Claims:

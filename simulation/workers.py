@@ -34,6 +34,9 @@ from simulation.errors import SetupError
 from simulation.run import RunResult, RunSpec, error_line, failed_result
 
 PARENT_POLL_S = 1.0  # workers check this often that their parent is alive
+# CPU a worker spends before its first run (interpreter, library imports), beyond what the caller
+# measures of loading the compiled kernels (docs/performance.md)
+INTERPRETER_CPU_S = 0.3
 _HEADER = struct.Struct("!Q")
 
 
@@ -49,6 +52,21 @@ def run_guarded(run_fn: Callable[[RunSpec], RunResult], spec: RunSpec) -> RunRes
         return failed_result(spec, f"ValueError: run function returned key {result.key[:12]} for {spec.key[:12]}",
                              total_s=result.total_s, cpu_s=result.cpu_s)
     return result
+
+
+def paying_workers(runs_left: int, run_cpu_s: float, start_cpu_s: float, cores: int) -> int:
+    """How many worker processes finish ``runs_left`` runs of ``run_cpu_s`` CPU seconds each
+    soonest, each worker costing ``start_cpu_s`` CPU seconds before its first run; 1 means none
+    (the runs stay in the calling process). k workers are chosen only when they pay: the wall time
+    they save, ``W - (start_cpu_s + W / k)`` with ``W = runs_left * run_cpu_s``, is at least the CPU
+    they add, ``k * start_cpu_s`` (a shared machine's cores are not spent for nothing). O(cores)."""
+    work_s = runs_left * run_cpu_s
+    best, best_wall_s = 1, work_s
+    for k in range(2, min(cores, runs_left) + 1):
+        wall_s = start_cpu_s + work_s / k
+        if work_s - wall_s >= k * start_cpu_s and wall_s < best_wall_s:
+            best, best_wall_s = k, wall_s
+    return best
 
 
 class WorkerDied(SetupError):

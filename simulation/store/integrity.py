@@ -1,7 +1,14 @@
 """Check and salvage of a store file: :func:`check_store` runs a full ``PRAGMA integrity_check``
-and decodes every record (read-only); :func:`salvage` copies every readable run of a damaged (or
+and decodes every record (read-only); :func:`verify_runs` checks that the stored runs a batch needs
+decode, once per state of the store; :func:`salvage` copies every readable run of a damaged (or
 schema 1 or 2) store into a new store. Opening a store only quick-checks it
 (:class:`~simulation.store.results.ResultStore`), and its errors name the salvage command.
+
+Verified once. After a check passes, the store's state (:func:`~simulation.store.results.store_state`:
+device, inode, size, mtime and ctime of the file and its WAL) and the runs found to decode are
+remembered beside it (``results.sqlite.verified``). While the files are in that state, opening skips
+the quick check and :func:`verify_runs` decodes only runs not verified yet; a store that changed in
+any way, by this code or behind its back, is checked again.
 """
 from __future__ import annotations
 
@@ -11,6 +18,7 @@ import sqlite3
 import struct
 import tempfile
 import zlib
+from collections.abc import Iterable
 from pathlib import Path
 
 from simulation.errors import StoreError
@@ -18,13 +26,18 @@ from simulation.run import RunResult
 from simulation.store.codec import SCHEMA_VERSION, _decoded_record, unpack_arrays
 from simulation.store.files import check_store_files
 from simulation.store.results import (
+    _QUICK_CHECKED,
     _RUN_COLUMNS,
     _SQLITE_MAGIC,
+    VERIFIED_SUFFIX,
     ResultStore,
     _chunks,
     _one_line,
     _open_readonly,
     recovery_hint,
+    remember_verified,
+    store_state,
+    verified_runs,
 )
 
 
@@ -47,9 +60,29 @@ def check_store(path: Path | str) -> str:
                 lost = next(k for k in chunk if k not in decoded)
                 raise StoreError(f"{path}: run {lost[:12]} has no energy curves; {recovery_hint(path)}")
         n_failed = sum(1 for s in statuses.values() if s == "failed")
-    size = sum(f.stat().st_size for f in path.parent.glob(path.name + "*"))
+    size = sum(f.stat().st_size for f in path.parent.glob(path.name + "*") if not f.name.endswith(VERIFIED_SUFFIX))
     return (f"{path}: ok: schema {SCHEMA_VERSION}, {len(keys)} runs ({len(keys) - n_failed} ok, {n_failed} failed), "
             f"{size / 1e6:.1f} MB ({size / max(len(keys), 1) / 1e3:.1f} KB per run); every record decodes")
+
+
+def verify_runs(store: ResultStore, keys: Iterable[str]) -> None:
+    """Check that every one of the stored runs ``keys`` decodes; StoreError (one line, with the
+    recovery command) naming how many do not. Runs verified in the store's current state are not
+    decoded again; when the file was quick-checked in that state and every run decodes, the runs
+    are remembered as verified (see the module docstring). O(runs not verified yet)."""
+    keys = list(keys)
+    state = store_state(store.path)
+    known = verified_runs(store.path, state) or frozenset()
+    todo = [k for k in keys if k not in known]
+    if not todo:
+        return
+    damaged = store.undecodable(todo)
+    if damaged:
+        key, why = next(iter(damaged.items()))
+        raise StoreError(f"{store.path}: {len(damaged)} of the {len(keys)} stored runs this batch needs do not decode "
+                         f"(e.g. run {key[:12]}: {why}); {recovery_hint(store.path)}")
+    if state in _QUICK_CHECKED or known:
+        remember_verified(store.path, state, known.union(todo))
 
 
 def _read_rows(db: sqlite3.Connection, sql: str, upper: int, batch: int = 64):

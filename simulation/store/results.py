@@ -70,9 +70,14 @@ DEFAULT_CACHE_DIR = Path(".cache") / "milpdesign"  # relative to the working fol
 STORE_FILENAME = "results.sqlite"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 
-# Stores this process has quick-checked, by (path, size, mtime): a command opening the same unchanged
-# file several times (simulate, tables, report) pays the O(file size) check once.
+# Stores this process has quick-checked, by store_state: a command opening the same unchanged file
+# several times (simulate, tables, report) pays the O(file size) check once.
 _QUICK_CHECKED: set[tuple] = set()
+VERIFIED_SUFFIX = ".verified"  # beside the store file: the state it was last verified in, and the runs verified
+# A file changed this recently could change again within its timestamps' granularity unseen: such a
+# state is not remembered as verified (it is checked again next time).
+SETTLE_S = 1.0
+_VERIFIED_MAX_BYTES = 1 << 27  # ~2 million run keys; a larger record is ignored (the store is checked)
 # Decoded summaries of successful runs, by (store path, key, with exposure): a command reads the same
 # runs for several tables (the coverage re-queries, the dual query). A key is a content hash of the
 # run and a successful record is never rewritten, so an entry cannot go stale. ~25 KB each.
@@ -80,9 +85,65 @@ _DECODED: dict[tuple, RunSummary] = {}
 _DECODED_MAX = 8192
 
 
-def _file_stamp(path: Path) -> tuple:
-    st = path.stat()
-    return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+def store_state(path: Path) -> tuple | None:
+    """What the file system says of the store file and its WAL: (resolved path, then device, inode,
+    size, mtime_ns and ctime_ns of the file and of its WAL, None for an absent or empty WAL), or None
+    when there is no store file. Any write changes it, SQLite's or one behind its back (a copy has
+    another inode; ctime cannot be set back). O(1)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    try:
+        wal = os.stat(path.with_name(path.name + "-wal"))
+        wal_state = (wal.st_dev, wal.st_ino, wal.st_size, wal.st_mtime_ns, wal.st_ctime_ns) if wal.st_size else None
+    except OSError:
+        wal_state = None
+    return (str(path.resolve()), (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns), wal_state)
+
+
+def _as_state(value) -> tuple | None:
+    """A state read back from JSON (lists) as :func:`store_state` returns it."""
+    if not (isinstance(value, list) and len(value) == 3 and isinstance(value[0], str)):
+        return None
+    return (value[0], *(tuple(part) if isinstance(part, list) else part for part in value[1:]))
+
+
+def verified_runs(path: Path, state: tuple | None) -> frozenset | None:
+    """The keys verified to decode when the store at ``path`` was last verified (``PRAGMA
+    quick_check`` passed too), if that was in ``state``; None when it was not (or nothing is
+    remembered). O(runs remembered)."""
+    if state is None:
+        return None
+    data = read_bounded(path.with_name(path.name + VERIFIED_SUFFIX), _VERIFIED_MAX_BYTES, path.parent)
+    if data is None or len(data) > _VERIFIED_MAX_BYTES:
+        return None
+    try:
+        record = json.loads(data)
+        if _as_state(record["state"]) != state or not all(isinstance(k, str) for k in record["runs"]):
+            return None
+        return frozenset(record["runs"])
+    except (ValueError, TypeError, KeyError):
+        return None
+
+
+def remember_verified(path: Path, state: tuple, keys: Iterable[str]) -> bool:
+    """Record beside the store that in ``state`` it passed ``PRAGMA quick_check`` and the runs
+    ``keys`` decode; only when the store is still in ``state`` and that state settled (no file
+    changed within ``SETTLE_S``). Written whole or not at all (a temporary file renamed); a folder
+    that is not writable keeps nothing. True when recorded."""
+    newest_ns = max(part[4] for part in state[1:] if part is not None)
+    if store_state(path) != state or time.time_ns() - newest_ns < SETTLE_S * 1e9:
+        return False
+    target = path.with_name(path.name + VERIFIED_SUFFIX)
+    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps({"state": state, "runs": sorted(keys)}))
+        os.replace(tmp, target)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        return False
+    return True
 
 
 def _use_wal(db: sqlite3.Connection) -> None:
@@ -234,12 +295,12 @@ class ResultStore:
                 _use_wal(self._db)
             else:
                 self._db = self._connect_readonly()
-            stamp = _file_stamp(path)
-            if check and stamp not in _QUICK_CHECKED:
+            state = store_state(path)
+            if check and state not in _QUICK_CHECKED and verified_runs(path, state) is None:
                 problem = self._db.execute("PRAGMA quick_check(1)").fetchone()[0]
                 if problem != "ok":
                     raise StoreError(f"{path}: damaged store ({_one_line(problem)}); {recovery_hint(path)}")
-                _QUICK_CHECKED.add(stamp)
+                _QUICK_CHECKED.add(state)
             tables = {name for (name,) in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             version = None
             if "store_info" in tables:
