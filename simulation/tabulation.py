@@ -24,7 +24,8 @@ wrapped so that an exception becomes a failed :class:`~simulation.run.RunResult`
 The default (``workers=None``) starts workers only when they pay: every worker process loads the
 compiled kernels before its first run, a fixed cost that a small batch never earns back. It
 simulates ``SAMPLE_RUNS`` runs spread over the batch in this process, which measures the CPU per
-run and, from each planner's first run here, the cost of loading its kernels; then
+run, from each planner's first run here, the cost of loading its kernels, and how many cores stood
+idle meanwhile (on a machine others keep busy, more processes of ours gain nothing); then
 :func:`~simulation.workers.paying_workers` says how many processes (at most all cores) finish the
 rest soonest without spending more CPU on starting than they save in wall time, and the summary
 says how many ran and why.
@@ -49,7 +50,7 @@ from simulation.progress import progress_bar
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
 from simulation.store.integrity import verify_runs
-from simulation.workers import INTERPRETER_CPU_S, WorkerPool, paying_workers, run_guarded
+from simulation.workers import INTERPRETER_CPU_S, WorkerPool, idle_cpu_s, paying_workers, run_guarded
 
 SAMPLE_RUNS = 12  # runs the default simulates in this process before choosing how many workers pay
 LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
@@ -187,8 +188,12 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
         elif client is not None:
             _run_dask(claims, client, run_fn, commit)
         elif chosen:
+            idle_s, sample_start = idle_cpu_s(), time.perf_counter()
             sample = _run_here(claims, run_fn, commit, limit=SAMPLE_RUNS)
-            k, summary.workers_why = _choose_workers(sample, len(claims.pending), n_workers)
+            idle_after_s, sample_s = idle_cpu_s(), time.perf_counter() - sample_start
+            cores = n_workers if idle_s is None or idle_after_s is None or sample_s <= 0 \
+                else min(n_workers, 1 + (idle_after_s - idle_s) / sample_s)  # ours and the idle ones
+            k, summary.workers_why = _choose_workers(sample, len(claims.pending), cores)
             if k > 1:
                 summary.backend = f"{k} local processes after {len(sample)} runs in-process"
                 _run_pool(claims, k, run_fn, commit)
@@ -235,9 +240,9 @@ def _run_here(claims: _Claims, run_fn, commit, limit: int | None = None) -> list
     return done
 
 
-def _choose_workers(sample: list, runs_left: int, cores: int) -> tuple[int, str]:
+def _choose_workers(sample: list, runs_left: int, cores: float) -> tuple[int, str]:
     """(processes, why) for the ``runs_left`` runs after ``sample`` (results simulated in this
-    process): the CPU per run is the sample's mean without each planner's first run here, whose
+    process) on ``cores`` free cores: the CPU per run is the sample's mean without each planner's first run here, whose
     excess over it is the cost of loading that planner's kernels (kept in ``_LOAD_CPU_S``)."""
     if not runs_left:
         return 1, f"1 (this process): {len(sample)} runs, no more than the {SAMPLE_RUNS} the count is chosen from"
@@ -253,7 +258,7 @@ def _choose_workers(sample: list, runs_left: int, cores: int) -> tuple[int, str]
     start_cpu_s = INTERPRETER_CPU_S + sum(_LOAD_CPU_S[p] for p in {r.planner for r in sample})
     k = paying_workers(runs_left, run_cpu_s, start_cpu_s, cores)
     estimate = (f"the {runs_left} runs left take ~{runs_left * run_cpu_s:.1f} CPU-s ({run_cpu_s:.3f} per run, "
-                f"from {len(sample)} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start")
+                f"from {len(sample)} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start, {cores:.1f} cores free")
     if k > 1:
         return k, f"{k} local processes: {estimate}; {k} save more wall time than they cost"
     return 1, f"1 (this process): {estimate}; workers would not pay"

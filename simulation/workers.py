@@ -17,6 +17,7 @@ its exit status and the last lines it wrote to stderr.
 """
 from __future__ import annotations
 
+import math
 import os
 import pickle
 import selectors
@@ -54,19 +55,32 @@ def run_guarded(run_fn: Callable[[RunSpec], RunResult], spec: RunSpec) -> RunRes
     return result
 
 
-def paying_workers(runs_left: int, run_cpu_s: float, start_cpu_s: float, cores: int) -> int:
+def paying_workers(runs_left: int, run_cpu_s: float, start_cpu_s: float, cores: float) -> int:
     """How many worker processes finish ``runs_left`` runs of ``run_cpu_s`` CPU seconds each
-    soonest, each worker costing ``start_cpu_s`` CPU seconds before its first run; 1 means none
-    (the runs stay in the calling process). k workers are chosen only when they pay: the wall time
-    they save, ``W - (start_cpu_s + W / k)`` with ``W = runs_left * run_cpu_s``, is at least the CPU
-    they add, ``k * start_cpu_s`` (a shared machine's cores are not spent for nothing). O(cores)."""
+    soonest on ``cores`` free cores (the caller's own and the idle ones, possibly fractional), each
+    worker costing ``start_cpu_s`` CPU seconds before its first run; 1 means none (the runs stay in
+    the calling process). k workers are chosen only when they pay: the wall time they save,
+    ``W - (start_cpu_s + W / min(k, cores))`` with ``W = runs_left * run_cpu_s``, is at least the
+    CPU they add, ``k * start_cpu_s`` (a shared machine's cores are not spent for nothing). O(cores)."""
     work_s = runs_left * run_cpu_s
     best, best_wall_s = 1, work_s
-    for k in range(2, min(cores, runs_left) + 1):
-        wall_s = start_cpu_s + work_s / k
+    for k in range(2, min(math.ceil(cores), runs_left) + 1):
+        wall_s = start_cpu_s + work_s / min(k, cores)
         if work_s - wall_s >= k * start_cpu_s and wall_s < best_wall_s:
             best, best_wall_s = k, wall_s
     return best
+
+
+def idle_cpu_s() -> float | None:
+    """Seconds the machine's cores have been idle in all since boot (``/proc/stat``: idle and
+    iowait), None where the system does not say. The difference over an interval, divided by its
+    length, is how many cores stood idle meanwhile."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return (int(fields[4]) + int(fields[5])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 class WorkerDied(SetupError):

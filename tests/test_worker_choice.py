@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 
 import pytest
 
@@ -31,9 +32,10 @@ def costly_run(spec):
 
 @pytest.fixture(autouse=True)
 def fresh_process(monkeypatch):
-    """Nothing loaded yet, two cores."""
+    """Nothing loaded yet, two cores, the other one idle."""
     monkeypatch.setattr(tabulation, "_LOAD_CPU_S", {})
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(tabulation, "idle_cpu_s", time.perf_counter)
     _SEEN_PLANNERS.clear()
 
 
@@ -43,6 +45,8 @@ def fresh_process(monkeypatch):
     (36, 0.5, 3.0, 4, 3),  # three save 9 s for 9 CPU-s; four would save 10.5 s for 15
     (1000, 0.5, 3.0, 1, 1),  # one core: nothing to gain
     (3, 100.0, 3.0, 8, 3),  # never more processes than runs
+    (36, 0.5, 3.0, 1.5, 1),  # half a core idle: two would save 3 s for 6 CPU-s
+    (100, 0.5, 3.0, 1.5, 2),  # W = 50: two save 50 - (3 + 33.3) s for 6 CPU-s
 ])
 def test_paying_workers(runs_left, run_cpu_s, start_cpu_s, cores, expected):
     assert paying_workers(runs_left, run_cpu_s, start_cpu_s, cores) == expected
@@ -63,8 +67,8 @@ def test_small_batch_stays_in_process_and_says_why(tmp_path):
     assert summary.backend == "in-process" and summary.done == 60
     start_cpu_s = INTERPRETER_CPU_S + LOAD_CPU_S
     assert summary.workers_why == (f"1 (this process): the {60 - SAMPLE_RUNS} runs left take ~2.4 CPU-s (0.050 per "
-                                   f"run, from {SAMPLE_RUNS} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start; "
-                                   "workers would not pay")
+                                   f"run, from {SAMPLE_RUNS} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start, "
+                                   "2.0 cores free; workers would not pay")
     assert f"workers: {summary.workers_why}" in summary.report()
 
 
@@ -75,6 +79,13 @@ def test_costly_batch_starts_workers_that_pay(tmp_path):
         assert len(store) == 40
     assert summary.backend == f"2 local processes after {SAMPLE_RUNS} runs in-process" and summary.done == 40
     assert summary.workers_why.startswith(f"2 local processes: the {40 - SAMPLE_RUNS} runs left take ~56.0 CPU-s")
+
+
+def test_costly_batch_on_a_busy_machine_stays_in_process(tmp_path, monkeypatch):
+    monkeypatch.setattr(tabulation, "idle_cpu_s", lambda: 1000.0)  # no core idle while sampling
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        summary = tabulate(tiny_specs(40), store, progress=False, run_fn=costly_run)
+    assert summary.backend == "in-process" and summary.workers_why.endswith("1.0 cores free; workers would not pay")
 
 
 def test_asked_counts_and_tiny_batches_say_so(tmp_path):

@@ -64,7 +64,8 @@ def simulate(study: StudyLike, catalog: CatalogLike = None, cache: FilePath | No
              scheduler: str | None = None, progress: bool = True, retry_failed: bool = False) -> TabulationSummary:
     """Simulate every run the study needs that the store lacks; returns the
     :class:`~simulation.tabulation.TabulationSummary`. ``scheduler``: a Dask scheduler address
-    (needs the ``[dask]`` extra); ``workers``: local processes (default: all cores)."""
+    (needs the ``[dask]`` extra); ``workers``: local processes (default: as many as pay for
+    starting, at most all cores)."""
     from milpdesign.tables.store_access import simulate_study
     return simulate_study(load_study(study), _catalog(catalog), cache_dir=cache, workers=workers,
                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)

@@ -91,7 +91,8 @@ def add_objective_and_budgets(p) -> None:
 
 
 def add_workers(p) -> None:
-    p.add_argument("--workers", type=cli_args.workers, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=cli_args.workers, default=None,
+                   help="local worker processes (default: as many as pay for starting, at most all cores)")
 
 
 def add_sim(p) -> None:
