@@ -35,9 +35,9 @@ from simulation.errors import SetupError
 from simulation.run import RunResult, RunSpec, error_line, failed_result
 
 PARENT_POLL_S = 1.0  # workers check this often that their parent is alive
-# CPU a worker spends before its first run (interpreter, library imports), beyond what the caller
-# measures of loading the compiled kernels (docs/performance.md)
-INTERPRETER_CPU_S = 0.3
+# CPU a worker spends on the interpreter and on the imports its runs make that the caller had made
+# before measuring what loading the compiled kernels costs (docs/performance.md)
+INTERPRETER_CPU_S = 1.4
 _HEADER = struct.Struct("!Q")
 
 
