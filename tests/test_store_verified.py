@@ -124,3 +124,13 @@ def test_a_garbled_record_means_checked_again(store_path, checks):
         checks.clear()
         open_and_verify(store_path)
         assert checks == ["quick_check", frozenset(KEYS)], garbage
+
+
+def test_a_record_that_links_out_of_the_folder_is_refused_in_one_line(store_path, tmp_path):
+    outside = tmp_path / "elsewhere.json"
+    outside.write_text("{}")
+    record = store_path.with_name("results.sqlite.verified")
+    record.symlink_to(outside)
+    with pytest.raises(StoreError, match=r"results\.sqlite\.verified: a symbolic link to .*outside the store folder"):
+        open_and_verify(store_path)
+    assert outside.read_text() == "{}"

@@ -10,10 +10,12 @@ cannot leave a half-written record or a duplicate (the key is the primary key).
 Integrity. Opening checks the file (``PRAGMA quick_check`` and the schema version) and a damaged
 or foreign store raises :class:`~simulation.errors.StoreError` with one line telling how to
 recover, and so does a store file (or one SQLite keeps beside it) that is not a regular file inside
-its folder (:mod:`simulation.store.files`) (:func:`~simulation.store.integrity.salvage` copies every readable record into a new
-store). A store in a folder that
-is not writable opens read-only (SQLite ``mode=ro``, else ``immutable=1``); a missing store reads
-as empty and is created only by the first write, so read-only commands never create one.
+its folder (:mod:`simulation.store.files`) (:func:`~simulation.store.integrity.salvage` copies
+every readable record into a new store). A store verified once is not checked again while its
+files are unchanged (see :func:`store_state`, :func:`remember_verified` and
+:mod:`simulation.store.integrity`). A store in a folder that is not writable opens read-only
+(SQLite ``mode=ro``, else ``immutable=1``); a missing store reads as empty and is created only by
+the first write, so read-only commands never create one.
 
 Schema 3 (tables)::
 
@@ -46,6 +48,7 @@ import os
 import sqlite3
 import struct
 import sys
+import tempfile
 import time
 import urllib.parse
 import zlib
@@ -136,12 +139,16 @@ def remember_verified(path: Path, state: tuple, keys: Iterable[str]) -> bool:
     if store_state(path) != state or time.time_ns() - newest_ns < SETTLE_S * 1e9:
         return False
     target = path.with_name(path.name + VERIFIED_SUFFIX)
-    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+    try:  # a fresh file (O_EXCL: never a link planted there), renamed over the record
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=target.name + ".", suffix=".tmp")
+    except OSError:
+        return False
     try:
-        tmp.write_text(json.dumps({"state": state, "runs": sorted(keys)}))
+        with open(fd, "w") as f:
+            json.dump({"state": state, "runs": sorted(keys)}, f)
         os.replace(tmp, target)
     except OSError:
-        tmp.unlink(missing_ok=True)
+        Path(tmp).unlink(missing_ok=True)
         return False
     return True
 
