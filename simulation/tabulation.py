@@ -246,6 +246,8 @@ def _choose_workers(sample: list, runs_left: int, cores: float) -> tuple[int, st
     excess over it is the cost of loading that planner's kernels (kept in ``_LOAD_CPU_S``)."""
     if not runs_left:
         return 1, f"1 (this process): {len(sample)} runs, no more than the {SAMPLE_RUNS} the count is chosen from"
+    if not sample:
+        return 1, f"1 (this process): the {runs_left} runs left are held by another process"
     firsts, rest = {}, []
     for result in sample:
         if result.planner in _LOAD_CPU_S or result.planner in firsts:

@@ -11,7 +11,7 @@ import pytest
 
 from simulation import tabulation
 from simulation.store import ResultStore
-from simulation.tabulation import SAMPLE_RUNS, _spread_first, tabulate
+from simulation.tabulation import SAMPLE_RUNS, _choose_workers, _spread_first, tabulate
 from simulation.workers import INTERPRETER_CPU_S, paying_workers
 from tests.test_store import fake_run, tiny_specs
 
@@ -96,3 +96,17 @@ def test_asked_counts_and_tiny_batches_say_so(tmp_path):
             f"1 (this process): 5 runs, no more than the {SAMPLE_RUNS} the count is chosen from"
         assert tabulate(tiny_specs(9), store, progress=False, run_fn=fake_run).workers_why == "1 (this process)"
         assert tabulate(tiny_specs(9), store, progress=False, run_fn=fake_run).workers_why == ""  # nothing to run
+
+
+def test_nothing_sampled_when_another_process_holds_every_run():
+    assert _choose_workers([], 5, 2.0) == (1, "1 (this process): the 5 runs left are held by another process")
+
+
+def test_runs_another_process_holds_are_waited_for_then_taken_over(tmp_path):
+    specs = tiny_specs(6)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.claim([s.key for s in specs], "elsewhere:1:a", lease_s=0.6, limit=6)  # another host; its lease runs out
+        summary = tabulate(specs, store, progress=False, run_fn=fake_run, lease_s=2.0)
+        assert len(store) == 6
+    assert summary.done == 6 and summary.backend == "in-process"
+    assert summary.workers_why == "1 (this process): the 6 runs left are held by another process"
