@@ -50,7 +50,7 @@ from simulation.progress import progress_bar
 from simulation.run import STAGES, RunResult, RunSpec, error_line, failed_result, simulate
 from simulation.store import ResultStore, new_owner
 from simulation.store.integrity import verify_runs
-from simulation.workers import INTERPRETER_CPU_S, WorkerPool, idle_cpu_s, paying_workers, run_guarded
+from simulation.workers import WORKER_EXTRA_CPU_S, WorkerPool, idle_cpu_s, paying_workers, run_guarded
 
 SAMPLE_RUNS = 12  # runs the default simulates in this process before choosing how many workers pay
 LEASE_S = 30.0  # a claim not renewed for this long belongs to a crashed process and is taken over
@@ -257,7 +257,7 @@ def _choose_workers(sample: list, runs_left: int, cores: float) -> tuple[int, st
     run_cpu_s = sum(rest) / len(rest) if rest else sum(r.cpu_s for r in sample) / len(sample)
     for planner, cpu_s in firsts.items():
         _LOAD_CPU_S[planner] = max(0.0, cpu_s - run_cpu_s)
-    start_cpu_s = INTERPRETER_CPU_S + sum(_LOAD_CPU_S[p] for p in {r.planner for r in sample})
+    start_cpu_s = WORKER_EXTRA_CPU_S + sum(_LOAD_CPU_S[p] for p in {r.planner for r in sample})
     k = paying_workers(runs_left, run_cpu_s, start_cpu_s, cores)
     estimate = (f"the {runs_left} runs left take ~{runs_left * run_cpu_s:.1f} CPU-s ({run_cpu_s:.3f} per run, "
                 f"from {len(sample)} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start, {cores:.1f} cores free")

@@ -35,9 +35,9 @@ from simulation.errors import SetupError
 from simulation.run import RunResult, RunSpec, error_line, failed_result
 
 PARENT_POLL_S = 1.0  # workers check this often that their parent is alive
-# CPU a worker spends on the interpreter and on the imports its runs make that the caller had made
-# before measuring what loading the compiled kernels costs (docs/performance.md)
-INTERPRETER_CPU_S = 1.4
+# CPU a worker costs beyond the kernel loading the caller measures: its interpreter and imports, what
+# its first runs warm up besides the kernels, the pickles it exchanges (calibrated: docs/performance.md)
+WORKER_EXTRA_CPU_S = 1.4
 _HEADER = struct.Struct("!Q")
 
 

@@ -12,7 +12,7 @@ import pytest
 from simulation import tabulation
 from simulation.store import ResultStore
 from simulation.tabulation import SAMPLE_RUNS, _choose_workers, _spread_first, tabulate
-from simulation.workers import INTERPRETER_CPU_S, paying_workers
+from simulation.workers import WORKER_EXTRA_CPU_S, paying_workers
 from tests.test_store import fake_run, tiny_specs
 
 LOAD_CPU_S = 3.0  # what the first run of a planner in a process costs on top of a typical run
@@ -65,7 +65,7 @@ def test_small_batch_stays_in_process_and_says_why(tmp_path):
         summary = tabulate(specs, store, progress=False, run_fn=cheap_run)
         assert len(store) == 60
     assert summary.backend == "in-process" and summary.done == 60
-    start_cpu_s = INTERPRETER_CPU_S + LOAD_CPU_S
+    start_cpu_s = WORKER_EXTRA_CPU_S + LOAD_CPU_S
     assert summary.workers_why == (f"1 (this process): the {60 - SAMPLE_RUNS} runs left take ~2.4 CPU-s (0.050 per "
                                    f"run, from {SAMPLE_RUNS} runs here), a worker ~{start_cpu_s:.1f} CPU-s to start, "
                                    "2.0 cores free; workers would not pay")
