@@ -37,6 +37,7 @@ Example
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import threading
@@ -314,10 +315,8 @@ class _Claims:
     def _renew(self) -> None:
         with ResultStore(self.store.path, check=False) as own:
             while not self._stop.wait(self.lease_s / 3):
-                try:
+                with contextlib.suppress(StoreError):  # a busy store: the next beat retries well within the lease
                     own.renew_claims(self.owner, self.lease_s)
-                except StoreError:
-                    pass  # a busy store: the next beat retries well within the lease
 
     def close(self) -> None:
         self._stop.set()

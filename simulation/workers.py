@@ -17,6 +17,7 @@ its exit status and the last lines it wrote to stderr.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pickle
@@ -119,7 +120,7 @@ class _Worker:
     """One worker process and the spec it is running (None when idle)."""
 
     def __init__(self):
-        self.stderr = tempfile.TemporaryFile()
+        self.stderr = tempfile.TemporaryFile()  # noqa: SIM115 (kept open for the worker's life, closed in close())
         # the folder holding this very package first, however the caller found it (sys.path edits too)
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             [str(Path(__file__).resolve().parents[1]), *filter(None, [os.environ.get("PYTHONPATH")])]))
@@ -131,10 +132,8 @@ class _Worker:
 
     def send(self, run_fn, spec) -> None:
         self.spec = spec
-        try:
+        with contextlib.suppress(BrokenPipeError, OSError):  # it died; the read that follows reports why
             _write_frame(self.proc.stdin, (run_fn, spec))
-        except (BrokenPipeError, OSError):
-            pass  # it died; the read that follows reports why
 
     def receive(self):
         try:
@@ -152,10 +151,8 @@ class _Worker:
         return status + (f"; its last words: {tail[-1].strip()}" if tail else "")
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(OSError):
             self.proc.stdin.close()
-        except OSError:
-            pass
         try:
             self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:

@@ -13,7 +13,7 @@ from simulation import tabulation
 from simulation.store import ResultStore
 from simulation.tabulation import SAMPLE_RUNS, _choose_workers, _spread_first, tabulate
 from simulation.workers import WORKER_EXTRA_CPU_S, paying_workers
-from tests.test_store import fake_run, tiny_specs
+from tests.support.store_fakes import fake_run, tiny_specs
 
 LOAD_CPU_S = 3.0  # what the first run of a planner in a process costs on top of a typical run
 _SEEN_PLANNERS: set = set()

@@ -16,7 +16,7 @@ from simulation.errors import StoreError
 from simulation.store import ResultStore, results
 from simulation.store.integrity import verify_runs
 from simulation.tabulation import tabulate
-from tests.test_store import fake_run, tiny_specs
+from tests.support.store_fakes import fake_run, tiny_specs
 
 SPECS = tiny_specs(30)
 KEYS = [s.key for s in SPECS]
