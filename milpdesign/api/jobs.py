@@ -50,18 +50,22 @@ def run_study(study: Study, catalog: Catalog, *, cache_dir=None, workers=None, s
         result = solve_study(study, catalog, solver="milp", cross_check=True, progress=progress, runs=runs,
                              store=store)
         extras = report_extras(result, runs, store, sim)
-    out_dir = Path(reports_dir) / study.name
-    readme = write_study_report(result, extras, report_runs(result, catalog, out_dir), catalog, out_dir)
+        out_dir = Path(reports_dir) / study.name
+        figure_runs = report_runs(result, catalog, out_dir, store)
+    readme = write_study_report(result, extras, figure_runs, catalog, out_dir)
     return RunOutcome(sim, result, extras, Path(readme), time.perf_counter() - wall0)
 
 
-def report_runs(result: StudyResult, catalog: Catalog, out_dir: Path) -> ReportRuns:
+def report_runs(result: StudyResult, catalog: Catalog, out_dir: Path, store) -> ReportRuns:
     """The simulations the report's figures draw: the worked example (planned only when its
-    figures in ``out_dir`` were drawn from other runs), the first detection task's knee flown on
-    its map, and the knee's missions when the example map is georeferenced."""
+    figures in ``out_dir`` were drawn from other runs), the first detection task's knee on its
+    map (detection times read from its run in ``store``, flown again only when its figure in
+    ``out_dir`` was drawn from another run), and the knee's missions when the example map is
+    georeferenced."""
     from milpdesign.decisions.analysis import example_design, example_map
-    from milpdesign.decisions.examples import example_runs, plan_examples, simulate_detections
+    from milpdesign.decisions.examples import example_runs, plan_examples, simulate_detections, stored_detections
     from milpdesign.decisions.mission import plan_mission
+    from milpdesign.report.detection_figure import detections_current
     from milpdesign.report.examples import examples_current
     from milpdesign.report.study_report import detection_task
 
@@ -70,19 +74,22 @@ def report_runs(result: StudyResult, catalog: Catalog, out_dir: Path) -> ReportR
     design = example_design(main)
     example = example_runs(study, catalog, design.planner, design.fleet)
     plans = None if examples_current(example, out_dir) else plan_examples(example)
-    detections = None
+    detections = simulated = None
     found = detection_task(study)
     if found is not None:
         task, requirement = found
         knee = result.fronts[task.name].knee()
         if knee is not None:
-            detections = simulate_detections(study, catalog, knee.planner, knee.fleet, requirement.map,
-                                             requirement.detect_delta)
+            detections = stored_detections(study, catalog, knee.planner, knee.fleet, requirement.map,
+                                           requirement.detect_delta, store)
+            if not detections_current(detections, knee.planner, knee.fleet, out_dir):
+                simulated = simulate_detections(study, catalog, knee.planner, knee.fleet, requirement.map,
+                                                requirement.detect_delta)
     mission = None
     knee = main.knee()
     if study.maps[example_map(study)].origin is not None and knee is not None:
         mission = plan_mission(study, catalog, knee.planner, knee.fleet, example_map(study))
-    return ReportRuns(example, plans, detections, mission)
+    return ReportRuns(example, plans, detections, simulated, mission)
 
 
 def report_studies(which: str, catalog: Catalog, *, cache_dir=None, reports_dir: Path | str = "reports",

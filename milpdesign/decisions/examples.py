@@ -1,6 +1,7 @@
 """Worked examples for reports and figures, as values: one fleet planned by every planner on the
 example map and one plan executed (:class:`ExampleRuns`, :class:`ExamplePlans`), and a fleet flown
-on a map with targets, with when each target is detected (:class:`SimulatedDetections`).
+on a map with targets, with when each target is detected (:class:`StoredDetections`, read from
+the design's stored run, and :class:`SimulatedDetections`, flown again for the figure).
 
 The runs are the study's own (same specs, hence the same keys as the stored runs): re-planning
 them gives exactly the stored runs' plans. No front depends on these values; they are what the
@@ -20,6 +21,7 @@ from simulation.run import RunSpec, execute_plan, plan_run
 from milpdesign.decisions.analysis import example_coverage_target, example_fleet, example_map
 from milpdesign.decisions.mission import Mission
 from milpdesign.model.catalog import Catalog
+from milpdesign.model.errors import MissingResultsError
 from milpdesign.model.fleet import Fleet
 from milpdesign.model.study import Study
 from milpdesign.tables.study_runs import study_run_spec
@@ -130,6 +132,41 @@ def detection_map(study: Study, map_name: str | None = None) -> tuple[str, float
     return map_name, deltas[0] if deltas else 0.95
 
 
+@dataclass(frozen=True)
+class StoredDetections:
+    """A design's stored run on a map with targets (``spec``: the study's own run, so its key is
+    the stored run's) and when each target of the map is detected with confidence ``delta``
+    (``times_s``, one per target in map order; inf: never)."""
+
+    map_name: str
+    spec: RunSpec
+    delta: float
+    times_s: tuple[float, ...]
+
+
+def target_detection_times_s(evaluation: Evaluation, delta: float) -> tuple[float, ...]:
+    """Per target, the time its cumulative exposure in ``evaluation`` reaches ``-ln(1 - delta)``
+    (inf: never), located as the design table does (``Evaluation.time_to_detect_s`` on that
+    target alone). O(targets x grid)."""
+    t_grid, exposure = evaluation.exposure_t_s, evaluation.exposure
+    return tuple(Evaluation(np.zeros(1), np.zeros(1), 0.0, t_grid, exposure[i:i + 1]).time_to_detect_s(1, delta)
+                 for i in range(len(exposure)))
+
+
+def stored_detections(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str, delta: float,
+                      store) -> StoredDetections:
+    """The detection times of ``fleet`` with ``planner`` on the map, read from its run in ``store``
+    (a :class:`simulation.store.ResultStore`; no simulation): equal to those of
+    :func:`simulate_detections`, which flies the same spec again. Raises MissingResultsError when
+    the run is not stored or failed."""
+    spec = study_run_spec(study, catalog, planner, fleet, map_name)
+    run = store.summaries([spec.key], exposure=True).get(spec.key)
+    if run is None or not run.ok:
+        raise MissingResultsError(f"the run of {fleet.label} with {planner} on {map_name} is not stored"
+                                  + ("" if run is None else f" as a success ({run.error})"))
+    return StoredDetections(map_name, spec, delta, target_detection_times_s(run.evaluation, delta))
+
+
 def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fleet, map_name: str,
                         delta: float) -> SimulatedDetections:
     """Plan and execute ``fleet`` on the map. A target counts as detected when the fleet's
@@ -144,9 +181,8 @@ def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fle
     t_grid = np.arange(math.ceil(horizon_s / sim.dt_s) + 1) * sim.dt_s
     exposure = exposure_curves(world.targets_xy, robots, trajectories, t_grid)
     detections = []
-    for i, xy in enumerate(world.targets_xy):
-        alone = Evaluation(np.zeros(1), np.zeros(1), 0.0, t_grid, exposure[i:i + 1])
-        time_s = alone.time_to_detect_s(1, delta)
+    times_s = target_detection_times_s(Evaluation(np.zeros(1), np.zeros(1), 0.0, t_grid, exposure), delta)
+    for xy, time_s in zip(world.targets_xy, times_s):
         robot = None
         if math.isfinite(time_s):
             where = [(np.interp(time_s, tr.t_s, tr.x_m), np.interp(time_s, tr.t_s, tr.y_m)) for tr in trajectories]
@@ -160,10 +196,12 @@ def simulate_detections(study: Study, catalog: Catalog, planner: str, fleet: Fle
 class ReportRuns:
     """The simulations a study report's figures draw, computed by the job before the report is
     written: the worked example (``plans`` None when its figures on disk are current), the
-    detections of the first detection task's knee design, and the knee's missions on a
+    detections of the first detection task's knee design read from its stored run and flown again
+    (``simulated``) only when its figure on disk is not current, and the knee's missions on a
     georeferenced example map."""
 
     example: ExampleRuns
     plans: ExamplePlans | None
-    detections: SimulatedDetections | None
+    detections: StoredDetections | None
+    simulated: SimulatedDetections | None
     mission: Mission | None

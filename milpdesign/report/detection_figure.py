@@ -2,7 +2,9 @@
 is detected (Case Study IV, map M2).
 
 The simulation it draws is a value of :func:`milpdesign.decisions.examples.simulate_detections`;
-no front depends on it.
+no front depends on it. The figure carries the digest of the stored run it flies again
+(``figures.drawn_from``), so :func:`detections_current` tells the caller whether the simulation is
+needed at all.
 """
 from __future__ import annotations
 
@@ -11,18 +13,46 @@ from pathlib import Path
 
 import numpy as np
 
-from milpdesign.decisions.examples import SimulatedDetections
+from milpdesign.decisions.examples import SimulatedDetections, StoredDetections
 from milpdesign.model.fleet import Fleet
-from milpdesign.report.figures import _save, pyplot
+from milpdesign.model.text import slug
+from milpdesign.report.figures import _save, drawn_from, inputs_digest, pyplot
 from milpdesign.report.map_figure import draw_area, robot_colour, robot_label
 
 
+def detections_png(out_dir: Path | str, detections: StoredDetections) -> Path:
+    """Where a report in ``out_dir`` keeps the figure of these detections."""
+    return Path(out_dir) / f"detections_{slug(detections.map_name)}.png"
+
+
+def _digest(detections: StoredDetections, planner: str, fleet: Fleet) -> str:
+    return inputs_digest("detections", detections.spec.key, planner, fleet.label, detections.delta)
+
+
+def detections_current(detections: StoredDetections, planner: str, fleet: Fleet, out_dir: Path | str) -> bool:
+    """True when the figure in ``out_dir`` was drawn from this run (no simulation needed)."""
+    return drawn_from(detections_png(out_dir, detections), _digest(detections, planner, fleet))
+
+
+def plot_detections(detections: StoredDetections, simulated: SimulatedDetections | None, planner: str,
+                    fleet: Fleet, out_dir: Path | str) -> Path:
+    """The figure of ``detections`` in ``out_dir`` (:func:`detections_png`), drawn from
+    ``simulated`` (its run flown again) unless the file there was drawn from the same run;
+    ``simulated`` may be None only then."""
+    out, digest = detections_png(out_dir, detections), _digest(detections, planner, fleet)
+    if drawn_from(out, digest):
+        return out
+    if simulated is None:
+        raise ValueError(f"{out}: the simulated detections are needed to draw it")
+    return plot_simulated_detections(simulated, planner, fleet, detections.delta, out, digest=digest)
+
+
 def plot_simulated_detections(simulated: SimulatedDetections, planner: str, fleet: Fleet, delta: float,
-                              out: Path | str) -> Path:
+                              out: Path | str, *, digest: str | None = None) -> Path:
     """Left: the map, the fleet's trajectories and its targets labelled with their detection times
     (the robot nearest each target at that moment marked); right: P_hit(t) per target against delta.
-    From :func:`milpdesign.decisions.examples.simulate_detections` (the report's sentence and the
-    figure read one simulation). Writes ``out`` (PNG) and returns its path."""
+    From :func:`milpdesign.decisions.examples.simulate_detections`. Writes ``out`` (PNG, carrying
+    ``digest`` when given) and returns its path."""
     world, robots, trajectories = simulated.world, simulated.robots, simulated.trajectories
     t_grid, p_hit, detections = simulated.t_grid, simulated.p_hit, simulated.detections
     fig, (ax, ax2) = pyplot().subplots(1, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1, 1.15]})
@@ -62,4 +92,4 @@ def plot_simulated_detections(simulated: SimulatedDetections, planner: str, flee
     fig.suptitle(f"{planner} plan for {fleet.label} on {world.name} "
                  f"({world.width_m:g} m x {world.height_m:g} m), executed", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out)
+    return _save(fig, out, digest)

@@ -19,8 +19,8 @@ from milpdesign.decisions.indicators import indicator_table
 from milpdesign.model.catalog import Catalog
 from milpdesign.model.front import FrontPoint
 from milpdesign.model.outputs import atomic_folder
-from milpdesign.model.text import csv_safe_frame, md, md_code, slug, unique_slugs
-from milpdesign.report.detection_figure import plot_simulated_detections
+from milpdesign.model.text import csv_safe_frame, md, md_code, unique_slugs
+from milpdesign.report.detection_figure import plot_detections
 from milpdesign.report.dual_figure import plot_reachable
 from milpdesign.report.examples import PLANNERS_PNG, TRAJECTORY_PNG, plot_example_trajectory, plot_planner_comparison
 from milpdesign.report.explore import write_study_explorer
@@ -167,7 +167,7 @@ def _write_study_report(result, extras, runs, catalog: Catalog, out_dir: Path) -
     if len(study.tasks) > 1:
         lines += ["", *_section_tasks(result, out_dir)]
     if detection_task(study) is not None:
-        lines += ["", *_section_detections(result, runs.detections, out_dir)]
+        lines += ["", *_section_detections(result, runs, out_dir)]
     lines += ["", *_section_example(result, runs, out_dir)]
     if runs.mission is not None:  # an area in longitude/latitude: fly the knee
         lines += ["", *report_mission_lines(runs.mission, main.knee(), out_dir, "the knee of the time-cost trade-off")]
@@ -338,24 +338,23 @@ def detection_task(study):
     return None
 
 
-def _section_detections(result, simulated, out_dir: Path) -> list[str]:
+def _section_detections(result, runs, out_dir: Path) -> list[str]:
     """One design of the first detection task's front flown on its map: when each target is detected."""
     task, req = detection_task(result.study)
     front = result.fronts[task.name]
     design = front.knee()
-    if design is None or simulated is None:
+    if design is None or runs.detections is None:
         return [f"## Detections on map {req.map}", "", f"No design meets {task.name}, so no detection is shown."]
     map_name = req.map
-    png = plot_simulated_detections(simulated, design.planner, design.fleet, req.detect_delta,
-                                    out_dir / f"detections_{slug(map_name)}.png")
-    detections = simulated.detections
-    times = sorted(d.time_s for d in detections if math.isfinite(d.time_s))
+    png = plot_detections(runs.detections, runs.simulated, design.planner, design.fleet, out_dir)
+    detection_times_s = runs.detections.times_s
+    times = sorted(t for t in detection_times_s if math.isfinite(t))
     n, k = len(times), req.detect_k
-    items = "; ".join(f"T{j + 1} " + (f"at {d.time_s:,.0f} s" if math.isfinite(d.time_s) else "never")
-                      for j, d in enumerate(detections))
+    items = "; ".join(f"T{j + 1} " + (f"at {t:,.0f} s" if math.isfinite(t) else "never")
+                      for j, t in enumerate(detection_times_s))
     lines = [f"## Detections on map {map_name}", "",
              f"The figure flies {design.fleet_label} with {design.planner} ({design.cost_usd:,.0f} USD), the knee of "
-             f"the front of {md(task.name)}. It detects {n} of {count(len(detections), 'target')} with confidence "
+             f"the front of {md(task.name)}. It detects {n} of {count(len(detection_times_s), 'target')} with confidence "
              f"{req.detect_delta:g} during its run. Detection times, target by target: {items}."]
     if n >= k:
         kth = times[k - 1]

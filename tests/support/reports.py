@@ -1,6 +1,10 @@
-"""Study reports without simulation: a StudyResult of synthetic design tables, and its report."""
+"""Study reports without tabulation: a StudyResult of synthetic design tables, and its report."""
 from __future__ import annotations
 
+from pathlib import Path
+
+from simulation.store import ResultStore
+from simulation.tabulation import tabulate
 from tests.support.synthetic import synthetic_design_table
 
 from milpdesign.api.jobs import report_runs
@@ -12,8 +16,9 @@ from milpdesign.decisions.study_fronts import (
     heterogeneity_comparison,
 )
 from milpdesign.model.problem import DesignProblem
-from milpdesign.report.study_report import write_study_report
+from milpdesign.report.study_report import detection_task, write_study_report
 from milpdesign.solvers import solve
+from milpdesign.tables.study_runs import study_run_spec
 
 
 def synthetic_result(study, catalog, sensitivity=False):
@@ -35,6 +40,16 @@ def synthetic_result(study, catalog, sensitivity=False):
 
 
 def write_report(synthetic, catalog, out):
-    """The report of a synthetic result, with the figures' simulations computed as the job does."""
+    """The report of a synthetic result, with the figures' simulations computed as the job does;
+    the one run the report reads from a store (the detection task's knee, if any) is simulated
+    into a store beside ``out``."""
     result, extras = synthetic
-    return write_study_report(result, extras, report_runs(result, catalog, out), catalog, out)
+    study = result.study
+    with ResultStore.open(Path(out).parent / "report_runs") as store:
+        found = detection_task(study)
+        knee = None if found is None else result.fronts[found[0].name].knee()
+        if knee is not None:
+            tabulate([study_run_spec(study, catalog, knee.planner, knee.fleet, found[1].map)], store, workers=1,
+                     progress=False)
+        runs = report_runs(result, catalog, out, store)
+    return write_study_report(result, extras, runs, catalog, out)
