@@ -347,17 +347,17 @@ def _section_detections(result, runs, out_dir: Path) -> list[str]:
         return [f"## Detections on map {req.map}", "", f"No design meets {task.name}, so no detection is shown."]
     map_name = req.map
     png = plot_detections(runs.detections, runs.simulated, design.planner, design.fleet, out_dir)
-    detection_times_s = runs.detections.times_s
-    times = sorted(t for t in detection_times_s if math.isfinite(t))
-    n, k = len(times), req.detect_k
+    times_s = runs.detections.times_s
+    found_s = sorted(t for t in times_s if math.isfinite(t))
+    n, k = len(found_s), req.detect_k
     items = "; ".join(f"T{j + 1} " + (f"at {t:,.0f} s" if math.isfinite(t) else "never")
-                      for j, t in enumerate(detection_times_s))
+                      for j, t in enumerate(times_s))
     lines = [f"## Detections on map {map_name}", "",
              f"The figure flies {design.fleet_label} with {design.planner} ({design.cost_usd:,.0f} USD), the knee of "
-             f"the front of {md(task.name)}. It detects {n} of {count(len(detection_times_s), 'target')} with confidence "
+             f"the front of {md(task.name)}. It detects {n} of {count(len(times_s), 'target')} with confidence "
              f"{req.detect_delta:g} during its run. Detection times, target by target: {items}."]
     if n >= k:
-        kth = times[k - 1]
+        kth = found_s[k - 1]
         agree = abs(kth - design.time_s) <= result.study.simulation.dt_s
         lines[-1] += (f" The task asks for {k}; the {_ordinal(k)} detection, at {kth:,.0f} s, is "
                       + ("the design's mission time on the front." if agree else
