@@ -15,6 +15,7 @@ from milpdesign.decisions.robust import FAIL_LEVEL, RISK_LEVELS, FaultAnalysis, 
 from milpdesign.model.front import Front
 from milpdesign.model.study import Study
 from milpdesign.model.uncertainty import CONFIDENCE
+from milpdesign.report.figures import DIGEST_KEY, drawn_from, inputs_digest
 
 SPREAD_FIGURE = "mission_time_spread.png"
 
@@ -43,9 +44,14 @@ def risk_caption(result, front_label: str) -> str:
 
 def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
     """Mission time over the sampled missions per q = FAIL_LEVEL front design (a strip per design,
-    failed missions at the right edge); None when that front is empty."""
+    failed missions at the right edge); None when that front is empty. Not redrawn when ``out`` was
+    drawn from the same times (``figures.drawn_from``)."""
     if not analysis.spread:
         return None
+    digest = inputs_digest("mission time spread", {k: t.tolist() for k, t in analysis.spread.items()},
+                           list(analysis.spread), analysis.n_scenarios, FAIL_LEVEL)
+    if drawn_from(out, digest):
+        return out
     import matplotlib
     from matplotlib.figure import Figure
 
@@ -71,7 +77,7 @@ def plot_time_spread(analysis: RobustAnalysis, out: Path) -> Path | None:
                  fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=110, metadata={DIGEST_KEY: digest})
     return out
 
 

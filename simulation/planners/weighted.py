@@ -97,7 +97,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from scipy.optimize import linear_sum_assignment
 from shapely.geometry import Polygon, box
 
 from simulation.evaluator import first_visit_times_s, free_cell_mask
@@ -497,6 +496,8 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
                 pool = [k for k in range(len(fleet)) if fleet[k] == spec]
                 cost = np.array([[straight_time_s(spec, math.dist(starts[k], trial.waypoints[j][0]))
                                   if len(trial.waypoints[j]) else 0.0 for k in pool] for j in slots])
+                from scipy.optimize import linear_sum_assignment  # scipy loaded only by a planner that assigns
+
                 rows, cols = linear_sum_assignment(cost)
                 robot_of.update({slots[r]: pool[c] for r, c in zip(rows, cols)})
             flyers = sorted(active, key=robot_of.get)
