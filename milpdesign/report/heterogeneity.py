@@ -6,6 +6,8 @@ import math
 
 import pandas as pd
 
+from simulation.planners import LATTICE_NODES
+
 from milpdesign.decisions.heterogeneity import SLOWER_TOLERANCE, HeterogeneityComparison, cheapest, fastest, n_types
 from milpdesign.model.front import FrontPoint
 from milpdesign.report.tables import markdown_table
@@ -20,8 +22,6 @@ def _design(point: FrontPoint | None) -> str:
 def render_heterogeneity_section(comparison: HeterogeneityComparison, heading_level: int = 2) -> str:
     """The Markdown section: sub-fleet test per planner, fronts with and without the new
     planners (indicators, extreme designs) and the homogeneous-vs-heterogeneous budget table."""
-    from simulation.planners.weighted import LATTICE_NODES  # the planner module (and scipy) only when written
-
     h = "#" * heading_level
     new, paper = ", ".join(comparison.new_planners), ", ".join(comparison.paper_planners)
     *others, last = comparison.new_planners

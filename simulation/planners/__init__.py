@@ -31,6 +31,9 @@ POLYGON_PLANNER_VERSIONS = {"DARP-W": 1, "AGD-W": 1}
 # MRTA 2: the ergodic steps in simulation.kernels.ergodic (fixed summation order, own cosines): the same bits
 # on every CPU; trajectories differ from version 1 (numpy/BLAS) in the last bits, amplified by the feedback.
 PLANNER_VERSIONS["MRTA"] = 2
+# DARP-W and AGD-W plan every sub-fleet of a fleet with at most this many (counts per spec + 1,
+# multiplied); here, not in the planner module, so the report quotes it without loading the planners.
+LATTICE_NODES = 64
 PAPER_PLANNERS = ("AGD", "DARP", "MRTA")  # the paper's adaptations; the others are heterogeneity-aware (issue 14)
 # Planners that stop at (MRTA) or plan for (DARP-W, AGD-W: balance and free disposal scored by the
 # time to the target) a coverage target, with the margin added to the task's required coverage.

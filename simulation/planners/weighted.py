@@ -97,12 +97,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+from scipy.optimize import linear_sum_assignment
 from shapely.geometry import Polygon, box
 
 from simulation.evaluator import first_visit_times_s, free_cell_mask
 from simulation.executor import execute
 from simulation.geometry import boundary_polygon, default_starts_xy
 from simulation.model import MapSpec, Plan, RobotSpec
+from simulation.planners import LATTICE_NODES
 from simulation.planners.lanes import lane_waypoints
 from simulation.planners.weighted_polygon import infeasibility
 
@@ -117,7 +119,6 @@ DISPOSAL_VERIFY = 1  # single-robot removals screened per descent step (best pre
 SCORE_CELL_M = 4.0  # raster of the planner's time-to-coverage score during the search
 FINAL_SCORE_CELL_M = 2.0  # the finalists' raster: the design table's (the 4 m one was up to 5 % off its times to 95 %)
 FINALISTS = 3  # best trials of the search re-flown from the run's own starts and re-scored
-LATTICE_NODES = 64  # plan every sub-fleet when a fleet has at most this many (counts per spec + 1, multiplied)
 SUBFLEET_MEMO_SIZE = 4096  # sub-fleet plans kept per process
 LOWER_BOUND_SLACK = 0.1  # coverage_lower_bound_s counts 10 % more covered area than swept
 MIN_SHARE = 1e-3  # a robot whose transit alone outlasts the others' finish keeps only this share
@@ -496,8 +497,6 @@ def _fly_finalists(fleet, starts, plan_starts, finalists: list[Trial], cover, sc
                 pool = [k for k in range(len(fleet)) if fleet[k] == spec]
                 cost = np.array([[straight_time_s(spec, math.dist(starts[k], trial.waypoints[j][0]))
                                   if len(trial.waypoints[j]) else 0.0 for k in pool] for j in slots])
-                from scipy.optimize import linear_sum_assignment  # scipy loaded only by a planner that assigns
-
                 rows, cols = linear_sum_assignment(cost)
                 robot_of.update({slots[r]: pool[c] for r, c in zip(rows, cols)})
             flyers = sorted(active, key=robot_of.get)
