@@ -108,14 +108,22 @@ def tables_at_risk(study: Study, catalog: Catalog, *, cache_dir=None, task=None,
                 tables[t.name] = tolerant_table(study, t, catalog, store, nominal, nominal, runs)
                 continue
             missions = scenario_tables(study, t, catalog, store, nominal, runs=runs)
-            table = tolerant_table(study, t, catalog, store, nominal,
-                                   risk_design_table(missions, level, catalog.robot_types), runs)
-            tables[t.name] = table
-            at_risk[t.name] = TableAtRisk(level, table, missions)
-            warning = sample_warning(level, missions.n_scenarios)
-            if warning:
-                log.warning("%s: %s", t.name, warning)
+            at_risk[t.name] = table_at_risk(study, t, catalog, store, nominal, missions, level, runs)
+            tables[t.name] = at_risk[t.name].table
     return tables, at_risk
+
+
+def table_at_risk(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame,
+                  missions: ScenarioTables, level: float, runs: StudyRuns) -> TableAtRisk:
+    """``task``'s design table at risk ``level`` over its mission tables ``missions`` (built from its
+    ``nominal`` table), under its ``tolerate_failures``; logs the sample warning
+    (:func:`sample_warning`) when the missions are too few for the level."""
+    table = tolerant_table(study, task, catalog, store, nominal,
+                           risk_design_table(missions, level, catalog.robot_types), runs)
+    warning = sample_warning(level, missions.n_scenarios)
+    if warning:
+        log.warning("%s: %s", task.name, warning)
+    return TableAtRisk(level, table, missions)
 
 
 def tolerant_table(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame,
@@ -252,15 +260,19 @@ def robust_analysis(study: Study, catalog: Catalog, nominal_front: Front, *, cac
     spread of the q = FAIL_LEVEL front's designs, failures by fleet size, and the share of mixed
     fleets per level."""
     from milpdesign.model.errors import NoDesignError
+    from milpdesign.tables.design_table import build_design_table
 
     task = study.tasks[0]
-    fronts, assessments, missions = {}, {}, None
+    check_risk(study, RISK_LEVELS[0])  # refused on a study that samples no missions, as tables_at_risk does
+    fronts, assessments = {}, {}
     runs = runs or StudyRuns.build(study, catalog)
-    for level in RISK_LEVELS:
-        with store_for(store, cache_dir) as opened:
-            _, at_risk = tables_at_risk(study, catalog, task=task.name, risk=level, runs=runs, store=opened)
-        entry = at_risk[task.name]
-        missions = entry.scenarios
+    with store_for(store, cache_dir) as opened:  # the mission tables are the same at every level
+        nominal = build_design_table(study, task, catalog, opened, runs=runs)
+        missions = scenario_tables(study, task, catalog, opened, nominal, runs=runs)
+        entries = [table_at_risk(study, task, catalog, opened, nominal, missions, level, runs)
+                   for level in RISK_LEVELS]
+    for entry in entries:
+        level = entry.risk
         try:
             front = solve(DesignProblem(entry.table, catalog, study.constraints), "milp")
         except NoDesignError:
