@@ -13,7 +13,7 @@ risk solver (milpdesign.solvers.risk) picks time budgets and batteries over thes
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -39,19 +39,31 @@ class ScenarioTables:
     tables: tuple[pd.DataFrame, ...]
     dropped: np.ndarray
     speed_min: np.ndarray
+    _stacked: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # the arrays below
 
     @property
     def n_scenarios(self) -> int:
         return len(self.tables)
 
     def times_s(self) -> np.ndarray:
-        """(rows, N) mission time per row and scenario (inf where the mission fails)."""
-        return np.column_stack([t["time_s"].to_numpy(float) for t in self.tables])
+        """(rows, N) mission time per row and scenario (inf where the mission fails); read-only,
+        stacked once (every front point's rating reads it)."""
+        return self._stack("time_s", lambda t: t["time_s"].to_numpy(float))
 
     def energies_wh(self, robot_types) -> np.ndarray:
-        """(rows, N, types) energy per robot of each type per row and scenario."""
-        return np.stack([np.column_stack([t[f"energy_wh_{rt}"].to_numpy(float) for rt in robot_types])
-                         for t in self.tables], axis=1)
+        """(rows, N, types) energy per robot of each type per row and scenario; read-only, stacked
+        once per ``robot_types``."""
+        robot_types = tuple(robot_types)
+        return self._stack(("energy_wh", robot_types), lambda t: np.column_stack(
+            [t[f"energy_wh_{rt}"].to_numpy(float) for rt in robot_types]))
+
+    def _stack(self, key, column) -> np.ndarray:
+        """``column`` of every mission table, stacked along axis 1 (scenarios), once per ``key``."""
+        if key not in self._stacked:
+            stacked = np.stack([column(t) for t in self.tables], axis=1)
+            stacked.setflags(write=False)
+            self._stacked[key] = stacked
+        return self._stacked[key]
 
 
 def scenario_tables(study: Study, task: Task, catalog: Catalog, store, nominal: pd.DataFrame | None = None, *,
