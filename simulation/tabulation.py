@@ -152,6 +152,7 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
                                 backend=backend)
     client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
+    _compile_kernels(todo, run_fn, backend, n_workers, progress)
     bar = progress_bar(total=len(todo), unit="run", disable=not (progress and todo), desc="simulating")
     claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
 
@@ -182,6 +183,16 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
         bar.close()
         summary.wall_s = time.perf_counter() - wall_start
     return summary
+
+
+def _compile_kernels(todo: list, run_fn, backend: str, n_workers: int, progress: bool) -> None:
+    """Before local runs of :func:`simulate` start: the kernels they use compiled once, shared by as
+    many processes as will run them (:mod:`simulation.kernels.warmup`), so that each worker loads
+    them instead of compiling them all itself."""
+    if todo and run_fn is simulate and not backend.startswith("dask"):
+        from simulation.kernels.warmup import compile_for_specs
+        compile_for_specs(todo, processes=1 if backend == "in-process" else min(n_workers, len(todo)),
+                          progress=progress)
 
 
 class _Claims:

@@ -40,9 +40,13 @@ spanning-tree coverage), :mod:`~simulation.kernels.partition`, :mod:`~simulation
 layout, tour construction and improvement, Christofides' blossom matching as networkx computes
 it), and :mod:`~simulation.kernels.numeric` (the shared same-bits arithmetic).
 
-Numba compiles each kernel once per machine (``cache=True`` writes the machine code beside its
-file, or under ``NUMBA_CACHE_DIR`` when that folder is read-only); later processes load the
-compiled code (docs/performance.md has the costs). Compile time is kept down by giving each
+Numba compiles each kernel once per machine; ``cache=True`` writes the machine code under
+``NUMBA_CACHE_DIR``, which defaults to the user's cache folder (:func:`default_cache_dir`): a read-only install
+works, the cache persists across runs and a container can mount it; a set ``NUMBA_CACHE_DIR`` is
+honoured. Later processes
+load the compiled code (docs/performance.md has the costs). Before a batch of runs starts its
+workers, :mod:`~simulation.kernels.warmup` compiles the kernels its planners use, once, in one
+process. Compile time is kept down by giving each
 kernel one signature (callers pass one dtype and layout; no constant arguments that numba would
 specialise on) and by avoiding numba features that compile slowly (typed lists, array slice
 assignment, its sorts). The kernel modules are imported only by
@@ -52,7 +56,19 @@ from __future__ import annotations
 
 import os
 
-# Before numba is first imported (every kernel module imports this package first): no SVML.
+
+def default_cache_dir() -> str:
+    """Where compiled kernels are cached unless ``NUMBA_CACHE_DIR`` says otherwise:
+    ``$XDG_CACHE_HOME/milpdesign/numba`` (``~/.cache/milpdesign/numba`` when unset; on Windows
+    ``%LOCALAPPDATA%\\milpdesign\\numba``). Numba keeps one subfolder per source folder, so installs
+    in different folders do not share entries."""
+    base = os.environ.get("XDG_CACHE_HOME") or (os.environ.get("LOCALAPPDATA") if os.name == "nt" else None)
+    return os.path.join(base or os.path.join(os.path.expanduser("~"), ".cache"), "milpdesign", "numba")
+
+
+# Before numba is first imported (every kernel module imports this package first): no SVML, and
+# the cache in the user's folder (numba reads both once, at its import).
 os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
+os.environ.setdefault("NUMBA_CACHE_DIR", default_cache_dir())
 
 JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}  # the options every kernel compiles with (see above)
