@@ -186,13 +186,12 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
 
 
 def _compile_kernels(todo: list, run_fn, backend: str, n_workers: int, progress: bool) -> None:
-    """Before local runs of :func:`simulate` start: the kernels they use compiled once, shared by as
-    many processes as will run them (:mod:`simulation.kernels.warmup`), so that each worker loads
+    """Before local runs of :func:`simulate` start: the kernels they use compiled once, by up to as
+    many processes as may run them (:mod:`simulation.kernels.warmup`), so that each worker loads
     them instead of compiling them all itself."""
     if todo and run_fn is simulate and not backend.startswith("dask"):
         from simulation.kernels.warmup import compile_for_specs
-        compile_for_specs(todo, processes=1 if backend == "in-process" else min(n_workers, len(todo)),
-                          progress=progress)
+        compile_for_specs(todo, processes=min(n_workers, len(todo)), progress=progress)
 
 
 class _Claims:

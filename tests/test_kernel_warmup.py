@@ -82,7 +82,8 @@ def test_read_only_package_compiles_into_the_user_folder():
                                   timeout=600, check=False)
             assert done.returncode == 0, done.stderr[-2000:]
             assert done.stdout.split() == [str(install / "simulation" / "__init__.py"), "True"]
-            assert list((cache / "milpdesign" / "numba").rglob("numeric.exp-*.nbi")), "no cache index in the user's cache folder"
+            user_folder = cache / "milpdesign" / "numba"
+            assert list(user_folder.rglob("numeric.exp-*.nbi")), "no cache index in the user's cache folder"
             assert not list(install.rglob("*.nbi")), "numba wrote beside the read-only sources"
         finally:
             for path in tree:
@@ -134,7 +135,8 @@ print(json.dumps(sorted(calls)))
 @pytest.mark.parametrize("planner,study", [("AGD", "quick"), ("DARP", "quick"), ("MRTA", "quick"),
                                            ("AGD-W", "harbour-hetero"), ("DARP-W", "harbour-hetero")])
 def test_runs_call_only_declared_signatures(planner, study):
-    done = _python(RECORD_CALLS.replace("sys.argv[1:3]", repr([planner, study])), dict(os.environ, PYTHONPATH=str(REPO)))
+    code = RECORD_CALLS.replace("sys.argv[1:3]", repr([planner, study]))
+    done = _python(code, dict(os.environ, PYTHONPATH=str(REPO)))
     assert done.returncode == 0, done.stderr[-2000:]
     arg_types = warmup._argument_types()
     declared = {name: tuple(str(arg_types[t]) for t in warmup.ENTRY_SIGNATURES[name].split())

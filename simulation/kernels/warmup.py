@@ -3,12 +3,13 @@
 Numba compiles a kernel at its first call and caches the machine code (see
 :mod:`simulation.kernels`). Worker processes started on an empty cache would each compile every
 kernel they call, in parallel (twice the work on two workers), behind a progress bar that stays at
-zero. :func:`compile_for_planners` instead compiles, in the calling process and under a file lock
-beside the cache, the entry kernels of the given planners for the signatures runs call them with
-(:data:`ENTRY_SIGNATURES`; the callees compile inside them), with a one-line message and a bar;
-the workers then load them from the cache. Each compiled entry leaves a stamp file named after the
-kernel sources, numba, Python and the CPU, so a later call costs a few ``stat`` calls and no numba
-import; a process waiting on the lock finds the stamps when it gets it and compiles nothing.
+zero. :func:`compile_for_planners` instead, under a file lock beside the cache, has helper
+processes compile the entry kernels of the given planners for the signatures runs call them with
+(:data:`ENTRY_SIGNATURES`; the callees compile inside them), splitting them module by module so
+that none is compiled twice, with a one-line message and a bar; the workers then load them from
+the cache. Each compiled entry leaves a stamp file named after the kernel sources, numba, Python
+and the CPU, so a later call costs a few ``stat`` calls and no numba import; a process waiting on
+the lock finds the stamps when it gets it and compiles nothing.
 
 A kernel called with other types than declared here still works: numba compiles that signature at
 the call, in each process (tests/test_kernel_warmup.py checks that runs of every planner call only
@@ -18,10 +19,12 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -78,6 +81,7 @@ ENTRY_SIGNATURES = {
 }
 KERNELS_DIR = Path(__file__).resolve().parent
 HELPER_POLL_S = 0.2  # how often the bar counts the helpers' stamps
+log = logging.getLogger(__name__)
 
 
 def kernels_for(planners: Iterable[str]) -> list[str]:
@@ -102,9 +106,8 @@ def _machine_tag() -> str:
     spec = importlib.util.find_spec("numba")  # its folder and age, without importing it
     numba_id = f"{spec.origin}:{os.stat(spec.origin).st_mtime_ns}" if spec and spec.origin else "?"
     cpu = platform.machine()
-    with contextlib.suppress(OSError):
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as info:
-            cpu += "".join(line for line in info if line.startswith(("model name", "flags")))[:4096]
+    with contextlib.suppress(OSError), open("/proc/cpuinfo", encoding="utf-8", errors="replace") as info:
+        cpu += "".join(line for line in info if line.startswith(("model name", "flags")))[:4096]
     return f"{numba_id} {sys.version} {sys.platform} {cpu}"
 
 
@@ -126,8 +129,8 @@ def missing(planners: Iterable[str]) -> list[str]:
 
 def _argument_types():
     """The type names of :data:`ENTRY_SIGNATURES` as numba types (imports numba)."""
-    import numpy as np
     import numba
+    import numpy as np
     from numba import types
 
     f, i, b = types.float64, types.int64, types.boolean
@@ -152,7 +155,7 @@ def _machine_lock(folder: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _compile_unclaimed(names: Iterable[str], stamps: Path, on_compiled=None) -> None:
+def _compile_unclaimed(names: Iterable[str], stamps: Path) -> None:
     """Compile and stamp the kernels of ``names`` module by module, each module that no process of
     this warm-up has claimed yet (a claim is a file created exclusively), so that processes sharing
     the list split it. Whole modules, because a module's kernels share callees (and some compile
@@ -175,26 +178,24 @@ def _compile_unclaimed(names: Iterable[str], stamps: Path, on_compiled=None) -> 
             if args not in kernel.overloads:  # kernels with a signature in their decorator compile at import
                 kernel.compile(args)
             (stamps / name).touch()
-            if on_compiled is not None:
-                on_compiled(name)
 
 
-def _start_helper(names: list[str]) -> subprocess.Popen:
+def _start_helper(names: list[str], stderr) -> subprocess.Popen:
     """A process compiling its share of ``names`` (``python -m simulation.kernels.warmup --share``)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(  # this very package first, as the workers do
         [str(KERNELS_DIR.parents[1]), *filter(None, [os.environ.get("PYTHONPATH")])]))
     return subprocess.Popen([sys.executable, "-m", "simulation.kernels.warmup", "--share", *names], env=env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
 
 
 def compile_for_planners(planners: Iterable[str], processes: int = 1, progress: bool = True) -> int:
-    """Compile into the cache the entry kernels of ``planners`` that are not there yet, shared
-    between this process and ``processes - 1`` helper processes (each takes the next kernel no
-    other has taken); returns how many were compiled (0 when all were cached, also when another
-    process compiled them while this one waited on the lock). ``progress``: a one-line message and
-    a tqdm bar on stderr. A cache folder that cannot be written to is left to numba (each process
-    then compiles for itself, as numba does without a cache). A helper that fails leaves its
-    kernels to this process."""
+    """Compile into the cache the entry kernels of ``planners`` that are not there yet, in
+    ``processes`` helper processes that split them module by module (this process never imports
+    numba: it waits, drawing the bar from the stamps); returns how many kernels were missing (0
+    when all were cached, also when another process compiled them while this one waited on the
+    lock). ``progress``: a one-line message and a tqdm bar on stderr. A cache folder that cannot
+    be written to is left to numba (each process then compiles for itself, as numba does without
+    a cache); so are the kernels of a helper that fails (its last line is logged as a warning)."""
     planners = set(planners)
     if not missing(planners):
         return 0
@@ -213,25 +214,30 @@ def compile_for_planners(planners: Iterable[str], processes: int = 1, progress: 
         if progress:
             print(f"compiling the {len(todo)} simulation kernels these planners use, once for this machine "
                   f"(cached in {cache_dir()})...", file=sys.stderr, flush=True)
-        helpers = [_start_helper(todo) for _ in range(min(processes, len(todo)) - 1)]
-        with progress_bar(total=len(todo), unit="kernel", desc="compiling", disable=not progress) as bar:
-            def show(name: str | None = None) -> None:
-                bar.update(len(todo) - len(missing(planners)) - bar.n)
-                if name is not None:
-                    bar.set_postfix_str(name, refresh=False)
-
+        n_modules = len({name.split(".")[0] for name in todo})
+        with contextlib.ExitStack() as stack:
+            errors = [stack.enter_context(tempfile.TemporaryFile()) for _ in range(max(1, min(processes, n_modules)))]
+            helpers = [_start_helper(todo, error) for error in errors]
+            bar = stack.enter_context(progress_bar(total=len(todo), unit="kernel", desc="compiling",
+                                                   disable=not progress))
             try:
-                _compile_unclaimed(todo, stamps, show)
                 while any(helper.poll() is None for helper in helpers):
                     time.sleep(HELPER_POLL_S)
-                    show()
+                    if (done := len(todo) - len(missing(planners))) != bar.n:
+                        bar.update(done - bar.n)
             finally:
                 for helper in helpers:
                     if helper.poll() is None:
                         helper.kill()
                     helper.wait()
                 _drop_claims(stamps)
-            _compile_unclaimed(missing(planners), stamps, show)  # what a failed helper left
+            bar.update(len(todo) - len(missing(planners)) - bar.n)
+            for helper, error in zip(helpers, errors):
+                if helper.returncode != 0:
+                    error.seek(0)
+                    words = error.read().decode("utf-8", "replace").strip().splitlines()
+                    log.warning("a kernel-compiling process failed (%s); its kernels compile at their first call",
+                                words[-1] if words else f"exit {helper.returncode}")
         return len(todo)
 
 
@@ -251,4 +257,5 @@ if __name__ == "__main__":
     else:  # python -m simulation.kernels.warmup [PLANNER ...]: e.g. while building an image
         from simulation.planners import PLANNER_MODULES
 
+        logging.basicConfig(format="%(message)s")
         compile_for_planners(sys.argv[1:] or PLANNER_MODULES, processes=os.cpu_count() or 1)
