@@ -100,7 +100,8 @@ def cache_dir() -> Path:
 
 
 def _machine_tag() -> str:
-    """What numba's cached code depends on besides the sources: numba, Python, the CPU."""
+    """What numba's cached code depends on besides the sources: numba, Python, the CPU (and the
+    settings that choose another target for it)."""
     import importlib.util
 
     spec = importlib.util.find_spec("numba")  # its folder and age, without importing it
@@ -108,7 +109,8 @@ def _machine_tag() -> str:
     cpu = platform.machine()
     with contextlib.suppress(OSError), open("/proc/cpuinfo", encoding="utf-8", errors="replace") as info:
         cpu += "".join(line for line in info if line.startswith(("model name", "flags")))[:4096]
-    return f"{numba_id} {sys.version} {sys.platform} {cpu}"
+    target = [os.environ.get(v, "") for v in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT")]
+    return f"{numba_id} {sys.version} {sys.platform} {cpu} {target}"
 
 
 def _stamp_dir() -> Path:
