@@ -257,7 +257,5 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--share"]:  # a helper of compile_for_planners (which holds the lock)
         _compile_unclaimed(sys.argv[2:], _stamp_dir())
     else:  # python -m simulation.kernels.warmup [PLANNER ...]: e.g. while building an image
-        from simulation.planners import PLANNER_MODULES
-
         logging.basicConfig(format="%(message)s")
-        compile_for_planners(sys.argv[1:] or PLANNER_MODULES, processes=os.cpu_count() or 1)
+        compile_for_planners(sys.argv[1:] or PLANNER_KERNELS, processes=os.cpu_count() or 1)
