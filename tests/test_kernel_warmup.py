@@ -157,3 +157,29 @@ def test_compiles_once_then_only_checks_stamps(tmp_path, monkeypatch):
     assert not list(tmp_path.rglob("*.claim"))
     assert warmup.compile_for_planners(["AGD-W"], progress=False) == 0
     assert warmup.missing(["AGD"])[0] == "agd.channel_extents"  # another planner: only its own kernels
+
+
+def test_a_module_claimed_by_another_process_is_left_to_it(tmp_path):
+    (tmp_path / "partition.claim").touch()
+    warmup._compile_unclaimed(["partition.best_cut"], tmp_path)
+    assert not (tmp_path / "partition.best_cut").exists()
+
+
+def test_a_process_waiting_on_the_lock_compiles_nothing_once_the_holder_is_done(tmp_path, monkeypatch):
+    """The second of two first runs waits for the first one's warm-up, then finds its stamps."""
+    import threading
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(warmup, "_start_helper", lambda *a: pytest.fail("a helper was started"))
+    stamps = warmup._stamp_dir()
+    stamps.mkdir(parents=True)
+    compiled = []
+    with warmup._machine_lock(stamps):
+        waiter = threading.Thread(target=lambda: compiled.append(warmup.compile_for_planners(["MRTA"], progress=False)))
+        waiter.start()
+        waiter.join(timeout=1.0)
+        assert waiter.is_alive(), "the second process did not wait for the lock"
+        for name in warmup.kernels_for(["MRTA"]):  # what the holder's helpers would leave
+            (stamps / name).touch()
+    waiter.join(timeout=10)
+    assert compiled == [0]

@@ -12,8 +12,9 @@ and the CPU, so a later call costs a few ``stat`` calls and no numba import; a p
 the lock finds the stamps when it gets it and compiles nothing.
 
 A kernel called with other types than declared here still works: numba compiles that signature at
-the call, in each process (tests/test_kernel_warmup.py checks that runs of every planner call only
-declared signatures).
+the call, in each process. A new entry kernel (one called from outside ``simulation/kernels``) gets
+its line in :data:`ENTRY_SIGNATURES` and a place in its planner's tuple: tests/test_kernel_warmup.py
+fails while runs of some planner call a kernel or signature not declared for it.
 """
 from __future__ import annotations
 
