@@ -173,6 +173,7 @@ def tabulate(specs: Iterable[RunSpec], store: ResultStore, *, workers: int | Non
     summary = TabulationSummary(runs_total=len(unique), skipped=skipped, skipped_failed=skipped_failed,
                                 backend=backend, workers_why=why if todo else "")
     client = _dask_client(scheduler) if scheduler is not None and todo else None  # fail before the bar
+    _compile_kernels(todo, run_fn, backend, n_workers, progress)
     bar = progress_bar(total=len(todo), unit="run", disable=not (progress and todo), desc="simulating")
     claims = _Claims(store, todo, lease_s, retry_before=started_at if retry_failed else None)
 
@@ -265,6 +266,15 @@ def _choose_workers(sample: list, runs_left: int, cores: float) -> tuple[int, st
     if k > 1:
         return k, f"{k} local processes: {estimate}; {k} save more wall time than they cost"
     return 1, f"1 (this process): {estimate}; workers would not pay"
+
+
+def _compile_kernels(todo: list, run_fn, backend: str, n_workers: int, progress: bool) -> None:
+    """Before local runs of :func:`simulate` start: the kernels they use compiled once, by up to as
+    many processes as may run them (:mod:`simulation.kernels.warmup`), so that each worker loads
+    them instead of compiling them all itself."""
+    if todo and run_fn is simulate and not backend.startswith("dask"):
+        from simulation.kernels.warmup import compile_for_specs
+        compile_for_specs(todo, processes=min(n_workers, len(todo)), progress=progress)
 
 
 class _Claims:

@@ -10,9 +10,7 @@ import io
 import json
 import os
 import shutil
-import site
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -20,6 +18,7 @@ import pytest
 
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
+from tests.support.other_user import interpreter_as
 from tests.support.store_fakes import fake_run
 
 from milpdesign.cli import main
@@ -29,21 +28,6 @@ from milpdesign.tables.study_runs import study_runs
 
 REPO = Path(__file__).resolve().parents[2]
 MINI = str(REPO / "tests" / "data" / "mini.toml")
-
-
-def _interpreter(prefix: list[str], cwd: Path) -> list[str]:
-    """A command line running this project's Python as the other user, or skip saying why not."""
-    path = os.pathsep.join([str(REPO), *site.getsitepackages()])
-    versioned = shutil.which(f"python{sys.version_info.major}.{sys.version_info.minor}", path="/usr/bin:/usr/local/bin")
-    why = "no interpreter"
-    for python in dict.fromkeys(filter(None, [sys.executable, versioned])):  # the venv's may live in /root
-        argv = [*prefix, "env", f"PYTHONPATH={path}", "HOME=/nonexistent", python]
-        probe = subprocess.run([*argv, "-c", "import milpdesign.cli"], cwd=cwd, capture_output=True, text=True,
-                               timeout=120, check=False)
-        if probe.returncode == 0:
-            return argv
-        why = (probe.stderr.strip().splitlines() or [f"exit {probe.returncode}"])[-1]
-    pytest.skip(f"cannot run this project's Python as another user here: {why}")
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +56,7 @@ def folders():
         (root / "out").mkdir()
         for path in [root, *root.rglob("*")]:
             path.chmod(0o555 if path.is_dir() else 0o444)
-        yield root, [*_interpreter(prefix, root / "cwd"), "-m", "milpdesign"], as_owner
+        yield root, [*interpreter_as(prefix, root / "cwd"), "-m", "milpdesign"], as_owner
     finally:
         for path in [root, *root.rglob("*")]:
             path.chmod(0o755 if path.is_dir() else 0o644)
