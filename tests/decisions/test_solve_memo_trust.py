@@ -9,9 +9,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import signal
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -20,6 +17,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from simulation.errors import StoreError
 from simulation.store import ResultStore
 from simulation.tabulation import tabulate
+from tests.support.deadline import deadline
 from tests.support.store_fakes import fake_run
 from tests.support.synthetic import synthetic_design_table
 
@@ -38,20 +36,6 @@ PROBLEM = DesignProblem(synthetic_design_table(CATALOG, seed=11, max_per_type=2)
 TRUTH = solvers.solve(PROBLEM, "milp")
 MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 
-
-@contextmanager
-def deadline(seconds: int = 20):
-    """Fail instead of hanging (a FIFO, a device): SIGALRM in the main thread."""
-    def expire(*_):
-        raise TimeoutError(f"took longer than {seconds} s")
-    assert threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture

@@ -6,9 +6,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -17,6 +14,7 @@ from simulation.errors import StoreError
 from simulation.store import ResultStore, salvage
 from simulation.store.files import check_store_files, checked_file, read_bounded
 from simulation.tabulation import tabulate
+from tests.support.deadline import deadline
 from tests.support.store_fakes import fake_run
 
 from milpdesign.cli import main
@@ -26,19 +24,6 @@ from milpdesign.tables.study_runs import study_runs
 
 MINI = str(Path(__file__).resolve().parents[1] / "data" / "mini.toml")
 
-
-@contextmanager
-def deadline(seconds: int = 20):
-    def expire(*_):
-        raise TimeoutError(f"took longer than {seconds} s")
-    assert threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture(scope="module")
