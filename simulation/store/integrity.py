@@ -4,7 +4,7 @@ decode, once per state of the store; :func:`salvage` copies every readable run o
 schema 1 or 2) store into a new store. Opening a store only quick-checks it
 (:class:`~simulation.store.results.ResultStore`), and its errors name the salvage command.
 
-Verified once. After a check passes, the store's state (:func:`~simulation.store.results.store_state`:
+Verified once. After a check passes, the store's state (:func:`~simulation.store.verified.store_state`:
 device, inode, size, mtime and ctime of the file and its WAL) and the runs found to decode are
 remembered beside it (``results.sqlite.verified``). While the files are in that state, opening skips
 the quick check and :func:`verify_runs` decodes only runs not verified yet; a store that changed in
@@ -29,16 +29,13 @@ from simulation.store.results import (
     _QUICK_CHECKED,
     _RUN_COLUMNS,
     _SQLITE_MAGIC,
-    VERIFIED_SUFFIX,
     ResultStore,
     _chunks,
     _one_line,
     _open_readonly,
     recovery_hint,
-    remember_verified,
-    store_state,
-    verified_runs,
 )
+from simulation.store.verified import VERIFIED_SUFFIX, remember_verified, store_state, verified_runs
 
 
 def check_store(path: Path | str) -> str:

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from simulation.errors import StoreError
-from simulation.store import ResultStore, results
+from simulation.store import ResultStore, results, verified
 from simulation.store.integrity import verify_runs
 from simulation.tabulation import tabulate
 from tests.support.store_fakes import fake_run, tiny_specs
@@ -24,7 +24,7 @@ KEYS = [s.key for s in SPECS]
 
 @pytest.fixture
 def store_path(tmp_path, monkeypatch) -> Path:
-    monkeypatch.setattr(results, "SETTLE_S", 0.05)
+    monkeypatch.setattr(verified, "SETTLE_S", 0.05)
     path = tmp_path / "cache" / "results.sqlite"
     with ResultStore(path) as store:
         tabulate(SPECS, store, workers=1, progress=False, run_fn=fake_run)
@@ -105,7 +105,7 @@ def test_a_copy_is_checked_and_an_unsettled_store_not_remembered(store_path, che
     open_and_verify(copy)
     assert checks == ["quick_check", frozenset(KEYS)]  # another inode: not the state remembered
 
-    monkeypatch.setattr(results, "SETTLE_S", 3600.0)  # every file changed "just now"
+    monkeypatch.setattr(verified, "SETTLE_S", 3600.0)  # every file changed "just now"
     fresh = tmp_path / "fresh" / "results.sqlite"
     with ResultStore(fresh) as store:
         tabulate(SPECS, store, workers=1, progress=False, run_fn=fake_run)
