@@ -305,7 +305,7 @@ def __getattr__(name: str):
     return value
 
 
-def read_study(path_or_name, *, geojson_dir=None) -> Study:
+def read_study(path_or_name: FilePath, *, geojson_dir: FilePath | None = None) -> Study:
     """The study file's parser behind :func:`load_study`, with ``geojson_dir``: a folder the study's
     GeoJSON files may lie in besides the study file's own (the CLI's ``--geojson-dir``)."""
     from milpdesign.model.study import load_study as _read_study
