@@ -229,9 +229,7 @@ def plot_planners(study: StudyLike, out: FilePath, fleet: Fleet | None = None, c
     from milpdesign.decisions.examples import example_runs, plan_examples
     from milpdesign.report.examples import plot_planner_comparison
     study, catalog = load_study(study), _catalog(catalog)
-    if fleet is not None:
-        study.check_fleet(catalog, fleet, force)
-    example = example_runs(study, catalog, study.planners[0], fleet)
+    example = example_runs(study, catalog, study.planners[0], fleet, force=force)
     return plot_planner_comparison(example, plan_examples(example), Path(out))
 
 
@@ -243,9 +241,7 @@ def plot_trajectory(study: StudyLike, planner: str, out: FilePath, fleet: Fleet 
     from milpdesign.decisions.examples import example_runs, plan_examples
     from milpdesign.report.examples import plot_example_trajectory
     study, catalog = load_study(study), _catalog(catalog)
-    if fleet is not None:
-        study.check_fleet(catalog, fleet, force)
-    example = example_runs(study, catalog, planner, fleet, planners=[planner])
+    example = example_runs(study, catalog, planner, fleet, planners=[planner], force=force)
     return plot_example_trajectory(example, plan_examples(example), Path(out))
 
 

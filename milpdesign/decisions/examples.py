@@ -44,9 +44,13 @@ class ExampleRuns:
 
 
 def example_runs(study: Study, catalog: Catalog, planner: str, fleet: Fleet | None = None,
-                 planners=None) -> ExampleRuns:
+                 planners=None, force: bool = False) -> ExampleRuns:
     """The example runs of ``fleet`` (default: :func:`~milpdesign.decisions.analysis.example_fleet`)
-    for ``planners`` (default: the study's) with ``planner`` executed. O(planners)."""
+    for ``planners`` (default: the study's) with ``planner`` executed. A given fleet outside the
+    study's design space is refused unless ``force``, as by the trajectory and the mission
+    (:meth:`~milpdesign.model.study.Study.check_fleet`). O(planners)."""
+    if fleet is not None:
+        study.check_fleet(catalog, fleet, force)
     fleet = fleet or example_fleet(study, catalog)
     planners = list(study.planners if planners is None else planners)
     specs = {p: study_run_spec(study, catalog, p, fleet, example_map(study)) for p in planners}
