@@ -99,7 +99,8 @@ def test_wheel_works_outside_the_checkout(tmp_path):
         return subprocess.run([sys.executable, *args], cwd=work, env=env, capture_output=True, text=True,
                               check=True).stdout
 
-    assert run("-m", "milpdesign", "--version").strip() == "milpdesign 0.1.0"
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert run("-m", "milpdesign", "--version").strip() == f"milpdesign {version}"
     assert "NiCad" in run("-m", "milpdesign", "catalog")
     out = run("-c", "import milpdesign as md\n"
                     "s = md.load_study('tiny.toml'); md.simulate(s, workers=1, progress=False)\n"
